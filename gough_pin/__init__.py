@@ -1,0 +1,48 @@
+"""gough_pin: kinematic calibration of Gough/Stewart platforms with Pinocchio.
+
+Model (:mod:`gough_pin.platform`), plan measurement poses (:mod:`gough_pin.design`),
+calibrate (:mod:`gough_pin.calibration`) and show (:mod:`gough_pin.viz`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from gough_pin.errors import GoughPinError, UrdfConventionError
+from gough_pin.geometry import Geometry, reference_geometry
+from gough_pin.platform import Platform
+
+__version__ = "0.1.0"
+
+#: Folder of the bundled platform files (``urdf/`` at the top of a source checkout).
+BUNDLED_DIR = Path(__file__).resolve().parent.parent / "urdf"
+DEFAULT_URDF = BUNDLED_DIR / "gough.urdf"
+
+
+def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
+    """Load a platform: the bundled default (``None``), a URDF (``.urdf``, with its
+    ``.closures.yaml`` beside it) or a geometry file (``.yaml`` / ``.yml``)."""
+    if path is None:
+        if DEFAULT_URDF.exists():
+            return Platform.from_urdf(DEFAULT_URDF)
+        return Platform.from_geometry(reference_geometry())
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        return Platform.from_urdf(path)
+    if suffix in (".yaml", ".yml"):
+        return Platform.from_geometry(Geometry.from_yaml(path))
+    raise UrdfConventionError(
+        f"{path}: unknown platform file type '{suffix}' (expected .urdf, .yaml or .yml)"
+    )
+
+
+__all__ = [
+    "Geometry",
+    "GoughPinError",
+    "Platform",
+    "__version__",
+    "load_platform",
+    "reference_geometry",
+]

@@ -1,0 +1,76 @@
+r"""Closed-form inverse kinematics of a Gough platform, vectorized over poses.
+
+With :math:`d_i = P + R\,b_i - a_i` the vector from base anchor :math:`a_i` to platform
+anchor :math:`b_i` (in the base frame), leg :math:`i` has length :math:`\|d_i\|` and sensor
+reading :math:`L_i = \|d_i\| - l_i` (Daney, eq. 1).  The inverse Jacobian maps the platform
+twist :math:`[v, \omega]` (base frame, velocity of the platform origin) to reading rates:
+row :math:`i` is :math:`[u_i^T, ((R b_i) \times u_i)^T]` with :math:`u_i = d_i/\|d_i\|`.
+
+These functions are the fast path (one BLAS product for all poses' rotated anchors);
+:mod:`gough_pin.platform` checks them against Pinocchio.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gough_pin.pose import FloatArray, rotation_matrices
+
+
+def _legs_columns(
+    poses: FloatArray, base_anchors: FloatArray, platform_anchors: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Leg vectors and rotated anchors as ``(n, 3, 6)`` (component, leg)."""
+    n = poses.shape[0]
+    rot = rotation_matrices(poses[:, 3:])
+    rotated = (rot.reshape(3 * n, 3) @ platform_anchors.T).reshape(n, 3, 6)
+    legs = rotated + (poses[:, :3, None] - base_anchors.T[None])
+    return legs, rotated
+
+
+def leg_vectors(
+    poses: FloatArray, base_anchors: FloatArray, platform_anchors: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Leg vectors ``d (n, 6, 3)`` and rotated platform anchors ``R b (n, 6, 3)``, base frame."""
+    legs, rotated = _legs_columns(poses, base_anchors, platform_anchors)
+    return legs.transpose(0, 2, 1), rotated.transpose(0, 2, 1)
+
+
+def readings(
+    poses: FloatArray,
+    base_anchors: FloatArray,
+    platform_anchors: FloatArray,
+    leg_offsets: FloatArray,
+) -> FloatArray:
+    """Sensor readings ``L (n, 6)`` in metres: ``|P + R b_i - a_i| - l_i``."""
+    legs, _ = _legs_columns(poses, base_anchors, platform_anchors)
+    squared = legs[:, 0] * legs[:, 0] + legs[:, 1] * legs[:, 1] + legs[:, 2] * legs[:, 2]
+    return np.sqrt(squared) - leg_offsets[None, :]
+
+
+def readings_and_inverse_jacobian(
+    poses: FloatArray,
+    base_anchors: FloatArray,
+    platform_anchors: FloatArray,
+    leg_offsets: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Readings ``(n, 6)`` and inverse Jacobians ``(n, 6, 6)`` sharing one leg computation."""
+    legs, rotated = _legs_columns(poses, base_anchors, platform_anchors)
+    lengths = np.sqrt(legs[:, 0] ** 2 + legs[:, 1] ** 2 + legs[:, 2] ** 2)
+    units = legs / lengths[:, None, :]
+    ux, uy, uz = units[:, 0], units[:, 1], units[:, 2]
+    rx, ry, rz = rotated[:, 0], rotated[:, 1], rotated[:, 2]
+    columns = np.empty((poses.shape[0], 6, 6))
+    columns[:, 0:3] = units
+    columns[:, 3] = ry * uz - rz * uy
+    columns[:, 4] = rz * ux - rx * uz
+    columns[:, 5] = rx * uy - ry * ux
+    return lengths - leg_offsets[None, :], columns.transpose(0, 2, 1)
+
+
+def inverse_jacobian(
+    poses: FloatArray, base_anchors: FloatArray, platform_anchors: FloatArray
+) -> FloatArray:
+    """Inverse Jacobians ``(n, 6, 6)``: reading rates (m/s) = J_inv @ [v (m/s), omega (rad/s)]."""
+    _, jac = readings_and_inverse_jacobian(poses, base_anchors, platform_anchors, np.zeros(6))
+    return jac

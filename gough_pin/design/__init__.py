@@ -1,0 +1,1 @@
+"""Measurement-pose planning: candidates, observability, convex relaxation, DETMAX."""

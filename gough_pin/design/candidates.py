@@ -1,0 +1,175 @@
+r"""Candidate measurement poses: the 64 stroke-end "corners", random feasible poses, CSV lists.
+
+Corners (Daney, section 6): each of the :math:`2^6 = 64` reading vectors with every leg at
+``L_min`` or ``L_max`` is solved by forward kinematics from several starting poses, each along a
+straight continuation path in reading space, so that the assembly modes near the working one
+are found; solutions are de-duplicated and infeasible ones discarded.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from gough_pin.errors import DesignError
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+
+POSE_COLUMNS = ("x", "y", "z", "q1", "q2", "q3")
+
+
+def sampling_box(platform: Platform, margin: float = 0.15) -> FloatArray:
+    """Box ``(6, 2)`` around the home pose that holds the feasible workspace for sampling.
+
+    The per-axis feasible extents (:meth:`Platform.workspace_limits`) scaled by ``1 + margin``
+    about the home pose: coupled motions can reach beyond single-axis extents.
+    """
+    home = platform.geometry.home_pose
+    limits = platform.workspace_limits(resolution=1e-3)
+    return home[:, None] + (limits - home[:, None]) * (1.0 + margin)
+
+
+def random_feasible_poses(
+    platform: Platform,
+    count: int,
+    seed: int = 0,
+    box: FloatArray | None = None,
+    max_draws: int = 10_000_000,
+) -> FloatArray:
+    """``count`` poses ``(count, 6)`` uniform on the feasible workspace by seeded rejection
+    sampling in ``box`` (default :func:`sampling_box`)."""
+    if count < 0:
+        raise DesignError(f"count of random poses must be >= 0, got {count}")
+    rng = np.random.default_rng(seed)
+    box = sampling_box(platform) if box is None else np.asarray(box, dtype=float)
+    accepted: list[FloatArray] = [np.zeros((0, 6))]
+    total, drawn = 0, 0
+    chunk = max(1000, 4 * count)
+    while total < count:
+        if drawn >= max_draws:
+            raise DesignError(
+                f"rejection sampling found only {total} of {count} feasible poses in "
+                f"{drawn} draws: the sampling box misses the workspace"
+            )
+        draws = rng.uniform(box[:, 0], box[:, 1], size=(chunk, 6))
+        drawn += chunk
+        keep = draws[platform.is_feasible(draws)]
+        accepted.append(keep)
+        total += keep.shape[0]
+    return np.concatenate(accepted)[:count]
+
+
+@dataclass(frozen=True)
+class CornerCandidates:
+    """Feasible corner poses and how they were found.
+
+    Attributes:
+        poses: ``(k, 6)`` feasible distinct poses [m, rad].
+        corner_codes: ``(k, 6)`` bools, True where leg i is at ``L_max`` in that pose.
+        n_corners: reading vectors tried (64).
+        n_solved: distinct assembly solutions found (before the feasibility filter).
+        n_corners_feasible: corners with at least one feasible solution.
+    """
+
+    poses: FloatArray
+    corner_codes: np.ndarray
+    n_corners: int
+    n_solved: int
+    n_corners_feasible: int
+
+
+def corner_poses(
+    platform: Platform,
+    n_starts: int = 8,
+    continuation_steps: int = 4,
+    seed: int = 0,
+    dedupe_tolerance: float = 1e-6,
+) -> CornerCandidates:
+    """Forward kinematics of the 64 stroke-end reading vectors (see module docstring).
+
+    Starts are the home pose plus ``n_starts - 1`` seeded random feasible poses.
+    """
+    geometry = platform.geometry
+    low, high = geometry.reading_range
+    codes = np.array(list(itertools.product([False, True], repeat=6)))
+    targets = np.where(codes, high, low)
+    starts = np.vstack([geometry.home_pose[None],
+                        random_feasible_poses(platform, max(n_starts - 1, 0), seed=seed)])
+    n_c, n_s = targets.shape[0], starts.shape[0]
+    guess = np.repeat(starts, n_c, axis=0)
+    start_readings = platform.inverse_kinematics(guess)
+    goal = np.tile(targets, (n_s, 1))
+    converged = np.ones(guess.shape[0], dtype=bool)
+    for step in range(1, continuation_steps + 2):
+        fraction = step / (continuation_steps + 1)
+        result = platform.solve_forward_batch(
+            start_readings + fraction * (goal - start_readings), guess=guess, tolerance_m=1e-12
+        )
+        converged &= result.converged
+        guess = np.where(converged[:, None], result.poses, guess)
+    corner_index = np.tile(np.arange(n_c), n_s)
+    poses, owners = [], []
+    for corner in range(n_c):
+        solutions = guess[converged & (corner_index == corner)]
+        distinct: list[FloatArray] = []
+        for pose in solutions:
+            if all(np.abs(pose - other).max() > dedupe_tolerance for other in distinct):
+                distinct.append(pose)
+        poses.extend(distinct)
+        owners.extend([corner] * len(distinct))
+    poses_array = np.array(poses).reshape(-1, 6)
+    owners_array = np.array(owners, dtype=int)
+    n_solved = poses_array.shape[0]
+    feasible = platform.is_feasible(poses_array) if n_solved else np.zeros(0, dtype=bool)
+    return CornerCandidates(
+        poses=poses_array[feasible],
+        corner_codes=codes[owners_array[feasible]],
+        n_corners=n_c,
+        n_solved=n_solved,
+        n_corners_feasible=int(np.unique(owners_array[feasible]).size),
+    )
+
+
+def poses_from_csv(path: str | os.PathLike[str]) -> FloatArray:
+    """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad) or angle columns
+    ``q1_deg,q2_deg,q3_deg`` (degrees).  A bad row raises :class:`DesignError` naming it."""
+    path = Path(path)
+    if not path.exists():
+        raise DesignError(f"candidate file {path} does not exist")
+    with path.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        header = [name.strip() for name in (reader.fieldnames or [])]
+        degrees = all(f"q{k}_deg" in header for k in (1, 2, 3))
+        columns = ["x", "y", "z"] + ([f"q{k}_deg" for k in (1, 2, 3)] if degrees
+                                     else ["q1", "q2", "q3"])
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise DesignError(f"candidate file {path}: missing column(s) {missing}")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            row = {k.strip(): v for k, v in row.items() if k is not None}
+            values = []
+            for column in columns:
+                text = (row.get(column) or "").strip()
+                try:
+                    value = float(text)
+                except ValueError:
+                    raise DesignError(
+                        f"candidate file {path} line {line} column '{column}': "
+                        f"{text!r} is not a number") from None
+                if not np.isfinite(value):
+                    raise DesignError(
+                        f"candidate file {path} line {line} column '{column}' is not finite")
+                values.append(value)
+            rows.append(values)
+    if not rows:
+        raise DesignError(f"candidate file {path} holds no pose")
+    poses = np.array(rows)
+    if degrees:
+        poses[:, 3:] = np.radians(poses[:, 3:])
+    return poses

@@ -1,0 +1,151 @@
+r"""Feasibility of poses: reading range, joint cones and leg-leg clearance.
+
+A pose is feasible when, for every leg :math:`i`,
+
+* the reading :math:`L_i` lies in ``[L_min, L_max]``;
+* the base cone angle :math:`\angle(u_i, n^a_i)` and the platform cone angle
+  :math:`\angle(R^T u_i, n^b_i)` are within their limits, with :math:`u_i` the leg's unit vector
+  and :math:`n^a_i, n^b_i` the neutral axes (the leg directions at the home pose);
+* every pair of legs, as segments :math:`[a_i, P + R b_i]`, is at least ``leg_diameter`` apart.
+
+Every margin is "distance to violation": positive means satisfied, negative says by how much
+(metres for readings and clearances, radians for cones).  Readings within
+:data:`READING_TOLERANCE_M` of a stroke end count as at the end (forward kinematics of a
+stroke-end reading returns it to about 1e-15 m, either side).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from gough_pin import closed_form
+from gough_pin.geometry import Geometry
+from gough_pin.pose import FloatArray, rotation_matrices
+
+READING_TOLERANCE_M = 1e-9
+LEG_PAIRS: tuple[tuple[int, int], ...] = tuple(combinations(range(6), 2))
+
+
+def segment_distances(
+    p1: FloatArray, q1: FloatArray, p2: FloatArray, q2: FloatArray
+) -> FloatArray:
+    """Shortest distances between segments ``[p1, q1]`` and ``[p2, q2]`` (arrays ``(..., 3)``).
+
+    Closed form of the convex quadratic in the two segment parameters ``(s, t)`` clamped to
+    ``[0, 1]^2`` (Ericson, *Real-Time Collision Detection*, 5.1.9); segments of nonzero length.
+    """
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a = np.einsum("...i,...i->...", d1, d1)
+    e = np.einsum("...i,...i->...", d2, d2)
+    f = np.einsum("...i,...i->...", d2, r)
+    c = np.einsum("...i,...i->...", d1, r)
+    b = np.einsum("...i,...i->...", d1, d2)
+    denom = a * e - b * b
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(denom > 1e-14 * a * e, np.clip((b * f - c * e) / denom, 0.0, 1.0), 0.0)
+        t = (b * s + f) / e
+        s_low = np.clip(-c / a, 0.0, 1.0)
+        s_high = np.clip((b - c) / a, 0.0, 1.0)
+        s = np.where(t < 0.0, s_low, np.where(t > 1.0, s_high, s))
+    t = np.clip(t, 0.0, 1.0)
+    gap = (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)
+    return np.sqrt(np.einsum("...i,...i->...", gap, gap))
+
+
+@dataclass(frozen=True)
+class FeasibilityReport:
+    """Margins of every constraint for a batch of ``n`` poses (positive = satisfied).
+
+    Attributes:
+        reading_margin_m: ``(n, 6)`` ``min(L - L_min, L_max - L)`` plus the tolerance.
+        base_cone_margin_rad: ``(n, 6)`` base cone limit minus cone angle.
+        platform_cone_margin_rad: ``(n, 6)`` platform cone limit minus cone angle.
+        clearance_margin_m: ``(n, 15)`` leg-leg distance minus leg diameter, pairs in
+            :data:`LEG_PAIRS` order.
+        readings_m: ``(n, 6)`` the readings.
+    """
+
+    reading_margin_m: FloatArray
+    base_cone_margin_rad: FloatArray
+    platform_cone_margin_rad: FloatArray
+    clearance_margin_m: FloatArray
+    readings_m: FloatArray
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """``(n,)`` True where every margin is non-negative."""
+        return (
+            (self.reading_margin_m.min(axis=1) >= 0)
+            & (self.base_cone_margin_rad.min(axis=1) >= 0)
+            & (self.platform_cone_margin_rad.min(axis=1) >= 0)
+            & (self.clearance_margin_m.min(axis=1) >= 0)
+        )
+
+    def min_margins(self) -> FloatArray:
+        """``(n, 4)`` worst margin of each constraint family (for SQP inequality constraints)."""
+        return np.stack(
+            [
+                self.reading_margin_m.min(axis=1),
+                self.base_cone_margin_rad.min(axis=1),
+                self.platform_cone_margin_rad.min(axis=1),
+                self.clearance_margin_m.min(axis=1),
+            ],
+            axis=1,
+        )
+
+    def violations(self, index: int = 0) -> list[str]:
+        """Human-readable list of what fails for pose ``index``, and by how much."""
+        messages = []
+        for leg in np.flatnonzero(self.reading_margin_m[index] < 0):
+            messages.append(
+                f"leg {leg + 1} reading {self.readings_m[index, leg]:.6g} m is out of range by "
+                f"{-self.reading_margin_m[index, leg]:.3g} m"
+            )
+        for label, margins in (
+            ("base", self.base_cone_margin_rad),
+            ("platform", self.platform_cone_margin_rad),
+        ):
+            for leg in np.flatnonzero(margins[index] < 0):
+                messages.append(
+                    f"leg {leg + 1} {label} joint exceeds its cone by "
+                    f"{np.degrees(-margins[index, leg]):.3g} deg"
+                )
+        for pair in np.flatnonzero(self.clearance_margin_m[index] < 0):
+            i, j = LEG_PAIRS[pair]
+            messages.append(
+                f"legs {i + 1} and {j + 1} are {-self.clearance_margin_m[index, pair]:.3g} m "
+                "closer than the leg diameter"
+            )
+        return messages
+
+
+def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityReport:
+    """Margins of every constraint for poses ``(n, 6)``."""
+    legs, _ = closed_form.leg_vectors(poses, geometry.base_anchors, geometry.platform_anchors)
+    lengths = np.linalg.norm(legs, axis=2)
+    units = legs / lengths[:, :, None]
+    readings_m = lengths - geometry.leg_offsets[None, :]
+    low, high = geometry.reading_range
+    base_axes, platform_axes = geometry.neutral_axes()
+    base_cos = np.einsum("nki,ki->nk", units, base_axes)
+    rot = rotation_matrices(poses[:, 3:])
+    units_platform = np.einsum("nji,nkj->nki", rot, units)
+    platform_cos = np.einsum("nki,ki->nk", units_platform, platform_axes)
+    base_limit, platform_limit = geometry.joint_limits_rad
+    tips = geometry.base_anchors[None, :, :] + legs
+    first = np.array([i for i, _ in LEG_PAIRS])
+    second = np.array([j for _, j in LEG_PAIRS])
+    anchors = np.broadcast_to(geometry.base_anchors[None], tips.shape)
+    distances = segment_distances(
+        anchors[:, first], tips[:, first], anchors[:, second], tips[:, second]
+    )
+    return FeasibilityReport(
+        reading_margin_m=np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M,
+        base_cone_margin_rad=base_limit - np.arccos(np.clip(base_cos, -1.0, 1.0)),
+        platform_cone_margin_rad=platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)),
+        clearance_margin_m=distances - geometry.leg_diameter,
+        readings_m=readings_m,
+    )

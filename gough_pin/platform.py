@@ -1,0 +1,407 @@
+r"""The Gough platform as a Pinocchio model with six ball-joint loop closures.
+
+The open tree (platform on a free-flyer; per leg a universal joint and a prismatic joint) has
+:math:`n_q = 25`, :math:`n_v = 24`.  Six :class:`pinocchio.PointAnchorConstraintModel` close
+the loops: each pins the tip of leg :math:`i` to platform anchor :math:`b_i` (3 equations, 18
+in all).  With the prismatic coordinates held at the readings, the 18 remaining velocity
+coordinates (platform 6, universal joints 12) are square, so forward kinematics is Newton on
+
+.. math::  r(q) = 0, \qquad \delta v_f = -J_f^{-1} r, \qquad q \leftarrow q \oplus \delta v_f,
+
+with :math:`J = [J_f\; J_a]` the stacked constraint Jacobian split into free and actuated
+columns.  The closed-chain platform Jacobian follows from :math:`J_f \dot v_f + J_a \dot L = 0`:
+
+.. math::  J_X = J^{\mathrm{frame}}_f (-J_f^{-1} J_a) + J^{\mathrm{frame}}_a ,
+
+mapping leg rates to the platform twist :math:`[v, \omega]` (LOCAL_WORLD_ALIGNED).  It is the
+inverse of the analytic inverse Jacobian :func:`gough_pin.closed_form.inverse_jacobian`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from gough_pin import closed_form
+from gough_pin.errors import (
+    ForwardKinematicsError,
+    MeasurementError,
+    UnreachablePoseError,
+)
+from gough_pin.feasibility import FeasibilityReport, feasibility_report
+from gough_pin.geometry import Geometry
+from gough_pin.pose import (
+    FloatArray,
+    as_pose_batch,
+    euler_from_rotation,
+    euler_rate_matrix,
+    rotation_matrices,
+)
+from gough_pin.urdf import UrdfModel, model_from_geometry, read_urdf
+
+#: Closure residual (m) below which a configuration counts as assembled.
+CLOSURE_TOLERANCE_M = 1e-12
+#: Condition number of the square FK Jacobian above which FK reports a singularity.
+SINGULAR_CONDITION = 1e10
+
+
+def as_reading_batch(readings: ArrayLike, name: str = "readings") -> tuple[FloatArray, bool]:
+    """Readings as ``(n, 6)`` (m) plus whether one set was given; NaN or bad shape raise."""
+    array = np.asarray(readings, dtype=float)
+    single = array.ndim == 1
+    batch = array[None, :] if single else array
+    if batch.ndim != 2 or batch.shape[1] != 6:
+        raise MeasurementError(f"{name} must have shape (6,) or (n, 6) (m); got {array.shape}")
+    bad = ~np.isfinite(batch)
+    if bad.any():
+        row, col = np.argwhere(bad)[0]
+        raise MeasurementError(f"{name} row {row} leg {col + 1} is not finite ({batch[row, col]})")
+    return batch, single
+
+
+@dataclass(frozen=True)
+class ForwardBatchResult:
+    """Batched forward kinematics: poses ``(n, 6)``, which converged, final residuals (m)."""
+
+    poses: FloatArray
+    converged: np.ndarray
+    residual_m: FloatArray
+    iterations: int
+
+
+class Platform:
+    """A Gough platform: geometry, Pinocchio model with loop closures and kinematics.
+
+    Build with :func:`gough_pin.load_platform` (bundled default, a URDF or a geometry YAML) or
+    :meth:`from_geometry`.
+    """
+
+    def __init__(self, urdf_model: UrdfModel) -> None:
+        self._urdf = urdf_model
+        self.geometry: Geometry = urdf_model.geometry
+        self.model: pin.Model = urdf_model.model
+        self.data: pin.Data = self.model.createData()
+        self.source: Path = urdf_model.urdf_path
+        model = self.model
+        self.platform_frame_id: int = model.getFrameId("platform")
+        platform_joint = model.joints[urdf_model.platform_joint_id]
+        self._platform_q = slice(platform_joint.idx_q, platform_joint.idx_q + 7)
+        self._leg_q = [
+            tuple(model.joints[j].idx_q for j in ids) for ids in urdf_model.leg_joint_ids
+        ]
+        self.actuated_v = np.array([model.joints[ids[2]].idx_v for ids in urdf_model.leg_joint_ids])
+        self.free_v = np.setdiff1d(np.arange(model.nv), self.actuated_v)
+        self.actuated_q = np.array([q[2] for q in self._leg_q])
+        #: One :class:`pinocchio.PointAnchorConstraintModel` per ball joint (leg tip on joint 1,
+        #: platform anchor on joint 2), and their datas.
+        self.constraint_models: list[pin.PointAnchorConstraintModel] = []
+        for tip_id, anchor_id in urdf_model.closure_frame_ids:
+            tip, anchor = model.frames[tip_id], model.frames[anchor_id]
+            self.constraint_models.append(pin.PointAnchorConstraintModel(
+                model, tip.parentJoint, tip.placement, anchor.parentJoint, anchor.placement
+            ))
+        self.constraint_datas = [cm.createData() for cm in self.constraint_models]
+        base_axes, _ = self.geometry.neutral_axes()
+        self._base_joint_rotations = np.stack(
+            [model.jointPlacements[ids[0]].rotation for ids in urdf_model.leg_joint_ids]
+        )
+        del base_axes
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_geometry(cls, geometry: Geometry) -> Platform:
+        """Build from a geometry through its URDF text (no file written)."""
+        return cls(model_from_geometry(geometry))
+
+    @classmethod
+    def from_urdf(cls, urdf_path: str | os.PathLike[str]) -> Platform:
+        """Load a URDF and its ``.closures.yaml`` side file."""
+        return cls(read_urdf(urdf_path))
+
+    def __repr__(self) -> str:
+        return f"Platform({self.source}, nq={self.model.nq}, nv={self.model.nv}, {self.geometry!r})"
+
+    # ------------------------------------------------------------------ inverse kinematics
+    def inverse_kinematics(self, poses: ArrayLike) -> FloatArray:
+        """Readings (m) of poses ``(6,)`` -> ``(6,)`` or ``(n, 6)`` -> ``(n, 6)`` (closed form)."""
+        batch, single = as_pose_batch(poses)
+        g = self.geometry
+        result = closed_form.readings(batch, g.base_anchors, g.platform_anchors, g.leg_offsets)
+        return result[0] if single else result
+
+    def configuration(self, pose: ArrayLike) -> FloatArray:
+        """The full Pinocchio configuration ``q (25,)`` assembling the platform at ``pose``.
+
+        Universal-joint angles come in closed form from the leg direction expressed in the
+        first revolute joint's frame, :math:`d = R_{0}^T u = R_x(\\theta_1) R_y(\\theta_2) e_z
+        = (\\sin\\theta_2, -\\sin\\theta_1\\cos\\theta_2, \\cos\\theta_1\\cos\\theta_2)`.
+        """
+        batch, single = as_pose_batch(pose)
+        if not single:
+            raise UnreachablePoseError("configuration() takes one pose (6,); loop for a batch")
+        g = self.geometry
+        legs, _ = closed_form.leg_vectors(batch, g.base_anchors, g.platform_anchors)
+        lengths = np.linalg.norm(legs[0], axis=1)
+        units = legs[0] / lengths[:, None]
+        local = np.einsum("kji,kj->ki", self._base_joint_rotations, units)
+        if np.any(local[:, 2] <= 1e-9):
+            leg = int(np.argmin(local[:, 2]))
+            raise UnreachablePoseError(
+                f"pose {batch[0].tolist()}: leg {leg + 1} points at or beyond 90 deg from its "
+                "universal joint's axis (universal-joint singularity)"
+            )
+        q = pin.neutral(self.model)
+        for leg, (iq1, iq2, iqp) in enumerate(self._leg_q):
+            q[iq1] = np.arctan2(-local[leg, 1], local[leg, 2])
+            q[iq2] = np.arcsin(np.clip(local[leg, 0], -1.0, 1.0))
+            q[iqp] = lengths[leg] - g.leg_offsets[leg]
+        q[self._platform_q] = self._platform_q_from_pose(batch[0])
+        return q
+
+    @staticmethod
+    def _platform_q_from_pose(pose: FloatArray) -> FloatArray:
+        rot = rotation_matrices(pose[None, 3:])[0]
+        quat = pin.Quaternion(rot)
+        return np.concatenate([pose[:3], quat.coeffs()])
+
+    def pose_from_configuration(self, q: ArrayLike) -> FloatArray:
+        """The platform pose ``(6,)`` [m, rad] held in a full configuration ``q``."""
+        q = np.asarray(q, dtype=float)
+        platform = q[self._platform_q]
+        rot = pin.Quaternion(platform[6], *platform[3:6]).toRotationMatrix()
+        return np.concatenate([platform[:3], euler_from_rotation(rot[None])[0]])
+
+    # ------------------------------------------------------------------ closures
+    def closure_residual(self, q: ArrayLike) -> FloatArray:
+        """Stacked closure residuals ``(18,)`` [m] of configuration ``q`` (leg tip - anchor)."""
+        q = np.asarray(q, dtype=float)
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        residual = np.empty(3 * len(self.constraint_models))
+        for k, (cm, cd) in enumerate(zip(self.constraint_models, self.constraint_datas)):
+            cm.calc(self.model, self.data, cd)
+            residual[3 * k : 3 * k + 3] = cd.constraint_position_error
+        return residual
+
+    def constraint_jacobian(self, q: ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Closure residual ``(18,)`` and its Jacobian ``(18, 24)`` w.r.t. the velocity ``v``.
+
+        Call order matters (Pinocchio gives a silently wrong Jacobian otherwise):
+        ``forwardKinematics`` -> ``computeJointJacobians`` -> ``calc`` -> ``jacobian``.
+        """
+        q = np.asarray(q, dtype=float)
+        model, data = self.model, self.data
+        pin.forwardKinematics(model, data, q)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        residual = np.empty(3 * len(self.constraint_models))
+        jac = np.empty((residual.size, model.nv))
+        for k, (cm, cd) in enumerate(zip(self.constraint_models, self.constraint_datas)):
+            cm.calc(model, data, cd)
+            residual[3 * k : 3 * k + 3] = cd.constraint_position_error
+            jac[3 * k : 3 * k + 3] = cm.jacobian(model, data, cd)
+        return residual, jac
+
+    # ------------------------------------------------------------------ forward kinematics
+    def forward_kinematics(
+        self,
+        readings: ArrayLike,
+        guess: ArrayLike | None = None,
+        continuation_steps: int = 0,
+        tolerance_m: float = CLOSURE_TOLERANCE_M,
+        max_iterations: int = 50,
+    ) -> FloatArray:
+        """The pose ``(6,)`` whose readings are ``readings (6,)`` [m], by Pinocchio Newton.
+
+        Starts from ``guess`` (default the home pose).  With ``continuation_steps = k > 0`` the
+        readings move from the guess's readings to the target in ``k`` straight steps in reading
+        space, each solved by Newton from the previous one, which keeps the solution on the
+        guess's assembly branch.  Raises :class:`ForwardKinematicsError` (with the residual)
+        when Newton does not converge or meets a singular Jacobian.
+        """
+        target, single = as_reading_batch(readings)
+        if not single:
+            raise MeasurementError("forward_kinematics() takes one reading set (6,); use "
+                                   "forward_kinematics_batch() for many")
+        start = self.geometry.home_pose if guess is None else as_pose_batch(guess, "guess")[0][0]
+        q = self.configuration(start)
+        start_readings = q[self.actuated_q].copy()
+        for step in range(1, continuation_steps + 1):
+            fraction = step / (continuation_steps + 1)
+            q = self._newton(q, start_readings + fraction * (target[0] - start_readings),
+                             1e-9, max_iterations)
+        q = self._newton(q, target[0], tolerance_m, max_iterations)
+        return self.pose_from_configuration(q)
+
+    def _newton(self, q: FloatArray, readings: FloatArray, tolerance_m: float,
+                max_iterations: int) -> FloatArray:
+        q = q.copy()
+        q[self.actuated_q] = readings
+        norm = np.inf
+        for _ in range(max_iterations):
+            residual, jac = self.constraint_jacobian(q)
+            norm = float(np.abs(residual).max())
+            if norm < tolerance_m:
+                return q
+            jac_free = jac[:, self.free_v]
+            if np.linalg.cond(jac_free) > SINGULAR_CONDITION:
+                raise ForwardKinematicsError(
+                    f"forward kinematics of readings {readings.tolist()} m met a singular "
+                    f"closure Jacobian (residual {norm:.3g} m)", residual_m=norm)
+            step = np.zeros(self.model.nv)
+            step[self.free_v] = -np.linalg.solve(jac_free, residual)
+            q = pin.integrate(self.model, q, step)
+            q[self.actuated_q] = readings
+        raise ForwardKinematicsError(
+            f"forward kinematics of readings {readings.tolist()} m did not converge in "
+            f"{max_iterations} iterations (residual {norm:.3g} m > {tolerance_m:g} m)",
+            residual_m=norm,
+        )
+
+    def solve_forward_batch(
+        self,
+        readings: ArrayLike,
+        guess: ArrayLike | None = None,
+        tolerance_m: float = 1e-12,
+        max_iterations: int = 30,
+    ) -> ForwardBatchResult:
+        r"""Vectorized Newton on the closed-form leg equations for many reading sets.
+
+        Solves :math:`f(X) = L(X) - L^\ast = 0` for every row at once with
+        :math:`\partial L/\partial X = J_{inv}(X)\,\mathrm{diag}(I, E(q))`, :math:`E` the
+        Euler-rate matrix.  Rows that do not converge are flagged, never returned silently.
+        """
+        target, _ = as_reading_batch(readings)
+        n = target.shape[0]
+        if guess is None:
+            poses = np.tile(self.geometry.home_pose, (n, 1))
+        else:
+            poses = np.array(np.broadcast_to(as_pose_batch(guess, "guess")[0], (n, 6)))
+        g = self.geometry
+        residual = np.full(n, np.inf)
+        active = np.ones(n, dtype=bool)
+        iterations = 0
+        for iterations in range(1, max_iterations + 1):  # noqa: B007 (reported)
+            current = poses[active]
+            current_readings, jac = closed_form.readings_and_inverse_jacobian(
+                current, g.base_anchors, g.platform_anchors, g.leg_offsets
+            )
+            error = current_readings - target[active]
+            residual[active] = np.abs(error).max(axis=1)
+            done = residual[active] < tolerance_m
+            if done.all():
+                active[active] = False
+                break
+            if done.any():
+                index = np.flatnonzero(active)
+                active[index[done]] = False
+                current, error, jac = current[~done], error[~done], jac[~done]
+            # d(readings)/d(Euler angles) = J_omega @ E(q)
+            jac[:, :, 3:] = jac[:, :, 3:] @ euler_rate_matrix(current[:, 3:])
+            try:
+                step = np.linalg.solve(jac, -error[:, :, None])[:, :, 0]
+            except np.linalg.LinAlgError:
+                step = np.stack([np.linalg.lstsq(j, -e, rcond=None)[0] for j, e in zip(jac, error)])
+            poses[active] = current + step
+        converged = residual < tolerance_m
+        poses[~np.isfinite(poses).all(axis=1)] = np.nan
+        return ForwardBatchResult(poses=poses, converged=converged, residual_m=residual,
+                                  iterations=iterations)
+
+    def forward_kinematics_batch(
+        self, readings: ArrayLike, guess: ArrayLike | None = None, tolerance_m: float = 1e-12
+    ) -> FloatArray:
+        """Poses ``(n, 6)`` of reading sets ``(n, 6)``; raises if any row fails to converge."""
+        result = self.solve_forward_batch(readings, guess=guess, tolerance_m=tolerance_m)
+        if not result.converged.all():
+            bad = np.flatnonzero(~result.converged)
+            raise ForwardKinematicsError(
+                f"batched forward kinematics did not converge for {bad.size} row(s), first row "
+                f"{bad[0]} (residual {result.residual_m[bad[0]]:.3g} m)",
+                residual_m=float(result.residual_m[bad[0]]),
+            )
+        return result.poses
+
+    # ------------------------------------------------------------------ Jacobians
+    def inverse_jacobian(self, poses: ArrayLike) -> FloatArray:
+        """Analytic inverse Jacobian ``(6, 6)`` or ``(n, 6, 6)``: rows ``[u_i, (R b_i) x u_i]``."""
+        batch, single = as_pose_batch(poses)
+        jac = closed_form.inverse_jacobian(batch, self.geometry.base_anchors,
+                                           self.geometry.platform_anchors)
+        return jac[0] if single else jac
+
+    def jacobian(self, pose: ArrayLike) -> FloatArray:
+        """Closed-chain platform Jacobian ``(6, 6)`` from Pinocchio: leg rates (m/s) ->
+        platform twist ``[v (m/s), omega (rad/s)]``, LOCAL_WORLD_ALIGNED (base-frame axes)."""
+        q = self.configuration(pose)
+        residual, jac_c = self.constraint_jacobian(q)
+        frame_jac = pin.getFrameJacobian(
+            self.model, self.data, self.platform_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        jac_f, jac_a = jac_c[:, self.free_v], jac_c[:, self.actuated_v]
+        free_rates = -np.linalg.solve(jac_f, jac_a)
+        return frame_jac[:, self.free_v] @ free_rates + frame_jac[:, self.actuated_v]
+
+    def conditioning(self, poses: ArrayLike, length_scale_m: float | None = None) -> FloatArray:
+        """Inverse condition number in ``(0, 1]`` of the inverse Jacobian (0 = singular).
+
+        Angular columns are multiplied by ``length_scale_m`` (default the mean platform anchor
+        radius) so that the measure does not depend on mixing metres and radians.
+        """
+        batch, single = as_pose_batch(poses)
+        scale = (
+            float(np.linalg.norm(self.geometry.platform_anchors, axis=1).mean())
+            if length_scale_m is None else length_scale_m
+        )
+        jac = closed_form.inverse_jacobian(batch, self.geometry.base_anchors,
+                                           self.geometry.platform_anchors)
+        jac[:, :, 3:] /= scale
+        singular_values = np.linalg.svd(jac, compute_uv=False)
+        result = singular_values[:, -1] / singular_values[:, 0]
+        return result[0] if single else result
+
+    # ------------------------------------------------------------------ feasibility
+    def feasibility(self, poses: ArrayLike) -> FeasibilityReport:
+        """Constraint margins of poses ``(6,)`` or ``(n, 6)``; see :mod:`gough_pin.feasibility`."""
+        batch, _ = as_pose_batch(poses)
+        return feasibility_report(self.geometry, batch)
+
+    def is_feasible(self, poses: ArrayLike) -> np.ndarray:
+        """``(n,)`` (or a bool for one pose) True where every constraint holds."""
+        batch, single = as_pose_batch(poses)
+        feasible = feasibility_report(self.geometry, batch).feasible
+        return bool(feasible[0]) if single else feasible
+
+    def workspace_limits(self, resolution: float = 1e-4) -> FloatArray:
+        """Per-coordinate feasible extent ``(6, 2)`` around the home pose [m, rad].
+
+        Row ``k`` is the range of coordinate ``k`` along which the pose, moved from home in
+        that coordinate alone, stays feasible (bisection to ``resolution``).
+        """
+        home = self.geometry.home_pose
+        limits = np.zeros((6, 2))
+        for axis in range(6):
+            for side, sign in enumerate((-1.0, 1.0)):
+                low, high = 0.0, 1.0
+                while self._feasible_along(home, axis, sign * high):
+                    high *= 2.0
+                    if high > 64:
+                        break
+                while high - low > resolution:
+                    mid = 0.5 * (low + high)
+                    if self._feasible_along(home, axis, sign * mid):
+                        low = mid
+                    else:
+                        high = mid
+                limits[axis, side] = home[axis] + sign * low
+        return limits
+
+    def _feasible_along(self, home: FloatArray, axis: int, delta: float) -> bool:
+        pose = home.copy()
+        pose[axis] += delta
+        return bool(self.is_feasible(pose))
