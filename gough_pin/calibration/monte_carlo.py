@@ -1,0 +1,137 @@
+r"""Monte Carlo validation of a pose set (Daney, section 7; Figures 3 and 4).
+
+Each trial draws a true robot (nominal + perturbation), simulates noisy measurements at the
+pose set, identifies the 42 parameters from the nominal geometry and records
+:math:`|\hat p - p|`.  The linearized prediction of :mod:`gough_pin.calibration.identification`
+gives the expected per-parameter standard deviation to compare with.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from gough_pin.calibration.identification import check_identifiable, identify_batch, predicted_std
+from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.calibration.observability import Observability, block_observability
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
+from gough_pin.errors import DesignError
+from gough_pin.geometry import parameter_names
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray, as_pose_batch
+from gough_pin.progress import progress
+
+#: Daney's Figure 3 numbers [m]: (mean, std) of |error| over the 42 parameters.
+PAPER_FIGURE3_M = {
+    "before": (0.2705e-2, 0.1450e-2),
+    "random_18": (0.0335e-2, 0.0444e-2),
+    "selected_18": (0.0023e-2, 0.0017e-2),
+}
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Outcome of ``T`` simulated calibrations on one pose set (lengths in m).
+
+    Attributes:
+        errors_before: ``(T, 42)`` ``|p_nominal - p_true|``.
+        errors_after: ``(T, 42)`` ``|p_estimated - p_true|``.
+        simulated_std: ``(42,)`` standard deviation over trials of ``p_estimated - p_true``.
+        predicted_std: ``(42,)`` linearized prediction of the same.
+        observability: indices of the pose set's Jacobian.
+        n_poses, trials, seed: how it was run.
+    """
+
+    errors_before: FloatArray
+    errors_after: FloatArray
+    simulated_std: FloatArray
+    predicted_std: FloatArray
+    observability: Observability
+    n_poses: int
+    trials: int
+    seed: int
+
+    @property
+    def before_mean(self) -> float:
+        return float(self.errors_before.mean())
+
+    @property
+    def before_std(self) -> float:
+        return float(self.errors_before.std())
+
+    @property
+    def after_mean(self) -> float:
+        return float(self.errors_after.mean())
+
+    @property
+    def after_std(self) -> float:
+        return float(self.errors_after.std())
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (lengths in m)."""
+        return {
+            "n_poses": self.n_poses,
+            "trials": self.trials,
+            "seed": self.seed,
+            "before_mean_m": self.before_mean,
+            "before_std_m": self.before_std,
+            "after_mean_m": self.after_mean,
+            "after_std_m": self.after_std,
+            "observability": self.observability.as_dict(),
+            "per_parameter": {
+                name: {
+                    "mean_abs_error_before_m": float(before),
+                    "mean_abs_error_after_m": float(after),
+                    "simulated_std_m": float(sim),
+                    "predicted_std_m": float(pred),
+                }
+                for name, before, after, sim, pred in zip(
+                    parameter_names(), self.errors_before.mean(axis=0),
+                    self.errors_after.mean(axis=0), self.simulated_std, self.predicted_std)
+            },
+        }
+
+    def __repr__(self) -> str:
+        return (f"MonteCarloResult({self.trials} trials x {self.n_poses} poses: before "
+                f"{self.before_mean * 1e3:.4g} / {self.before_std * 1e3:.4g} mm, after "
+                f"{self.after_mean * 1e3:.4g} / {self.after_std * 1e3:.4g} mm (mean / std))")
+
+
+def monte_carlo(
+    platform: Platform,
+    poses: ArrayLike,
+    trials: int = 1000,
+    seed: int = 0,
+    perturbation_m: float = 5e-3,
+    noise: NoiseModel = PAPER_NOISE,
+    chunk: int = 250,
+    show_progress: bool | None = None,
+) -> MonteCarloResult:
+    """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``."""
+    if trials < 2:
+        raise DesignError(f"a Monte Carlo study needs at least 2 trials, got {trials}")
+    poses, _ = as_pose_batch(poses, "poses")
+    nominal = platform.geometry
+    check_identifiable(nominal, poses)
+    simulated = simulate_experiments(nominal, poses, trials, seed=seed,
+                                     perturbation_m=perturbation_m, noise=noise)
+    estimates = np.empty_like(simulated.true_parameters)
+    starts = range(0, trials, chunk)
+    for start in progress(starts, "Monte Carlo", total=len(starts), enabled=show_progress):
+        stop = min(start + chunk, trials)
+        estimates[start:stop], _ = identify_batch(
+            nominal, simulated.measured_poses[start:stop], simulated.readings[start:stop])
+    error = estimates - simulated.true_parameters
+    return MonteCarloResult(
+        errors_before=np.abs(nominal.parameter_vector()[None] - simulated.true_parameters),
+        errors_after=np.abs(error),
+        simulated_std=error.std(axis=0, ddof=1),
+        predicted_std=predicted_std(nominal, poses, noise),
+        observability=block_observability(leg_jacobians(nominal, poses)),
+        n_poses=poses.shape[0],
+        trials=trials,
+        seed=seed,
+    )
