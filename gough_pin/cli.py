@@ -18,6 +18,11 @@ from gough_pin.errors import GoughPinError
 EPILOG_EXAMPLES = {
     "urdf": "example: gough-pin urdf --geometry urdf/gough.yaml --out my_robot.urdf",
     "summary": "example: gough-pin summary --urdf urdf/gough.urdf",
+    "plan": "example: gough-pin plan -n 18 --candidates random:10000 --out plan.json",
+    "simulate": "example: gough-pin simulate --plan plan.json --trials 1000 --out report.json "
+                "--measurements-out measured.csv",
+    "calibrate": "example: gough-pin calibrate --measurements measured.csv --out calibrated.urdf",
+    "view": "example: gough-pin view --plan plan.json --html plan.html",
 }
 
 
@@ -56,6 +61,75 @@ def cmd_summary(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(args: argparse.Namespace) -> int:
+    from gough_pin.design.planner import plan
+    from gough_pin.plan_file import write_plan
+
+    platform = _platform(args)
+    result = plan(platform, n=args.n, candidates=args.candidates, method=args.method,
+                  criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
+                  solver=args.solver, n_starts=args.n_starts)
+    write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
+    print(result.summary())
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, monte_carlo
+    from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
+    from gough_pin.fileio import write_json_atomic
+    from gough_pin.measurements import write_measurements_csv
+    from gough_pin.plan_file import read_plan
+
+    platform = _platform(args)
+    poses, _ = read_plan(args.plan)
+    noise = NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
+                       reading_m=args.reading_noise, distribution=args.distribution)
+    result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
+                         perturbation_m=args.perturbation, noise=noise)
+    report = result.to_dict()
+    report["paper_figure3_m"] = PAPER_FIGURE3_M
+    report["plan"] = str(args.plan)
+    if args.measurements_out:
+        one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
+                                   perturbation_m=args.perturbation, noise=noise)
+        true_geometry = platform.geometry.with_parameters(one.true_parameters[0])
+        truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
+        report["simulated_measurements"] = {"csv": str(args.measurements_out),
+                                            "true_geometry": truth}
+    write_json_atomic(args.out, report)
+    if args.measurements_out:
+        true_geometry.to_yaml(truth)
+        write_measurements_csv(args.measurements_out, one.measured_poses[0], one.readings[0])
+        print(f"wrote simulated measurements {args.measurements_out} (true robot in {truth})")
+    print(result)
+    print(f"wrote {args.out}")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from gough_pin.calibration.identification import identify
+    from gough_pin.calibration.report import calibration_report
+    from gough_pin.fileio import write_json_atomic
+    from gough_pin.measurements import read_measurements_csv
+    from gough_pin.urdf import write_urdf
+
+    platform = _platform(args)
+    poses, readings = read_measurements_csv(args.measurements, platform.geometry)
+    result = identify(platform, poses, readings)
+    report = calibration_report(platform.geometry, result, str(args.measurements))
+    out = args.out
+    stem = str(out)[:-5] if str(out).endswith(".urdf") else str(out)
+    yaml_path, report_path = stem + ".yaml", stem + ".report.json"
+    write_json_atomic(report_path, report)
+    result.geometry.to_yaml(yaml_path)
+    write_urdf(result.geometry, stem + ".urdf")
+    print(report["text"])
+    print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gough-pin",
@@ -78,6 +152,43 @@ def build_parser() -> argparse.ArgumentParser:
 
     summary = add("summary", cmd_summary, "kinematics summary of a platform")
     summary.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+
+    plan = add("plan", cmd_plan, "choose N measurement poses (default: 18 on the corners)")
+    plan.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+    plan.add_argument("-n", type=int, default=18, help="number of poses (default 18)")
+    plan.add_argument("--candidates", default="corners",
+                      help="corners | random:K | poses.csv (default corners)")
+    plan.add_argument("--method", default="convex-detmax",
+                      choices=["convex-detmax", "convex", "detmax", "sqp", "random"])
+    plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"])
+    plan.add_argument("--solver", default="auto", choices=["auto", "cvxpy", "fast"],
+                      help="relaxation solver (auto: cvxpy up to 1000 candidates)")
+    plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
+    plan.add_argument("--n-starts", type=int, default=40, help="SQP multistarts (method sqp)")
+    plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--out", default="plan.json", help="plan file to write (default plan.json)")
+
+    simulate = add("simulate", cmd_simulate, "Monte Carlo calibration study of a plan")
+    simulate.add_argument("--plan", required=True, help="plan JSON with 'poses'")
+    simulate.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+    simulate.add_argument("--trials", type=int, default=1000)
+    simulate.add_argument("--seed", type=int, default=0)
+    simulate.add_argument("--perturbation", type=float, default=5e-3,
+                          help="half-width of the parameter perturbation [m] (default 5e-3)")
+    simulate.add_argument("--position-noise", type=float, default=1e-5, help="[m]")
+    simulate.add_argument("--angle-noise-deg", type=float, default=0.01, help="[deg]")
+    simulate.add_argument("--reading-noise", type=float, default=1e-5, help="[m]")
+    simulate.add_argument("--distribution", default="uniform", choices=["uniform", "gaussian"])
+    simulate.add_argument("--out", required=True, help="report JSON to write")
+    simulate.add_argument("--measurements-out", help="also write one simulated measurement CSV")
+    simulate.add_argument("--truth-out", help="where the simulated true geometry goes (YAML)")
+
+    calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
+    calibrate.add_argument("--measurements", required=True,
+                           help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees)")
+    calibrate.add_argument("--urdf", help="nominal platform URDF or geometry YAML (default: "
+                           "bundled)")
+    calibrate.add_argument("--out", required=True, help="calibrated URDF to write")
 
     for register in _EXTRA_COMMANDS:
         register(add)

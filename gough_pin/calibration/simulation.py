@@ -33,7 +33,8 @@ class NoiseModel:
     def variances(self) -> FloatArray:
         """Per-coordinate variances ``(7,)`` of ``[x, y, z, q1, q2, q3, L]``."""
         scale = 1.0 / 3.0 if self.distribution == "uniform" else 1.0
-        return scale * np.array([self.position_m] * 3 + [self.angle_rad] * 3 + [self.reading_m]) ** 2
+        amplitudes = [self.position_m] * 3 + [self.angle_rad] * 3 + [self.reading_m]
+        return scale * np.array(amplitudes) ** 2
 
     def sample(self, rng: np.random.Generator, size: tuple[int, ...], amplitude: float
                ) -> FloatArray:

@@ -1,0 +1,285 @@
+r"""Exact N-pose designs: efficient rounding of approximate weights and DETMAX refinement.
+
+**Efficient rounding** (Pukelsheim & Rieder 1992): with support size :math:`l`, start from
+:math:`n_k = \lceil (N - l/2)\,w_k \rceil` and add to the smallest :math:`n_k/w_k` or remove from
+the largest :math:`(n_k - 1)/w_k` until :math:`\sum n_k = N`.
+
+**DETMAX** (Mitchell 1974; Daney section 4): add the candidate that increases the criterion most,
+then remove the design point whose removal hurts least; stop when the point removed is the one
+just added.  When that simple exchange stalls, an *excursion* adds ``k`` points then removes
+``k`` (k = 2 .. ``max_excursion``), kept only if it improves the design.  For the D criterion the
+block-diagonal structure gives rank-one updates per leg (rank six overall):
+
+.. math::  \log\det(M_i + g g^T) = \log\det M_i + \log(1 + g^T M_i^{-1} g), \qquad
+           (M_i + g g^T)^{-1} = M_i^{-1} - \frac{M_i^{-1} g g^T M_i^{-1}}{1 + g^T M_i^{-1} g},
+
+and likewise for removal with the sign of :math:`g g^T` flipped; no determinant is recomputed.
+Other criteria (A, E, O1-O4) evaluate every trial information matrix (batched ``eigvalsh``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from gough_pin.design.criteria import check_criterion, criterion_values
+from gough_pin.design.information import CandidateSet, log_det
+from gough_pin.errors import DesignError
+from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.pose import FloatArray
+
+
+@dataclass(frozen=True)
+class ExactDesign:
+    """An N-pose design as candidate indices (repeats possible), with its search history.
+
+    Attributes:
+        indices: ``(N,)`` candidate indices, sorted.
+        criterion: criterion that was maximized.
+        value: its final value.
+        log_det: :math:`\\log\\det M` (unnormalized, :math:`M = \\sum_{k \\in design} J_k^TJ_k`).
+        iterations: exchanges (add + remove) performed.
+        history: log det after each exchange, starting with the initial design.
+    """
+
+    indices: np.ndarray
+    criterion: str
+    value: float
+    log_det: float
+    iterations: int
+    history: list[float] = field(default_factory=list)
+
+
+def efficient_rounding(weights: FloatArray, n: int, allow_repeats: bool = True,
+                       threshold: float = 1e-6) -> np.ndarray:
+    """Candidate indices ``(n,)`` from approximate weights (module docstring)."""
+    support = np.flatnonzero(weights > threshold * weights.max())
+    if not allow_repeats or support.size >= n:
+        order = np.argsort(weights)[::-1]
+        if not allow_repeats and np.count_nonzero(weights >= 0) < n:
+            raise DesignError(f"{n} distinct poses requested but only {weights.size} candidates")
+        return np.sort(order[:n])
+    w = weights[support]
+    counts = np.ceil((n - support.size / 2) * w).astype(int)
+    while counts.sum() < n:
+        counts[np.argmin(counts / w)] += 1
+    while counts.sum() > n:
+        counts[np.argmax((counts - 1) / w)] -= 1
+    return np.sort(np.repeat(support, counts))
+
+
+def _check_start(candidates: CandidateSet, start: np.ndarray, allow_repeats: bool) -> None:
+    if start.size < PARAMETERS_PER_LEG:
+        raise DesignError(f"a design needs at least {PARAMETERS_PER_LEG} poses (each leg has "
+                          f"{PARAMETERS_PER_LEG} parameters); {start.size} requested")
+    if not allow_repeats and np.unique(start).size != start.size:
+        raise DesignError("the starting design repeats a candidate but repeats are forbidden")
+    if not allow_repeats and start.size > candidates.size:
+        raise DesignError(f"{start.size} distinct poses requested from {candidates.size} "
+                          "candidates")
+
+
+def detmax(
+    candidates: CandidateSet,
+    start: np.ndarray,
+    criterion: str = "D",
+    allow_repeats: bool = True,
+    max_iterations: int = 10_000,
+    max_excursion: int = 3,
+) -> ExactDesign:
+    """Refine an N-point design ``start`` (candidate indices) by DETMAX (module docstring)."""
+    criterion = check_criterion(criterion)
+    design = np.array(start, dtype=int)
+    _check_start(candidates, design, allow_repeats)
+    if criterion in ("D", "O1"):
+        return _detmax_rank_one(candidates, design, criterion, allow_repeats, max_iterations,
+                                max_excursion)
+    return _detmax_generic(candidates, design, criterion, allow_repeats, max_iterations,
+                           max_excursion)
+
+
+class _RankOneState:
+    """Design, per-leg information inverse and log det, updated by Sherman-Morrison."""
+
+    def __init__(self, candidates: CandidateSet, design: np.ndarray) -> None:
+        self.rows = candidates.rows  # (K, 6, 7)
+        self.design = list(design)
+        information = candidates.information_of(design)
+        self.log_det = log_det(information)
+        if not np.isfinite(self.log_det):
+            raise DesignError("the starting design is singular: it cannot identify every leg "
+                              "(start from more varied poses)")
+        self.inverse = np.linalg.inv(information)
+
+    def add_gains(self) -> FloatArray:
+        """``(K,)`` log det increase of adding each candidate."""
+        quad = np.einsum("kia,iab,kib->ki", self.rows, self.inverse, self.rows, optimize=True)
+        return np.log1p(quad).sum(axis=1)
+
+    def remove_losses(self) -> FloatArray:
+        """``(len(design),)`` log det change of removing each design point (<= 0)."""
+        rows = self.rows[self.design]
+        quad = np.einsum("kia,iab,kib->ki", rows, self.inverse, rows, optimize=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(quad < 1 - 1e-12, np.log1p(-np.minimum(quad, 1 - 1e-12)),
+                            -np.inf).sum(axis=1)
+
+    def update(self, index: int, sign: float) -> None:
+        g = self.rows[index]  # (6, 7)
+        projected = np.einsum("iab,ib->ia", self.inverse, g)
+        quad = np.einsum("ia,ia->i", projected, g)
+        self.inverse -= sign * np.einsum("ia,ib->iab", projected, projected) / (
+            1 + sign * quad)[:, None, None]
+        self.log_det += float(np.log1p(sign * quad).sum())
+        if sign > 0:
+            self.design.append(index)
+        else:
+            self.design.remove(index)
+
+
+def _best_addition(state: _RankOneState, allow_repeats: bool) -> int:
+    gains = state.add_gains()
+    if not allow_repeats:
+        gains[np.array(state.design)] = -np.inf
+    return int(np.argmax(gains))
+
+
+def _worst_point(state: _RankOneState) -> int:
+    losses = state.remove_losses()
+    return int(state.design[int(np.argmax(losses))])
+
+
+def _detmax_rank_one(candidates: CandidateSet, design: np.ndarray, criterion: str,
+                     allow_repeats: bool, max_iterations: int, max_excursion: int
+                     ) -> ExactDesign:
+    state = _RankOneState(candidates, design)
+    history = [state.log_det]
+    iterations = 0
+    while iterations < max_iterations:
+        added = _best_addition(state, allow_repeats)
+        state.update(added, +1.0)
+        removed = _worst_point(state)
+        state.update(removed, -1.0)
+        iterations += 1
+        if removed != added:
+            history.append(state.log_det)
+            continue
+        # simple exchange stalled: try excursions of growing size
+        improved = False
+        for size in range(2, max_excursion + 1):
+            before, saved_design = state.log_det, list(state.design)
+            saved_inverse = state.inverse.copy()
+            for _ in range(size):
+                state.update(_best_addition(state, allow_repeats), +1.0)
+            for _ in range(size):
+                state.update(_worst_point(state), -1.0)
+            if state.log_det > before + 1e-10:
+                improved = True
+                history.append(state.log_det)
+                break
+            state.design, state.inverse, state.log_det = saved_design, saved_inverse, before
+        if not improved:
+            break
+    # one fresh computation guards against drift of the rank-one updates
+    indices = np.sort(np.array(state.design))
+    final = log_det(candidates.information_of(indices))
+    value = final if criterion == "D" else float(
+        criterion_values(candidates.information_of(indices), indices.size, "O1"))
+    return ExactDesign(indices=indices, criterion=criterion, value=float(value), log_det=final,
+                       iterations=iterations, history=history)
+
+
+def _detmax_generic(candidates: CandidateSet, design: np.ndarray, criterion: str,
+                    allow_repeats: bool, max_iterations: int, max_excursion: int
+                    ) -> ExactDesign:
+    rows = candidates.rows
+    outer = np.einsum("kia,kib->kiab", rows, rows)  # (K, 6, 7, 7)
+    design_list = list(design)
+    information = outer[design].sum(axis=0)
+
+    def best_add() -> int:
+        values = criterion_values(information[None] + outer, len(design_list) + 1, criterion)
+        if not allow_repeats:
+            values[np.array(design_list)] = -np.inf
+        return int(np.argmax(values))
+
+    def worst_point() -> int:
+        trial = information[None] - outer[np.array(design_list)]
+        values = criterion_values(trial, len(design_list) - 1, criterion)
+        return int(design_list[int(np.argmax(values))])
+
+    history = [log_det(information)]
+    iterations = 0
+    current = float(criterion_values(information[None], len(design_list), criterion)[0])
+    while iterations < max_iterations:
+        added = best_add()
+        design_list.append(added)
+        information = information + outer[added]
+        removed = worst_point()
+        design_list.remove(removed)
+        information = information - outer[removed]
+        iterations += 1
+        new_value = float(criterion_values(information[None], len(design_list), criterion)[0])
+        if removed != added and new_value > current + 1e-14 * max(1.0, abs(current)):
+            current = new_value
+            history.append(log_det(information))
+            continue
+        if removed != added:  # cycling without improvement
+            break
+        improved = False
+        for size in range(2, max_excursion + 1):
+            saved_design, saved_information = list(design_list), information.copy()
+            for _ in range(size):
+                k = best_add()
+                design_list.append(k)
+                information = information + outer[k]
+            for _ in range(size):
+                k = worst_point()
+                design_list.remove(k)
+                information = information - outer[k]
+            new_value = float(criterion_values(information[None], len(design_list), criterion)[0])
+            if new_value > current + 1e-14 * max(1.0, abs(current)):
+                current, improved = new_value, True
+                history.append(log_det(information))
+                break
+            design_list, information = saved_design, saved_information
+        if not improved:
+            break
+    indices = np.sort(np.array(design_list))
+    final_information = candidates.information_of(indices)
+    return ExactDesign(
+        indices=indices, criterion=criterion,
+        value=float(criterion_values(final_information[None], indices.size, criterion)[0]),
+        log_det=log_det(final_information), iterations=iterations, history=history)
+
+
+def detmax_recomputed(candidates: CandidateSet, start: np.ndarray, allow_repeats: bool = True,
+                      max_iterations: int = 10_000) -> ExactDesign:
+    """Simple-exchange DETMAX that recomputes every trial determinant (benchmark baseline)."""
+    outer = np.einsum("kia,kib->kiab", candidates.rows, candidates.rows)
+    design = list(np.array(start, dtype=int))
+    _check_start(candidates, np.array(design), allow_repeats)
+    information = outer[design].sum(axis=0)
+    history = [log_det(information)]
+    iterations = 0
+    while iterations < max_iterations:
+        trial = np.linalg.slogdet(information[None] + outer)[1].sum(axis=1)
+        if not allow_repeats:
+            trial[np.array(design)] = -np.inf
+        added = int(np.argmax(trial))
+        design.append(added)
+        information = information + outer[added]
+        removal = np.linalg.slogdet(information[None] - outer[np.array(design)])
+        values = np.where((removal[0] > 0).all(axis=1), removal[1].sum(axis=1), -np.inf)
+        removed = int(design[int(np.argmax(values))])
+        design.remove(removed)
+        information = information - outer[removed]
+        iterations += 1
+        history.append(log_det(information))
+        if removed == added:
+            break
+    indices = np.sort(np.array(design))
+    final = log_det(candidates.information_of(indices))
+    return ExactDesign(indices=indices, criterion="D", value=final, log_det=final,
+                       iterations=iterations, history=history)

@@ -1,0 +1,244 @@
+"""Plan N measurement poses for a platform: candidates -> relaxation -> rounding -> DETMAX.
+
+Methods:
+
+* ``convex-detmax`` (default): D-optimal relaxation on the candidates, efficient rounding to
+  N poses, DETMAX refinement with the chosen criterion;
+* ``convex``: the rounding alone;
+* ``detmax``: the paper's exchange algorithm from N random candidates (greedy baseline);
+* ``sqp``: the paper's continuous DETMAX with SQP additions (no candidate set);
+* ``random``: N random candidates (the baseline every plan should beat).
+
+Every plan carries the Kiefer-Wolfowitz certificate of :mod:`gough_pin.design.certificate`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.calibration.observability import Observability, block_observability
+from gough_pin.design.approximate import solve_d_optimal_fast
+from gough_pin.design.candidates import corner_poses, poses_from_csv, random_feasible_poses
+from gough_pin.design.certificate import Certificate, certify
+from gough_pin.design.criteria import check_criterion
+from gough_pin.design.exact import detmax, efficient_rounding
+from gough_pin.design.information import CandidateSet
+from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
+from gough_pin.design.sqp import continuous_detmax
+from gough_pin.errors import DesignError
+from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+
+METHODS = ("convex-detmax", "convex", "detmax", "sqp", "random")
+#: Above this many candidates the relaxation uses the dedicated solver instead of cvxpy.
+CVXPY_MAX_CANDIDATES = 1000
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """A candidate set and where it came from."""
+
+    poses: FloatArray
+    description: str
+    dropped_infeasible: int = 0
+
+
+def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArray = "corners",
+                    seed: int = 0) -> Candidates:
+    """``"corners"``, ``"random:K"``, a CSV path, or an array of poses -> feasible candidates."""
+    if isinstance(spec, np.ndarray):
+        poses, description = np.asarray(spec, dtype=float), f"{len(spec)} given poses"
+    elif str(spec) == "corners":
+        corners = corner_poses(platform, seed=seed)
+        return Candidates(corners.poses, f"corners ({corners.n_corners_feasible} of "
+                          f"{corners.n_corners} feasible)", corners.n_corners -
+                          corners.n_corners_feasible)
+    elif str(spec).startswith("random:"):
+        try:
+            count = int(str(spec).split(":", 1)[1])
+        except ValueError:
+            raise DesignError(f"candidates 'random:K' needs an integer K, got {spec!r}") from None
+        if count < 1:
+            raise DesignError(f"candidates 'random:K' needs K >= 1, got {count}")
+        return Candidates(random_feasible_poses(platform, count, seed=seed),
+                          f"random:{count} (seed {seed})")
+    else:
+        path = Path(spec)
+        if path.suffix.lower() != ".csv":
+            raise DesignError(f"candidates must be 'corners', 'random:K' or a .csv file of "
+                              f"poses; got {spec!r}")
+        poses, description = poses_from_csv(path), f"file {path}"
+    feasible = platform.is_feasible(poses)
+    if not feasible.any():
+        raise DesignError(f"no feasible candidate among the {len(poses)} of {description}")
+    return Candidates(poses[feasible], description, int((~feasible).sum()))
+
+
+@dataclass(frozen=True)
+class Plan:
+    """N poses to measure, with the evidence of how good they are.
+
+    Attributes:
+        poses: ``(N, 6)`` [m, rad].
+        readings: ``(N, 6)`` nominal leg readings at those poses [m].
+        candidate_indices: ``(N,)`` indices into the candidate set (``None`` for ``sqp``).
+        weights: ``(K,)`` relaxation weights on the candidates (``None`` when not computed).
+        observability: O1-O4, log det, A and E measures of the plan's Jacobian.
+        certificate: Kiefer-Wolfowitz bounds (``None`` without candidates).
+        method, criterion, seed, candidates: how the plan was made.
+        seconds: planning time (candidate generation excluded).
+        history: log det along the DETMAX (or SQP) exchanges.
+    """
+
+    poses: FloatArray
+    readings: FloatArray
+    candidate_indices: np.ndarray | None
+    weights: FloatArray | None
+    observability: Observability
+    certificate: Certificate | None
+    method: str
+    criterion: str
+    seed: int
+    candidates: Candidates
+    seconds: float
+    history: list[float] = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return int(self.poses.shape[0])
+
+    def to_dict(self, platform_source: str = "") -> dict[str, Any]:
+        """The plan-file mapping (see :mod:`gough_pin.plan_file`)."""
+        import cvxpy
+        import pinocchio
+
+        import gough_pin
+
+        support = {} if self.weights is None else {
+            str(int(k)): float(self.weights[k])
+            for k in np.flatnonzero(self.weights > 1e-9 * self.weights.max())}
+        return {
+            "poses": self.poses.tolist(),
+            "readings": self.readings.tolist(),
+            "candidate_indices": None if self.candidate_indices is None
+            else [int(k) for k in self.candidate_indices],
+            "candidate_poses_count": int(self.candidates.poses.shape[0]),
+            "weights": support,
+            "observability": self.observability.as_dict(),
+            "certificate": None if self.certificate is None else self.certificate.as_dict(),
+            "history_log_det": [float(v) for v in self.history],
+            "provenance": {
+                "platform": platform_source,
+                "method": self.method,
+                "criterion": self.criterion,
+                "seed": self.seed,
+                "n": self.n,
+                "candidates": self.candidates.description,
+                "candidates_dropped_infeasible": self.candidates.dropped_infeasible,
+                "seconds": self.seconds,
+                "versions": {"gough_pin": gough_pin.__version__,
+                             "pinocchio": pinocchio.__version__, "cvxpy": cvxpy.__version__,
+                             "numpy": np.__version__},
+            },
+        }
+
+    def summary(self) -> str:
+        """A few lines for a terminal."""
+        o = self.observability
+        lines = [f"{self.n} poses by {self.method} ({self.criterion}) on "
+                 f"{self.candidates.description}, {self.seconds:.2f} s",
+                 f"  O1 {o.O1:.4g}  O2 {o.O2:.4g}  O3 {o.O3:.4g}  O4 {o.O4:.4g}  "
+                 f"log det {o.log_det:.4f}"]
+        if self.certificate is not None:
+            c = self.certificate
+            lines.append(f"  D-efficiency vs the relaxation {c.exact_efficiency:.4f}; vs the "
+                         f"optimum over these candidates >= {c.exact_efficiency_bound:.4f} "
+                         f"(relaxation certified >= {c.efficiency_bound:.6f})")
+        return "\n".join(lines)
+
+
+def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto"
+          ) -> ApproximateDesign:
+    """The relaxation: cvxpy for small sets, the dedicated solver for large ones (D only)."""
+    criterion = "D" if criterion in ("D", "O1", "O2", "O3", "O4") else criterion
+    if solver == "auto":
+        solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion != "D") \
+            else "fast"
+    if solver == "fast":
+        if criterion != "D":
+            raise DesignError("the dedicated solver handles the D criterion; use cvxpy for A/E")
+        return solve_d_optimal_fast(candidate_set)
+    if solver == "cvxpy":
+        return solve_relaxation(candidate_set, criterion)
+    raise DesignError(f"solver must be 'auto', 'cvxpy' or 'fast', got {solver!r}")
+
+
+def plan(
+    platform: Platform,
+    n: int = 18,
+    candidates: str | os.PathLike[str] | FloatArray | Candidates = "corners",
+    method: str = "convex-detmax",
+    criterion: str = "D",
+    seed: int = 0,
+    allow_repeats: bool = False,
+    solver: str = "auto",
+    n_starts: int = 40,
+) -> Plan:
+    """Plan ``n`` measurement poses (module docstring for the methods)."""
+    criterion = check_criterion(criterion)
+    if method not in METHODS:
+        raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if n < PARAMETERS_PER_LEG:
+        raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
+                          f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
+        platform, candidates, seed=seed)
+    candidate_set = CandidateSet.from_poses(platform.geometry, pool.poses)
+    if not allow_repeats and candidate_set.size < n:
+        raise DesignError(f"{n} distinct poses requested but only {candidate_set.size} feasible "
+                          f"candidates in {pool.description} (allow repeats or add candidates)")
+    start = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    weights: FloatArray | None = None
+    history: list[float] = []
+    if method == "sqp":
+        result = continuous_detmax(platform, n, criterion=criterion, seed=seed,
+                                   n_starts=n_starts)
+        poses, indices, history = result.poses, None, result.history
+    else:
+        if method in ("convex", "convex-detmax"):
+            relaxation = relax(candidate_set, criterion, solver)
+            weights = relaxation.weights
+            indices = efficient_rounding(weights, n, allow_repeats)
+        else:
+            indices = np.sort(rng.choice(candidate_set.size, n, replace=allow_repeats))
+        if method in ("convex-detmax", "detmax"):
+            exact = detmax(candidate_set, indices, criterion, allow_repeats)
+            indices, history = exact.indices, exact.history
+        poses = pool.poses[indices]
+    seconds = time.perf_counter() - start
+    certificate = certify(candidate_set, poses_information=leg_jacobians(platform.geometry,
+                                                                         poses),
+                          weights=weights if criterion in ("D", "O1") else None)
+    return Plan(
+        poses=poses,
+        readings=platform.inverse_kinematics(poses),
+        candidate_indices=indices,
+        weights=weights,
+        observability=block_observability(leg_jacobians(platform.geometry, poses)),
+        certificate=certificate,
+        method=method,
+        criterion=criterion,
+        seed=seed,
+        candidates=pool,
+        seconds=seconds,
+        history=history,
+    )

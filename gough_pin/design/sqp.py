@@ -1,0 +1,123 @@
+r"""Daney's own method: DETMAX whose addition step is a continuous constrained optimization.
+
+From N random feasible poses: (2.3) find the pose :math:`X_{N+1}` maximizing the criterion of
+the design plus that pose, by SQP (``scipy.optimize.minimize(method="SLSQP")``) from
+``n_starts`` (Daney: :math:`N_b = 40`) random feasible starts, with the reading range, joint
+cones and leg clearance as inequality constraints; (3) add it; (4) remove the pose whose
+removal leaves the best criterion; stop when the removed pose is the one just added.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.design.candidates import random_feasible_poses, sampling_box
+from gough_pin.design.criteria import check_criterion, criterion_values
+from gough_pin.design.information import log_det
+from gough_pin.errors import DesignError
+from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+from gough_pin.progress import progress
+
+
+@dataclass(frozen=True)
+class ContinuousDesign:
+    """Result of the continuous DETMAX: poses, criterion value, log det, iterations, time."""
+
+    poses: FloatArray
+    criterion: str
+    value: float
+    log_det: float
+    iterations: int
+    seconds: float
+    history: list[float]
+
+
+def _information(platform: Platform, poses: FloatArray) -> FloatArray:
+    rows = leg_jacobians(platform.geometry, poses)  # (6, N, 7)
+    return np.einsum("ina,inb->iab", rows, rows)
+
+
+def _pose_outer(platform: Platform, pose: FloatArray) -> FloatArray:
+    rows = leg_jacobians(platform.geometry, pose[None])[:, 0]  # (6, 7)
+    return np.einsum("ia,ib->iab", rows, rows)
+
+
+def _best_addition(platform: Platform, information: FloatArray, n_after: int, criterion: str,
+                   starts: FloatArray, box: FloatArray) -> FloatArray:
+    def objective(x: FloatArray) -> float:
+        value = criterion_values((information + _pose_outer(platform, x))[None], n_after,
+                                 criterion)[0]
+        return -float(value) if np.isfinite(value) else 1e12
+
+    def margins(x: FloatArray) -> FloatArray:
+        report = platform.feasibility(x)
+        return np.concatenate([report.reading_margin_m[0], report.base_cone_margin_rad[0],
+                               report.platform_cone_margin_rad[0],
+                               report.clearance_margin_m[0]])
+
+    best, best_value = None, np.inf
+    bounds = list(map(tuple, box))
+    for start in starts:
+        result = minimize(objective, start, method="SLSQP", bounds=bounds,
+                          constraints=[{"type": "ineq", "fun": margins}],
+                          options={"maxiter": 60, "ftol": 1e-10})
+        pose = result.x
+        if not platform.is_feasible(pose):
+            continue
+        value = objective(pose)
+        if value < best_value:
+            best, best_value = pose, value
+    if best is None:  # every SQP run ended infeasible: keep the best feasible start
+        values = [objective(s) for s in starts]
+        best = starts[int(np.argmin(values))]
+    return best
+
+
+def continuous_detmax(
+    platform: Platform,
+    n: int = 18,
+    criterion: str = "O1",
+    seed: int = 0,
+    n_starts: int = 40,
+    max_iterations: int = 100,
+    show_progress: bool | None = None,
+) -> ContinuousDesign:
+    """Daney's DETMAX with SQP additions (module docstring)."""
+    criterion = check_criterion(criterion)
+    if n < PARAMETERS_PER_LEG:
+        raise DesignError(f"a design needs at least {PARAMETERS_PER_LEG} poses; {n} requested")
+    start_time = time.perf_counter()
+    rng_seed = np.random.SeedSequence(seed)
+    design_seed, starts_seed = rng_seed.spawn(2)
+    box = sampling_box(platform)
+    poses = random_feasible_poses(platform, n, seed=int(design_seed.generate_state(1)[0]))
+    start_pool = random_feasible_poses(platform, n_starts * max_iterations,
+                                       seed=int(starts_seed.generate_state(1)[0]))
+    information = _information(platform, poses)
+    history = [log_det(information)]
+    iterations = 0
+    for iterations in progress(range(1, max_iterations + 1), "SQP DETMAX", total=max_iterations,
+                               enabled=show_progress):
+        starts = start_pool[(iterations - 1) * n_starts: iterations * n_starts]
+        added = _best_addition(platform, information, n + 1, criterion, starts, box)
+        enlarged = np.vstack([poses, added[None]])
+        information = information + _pose_outer(platform, added)
+        outers = np.stack([_pose_outer(platform, x) for x in enlarged])
+        values = criterion_values(information[None] - outers, n, criterion)
+        removed = int(np.argmax(values))
+        information = information - outers[removed]
+        poses = np.delete(enlarged, removed, axis=0)
+        history.append(log_det(information))
+        if removed == n:  # the pose just added is the one removed
+            break
+    value = float(criterion_values(information[None], n, criterion)[0])
+    return ContinuousDesign(poses=poses, criterion=criterion, value=value,
+                            log_det=log_det(information), iterations=iterations,
+                            seconds=time.perf_counter() - start_time, history=history)

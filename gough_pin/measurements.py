@@ -1,0 +1,91 @@
+"""Measurement CSV files: measured poses and leg readings, one row per pose.
+
+Columns ``x,y,z,q1,q2,q3,L1,L2,L3,L4,L5,L6``: the measured platform pose (m, rad; Euler
+convention of :mod:`gough_pin.pose`) and the six sensor readings (m).  Angles may be given in
+degrees instead, in columns ``q1_deg,q2_deg,q3_deg``.  Extra columns are ignored.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from pathlib import Path
+
+import numpy as np
+
+from gough_pin.errors import MeasurementError
+from gough_pin.fileio import write_text_atomic
+from gough_pin.geometry import Geometry
+from gough_pin.pose import FloatArray
+
+READING_COLUMNS = tuple(f"L{k}" for k in range(1, 7))
+
+
+def read_measurements_csv(
+    path: str | os.PathLike[str], geometry: Geometry | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Poses ``(N, 6)`` [m, rad] and readings ``(N, 6)`` [m] from a measurement CSV.
+
+    A missing column, an empty or non-numeric or non-finite cell, or (with ``geometry``) a
+    reading more than one stroke outside the reading range raises :class:`MeasurementError`
+    naming the file line and column.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise MeasurementError(f"measurement file {path} does not exist")
+    with path.open(newline="", encoding="utf-8") as handle:
+        reader = csv.DictReader(handle)
+        header = [name.strip() for name in (reader.fieldnames or [])]
+        degrees = all(f"q{k}_deg" in header for k in (1, 2, 3))
+        angle_columns = [f"q{k}_deg" for k in (1, 2, 3)] if degrees else ["q1", "q2", "q3"]
+        columns = ["x", "y", "z", *angle_columns, *READING_COLUMNS]
+        missing = [c for c in columns if c not in header]
+        if missing:
+            raise MeasurementError(f"measurement file {path}: missing column(s) {missing} "
+                                   f"(expected {','.join(columns)})")
+        rows: list[list[float]] = []
+        for line, raw in enumerate(reader, start=2):
+            row = {(k or "").strip(): (v or "").strip() for k, v in raw.items()}
+            values = []
+            for column in columns:
+                try:
+                    value = float(row.get(column, ""))
+                except ValueError:
+                    raise MeasurementError(
+                        f"measurement file {path} line {line} column '{column}': "
+                        f"{row.get(column, '')!r} is not a number") from None
+                if not np.isfinite(value):
+                    raise MeasurementError(
+                        f"measurement file {path} line {line} column '{column}' is not finite")
+                values.append(value)
+            rows.append(values)
+    if not rows:
+        raise MeasurementError(f"measurement file {path} holds no measurement row")
+    table = np.array(rows)
+    poses, readings = table[:, :6], table[:, 6:]
+    if degrees:
+        poses[:, 3:] = np.radians(poses[:, 3:])
+    if geometry is not None:
+        low, high = geometry.reading_range
+        stroke = high - low
+        far = (readings < low - stroke) | (readings > high + stroke)
+        if far.any():
+            row, col = np.argwhere(far)[0]
+            raise MeasurementError(
+                f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
+                f"{readings[row, col]:.6g} m is far outside the reading range [{low}, {high}] m "
+                "(readings are in metres)")
+    return poses, readings
+
+
+def write_measurements_csv(
+    path: str | os.PathLike[str], poses: FloatArray, readings: FloatArray
+) -> Path:
+    """Write poses (m, rad) and readings (m) as a measurement CSV, atomically."""
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["x", "y", "z", "q1", "q2", "q3", *READING_COLUMNS])
+    for pose, reading in zip(poses, readings):
+        writer.writerow([repr(float(v)) for v in (*pose, *reading)])
+    return write_text_atomic(path, buffer.getvalue())
