@@ -52,7 +52,7 @@ def _variances_chunked(legs: FloatArray, inverse: FloatArray, chunk: int = 20000
 
 
 def _newton_direction(hessian: FloatArray, d: FloatArray) -> FloatArray:
-    """Newton direction of :math:`\phi` on the simplex's tangent space (``1^T step = 0``).
+    r"""Newton direction of :math:`\phi` on the simplex's tangent space (``1^T step = 0``).
 
     Ascent by construction: :math:`d^T\Delta = -\Delta^T H \Delta \ge 0`."""
     n = d.size
@@ -72,7 +72,7 @@ def _newton_on_support(rows: FloatArray, weights: FloatArray, tolerance: float,
     """
     w = weights / weights.sum()
     iterations = 0
-    for iterations in range(1, max_iterations + 1):
+    for iterations in range(1, max_iterations + 1):  # noqa: B007 (returned)
         inverse = np.linalg.inv(_information(rows, w))
         cross = (rows @ inverse) @ rows.transpose(0, 2, 1)  # g_k^T M_i^-1 g_l per leg
         d = np.einsum("ikk->k", cross)

@@ -14,6 +14,16 @@ block-diagonal structure gives rank-one updates per leg (rank six overall):
            (M_i + g g^T)^{-1} = M_i^{-1} - \frac{M_i^{-1} g g^T M_i^{-1}}{1 + g^T M_i^{-1} g},
 
 and likewise for removal with the sign of :math:`g g^T` flipped; no determinant is recomputed.
+
+DETMAX stops when the best addition is also the worst point, which is not the same as no
+single swap improving the design.  ``polish=True`` finishes with Fedorov exchanges: for every
+design point :math:`j` and candidate :math:`k` at once,
+
+.. math::  \frac{\det(M_i + g_k g_k^T - g_j g_j^T)}{\det M_i}
+           = (1 + a_k)(1 - a_j) + c_{jk}^2, \quad a = g^T M_i^{-1} g,\;
+           c_{jk} = g_j^T M_i^{-1} g_k,
+
+applying the best swap until none gains more than 1e-10 in log det (a 1-exchange optimum).
 Other criteria (A, E, O1-O4) evaluate every trial information matrix (batched ``eigvalsh``).
 """
 
@@ -87,14 +97,16 @@ def detmax(
     allow_repeats: bool = True,
     max_iterations: int = 10_000,
     max_excursion: int = 3,
+    polish: bool = False,
 ) -> ExactDesign:
-    """Refine an N-point design ``start`` (candidate indices) by DETMAX (module docstring)."""
+    """Refine an N-point design ``start`` (candidate indices) by DETMAX (module docstring);
+    ``polish`` adds the Fedorov-exchange finish (D and O1 only)."""
     criterion = check_criterion(criterion)
     design = np.array(start, dtype=int)
     _check_start(candidates, design, allow_repeats)
     if criterion in ("D", "O1"):
         return _detmax_rank_one(candidates, design, criterion, allow_repeats, max_iterations,
-                                max_excursion)
+                                max_excursion, polish)
     return _detmax_generic(candidates, design, criterion, allow_repeats, max_iterations,
                            max_excursion)
 
@@ -150,9 +162,34 @@ def _worst_point(state: _RankOneState) -> int:
     return int(state.design[int(np.argmax(losses))])
 
 
+def _fedorov_polish(state: _RankOneState, allow_repeats: bool, max_swaps: int = 10_000
+                    ) -> int:
+    """Best-improvement single swaps until none gains > 1e-10; returns the swap count."""
+    swaps = 0
+    rows = state.rows
+    for swaps in range(max_swaps):  # noqa: B007 (returned)
+        design = np.array(state.design)
+        projected = np.einsum("kia,iab->kib", rows, state.inverse)  # M^-1 g_k, (K, 6, 7)
+        a_all = np.einsum("kib,kib->ki", projected, rows)  # (K, 6)
+        cross = np.einsum("jib,kib->jki", projected[design], rows)  # (N, K, 6)
+        ratio = (1 + a_all[None]) * (1 - a_all[design][:, None]) + cross**2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gain = np.where((ratio > 0).all(axis=2), np.log(np.where(ratio > 0, ratio, 1.0)
+                                                             ).sum(axis=2), -np.inf)
+        gain[np.arange(design.size), design] = -np.inf
+        if not allow_repeats:
+            gain[:, design] = -np.inf
+        j, k = np.unravel_index(int(np.argmax(gain)), gain.shape)
+        if gain[j, k] <= 1e-10:
+            break
+        state.update(int(k), +1.0)
+        state.update(int(design[j]), -1.0)
+    return swaps
+
+
 def _detmax_rank_one(candidates: CandidateSet, design: np.ndarray, criterion: str,
-                     allow_repeats: bool, max_iterations: int, max_excursion: int
-                     ) -> ExactDesign:
+                     allow_repeats: bool, max_iterations: int, max_excursion: int,
+                     polish: bool = False) -> ExactDesign:
     state = _RankOneState(candidates, design)
     history = [state.log_det]
     iterations = 0
@@ -181,6 +218,11 @@ def _detmax_rank_one(candidates: CandidateSet, design: np.ndarray, criterion: st
             state.design, state.inverse, state.log_det = saved_design, saved_inverse, before
         if not improved:
             break
+    if polish:
+        swaps = _fedorov_polish(state, allow_repeats)
+        iterations += swaps
+        if swaps:
+            history.append(state.log_det)
     # one fresh computation guards against drift of the rank-one updates
     indices = np.sort(np.array(state.design))
     final = log_det(candidates.information_of(indices))

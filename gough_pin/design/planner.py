@@ -3,7 +3,7 @@
 Methods:
 
 * ``convex-detmax`` (default): D-optimal relaxation on the candidates, efficient rounding to
-  N poses, DETMAX refinement with the chosen criterion;
+  N poses, DETMAX refinement with the chosen criterion, finished by Fedorov exchanges (D/O1);
 * ``convex``: the rounding alone;
 * ``detmax``: the paper's exchange algorithm from N random candidates (greedy baseline);
 * ``sqp``: the paper's continuous DETMAX with SQP additions (no candidate set);
@@ -221,7 +221,8 @@ def plan(
         else:
             indices = np.sort(rng.choice(candidate_set.size, n, replace=allow_repeats))
         if method in ("convex-detmax", "detmax"):
-            exact = detmax(candidate_set, indices, criterion, allow_repeats)
+            exact = detmax(candidate_set, indices, criterion, allow_repeats,
+                           polish=method == "convex-detmax")
             indices, history = exact.indices, exact.history
         poses = pool.poses[indices]
     seconds = time.perf_counter() - start

@@ -54,7 +54,7 @@ class ApproximateDesign:
 
 
 def whitening_transform(candidates: CandidateSet) -> FloatArray:
-    """Per-leg :math:`T_i = M_i(u)^{-1/2}` ``(6, 7, 7)`` at the uniform design :math:`u`.
+    r"""Per-leg :math:`T_i = M_i(u)^{-1/2}` ``(6, 7, 7)`` at the uniform design :math:`u`.
 
     cvxpy is handed whitened information :math:`N_i = T_i M_i T_i^T` (rows :math:`T_i g`), whose
     eigenvalues are near one; raw :math:`M_i` spans five decades and Clarabel then fails (A) or
