@@ -130,6 +130,46 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_view(args: argparse.Namespace) -> int:
+    import time
+
+    from gough_pin.plan_file import read_plan
+    from gough_pin.viz import PlatformViewer
+
+    platform = _platform(args)
+    poses, payload = read_plan(args.plan) if args.plan else (None, {})
+    with PlatformViewer(platform) as viewer:
+        if poses is not None:
+            count = payload.get("candidate_poses_count")
+            if args.candidates:
+                from gough_pin.design.planner import make_candidates
+
+                viewer.show_poses(make_candidates(platform, args.candidates).poses,
+                                  "candidates", chosen=False)
+            viewer.show_poses(poses, "chosen")
+            viewer.display(poses[0])
+            if args.workspace:
+                viewer.show_workspace()
+            if not args.no_animate:
+                report = viewer.animate(poses, steps_per_segment=args.steps)
+                print(f"animation: {report.frames} frames, {report.via_home} segments via home, "
+                      f"{report.infeasible_segments} infeasible"
+                      + (f" ({count} candidates in the plan's set)" if count else ""))
+        if args.html:
+            viewer.save_html(args.html)
+            print(f"wrote {args.html}")
+            return 0
+        print(f"meshcat viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
+        try:
+            if args.seconds is None:
+                while True:
+                    time.sleep(1.0)
+            time.sleep(args.seconds)
+        except KeyboardInterrupt:
+            pass
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gough-pin",
@@ -189,6 +229,17 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--urdf", help="nominal platform URDF or geometry YAML (default: "
                            "bundled)")
     calibrate.add_argument("--out", required=True, help="calibrated URDF to write")
+
+    view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
+    view.add_argument("--plan", help="plan JSON to show and animate")
+    view.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+    view.add_argument("--html", help="write a self-contained HTML page instead of serving")
+    view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
+    view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
+    view.add_argument("--no-animate", action="store_true", help="no animation through the plan")
+    view.add_argument("--steps", type=int, default=20, help="animation frames per segment")
+    view.add_argument("--seconds", type=float, help="serve this long, then stop (default: "
+                      "until Ctrl-C)")
 
     for register in _EXTRA_COMMANDS:
         register(add)

@@ -23,6 +23,9 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp_name, 0o666 & ~umask)  # mkstemp makes 0600; outputs get normal modes
         os.replace(tmp_name, target)
     except BaseException:
         if os.path.exists(tmp_name):

@@ -1,0 +1,71 @@
+"""Monte Carlo of 1000 trials x 18 poses: batched Gauss-Newton vs per-trial, per-leg loops.
+
+Baselines, on the same simulated data and with identical estimates checked:
+* ``least_squares`` with its default finite-difference Jacobian (the naive loop);
+* ``least_squares(method="lm")`` with the analytic Jacobian (gough_pin's own per-leg path).
+Run: python benchmarks/bench_calibration.py
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import least_squares
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import median_seconds  # noqa: E402
+
+import gough_pin  # noqa: E402
+from gough_pin.calibration import identify, identify_batch, monte_carlo  # noqa: E402
+from gough_pin.calibration.jacobian import constraint_residuals  # noqa: E402
+from gough_pin.calibration.simulation import simulate_experiments  # noqa: E402
+from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
+
+
+def naive_trial(nominal, poses, readings) -> np.ndarray:
+    """Per-leg least_squares with scipy's default options (2-point Jacobian, TRF)."""
+    start = nominal.parameter_vector().reshape(6, 7)
+    out = np.empty((6, 7))
+    for leg in range(6):
+        def fun(p, leg=leg):
+            full = nominal.parameter_vector().copy()
+            full[7 * leg: 7 * leg + 7] = p
+            return constraint_residuals(full, poses, readings)[leg]
+
+        out[leg] = least_squares(fun, start[leg], xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    return out.ravel()
+
+
+def main() -> None:
+    platform = gough_pin.load_platform()
+    nominal = platform.geometry
+    poses = random_feasible_poses(platform, 18, seed=0)
+    sim = simulate_experiments(nominal, poses, 1000, seed=1)
+    batched, _ = identify_batch(nominal, sim.measured_poses, sim.readings)
+    subset = 40
+    naive = np.array([naive_trial(nominal, sim.measured_poses[t], sim.readings[t])
+                      for t in range(subset)])
+    lm = np.array([identify(nominal, sim.measured_poses[t], sim.readings[t]).parameters
+                   for t in range(subset)])
+    print(f"max |batched - LM loop| = {np.abs(batched[:subset] - lm).max():.2e} m, "
+          f"max |batched - naive loop| = {np.abs(batched[:subset] - naive).max():.2e} m")
+
+    t_batch = median_seconds(
+        lambda: identify_batch(nominal, sim.measured_poses, sim.readings), 5) / 1000
+    t_naive = median_seconds(lambda: [naive_trial(nominal, sim.measured_poses[t],
+                                                  sim.readings[t]) for t in range(subset)],
+                             3) / subset
+    t_lm = median_seconds(lambda: [identify(nominal, sim.measured_poses[t], sim.readings[t])
+                                   for t in range(subset)], 3) / subset
+    print(f"per trial: batched GN {t_batch * 1e3:.3f} ms, LM analytic loop {t_lm * 1e3:.2f} ms, "
+          f"naive least_squares loop {t_naive * 1e3:.1f} ms")
+    print(f"speed-up vs naive loop: {t_naive / t_batch:.0f}x; vs analytic LM loop: "
+          f"{t_lm / t_batch:.0f}x")
+    wall = median_seconds(lambda: monte_carlo(platform, poses, trials=1000, seed=1), 5)
+    print(f"monte_carlo(1000 trials x 18 poses) wall time: {wall:.3f} s")
+
+
+if __name__ == "__main__":
+    main()

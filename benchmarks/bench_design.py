@@ -1,0 +1,66 @@
+"""Design solvers: dedicated D solver vs cvxpy + Clarabel; 1e5 candidates; DETMAX updates.
+
+Run: python benchmarks/bench_design.py
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _timing import median_seconds  # noqa: E402
+
+import gough_pin  # noqa: E402
+from gough_pin.design.approximate import solve_d_optimal_fast  # noqa: E402
+from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
+from gough_pin.design.certificate import variance_function  # noqa: E402
+from gough_pin.design.exact import detmax, detmax_recomputed  # noqa: E402
+from gough_pin.design.information import CandidateSet  # noqa: E402
+from gough_pin.design.relaxation import solve_relaxation  # noqa: E402
+
+
+def main() -> None:
+    platform = gough_pin.load_platform()
+    g = platform.geometry
+    small = CandidateSet.from_poses(g, random_feasible_poses(platform, 500, seed=1))
+    fast, reference = solve_d_optimal_fast(small), solve_relaxation(small, "D")
+    print(f"500 candidates: log det fast {fast.log_det:.9f}, cvxpy {reference.log_det:.9f}, "
+          f"difference {fast.log_det - reference.log_det:.2e}")
+    t_fast = median_seconds(lambda: solve_d_optimal_fast(small), 7)
+    t_cvx = median_seconds(lambda: solve_relaxation(small, "D"), 5)
+    print(f"500 candidates: fast {t_fast:.4f} s, cvxpy+Clarabel {t_cvx:.3f} s, "
+          f"ratio {t_cvx / t_fast:.0f}x")
+
+    start = time.perf_counter()
+    big = CandidateSet.from_poses(g, random_feasible_poses(platform, 100_000, seed=2))
+    print(f"1e5 candidates sampled in {time.perf_counter() - start:.1f} s")
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        result = solve_d_optimal_fast(big)
+        times.append(time.perf_counter() - start)
+    bound = 42 / variance_function(big, result.weights).max()
+    print(f"1e5 candidates: certified D-efficiency >= {bound:.9f} in {np.median(times):.2f} s "
+          f"(median of 3), support {result.support().size}")
+
+    rng = np.random.default_rng(0)
+    medium = CandidateSet.from_poses(g, random_feasible_poses(platform, 2000, seed=3))
+    starts = [rng.choice(medium.size, 18, replace=False) for _ in range(3)]
+    t_rank = median_seconds(lambda: [detmax(medium, s, allow_repeats=False, max_excursion=1)
+                                     for s in starts], 3)
+    t_recomputed = median_seconds(lambda: [detmax_recomputed(medium, s, allow_repeats=False)
+                                           for s in starts], 3)
+    same = all(np.array_equal(detmax(medium, s, allow_repeats=False, max_excursion=1).indices,
+                              detmax_recomputed(medium, s, allow_repeats=False).indices)
+               for s in starts)
+    print(f"DETMAX on 2000 candidates (3 starts): rank-one {t_rank:.3f} s, recomputed "
+          f"determinants {t_recomputed:.3f} s, ratio {t_recomputed / t_rank:.1f}x, "
+          f"same designs: {same}")
+
+
+if __name__ == "__main__":
+    main()

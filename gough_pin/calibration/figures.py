@@ -1,0 +1,162 @@
+"""Daney's Figures 3 and 4 reproduced: calibration error of random against selected poses.
+
+* Figure 3: per-parameter mean error before calibration, after calibration with N random
+  poses and after calibration with N selected poses (N = 18).
+* Figure 4: mean error against the number of poses (8 to 50) for random and selected sets.
+
+Data come back as dataclasses (JSON-ready with ``to_dict``); ``plot_*`` write PNG files with
+matplotlib's Agg backend.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+from gough_pin.progress import progress
+
+
+@dataclass(frozen=True)
+class Figure3:
+    """Figure 3 data: the two Monte Carlo studies (random and selected poses)."""
+
+    random: MonteCarloResult
+    selected: MonteCarloResult
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "n_poses": self.random.n_poses,
+            "trials": self.random.trials,
+            "ours_m": {
+                "before": [self.random.before_mean, self.random.before_std],
+                "random": [self.random.after_mean, self.random.after_std],
+                "selected": [self.selected.after_mean, self.selected.after_std],
+            },
+            "paper_m": {k: list(v) for k, v in PAPER_FIGURE3_M.items()},
+            "improvement_random_over_selected": self.random.after_mean / self.selected.after_mean,
+            "paper_improvement": PAPER_FIGURE3_M["random_18"][0] / PAPER_FIGURE3_M[
+                "selected_18"][0],
+            "observability": {"random": self.random.observability.as_dict(),
+                              "selected": self.selected.observability.as_dict()},
+            "per_parameter_mean_m": {
+                "before": self.random.errors_before.mean(axis=0).tolist(),
+                "random": self.random.errors_after.mean(axis=0).tolist(),
+                "selected": self.selected.errors_after.mean(axis=0).tolist(),
+            },
+        }
+
+
+def figure3(platform: Platform, random_poses: FloatArray, selected_poses: FloatArray,
+            trials: int = 1000, seed: int = 0) -> Figure3:
+    """Monte Carlo of both pose sets with the same seed (same true robots and noise draws)."""
+    return Figure3(random=monte_carlo(platform, random_poses, trials=trials, seed=seed),
+                   selected=monte_carlo(platform, selected_poses, trials=trials, seed=seed))
+
+
+@dataclass(frozen=True)
+class Figure4:
+    """Mean |error| (m) after calibration against the number of poses."""
+
+    counts: list[int]
+    random_mean_m: list[float]
+    selected_mean_m: list[float]
+    before_mean_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"counts": self.counts, "random_mean_m": self.random_mean_m,
+                "selected_mean_m": self.selected_mean_m, "before_mean_m": self.before_mean_m}
+
+
+def figure4(platform: Platform, random_poses: Callable[[int], FloatArray],
+            selected_poses: Callable[[int], FloatArray], counts: Sequence[int] = range(8, 51),
+            trials: int = 200, seed: int = 0, show_progress: bool | None = None) -> Figure4:
+    """For each N in ``counts``: Monte Carlo of ``random_poses(N)`` and ``selected_poses(N)``."""
+    random_means, selected_means, before = [], [], 0.0
+    for n in progress(list(counts), "Figure 4", enabled=show_progress):
+        random_study = monte_carlo(platform, random_poses(n), trials=trials, seed=seed)
+        selected_study = monte_carlo(platform, selected_poses(n), trials=trials, seed=seed)
+        random_means.append(random_study.after_mean)
+        selected_means.append(selected_study.after_mean)
+        before = random_study.before_mean
+    return Figure4(counts=list(counts), random_mean_m=random_means,
+                   selected_mean_m=selected_means, before_mean_m=before)
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
+    """Grouped bars of the per-parameter mean error (mm, log scale), PNG."""
+    plt = _pyplot()
+    per = data.to_dict()["per_parameter_mean_m"]
+    index = np.arange(42)
+    fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
+    for offset, (key, label, color) in enumerate(
+            (("before", "before calibration", "#999999"),
+             ("random", f"{data.random.n_poses} random poses", "#e07b00"),
+             ("selected", f"{data.selected.n_poses} selected poses", "#1f5fbf"))):
+        ax.bar(index + (offset - 1) * 0.28, np.array(per[key]) * 1e3, width=0.28, label=label,
+               color=color)
+    ax.set_yscale("log")
+    ax.set_xlabel("kinematic parameter (a_i, b_i, l_i per leg)")
+    ax.set_ylabel("mean |error| [mm]")
+    ratio = data.random.after_mean / data.selected.after_mean
+    ax.set_title(f"Figure 3 reproduced: {data.random.trials} trials; selected poses reduce the "
+                 f"error {ratio:.1f}x vs random")
+    ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
+    """Mean error against number of poses (mm, log scale), PNG."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    ax.axhline(data.before_mean_m * 1e3, color="#999999", linestyle="--",
+               label="before calibration")
+    ax.plot(data.counts, np.array(data.random_mean_m) * 1e3, "o-", color="#e07b00", ms=3,
+            label="random poses")
+    ax.plot(data.counts, np.array(data.selected_mean_m) * 1e3, "s-", color="#1f5fbf", ms=3,
+            label="selected poses (convex + DETMAX on corners)")
+    ax.set_yscale("log")
+    ax.set_xlabel("number of measurement poses")
+    ax.set_ylabel("mean |error| over 42 parameters [mm]")
+    ax.set_title("Figure 4 reproduced")
+    ax.legend()
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
+    """Save a figure atomically (temporary file in the same folder, then rename)."""
+    import tempfile
+
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".png", dir=target.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, format="png")
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return target

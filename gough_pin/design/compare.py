@@ -1,0 +1,82 @@
+"""Compare planning methods on one candidate set: indices, certificates, time, Monte Carlo.
+
+The table behind README's comparison: for each method, log det of the N-pose Jacobian,
+O1-O4, D-efficiency against the relaxation bound, planning time, and the Monte Carlo error of
+the 42 parameters after calibration with those poses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from gough_pin.calibration.monte_carlo import monte_carlo
+from gough_pin.design.planner import Candidates, Plan, make_candidates, plan
+from gough_pin.platform import Platform
+from gough_pin.progress import progress
+
+DEFAULT_METHODS = ("random", "detmax", "convex", "convex-detmax", "sqp")
+
+
+@dataclass(frozen=True)
+class ComparisonRow:
+    """One method's results (lengths in m)."""
+
+    method: str
+    candidates: str
+    log_det: float
+    O1: float
+    O2: float
+    O3: float
+    O4: float
+    d_efficiency: float
+    d_efficiency_bound: float
+    seconds: float
+    mc_mean_m: float
+    mc_std_m: float
+
+
+def compare_methods(
+    platform: Platform,
+    n: int = 18,
+    candidates: str | Candidates = "corners",
+    methods: tuple[str, ...] = DEFAULT_METHODS,
+    trials: int = 1000,
+    seed: int = 0,
+    n_starts: int = 40,
+    show_progress: bool | None = None,
+) -> tuple[list[ComparisonRow], dict[str, Plan]]:
+    """Plan with each method on the same candidates and simulate each plan's calibration."""
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
+        platform, candidates, seed=seed)
+    rows, plans = [], {}
+    for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
+        result = plan(platform, n, candidates=pool, method=method, seed=seed, n_starts=n_starts)
+        study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
+        o, c = result.observability, result.certificate
+        rows.append(ComparisonRow(
+            method=method, candidates=pool.description, log_det=o.log_det, O1=o.O1, O2=o.O2,
+            O3=o.O3, O4=o.O4, d_efficiency=c.exact_efficiency,
+            d_efficiency_bound=c.exact_efficiency_bound, seconds=result.seconds,
+            mc_mean_m=study.after_mean, mc_std_m=study.after_std))
+        plans[method] = result
+    return rows, plans
+
+
+def markdown_table(rows: list[ComparisonRow]) -> str:
+    """Rows as a Markdown table (errors in mm)."""
+    header = ("| candidates | method | log det | O1 | O2 | O3 | O4 | D-eff. vs relaxation | "
+              "time [s] | MC error mean / std [mm] |\n|---|---|---|---|---|---|---|---|---|---|")
+    lines = [header]
+    for r in rows:
+        lines.append(
+            f"| {r.candidates} | {r.method} | {r.log_det:.2f} | {r.O1:.4f} | {r.O2:.5f} | "
+            f"{r.O3:.4f} | {r.O4:.2e} | {r.d_efficiency:.4f} | {r.seconds:.2f} | "
+            f"{r.mc_mean_m * 1e3:.4f} / {r.mc_std_m * 1e3:.4f} |")
+    return "\n".join(lines)
+
+
+def rows_as_dicts(rows: list[ComparisonRow]) -> list[dict[str, float | str]]:
+    return [{k: (float(v) if isinstance(v, (float, np.floating)) else v)
+             for k, v in asdict(r).items()} for r in rows]

@@ -1,0 +1,263 @@
+"""meshcat visualisation: the platform from its URDF visuals, candidate and chosen poses,
+animated plans, and self-contained static HTML export.
+
+The platform is drawn by Pinocchio's ``MeshcatVisualizer`` from a loop-closed configuration
+(:meth:`Platform.configuration`), so the legs really meet the platform.  A leg whose reading
+is within ``limit_tolerance_m`` of a stroke end is overlaid in red.  The meshcat server is
+started on a free port and stopped by :meth:`PlatformViewer.close` (meshcat 0.3.2's own
+``Visualizer.close()`` is broken); use the viewer as a context manager so no server outlives it.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as mt
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from numpy.typing import ArrayLike
+from pinocchio.visualize import MeshcatVisualizer
+
+from gough_pin.errors import ViewerError
+from gough_pin.fileio import write_text_atomic
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray, as_pose_batch, rotation_matrices
+from gough_pin.urdf import urdf_text
+
+ROOT = "gough"
+LIMIT_COLOR = 0xD62020
+CANDIDATE_COLOR = 0x8A8A8A
+CHOSEN_COLOR = 0x1F5FBF
+#: Where hidden overlays are parked during an animation (animations move, they cannot hide).
+PARKED = np.array([0.0, 0.0, -50.0])
+
+
+@dataclass(frozen=True)
+class PathReport:
+    """How an animation moved between plan poses: frames, segments routed via the home pose,
+    segments left infeasible (drawn anyway, in order)."""
+
+    frames: int
+    via_home: int
+    infeasible_segments: int
+
+
+def _segment(start: FloatArray, stop: FloatArray, steps: int) -> FloatArray:
+    fractions = np.linspace(0.0, 1.0, steps + 1)[1:]
+    return start[None] + fractions[:, None] * (stop - start)[None]
+
+
+def feasible_path(platform: Platform, poses: FloatArray, steps: int = 20
+                  ) -> tuple[FloatArray, PathReport]:
+    """Poses visiting ``poses`` in order, interpolated in pose space; a segment that leaves the
+    workspace is routed through the home pose instead."""
+    home = platform.geometry.home_pose
+    path = [poses[0][None]]
+    via_home = infeasible = 0
+    for start, stop in zip(poses[:-1], poses[1:]):
+        direct = _segment(start, stop, steps)
+        if platform.is_feasible(direct).all():
+            path.append(direct)
+            continue
+        detour = np.vstack([_segment(start, home, steps), _segment(home, stop, steps)])
+        if platform.is_feasible(detour).all():
+            via_home += 1
+            path.append(detour)
+        else:
+            infeasible += 1
+            path.append(direct)
+    full = np.vstack(path)
+    return full, PathReport(frames=len(full), via_home=via_home, infeasible_segments=infeasible)
+
+
+class PlatformViewer:
+    """A meshcat viewer of one platform (starts its own meshcat server)."""
+
+    def __init__(self, platform: Platform, limit_tolerance_m: float = 1e-3) -> None:
+        self.platform = platform
+        self.limit_tolerance_m = limit_tolerance_m
+        model = platform.model
+        xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
+               else urdf_text(platform.geometry))
+        try:
+            self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            self.viz = MeshcatVisualizer(model, self.visual_model, self.visual_model)
+            self.viz.initViewer(open=False)
+        except Exception as exc:  # meshcat server or geometry failure: say which
+            raise ViewerError(f"could not start the meshcat viewer: {exc}") from exc
+        self.viewer: meshcat.Visualizer = self.viz.viewer
+        self.viz.loadViewerModel(rootNodeName=ROOT)
+        self._closed = False
+        self._frame_camera()
+        self._add_limit_overlays()
+        self.display(platform.geometry.home_pose)
+
+    # ------------------------------------------------------------------ lifecycle
+    @property
+    def url(self) -> str:
+        """The live viewer's web address."""
+        return self.viewer.url()
+
+    def close(self) -> None:
+        """Stop the meshcat server and close the socket (idempotent)."""
+        if self._closed:
+            return
+        self._closed = True
+        window = self.viewer.window
+        process = getattr(window, "server_proc", None)
+        if process is not None and process.poll() is None:
+            process.terminate()
+            try:
+                process.wait(timeout=5)
+            except Exception:  # noqa: BLE001 - a stuck server is killed
+                process.kill()
+                process.wait(timeout=5)
+        window.zmq_socket.close(linger=0)
+
+    def __enter__(self) -> PlatformViewer:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        self.close()
+
+    def __del__(self) -> None:  # last resort; prefer close() or a with-block
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001
+            pass
+
+    # ------------------------------------------------------------------ drawing
+    def _frame_camera(self) -> None:
+        """Aim the default camera at the platform from a three-quarter view."""
+        g = self.platform.geometry
+        radius = float(np.linalg.norm(g.base_anchors[:, :2], axis=1).max())
+        height = float(g.home_pose[2])
+        self.viewer["/Cameras/default"].set_transform(
+            mt.translation_matrix([0.0, 0.0, 0.5 * height]))
+        # the camera's own frame is y-up: [forward-right, up, right]
+        self.viewer["/Cameras/default/rotated/<object>"].set_property(
+            "position", [2.6 * radius, 1.3 * radius, 2.0 * radius])
+
+    def _add_limit_overlays(self) -> None:
+        g = self.platform.geometry
+        radius = max(g.leg_diameter, 0.02) * 0.75
+        sleeve = 0.8 * float((g.leg_offsets + g.reading_range[0]).min())
+        for leg in range(6):
+            self.viewer[f"limits/leg{leg + 1}"].set_object(
+                mg.Cylinder(sleeve, radius), mg.MeshLambertMaterial(color=LIMIT_COLOR))
+            self.viewer[f"limits/leg{leg + 1}"].set_transform(mt.translation_matrix(PARKED))
+
+    def _geometry_transforms(self, q: FloatArray) -> dict[str, FloatArray]:
+        model, data = self.platform.model, self.viz.data
+        pin.forwardKinematics(model, data, q)
+        pin.updateGeometryPlacements(model, data, self.visual_model, self.viz.visual_data)
+        transforms = {}
+        for geometry in self.visual_model.geometryObjects:
+            name = self.viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)
+            placement = self.viz.visual_data.oMg[self.visual_model.getGeometryId(geometry.name)]
+            transforms[name] = placement.homogeneous
+        return transforms
+
+    def _limit_transforms(self, pose: FloatArray) -> list[FloatArray]:
+        """Per leg: the red sleeve's transform (centred on the leg if at a limit, else parked).
+
+        The sleeve has a fixed length shorter than the shortest leg, so it never needs scaling
+        (meshcat animation tracks carry position and rotation only)."""
+        g = self.platform.geometry
+        rot = rotation_matrices(pose[None, 3:])[0]
+        tips = pose[:3] + g.platform_anchors @ rot.T
+        readings = self.platform.inverse_kinematics(pose)
+        low, high = g.reading_range
+        at_limit = (readings - low < self.limit_tolerance_m) | (
+            high - readings < self.limit_tolerance_m)
+        result = []
+        for leg in range(6):
+            if not at_limit[leg]:
+                result.append(mt.translation_matrix(PARKED))
+                continue
+            axis = tips[leg] - g.base_anchors[leg]
+            y_axis = axis / np.linalg.norm(axis)  # meshcat cylinders run along their y axis
+            helper = np.array([0.0, 0.0, 1.0]) if abs(y_axis[2]) < 0.9 else np.array([1, 0, 0.0])
+            x_axis = np.cross(y_axis, helper)
+            x_axis /= np.linalg.norm(x_axis)
+            transform = np.eye(4)
+            transform[:3, :3] = np.stack([x_axis, y_axis, np.cross(x_axis, y_axis)], axis=1)
+            transform[:3, 3] = g.base_anchors[leg] + axis / 2
+            result.append(transform)
+        return result
+
+    def limits_reached(self, pose: ArrayLike) -> np.ndarray:
+        """``(6,)`` True for legs drawn red at ``pose`` (reading within tolerance of a limit)."""
+        return np.array([t[2, 3] != PARKED[2] for t in self._limit_transforms(
+            as_pose_batch(pose)[0][0])])
+
+    def display(self, pose: ArrayLike) -> None:
+        """Show the platform at ``pose`` (legs at a stroke limit in red)."""
+        batch, _ = as_pose_batch(pose)
+        q = self.platform.configuration(batch[0])
+        self.viz.display(q)
+        for leg, transform in enumerate(self._limit_transforms(batch[0])):
+            self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
+
+    def show_poses(self, poses: ArrayLike, name: str = "chosen", chosen: bool = True,
+                   scale: float = 0.06) -> None:
+        """Mark poses: chosen ones as frames (x red, y green, z blue) on a blue dot,
+        candidates as grey dots."""
+        batch, _ = as_pose_batch(poses)
+        rotations = rotation_matrices(batch[:, 3:])
+        self.viewer[name].delete()
+        color = CHOSEN_COLOR if chosen else CANDIDATE_COLOR
+        radius = 0.008 if chosen else 0.005
+        for k, (pose, rot) in enumerate(zip(batch, rotations)):
+            transform = np.eye(4)
+            transform[:3, :3], transform[:3, 3] = rot, pose[:3]
+            node = self.viewer[f"{name}/{k}"]
+            node["dot"].set_object(mg.Sphere(radius), mg.MeshLambertMaterial(color=color))
+            if chosen:
+                node["frame"].set_object(mg.triad(scale))
+            node.set_transform(transform)
+
+    def show_workspace(self, samples: int = 4000, seed: int = 0) -> None:
+        """The hull of reachable platform positions (random feasible poses), as a wireframe."""
+        from scipy.spatial import ConvexHull
+
+        from gough_pin.design.candidates import random_feasible_poses
+
+        positions = random_feasible_poses(self.platform, samples, seed=seed)[:, :3]
+        hull = ConvexHull(positions)
+        self.viewer["workspace"].set_object(
+            mg.TriangularMeshGeometry(positions, hull.simplices),
+            mg.MeshBasicMaterial(color=0x44AA66, wireframe=True, opacity=0.35,
+                                 transparent=True))
+
+    def animate(self, poses: ArrayLike, steps_per_segment: int = 20, fps: int = 30
+                ) -> PathReport:
+        """Animate the platform through ``poses`` along feasible paths; returns the path report.
+        The animation plays in the live viewer and is embedded in :meth:`static_html`."""
+        batch, _ = as_pose_batch(poses)
+        path, report = feasible_path(self.platform, batch, steps_per_segment)
+        animation = Animation(default_framerate=fps)
+        for frame_index, pose in enumerate(path):
+            q = self.platform.configuration(pose)
+            with animation.at_frame(self.viewer, frame_index) as frame:
+                for name, transform in self._geometry_transforms(q).items():
+                    frame[name].set_transform(transform)
+                for leg, transform in enumerate(self._limit_transforms(pose)):
+                    frame[f"limits/leg{leg + 1}"].set_transform(transform)
+        self.viewer.set_animation(animation, play=True, repetitions=0)
+        return report
+
+    def static_html(self) -> str:
+        """A self-contained HTML page of the current scene (animation included)."""
+        return self.viewer.static_html()
+
+    def save_html(self, path: str | os.PathLike[str]) -> Path:
+        """Write :meth:`static_html` atomically."""
+        return write_text_atomic(path, self.static_html())

@@ -1,0 +1,75 @@
+"""meshcat viewer with a real server and a real headless Chromium."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import pytest
+
+from gough_pin.cli import main
+from gough_pin.design.planner import plan
+from gough_pin.viz import PlatformViewer, feasible_path
+from tests.browser import ORANGE, RED, screenshot
+
+pytestmark = pytest.mark.slow
+
+
+def _meshcat_servers() -> int:
+    done = subprocess.run(["pgrep", "-f", "meshcat-server"], capture_output=True, text=True)
+    return len(done.stdout.split())
+
+
+@pytest.fixture
+def viewer(platform):
+    with PlatformViewer(platform) as v:
+        yield v
+    assert v.viewer.window.server_proc.poll() is not None  # server really stopped
+
+
+def test_live_viewer_renders_the_platform(viewer, platform, tmp_path):
+    viewer.display(platform.geometry.home_pose)
+    shot = screenshot(viewer.url, tmp_path / "live.png")
+    assert shot.count(*ORANGE) > 800, "the legs' orange is missing from the live view"
+    assert shot.count(*RED) < 50, "no leg is at a stroke limit at home"
+    # meshcat's live page asks for a favicon the server does not have: nothing else may fail
+    assert [e for e in shot.errors if "404" not in e] == []
+
+
+def test_static_html_with_plan_and_limits(viewer, platform, tmp_path):
+    result = plan(platform, 12)
+    viewer.show_poses(result.candidates.poses, "candidates", chosen=False)
+    viewer.show_poses(result.poses, "chosen")
+    viewer.display(result.poses[0])  # a corner: every leg at a stroke end
+    assert viewer.limits_reached(result.poses[0]).all()
+    page = viewer.save_html(tmp_path / "plan.html")
+    shot = screenshot(page.as_uri(), tmp_path / "static.png")
+    assert shot.errors == []
+    assert shot.count(*RED) > 500, "legs at a stroke limit must be drawn red"
+
+
+def test_animation_is_embedded_and_paths_stay_feasible(viewer, platform, tmp_path):
+    result = plan(platform, 8)
+    path, report = feasible_path(platform, result.poses, steps=8)
+    assert report.infeasible_segments == 0
+    assert platform.is_feasible(path).all()
+    viewer.animate(result.poses, steps_per_segment=8)
+    html = viewer.static_html()
+    assert "animation" in html.lower() and len(html) > 100_000
+
+
+def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):
+    before = _meshcat_servers()
+    plan_path = tmp_path / "plan.json"
+    assert main(["plan", "-n", "8", "--out", str(plan_path)]) == 0
+    html = tmp_path / "plan.html"
+    assert main(["view", "--plan", str(plan_path), "--html", str(html), "--steps", "4"]) == 0
+    assert html.stat().st_size > 100_000
+    assert main(["view", "--plan", str(plan_path), "--no-animate", "--seconds", "0"]) == 0
+    assert "meshcat viewer at http://127.0.0.1:" in capsys.readouterr().out
+    assert _meshcat_servers() == before
+    done = subprocess.run([sys.executable, "-m", "gough_pin.cli", "view", "--plan",
+                           str(plan_path), "--html", str(tmp_path / "b.html"), "--steps", "2"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert _meshcat_servers() == before
