@@ -122,6 +122,32 @@ class FeasibilityReport:
         return messages
 
 
+def feasible_mask(geometry: Geometry, poses: FloatArray) -> np.ndarray:
+    """``(n,)`` feasibility, equal to ``feasibility_report(...).feasible`` but cheaper: the
+    leg-leg clearance (the costly part) is computed only for poses that pass the reading
+    range and the joint cones."""
+    legs, _ = closed_form.leg_vectors(poses, geometry.base_anchors, geometry.platform_anchors)
+    lengths = np.linalg.norm(legs, axis=2)
+    readings_m = lengths - geometry.leg_offsets[None, :]
+    low, high = geometry.reading_range
+    ok = ((np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M) >= 0).all(axis=1)
+    units = legs[ok] / lengths[ok][:, :, None]
+    base_axes, platform_axes = geometry.neutral_axes()
+    base_limit, platform_limit = geometry.joint_limits_rad
+    rot = rotation_matrices(poses[ok][:, 3:])
+    platform_cos = np.einsum("nji,nkj,ki->nk", rot, units, platform_axes)
+    base_cos = np.einsum("nki,ki->nk", units, base_axes)
+    cones = ((base_limit - np.arccos(np.clip(base_cos, -1.0, 1.0)) >= 0).all(axis=1)
+             & (platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)) >= 0).all(axis=1))
+    index = np.flatnonzero(ok)
+    ok[index[~cones]] = False
+    remaining = np.flatnonzero(ok)
+    if remaining.size:
+        clearance = feasibility_report(geometry, poses[remaining]).clearance_margin_m
+        ok[remaining[(clearance < 0).any(axis=1)]] = False
+    return ok
+
+
 def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityReport:
     """Margins of every constraint for poses ``(n, 6)``."""
     legs, _ = closed_form.leg_vectors(poses, geometry.base_anchors, geometry.platform_anchors)

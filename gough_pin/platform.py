@@ -33,7 +33,7 @@ from gough_pin.errors import (
     MeasurementError,
     UnreachablePoseError,
 )
-from gough_pin.feasibility import FeasibilityReport, feasibility_report
+from gough_pin.feasibility import FeasibilityReport, feasibility_report, feasible_mask
 from gough_pin.geometry import Geometry
 from gough_pin.pose import (
     FloatArray,
@@ -374,7 +374,7 @@ class Platform:
     def is_feasible(self, poses: ArrayLike) -> np.ndarray:
         """``(n,)`` (or a bool for one pose) True where every constraint holds."""
         batch, single = as_pose_batch(poses)
-        feasible = feasibility_report(self.geometry, batch).feasible
+        feasible = feasible_mask(self.geometry, batch)
         return bool(feasible[0]) if single else feasible
 
     def workspace_limits(self, resolution: float = 1e-4) -> FloatArray:

@@ -67,3 +67,13 @@ def test_workspace_limits_are_tight(platform) -> None:
             inside[axis] = limits[axis, side] - sign * 1e-4
             outside[axis] = limits[axis, side] + sign * 1e-4
             assert platform.is_feasible(inside) and not platform.is_feasible(outside)
+
+
+def test_fast_feasible_mask_equals_the_full_report(platform) -> None:
+    from gough_pin.design.candidates import sampling_box
+
+    box = sampling_box(platform)
+    draws = np.random.default_rng(3).uniform(box[:, 0], box[:, 1], size=(50_000, 6))
+    mask = platform.is_feasible(draws)
+    np.testing.assert_array_equal(mask, platform.feasibility(draws).feasible)
+    assert 0 < mask.sum() < len(mask)

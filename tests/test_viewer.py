@@ -9,8 +9,8 @@ import pytest
 
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
+from gough_pin.screenshot import ORANGE, RED, screenshot
 from gough_pin.viz import PlatformViewer, feasible_path
-from tests.browser import ORANGE, RED, screenshot
 
 pytestmark = pytest.mark.slow
 

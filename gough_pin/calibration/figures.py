@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
+from gough_pin.fileio import atomic_path
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
@@ -118,7 +119,7 @@ def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
     ax.set_title(f"Figure 3 reproduced: {data.random.trials} trials; selected poses reduce the "
                  f"error {ratio:.1f}x vs random")
     ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
-    ax.legend(loc="lower right")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -143,20 +144,12 @@ def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
 
 
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
-    """Save a figure atomically (temporary file in the same folder, then rename)."""
-    import tempfile
+    """Save a figure as PNG atomically and close it."""
+    import matplotlib.pyplot as plt
 
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".png", dir=target.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png")
-        os.replace(tmp, target)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png")
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        import matplotlib.pyplot as plt
-
         plt.close(fig)
-    return target
+    return Path(path)

@@ -16,7 +16,8 @@ from gough_pin.design.planner import Candidates, Plan, make_candidates, plan
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
-DEFAULT_METHODS = ("random", "detmax", "convex", "convex-detmax", "sqp")
+#: Methods of :func:`gough_pin.design.planner.plan`; ``"method:criterion"`` picks a criterion.
+DEFAULT_METHODS = ("random", "detmax", "convex", "convex-detmax", "convex-detmax:A", "sqp")
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,9 @@ def compare_methods(
         platform, candidates, seed=seed)
     rows, plans = [], {}
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
-        result = plan(platform, n, candidates=pool, method=method, seed=seed, n_starts=n_starts)
+        name, _, criterion = method.partition(":")
+        result = plan(platform, n, candidates=pool, method=name, criterion=criterion or "D",
+                      seed=seed, n_starts=n_starts)
         study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
         o, c = result.observability, result.certificate
         rows.append(ComparisonRow(

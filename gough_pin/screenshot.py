@@ -1,4 +1,9 @@
-"""Headless Chromium (Debian's /usr/bin/chromium) driven by Playwright for viewer tests."""
+"""Screenshots of viewer pages in headless Chromium (Debian's ``/usr/bin/chromium``) driven by
+Playwright (no browser download: Playwright is pointed at the system Chromium).
+
+Used by the viewer tests and by the script that makes README's pictures.  Needs the ``dev``
+extra (playwright) and Debian's chromium (``bash .ci/install`` installs both).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +13,8 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image
+
+from gough_pin.errors import ViewerError
 
 CHROMIUM_ARGS = [
     "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic",
@@ -19,7 +26,7 @@ CHROMIUM_ARGS = [
 def chromium_path() -> str:
     path = shutil.which("chromium") or shutil.which("chromium-browser")
     if path is None:
-        raise RuntimeError("Debian's chromium is not installed: run `bash .ci/install`")
+        raise ViewerError("Debian's chromium is not installed: run `bash .ci/install`")
     return path
 
 

@@ -1,0 +1,103 @@
+"""Make README's pictures and figure data (PNG + JSON in notebooks/figures/).
+
+Run: python notebooks/make_figures.py [--quick]
+Seeded throughout; --quick uses fewer trials and SQP starts (for a smoke run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+import gough_pin
+from gough_pin.calibration.figures import figure3, figure4, plot_figure3, plot_figure4
+from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
+from gough_pin.design.planner import make_candidates, plan
+from gough_pin.fileio import write_json_atomic, write_text_atomic
+
+OUT = Path(__file__).resolve().parent / "figures"
+
+
+def comparison_plot(rows_by_set: dict[str, list], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    width = 0.38
+    for offset, (label, rows) in enumerate(rows_by_set.items()):
+        methods = [r["method"] for r in rows]
+        x = np.arange(len(methods)) + (offset - 0.5) * width
+        axes[0].bar(x, [r["mc_mean_m"] * 1e3 for r in rows], width, label=label)
+        axes[1].bar(x, [r["d_efficiency"] for r in rows], width, label=label)
+    for ax in axes:
+        ax.set_xticks(np.arange(len(methods)), methods, rotation=20)
+    axes[0].set_ylabel("Monte Carlo mean |error| [mm]")
+    axes[0].set_yscale("log")
+    axes[1].set_ylabel("D-efficiency vs the relaxation")
+    axes[1].set_ylim(0, 1.05)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("18 poses: random, greedy DETMAX, convex, convex + DETMAX, continuous SQP")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def viewer_screenshot(platform: gough_pin.Platform, path: Path) -> None:
+    from gough_pin.screenshot import screenshot
+    from gough_pin.viz import PlatformViewer
+
+    result = plan(platform)
+    with PlatformViewer(platform) as viewer:
+        viewer.show_poses(result.candidates.poses, "candidates", chosen=False)
+        viewer.show_poses(result.poses, "chosen")
+        viewer.display(result.poses[3])
+        page = viewer.save_html(OUT / "viewer.html")
+    screenshot(page.as_uri(), path)
+    page.unlink()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    trials = 200 if args.quick else 1000
+    OUT.mkdir(parents=True, exist_ok=True)
+    platform = gough_pin.load_platform()
+
+    corners = make_candidates(platform, "corners")
+    selected = plan(platform, 18, candidates=corners).poses
+    random18 = random_feasible_poses(platform, 18, seed=0)
+    fig3 = figure3(platform, random18, selected, trials=trials, seed=0)
+    write_json_atomic(OUT / "figure3.json", fig3.to_dict())
+    plot_figure3(fig3, OUT / "figure3.png")
+
+    fig4 = figure4(platform, lambda n: random_feasible_poses(platform, n, seed=n),
+                   lambda n: plan(platform, n, candidates=corners).poses,
+                   counts=range(8, 51, 3 if args.quick else 1),
+                   trials=100 if args.quick else 300, seed=0)
+    write_json_atomic(OUT / "figure4.json", fig4.to_dict())
+    plot_figure4(fig4, OUT / "figure4.png")
+
+    tables, rows_by_set = [], {}
+    for spec in ("corners", "random:10000"):
+        rows, _ = compare_methods(platform, 18, candidates=make_candidates(platform, spec),
+                                  trials=trials, n_starts=8 if args.quick else 40)
+        tables.append(markdown_table(rows))
+        rows_by_set[spec] = rows_as_dicts(rows)
+    write_json_atomic(OUT / "comparison.json", rows_by_set)
+    write_text_atomic(OUT / "comparison.md", "\n".join(tables[0].splitlines() +
+                                                       tables[1].splitlines()[2:]) + "\n")
+    comparison_plot(rows_by_set, OUT / "comparison.png")
+    viewer_screenshot(platform, OUT / "viewer.png")
+    print(json.dumps(fig3.to_dict()["ours_m"], indent=1))
+    print((OUT / "comparison.md").read_text())
+
+
+if __name__ == "__main__":
+    main()
