@@ -158,6 +158,17 @@ class Geometry:
                 "platform gives a singular platform)"
             )
 
+    def implausible_reading(self, readings: FloatArray) -> tuple[int, int] | None:
+        """(row, leg) of the first reading more than one stroke outside the reading range
+        (a sign of wrong units or a wrong column), or ``None``."""
+        low, high = self.reading_range
+        stroke = high - low
+        far = (readings < low - stroke) | (readings > high + stroke)
+        if not far.any():
+            return None
+        row, leg = np.argwhere(far)[0]
+        return int(row), int(leg)
+
     # ----------------------------------------------------------------- parameter vector
     def parameter_vector(self) -> FloatArray:
         """The 42 parameters, leg by leg: ``[a_1, b_1, l_1, ..., a_6, b_6, l_6]`` [m]."""

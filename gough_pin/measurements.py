@@ -12,12 +12,11 @@ import io
 import os
 from pathlib import Path
 
-import numpy as np
-
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
 from gough_pin.pose import FloatArray
+from gough_pin.pose_table import read_pose_table
 
 READING_COLUMNS = tuple(f"L{k}" for k in range(1, 7))
 
@@ -31,47 +30,13 @@ def read_measurements_csv(
     reading more than one stroke outside the reading range raises :class:`MeasurementError`
     naming the file line and column.
     """
-    path = Path(path)
-    if not path.exists():
-        raise MeasurementError(f"measurement file {path} does not exist")
-    with path.open(newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        header = [name.strip() for name in (reader.fieldnames or [])]
-        degrees = all(f"q{k}_deg" in header for k in (1, 2, 3))
-        angle_columns = [f"q{k}_deg" for k in (1, 2, 3)] if degrees else ["q1", "q2", "q3"]
-        columns = ["x", "y", "z", *angle_columns, *READING_COLUMNS]
-        missing = [c for c in columns if c not in header]
-        if missing:
-            raise MeasurementError(f"measurement file {path}: missing column(s) {missing} "
-                                   f"(expected {','.join(columns)})")
-        rows: list[list[float]] = []
-        for line, raw in enumerate(reader, start=2):
-            row = {(k or "").strip(): (v or "").strip() for k, v in raw.items()}
-            values = []
-            for column in columns:
-                try:
-                    value = float(row.get(column, ""))
-                except ValueError:
-                    raise MeasurementError(
-                        f"measurement file {path} line {line} column '{column}': "
-                        f"{row.get(column, '')!r} is not a number") from None
-                if not np.isfinite(value):
-                    raise MeasurementError(
-                        f"measurement file {path} line {line} column '{column}' is not finite")
-                values.append(value)
-            rows.append(values)
-    if not rows:
-        raise MeasurementError(f"measurement file {path} holds no measurement row")
-    table = np.array(rows)
+    table = read_pose_table(path, READING_COLUMNS, MeasurementError, "measurement")
     poses, readings = table[:, :6], table[:, 6:]
-    if degrees:
-        poses[:, 3:] = np.radians(poses[:, 3:])
     if geometry is not None:
-        low, high = geometry.reading_range
-        stroke = high - low
-        far = (readings < low - stroke) | (readings > high + stroke)
-        if far.any():
-            row, col = np.argwhere(far)[0]
+        far = geometry.implausible_reading(readings)
+        if far is not None:
+            row, col = far
+            low, high = geometry.reading_range
             raise MeasurementError(
                 f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
                 f"{readings[row, col]:.6g} m is far outside the reading range [{low}, {high}] m "

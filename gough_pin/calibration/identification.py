@@ -83,11 +83,10 @@ def validate_measurements(
             row, col = np.argwhere(bad)[0]
             raise MeasurementError(f"measured {name} row {row} column {columns[col]} is not "
                                    f"finite ({array[row, col]})")
-    low, high = geometry.reading_range
-    stroke = high - low
-    far = (readings < low - stroke) | (readings > high + stroke)
-    if far.any():
-        row, col = np.argwhere(far)[0]
+    far = geometry.implausible_reading(readings)
+    if far is not None:
+        row, col = far
+        low, high = geometry.reading_range
         raise MeasurementError(
             f"reading row {row} column L{col + 1} = {readings[row, col]:.6g} m is far outside "
             f"the reading range [{low}, {high}] m (wrong units?)")

@@ -8,17 +8,16 @@ are found; solutions are de-duplicated and infeasible ones discarded.
 
 from __future__ import annotations
 
-import csv
 import itertools
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
+from gough_pin.pose_table import read_pose_table
 
 POSE_COLUMNS = ("x", "y", "z", "q1", "q2", "q3")
 
@@ -138,38 +137,4 @@ def corner_poses(
 def poses_from_csv(path: str | os.PathLike[str]) -> FloatArray:
     """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad) or angle columns
     ``q1_deg,q2_deg,q3_deg`` (degrees).  A bad row raises :class:`DesignError` naming it."""
-    path = Path(path)
-    if not path.exists():
-        raise DesignError(f"candidate file {path} does not exist")
-    with path.open(newline="", encoding="utf-8") as handle:
-        reader = csv.DictReader(handle)
-        header = [name.strip() for name in (reader.fieldnames or [])]
-        degrees = all(f"q{k}_deg" in header for k in (1, 2, 3))
-        columns = ["x", "y", "z"] + ([f"q{k}_deg" for k in (1, 2, 3)] if degrees
-                                     else ["q1", "q2", "q3"])
-        missing = [c for c in columns if c not in header]
-        if missing:
-            raise DesignError(f"candidate file {path}: missing column(s) {missing}")
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            row = {k.strip(): v for k, v in row.items() if k is not None}
-            values = []
-            for column in columns:
-                text = (row.get(column) or "").strip()
-                try:
-                    value = float(text)
-                except ValueError:
-                    raise DesignError(
-                        f"candidate file {path} line {line} column '{column}': "
-                        f"{text!r} is not a number") from None
-                if not np.isfinite(value):
-                    raise DesignError(
-                        f"candidate file {path} line {line} column '{column}' is not finite")
-                values.append(value)
-            rows.append(values)
-    if not rows:
-        raise DesignError(f"candidate file {path} holds no pose")
-    poses = np.array(rows)
-    if degrees:
-        poses[:, 3:] = np.radians(poses[:, 3:])
-    return poses
+    return read_pose_table(path, (), DesignError, "candidate")
