@@ -7,6 +7,7 @@ traceback); every output file is written atomically.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
@@ -130,6 +131,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     import time
 
@@ -160,6 +165,7 @@ def cmd_view(args: argparse.Namespace) -> int:
             print(f"wrote {args.html}")
             return 0
         print(f"meshcat viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
+        signal.signal(signal.SIGTERM, _raise_interrupt)  # a kill still stops the server
         try:
             if args.seconds is None:
                 while True:

@@ -16,7 +16,8 @@ pytestmark = pytest.mark.slow
 
 
 def _meshcat_servers() -> int:
-    done = subprocess.run(["pgrep", "-f", "meshcat-server"], capture_output=True, text=True)
+    done = subprocess.run(["pgrep", "-f", "meshcat.servers.zmqserver"], capture_output=True,
+                          text=True)
     return len(done.stdout.split())
 
 
@@ -72,4 +73,24 @@ def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):
                            str(plan_path), "--html", str(tmp_path / "b.html"), "--steps", "2"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
+    assert _meshcat_servers() == before
+
+
+def test_killed_live_viewer_stops_its_server(tmp_path):
+    before = _meshcat_servers()
+    plan_path = tmp_path / "plan.json"
+    assert main(["plan", "-n", "8", "--out", str(plan_path)]) == 0
+    process = subprocess.Popen([sys.executable, "-m", "gough_pin.cli", "view", "--plan",
+                                str(plan_path), "--no-animate"], stdout=subprocess.PIPE,
+                               text=True)
+    try:
+        for line in process.stdout:
+            if "meshcat viewer at" in line:
+                break
+        assert _meshcat_servers() == before + 1
+        process.terminate()
+        assert process.wait(timeout=30) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
     assert _meshcat_servers() == before
