@@ -106,11 +106,10 @@ class Platform:
                 model, tip.parentJoint, tip.placement, anchor.parentJoint, anchor.placement
             ))
         self.constraint_datas = [cm.createData() for cm in self.constraint_models]
-        base_axes, _ = self.geometry.neutral_axes()
+        # orientation of each universal joint's first axis frame in the base frame
         self._base_joint_rotations = np.stack(
             [model.jointPlacements[ids[0]].rotation for ids in urdf_model.leg_joint_ids]
         )
-        del base_axes
 
     # ------------------------------------------------------------------ construction
     @classmethod

@@ -104,6 +104,10 @@ def test_observability_definitions(platform, feasible_poses):
     assert stacked.trace_inverse == pytest.approx(np.trace(np.linalg.inv(jac.T @ jac)), rel=1e-6)
     for name in ("O1", "O2", "O3", "O4", "log_det"):
         assert from_blocks.index(name) == pytest.approx(stacked.index(name), rel=1e-9)
+    leg = observability(blocks[2], 18)  # one leg's 7 parameters
+    sigma = np.linalg.svd(blocks[2], compute_uv=False)
+    assert leg.O1 == pytest.approx(np.prod(sigma) ** (1 / 7) / np.sqrt(18), rel=1e-9)
+    assert leg.O4 == pytest.approx(sigma[-1] ** 2 / sigma[0], rel=1e-9)
     few = block_observability(blocks[:, :5])
     assert few.O3 == 0.0 and few.log_det == -np.inf
 

@@ -93,3 +93,12 @@ def test_urdf_command_and_console_script(tmp_path):
     failed = subprocess.run([sys.executable, "-m", "gough_pin.cli", "summary", "--urdf",
                              str(tmp_path / "nope.urdf")], capture_output=True, text=True)
     assert failed.returncode == 2 and "does not exist" in failed.stderr
+
+
+def test_bad_candidate_file_writes_no_plan(tmp_path, capsys):
+    candidates = tmp_path / "c.csv"
+    candidates.write_text("x,y,z,q1,q2,q3\n0,0,0.6,0,0,0\n0,0,,0,0,0\n")
+    out = tmp_path / "plan.json"
+    assert main(["plan", "--candidates", str(candidates), "--out", str(out)]) == 2
+    assert "line 3 column 'z'" in capsys.readouterr().err
+    assert not out.exists()

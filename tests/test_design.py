@@ -218,3 +218,26 @@ def test_planner_errors(platform, tmp_path):
     far = np.tile(platform.geometry.home_pose + [0, 0, 0.5, 0, 0, 0], (10, 1))
     with pytest.raises(DesignError, match="no feasible candidate"):
         plan(platform, 8, candidates=far)
+
+
+def test_solver_failures_are_specific_errors(corner_set):
+    from gough_pin.design.planner import relax
+    from gough_pin.errors import SolverError
+
+    with pytest.raises(SolverError, match="MOSEK"):
+        solve_relaxation(corner_set, "D", solver="MOSEK")  # not installed here
+    with pytest.raises(DesignError, match="dedicated solver handles the D criterion"):
+        relax(corner_set, "A", solver="fast")
+    with pytest.raises(DesignError, match="criterion must be one of"):
+        solve_relaxation(corner_set, "G")
+    singular = CandidateSet(corner_set.poses[:3], corner_set.rows[:3])
+    with pytest.raises(DesignError, match="singular"):
+        solve_d_optimal_fast(singular)
+    with pytest.raises(DesignError, match="singular"):
+        solve_relaxation(singular, "D")
+
+
+def test_large_candidate_sets_use_the_dedicated_solver(platform):
+    result = plan(platform, 18, candidates="random:3000", seed=2)
+    assert result.certificate.efficiency_bound > 0.999
+    assert result.certificate.exact_efficiency > 0.9

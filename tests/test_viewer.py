@@ -49,6 +49,12 @@ def test_static_html_with_plan_and_limits(viewer, platform, tmp_path):
     assert shot.count(*RED) > 500, "legs at a stroke limit must be drawn red"
 
 
+def test_workspace_hull_is_drawn(viewer):
+    before = len(viewer.static_html())
+    viewer.show_workspace(samples=400, seed=1)
+    assert len(viewer.static_html()) > before + 2_000  # the hull mesh is in the scene
+
+
 def test_animation_is_embedded_and_paths_stay_feasible(viewer, platform, tmp_path):
     result = plan(platform, 8)
     path, report = feasible_path(platform, result.poses, steps=8)
