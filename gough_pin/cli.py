@@ -73,6 +73,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
     print(result.summary())
     print(f"wrote {args.out}")
+    if args.plot:
+        from gough_pin.design.plan_plot import plot_plan
+
+        plot_plan(result, platform.geometry, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -106,6 +111,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"wrote simulated measurements {args.measurements_out} (true robot in {truth})")
     print(result)
     print(f"wrote {args.out}")
+    if args.plot:
+        from gough_pin.calibration.figures import plot_monte_carlo
+
+        plot_monte_carlo(result, args.plot)
+        print(f"wrote {args.plot}")
     return 0
 
 
@@ -213,6 +223,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--n-starts", type=int, default=40, help="SQP multistarts (method sqp)")
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--out", default="plan.json", help="plan file to write (default plan.json)")
+    plan.add_argument("--plot", help="also write a PNG of the plan (readings, weights)")
 
     simulate = add("simulate", cmd_simulate, "Monte Carlo calibration study of a plan")
     simulate.add_argument("--plan", required=True, help="plan JSON with 'poses'")
@@ -228,6 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", required=True, help="report JSON to write")
     simulate.add_argument("--measurements-out", help="also write one simulated measurement CSV")
     simulate.add_argument("--truth-out", help="where the simulated true geometry goes (YAML)")
+    simulate.add_argument("--plot", help="also write a PNG of the per-parameter accuracy")
 
     calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
     calibrate.add_argument("--measurements", required=True,

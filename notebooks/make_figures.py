@@ -13,9 +13,16 @@ from pathlib import Path
 import numpy as np
 
 import gough_pin
-from gough_pin.calibration.figures import figure3, figure4, plot_figure3, plot_figure4
+from gough_pin.calibration.figures import (
+    figure3,
+    figure4,
+    plot_figure3,
+    plot_figure4,
+    plot_monte_carlo,
+)
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
+from gough_pin.design.plan_plot import plot_plan
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.fileio import write_json_atomic, write_text_atomic
 
@@ -71,11 +78,14 @@ def main() -> None:
     platform = gough_pin.load_platform()
 
     corners = make_candidates(platform, "corners")
-    selected = plan(platform, 18, candidates=corners).poses
+    default_plan = plan(platform, 18, candidates=corners)
+    plot_plan(default_plan, platform.geometry, OUT / "plan.png")
+    selected = default_plan.poses
     random18 = random_feasible_poses(platform, 18, seed=0)
     fig3 = figure3(platform, random18, selected, trials=trials, seed=0)
     write_json_atomic(OUT / "figure3.json", fig3.to_dict())
     plot_figure3(fig3, OUT / "figure3.png")
+    plot_monte_carlo(fig3.selected, OUT / "monte_carlo_selected.png")
 
     fig4 = figure4(platform, lambda n: random_feasible_poses(platform, n, seed=n),
                    lambda n: plan(platform, n, candidates=corners).poses,

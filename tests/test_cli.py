@@ -18,11 +18,13 @@ from gough_pin.measurements import read_measurements_csv
 def test_plan_simulate_calibrate_loop(tmp_path, capsys):
     plan_path, report = tmp_path / "plan.json", tmp_path / "report.json"
     measured = tmp_path / "measured.csv"
-    assert main(["plan", "--out", str(plan_path)]) == 0
+    assert main(["plan", "--out", str(plan_path), "--plot", str(tmp_path / "plan.png")]) == 0
+    assert (tmp_path / "plan.png").read_bytes()[:4] == b"\x89PNG"
     payload = json.loads(plan_path.read_text())
     assert len(payload["poses"]) == 18 and payload["certificate"]["efficiency_bound"] > 0.999
     assert main(["simulate", "--plan", str(plan_path), "--trials", "200", "--out", str(report),
-                 "--measurements-out", str(measured)]) == 0
+                 "--measurements-out", str(measured), "--plot", str(tmp_path / "mc.png")]) == 0
+    assert (tmp_path / "mc.png").stat().st_size > 10_000
     study = json.loads(report.read_text())
     assert study["after_mean_m"] < study["before_mean_m"] / 5
     out = tmp_path / "calibrated.urdf"

@@ -143,6 +143,27 @@ def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
     return _save(fig, path)
 
 
+def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> Path:
+    """Per parameter: mean |error| after calibration, Monte Carlo std and predicted std (mm)."""
+    plt = _pyplot()
+    index = np.arange(42)
+    fig, ax = plt.subplots(figsize=(11, 4), dpi=110)
+    ax.bar(index, result.errors_after.mean(axis=0) * 1e3, color="#1f5fbf", alpha=0.6,
+           label="mean |error| after calibration")
+    ax.plot(index, result.simulated_std * 1e3, "o", color="#e07b00", label="Monte Carlo std")
+    ax.plot(index, result.predicted_std * 1e3, "_", color="k", ms=12, mew=2,
+            label="predicted std (linearized)")
+    ax.set_yscale("log")
+    ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
+    ax.set_ylabel("[mm]")
+    ax.set_title(f"{result.trials} trials x {result.n_poses} poses: before "
+                 f"{result.before_mean * 1e3:.3g} mm, after {result.after_mean * 1e3:.3g} mm "
+                 "(mean |error|)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
     """Save a figure as PNG atomically and close it."""
     import matplotlib.pyplot as plt

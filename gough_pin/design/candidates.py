@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import itertools
 import os
+import sys
 from dataclasses import dataclass
 
 import numpy as np
+from tqdm.auto import tqdm
 
 from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
@@ -48,18 +50,22 @@ def random_feasible_poses(
     box = sampling_box(platform) if box is None else np.asarray(box, dtype=float)
     accepted: list[FloatArray] = [np.zeros((0, 6))]
     total, drawn = 0, 0
-    chunk = max(1000, 4 * count)
-    while total < count:
-        if drawn >= max_draws:
-            raise DesignError(
-                f"rejection sampling found only {total} of {count} feasible poses in "
-                f"{drawn} draws: the sampling box misses the workspace"
-            )
-        draws = rng.uniform(box[:, 0], box[:, 1], size=(chunk, 6))
-        drawn += chunk
-        keep = draws[platform.is_feasible(draws)]
-        accepted.append(keep)
-        total += keep.shape[0]
+    chunk = max(1000, 4 * count) if count < 20_000 else 50_000
+    bar = tqdm(total=count, desc="sampling poses", unit="pose", leave=False,
+               disable=count < 20_000 or not sys.stderr.isatty())
+    with bar:
+        while total < count:
+            if drawn >= max_draws:
+                raise DesignError(
+                    f"rejection sampling found only {total} of {count} feasible poses in "
+                    f"{drawn} draws: the sampling box misses the workspace"
+                )
+            draws = rng.uniform(box[:, 0], box[:, 1], size=(chunk, 6))
+            drawn += chunk
+            keep = draws[platform.is_feasible(draws)]
+            accepted.append(keep)
+            total += keep.shape[0]
+            bar.update(min(keep.shape[0], count - bar.n))
     return np.concatenate(accepted)[:count]
 
 
