@@ -60,6 +60,10 @@ class IdentificationResult:
     predicted_std_m: FloatArray
     iterations: np.ndarray
 
+    def __repr__(self) -> str:
+        return (f"IdentificationResult(residual rms {self.residual_rms_m.max() * 1e3:.4g} mm "
+                f"(worst leg), predicted std <= {self.predicted_std_m.max() * 1e3:.4g} mm)")
+
 
 def validate_measurements(
     geometry: Geometry, poses: ArrayLike, readings: ArrayLike

@@ -87,6 +87,10 @@ class CornerCandidates:
     n_solved: int
     n_corners_feasible: int
 
+    def __repr__(self) -> str:
+        return (f"CornerCandidates({self.poses.shape[0]} feasible poses from "
+                f"{self.n_corners_feasible} of {self.n_corners} corners)")
+
 
 def corner_poses(
     platform: Platform,

@@ -60,6 +60,10 @@ class ExactDesign:
     iterations: int
     history: list[float] = field(default_factory=list)
 
+    def __repr__(self) -> str:
+        return (f"ExactDesign({self.indices.size} poses, {self.criterion} = {self.value:.6g}, "
+                f"log det {self.log_det:.4f}, {self.iterations} exchanges)")
+
 
 def efficient_rounding(weights: FloatArray, n: int, allow_repeats: bool = True,
                        threshold: float = 1e-6) -> np.ndarray:

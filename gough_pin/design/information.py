@@ -41,6 +41,9 @@ class CandidateSet:
     def size(self) -> int:
         return self.poses.shape[0]
 
+    def __repr__(self) -> str:
+        return f"CandidateSet({self.size} poses)"
+
     def information(self, weights: FloatArray) -> FloatArray:
         """Per-leg information matrices ``(6, 7, 7)`` of weights ``(K,)`` (or counts)."""
         return np.einsum("k,kia,kib->iab", weights, self.rows, self.rows)

@@ -115,6 +115,12 @@ class Plan:
     def n(self) -> int:
         return int(self.poses.shape[0])
 
+    def __repr__(self) -> str:
+        return (f"Plan({self.n} poses, method={self.method!r}, criterion={self.criterion!r}, "
+                f"log det {self.observability.log_det:.4f}"
+                + ("" if self.certificate is None else
+                   f", D-efficiency {self.certificate.exact_efficiency:.4f}") + ")")
+
     def to_dict(self, platform_source: str = "") -> dict[str, Any]:
         """The plan-file mapping (see :mod:`gough_pin.plan_file`)."""
         import cvxpy

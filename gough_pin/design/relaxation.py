@@ -52,6 +52,11 @@ class ApproximateDesign:
         """Indices of candidates whose weight exceeds ``threshold`` times the largest."""
         return np.flatnonzero(self.weights > threshold * self.weights.max())
 
+    def __repr__(self) -> str:
+        return (f"ApproximateDesign({self.criterion}, {self.weights.size} candidates, support "
+                f"{self.support().size}, log det {self.log_det:.6f}, {self.solver}, "
+                f"{self.seconds:.3f} s)")
+
 
 def whitening_transform(candidates: CandidateSet) -> FloatArray:
     r"""Per-leg :math:`T_i = M_i(u)^{-1/2}` ``(6, 7, 7)`` at the uniform design :math:`u`.
