@@ -213,7 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
     plan.add_argument("-n", type=int, default=18, help="number of poses (default 18)")
     plan.add_argument("--candidates", default="corners",
-                      help="corners | random:K | poses.csv (default corners)")
+                      help="corners | random:K | poses.csv, or a union with + "
+                      "(default corners)")
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"])
     plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"])

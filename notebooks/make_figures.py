@@ -104,6 +104,13 @@ def main() -> None:
     write_text_atomic(OUT / "comparison.md", "\n".join(tables[0].splitlines() +
                                                        tables[1].splitlines()[2:]) + "\n")
     comparison_plot(rows_by_set, OUT / "comparison.png")
+    union = plan(platform, 18, candidates="corners+random:10000")
+    write_json_atomic(OUT / "corners_plus_random.json", {
+        "candidates": union.candidates.description,
+        "chosen_from_corners": int((union.candidate_indices < corners.poses.shape[0]).sum()),
+        "log_det": union.observability.log_det,
+        "corners_only_log_det": default_plan.observability.log_det,
+    })
     viewer_screenshot(platform, OUT / "viewer.png")
     print(json.dumps(fig3.to_dict()["ours_m"], indent=1))
     print((OUT / "comparison.md").read_text())

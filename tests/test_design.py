@@ -206,6 +206,16 @@ def test_plans_and_certificates(platform):
     assert len(payload["poses"]) == 18 and payload["provenance"]["method"] == "convex-detmax"
 
 
+def test_union_of_candidate_specs(platform):
+    from gough_pin.design.planner import make_candidates
+
+    corners = make_candidates(platform, "corners")
+    union = make_candidates(platform, "corners+random:500")
+    assert union.poses.shape[0] == corners.poses.shape[0] + 500
+    np.testing.assert_array_equal(union.poses[: corners.poses.shape[0]], corners.poses)
+    assert "corners" in union.description and "random:500" in union.description
+
+
 def test_planner_errors(platform, tmp_path):
     with pytest.raises(DesignError, match="at least 7"):
         plan(platform, 6)

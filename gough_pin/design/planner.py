@@ -53,7 +53,13 @@ class Candidates:
 
 def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArray = "corners",
                     seed: int = 0) -> Candidates:
-    """``"corners"``, ``"random:K"``, a CSV path, or an array of poses -> feasible candidates."""
+    """``"corners"``, ``"random:K"``, a CSV path, an array of poses, or a union of specs joined
+    by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates."""
+    if isinstance(spec, str) and "+" in spec:
+        parts = [make_candidates(platform, part, seed=seed) for part in spec.split("+")]
+        return Candidates(np.vstack([part.poses for part in parts]),
+                          " + ".join(part.description for part in parts),
+                          sum(part.dropped_infeasible for part in parts))
     if isinstance(spec, np.ndarray):
         poses, description = np.asarray(spec, dtype=float), f"{len(spec)} given poses"
     elif str(spec) == "corners":
