@@ -60,9 +60,11 @@ def test_animation_is_embedded_and_paths_stay_feasible(viewer, platform, tmp_pat
     path, report = feasible_path(platform, result.poses, steps=8)
     assert report.infeasible_segments == 0
     assert platform.is_feasible(path).all()
-    viewer.animate(result.poses, steps_per_segment=8)
-    html = viewer.static_html()
-    assert "animation" in html.lower() and len(html) > 100_000
+    still = len(viewer.static_html())
+    report = viewer.animate(result.poses, steps_per_segment=8)
+    assert report.frames == len(path)
+    # the page embeds one keyframe per frame for every visual: it grows with the animation
+    assert len(viewer.static_html()) > still + 20 * report.frames
 
 
 def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):
