@@ -15,7 +15,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
-from gough_pin.design.approximate import solve_d_optimal_fast  # noqa: E402
+from gough_pin.design.approximate import (  # noqa: E402
+    solve_a_optimal_fast,
+    solve_d_optimal_fast,
+)
 from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.certificate import variance_function  # noqa: E402
 from gough_pin.design.exact import detmax, detmax_recomputed  # noqa: E402
@@ -35,6 +38,18 @@ def main() -> None:
     print(f"500 candidates: fast {t_fast:.4f} s, cvxpy+Clarabel {t_cvx:.3f} s, "
           f"ratio {t_cvx / t_fast:.0f}x")
 
+    fast_a, reference_a = solve_a_optimal_fast(small), solve_relaxation(small, "A")
+
+    def trace_inverse(weights: np.ndarray) -> float:
+        return float(np.trace(np.linalg.inv(small.information(weights)), axis1=1,
+                              axis2=2).sum())
+
+    t_fast_a = median_seconds(lambda: solve_a_optimal_fast(small), 7)
+    t_cvx_a = median_seconds(lambda: solve_relaxation(small, "A"), 3)
+    print(f"500 candidates, A: tr M^-1 fast {trace_inverse(fast_a.weights):.6f}, cvxpy "
+          f"{trace_inverse(reference_a.weights):.6f}; fast {t_fast_a:.4f} s, cvxpy "
+          f"{t_cvx_a:.3f} s, ratio {t_cvx_a / t_fast_a:.0f}x")
+
     start = time.perf_counter()
     big = CandidateSet.from_poses(g, random_feasible_poses(platform, 100_000, seed=2))
     print(f"1e5 candidates sampled in {time.perf_counter() - start:.1f} s")
@@ -46,6 +61,9 @@ def main() -> None:
     bound = 42 / variance_function(big, result.weights).max()
     print(f"1e5 candidates: certified D-efficiency >= {bound:.9f} in {np.median(times):.2f} s "
           f"(median of 3), support {result.support().size}")
+    start = time.perf_counter()
+    solve_a_optimal_fast(big)
+    print(f"1e5 candidates, A-optimal (certified to 1e-9): {time.perf_counter() - start:.2f} s")
 
     rng = np.random.default_rng(0)
     medium = CandidateSet.from_poses(g, random_feasible_poses(platform, 2000, seed=3))

@@ -219,7 +219,8 @@ def build_parser() -> argparse.ArgumentParser:
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"])
     plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"])
     plan.add_argument("--solver", default="auto", choices=["auto", "cvxpy", "fast"],
-                      help="relaxation solver (auto: cvxpy up to 1000 candidates)")
+                      help="relaxation solver (auto: cvxpy up to 1000 candidates, "
+                      "then the dedicated D/A solvers)")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
     plan.add_argument("--n-starts", type=int, default=40, help="SQP multistarts (method sqp)")
     plan.add_argument("--seed", type=int, default=0)

@@ -111,6 +111,22 @@ def test_a_optimum_against_the_multiplicative_a_algorithm(corner_set):
         _trace_inverse(corner_set, w), rel=1e-5)
 
 
+def test_fast_a_solver_matches_cvxpy_and_its_certificate_holds(platform, corner_set):
+    from gough_pin.design.approximate import solve_a_optimal_fast
+
+    random_set = CandidateSet.from_poses(platform.geometry,
+                                         random_feasible_poses(platform, 300, seed=8))
+    for candidates in (corner_set, random_set):
+        fast = solve_a_optimal_fast(candidates)
+        reference = solve_relaxation(candidates, "A")
+        assert _trace_inverse(candidates, fast.weights) == pytest.approx(
+            _trace_inverse(candidates, reference.weights), rel=1e-6)
+        inverse = np.linalg.inv(candidates.information(fast.weights))
+        gradient = np.einsum("kia,iab,kib->k", candidates.rows, inverse @ inverse,
+                             candidates.rows)
+        assert gradient.max() <= np.trace(inverse, axis1=1, axis2=2).sum() * (1 + 1e-8)
+
+
 def test_e_optimum_beats_other_designs_and_agrees_across_solvers(corner_set):
     clarabel = solve_relaxation(corner_set, "E", solver="CLARABEL")
     scs = solve_relaxation(corner_set, "E", solver="SCS")
@@ -236,8 +252,8 @@ def test_solver_failures_are_specific_errors(corner_set):
 
     with pytest.raises(SolverError, match="MOSEK"):
         solve_relaxation(corner_set, "D", solver="MOSEK")  # not installed here
-    with pytest.raises(DesignError, match="dedicated solver handles the D criterion"):
-        relax(corner_set, "A", solver="fast")
+    with pytest.raises(DesignError, match="dedicated solvers handle the D and A criteria"):
+        relax(corner_set, "E", solver="fast")
     with pytest.raises(DesignError, match="criterion must be one of"):
         solve_relaxation(corner_set, "G")
     singular = CandidateSet(corner_set.poses[:3], corner_set.rows[:3])

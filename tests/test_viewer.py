@@ -64,7 +64,7 @@ def test_animation_is_embedded_and_paths_stay_feasible(viewer, platform, tmp_pat
     report = viewer.animate(result.poses, steps_per_segment=8)
     assert report.frames == len(path)
     # the page embeds one keyframe per frame for every visual: it grows with the animation
-    assert len(viewer.static_html()) > still + 20 * report.frames
+    assert len(viewer.static_html()) > still + 500 * report.frames
 
 
 def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):

@@ -1,28 +1,35 @@
-r"""A dedicated D-optimal approximate-design solver for large candidate sets.
+r"""Dedicated approximate-design solvers (D and A) for large candidate sets.
 
-cvxpy with Clarabel fails at about 2000 candidates with 42 parameters.  This solver uses the
-structure of the problem instead:
+cvxpy with Clarabel fails at about 2000 candidates with 42 parameters.  These solvers use the
+structure of the problem instead.  With :math:`\phi` the criterion to maximize
+(D: :math:`\log\det M(w)`; A: :math:`-\mathrm{tr}\,M(w)^{-1}`) and its gradient
+:math:`d_k = \partial\phi/\partial w_k` (D: :math:`\sum_i g_{ki}^T M_i^{-1} g_{ki}`;
+A: :math:`\sum_i g_{ki}^T M_i^{-2} g_{ki}`), the equivalence theorem says :math:`w` is optimal iff
+:math:`\max_k d_k \le t(w)` with equality on the support, where :math:`t = p = 42` for D and
+:math:`t = \mathrm{tr}\,M^{-1}` for A.
 
-1. **Multiplicative warm start** (Titterington): :math:`w_k \leftarrow w_k\, d_k(w)/p` over all
-   candidates, a few iterations; it increases :math:`\log\det M` monotonically and concentrates
-   the weight on the eventual support.
-2. **Active-set Newton on the support** :math:`S`: maximize
-   :math:`\phi(w) = \sum_i\log\det M_i(w)` over the simplex restricted to :math:`S`, with gradient
-   :math:`\partial\phi/\partial w_k = d_k` and Hessian
-   :math:`\partial^2\phi/\partial w_k\partial w_l = -\sum_i (g_{ki}^T M_i^{-1} g_{li})^2`;
-   the equality-constrained Newton step solves
+1. **Multiplicative warm start**: :math:`w_k \leftarrow w_k\, d_k / t` (D, Titterington) or
+   :math:`w_k \leftarrow w_k \sqrt{d_k}` normalized (A, Yu 2010), a few iterations over all
+   candidates; both increase :math:`\phi` and concentrate the weight on the eventual support.
+2. **Active-set Newton on the support** :math:`S`: maximize :math:`\phi` over the simplex on
+   :math:`S` with the Hessian, per leg :math:`c_{kl} = g_k^T M_i^{-1} g_l`,
+   :math:`c^{(2)}_{kl} = g_k^T M_i^{-2} g_l`:
+   D: :math:`H_{kl} = -\sum_i c_{kl}^2`; A: :math:`H_{kl} = -2\sum_i c_{kl} c^{(2)}_{kl}`;
+   the equality-constrained step solves
    :math:`\begin{bmatrix}H & 1\\ 1^T & 0\end{bmatrix}\begin{bmatrix}\Delta\\ \lambda\end{bmatrix}
    = \begin{bmatrix}-d\\ 0\end{bmatrix}`; a weight driven to zero leaves :math:`S`.
-3. **Vertex additions**: the variance function over *all* candidates gives the
-   Kiefer-Wolfowitz certificate; candidates with :math:`d_k > p` join :math:`S` and step 2
-   repeats, until :math:`\max_k d_k \le p\,(1 + \mathrm{tol})`.
+3. **Vertex additions**: the gradient over *all* candidates gives the certificate; candidates
+   with :math:`d_k > t` join :math:`S` and step 2 repeats, until
+   :math:`\max_k d_k \le t\,(1 + \mathrm{tol})`.
 
-The D-efficiency of the result is at least :math:`p/\max_k d_k` (equivalence theorem).
+The efficiency of the result is at least :math:`t/\max_k d_k` (D: D-efficiency; A: the ratio
+of the optimal to the achieved :math:`\mathrm{tr}\,M^{-1}`).
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -34,7 +41,6 @@ from gough_pin.pose import FloatArray
 
 P = N_PARAMETERS
 
-
 # Rows are handled leg-major, ``(6, K, 7)``, so that every product is a batched matmul.
 
 
@@ -42,13 +48,42 @@ def _information(legs: FloatArray, weights: FloatArray) -> FloatArray:
     return (legs * weights[None, :, None]).transpose(0, 2, 1) @ legs
 
 
-def _variances(legs: FloatArray, inverse: FloatArray) -> FloatArray:
-    return ((legs @ inverse) * legs).sum(axis=2).sum(axis=0)
+@dataclass(frozen=True)
+class _Criterion:
+    """What the solver needs of a criterion."""
 
+    name: str
 
-def _variances_chunked(legs: FloatArray, inverse: FloatArray, chunk: int = 20000) -> FloatArray:
-    return np.concatenate([_variances(legs[:, s:s + chunk], inverse)
-                           for s in range(0, legs.shape[1], chunk)])
+    def value(self, information: FloatArray) -> float:
+        if self.name == "D":
+            return log_det(information)
+        eigenvalues = np.linalg.eigvalsh(information)
+        if eigenvalues.min() <= 0:
+            return -np.inf
+        return -float((1.0 / eigenvalues).sum())
+
+    def gradient(self, legs: FloatArray, inverse: FloatArray, chunk: int = 20000
+                 ) -> FloatArray:
+        """:math:`d_k` for every row (chunked over candidates)."""
+        kernel = inverse if self.name == "D" else inverse @ inverse
+        return np.concatenate([((legs[:, s:s + chunk] @ kernel) * legs[:, s:s + chunk]
+                                ).sum(axis=2).sum(axis=0)
+                               for s in range(0, legs.shape[1], chunk)])
+
+    def target(self, inverse: FloatArray) -> float:
+        return float(P) if self.name == "D" else float(np.trace(inverse, axis1=1, axis2=2).sum())
+
+    def gradient_and_hessian(self, legs: FloatArray, inverse: FloatArray
+                             ) -> tuple[FloatArray, FloatArray]:
+        cross = (legs @ inverse) @ legs.transpose(0, 2, 1)  # g_k^T M_i^-1 g_l per leg
+        if self.name == "D":
+            return np.einsum("ikk->k", cross), -(cross * cross).sum(axis=0)
+        cross2 = (legs @ (inverse @ inverse)) @ legs.transpose(0, 2, 1)
+        return np.einsum("ikk->k", cross2), -2.0 * (cross * cross2).sum(axis=0)
+
+    def multiplicative(self, w: FloatArray, d: FloatArray, target: float) -> FloatArray:
+        updated = w * d / target if self.name == "D" else w * np.sqrt(d)
+        return updated / updated.sum()
 
 
 def _newton_direction(hessian: FloatArray, d: FloatArray) -> FloatArray:
@@ -62,32 +97,33 @@ def _newton_direction(hessian: FloatArray, d: FloatArray) -> FloatArray:
     return np.linalg.lstsq(kkt, np.concatenate([-d, [0.0]]), rcond=None)[0][:n]
 
 
-def _newton_on_support(rows: FloatArray, weights: FloatArray, tolerance: float,
-                       max_iterations: int = 400) -> tuple[FloatArray, int]:
-    """Maximize log det over the simplex on ``rows (6, n, 7)``; returns weights (some zero).
+def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatArray,
+                       tolerance: float, max_iterations: int = 400) -> tuple[FloatArray, int]:
+    """Maximize the criterion over the simplex on ``rows (6, n, 7)``; weights (some zero).
 
     Each iteration first drops points that the equivalence theorem marks as off-support
-    (small weight and :math:`d_k < 0.9p`), then takes the Newton step on the rest, shortened
-    to stop at the first weight that reaches zero (that point leaves the support).
+    (small weight and :math:`d_k < 0.9\\,t`), then takes the Newton step on the rest,
+    shortened to stop at the first weight that reaches zero (that point leaves the support).
     """
     w = weights / weights.sum()
     iterations = 0
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (returned)
         inverse = np.linalg.inv(_information(rows, w))
-        cross = (rows @ inverse) @ rows.transpose(0, 2, 1)  # g_k^T M_i^-1 g_l per leg
-        d = np.einsum("ikk->k", cross)
+        target = criterion.target(inverse)
         free = w > 0
-        if d.max() < P * (1 + tolerance) and d[free].min() > P * (1 - tolerance):
+        index = np.flatnonzero(free)
+        d_all = criterion.gradient(rows, inverse)
+        if d_all.max() < target * (1 + tolerance) and d_all[free].min() > target * (
+                1 - tolerance):
             break
-        off_support = free & (d < 0.9 * P) & (w < 1e-2 * w.max())
+        off_support = free & (d_all < 0.9 * target) & (w < 1e-2 * w.max())
         if off_support.any():
             w[off_support] = 0.0
             w /= w.sum()
             continue
-        index = np.flatnonzero(free)
+        d, hessian = criterion.gradient_and_hessian(rows[:, index], inverse)
         step = np.zeros_like(w)
-        sub = cross[:, index][:, :, index]
-        step[index] = _newton_direction(-(sub * sub).sum(axis=0), d[index])
+        step[index] = _newton_direction(hessian, d)
         shrinking = step < 0
         ratios = np.where(shrinking, w / np.where(shrinking, -step, 1.0), np.inf)
         first = int(np.argmin(ratios))
@@ -96,69 +132,82 @@ def _newton_on_support(rows: FloatArray, weights: FloatArray, tolerance: float,
             w[first] = 0.0
             w /= w.sum()
             continue
-        current = log_det(_information(rows, w))
+        current = criterion.value(_information(rows, w))
         while t > 1e-12:
             candidate = np.clip(w + t * step, 0.0, None)
-            if log_det(_information(rows, candidate)) > current:
+            if criterion.value(_information(rows, candidate)) > current:
                 break
             t *= 0.5
         else:  # no ascent along Newton (singular KKT): fall back to a multiplicative step
-            candidate = w * d / P
+            candidate = criterion.multiplicative(w, d_all, target)
         if t == ratios[first]:
             candidate[first] = 0.0
         w = candidate / candidate.sum()
     return w, iterations
 
 
-def solve_d_optimal_fast(
-    candidates: CandidateSet,
-    tolerance: float = 1e-9,
-    warm_start_iterations: int = 20,
-    working_set: int = 120,
-    max_rounds: int = 100,
-) -> ApproximateDesign:
-    """D-optimal weights on ``candidates`` (module docstring); certificate
-    :math:`\\max_k d_k \\le p (1 + \\mathrm{tol})` on exit, else :class:`SolverError`."""
+def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: float,
+                warm_start_iterations: int, working_set: int, max_rounds: int
+                ) -> ApproximateDesign:
     rows = np.ascontiguousarray(candidates.rows.transpose(1, 0, 2))
     size = candidates.size
     if size == 0:
         raise DesignError("the candidate set is empty")
     start = time.perf_counter()
     w = np.full(size, 1.0 / size)
-    information = _information(rows, w)
-    if np.any(np.linalg.eigvalsh(information)[:, 0] <= 0):
+    if np.any(np.linalg.eigvalsh(_information(rows, w))[:, 0] <= 0):
         raise DesignError("the candidates cannot identify every leg: even all of them together "
                           "give a singular information matrix")
     for _ in range(warm_start_iterations):
-        d = _variances_chunked(rows, np.linalg.inv(_information(rows, w)))
-        w *= d / P
-        w /= w.sum()
+        inverse = np.linalg.inv(_information(rows, w))
+        w = criterion.multiplicative(w, criterion.gradient(rows, inverse),
+                                     criterion.target(inverse))
     support = np.argsort(w)[::-1][: min(working_set, size)]
     weights = w[support]
     total_newton = 0
-    d_max = np.inf
+    ratio = np.inf
     for _ in range(max_rounds):
-        weights, newton_iterations = _newton_on_support(rows[:, support], weights, tolerance)
+        weights, newton_iterations = _newton_on_support(criterion, rows[:, support], weights,
+                                                        tolerance)
         total_newton += newton_iterations
         keep = weights > 0
         support, weights = support[keep], weights[keep]
-        full = np.zeros(size)
-        full[support] = weights
-        d = _variances_chunked(rows, np.linalg.inv(_information(rows[:, support], weights)))
-        d_max = float(d.max())
-        if d_max <= P * (1 + tolerance):
+        inverse = np.linalg.inv(_information(rows[:, support], weights))
+        d = criterion.gradient(rows, inverse)
+        target = criterion.target(inverse)
+        ratio = float(d.max() / target)
+        if ratio <= 1 + tolerance:
+            full = np.zeros(size)
+            full[support] = weights
             return ApproximateDesign(
-                weights=full, criterion="D", log_det=log_det(candidates.information(full)),
+                weights=full, criterion=criterion.name,
+                log_det=log_det(candidates.information(full)),
                 solver="fast (multiplicative + active-set Newton)",
                 seconds=time.perf_counter() - start, iterations=total_newton)
         violators = np.setdiff1d(np.argsort(d)[::-1][:20], support)
-        violators = violators[d[violators] > P * (1 + tolerance)]
-        if violators.size == 0:  # only support points above p: Newton needs more iterations
-            violators = np.zeros(0, dtype=int)
+        violators = violators[d[violators] > target * (1 + tolerance)]
+        share = 0.02 if violators.size else 0.0  # none: Newton needs more iterations
         support = np.concatenate([support, violators])
-        share = 0.02 if violators.size else 0.0
         weights = np.concatenate([weights * (1 - share),
                                   np.full(violators.size, share / max(violators.size, 1))])
     raise SolverError(
-        f"the fast D-optimal solver did not certify optimality in {max_rounds} rounds "
-        f"(max variance {d_max:.6g} > p = {P})")
+        f"the fast {criterion.name}-optimal solver did not certify optimality in {max_rounds} "
+        f"rounds (max gradient / target = {ratio:.6g} > 1 + {tolerance:g})")
+
+
+def solve_d_optimal_fast(candidates: CandidateSet, tolerance: float = 1e-9,
+                         warm_start_iterations: int = 20, working_set: int = 120,
+                         max_rounds: int = 100) -> ApproximateDesign:
+    """D-optimal weights (module docstring); on exit :math:`\\max_k d_k \\le p(1 + tol)`,
+    else :class:`SolverError`."""
+    return _solve_fast(candidates, _Criterion("D"), tolerance, warm_start_iterations,
+                       working_set, max_rounds)
+
+
+def solve_a_optimal_fast(candidates: CandidateSet, tolerance: float = 1e-9,
+                         warm_start_iterations: int = 50, working_set: int = 120,
+                         max_rounds: int = 100) -> ApproximateDesign:
+    """A-optimal weights (minimum :math:`\\mathrm{tr}\\,M^{-1}`, module docstring); on exit
+    :math:`\\max_k g_k^T M^{-2} g_k \\le \\mathrm{tr}\\,M^{-1}(1 + tol)`."""
+    return _solve_fast(candidates, _Criterion("A"), tolerance, warm_start_iterations,
+                       working_set, max_rounds)

@@ -24,7 +24,7 @@ import numpy as np
 
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
-from gough_pin.design.approximate import solve_d_optimal_fast
+from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
 from gough_pin.design.candidates import corner_poses, poses_from_csv, random_feasible_poses
 from gough_pin.design.certificate import Certificate, certify
 from gough_pin.design.criteria import check_criterion
@@ -179,15 +179,20 @@ class Plan:
 
 def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto"
           ) -> ApproximateDesign:
-    """The relaxation: cvxpy for small sets, the dedicated solver for large ones (D only)."""
+    """The relaxation: cvxpy for small sets, the dedicated solvers (D, A) for large ones.
+
+    O1 is monotone in D, and O2-O4 are not concave, so those plans start from the D
+    relaxation; E always uses cvxpy."""
     criterion = "D" if criterion in ("D", "O1", "O2", "O3", "O4") else criterion
     if solver == "auto":
-        solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion != "D") \
+        solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion == "E") \
             else "fast"
     if solver == "fast":
-        if criterion != "D":
-            raise DesignError("the dedicated solver handles the D criterion; use cvxpy for A/E")
-        return solve_d_optimal_fast(candidate_set)
+        if criterion == "E":
+            raise DesignError("the dedicated solvers handle the D and A criteria; use cvxpy "
+                              "for E")
+        return (solve_d_optimal_fast if criterion == "D" else solve_a_optimal_fast)(
+            candidate_set)
     if solver == "cvxpy":
         return solve_relaxation(candidate_set, criterion)
     raise DesignError(f"solver must be 'auto', 'cvxpy' or 'fast', got {solver!r}")
