@@ -260,14 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--steps", type=int, default=20, help="animation frames per segment")
     view.add_argument("--seconds", type=float, help="serve this long, then stop (default: "
                       "until Ctrl-C)")
-
-    for register in _EXTRA_COMMANDS:
-        register(add)
     return parser
-
-
-#: Later modules add their subcommands here (keeps cli.py free of their imports).
-_EXTRA_COMMANDS: list[Callable[..., None]] = []
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -275,7 +268,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args))
-    except GoughPinError as exc:
+    except (GoughPinError, OSError) as exc:  # bad input, or a file that cannot be written
         if args.debug:
             raise
         print(f"gough-pin {args.command}: error: {exc}", file=sys.stderr)

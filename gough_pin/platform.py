@@ -82,7 +82,6 @@ class Platform:
     """
 
     def __init__(self, urdf_model: UrdfModel) -> None:
-        self._urdf = urdf_model
         self.geometry: Geometry = urdf_model.geometry
         self.model: pin.Model = urdf_model.model
         self.data: pin.Data = self.model.createData()

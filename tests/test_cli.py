@@ -77,6 +77,14 @@ def test_measurement_csv_in_degrees_and_far_readings(tmp_path):
         read_measurements_csv(path, platform.geometry)
 
 
+def test_unwritable_output_is_a_one_line_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert main(["plan", "-n", "8", "--out", str(blocker / "plan.json")]) == 2
+    error = capsys.readouterr().err
+    assert error.startswith("gough-pin plan: error:") and "Traceback" not in error
+
+
 def test_impossible_plan_writes_no_file(tmp_path, capsys):
     out = tmp_path / "plan.json"
     assert main(["plan", "-n", "5", "--out", str(out)]) == 2
