@@ -25,17 +25,13 @@ from gough_pin.design.compare import compare_methods, markdown_table, rows_as_di
 from gough_pin.design.plan_plot import plot_plan
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.fileio import write_json_atomic, write_text_atomic
+from gough_pin.plotting import pyplot, save_png
 
 OUT = Path(__file__).resolve().parent / "figures"
 
 
 def comparison_plot(rows_by_set: dict[str, list], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4), dpi=110)
+    fig, axes = pyplot().subplots(1, 2, figsize=(11, 4), dpi=110)
     width = 0.38
     for offset, (label, rows) in enumerate(rows_by_set.items()):
         methods = [r["method"] for r in rows]
@@ -51,8 +47,7 @@ def comparison_plot(rows_by_set: dict[str, list], path: Path) -> None:
     axes[0].legend(fontsize=8)
     fig.suptitle("18 poses: random, greedy DETMAX, convex, convex + DETMAX, continuous SQP")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_png(fig, path)
 
 
 def viewer_screenshot(platform: gough_pin.Platform, path: Path) -> None:

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 
 from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
-from gough_pin.fileio import atomic_path
 from gough_pin.platform import Platform
+from gough_pin.plotting import pyplot, save_png
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
@@ -91,18 +91,9 @@ def figure4(platform: Platform, random_poses: Callable[[int], FloatArray],
                    selected_mean_m=selected_means, before_mean_m=before)
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
     """Grouped bars of the per-parameter mean error (mm, log scale), PNG."""
-    plt = _pyplot()
+    plt = pyplot()
     per = data.to_dict()["per_parameter_mean_m"]
     index = np.arange(42)
     fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
@@ -121,12 +112,12 @@ def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
     ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
     """Mean error against number of poses (mm, log scale), PNG."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
     ax.axhline(data.before_mean_m * 1e3, color="#999999", linestyle="--",
                label="before calibration")
@@ -140,12 +131,12 @@ def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
     ax.set_title("Figure 4 reproduced")
     ax.legend()
     fig.tight_layout()
-    return _save(fig, path)
+    return save_png(fig, path)
 
 
 def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> Path:
     """Per parameter: mean |error| after calibration, Monte Carlo std and predicted std (mm)."""
-    plt = _pyplot()
+    plt = pyplot()
     index = np.arange(42)
     fig, ax = plt.subplots(figsize=(11, 4), dpi=110)
     ax.bar(index, result.errors_after.mean(axis=0) * 1e3, color="#1f5fbf", alpha=0.6,
@@ -161,16 +152,4 @@ def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> 
                  "(mean |error|)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
-
-
-def _save(fig: Any, path: str | os.PathLike[str]) -> Path:
-    """Save a figure as PNG atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)

@@ -9,17 +9,13 @@ from pathlib import Path
 import numpy as np
 
 from gough_pin.design.planner import Plan
-from gough_pin.fileio import atomic_path
 from gough_pin.geometry import Geometry
+from gough_pin.plotting import pyplot, save_png
 
 
 def plot_plan(plan: Plan, geometry: Geometry, path: str | os.PathLike[str]) -> Path:
     """Write a PNG: readings scaled to 0 (L_min) .. 1 (L_max) per pose and leg, and weights."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     low, high = geometry.reading_range
     normalized = (plan.readings - low) / (high - low)
     panels = 2 if plan.weights is not None else 1
@@ -46,9 +42,4 @@ def plot_plan(plan: Plan, geometry: Geometry, path: str | os.PathLike[str]) -> P
                          f"(certified >= {plan.certificate.efficiency_bound:.5f})", fontsize=9)
         ax.legend(fontsize=8)
     fig.tight_layout()
-    try:
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
-    finally:
-        plt.close(fig)
-    return Path(path)
+    return save_png(fig, path)
