@@ -20,11 +20,26 @@ def feasible_poses(platform: gough_pin.Platform) -> np.ndarray:
 
 
 def _meshcat_servers() -> set[int]:
-    import subprocess
+    """PIDs of running meshcat servers (``python -m meshcat.servers.zmqserver``), from /proc."""
+    from pathlib import Path
 
-    done = subprocess.run(["pgrep", "-f", "meshcat.servers.zmqserver"], capture_output=True,
-                          text=True)
-    return {int(pid) for pid in done.stdout.split()}
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            command = (entry / "cmdline").read_bytes()
+        except OSError:  # the process ended meanwhile
+            continue
+        if b"meshcat.servers.zmqserver" in command:
+            pids.add(int(entry.name))
+    return pids
+
+
+@pytest.fixture
+def meshcat_servers():
+    """A function returning the PIDs of the running meshcat servers."""
+    return _meshcat_servers
 
 
 @pytest.fixture(scope="session", autouse=True)

@@ -15,12 +15,6 @@ from gough_pin.viz import PlatformViewer, feasible_path
 pytestmark = pytest.mark.slow
 
 
-def _meshcat_servers() -> int:
-    done = subprocess.run(["pgrep", "-f", "meshcat.servers.zmqserver"], capture_output=True,
-                          text=True)
-    return len(done.stdout.split())
-
-
 @pytest.fixture
 def viewer(platform):
     with PlatformViewer(platform) as v:
@@ -67,8 +61,8 @@ def test_animation_is_embedded_and_paths_stay_feasible(viewer, platform, tmp_pat
     assert len(viewer.static_html()) > still + 500 * report.frames
 
 
-def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):
-    before = _meshcat_servers()
+def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys, meshcat_servers):
+    before = meshcat_servers()
     plan_path = tmp_path / "plan.json"
     assert main(["plan", "-n", "8", "--out", str(plan_path)]) == 0
     html = tmp_path / "plan.html"
@@ -76,16 +70,16 @@ def test_cli_view_html_and_live_leave_no_server(tmp_path, capsys):
     assert html.stat().st_size > 100_000
     assert main(["view", "--plan", str(plan_path), "--no-animate", "--seconds", "0"]) == 0
     assert "meshcat viewer at http://127.0.0.1:" in capsys.readouterr().out
-    assert _meshcat_servers() == before
+    assert meshcat_servers() == before
     done = subprocess.run([sys.executable, "-m", "gough_pin.cli", "view", "--plan",
                            str(plan_path), "--html", str(tmp_path / "b.html"), "--steps", "2"],
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
-    assert _meshcat_servers() == before
+    assert meshcat_servers() == before
 
 
-def test_killed_live_viewer_stops_its_server(tmp_path):
-    before = _meshcat_servers()
+def test_killed_live_viewer_stops_its_server(tmp_path, meshcat_servers):
+    before = meshcat_servers()
     plan_path = tmp_path / "plan.json"
     assert main(["plan", "-n", "8", "--out", str(plan_path)]) == 0
     process = subprocess.Popen([sys.executable, "-m", "gough_pin.cli", "view", "--plan",
@@ -95,10 +89,10 @@ def test_killed_live_viewer_stops_its_server(tmp_path):
         for line in process.stdout:
             if "meshcat viewer at" in line:
                 break
-        assert _meshcat_servers() == before + 1
+        assert len(meshcat_servers() - before) == 1
         process.terminate()
         assert process.wait(timeout=30) == 0
     finally:
         if process.poll() is None:
             process.kill()
-    assert _meshcat_servers() == before
+    assert meshcat_servers() == before
