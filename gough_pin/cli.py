@@ -24,6 +24,7 @@ EPILOG_EXAMPLES = {
                 "--measurements-out measured.csv",
     "calibrate": "example: gough-pin calibrate --measurements measured.csv --out calibrated.urdf",
     "view": "example: gough-pin view --plan plan.json --html plan.html",
+    "compare": "example: gough-pin compare --candidates corners --trials 1000 --out cmp.json",
 }
 
 
@@ -186,6 +187,22 @@ def cmd_view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
+    from gough_pin.fileio import write_json_atomic
+
+    platform = _platform(args)
+    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
+    rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
+                              trials=args.trials, seed=args.seed, n_starts=args.n_starts)
+    table = markdown_table(rows)
+    write_json_atomic(args.out, {"platform": str(platform.source), "rows": rows_as_dicts(rows),
+                                 "markdown": table})
+    print(table)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="gough-pin",
@@ -249,6 +266,19 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--urdf", help="nominal platform URDF or geometry YAML (default: "
                            "bundled)")
     calibrate.add_argument("--out", required=True, help="calibrated URDF to write")
+
+    compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
+                  "and Monte Carlo error")
+    compare.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+    compare.add_argument("-n", type=int, default=18)
+    compare.add_argument("--candidates", default="corners")
+    compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
+                         "convex-detmax:A,sqp",
+                         help="comma-separated methods; method:criterion picks a criterion")
+    compare.add_argument("--trials", type=int, default=1000)
+    compare.add_argument("--n-starts", type=int, default=40, help="SQP multistarts")
+    compare.add_argument("--seed", type=int, default=0)
+    compare.add_argument("--out", required=True, help="JSON to write")
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")

@@ -112,3 +112,17 @@ def test_bad_candidate_file_writes_no_plan(tmp_path, capsys):
     assert main(["plan", "--candidates", str(candidates), "--out", str(out)]) == 2
     assert "line 3 column 'z'" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_compare_command(tmp_path, capsys):
+    out = tmp_path / "cmp.json"
+    assert main(["compare", "--methods", "random,convex-detmax,convex-detmax:A", "--trials", "50",
+                 "--out", str(out)]) == 0
+    rows = {row["method"]: row for row in json.loads(out.read_text())["rows"]}
+    assert set(rows) == {"random", "convex-detmax", "convex-detmax:A"}
+    assert rows["convex-detmax"]["log_det"] > rows["random"]["log_det"]
+    assert rows["convex-detmax"]["mc_mean_m"] < rows["random"]["mc_mean_m"]
+    assert "| convex-detmax |" in capsys.readouterr().out
+    assert main(["compare", "--methods", "annealing", "--trials", "5", "--out",
+                 str(tmp_path / "x.json")]) == 2
+    assert not (tmp_path / "x.json").exists()

@@ -12,7 +12,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gough_pin.calibration.monte_carlo import monte_carlo
-from gough_pin.design.planner import Candidates, Plan, make_candidates, plan
+from gough_pin.design.planner import METHODS, Candidates, Plan, make_candidates, plan
+from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
@@ -54,6 +55,9 @@ def compare_methods(
     rows, plans = [], {}
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
         name, _, criterion = method.partition(":")
+        if name not in METHODS:
+            raise DesignError(f"method must be one of {', '.join(METHODS)} (optionally "
+                              f"method:criterion); got {method!r}")
         result = plan(platform, n, candidates=pool, method=name, criterion=criterion or "D",
                       seed=seed, n_starts=n_starts)
         study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
