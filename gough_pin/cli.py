@@ -147,6 +147,18 @@ def _raise_interrupt(signum: int, frame: object) -> None:
 
 
 def cmd_view(args: argparse.Namespace) -> int:
+    # a kill must still stop the meshcat server: turn SIGTERM into KeyboardInterrupt before
+    # any server exists, so the with-block below always closes it
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    try:
+        return _view(args)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _view(args: argparse.Namespace) -> int:
     import time
 
     from gough_pin.plan_file import read_plan
@@ -176,14 +188,10 @@ def cmd_view(args: argparse.Namespace) -> int:
             print(f"wrote {args.html}")
             return 0
         print(f"meshcat viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
-        signal.signal(signal.SIGTERM, _raise_interrupt)  # a kill still stops the server
-        try:
-            if args.seconds is None:
-                while True:
-                    time.sleep(1.0)
-            time.sleep(args.seconds)
-        except KeyboardInterrupt:
-            pass
+        if args.seconds is None:
+            while True:
+                time.sleep(1.0)
+        time.sleep(args.seconds)
     return 0
 
 
