@@ -40,7 +40,7 @@ class Screenshot:
         return int(((self.pixels >= lo) & (self.pixels <= hi)).all(axis=2).sum())
 
 
-def screenshot(url: str, out: Path, wait_ms: int = 3000) -> Screenshot:
+def screenshot(url: str, out: Path, wait_ms: int = 4000) -> Screenshot:
     """Load ``url``, wait for WebGL to render, save a PNG and collect page/console errors."""
     from playwright.sync_api import sync_playwright
 
@@ -53,7 +53,8 @@ def screenshot(url: str, out: Path, wait_ms: int = 3000) -> Screenshot:
             page.on("console", lambda message: errors.append(f"console: {message.text}")
                     if message.type == "error" else None)
             page.goto(url)
-            page.wait_for_timeout(wait_ms)
+            page.wait_for_selector("canvas", timeout=60_000)  # the WebGL view exists
+            page.wait_for_timeout(wait_ms)  # and has drawn a few frames
             page.screenshot(path=str(out))
         finally:
             browser.close()
