@@ -126,3 +126,38 @@ def test_compare_command(tmp_path, capsys):
     assert main(["compare", "--methods", "annealing", "--trials", "5", "--out",
                  str(tmp_path / "x.json")]) == 2
     assert not (tmp_path / "x.json").exists()
+
+
+def test_plan_file_errors(tmp_path):
+    from gough_pin.errors import DesignError
+    from gough_pin.plan_file import read_plan, write_plan
+
+    cases = {
+        "missing.json": None,
+        "bad.json": "{not json",
+        "nokey.json": json.dumps({"points": []}),
+        "shape.json": json.dumps({"poses": [[0, 0, 0.6]]}),
+        "nan.json": '{"poses": [[0, 0, 0.6, 0, NaN, 0]]}',
+    }
+    messages = {"missing.json": "does not exist", "bad.json": "not valid JSON",
+                "nokey.json": "missing key 'poses'", "shape.json": r"shape \(N, 6\)",
+                "nan.json": "pose 0 coordinate 4 is not finite"}
+    for name, text in cases.items():
+        path = tmp_path / name
+        if text is not None:
+            path.write_text(text)
+        with pytest.raises(DesignError, match=messages[name]):
+            read_plan(path)
+    written = write_plan(tmp_path / "ok.json", {"poses": [[0, 0, 0.6, 0, 0, 0]]})
+    poses, payload = read_plan(written)
+    assert poses.shape == (1, 6) and payload["poses"][0][2] == 0.6
+    with pytest.raises(DesignError, match="needs 'poses'"):
+        write_plan(tmp_path / "no.json", {})
+
+
+def test_summary_command(capsys):
+    assert main(["summary"]) == 0
+    out = capsys.readouterr().out
+    corners_line = next(line for line in out.splitlines() if line.startswith("corners:"))
+    assert "of 64 stroke-end reading vectors give a feasible pose" in corners_line
+    assert "round trip at home" in out
