@@ -122,45 +122,32 @@ class FeasibilityReport:
         return messages
 
 
-def feasible_mask(geometry: Geometry, poses: FloatArray) -> np.ndarray:
-    """``(n,)`` feasibility, equal to ``feasibility_report(...).feasible`` but cheaper: the
-    leg-leg clearance (the costly part) is computed only for poses that pass the reading
-    range and the joint cones."""
+def _reading_margins(geometry: Geometry, poses: FloatArray
+                     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Leg vectors ``(n, 6, 3)``, lengths, readings and reading margins ``(n, 6)``."""
     legs, _ = closed_form.leg_vectors(poses, geometry.base_anchors, geometry.platform_anchors)
     lengths = np.linalg.norm(legs, axis=2)
     readings_m = lengths - geometry.leg_offsets[None, :]
     low, high = geometry.reading_range
-    ok = ((np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M) >= 0).all(axis=1)
-    units = legs[ok] / lengths[ok][:, :, None]
+    margin = np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M
+    return legs, lengths, readings_m, margin
+
+
+def _cone_margins(geometry: Geometry, poses: FloatArray, legs: FloatArray, lengths: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+    """Base and platform cone margins ``(n, 6)`` [rad]."""
+    units = legs / lengths[:, :, None]
     base_axes, platform_axes = geometry.neutral_axes()
     base_limit, platform_limit = geometry.joint_limits_rad
-    rot = rotation_matrices(poses[ok][:, 3:])
-    platform_cos = np.einsum("nji,nkj,ki->nk", rot, units, platform_axes)
-    base_cos = np.einsum("nki,ki->nk", units, base_axes)
-    cones = ((base_limit - np.arccos(np.clip(base_cos, -1.0, 1.0)) >= 0).all(axis=1)
-             & (platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)) >= 0).all(axis=1))
-    index = np.flatnonzero(ok)
-    ok[index[~cones]] = False
-    remaining = np.flatnonzero(ok)
-    if remaining.size:
-        clearance = feasibility_report(geometry, poses[remaining]).clearance_margin_m
-        ok[remaining[(clearance < 0).any(axis=1)]] = False
-    return ok
-
-
-def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityReport:
-    """Margins of every constraint for poses ``(n, 6)``."""
-    legs, _ = closed_form.leg_vectors(poses, geometry.base_anchors, geometry.platform_anchors)
-    lengths = np.linalg.norm(legs, axis=2)
-    units = legs / lengths[:, :, None]
-    readings_m = lengths - geometry.leg_offsets[None, :]
-    low, high = geometry.reading_range
-    base_axes, platform_axes = geometry.neutral_axes()
     base_cos = np.einsum("nki,ki->nk", units, base_axes)
     rot = rotation_matrices(poses[:, 3:])
-    units_platform = np.einsum("nji,nkj->nki", rot, units)
-    platform_cos = np.einsum("nki,ki->nk", units_platform, platform_axes)
-    base_limit, platform_limit = geometry.joint_limits_rad
+    platform_cos = np.einsum("nji,nkj,ki->nk", rot, units, platform_axes)
+    return (base_limit - np.arccos(np.clip(base_cos, -1.0, 1.0)),
+            platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)))
+
+
+def _clearance_margins(geometry: Geometry, legs: FloatArray) -> FloatArray:
+    """Leg-leg distance minus leg diameter ``(n, 15)`` [m], pairs in :data:`LEG_PAIRS` order."""
     tips = geometry.base_anchors[None, :, :] + legs
     first = np.array([i for i, _ in LEG_PAIRS])
     second = np.array([j for _, j in LEG_PAIRS])
@@ -168,10 +155,32 @@ def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityRepo
     distances = segment_distances(
         anchors[:, first], tips[:, first], anchors[:, second], tips[:, second]
     )
+    return distances - geometry.leg_diameter
+
+
+def feasible_mask(geometry: Geometry, poses: FloatArray) -> np.ndarray:
+    """``(n,)`` feasibility, equal to ``feasibility_report(...).feasible`` but cheaper: each
+    constraint family is evaluated only on the poses that passed the previous ones, and the
+    leg-leg clearance (the costly part) comes last."""
+    legs, lengths, _, reading_margin = _reading_margins(geometry, poses)
+    ok = (reading_margin >= 0).all(axis=1)
+    index = np.flatnonzero(ok)
+    base, platform = _cone_margins(geometry, poses[index], legs[index], lengths[index])
+    ok[index[((base < 0) | (platform < 0)).any(axis=1)]] = False
+    index = np.flatnonzero(ok)
+    if index.size:
+        ok[index[(_clearance_margins(geometry, legs[index]) < 0).any(axis=1)]] = False
+    return ok
+
+
+def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityReport:
+    """Margins of every constraint for poses ``(n, 6)``."""
+    legs, lengths, readings_m, reading_margin = _reading_margins(geometry, poses)
+    base, platform = _cone_margins(geometry, poses, legs, lengths)
     return FeasibilityReport(
-        reading_margin_m=np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M,
-        base_cone_margin_rad=base_limit - np.arccos(np.clip(base_cos, -1.0, 1.0)),
-        platform_cone_margin_rad=platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)),
-        clearance_margin_m=distances - geometry.leg_diameter,
+        reading_margin_m=reading_margin,
+        base_cone_margin_rad=base,
+        platform_cone_margin_rad=platform,
+        clearance_margin_m=_clearance_margins(geometry, legs),
         readings_m=readings_m,
     )

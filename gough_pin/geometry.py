@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike
 from gough_pin import closed_form
 from gough_pin.errors import GeometryError
 from gough_pin.fileio import write_text_atomic
-from gough_pin.pose import FloatArray
+from gough_pin.pose import FloatArray, rotation_matrices
 
 N_LEGS = 6
 PARAMETERS_PER_LEG = 7
@@ -194,8 +194,6 @@ class Geometry:
     def neutral_axes(self) -> tuple[FloatArray, FloatArray]:
         """Unit neutral axes of the joints: base (``(6, 3)``, base frame) and platform
         (``(6, 3)``, platform frame): the leg directions at the home pose."""
-        from gough_pin.pose import rotation_matrices
-
         legs, _ = closed_form.leg_vectors(
             self.home_pose[None, :], self.base_anchors, self.platform_anchors
         )

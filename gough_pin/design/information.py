@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
 
@@ -77,5 +77,3 @@ def d_efficiency(log_det_design: float, log_det_reference: float) -> float:
     """D-efficiency :math:`\\exp((\\log\\det M - \\log\\det M_{ref})/p)`, p = 42."""
     return float(np.exp((log_det_design - log_det_reference) / N_PARAMETERS))
 
-
-__all__ = ["N_LEGS", "CandidateSet", "d_efficiency", "log_det", "normalized_log_det"]

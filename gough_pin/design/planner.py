@@ -243,15 +243,15 @@ def plan(
             indices, history = exact.indices, exact.history
         poses = pool.poses[indices]
     seconds = time.perf_counter() - start
-    certificate = certify(candidate_set, poses_information=leg_jacobians(platform.geometry,
-                                                                         poses),
+    blocks = leg_jacobians(platform.geometry, poses)
+    certificate = certify(candidate_set, poses_information=blocks,
                           weights=weights if criterion in ("D", "O1") else None)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),
         candidate_indices=indices,
         weights=weights,
-        observability=block_observability(leg_jacobians(platform.geometry, poses)),
+        observability=block_observability(blocks),
         certificate=certificate,
         method=method,
         criterion=criterion,
