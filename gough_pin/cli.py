@@ -44,22 +44,52 @@ def cmd_urdf(args: argparse.Namespace) -> int:
 
 def cmd_summary(args: argparse.Namespace) -> int:
     from gough_pin.design.candidates import corner_poses
+    from gough_pin.geometry import POSE_COORDINATES
+    from gough_pin.units import format_length
 
     platform = _platform(args)
+    g = platform.geometry
     print(platform)
-    limits = platform.workspace_limits(resolution=1e-4)
-    names = ["x [m]", "y [m]", "z [m]", "q1 [rad]", "q2 [rad]", "q3 [rad]"]
-    print("single-axis workspace limits around home:")
-    for name, (low, high) in zip(names, limits):
-        print(f"  {name:9s} {low:+.4f} .. {high:+.4f}")
-    home = platform.geometry.home_pose
+    stroke = g.stroke_m
+    print(f"length scale (mean home leg) {format_length(platform.length_scale_m)}, stroke "
+          f"{format_length(stroke)} ({format_length(g.reading_range[0], stroke)} .. "
+          f"{format_length(g.reading_range[1], stroke)})")
+    if g.parameter_std_m is not None:
+        print(f"manufacturing tolerance (prior std) {format_length(g.parameter_std_m.max())}")
+    workspace = platform.workspace()
+    print(f"workspace extent over {workspace.poses.shape[0]} feasible poses explored from the "
+          "readings (absolute; angles in deg):")
+    extent = workspace.limits
+    for k, name in enumerate(POSE_COORDINATES):
+        low, high = extent[k]
+        if k < 3:
+            text = f"{format_length(low, stroke)} .. {format_length(high, stroke)}"
+        else:
+            text = f"{np.degrees(low):+.4g} .. {np.degrees(high):+.4g} deg"
+        print(f"  {name:3s} {text}")
+    if g.has_pose_limits:
+        print("controller pose limits (relative to home):")
+        for k, name in enumerate(POSE_COORDINATES):
+            low, high = g.pose_limits[k]
+            if np.isfinite(low) or np.isfinite(high):
+                text = (f"{format_length(low, stroke)} .. {format_length(high, stroke)}" if k < 3
+                        else f"{np.degrees(low):+.4g} .. {np.degrees(high):+.4g} deg")
+                print(f"  {name:3s} {text}")
+    home = g.home_pose
+    readings = platform.inverse_kinematics(home)
+    at_end = np.isclose(readings, g.reading_range[0], atol=1e-6 * stroke, rtol=0) | np.isclose(
+        readings, g.reading_range[1], atol=1e-6 * stroke, rtol=0)
+    if at_end.any():
+        print(f"home pose: legs {', '.join(str(k + 1) for k in np.flatnonzero(at_end))} at a "
+              "stroke end")
     print(f"home conditioning (inverse condition number): {platform.conditioning(home):.4f}")
     corners = corner_poses(platform)
     print(f"corners: {corners.n_corners_feasible} of {corners.n_corners} stroke-end reading "
           "vectors give a feasible pose")
-    readings = platform.inverse_kinematics(home)
     back = platform.forward_kinematics(readings)
-    print(f"round trip at home: |FK(IK(X)) - X| = {np.abs(back - home).max():.2e}")
+    error = np.abs(back[:3] - home[:3]).max() / platform.length_scale_m
+    print(f"round trip at home: |FK(IK(X)) - X| = {error:.2e} of the length scale, "
+          f"{np.abs(back[3:] - home[3:]).max():.2e} rad")
     return 0
 
 

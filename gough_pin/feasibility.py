@@ -6,12 +6,15 @@ A pose is feasible when, for every leg :math:`i`,
 * the base cone angle :math:`\angle(u_i, n^a_i)` and the platform cone angle
   :math:`\angle(R^T u_i, n^b_i)` are within their limits, with :math:`u_i` the leg's unit vector
   and :math:`n^a_i, n^b_i` the neutral axes (the leg directions at the home pose);
-* every pair of legs, as segments :math:`[a_i, P + R b_i]`, is at least ``leg_diameter`` apart.
+* every pair of legs, as segments :math:`[a_i, P + R b_i]`, is at least ``leg_diameter`` apart;
+* the pose is within the controller's ``pose_limits`` (relative to home), when the geometry
+  has them.
 
 Every margin is "distance to violation": positive means satisfied, negative says by how much
 (metres for readings and clearances, radians for cones).  Readings within
-:data:`READING_TOLERANCE_M` of a stroke end count as at the end (forward kinematics of a
-stroke-end reading returns it to about 1e-15 m, either side).
+:data:`READING_TOLERANCE` times the stroke of a stroke end count as at the end (forward
+kinematics of a stroke-end reading returns it to about 1e-15 relative, either side; the
+tolerance is relative so that a 1 mm stage and a 10 m simulator are treated alike).
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from gough_pin import closed_form
 from gough_pin.geometry import Geometry
 from gough_pin.pose import FloatArray, rotation_matrices
 
-READING_TOLERANCE_M = 1e-9
+#: Fraction of the stroke by which a reading may overshoot a stroke end (round-off).
+READING_TOLERANCE = 1e-8
 LEG_PAIRS: tuple[tuple[int, int], ...] = tuple(combinations(range(6), 2))
 
 
@@ -66,6 +70,8 @@ class FeasibilityReport:
         clearance_margin_m: ``(n, 15)`` leg-leg distance minus leg diameter, pairs in
             :data:`LEG_PAIRS` order.
         readings_m: ``(n, 6)`` the readings.
+        pose_limit_margin: ``(n, 6)`` distance of each pose coordinate to its controller
+            limit [m for x, y, z; rad for q1..q3] (``inf`` when unlimited).
     """
 
     reading_margin_m: FloatArray
@@ -73,6 +79,7 @@ class FeasibilityReport:
     platform_cone_margin_rad: FloatArray
     clearance_margin_m: FloatArray
     readings_m: FloatArray
+    pose_limit_margin: FloatArray
 
     @property
     def feasible(self) -> np.ndarray:
@@ -82,19 +89,33 @@ class FeasibilityReport:
             & (self.base_cone_margin_rad.min(axis=1) >= 0)
             & (self.platform_cone_margin_rad.min(axis=1) >= 0)
             & (self.clearance_margin_m.min(axis=1) >= 0)
+            & (self.pose_limit_margin.min(axis=1) >= 0)
         )
 
     def min_margins(self) -> FloatArray:
-        """``(n, 4)`` worst margin of each constraint family (for SQP inequality constraints)."""
+        """``(n, 5)`` worst margin of each constraint family (readings, base cones, platform
+        cones, clearance, pose limits)."""
         return np.stack(
             [
                 self.reading_margin_m.min(axis=1),
                 self.base_cone_margin_rad.min(axis=1),
                 self.platform_cone_margin_rad.min(axis=1),
                 self.clearance_margin_m.min(axis=1),
+                self.pose_limit_margin.min(axis=1),
             ],
             axis=1,
         )
+
+    def margins(self, index: int, length_scale_m: float, stroke_m: float) -> FloatArray:
+        """Every margin of pose ``index`` made dimensionless (readings by the stroke, lengths
+        by ``length_scale_m``, angles in rad), finite ones only: SQP's inequality
+        constraints, equally scaled whatever the platform's size."""
+        values = np.concatenate([
+            self.reading_margin_m[index] / stroke_m, self.base_cone_margin_rad[index],
+            self.platform_cone_margin_rad[index],
+            self.clearance_margin_m[index] / length_scale_m,
+            self.pose_limit_margin[index, :3] / length_scale_m, self.pose_limit_margin[index, 3:]])
+        return values[np.isfinite(values)]
 
     def violations(self, index: int = 0) -> list[str]:
         """Human-readable list of what fails for pose ``index``, and by how much."""
@@ -119,6 +140,11 @@ class FeasibilityReport:
                 f"legs {i + 1} and {j + 1} are {-self.clearance_margin_m[index, pair]:.3g} m "
                 "closer than the leg diameter"
             )
+        for k in np.flatnonzero(self.pose_limit_margin[index] < 0):
+            unit = "m" if k < 3 else "rad"
+            messages.append(
+                f"{'xyz'[k] if k < 3 else f'q{k - 2}'} is {-self.pose_limit_margin[index, k]:.3g}"
+                f" {unit} beyond the controller's pose limit")
         return messages
 
 
@@ -129,8 +155,16 @@ def _reading_margins(geometry: Geometry, poses: FloatArray
     lengths = np.linalg.norm(legs, axis=2)
     readings_m = lengths - geometry.leg_offsets[None, :]
     low, high = geometry.reading_range
-    margin = np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE_M
+    margin = np.minimum(readings_m - low, high - readings_m) + READING_TOLERANCE * (high - low)
     return legs, lengths, readings_m, margin
+
+
+def _pose_limit_margins(geometry: Geometry, poses: FloatArray) -> FloatArray:
+    """``min(X - home - lo, hi - (X - home))`` per coordinate ``(n, 6)`` (``inf`` unlimited)."""
+    relative = poses - geometry.home_pose[None, :]
+    limits = geometry.pose_limits
+    with np.errstate(invalid="ignore"):
+        return np.minimum(relative - limits[None, :, 0], limits[None, :, 1] - relative)
 
 
 def _cone_margins(geometry: Geometry, poses: FloatArray, legs: FloatArray, lengths: FloatArray
@@ -164,6 +198,8 @@ def feasible_mask(geometry: Geometry, poses: FloatArray) -> np.ndarray:
     leg-leg clearance (the costly part) comes last."""
     legs, lengths, _, reading_margin = _reading_margins(geometry, poses)
     ok = (reading_margin >= 0).all(axis=1)
+    if geometry.has_pose_limits:
+        ok &= (_pose_limit_margins(geometry, poses) >= 0).all(axis=1)
     index = np.flatnonzero(ok)
     base, platform = _cone_margins(geometry, poses[index], legs[index], lengths[index])
     ok[index[((base < 0) | (platform < 0)).any(axis=1)]] = False
@@ -183,4 +219,5 @@ def feasibility_report(geometry: Geometry, poses: FloatArray) -> FeasibilityRepo
         platform_cone_margin_rad=platform,
         clearance_margin_m=_clearance_margins(geometry, legs),
         readings_m=readings_m,
+        pose_limit_margin=_pose_limit_margins(geometry, poses),
     )

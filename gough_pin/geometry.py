@@ -22,12 +22,28 @@ YAML format (all lengths in metres, the home pose in m and rad, joint limits in 
     joint_limits_deg: {base: 40.0, platform: 40.0}
     home_pose: [0.0, 0.0, 0.6, 0.0, 0.0, 0.0]
     leg_diameter: 0.03
+
+Optional keys:
+
+* ``parameter_std_m``: the manufacturing tolerance, as the prior standard deviation of every
+  parameter (one number, or 42 in :func:`parameter_names` order) [m]; calibration is then
+  maximum a posteriori with the drawing as prior mean (see
+  :mod:`gough_pin.calibration.identification`).
+* ``pose_limits``: controller (Cartesian "machine" / "user") limits, any subset of
+  ``{x: [lo, hi], y: ..., z: ..., q1: ..., q2: ..., q3: ...}`` in m and rad, *relative to the
+  home pose*: a pose is feasible only when ``lo <= X_k - home_k <= hi``.
+* ``base_cone_axes`` / ``platform_cone_axes``: ``6 x 3`` neutral axes of the joints' cones
+  (base frame / platform frame; normalized on load).  Default: the leg directions at the home
+  pose, so a CAD model's joint axes survive a moved home pose only when given here.
+
+The home-pose check accepts readings up to :data:`HOME_READING_TOLERANCE` times the stroke
+outside the reading range (a CAD export at a stroke end reads -1e-9 m, not 0).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +61,10 @@ PARAMETERS_PER_LEG = 7
 N_PARAMETERS = N_LEGS * PARAMETERS_PER_LEG
 #: Names of the 7 parameters of leg i, in the order of :meth:`Geometry.parameter_vector`.
 LEG_PARAMETER_NAMES = ("a_x", "a_y", "a_z", "b_x", "b_y", "b_z", "l")
+#: Home readings may lie this fraction of the stroke outside the reading range (round-off).
+HOME_READING_TOLERANCE = 1e-6
+#: Names of the pose coordinates, as used by ``pose_limits``.
+POSE_COORDINATES = ("x", "y", "z", "q1", "q2", "q3")
 #: Reciprocal condition number of the home-pose inverse Jacobian below which a geometry is
 #: rejected as architecturally singular.
 SINGULARITY_RCOND = 1e-6
@@ -58,6 +78,7 @@ REQUIRED_KEYS = (
     "home_pose",
     "leg_diameter",
 )
+OPTIONAL_KEYS = ("parameter_std_m", "pose_limits", "base_cone_axes", "platform_cone_axes")
 
 
 def parameter_names() -> list[str]:
@@ -83,6 +104,35 @@ def _array(value: Any, key: str, shape: tuple[int, ...]) -> FloatArray:
     return array
 
 
+def _number_or_list(value: Any, key: str) -> Any:
+    """A YAML number or list of numbers (booleans and strings are refused)."""
+    if value is None:
+        return None
+    items = value if isinstance(value, list) else [value]
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
+        raise GeometryError(f"geometry key '{key}' must be a number or a list of numbers, got "
+                            f"{value!r}")
+    return value
+
+
+def _pose_limits(value: Any) -> FloatArray:
+    """``pose_limits`` mapping -> ``(6, 2)`` array (``-inf, inf`` where not given)."""
+    limits = np.tile([-np.inf, np.inf], (6, 1))
+    if value is None:
+        return limits
+    if not isinstance(value, dict) or not set(value) <= set(POSE_COORDINATES):
+        raise GeometryError(
+            f"geometry key 'pose_limits' must be a mapping with keys among "
+            f"{list(POSE_COORDINATES)}, each [lo, hi] (m, rad, relative to home); got {value!r}")
+    for name, pair in value.items():
+        pair = _number_or_list(pair, f"pose_limits.{name}")
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise GeometryError(f"geometry key 'pose_limits.{name}' must be [lo, hi], got "
+                                f"{pair!r}")
+        limits[POSE_COORDINATES.index(name)] = pair
+    return limits
+
+
 @dataclass(frozen=True, eq=False)
 class Geometry:
     """Kinematic geometry of a six-leg Gough platform (SI units).
@@ -96,6 +146,13 @@ class Geometry:
             between a leg and its joint's neutral axis (the leg direction at the home pose) [rad].
         home_pose: ``(6,)`` the home pose ``[x, y, z, q1, q2, q3]`` [m, rad].
         leg_diameter: legs closer than this (segment to segment) collide [m].
+        parameter_std_m: ``(42,)`` prior standard deviation of each parameter (manufacturing
+            tolerance) [m], or ``None`` when the file gives none.
+        pose_limits: ``(6, 2)`` controller limits ``[lo, hi]`` of ``X - home`` per coordinate
+            [m, rad]; ``-inf`` / ``inf`` where unlimited.
+        base_cone_axes: ``(6, 3)`` unit neutral axes of the base joints (base frame), or
+            ``None``: the leg directions at home.
+        platform_cone_axes: ``(6, 3)`` same for the platform joints (platform frame).
     """
 
     base_anchors: FloatArray
@@ -105,6 +162,11 @@ class Geometry:
     joint_limits_rad: FloatArray = field(default_factory=lambda: np.radians([40.0, 40.0]))
     home_pose: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 0.6, 0, 0, 0]))
     leg_diameter: float = 0.03
+    parameter_std_m: FloatArray | None = None
+    pose_limits: FloatArray = field(
+        default_factory=lambda: np.tile([-np.inf, np.inf], (6, 1)))
+    base_cone_axes: FloatArray | None = None
+    platform_cone_axes: FloatArray | None = None
 
     def __post_init__(self) -> None:
         fields = {
@@ -122,6 +184,35 @@ class Geometry:
         if not np.isfinite(diameter) or diameter < 0:
             raise GeometryError(f"geometry key 'leg_diameter' must be >= 0 m, got {diameter}")
         object.__setattr__(self, "leg_diameter", diameter)
+        if self.parameter_std_m is not None:
+            std = np.asarray(self.parameter_std_m, dtype=float)
+            std = np.full(N_PARAMETERS, float(std)) if std.ndim == 0 else std
+            std = _array(std, "parameter_std_m", (N_PARAMETERS,))
+            if np.any(std <= 0):
+                raise GeometryError("geometry key 'parameter_std_m' must be > 0 m, got "
+                                    f"{std.min():g}")
+            object.__setattr__(self, "parameter_std_m", std)
+        limits = np.array(self.pose_limits, dtype=float)
+        if limits.shape != (6, 2) or np.isnan(limits).any():
+            raise GeometryError(f"geometry key 'pose_limits' must be (6, 2) [lo, hi], got "
+                                f"{limits.tolist()}")
+        bad = np.flatnonzero(~(limits[:, 0] <= 0) | ~(limits[:, 1] >= 0))
+        if bad.size:
+            k = int(bad[0])
+            raise GeometryError(
+                f"geometry key 'pose_limits': {POSE_COORDINATES[k]} limits "
+                f"{limits[k].tolist()} must hold the home pose (lo <= 0 <= hi, relative to home)")
+        object.__setattr__(self, "pose_limits", limits)
+        for key in ("base_cone_axes", "platform_cone_axes"):
+            value = getattr(self, key)
+            if value is None:
+                continue
+            axes = _array(value, key, (N_LEGS, 3))
+            norms = np.linalg.norm(axes, axis=1)
+            if np.any(norms < 1e-12):
+                raise GeometryError(f"geometry key '{key}': leg {int(np.argmin(norms)) + 1} "
+                                    "has a zero axis")
+            object.__setattr__(self, key, axes / norms[:, None])
         self._validate()
 
     def _validate(self) -> None:
@@ -140,7 +231,8 @@ class Geometry:
         home_readings = closed_form.readings(
             home, self.base_anchors, self.platform_anchors, self.leg_offsets
         )[0]
-        outside = np.flatnonzero((home_readings < low) | (home_readings > high))
+        slack = HOME_READING_TOLERANCE * (high - low)
+        outside = np.flatnonzero((home_readings < low - slack) | (home_readings > high + slack))
         if outside.size:
             leg = int(outside[0])
             raise GeometryError(
@@ -157,6 +249,41 @@ class Geometry:
                 "'base_anchors' and 'platform_anchors': e.g. equal angular spacing on base and "
                 "platform gives a singular platform)"
             )
+
+    # ----------------------------------------------------------------- scales
+    @property
+    def stroke_m(self) -> float:
+        """``L_max - L_min`` [m]."""
+        return float(self.reading_range[1] - self.reading_range[0])
+
+    @property
+    def length_scale_m(self) -> float:
+        """The platform's own length scale: mean leg length at the home pose [m].  Every
+        tolerance that would otherwise be absolute is a fraction of this (or of the stroke)."""
+        legs, _ = closed_form.leg_vectors(self.home_pose[None], self.base_anchors,
+                                          self.platform_anchors)
+        return float(np.linalg.norm(legs[0], axis=1).mean())
+
+    @property
+    def has_pose_limits(self) -> bool:
+        return bool(np.isfinite(self.pose_limits).any())
+
+    def scaled(self, factor: float) -> Geometry:
+        """The same platform with every length multiplied by ``factor`` (angles unchanged)."""
+        factor = float(factor)
+        if not np.isfinite(factor) or factor <= 0:
+            raise GeometryError(f"scale factor must be a positive number, got {factor}")
+        home = self.home_pose.copy()
+        home[:3] *= factor
+        limits = self.pose_limits.copy()
+        limits[:3] *= factor
+        return replace(
+            self, base_anchors=self.base_anchors * factor,
+            platform_anchors=self.platform_anchors * factor,
+            leg_offsets=self.leg_offsets * factor, reading_range=self.reading_range * factor,
+            home_pose=home, leg_diameter=self.leg_diameter * factor,
+            parameter_std_m=None if self.parameter_std_m is None
+            else self.parameter_std_m * factor, pose_limits=limits)
 
     def implausible_reading(self, readings: FloatArray) -> tuple[int, int] | None:
         """(row, leg) of the first reading more than one stroke outside the reading range
@@ -180,26 +307,27 @@ class Geometry:
     def with_parameters(self, parameters: ArrayLike) -> Geometry:
         """A copy with the 42 kinematic parameters replaced (same range, limits, home pose)."""
         per_leg = _array(parameters, "parameters", (N_PARAMETERS,)).reshape(N_LEGS, 7)
-        return Geometry(
-            base_anchors=per_leg[:, 0:3],
-            platform_anchors=per_leg[:, 3:6],
-            leg_offsets=per_leg[:, 6],
-            reading_range=self.reading_range,
-            joint_limits_rad=self.joint_limits_rad,
-            home_pose=self.home_pose,
-            leg_diameter=self.leg_diameter,
-        )
+        base_axes, platform_axes = self.neutral_axes()
+        return replace(
+            self, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
+            leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
+            platform_cone_axes=platform_axes)
 
     # ----------------------------------------------------------------- derived quantities
     def neutral_axes(self) -> tuple[FloatArray, FloatArray]:
         """Unit neutral axes of the joints: base (``(6, 3)``, base frame) and platform
-        (``(6, 3)``, platform frame): the leg directions at the home pose."""
+        (``(6, 3)``, platform frame): the ``*_cone_axes`` keys, or by default the leg
+        directions at the home pose."""
+        if self.base_cone_axes is not None and self.platform_cone_axes is not None:
+            return self.base_cone_axes, self.platform_cone_axes
         legs, _ = closed_form.leg_vectors(
             self.home_pose[None, :], self.base_anchors, self.platform_anchors
         )
         base_axes = legs[0] / np.linalg.norm(legs[0], axis=1, keepdims=True)
         rot_home = rotation_matrices(self.home_pose[None, 3:])[0]
-        return base_axes, base_axes @ rot_home
+        return (base_axes if self.base_cone_axes is None else self.base_cone_axes,
+                base_axes @ rot_home if self.platform_cone_axes is None
+                else self.platform_cone_axes)
 
     def allclose(self, other: Geometry, atol: float = 1e-12) -> bool:
         """True when every field of ``other`` matches to ``atol``."""
@@ -209,7 +337,13 @@ class Geometry:
             (self.joint_limits_rad, other.joint_limits_rad),
             (self.home_pose, other.home_pose),
             (np.array([self.leg_diameter]), np.array([other.leg_diameter])),
+            (self.pose_limits, other.pose_limits),
+            *zip(self.neutral_axes(), other.neutral_axes()),
         ]
+        if (self.parameter_std_m is None) != (other.parameter_std_m is None):
+            return False
+        if self.parameter_std_m is not None:
+            pairs.append((self.parameter_std_m, other.parameter_std_m))
         return all(np.allclose(a, b, atol=atol, rtol=0) for a, b in pairs)
 
     def __repr__(self) -> str:
@@ -236,7 +370,24 @@ class Geometry:
             },
             "home_pose": self.home_pose.tolist(),
             "leg_diameter": self.leg_diameter,
+            **self.optional_dict(),
         }
+
+    def optional_dict(self) -> dict[str, Any]:
+        """The optional keys that are set (module docstring)."""
+        data: dict[str, Any] = {}
+        if self.parameter_std_m is not None:
+            std = self.parameter_std_m
+            data["parameter_std_m"] = float(std[0]) if np.all(std == std[0]) else std.tolist()
+        if self.has_pose_limits:
+            data["pose_limits"] = {
+                name: [float(lo), float(hi)]
+                for name, (lo, hi) in zip(POSE_COORDINATES, self.pose_limits)
+                if np.isfinite(lo) or np.isfinite(hi)}
+        for key in ("base_cone_axes", "platform_cone_axes"):
+            if getattr(self, key) is not None:
+                data[key] = getattr(self, key).tolist()
+        return data
 
     @classmethod
     def from_dict(cls, data: Any, source: str = "geometry") -> Geometry:
@@ -246,7 +397,7 @@ class Geometry:
         missing = [key for key in REQUIRED_KEYS if key not in data]
         if missing:
             raise GeometryError(f"{source}: missing geometry key(s) {missing}")
-        unknown = sorted(set(data) - set(REQUIRED_KEYS))
+        unknown = sorted(set(data) - set(REQUIRED_KEYS) - set(OPTIONAL_KEYS))
         if unknown:
             raise GeometryError(f"{source}: unknown geometry key(s) {unknown}")
         limits = data["joint_limits_deg"]
@@ -261,6 +412,11 @@ class Geometry:
             raise GeometryError(f"{source}: geometry key 'leg_diameter' must be a number") from exc
         try:
             return cls(
+                parameter_std_m=_number_or_list(data.get("parameter_std_m"),
+                                                "parameter_std_m"),
+                pose_limits=_pose_limits(data.get("pose_limits")),
+                base_cone_axes=data.get("base_cone_axes"),
+                platform_cone_axes=data.get("platform_cone_axes"),
                 base_anchors=data["base_anchors"],
                 platform_anchors=data["platform_anchors"],
                 leg_offsets=data["leg_offsets"],

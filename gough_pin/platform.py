@@ -43,9 +43,12 @@ from gough_pin.pose import (
     rotation_matrices,
 )
 from gough_pin.urdf import UrdfModel, model_from_geometry, read_urdf
+from gough_pin.workspace import Workspace, explore_workspace
 
-#: Closure residual (m) below which a configuration counts as assembled.
-CLOSURE_TOLERANCE_M = 1e-12
+#: Closure residual below which a configuration counts as assembled, as a fraction of the
+#: platform's length scale (mean home leg length): 1e-12 m on a 1 m platform, 1e-15 m on a
+#: 1 mm stage, where an absolute 1e-12 m would be six orders looser than the mechanism.
+CLOSURE_TOLERANCE = 1e-12
 #: Condition number of the square FK Jacobian above which FK reports a singularity.
 SINGULAR_CONDITION = 1e10
 
@@ -86,6 +89,10 @@ class Platform:
         self.model: pin.Model = urdf_model.model
         self.data: pin.Data = self.model.createData()
         self.source: Path = urdf_model.urdf_path
+        #: The platform's length scale [m] (:attr:`Geometry.length_scale_m`): every length
+        #: tolerance of the kinematics is relative to it.
+        self.length_scale_m: float = self.geometry.length_scale_m
+        self._workspace: dict[tuple[int, int], Workspace] = {}
         model = self.model
         self.platform_frame_id: int = model.getFrameId("platform")
         platform_joint = model.joints[urdf_model.platform_joint_id]
@@ -211,7 +218,7 @@ class Platform:
         readings: ArrayLike,
         guess: ArrayLike | None = None,
         continuation_steps: int = 0,
-        tolerance_m: float = CLOSURE_TOLERANCE_M,
+        tolerance_m: float | None = None,
         max_iterations: int = 50,
     ) -> FloatArray:
         """The pose ``(6,)`` whose readings are ``readings (6,)`` [m], by Pinocchio Newton.
@@ -219,9 +226,11 @@ class Platform:
         Starts from ``guess`` (default the home pose).  With ``continuation_steps = k > 0`` the
         readings move from the guess's readings to the target in ``k`` straight steps in reading
         space, each solved by Newton from the previous one, which keeps the solution on the
-        guess's assembly branch.  Raises :class:`ForwardKinematicsError` (with the residual)
+        guess's assembly branch.  ``tolerance_m`` defaults to :data:`CLOSURE_TOLERANCE` times
+        the length scale.  Raises :class:`ForwardKinematicsError` (with the residual)
         when Newton does not converge or meets a singular Jacobian.
         """
+        tolerance_m = self._tolerance(tolerance_m)
         target, single = as_reading_batch(readings)
         if not single:
             raise MeasurementError("forward_kinematics() takes one reading set (6,); use "
@@ -232,9 +241,12 @@ class Platform:
         for step in range(1, continuation_steps + 1):
             fraction = step / (continuation_steps + 1)
             q = self._newton(q, start_readings + fraction * (target[0] - start_readings),
-                             1e-9, max_iterations)
+                             1e3 * tolerance_m, max_iterations)
         q = self._newton(q, target[0], tolerance_m, max_iterations)
         return self.pose_from_configuration(q)
+
+    def _tolerance(self, tolerance_m: float | None) -> float:
+        return CLOSURE_TOLERANCE * self.length_scale_m if tolerance_m is None else tolerance_m
 
     def _newton(self, q: FloatArray, readings: FloatArray, tolerance_m: float,
                 max_iterations: int) -> FloatArray:
@@ -265,7 +277,7 @@ class Platform:
         self,
         readings: ArrayLike,
         guess: ArrayLike | None = None,
-        tolerance_m: float = 1e-12,
+        tolerance_m: float | None = None,
         max_iterations: int = 30,
     ) -> ForwardBatchResult:
         r"""Vectorized Newton on the closed-form leg equations for many reading sets.
@@ -273,7 +285,10 @@ class Platform:
         Solves :math:`f(X) = L(X) - L^\ast = 0` for every row at once with
         :math:`\partial L/\partial X = J_{inv}(X)\,\mathrm{diag}(I, E(q))`, :math:`E` the
         Euler-rate matrix.  Rows that do not converge are flagged, never returned silently.
+        ``tolerance_m`` on the readings defaults to :data:`CLOSURE_TOLERANCE` times the length
+        scale.
         """
+        tolerance_m = self._tolerance(tolerance_m)
         target, _ = as_reading_batch(readings)
         n = target.shape[0]
         if guess is None:
@@ -312,7 +327,8 @@ class Platform:
                                   iterations=iterations)
 
     def forward_kinematics_batch(
-        self, readings: ArrayLike, guess: ArrayLike | None = None, tolerance_m: float = 1e-12
+        self, readings: ArrayLike, guess: ArrayLike | None = None,
+        tolerance_m: float | None = None
     ) -> FloatArray:
         """Poses ``(n, 6)`` of reading sets ``(n, 6)``; raises if any row fails to converge."""
         result = self.solve_forward_batch(readings, guess=guess, tolerance_m=tolerance_m)
@@ -375,31 +391,16 @@ class Platform:
         feasible = feasible_mask(self.geometry, batch)
         return bool(feasible[0]) if single else feasible
 
-    def workspace_limits(self, resolution: float = 1e-4) -> FloatArray:
-        """Per-coordinate feasible extent ``(6, 2)`` around the home pose [m, rad].
+    def workspace(self, samples: int = 3000, seed: int = 0) -> Workspace:
+        """The explored feasible workspace (:func:`gough_pin.workspace.explore_workspace`),
+        computed once per ``(samples, seed)`` and kept."""
+        key = (int(samples), int(seed))
+        if key not in self._workspace:
+            self._workspace[key] = explore_workspace(self, samples=samples, seed=seed)
+        return self._workspace[key]
 
-        Row ``k`` is the range of coordinate ``k`` along which the pose, moved from home in
-        that coordinate alone, stays feasible (bisection to ``resolution``).
-        """
-        home = self.geometry.home_pose
-        limits = np.zeros((6, 2))
-        for axis in range(6):
-            for side, sign in enumerate((-1.0, 1.0)):
-                low, high = 0.0, 1.0
-                while self._feasible_along(home, axis, sign * high):
-                    high *= 2.0
-                    if high > 64:
-                        break
-                while high - low > resolution:
-                    mid = 0.5 * (low + high)
-                    if self._feasible_along(home, axis, sign * mid):
-                        low = mid
-                    else:
-                        high = mid
-                limits[axis, side] = home[axis] + sign * low
-        return limits
-
-    def _feasible_along(self, home: FloatArray, axis: int, delta: float) -> bool:
-        pose = home.copy()
-        pose[axis] += delta
-        return bool(self.is_feasible(pose))
+    def workspace_limits(self, samples: int = 3000, seed: int = 0) -> FloatArray:
+        """Extent ``(6, 2)`` ``[min, max]`` of each pose coordinate over the feasible
+        workspace [m, rad], from the exploration of :meth:`workspace` (not from bisection
+        along the axes from home, which fails when home sits at a stroke end)."""
+        return self.workspace(samples, seed).limits.copy()

@@ -28,7 +28,7 @@ import yaml
 
 from gough_pin.errors import UrdfConventionError
 from gough_pin.fileio import write_text_atomic
-from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.geometry import N_LEGS, OPTIONAL_KEYS, Geometry
 from gough_pin.pose import FloatArray
 
 PLATFORM_JOINT = "platform_joint"
@@ -188,6 +188,7 @@ def side_file_dict(geometry: Geometry) -> dict[str, Any]:
         "joint_limits_deg": data["joint_limits_deg"],
         "home_pose": data["home_pose"],
         "leg_diameter": data["leg_diameter"],
+        **geometry.optional_dict(),
     }
 
 
@@ -348,6 +349,7 @@ def urdf_model_from_xml(
             "platform_anchors": platform_anchors,
             "leg_offsets": leg_offsets,
             **extras,
+            **{key: side[key] for key in OPTIONAL_KEYS if key in side},
         },
         source=f"{urdf_path} with {side_name}",
     )

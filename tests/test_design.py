@@ -51,13 +51,20 @@ def test_random_poses_are_feasible_seeded_and_the_box_holds_the_workspace(platfo
     assert platform.is_feasible(first).all()
     np.testing.assert_array_equal(first, random_feasible_poses(platform, 300, seed=5))
     box = sampling_box(platform)
-    home = platform.geometry.home_pose
-    wide = home[:, None] + (box - home[:, None]) * 1.6
+    centre = box.mean(axis=1)
+    wide = centre[:, None] + (box - centre[:, None]) * 1.2
     rng = np.random.default_rng(0)
-    draws = rng.uniform(wide[:, 0], wide[:, 1], size=(200_000, 6))
+    draws = rng.uniform(wide[:, 0], wide[:, 1], size=(2_000_000, 6))
     feasible = draws[platform.is_feasible(draws)]
-    assert len(feasible) > 100
+    assert len(feasible) > 500
     assert ((feasible >= box[:, 0]) & (feasible <= box[:, 1])).all()
+    workspace = platform.workspace()
+    assert workspace.radii(feasible).max() <= workspace.radius  # the ellipsoid holds them
+    # uniform: the ellipsoid sampler's poses have the mean and spread of box rejection's
+    mine = random_feasible_poses(platform, 4000, seed=1)
+    spread = feasible.std(axis=0)
+    assert np.all(np.abs(mine.mean(axis=0) - feasible.mean(axis=0)) < 0.15 * spread)
+    np.testing.assert_allclose(mine.std(axis=0), spread, rtol=0.12)
 
 
 def test_candidate_csv(tmp_path, platform):

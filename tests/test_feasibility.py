@@ -58,15 +58,23 @@ def test_cone_violation_is_detected(platform) -> None:
     assert any("platform joint exceeds its cone" in m for m in report.violations())
 
 
-def test_workspace_limits_are_tight(platform) -> None:
-    limits = platform.workspace_limits(resolution=1e-5)
-    home = platform.geometry.home_pose
+def test_workspace_limits_are_reached_and_bound_the_workspace(platform) -> None:
+    workspace = platform.workspace()
+    limits, extremes = workspace.limits, workspace.extremes
+    width = limits[:, 1] - limits[:, 0]
     for axis in range(6):
         for side, sign in enumerate((-1, 1)):
-            inside, outside = home.copy(), home.copy()
-            inside[axis] = limits[axis, side] - sign * 1e-4
-            outside[axis] = limits[axis, side] + sign * 1e-4
-            assert platform.is_feasible(inside) and not platform.is_feasible(outside)
+            pose = extremes[axis, side]
+            assert platform.is_feasible(pose) and pose[axis] == limits[axis, side]
+            beyond = pose.copy()
+            beyond[axis] += sign * 1e-3 * width[axis]
+            assert not platform.is_feasible(beyond)  # tight: the boundary is there
+    # independent check: uniform draws in a much wider box never exceed the limits
+    centre, half = limits.mean(axis=1), 0.8 * width
+    draws = np.random.default_rng(11).uniform(centre - half, centre + half, size=(400_000, 6))
+    feasible = draws[platform.is_feasible(draws)]
+    assert len(feasible) > 100
+    assert (feasible >= limits[:, 0]).all() and (feasible <= limits[:, 1]).all()
 
 
 def test_fast_feasible_mask_equals_the_full_report(platform) -> None:

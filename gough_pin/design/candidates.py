@@ -10,29 +10,23 @@ from __future__ import annotations
 
 import itertools
 import os
-import sys
 from dataclasses import dataclass
 
 import numpy as np
-from tqdm.auto import tqdm
 
 from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.pose_table import read_pose_table
+from gough_pin.progress import progress_bar
 
 POSE_COLUMNS = ("x", "y", "z", "q1", "q2", "q3")
 
 
-def sampling_box(platform: Platform, margin: float = 0.15) -> FloatArray:
-    """Box ``(6, 2)`` around the home pose that holds the feasible workspace for sampling.
-
-    The per-axis feasible extents (:meth:`Platform.workspace_limits`) scaled by ``1 + margin``
-    about the home pose: coupled motions can reach beyond single-axis extents.
-    """
-    home = platform.geometry.home_pose
-    limits = platform.workspace_limits(resolution=1e-3)
-    return home[:, None] + (limits - home[:, None]) * (1.0 + margin)
+def sampling_box(platform: Platform) -> FloatArray:
+    """Box ``(6, 2)`` that holds the feasible workspace, for rejection sampling: the explored
+    extent widened by a margin (:func:`gough_pin.workspace.explore_workspace`)."""
+    return platform.workspace().box.copy()
 
 
 def random_feasible_poses(
@@ -40,27 +34,36 @@ def random_feasible_poses(
     count: int,
     seed: int = 0,
     box: FloatArray | None = None,
-    max_draws: int = 10_000_000,
+    max_draws: int = 100_000_000,
 ) -> FloatArray:
     """``count`` poses ``(count, 6)`` uniform on the feasible workspace by seeded rejection
-    sampling in ``box`` (default :func:`sampling_box`)."""
+    sampling: in ``box (6, 2)`` if given, else in the workspace's principal parallelepiped
+    (:class:`gough_pin.workspace.Workspace`), which holds the workspace whatever the home
+    pose."""
     if count < 0:
         raise DesignError(f"count of random poses must be >= 0, got {count}")
     rng = np.random.default_rng(seed)
-    box = sampling_box(platform) if box is None else np.asarray(box, dtype=float)
+    if box is None:
+        workspace = platform.workspace()
+
+        def draw(size: int) -> FloatArray:
+            return workspace.draw(rng, size)
+    else:
+        box = np.asarray(box, dtype=float)
+
+        def draw(size: int) -> FloatArray:
+            return rng.uniform(box[:, 0], box[:, 1], size=(size, 6))
     accepted: list[FloatArray] = [np.zeros((0, 6))]
     total, drawn = 0, 0
     chunk = max(1000, 4 * count) if count < 20_000 else 50_000
-    bar = tqdm(total=count, desc="sampling poses", unit="pose", leave=False,
-               disable=count < 20_000 or not sys.stderr.isatty())
-    with bar:
+    with progress_bar(count, "sampling poses", unit="pose", enabled=count >= 20_000) as bar:
         while total < count:
             if drawn >= max_draws:
                 raise DesignError(
                     f"rejection sampling found only {total} of {count} feasible poses in "
-                    f"{drawn} draws: the sampling box misses the workspace"
+                    f"{drawn} draws: the sampling region misses the workspace"
                 )
-            draws = rng.uniform(box[:, 0], box[:, 1], size=(chunk, 6))
+            draws = draw(chunk)
             drawn += chunk
             keep = draws[platform.is_feasible(draws)]
             accepted.append(keep)
@@ -101,9 +104,12 @@ def corner_poses(
 ) -> CornerCandidates:
     """Forward kinematics of the 64 stroke-end reading vectors (see module docstring).
 
-    Starts are the home pose plus ``n_starts - 1`` seeded random feasible poses.
+    Starts are the home pose plus ``n_starts - 1`` seeded random feasible poses.  Two solutions
+    are the same pose when they differ by less than ``dedupe_tolerance`` relative (positions
+    over the length scale, angles in rad).
     """
     geometry = platform.geometry
+    pose_scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
     low, high = geometry.reading_range
     codes = np.array(list(itertools.product([False, True], repeat=6)))
     targets = np.where(codes, high, low)
@@ -117,8 +123,7 @@ def corner_poses(
     for step in range(1, continuation_steps + 2):
         fraction = step / (continuation_steps + 1)
         result = platform.solve_forward_batch(
-            start_readings + fraction * (goal - start_readings), guess=guess, tolerance_m=1e-12
-        )
+            start_readings + fraction * (goal - start_readings), guess=guess)
         converged &= result.converged
         guess = np.where(converged[:, None], result.poses, guess)
     corner_index = np.tile(np.arange(n_c), n_s)
@@ -127,7 +132,8 @@ def corner_poses(
         solutions = guess[converged & (corner_index == corner)]
         distinct: list[FloatArray] = []
         for pose in solutions:
-            if all(np.abs(pose - other).max() > dedupe_tolerance for other in distinct):
+            if all(np.abs((pose - other) / pose_scale).max() > dedupe_tolerance
+                   for other in distinct):
                 distinct.append(pose)
         poses.extend(distinct)
         owners.extend([corner] * len(distinct))

@@ -16,7 +16,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.design.candidates import random_feasible_poses, sampling_box
+from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.criteria import check_criterion, criterion_values
 from gough_pin.design.information import log_det
 from gough_pin.errors import DesignError
@@ -51,32 +51,45 @@ def _pose_outer(platform: Platform, pose: FloatArray) -> FloatArray:
 
 def _best_addition(platform: Platform, information: FloatArray, n_after: int, criterion: str,
                    starts: FloatArray, box: FloatArray) -> FloatArray:
-    def objective(x: FloatArray) -> float:
-        value = criterion_values((information + _pose_outer(platform, x))[None], n_after,
-                                 criterion)[0]
-        return -float(value) if np.isfinite(value) else 1e12
+    """The SQP addition step.  SLSQP works on dimensionless variables (positions over the
+    length scale, angles in rad), dimensionless margins and a normalized objective (log det
+    minus its value at the start; other criteria divided by theirs), so its finite-difference
+    steps and absolute tolerances mean the same on a 1 mm stage and on a 10 m simulator."""
+    scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
+    geometry = platform.geometry
 
-    def margins(x: FloatArray) -> FloatArray:
-        report = platform.feasibility(x)
-        return np.concatenate([report.reading_margin_m[0], report.base_cone_margin_rad[0],
-                               report.platform_cone_margin_rad[0],
-                               report.clearance_margin_m[0]])
+    def value(z: FloatArray) -> float:
+        return float(criterion_values((information + _pose_outer(platform, z * scale))[None],
+                                      n_after, criterion)[0])
 
-    best, best_value = None, np.inf
-    bounds = list(map(tuple, box))
+    def margins(z: FloatArray) -> FloatArray:
+        return platform.feasibility(z * scale).margins(0, platform.length_scale_m,
+                                                       geometry.stroke_m)
+
+    best, best_value = None, -np.inf
+    bounds = list(map(tuple, box / scale[:, None]))
     for start in starts:
-        result = minimize(objective, start, method="SLSQP", bounds=bounds,
+        reference = value(start / scale)
+        if not np.isfinite(reference) or (criterion != "D" and reference == 0):
+            continue
+
+        def objective(z: FloatArray, reference: float = reference) -> float:
+            v = value(z)
+            if not np.isfinite(v):
+                return 1e12
+            return -(v - reference) if criterion == "D" else -v / abs(reference)
+
+        result = minimize(objective, start / scale, method="SLSQP", bounds=bounds,
                           constraints=[{"type": "ineq", "fun": margins}],
                           options={"maxiter": 60, "ftol": 1e-10})
-        pose = result.x
+        pose = result.x * scale
         if not platform.is_feasible(pose):
             continue
-        value = objective(pose)
-        if value < best_value:
-            best, best_value = pose, value
+        if value(result.x) > best_value:
+            best, best_value = pose, value(result.x)
     if best is None:  # every SQP run ended infeasible: keep the best feasible start
-        values = [objective(s) for s in starts]
-        best = starts[int(np.argmin(values))]
+        values = [value(s / scale) for s in starts]
+        best = starts[int(np.argmax(values))]
     return best
 
 
@@ -96,7 +109,7 @@ def continuous_detmax(
     start_time = time.perf_counter()
     rng_seed = np.random.SeedSequence(seed)
     design_seed, starts_seed = rng_seed.spawn(2)
-    box = sampling_box(platform)
+    box = platform.workspace().box
     poses = random_feasible_poses(platform, n, seed=int(design_seed.generate_state(1)[0]))
     start_pool = random_feasible_poses(platform, n_starts * max_iterations,
                                        seed=int(starts_seed.generate_state(1)[0]))
