@@ -123,9 +123,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     poses, _ = read_plan(args.plan)
     noise = NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
                        reading_m=args.reading_noise, distribution=args.distribution)
+    prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
-                         perturbation_m=args.perturbation, noise=noise)
+                         perturbation_m=args.perturbation, noise=noise, prior_std_m=prior)
     report = result.to_dict()
+    if result.prior_std is not None:
+        from gough_pin.calibration.identifiability import identifiability
+
+        analysis = identifiability(platform.geometry, poses, result.prior_std, noise)
+        report["identifiability"] = analysis.as_dict()
+        print(analysis.summary())
+    if result.after_mean > result.before_mean:
+        print("warning: the calibration makes the parameters worse on average "
+              f"({result.after_mean:.3g} m after vs {result.before_mean:.3g} m before): the "
+              "poses cannot identify the full model; calibrate with a prior (--prior-std)",
+              file=sys.stderr)
     report["paper_figure3_m"] = PAPER_FIGURE3_M
     report["plan"] = str(args.plan)
     if args.measurements_out:
@@ -151,16 +163,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    from gough_pin.calibration.identifiability import identifiability
     from gough_pin.calibration.identification import identify
     from gough_pin.calibration.report import calibration_report
+    from gough_pin.calibration.simulation import NoiseModel
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import read_measurements_csv
     from gough_pin.urdf import write_urdf
 
     platform = _platform(args)
     poses, readings = read_measurements_csv(args.measurements, platform.geometry)
-    result = identify(platform, poses, readings)
-    report = calibration_report(platform.geometry, result, str(args.measurements))
+    noise = NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
+                       reading_m=args.reading_noise, distribution=args.distribution)
+    prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
+    result = identify(platform, poses, readings, noise=noise, prior_std_m=prior)
+    analysis = None if result.prior_std_m is None else identifiability(
+        platform.geometry, poses, result.prior_std_m, noise)
+    report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
+    for warning in report["warnings"]:
+        print(f"warning: {warning}", file=sys.stderr)
     out = args.out
     stem = str(out)[:-5] if str(out).endswith(".urdf") else str(out)
     yaml_path, report_path = stem + ".yaml", stem + ".report.json"
@@ -170,6 +191,30 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     print(report["text"])
     print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}")
     return 0
+
+
+def _prior_arg(text: str) -> float | None:
+    """``--prior-std``: a number of metres, or ``none`` for no prior."""
+    if text.strip().lower() == "none":
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise GoughPinError(f"--prior-std must be a length in m or 'none', got {text!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise GoughPinError(f"--prior-std must be > 0 m, got {text!r}")
+    return value
+
+
+def _add_noise_options(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--position-noise", type=float, default=1e-5,
+                         help="pose position noise [m] (default 1e-5)")
+    command.add_argument("--angle-noise-deg", type=float, default=0.01,
+                         help="pose angle noise [deg] (default 0.01)")
+    command.add_argument("--reading-noise", type=float, default=1e-5,
+                         help="leg reading noise [m] (default 1e-5)")
+    command.add_argument("--distribution", default="uniform", choices=["uniform", "gaussian"],
+                         help="noise figures are half-widths (uniform) or std (gaussian)")
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
@@ -289,10 +334,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--seed", type=int, default=0)
     simulate.add_argument("--perturbation", type=float, default=5e-3,
                           help="half-width of the parameter perturbation [m] (default 5e-3)")
-    simulate.add_argument("--position-noise", type=float, default=1e-5, help="[m]")
-    simulate.add_argument("--angle-noise-deg", type=float, default=0.01, help="[deg]")
-    simulate.add_argument("--reading-noise", type=float, default=1e-5, help="[m]")
-    simulate.add_argument("--distribution", default="uniform", choices=["uniform", "gaussian"])
+    _add_noise_options(simulate)
+    simulate.add_argument("--prior-std", help="prior std of the parameters [m] used by the "
+                          "identification, or 'none' (default: perturbation / sqrt(3), the "
+                          "simulated robots' real spread)")
     simulate.add_argument("--out", required=True, help="report JSON to write")
     simulate.add_argument("--measurements-out", help="also write one simulated measurement CSV")
     simulate.add_argument("--truth-out", help="where the simulated true geometry goes (YAML)")
@@ -304,6 +349,10 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--urdf", help="nominal platform URDF or geometry YAML (default: "
                            "bundled)")
     calibrate.add_argument("--out", required=True, help="calibrated URDF to write")
+    _add_noise_options(calibrate)
+    calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
+                           "parameter [m], or 'none' for an unregularized fit (default: the "
+                           "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
 
     compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
                   "and Monte Carlo error")

@@ -178,6 +178,6 @@ def explore_workspace(platform: Platform, samples: int = 3000, seed: int = 0,
         direction = (local[index] / max(radii[index], 1e-300)) @ shape.T * scale
         reach = _push_out(platform, poses[index], direction, 0.05 * max(radius, 1e-6))
         radius = max(radius, radii[index] + reach)
-    return Workspace(poses=poses, limits=limits, extremes=extremes, box=box, scale=scale, center=center,
-                     shape=shape, radius=(1.0 + margin) * max(radius, 1e-9), seed=seed,
+    return Workspace(poses=poses, limits=limits, extremes=extremes, box=box, scale=scale,
+                     center=center, shape=shape, radius=(1.0 + margin) * max(radius, 1e-9), seed=seed,
                      samples=samples)

@@ -116,21 +116,29 @@ def test_noise_free_identification_recovers_the_true_robot(platform, feasible_po
     poses = feasible_poses[:12]
     silent = NoiseModel(position_m=0.0, angle_rad=0.0, reading_m=0.0)
     sim = simulate_experiments(platform.geometry, poses, 2, seed=4, noise=silent)
-    for trial in range(2):
-        result = identify(platform, sim.measured_poses[trial], sim.readings[trial], method="lm")
-        np.testing.assert_allclose(result.parameters, sim.true_parameters[trial], atol=1e-9)
-        assert result.residual_max_m.max() < 1e-10
-    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings)
+    for trial, prior in ((0, None), (1, "geometry")):  # noise-free data outweighs any prior
+        for method in ("lm", "gauss-newton"):
+            result = identify(platform, sim.measured_poses[trial], sim.readings[trial],
+                              noise=silent, prior_std_m=prior, method=method)
+            np.testing.assert_allclose(result.parameters, sim.true_parameters[trial],
+                                       atol=1e-9)
+            assert result.residual_max_m.max() < 1e-10
+    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings,
+                                  noise=silent)
     np.testing.assert_allclose(estimates, sim.true_parameters, atol=1e-9)
 
 
 def test_batched_gauss_newton_equals_levenberg_marquardt(platform, feasible_poses):
     poses = feasible_poses[20:38]
     sim = simulate_experiments(platform.geometry, poses, 10, seed=11)
-    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings)
+    prior = np.full(42, 2e-3)
+    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings,
+                                  prior_std_m=prior)
     for trial in range(10):
-        lm = identify(platform, sim.measured_poses[trial], sim.readings[trial], method="lm")
-        np.testing.assert_allclose(lm.parameters, estimates[trial], atol=1e-9, rtol=0)
+        lm = identify(platform, sim.measured_poses[trial], sim.readings[trial], method="lm",
+                      prior_std_m=prior)
+        # both converged: they agree to a tiny fraction of the statistical uncertainty
+        assert np.all(np.abs(lm.parameters - estimates[trial]) < 1e-5 * lm.predicted_std_m)
         # the noisy fit is really a fit: residuals at the noise level, not zero
         assert 1e-7 < lm.residual_rms_m.max() < 1e-4
 
@@ -176,7 +184,11 @@ def test_identifiability_errors(platform, feasible_poses):
     # pure translations along z: every leg sees the same direction family -> rank deficient
     lifted = np.array([home + [0, 0, dz, 0, 0, 0] for dz in np.linspace(-0.05, 0.05, 9)])
     with pytest.raises(IdentifiabilityError, match="leg 1: .*unidentifiable"):
-        identify(platform, lifted, platform.inverse_kinematics(lifted))
+        identify(platform, lifted, platform.inverse_kinematics(lifted), prior_std_m=None)
+    # with the prior the same poses calibrate: what they cannot see stays at the drawing
+    result = identify(platform, lifted, platform.inverse_kinematics(lifted))
+    np.testing.assert_allclose(result.parameters, platform.geometry.parameter_vector(),
+                               atol=1e-12)
 
 
 def test_measurement_errors(platform, feasible_poses):

@@ -1,25 +1,41 @@
-r"""Identification of the 42 parameters by the inverse method (Daney, section 5).
+r"""Identification of the 42 parameters by the inverse method (Daney, section 5), weighted by
+the noise model and, by default, regularized by the drawing as a prior (maximum a posteriori).
 
-Each leg is a separate least-squares problem in its 7 parameters :math:`p_i = [a_i, b_i, l_i]`:
+Each leg is a separate problem in its 7 parameters :math:`p_i = [a_i, b_i, l_i]`:
 
-.. math::  \hat p_i = \arg\min_{p_i} \sum_j F_{ij}(p_i; X_j, L_{ij})^2, \qquad
+.. math::  \hat p_i = \arg\min_{p_i} \sum_j \frac{F_{ij}(p_i; X_j, L_{ij})^2}{\sigma_{ij}^2}
+           + \sum_k \frac{(p_{ik} - p^0_{ik})^2}{s_{ik}^2}, \qquad
            F_{ij} = \tfrac12\left(\|P_j + R_j b_i - a_i\|^2 - (L_{ij} + l_i)^2\right),
 
-solved from the nominal geometry by Levenberg-Marquardt (``scipy.optimize.least_squares``,
-polished by undamped Gauss-Newton steps), or
-for many simulated experiments at once by a vectorized Gauss-Newton iteration (same estimates).
+with :math:`\sigma_{ij}^2 = g_{ij}^T\Sigma_m g_{ij}` the variance that the measurement noise
+:math:`\Sigma_m` gives :math:`F_{ij}` (:math:`g_{ij}` its gradient in the measurement
+:math:`m_j = [P_j, q_j, L_{ij}]`, at the nominal geometry), :math:`p^0` the nominal (drawing)
+parameters and :math:`s` the manufacturing tolerance (``parameter_std_m``).  Without a prior
+(``prior_std_m=None``) it is Daney's weighted least squares, which needs every leg's Jacobian
+to be well conditioned; with one, parameter combinations that the poses cannot see stay at
+the drawing instead of absorbing the noise, so the estimate is never worse than the drawing in
+expectation (for a ±14 mm telescope hexapod the unregularized fit is 4x *worse* than the
+drawing).
 
-The predicted covariance linearizes the estimate in the measurement noise: with
-:math:`J_i` the leg's parameter Jacobian and :math:`g_{ij}` the gradient of :math:`F_{ij}` in the
-measurement :math:`m_j = [P_j, q_j, L_{ij}]` of covariance :math:`\Sigma_m`,
+The solver is a vectorized Gauss-Newton iteration with Levenberg damping (a step that raises
+the cost is retried with :math:`N + \lambda\,\mathrm{diag}(N)`), over all legs and many
+experiments at once.  It stops on the Newton decrement :math:`\delta = g^T N^{-1} g` of the
+dimensionless (chi-square) cost, :math:`\delta \le 10^{-12}(1 + \mathrm{cost})`, a criterion
+that means the same at every scale and conditioning, where an absolute step length in metres
+does not.  A per-leg Levenberg-Marquardt (``scipy.optimize.least_squares``) on the same cost
+is the independent reference.
 
-.. math::  \mathrm{Cov}(\hat p_i) = (J_i^TJ_i)^{-1} J_i^T V_i J_i (J_i^TJ_i)^{-1},\qquad
-           V_i = \mathrm{diag}_j(g_{ij}^T\Sigma_m g_{ij}).
+The predicted covariance of the estimate linearizes it in the noise:
+
+.. math::  \mathrm{Cov}(\hat p_i - p_i) = (J_i^T W_i J_i + S_i^{-2})^{-1},
+
+the posterior covariance; without a prior, :math:`(J_i^T W_i J_i)^{-1}`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -29,15 +45,48 @@ from gough_pin import closed_form
 from gough_pin.calibration.jacobian import leg_jacobians, measurement_gradients
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
-from gough_pin.geometry import N_LEGS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, rotation_matrices
+from gough_pin.units import format_length
 
 MIN_POSES = PARAMETERS_PER_LEG
-#: Largest condition number of a leg's parameter Jacobian accepted as identifiable.
+#: Largest condition number of a leg's parameter Jacobian accepted without a prior.
 MAX_CONDITION = 1e8
+#: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: this
+#: fraction of the length scale (mean home leg length), 3.4 mm on the bundled platform.
+DEFAULT_PRIOR_FRACTION = 5e-3
+#: Relative Newton-decrement tolerance of the Gauss-Newton iteration (module docstring).
+DECREMENT_TOLERANCE = 1e-12
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
+
+#: ``prior_std_m`` value meaning "the geometry's parameter_std_m, else the default".
+FROM_GEOMETRY = "geometry"
+PriorSpec = ArrayLike | None | Literal["geometry"]
+
+
+def default_prior_std(geometry: Geometry) -> FloatArray:
+    """``(42,)`` prior std [m]: the geometry's ``parameter_std_m``, or
+    :data:`DEFAULT_PRIOR_FRACTION` times the length scale."""
+    if geometry.parameter_std_m is not None:
+        return geometry.parameter_std_m.copy()
+    return np.full(N_PARAMETERS, DEFAULT_PRIOR_FRACTION * geometry.length_scale_m)
+
+
+def resolve_prior(geometry: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
+    """The prior std ``(42,)`` [m] that ``prior_std_m`` stands for (``None``: no prior)."""
+    if prior_std_m is None:
+        return None
+    if isinstance(prior_std_m, str):
+        if prior_std_m != FROM_GEOMETRY:
+            raise ValueError(f"prior_std_m must be numbers, None or {FROM_GEOMETRY!r}, got "
+                             f"{prior_std_m!r}")
+        return default_prior_std(geometry)
+    std = np.broadcast_to(np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,)).copy()
+    if not np.all(np.isfinite(std)) or np.any(std <= 0):
+        raise MeasurementError(f"prior std must be finite and > 0 m, got min {std.min():g}")
+    return std
 
 
 @dataclass(frozen=True)
@@ -50,6 +99,7 @@ class IdentificationResult:
         residual_rms_m: ``(6,)`` per leg, RMS of ``|P + R b - a| - (L + l)`` [m].
         residual_max_m: ``(6,)`` per leg, largest absolute such residual [m].
         predicted_std_m: ``(42,)`` predicted standard deviation of each parameter [m].
+        prior_std_m: ``(42,)`` the prior std used [m], or ``None`` (no prior).
         iterations: ``(6,)`` solver iterations (function evaluations for LM) per leg.
     """
 
@@ -58,11 +108,14 @@ class IdentificationResult:
     residual_rms_m: FloatArray
     residual_max_m: FloatArray
     predicted_std_m: FloatArray
+    prior_std_m: FloatArray | None
     iterations: np.ndarray
 
     def __repr__(self) -> str:
-        return (f"IdentificationResult(residual rms {self.residual_rms_m.max() * 1e3:.4g} mm "
-                f"(worst leg), predicted std <= {self.predicted_std_m.max() * 1e3:.4g} mm)")
+        return (f"IdentificationResult(residual rms {format_length(self.residual_rms_m.max())} "
+                f"(worst leg), predicted std <= {format_length(self.predicted_std_m.max())}"
+                + ("" if self.prior_std_m is None else
+                   f", prior std {format_length(self.prior_std_m.max())}") + ")")
 
 
 def validate_measurements(
@@ -97,13 +150,22 @@ def validate_measurements(
     return poses, readings
 
 
-def check_identifiable(geometry: Geometry, poses: FloatArray) -> FloatArray:
-    """Raise :class:`IdentifiabilityError` unless every leg's 7 parameters are identifiable.
+def distinct_pose_count(geometry: Geometry, poses: FloatArray) -> int:
+    """Poses that differ by more than 1e-9 relative (positions over the length scale)."""
+    scale = np.array([geometry.length_scale_m] * 3 + [1.0] * 3)
+    return int(np.unique(np.round(poses / scale, 9), axis=0).shape[0])
 
-    Needs at least 7 distinct poses and, for each leg, a full-rank parameter Jacobian with
-    condition number below :data:`MAX_CONDITION`.  Returns the per-leg condition numbers.
+
+def check_identifiable(geometry: Geometry, poses: FloatArray, with_prior: bool = False
+                       ) -> FloatArray:
+    """Raise :class:`IdentifiabilityError` unless the poses can identify the parameters.
+
+    Needs at least 7 distinct poses; without a prior also, for each leg, a full-rank
+    parameter Jacobian with condition number below :data:`MAX_CONDITION` (with a prior the
+    weak combinations stay at the drawing and are reported instead, see
+    :mod:`gough_pin.calibration.identifiability`).  Returns the per-leg condition numbers.
     """
-    distinct = np.unique(np.round(poses, 9), axis=0).shape[0]
+    distinct = distinct_pose_count(geometry, poses)
     if distinct < MIN_POSES:
         raise IdentifiabilityError(
             f"{distinct} distinct pose(s) given: each leg has {PARAMETERS_PER_LEG} parameters, "
@@ -113,30 +175,41 @@ def check_identifiable(geometry: Geometry, poses: FloatArray) -> FloatArray:
     for leg, block in enumerate(blocks):
         sigma = np.linalg.svd(block, compute_uv=False)
         conditions[leg] = sigma[0] / sigma[-1] if sigma[-1] > 0 else np.inf
-        if conditions[leg] > MAX_CONDITION:
+        if conditions[leg] > MAX_CONDITION and not with_prior:
             raise IdentifiabilityError(
                 f"leg {leg + 1}: the {poses.shape[0]} poses leave its parameters "
                 f"[a, b, l] unidentifiable (Jacobian condition number {conditions[leg]:.3g} > "
-                f"{MAX_CONDITION:g}); add poses that move this leg in more directions")
+                f"{MAX_CONDITION:g}); add poses that move this leg in more directions, or "
+                "calibrate with a prior (the manufacturing tolerance)")
     return conditions
 
 
-def predicted_leg_covariances(
-    geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
-) -> FloatArray:
-    """Linearized covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring)."""
+def row_variances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
+                  readings: FloatArray | None = None) -> FloatArray:
+    r"""``(6, N)`` variances :math:`\sigma_{ij}^2` [m^4] of the constraints :math:`F_{ij}`
+    under the measurement noise, floored at :math:`(10^{-9} L^2)^2` (L the length scale: a
+    nanometre on a metre, far below any instrument) so that noise-free data still gives
+    finite weights, and round-off stays below the weighted residuals' resolution."""
+    grad = measurement_gradients(geometry, poses, readings)
+    variance = np.einsum("knm,m->kn", grad**2, noise.variances())
+    return np.maximum(variance, (1e-9 * geometry.length_scale_m**2) ** 2)
+
+
+def posterior_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
+                          prior_std_m: FloatArray | None = None) -> FloatArray:
+    """Predicted covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring)."""
     jac = leg_jacobians(geometry, poses)
-    grad = measurement_gradients(geometry, poses)
-    row_variance = np.einsum("knm,m->kn", grad**2, noise.variances())
-    normal_inv = np.linalg.inv(np.einsum("kni,knj->kij", jac, jac))
-    middle = np.einsum("kni,kn,knj->kij", jac, row_variance, jac)
-    return normal_inv @ middle @ normal_inv
+    weights = 1.0 / row_variances(geometry, poses, noise)
+    normal = np.einsum("kni,kn,knj->kij", jac, weights, jac)
+    if prior_std_m is not None:
+        normal = normal + np.stack([np.diag(1.0 / s**2) for s in prior_std_m.reshape(6, 7)])
+    return np.linalg.inv(normal)
 
 
-def predicted_std(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
-                  ) -> FloatArray:
+def predicted_std(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
+                  prior_std_m: FloatArray | None = None) -> FloatArray:
     """Predicted standard deviations ``(42,)`` [m] of the identified parameters."""
-    cov = predicted_leg_covariances(geometry, poses, noise)
+    cov = posterior_covariances(geometry, poses, noise, prior_std_m)
     return np.sqrt(np.einsum("kii->ki", cov)).ravel()
 
 
@@ -148,40 +221,44 @@ def leg_length_residuals(parameters: FloatArray, poses: FloatArray, readings: Fl
     return model - readings
 
 
-def _geometry_from(nominal: Geometry, parameters: FloatArray) -> Geometry:
-    return nominal.with_parameters(parameters)
-
-
 def identify(
     platform: Platform | Geometry,
     poses: ArrayLike,
     readings: ArrayLike,
     noise: NoiseModel = PAPER_NOISE,
-    method: str = "lm",
+    prior_std_m: PriorSpec = FROM_GEOMETRY,
+    method: str = "gauss-newton",
 ) -> IdentificationResult:
     """Identify the 42 parameters from measured poses ``(N, 6)`` and readings ``(N, 6)``.
 
-    ``method`` is ``"lm"`` (per-leg Levenberg-Marquardt) or ``"gauss-newton"`` (the batched
-    solver on one experiment).  Starts from the platform's nominal geometry.
+    ``prior_std_m``: the manufacturing tolerance [m] (one number or 42), ``"geometry"``
+    (default: the geometry's ``parameter_std_m``, else :data:`DEFAULT_PRIOR_FRACTION` of the
+    length scale) or ``None`` for no prior.  ``method`` is ``"gauss-newton"`` (batched,
+    damped) or ``"lm"`` (per-leg Levenberg-Marquardt, the reference).  Starts from, and
+    regularizes towards, the platform's nominal geometry.
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
-    check_identifiable(nominal, poses)
+    prior = resolve_prior(nominal, prior_std_m)
+    check_identifiable(nominal, poses, with_prior=prior is not None)
+    variances = row_variances(nominal, poses, noise, readings)
     if method == "lm":
-        parameters, iterations = _identify_lm(nominal, poses, readings)
+        parameters, iterations = _identify_lm(nominal, poses, readings, variances, prior)
     elif method == "gauss-newton":
-        estimates, iterations_batch = identify_batch(nominal, poses[None], readings[None])
+        estimates, iterations_batch = identify_batch(nominal, poses[None], readings[None],
+                                                     noise=noise, prior_std_m=prior)
         parameters, iterations = estimates[0], np.full(N_LEGS, iterations_batch)
     else:
         raise ValueError(f"method must be 'lm' or 'gauss-newton', got {method!r}")
-    identified = _geometry_from(nominal, parameters)
+    identified = nominal.with_parameters(parameters)
     residuals = leg_length_residuals(parameters, poses, readings)
     return IdentificationResult(
         geometry=identified,
         parameters=parameters,
         residual_rms_m=np.sqrt(np.mean(residuals**2, axis=0)),
         residual_max_m=np.abs(residuals).max(axis=0),
-        predicted_std_m=predicted_std(identified, poses, noise),
+        predicted_std_m=predicted_std(identified, poses, noise, prior),
+        prior_std_m=prior,
         iterations=iterations,
     )
 
@@ -200,32 +277,42 @@ def _leg_residual_and_jacobian(
     return residual, jac
 
 
-def _identify_lm(nominal: Geometry, poses: FloatArray, readings: FloatArray
+def _identify_lm(nominal: Geometry, poses: FloatArray, readings: FloatArray,
+                 variances: FloatArray, prior: FloatArray | None
                  ) -> tuple[FloatArray, np.ndarray]:
     rot = rotation_matrices(poses[:, 3:])
     start = nominal.parameter_vector().reshape(N_LEGS, 7)
+    prior_legs = None if prior is None else prior.reshape(N_LEGS, 7)
     parameters = np.empty_like(start)
     iterations = np.zeros(N_LEGS, dtype=int)
     for leg in range(N_LEGS):
-        def fun(p: FloatArray, leg: int = leg) -> FloatArray:
-            return _leg_residual_and_jacobian(p, rot, poses[:, :3], readings[:, leg])[0]
+        row_scale = 1.0 / np.sqrt(variances[leg])
 
-        def jac(p: FloatArray, leg: int = leg) -> FloatArray:
-            return _leg_residual_and_jacobian(p, rot, poses[:, :3], readings[:, leg])[1]
+        def fun(p: FloatArray, leg: int = leg, row_scale: FloatArray = row_scale
+                ) -> FloatArray:
+            residual = _leg_residual_and_jacobian(p, rot, poses[:, :3], readings[:, leg])[0]
+            if prior_legs is None:
+                return residual * row_scale
+            return np.concatenate([residual * row_scale, (p - start[leg]) / prior_legs[leg]])
+
+        def jac(p: FloatArray, leg: int = leg, row_scale: FloatArray = row_scale
+                ) -> FloatArray:
+            jacobian = _leg_residual_and_jacobian(p, rot, poses[:, :3], readings[:, leg])[1]
+            if prior_legs is None:
+                return jacobian * row_scale[:, None]
+            return np.vstack([jacobian * row_scale[:, None], np.diag(1.0 / prior_legs[leg])])
 
         solution = least_squares(fun, start[leg], jac=jac, method="lm", xtol=_TIGHT,
                                  ftol=_TIGHT, gtol=_TIGHT, max_nfev=5000)
         if solution.status <= 0:
             raise IdentificationError(
                 f"leg {leg + 1}: Levenberg-Marquardt did not converge ({solution.message})")
-        # MINPACK stops on its damped step (xtol) a few nm short of the stationary point on
-        # these flat problems; undamped Gauss-Newton steps (QR) finish the job.
+        # MINPACK stops on its damped step (xtol) short of the stationary point on these flat
+        # problems; undamped Gauss-Newton steps (QR) finish the job.
         x = solution.x
         for _ in range(10):
             step = np.linalg.lstsq(jac(x), -fun(x), rcond=None)[0]
             x = x + step
-            if np.abs(step).max() < 1e-13:
-                break
         parameters[leg] = x
         iterations[leg] = solution.nfev
     return parameters.ravel(), iterations
@@ -235,20 +322,26 @@ def identify_batch(
     nominal: Geometry,
     poses: FloatArray,
     readings: FloatArray,
-    max_iterations: int = 30,
-    step_tolerance_m: float = 1e-13,
+    noise: NoiseModel = PAPER_NOISE,
+    prior_std_m: FloatArray | None = None,
+    max_iterations: int = 50,
 ) -> tuple[FloatArray, int]:
-    """Vectorized Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
-    estimates ``(T, 42)`` and the iteration count.  Raises :class:`IdentificationError` when
-    any experiment's step has not fallen below ``step_tolerance_m``."""
+    """Damped Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
+    estimates ``(T, 42)`` and the iteration count (module docstring).  ``prior_std_m``
+    ``(42,)`` [m] or ``None``.  Raises :class:`IdentificationError` when some experiment has
+    not converged in ``max_iterations``."""
     trials, n_poses, _ = poses.shape
     rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n_poses, 3, 3)
     positions = poses[:, :, :3]
     readings_t = readings.transpose(0, 2, 1)  # (T, 6, N)
-    p = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
-                        (trials, N_LEGS, 7)).copy()
-    step_norm = np.inf
-    for iteration in range(1, max_iterations + 1):
+    weights = np.stack([1.0 / row_variances(nominal, poses[t], noise, readings[t])
+                        for t in range(trials)])  # (T, 6, N)
+    p0 = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
+                         (trials, N_LEGS, 7)).copy()
+    precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None
+                 else 1.0 / prior_std_m.reshape(N_LEGS, 7) ** 2)
+
+    def evaluate(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         a, b, offset = p[:, :, 0:3], p[:, :, 3:6], p[:, :, 6]
         legs = np.einsum("tnij,tkj->tkni", rot, b) + positions[:, None] - a[:, :, None, :]
         lengths = readings_t + offset[:, :, None]
@@ -257,18 +350,45 @@ def identify_batch(
         jac[..., 0:3] = -legs
         jac[..., 3:6] = np.einsum("tnji,tknj->tkni", rot, legs)
         jac[..., 6] = -lengths
-        normal = np.einsum("tkni,tknj->tkij", jac, jac)
-        gradient = np.einsum("tkni,tkn->tki", jac, residual)
+        deviation = p - p0
+        cost = (weights * residual**2).sum(axis=2) + (precision * deviation**2).sum(axis=2)
+        weighted = jac * weights[..., None]
+        normal = np.einsum("tkni,tknj->tkij", weighted, jac) + precision[None, :, :, None] * \
+            np.eye(7)[None, None]
+        gradient = np.einsum("tkni,tkn->tki", weighted, residual) + precision * deviation
+        return cost, normal, gradient
+
+    p = p0.copy()
+    cost, normal, gradient = evaluate(p)
+    damping = np.zeros((trials, N_LEGS))
+    converged = np.zeros((trials, N_LEGS), dtype=bool)
+    decrement = np.full((trials, N_LEGS), np.inf)
+    for iteration in range(1, max_iterations + 1):
+        diagonal = np.einsum("tkii->tki", normal)
+        damped = normal + (damping[..., None] * diagonal)[..., None] * np.eye(7)
         try:
-            step = np.linalg.solve(normal, -gradient[..., None])[..., 0]
+            step = np.linalg.solve(damped, -gradient[..., None])[..., 0]
         except np.linalg.LinAlgError:
             raise IdentifiabilityError(
                 "Gauss-Newton met a singular normal matrix: the poses do not identify every "
-                "leg's parameters") from None
-        p += step
-        step_norm = float(np.abs(step).max())
-        if step_norm < step_tolerance_m:
+                "leg's parameters (calibrate with a prior)") from None
+        undamped = damping == 0
+        decrement = np.where(undamped, -np.einsum("tki,tki->tk", gradient, step), decrement)
+        converged = undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost))
+        if converged.all():
             return p.reshape(trials, -1), iteration
+        trial_p = np.where(converged[..., None], p, p + step)
+        trial_cost, trial_normal, trial_gradient = evaluate(trial_p)
+        better = (trial_cost <= cost) & ~converged
+        p = np.where(better[..., None], trial_p, p)
+        cost = np.where(better, trial_cost, cost)
+        normal = np.where(better[..., None, None], trial_normal, normal)
+        gradient = np.where(better[..., None], trial_gradient, gradient)
+        # Levenberg: shrink the damping after a good step (to zero: pure Gauss-Newton),
+        # grow it after a bad one
+        damping = np.where(better, np.where(damping > 1e-6, damping / 10.0, 0.0),
+                           np.where(converged, damping, np.maximum(10.0 * damping, 1e-4)))
+    worst = float(np.max(decrement / (1.0 + cost)))
     raise IdentificationError(
-        f"Gauss-Newton did not converge in {max_iterations} iterations (last step "
-        f"{step_norm:.3g} m > {step_tolerance_m:g} m)")
+        f"Gauss-Newton did not converge in {max_iterations} iterations (relative Newton "
+        f"decrement {worst:.3g} > {DECREMENT_TOLERANCE:g})")

@@ -2,7 +2,10 @@ r"""Monte Carlo validation of a pose set (Daney, section 7; Figures 3 and 4).
 
 Each trial draws a true robot (nominal + perturbation), simulates noisy measurements at the
 pose set, identifies the 42 parameters from the nominal geometry and records
-:math:`|\hat p - p|`.  The linearized prediction of :mod:`gough_pin.calibration.identification`
+:math:`|\hat p - p|`.  By default the identification uses the prior that the simulation
+really has: the nominal geometry with std ``perturbation_m / sqrt(3)`` (the std of the uniform
+perturbation), so "after" is the maximum a posteriori estimate and cannot be worse than
+"before" in expectation; ``prior_std_m=None`` gives the paper's unregularized fit.  The linearized prediction of :mod:`gough_pin.calibration.identification`
 gives the expected per-parameter standard deviation to compare with.
 """
 
@@ -14,12 +17,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gough_pin.calibration.identification import check_identifiable, identify_batch, predicted_std
+from gough_pin.calibration.identification import (
+    check_identifiable,
+    identify_batch,
+    predicted_std,
+    resolve_prior,
+)
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
 from gough_pin.errors import DesignError
-from gough_pin.geometry import parameter_names
+from gough_pin.geometry import N_PARAMETERS, parameter_names
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch
 from gough_pin.progress import progress
@@ -41,6 +49,7 @@ class MonteCarloResult:
         errors_after: ``(T, 42)`` ``|p_estimated - p_true|``.
         simulated_std: ``(42,)`` standard deviation over trials of ``p_estimated - p_true``.
         predicted_std: ``(42,)`` linearized prediction of the same.
+        prior_std: ``(42,)`` the prior std used, or ``None``.
         observability: indices of the pose set's Jacobian.
         n_poses, trials, seed: how it was run.
     """
@@ -49,6 +58,7 @@ class MonteCarloResult:
     errors_after: FloatArray
     simulated_std: FloatArray
     predicted_std: FloatArray
+    prior_std: FloatArray | None
     observability: Observability
     n_poses: int
     trials: int
@@ -109,13 +119,21 @@ def monte_carlo(
     noise: NoiseModel = PAPER_NOISE,
     chunk: int = 250,
     show_progress: bool | None = None,
+    prior_std_m: ArrayLike | None | str = "perturbation",
 ) -> MonteCarloResult:
-    """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``."""
+    """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``.
+
+    ``prior_std_m``: ``"perturbation"`` (default, ``perturbation_m / sqrt(3)``), numbers [m],
+    ``"geometry"`` (the geometry's tolerance) or ``None`` (no prior, the paper's method)."""
     if trials < 2:
         raise DesignError(f"a Monte Carlo study needs at least 2 trials, got {trials}")
     poses, _ = as_pose_batch(poses, "poses")
     nominal = platform.geometry
-    check_identifiable(nominal, poses)
+    if isinstance(prior_std_m, str) and prior_std_m == "perturbation":
+        prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
+    else:
+        prior = resolve_prior(nominal, prior_std_m)
+    check_identifiable(nominal, poses, with_prior=prior is not None)
     simulated = simulate_experiments(nominal, poses, trials, seed=seed,
                                      perturbation_m=perturbation_m, noise=noise)
     estimates = np.empty_like(simulated.true_parameters)
@@ -123,13 +141,15 @@ def monte_carlo(
     for start in progress(starts, "Monte Carlo", total=len(starts), enabled=show_progress):
         stop = min(start + chunk, trials)
         estimates[start:stop], _ = identify_batch(
-            nominal, simulated.measured_poses[start:stop], simulated.readings[start:stop])
+            nominal, simulated.measured_poses[start:stop], simulated.readings[start:stop],
+            noise=noise, prior_std_m=prior)
     error = estimates - simulated.true_parameters
     return MonteCarloResult(
         errors_before=np.abs(nominal.parameter_vector()[None] - simulated.true_parameters),
         errors_after=np.abs(error),
         simulated_std=error.std(axis=0, ddof=1),
-        predicted_std=predicted_std(nominal, poses, noise),
+        predicted_std=predicted_std(nominal, poses, noise, prior),
+        prior_std=prior,
         observability=block_observability(leg_jacobians(nominal, poses)),
         n_poses=poses.shape[0],
         trials=trials,

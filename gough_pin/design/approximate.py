@@ -40,12 +40,19 @@ from gough_pin.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 
 P = N_PARAMETERS
+#: Rounds without a 0.1 % gain in the certificate gap after which the solver gives up (the
+#: caller falls back to cvxpy) instead of running all ``max_rounds``.
+STALL_ROUNDS = 5
 
 # Rows are handled leg-major, ``(6, K, 7)``, so that every product is a batched matmul.
 
 
 def _information(legs: FloatArray, weights: FloatArray) -> FloatArray:
     return (legs * weights[None, :, None]).transpose(0, 2, 1) @ legs
+
+
+def _condition(legs: FloatArray, weights: FloatArray) -> float:
+    return float(np.linalg.cond(_information(legs, weights)).max())
 
 
 @dataclass(frozen=True)
@@ -166,6 +173,7 @@ def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: floa
     weights = w[support]
     total_newton = 0
     ratio = np.inf
+    ratios: list[float] = []
     for _ in range(max_rounds):
         weights, newton_iterations = _newton_on_support(criterion, rows[:, support], weights,
                                                         tolerance)
@@ -184,6 +192,14 @@ def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: floa
                 log_det=log_det(candidates.information(full)),
                 solver="fast (multiplicative + active-set Newton)",
                 seconds=time.perf_counter() - start, iterations=total_newton)
+        ratios.append(ratio)
+        if len(ratios) > STALL_ROUNDS and ratio > ratios[-1 - STALL_ROUNDS] - 1e-3 * (
+                ratios[-1 - STALL_ROUNDS] - 1):
+            raise SolverError(
+                f"the fast {criterion.name}-optimal solver stalled (max gradient / target = "
+                f"{ratio:.6g} after {len(ratios)} rounds, no progress in the last "
+                f"{STALL_ROUNDS}): the information matrix is too ill-conditioned for it "
+                f"(condition number {_condition(rows[:, support], weights):.2g})")
         violators = np.setdiff1d(np.argsort(d)[::-1][:20], support)
         violators = violators[d[violators] > target * (1 + tolerance)]
         share = 0.02 if violators.size else 0.0  # none: Newton needs more iterations

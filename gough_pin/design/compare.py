@@ -12,8 +12,9 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gough_pin.calibration.monte_carlo import monte_carlo
+from gough_pin.design.criteria import check_criterion
 from gough_pin.design.planner import METHODS, Candidates, Plan, make_candidates, plan
-from gough_pin.errors import DesignError
+from gough_pin.errors import DesignError, GoughPinError
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
@@ -37,6 +38,11 @@ class ComparisonRow:
     seconds: float
     mc_mean_m: float
     mc_std_m: float
+    error: str = ""
+
+    @property
+    def failed(self) -> bool:
+        return bool(self.error)
 
 
 def compare_methods(
@@ -49,18 +55,26 @@ def compare_methods(
     n_starts: int = 40,
     show_progress: bool | None = None,
 ) -> tuple[list[ComparisonRow], dict[str, Plan]]:
-    """Plan with each method on the same candidates and simulate each plan's calibration."""
+    """Plan with each method on the same candidates and simulate each plan's calibration.
+
+    Every method is validated before any work starts; a method that fails at run time (a
+    solver that cannot finish, too few candidates) becomes a row with its ``error`` and NaN
+    figures, and the other rows are kept."""
+    methods = validate_methods(methods)
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(
         platform, candidates, seed=seed)
     rows, plans = [], {}
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
         name, _, criterion = method.partition(":")
-        if name not in METHODS:
-            raise DesignError(f"method must be one of {', '.join(METHODS)} (optionally "
-                              f"method:criterion); got {method!r}")
-        result = plan(platform, n, candidates=pool, method=name, criterion=criterion or "D",
-                      seed=seed, n_starts=n_starts)
-        study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
+        try:
+            result = plan(platform, n, candidates=pool, method=name,
+                          criterion=criterion or "D", seed=seed, n_starts=n_starts)
+            study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
+        except GoughPinError as exc:
+            nan = float("nan")
+            rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
+                                      nan, nan, nan, nan, error=str(exc)))
+            continue
         o, c = result.observability, result.certificate
         rows.append(ComparisonRow(
             method=method, candidates=pool.description, log_det=o.log_det, O1=o.O1, O2=o.O2,
@@ -71,12 +85,31 @@ def compare_methods(
     return rows, plans
 
 
+def validate_methods(methods: tuple[str, ...] | list[str]) -> tuple[str, ...]:
+    """Check ``"method"`` / ``"method:criterion"`` names; raise :class:`DesignError` on the first
+    bad one or on an empty list."""
+    methods = tuple(methods)
+    if not methods:
+        raise DesignError(f"no method to compare: give some of {', '.join(METHODS)}")
+    for method in methods:
+        name, _, criterion = method.partition(":")
+        if name not in METHODS:
+            raise DesignError(f"method must be one of {', '.join(METHODS)} (optionally "
+                              f"method:criterion); got {method!r}")
+        if criterion:
+            check_criterion(criterion)
+    return methods
+
+
 def markdown_table(rows: list[ComparisonRow]) -> str:
     """Rows as a Markdown table (errors in mm)."""
     header = ("| candidates | method | log det | O1 | O2 | O3 | O4 | D-eff. vs relaxation | "
               "time [s] | MC error mean / std [mm] |\n|---|---|---|---|---|---|---|---|---|---|")
     lines = [header]
     for r in rows:
+        if r.failed:
+            lines.append(f"| {r.candidates} | {r.method} | failed: {r.error} |||||||||")
+            continue
         lines.append(
             f"| {r.candidates} | {r.method} | {r.log_det:.2f} | {r.O1:.4f} | {r.O2:.5f} | "
             f"{r.O3:.4f} | {r.O4:.2e} | {r.d_efficiency:.4f} | {r.seconds:.2f} | "

@@ -16,12 +16,14 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from gough_pin.calibration.identifiability import IdentifiabilityReport, identifiability
+from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
@@ -32,7 +34,7 @@ from gough_pin.design.exact import detmax, efficient_rounding
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
-from gough_pin.errors import DesignError
+from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
@@ -102,6 +104,10 @@ class Plan:
         method, criterion, seed, candidates: how the plan was made.
         seconds: planning time (candidate generation excluded).
         history: log det along the DETMAX (or SQP) exchanges.
+        identifiability: what the plan can determine against the prior (the geometry's
+            ``parameter_std_m`` or the default tolerance), under the paper's noise.
+        relaxation_solver: which solver produced the relaxation (and the certificate's
+            weights), e.g. after a fallback from the dedicated solver to cvxpy.
     """
 
     poses: FloatArray
@@ -116,6 +122,8 @@ class Plan:
     candidates: Candidates
     seconds: float
     history: list[float] = field(default_factory=list)
+    identifiability: IdentifiabilityReport | None = None
+    relaxation_solver: str = ""
 
     @property
     def n(self) -> int:
@@ -147,6 +155,8 @@ class Plan:
             "observability": self.observability.as_dict(),
             "certificate": None if self.certificate is None else self.certificate.as_dict(),
             "history_log_det": [float(v) for v in self.history],
+            "identifiability": None if self.identifiability is None
+            else self.identifiability.as_dict(),
             "provenance": {
                 "platform": platform_source,
                 "method": self.method,
@@ -156,6 +166,7 @@ class Plan:
                 "candidates": self.candidates.description,
                 "candidates_dropped_infeasible": self.candidates.dropped_infeasible,
                 "seconds": self.seconds,
+                "relaxation_solver": self.relaxation_solver,
                 "versions": {"gough_pin": gough_pin.__version__,
                              "pinocchio": pinocchio.__version__, "cvxpy": cvxpy.__version__,
                              "numpy": np.__version__},
@@ -173,7 +184,11 @@ class Plan:
             c = self.certificate
             lines.append(f"  D-efficiency vs the relaxation {c.exact_efficiency:.4f}; vs the "
                          f"optimum over these candidates >= {c.exact_efficiency_bound:.4f} "
-                         f"(relaxation certified >= {c.efficiency_bound:.6f})")
+                         f"(relaxation certified >= {c.efficiency_bound:.6f}"
+                         + (f", {self.relaxation_solver}" if self.relaxation_solver else "")
+                         + ")")
+        if self.identifiability is not None:
+            lines.append("  " + self.identifiability.summary().replace("\n", "\n  "))
         return "\n".join(lines)
 
 
@@ -191,8 +206,17 @@ def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto
         if criterion == "E":
             raise DesignError("the dedicated solvers handle the D and A criteria; use cvxpy "
                               "for E")
-        return (solve_d_optimal_fast if criterion == "D" else solve_a_optimal_fast)(
-            candidate_set)
+        try:
+            return (solve_d_optimal_fast if criterion == "D" else solve_a_optimal_fast)(
+                candidate_set)
+        except SolverError as fast_failure:
+            try:
+                design = solve_relaxation(candidate_set, criterion)
+            except SolverError as cvxpy_failure:
+                raise SolverError(f"{fast_failure}; the cvxpy fallback failed too: "
+                                  f"{cvxpy_failure}") from None
+            return replace(design, solver=f"{design.solver} (fallback: the dedicated solver "
+                           f"did not certify: {fast_failure})")
     if solver == "cvxpy":
         return solve_relaxation(candidate_set, criterion)
     raise DesignError(f"solver must be 'auto', 'cvxpy' or 'fast', got {solver!r}")
@@ -244,8 +268,12 @@ def plan(
         poses = pool.poses[indices]
     seconds = time.perf_counter() - start
     blocks = leg_jacobians(platform.geometry, poses)
-    certificate = certify(candidate_set, poses_information=blocks,
-                          weights=weights if criterion in ("D", "O1") else None)
+    d_weights, solver_name = (weights, relaxation.solver) if weights is not None and \
+        criterion in ("D", "O1") else (None, "")
+    if d_weights is None:  # the certificate needs the D-optimal weights: same solver choice
+        d_relaxation = relax(candidate_set, "D", solver)
+        d_weights, solver_name = d_relaxation.weights, d_relaxation.solver
+    certificate = certify(candidate_set, poses_information=blocks, weights=d_weights)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),
@@ -259,4 +287,7 @@ def plan(
         candidates=pool,
         seconds=seconds,
         history=history,
+        identifiability=identifiability(platform.geometry, poses,
+                                        default_prior_std(platform.geometry)),
+        relaxation_solver=solver_name,
     )
