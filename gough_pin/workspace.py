@@ -179,5 +179,5 @@ def explore_workspace(platform: Platform, samples: int = 3000, seed: int = 0,
         reach = _push_out(platform, poses[index], direction, 0.05 * max(radius, 1e-6))
         radius = max(radius, radii[index] + reach)
     return Workspace(poses=poses, limits=limits, extremes=extremes, box=box, scale=scale,
-                     center=center, shape=shape, radius=(1.0 + margin) * max(radius, 1e-9), seed=seed,
-                     samples=samples)
+                     center=center, shape=shape, radius=(1.0 + margin) * max(radius, 1e-9),
+                     seed=seed, samples=samples)

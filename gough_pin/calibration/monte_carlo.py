@@ -5,8 +5,9 @@ pose set, identifies the 42 parameters from the nominal geometry and records
 :math:`|\hat p - p|`.  By default the identification uses the prior that the simulation
 really has: the nominal geometry with std ``perturbation_m / sqrt(3)`` (the std of the uniform
 perturbation), so "after" is the maximum a posteriori estimate and cannot be worse than
-"before" in expectation; ``prior_std_m=None`` gives the paper's unregularized fit.  The linearized prediction of :mod:`gough_pin.calibration.identification`
-gives the expected per-parameter standard deviation to compare with.
+"before" in expectation; ``prior_std_m=None`` gives the paper's unregularized fit.  The
+linearized prediction of :mod:`gough_pin.calibration.identification` gives the expected
+per-parameter standard deviation to compare with.
 """
 
 from __future__ import annotations
