@@ -104,15 +104,23 @@ def urdf_text(geometry: Geometry, robot_name: str = "gough_platform") -> str:
     """The URDF of ``geometry`` following the module's convention (floats at full precision)."""
     base_axes, _ = geometry.neutral_axes()
     low, high = geometry.reading_range
-    radius = geometry.leg_diameter / 2 if geometry.leg_diameter > 0 else 0.01
-    base_radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).max()) + 0.05
-    platform_radius = float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max()) + 0.04
+    # visual sizes are fractions of the platform's own length scale (a 1 mm stage and a 10 m
+    # simulator look alike), and each disc lies in its anchors' plane, wherever the frame is
+    scale = geometry.length_scale_m
+    radius = geometry.leg_diameter / 2 if geometry.leg_diameter > 0 else 0.015 * scale
+    base_radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).max()) + 0.07 * scale
+    platform_radius = float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max()) + \
+        0.06 * scale
+    base_thickness, platform_thickness = 0.03 * scale, 0.022 * scale
+    base_top = float(geometry.base_anchors[:, 2].min())
+    platform_middle = float(geometry.platform_anchors[:, 2].mean())
     parts = [f'<?xml version="1.0"?>\n<robot name="{robot_name}">\n']
     for name, rgba in MATERIALS.items():
         color = _vec(np.array(rgba))
         parts.append(f'  <material name="{name}"><color rgba="{color}"/></material>\n')
     parts.append('  <link name="base">\n')
-    parts.append(_cylinder_visual("base_disc", 0.02, base_radius, -0.02, "base_grey"))
+    parts.append(_cylinder_visual("base_disc", base_thickness, base_radius,
+                                  base_top - base_thickness, "base_grey"))
     parts.append("  </link>\n")
     parts.append(
         f'  <joint name="{PLATFORM_JOINT}" type="floating">\n'
@@ -120,7 +128,8 @@ def urdf_text(geometry: Geometry, robot_name: str = "gough_platform") -> str:
         "  </joint>\n"
     )
     parts.append('  <link name="platform">\n' + _INERTIAL)
-    parts.append(_cylinder_visual("platform_disc", 0.015, platform_radius, 0.0, "platform_blue"))
+    parts.append(_cylinder_visual("platform_disc", platform_thickness, platform_radius,
+                                  platform_middle - platform_thickness / 2, "platform_blue"))
     parts.append("  </link>\n")
     for leg in range(1, N_LEGS + 1):
         anchor = geometry.platform_anchors[leg - 1]
@@ -136,7 +145,7 @@ def urdf_text(geometry: Geometry, robot_name: str = "gough_platform") -> str:
         offset = float(geometry.leg_offsets[leg - 1])
         rpy = pin.rpy.matrixToRpy(_frame_to_z(base_axes[leg - 1]))
         cylinder_length = 0.7 * (offset + low)
-        piston_length = offset + high - cylinder_length + 0.02
+        piston_length = offset + high - cylinder_length + 0.03 * scale
         parts.append(
             f'  <joint name="{u1}" type="revolute">\n'
             f'    <origin xyz="{_vec(geometry.base_anchors[leg - 1])}" rpy="{_vec(rpy)}"/>\n'

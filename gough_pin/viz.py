@@ -34,8 +34,11 @@ ROOT = "gough"
 LIMIT_COLOR = 0xD62020
 CANDIDATE_COLOR = 0x8A8A8A
 CHOSEN_COLOR = 0x1F5FBF
-#: Where hidden overlays are parked during an animation (animations move, they cannot hide).
-PARKED = np.array([0.0, 0.0, -50.0])
+#: Where hidden overlays are parked during an animation (animations move, they cannot hide),
+#: in length scales below the base.
+PARKED_SCALES = 100.0
+#: Default stroke-end highlight tolerance, as a fraction of the stroke.
+LIMIT_TOLERANCE = 5e-3
 
 
 @dataclass(frozen=True)
@@ -79,9 +82,15 @@ def feasible_path(platform: Platform, poses: FloatArray, steps: int = 20
 class PlatformViewer:
     """A meshcat viewer of one platform (starts its own meshcat server)."""
 
-    def __init__(self, platform: Platform, limit_tolerance_m: float = 1e-3) -> None:
+    def __init__(self, platform: Platform, limit_tolerance_m: float | None = None) -> None:
+        """``limit_tolerance_m``: a leg this close to a stroke end is drawn red (default
+        :data:`LIMIT_TOLERANCE` of the stroke).  Every size (markers, sleeves, camera) is
+        relative to the platform's length scale."""
         self.platform = platform
-        self.limit_tolerance_m = limit_tolerance_m
+        self.scale_m = platform.length_scale_m
+        self.limit_tolerance_m = (LIMIT_TOLERANCE * platform.geometry.stroke_m
+                                  if limit_tolerance_m is None else limit_tolerance_m)
+        self.parked = np.array([0.0, 0.0, -PARKED_SCALES * self.scale_m])
         model = platform.model
         xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
                else urdf_text(platform.geometry))
@@ -135,24 +144,27 @@ class PlatformViewer:
 
     # ------------------------------------------------------------------ drawing
     def _frame_camera(self) -> None:
-        """Aim the default camera at the platform from a three-quarter view."""
+        """Aim the default camera at the centre of the whole platform at home (base and
+        platform anchors), from a three-quarter view far enough to see all of it."""
         g = self.platform.geometry
-        radius = float(np.linalg.norm(g.base_anchors[:, :2], axis=1).max())
-        height = float(g.home_pose[2])
-        self.viewer["/Cameras/default"].set_transform(
-            mt.translation_matrix([0.0, 0.0, 0.5 * height]))
+        home = g.home_pose
+        rot = rotation_matrices(home[None, 3:])[0]
+        points = np.vstack([g.base_anchors, home[:3] + g.platform_anchors @ rot.T])
+        centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        radius = float(np.linalg.norm(points - centre, axis=1).max())
+        self.viewer["/Cameras/default"].set_transform(mt.translation_matrix(centre))
         # the camera's own frame is y-up: [forward-right, up, right]
         self.viewer["/Cameras/default/rotated/<object>"].set_property(
-            "position", [2.6 * radius, 1.3 * radius, 2.0 * radius])
+            "position", [2.0 * radius, 1.1 * radius, 1.6 * radius])
 
     def _add_limit_overlays(self) -> None:
         g = self.platform.geometry
-        radius = max(g.leg_diameter, 0.02) * 0.75
+        radius = max(g.leg_diameter, 0.03 * self.scale_m) * 0.75
         sleeve = 0.8 * float((g.leg_offsets + g.reading_range[0]).min())
         for leg in range(6):
             self.viewer[f"limits/leg{leg + 1}"].set_object(
                 mg.Cylinder(sleeve, radius), mg.MeshLambertMaterial(color=LIMIT_COLOR))
-            self.viewer[f"limits/leg{leg + 1}"].set_transform(mt.translation_matrix(PARKED))
+            self.viewer[f"limits/leg{leg + 1}"].set_transform(mt.translation_matrix(self.parked))
 
     def _geometry_transforms(self, q: FloatArray) -> dict[str, FloatArray]:
         model, data = self.platform.model, self.viz.data
@@ -180,7 +192,7 @@ class PlatformViewer:
         result = []
         for leg in range(6):
             if not at_limit[leg]:
-                result.append(mt.translation_matrix(PARKED))
+                result.append(mt.translation_matrix(self.parked))
                 continue
             axis = tips[leg] - g.base_anchors[leg]
             y_axis = axis / np.linalg.norm(axis)  # meshcat cylinders run along their y axis
@@ -195,7 +207,7 @@ class PlatformViewer:
 
     def limits_reached(self, pose: ArrayLike) -> np.ndarray:
         """``(6,)`` True for legs drawn red at ``pose`` (reading within tolerance of a limit)."""
-        return np.array([t[2, 3] != PARKED[2] for t in self._limit_transforms(
+        return np.array([t[2, 3] != self.parked[2] for t in self._limit_transforms(
             as_pose_batch(pose)[0][0])])
 
     def display(self, pose: ArrayLike) -> None:
@@ -207,14 +219,16 @@ class PlatformViewer:
             self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
 
     def show_poses(self, poses: ArrayLike, name: str = "chosen", chosen: bool = True,
-                   scale: float = 0.06) -> None:
+                   scale: float | None = None) -> None:
         """Mark poses: chosen ones as frames (x red, y green, z blue) on a blue dot,
-        candidates as grey dots."""
+        candidates as grey dots.  ``scale``: triad length [m], default 9 % of the length
+        scale; dots are 1.2 % (chosen) and 0.7 % (candidates) of it."""
         batch, _ = as_pose_batch(poses)
         rotations = rotation_matrices(batch[:, 3:])
         self.viewer[name].delete()
         color = CHOSEN_COLOR if chosen else CANDIDATE_COLOR
-        radius = 0.008 if chosen else 0.005
+        scale = 0.09 * self.scale_m if scale is None else scale
+        radius = (0.012 if chosen else 0.007) * self.scale_m
         for k, (pose, rot) in enumerate(zip(batch, rotations)):
             transform = np.eye(4)
             transform[:3, :3], transform[:3, 3] = rot, pose[:3]

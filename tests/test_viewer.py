@@ -96,3 +96,27 @@ def test_killed_live_viewer_stops_its_server(tmp_path, meshcat_servers):
         if process.poll() is None:
             process.kill()
     assert meshcat_servers() == before
+
+
+def _leg_pixels(geometry, tmp_path, name):
+    """Orange + red pixels of the static page of ``geometry`` at its first corner pose."""
+    from gough_pin import Platform
+
+    platform = Platform.from_geometry(geometry)
+    corner = plan(platform, 7, method="random").poses[0]
+    with PlatformViewer(platform) as v:
+        v.show_poses([corner], "chosen")
+        v.display(corner)
+        page = v.save_html(tmp_path / f"{name}.html")
+    shot = screenshot(page.as_uri(), tmp_path / f"{name}.png")
+    assert shot.errors == []
+    return shot.count(*ORANGE) + shot.count(*RED)
+
+
+def test_the_view_does_not_depend_on_the_platform_size(platform, tmp_path):
+    # camera, discs, sleeves and markers scale with the platform: a stage 100x smaller
+    # must look the same (an absolute 8 mm marker or camera distance would fill or lose it)
+    reference = _leg_pixels(platform.geometry, tmp_path, "default")
+    small = _leg_pixels(platform.geometry.scaled(0.01), tmp_path, "small")
+    assert reference > 800
+    assert small == pytest.approx(reference, rel=0.15)

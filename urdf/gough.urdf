@@ -6,8 +6,8 @@
   <material name="piston_silver"><color rgba="0.8 0.8 0.82 1.0"/></material>
   <link name="base">
     <visual name="base_disc">
-      <origin xyz="0 0 -0.01" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.55" length="0.02"/></geometry>
+      <origin xyz="0 0 -0.010285523812109376" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.5479991111231771" length="0.02057104762421875"/></geometry>
       <material name="base_grey"/>
     </visual>
   </link>
@@ -17,8 +17,8 @@
   <link name="platform">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="platform_disc">
-      <origin xyz="0 0 0.0075" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.34" length="0.015"/></geometry>
+      <origin xyz="0 0 0.0" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.3411420952484375" length="0.015085434924427083"/></geometry>
       <material name="platform_blue"/>
     </visual>
   </link>
@@ -84,8 +84,8 @@
   <link name="leg1_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg1_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
@@ -126,8 +126,8 @@
   <link name="leg2_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg2_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
@@ -168,8 +168,8 @@
   <link name="leg3_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg3_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
@@ -210,8 +210,8 @@
   <link name="leg4_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg4_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
@@ -252,8 +252,8 @@
   <link name="leg5_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg5_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
@@ -294,8 +294,8 @@
   <link name="leg6_piston">
     <inertial><mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <visual name="leg6_piston_visual">
-      <origin xyz="0 0 0.4099999999999999" rpy="0 0 0"/>
-      <geometry><cylinder radius="0.009" length="0.38000000000000006"/></geometry>
+      <origin xyz="0 0 0.4097144761878906" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.009" length="0.3805710476242188"/></geometry>
       <material name="piston_silver"/>
     </visual>
   </link>
