@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 from gough_pin import closed_form
 from gough_pin.errors import GeometryError
 from gough_pin.fileio import write_text_atomic
-from gough_pin.pose import FloatArray, rotation_matrices
+from gough_pin.pose import FloatArray, euler_rate_matrix, rotation_matrices
 
 N_LEGS = 6
 PARAMETERS_PER_LEG = 7
@@ -305,13 +305,31 @@ class Geometry:
         return per_leg.reshape(-1).copy()
 
     def with_parameters(self, parameters: ArrayLike) -> Geometry:
-        """A copy with the 42 kinematic parameters replaced (same range, limits, home pose)."""
+        """A copy with the 42 kinematic parameters replaced (same range, limits, cone axes).
+
+        The home pose becomes the pose that the new robot takes at this geometry's home
+        *readings* (Newton on the closed-form leg equations): a robot goes home by commanding
+        readings, so a calibrated (or simulated true) robot's home is where those readings put
+        it, and its home readings stay in range even when home sits at a stroke end.
+        """
         per_leg = _array(parameters, "parameters", (N_PARAMETERS,)).reshape(N_LEGS, 7)
         base_axes, platform_axes = self.neutral_axes()
+        target = closed_form.readings(self.home_pose[None], self.base_anchors,
+                                      self.platform_anchors, self.leg_offsets)[0]
+        home = self.home_pose.copy()
+        for _ in range(50):
+            readings, jac = closed_form.readings_and_inverse_jacobian(
+                home[None], per_leg[:, 0:3], per_leg[:, 3:6], per_leg[:, 6])
+            jac[:, :, 3:] = jac[:, :, 3:] @ euler_rate_matrix(home[None, 3:])
+            step = np.linalg.solve(jac[0], target - readings[0])
+            home = home + step
+            if np.abs(step[:3]).max() <= 1e-15 * self.length_scale_m and np.abs(
+                    step[3:]).max() <= 1e-15:
+                break
         return replace(
             self, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
             leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
-            platform_cone_axes=platform_axes)
+            platform_cone_axes=platform_axes, home_pose=home)
 
     # ----------------------------------------------------------------- derived quantities
     def neutral_axes(self) -> tuple[FloatArray, FloatArray]:
