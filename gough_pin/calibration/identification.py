@@ -58,6 +58,8 @@ MAX_CONDITION = 1e8
 DEFAULT_PRIOR_FRACTION = 5e-3
 #: Relative Newton-decrement tolerance of the Gauss-Newton iteration (module docstring).
 DECREMENT_TOLERANCE = 1e-12
+#: Below this relative decrement a step that fails to lower the cost is round-off: stop there.
+ROUND_OFF_DECREMENT = 1e-8
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
 
@@ -334,8 +336,8 @@ def identify_batch(
     rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n_poses, 3, 3)
     positions = poses[:, :, :3]
     readings_t = readings.transpose(0, 2, 1)  # (T, 6, N)
-    weights = np.stack([1.0 / row_variances(nominal, poses[t], noise, readings[t])
-                        for t in range(trials)])  # (T, 6, N)
+    flat = row_variances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6))
+    weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
     p0 = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
                          (trials, N_LEGS, 7)).copy()
     precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None
@@ -343,25 +345,29 @@ def identify_batch(
 
     def evaluate(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         a, b, offset = p[:, :, 0:3], p[:, :, 3:6], p[:, :, 6]
-        legs = np.einsum("tnij,tkj->tkni", rot, b) + positions[:, None] - a[:, :, None, :]
+        # R_n b_k for every pose and leg as one matmul: (T, 1, N, 3, 3) @ (T, 6, 1, 3, 1)
+        rotated = (rot[:, None] @ b[:, :, None, :, None])[..., 0]
+        legs = rotated + positions[:, None] - a[:, :, None, :]
         lengths = readings_t + offset[:, :, None]
-        residual = 0.5 * (np.einsum("tkni,tkni->tkn", legs, legs) - lengths**2)
+        residual = 0.5 * ((legs * legs).sum(axis=3) - lengths**2)
         jac = np.empty((trials, N_LEGS, n_poses, 7))
         jac[..., 0:3] = -legs
-        jac[..., 3:6] = np.einsum("tnji,tknj->tkni", rot, legs)
+        jac[..., 3:6] = (legs[..., None, :] @ rot[:, None])[..., 0, :]  # R^T d
         jac[..., 6] = -lengths
         deviation = p - p0
         cost = (weights * residual**2).sum(axis=2) + (precision * deviation**2).sum(axis=2)
         weighted = jac * weights[..., None]
-        normal = np.einsum("tkni,tknj->tkij", weighted, jac) + precision[None, :, :, None] * \
+        normal = weighted.swapaxes(-1, -2) @ jac + precision[None, :, :, None] * \
             np.eye(7)[None, None]
-        gradient = np.einsum("tkni,tkn->tki", weighted, residual) + precision * deviation
+        gradient = (weighted.swapaxes(-1, -2) @ residual[..., None])[..., 0] + \
+            precision * deviation
         return cost, normal, gradient
 
     p = p0.copy()
     cost, normal, gradient = evaluate(p)
     damping = np.zeros((trials, N_LEGS))
     converged = np.zeros((trials, N_LEGS), dtype=bool)
+    at_round_off = np.zeros((trials, N_LEGS), dtype=bool)
     decrement = np.full((trials, N_LEGS), np.inf)
     for iteration in range(1, max_iterations + 1):
         diagonal = np.einsum("tkii->tki", normal)
@@ -374,12 +380,15 @@ def identify_batch(
                 "leg's parameters (calibrate with a prior)") from None
         undamped = damping == 0
         decrement = np.where(undamped, -np.einsum("tki,tki->tk", gradient, step), decrement)
-        converged = undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost))
+        converged = at_round_off | (undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost)))
         if converged.all():
             return p.reshape(trials, -1), iteration
         trial_p = np.where(converged[..., None], p, p + step)
         trial_cost, trial_normal, trial_gradient = evaluate(trial_p)
         better = (trial_cost <= cost) & ~converged
+        # a step that cannot lower the cost although at most 1e-8 of it is left to gain:
+        # round-off, not a missing iteration (the parameters are within 1e-4 std)
+        at_round_off |= ~better & ~converged & (decrement <= ROUND_OFF_DECREMENT * (1.0 + cost))
         p = np.where(better[..., None], trial_p, p)
         cost = np.where(better, trial_cost, cost)
         normal = np.where(better[..., None, None], trial_normal, normal)
