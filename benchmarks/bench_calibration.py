@@ -20,19 +20,26 @@ from _timing import median_seconds  # noqa: E402
 import gough_pin  # noqa: E402
 from gough_pin.calibration import identify, identify_batch, monte_carlo  # noqa: E402
 from gough_pin.calibration.jacobian import constraint_residuals  # noqa: E402
-from gough_pin.calibration.simulation import simulate_experiments  # noqa: E402
+from gough_pin.calibration.identification import row_variances  # noqa: E402
+from gough_pin.calibration.simulation import PAPER_NOISE, simulate_experiments  # noqa: E402
 from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 
 
+PRIOR = np.full(42, 5e-3 / np.sqrt(3))  # the Monte Carlo's default prior
+
+
 def naive_trial(nominal, poses, readings) -> np.ndarray:
-    """Per-leg least_squares with scipy's default options (2-point Jacobian, TRF)."""
+    """Per-leg least_squares with scipy's default options (2-point Jacobian, TRF) on the
+    same cost: noise-weighted residuals plus the prior rows."""
     start = nominal.parameter_vector().reshape(6, 7)
+    weights = 1.0 / np.sqrt(row_variances(nominal, poses, PAPER_NOISE, readings))
     out = np.empty((6, 7))
     for leg in range(6):
         def fun(p, leg=leg):
             full = nominal.parameter_vector().copy()
             full[7 * leg: 7 * leg + 7] = p
-            return constraint_residuals(full, poses, readings)[leg]
+            data = constraint_residuals(full, poses, readings)[leg] * weights[leg]
+            return np.concatenate([data, (p - start[leg]) / PRIOR[7 * leg: 7 * leg + 7]])
 
         out[leg] = least_squares(fun, start[leg], xtol=1e-15, ftol=1e-15, gtol=1e-15).x
     return out.ravel()
@@ -43,22 +50,26 @@ def main() -> None:
     nominal = platform.geometry
     poses = random_feasible_poses(platform, 18, seed=0)
     sim = simulate_experiments(nominal, poses, 1000, seed=1)
-    batched, _ = identify_batch(nominal, sim.measured_poses, sim.readings)
+    batched, _ = identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR)
     subset = 40
+
+    def lm_trial(t: int) -> np.ndarray:
+        return identify(nominal, sim.measured_poses[t], sim.readings[t], prior_std_m=PRIOR,
+                        method="lm").parameters
+
     naive = np.array([naive_trial(nominal, sim.measured_poses[t], sim.readings[t])
                       for t in range(subset)])
-    lm = np.array([identify(nominal, sim.measured_poses[t], sim.readings[t]).parameters
-                   for t in range(subset)])
+    lm = np.array([lm_trial(t) for t in range(subset)])
     print(f"max |batched - LM loop| = {np.abs(batched[:subset] - lm).max():.2e} m, "
           f"max |batched - naive loop| = {np.abs(batched[:subset] - naive).max():.2e} m")
 
     t_batch = median_seconds(
-        lambda: identify_batch(nominal, sim.measured_poses, sim.readings), 5) / 1000
+        lambda: identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR),
+        5) / 1000
     t_naive = median_seconds(lambda: [naive_trial(nominal, sim.measured_poses[t],
                                                   sim.readings[t]) for t in range(subset)],
                              3) / subset
-    t_lm = median_seconds(lambda: [identify(nominal, sim.measured_poses[t], sim.readings[t])
-                                   for t in range(subset)], 3) / subset
+    t_lm = median_seconds(lambda: [lm_trial(t) for t in range(subset)], 3) / subset
     print(f"per trial: batched GN {t_batch * 1e3:.3f} ms, LM analytic loop {t_lm * 1e3:.2f} ms, "
           f"naive least_squares loop {t_naive * 1e3:.1f} ms")
     print(f"speed-up vs naive loop: {t_naive / t_batch:.0f}x; vs analytic LM loop: "

@@ -239,7 +239,8 @@ class PlatformViewer:
             node.set_transform(transform)
 
     def show_workspace(self, samples: int = 4000, seed: int = 0) -> None:
-        """The hull of reachable platform positions (random feasible poses), as a wireframe."""
+        """The hull of reachable platform positions (random feasible poses), as a wireframe,
+        and the controller's position limits (``pose_limits``) as a red wireframe box."""
         from scipy.spatial import ConvexHull
 
         from gough_pin.design.candidates import random_feasible_poses
@@ -250,6 +251,16 @@ class PlatformViewer:
             mg.TriangularMeshGeometry(positions, hull.simplices),
             mg.MeshBasicMaterial(color=0x44AA66, wireframe=True, opacity=0.35,
                                  transparent=True))
+        g = self.platform.geometry
+        if np.isfinite(g.pose_limits[:3]).any():  # the controller's position limits as a box
+            box = g.home_pose[:3, None] + g.pose_limits[:3]
+            box = np.where(np.isfinite(box), box, np.stack([positions.min(axis=0),
+                                                            positions.max(axis=0)], axis=1))
+            self.viewer["pose_limits"].set_object(
+                mg.Box(box[:, 1] - box[:, 0]),
+                mg.MeshBasicMaterial(color=LIMIT_COLOR, wireframe=True, opacity=0.5,
+                                     transparent=True))
+            self.viewer["pose_limits"].set_transform(mt.translation_matrix(box.mean(axis=1)))
 
     def animate(self, poses: ArrayLike, steps_per_segment: int = 20, fps: int = 30
                 ) -> PathReport:

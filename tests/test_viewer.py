@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from gough_pin.cli import main
@@ -120,3 +121,25 @@ def test_the_view_does_not_depend_on_the_platform_size(platform, tmp_path):
     small = _leg_pixels(platform.geometry.scaled(0.01), tmp_path, "small")
     assert reference > 800
     assert small == pytest.approx(reference, rel=0.15)
+
+
+def test_pose_limits_bound_the_animation_and_are_drawn(platform):
+    from gough_pin import Platform
+    from gough_pin.geometry import Geometry
+
+    data = platform.geometry.to_dict()
+    data["pose_limits"] = {"x": [-0.1, 0.1], "y": [-0.1, 0.1]}
+    limited = Platform.from_geometry(Geometry.from_dict(data))
+    poses = plan(limited, 10).poses
+    path, report = feasible_path(limited, poses, steps=10)
+    assert report.infeasible_segments == 0
+    assert np.abs(path[:, :2] - limited.geometry.home_pose[:2]).max() <= 0.1
+    with PlatformViewer(limited) as v:
+        before = len(v.static_html())
+        v.show_workspace(samples=300, seed=1)
+        with_limits = len(v.static_html())
+    with PlatformViewer(platform) as v:
+        base = len(v.static_html())
+        v.show_workspace(samples=300, seed=1)
+        without = len(v.static_html())
+    assert with_limits - before > without - base  # the limits box is in the scene too
