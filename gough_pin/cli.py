@@ -7,6 +7,8 @@ traceback); every output file is written atomically.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import signal
 import sys
 from collections.abc import Callable, Sequence
@@ -15,6 +17,9 @@ import numpy as np
 
 import gough_pin
 from gough_pin.errors import GoughPinError
+from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.units import format_length
 
 EPILOG_EXAMPLES = {
     "urdf": "example: gough-pin urdf --geometry urdf/gough.yaml --out my_robot.urdf",
@@ -32,12 +37,57 @@ def _platform(args: argparse.Namespace) -> gough_pin.Platform:
     return gough_pin.load_platform(getattr(args, "urdf", None))
 
 
+def _platform_inputs(args: argparse.Namespace) -> dict[str, object]:
+    """The files that ``--urdf`` reads (the URDF and its side file, or a geometry YAML)."""
+    from gough_pin.urdf import side_file_path
+
+    path = getattr(args, "urdf", None)
+    if path is None:
+        return {}
+    files: dict[str, object] = {"--urdf": path}
+    if str(path).lower().endswith(".urdf"):
+        files["its side file"] = side_file_path(path)
+    return files
+
+
+def _noise(args: argparse.Namespace) -> object:
+    from gough_pin.calibration.simulation import NoiseModel
+
+    return NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
+                      reading_m=args.reading_noise, distribution=args.distribution)
+
+
+def check_plan_fits(platform: gough_pin.Platform, poses: np.ndarray, payload: dict,
+                    plan_path: str) -> None:
+    """Refuse a plan whose poses this platform cannot reach (angles in degrees, another
+    platform's plan); warn when the plan records another platform file."""
+    from gough_pin.errors import DesignError
+
+    recorded = (payload.get("provenance") or {}).get("platform")
+    if recorded and not recorded.startswith("<") and str(platform.source) != "<geometry>" \
+            and recorded != str(platform.source):
+        print(f"warning: plan {plan_path} was made for {recorded}, not for {platform.source}",
+              file=sys.stderr)
+    report = platform.feasibility(poses)
+    bad = np.flatnonzero(~report.feasible)
+    if bad.size:
+        k = int(bad[0])
+        raise DesignError(
+            f"plan {plan_path}: pose {k} {np.round(poses[k], 6).tolist()} is not feasible on "
+            f"this platform ({'; '.join(report.violations(k)[:2])}); {bad.size} of "
+            f"{len(poses)} poses are not (angles in rad? a plan for another platform?)")
+
+
 def cmd_urdf(args: argparse.Namespace) -> int:
     from gough_pin.geometry import Geometry
-    from gough_pin.urdf import write_urdf
+    from gough_pin.urdf import side_file_path, write_urdf
 
+    require_suffix(args.out, (".urdf",), "--out")
+    check_distinct({"--geometry": args.geometry},
+                   {"--out": args.out, "side file": side_file_path(args.out)})
     geometry = Geometry.from_yaml(args.geometry)
-    urdf, side = write_urdf(geometry, args.out)
+    with output_group():
+        urdf, side = write_urdf(geometry, args.out)
     print(f"wrote {urdf} and {side}")
     return 0
 
@@ -97,32 +147,47 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.design.planner import plan
     from gough_pin.plan_file import write_plan
 
+    require_suffix(args.out, (".json",), "--out")
+    require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
+    candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
+    check_distinct({**_platform_inputs(args), "--candidates": candidates_file},
+                   {"--out": args.out, "--plot": args.plot})
     platform = _platform(args)
     result = plan(platform, n=args.n, candidates=args.candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts)
-    write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
-    print(result.summary())
-    print(f"wrote {args.out}")
-    if args.plot:
-        from gough_pin.design.plan_plot import plot_plan
+    with output_group():
+        write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
+        if args.plot:
+            from gough_pin.design.plan_plot import plot_plan
 
-        plot_plan(result, platform.geometry, args.plot)
-        print(f"wrote {args.plot}")
+            plot_plan(result, platform.geometry, args.plot)
+    print(result.summary())
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, monte_carlo
-    from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
+    from gough_pin.calibration.simulation import simulate_experiments
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import write_measurements_csv
     from gough_pin.plan_file import read_plan
 
+    require_suffix(args.out, (".json",), "--out")
+    require_suffix(args.measurements_out, (".csv",), "--measurements-out")
+    require_suffix(args.truth_out, (".yaml", ".yml"), "--truth-out")
+    require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
+    truth = None
+    if args.measurements_out:
+        truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
+    check_distinct({**_platform_inputs(args), "--plan": args.plan},
+                   {"--out": args.out, "--measurements-out": args.measurements_out,
+                    "true geometry": truth, "--plot": args.plot})
     platform = _platform(args)
-    poses, _ = read_plan(args.plan)
-    noise = NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
-                       reading_m=args.reading_noise, distribution=args.distribution)
+    poses, payload = read_plan(args.plan)
+    check_plan_fits(platform, poses, payload, args.plan)
+    noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior)
@@ -144,50 +209,60 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
                                    perturbation_m=args.perturbation, noise=noise)
         true_geometry = platform.geometry.with_parameters(one.true_parameters[0])
-        truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
         report["simulated_measurements"] = {"csv": str(args.measurements_out),
                                             "true_geometry": truth}
-    write_json_atomic(args.out, report)
-    if args.measurements_out:
-        true_geometry.to_yaml(truth)
-        write_measurements_csv(args.measurements_out, one.measured_poses[0], one.readings[0])
-        print(f"wrote simulated measurements {args.measurements_out} (true robot in {truth})")
-    print(result)
-    print(f"wrote {args.out}")
-    if args.plot:
-        from gough_pin.calibration.figures import plot_monte_carlo
+    with output_group():
+        write_json_atomic(args.out, report)
+        if args.measurements_out:
+            true_geometry.to_yaml(truth)
+            write_measurements_csv(args.measurements_out, one.measured_poses[0],
+                                   one.readings[0])
+        if args.plot:
+            from gough_pin.calibration.figures import plot_monte_carlo
 
-        plot_monte_carlo(result, args.plot)
-        print(f"wrote {args.plot}")
+            plot_monte_carlo(result, args.plot)
+    print(f"Monte Carlo, {result.trials} trials x {result.n_poses} poses: mean |parameter "
+          f"error| {format_length(result.before_mean)} before calibration, "
+          f"{format_length(result.after_mean)} after (std {format_length(result.after_std)})")
+    if args.measurements_out:
+        print(f"wrote simulated measurements {args.measurements_out} (true robot in {truth})")
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.identifiability import identifiability
-    from gough_pin.calibration.identification import identify
+    from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count, identify
     from gough_pin.calibration.report import calibration_report
-    from gough_pin.calibration.simulation import NoiseModel
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import read_measurements_csv
-    from gough_pin.urdf import write_urdf
+    from gough_pin.urdf import side_file_path, write_urdf
 
+    require_suffix(args.out, (".urdf",), "--out")
+    stem = str(args.out)[:-5]
+    yaml_path, report_path = stem + ".yaml", stem + ".report.json"
+    check_distinct({**_platform_inputs(args), "--measurements": args.measurements},
+                   {"--out": args.out, "side file": side_file_path(args.out),
+                    "calibrated geometry": yaml_path, "report": report_path})
     platform = _platform(args)
     poses, readings = read_measurements_csv(args.measurements, platform.geometry)
-    noise = NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
-                       reading_m=args.reading_noise, distribution=args.distribution)
+    noise = _noise(args)
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
     result = identify(platform, poses, readings, noise=noise, prior_std_m=prior)
     analysis = None if result.prior_std_m is None else identifiability(
         platform.geometry, poses, result.prior_std_m, noise)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
+    if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
+        report["warnings"].append(
+            f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "
+            "redundancy, so the residuals are zero and say nothing about the noise or the fit; "
+            "measure more poses")
     for warning in report["warnings"]:
         print(f"warning: {warning}", file=sys.stderr)
-    out = args.out
-    stem = str(out)[:-5] if str(out).endswith(".urdf") else str(out)
-    yaml_path, report_path = stem + ".yaml", stem + ".report.json"
-    write_json_atomic(report_path, report)
-    result.geometry.to_yaml(yaml_path)
-    write_urdf(result.geometry, stem + ".urdf")
+    with output_group():
+        write_json_atomic(report_path, report)
+        result.geometry.to_yaml(yaml_path)
+        write_urdf(result.geometry, stem + ".urdf")
     print(report["text"])
     print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}")
     return 0
@@ -207,12 +282,12 @@ def _prior_arg(text: str) -> float | None:
 
 
 def _add_noise_options(command: argparse.ArgumentParser) -> None:
-    command.add_argument("--position-noise", type=float, default=1e-5,
-                         help="pose position noise [m] (default 1e-5)")
-    command.add_argument("--angle-noise-deg", type=float, default=0.01,
-                         help="pose angle noise [deg] (default 0.01)")
-    command.add_argument("--reading-noise", type=float, default=1e-5,
-                         help="leg reading noise [m] (default 1e-5)")
+    command.add_argument("--position-noise", type=_number(), default=1e-5,
+                         help="pose position noise [m]")
+    command.add_argument("--angle-noise-deg", type=_number(), default=0.01,
+                         help="pose angle noise [deg]")
+    command.add_argument("--reading-noise", type=_number(), default=1e-5,
+                         help="leg reading noise [m]")
     command.add_argument("--distribution", default="uniform", choices=["uniform", "gaussian"],
                          help="noise figures are half-widths (uniform) or std (gaussian)")
 
@@ -239,30 +314,39 @@ def _view(args: argparse.Namespace) -> int:
     from gough_pin.plan_file import read_plan
     from gough_pin.viz import PlatformViewer
 
+    require_suffix(args.html, (".html", ".htm"), "--html")
+    check_distinct({**_platform_inputs(args), "--plan": args.plan}, {"--html": args.html})
     platform = _platform(args)
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
-    with PlatformViewer(platform) as viewer:
+    if poses is not None:
+        check_plan_fits(platform, poses, payload, args.plan)
+    with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
+        if args.candidates:
+            from gough_pin.design.planner import make_candidates
+
+            viewer.show_poses(make_candidates(platform, args.candidates).poses, "candidates",
+                              chosen=False)
+        if args.workspace:
+            viewer.show_workspace()
         if poses is not None:
             count = payload.get("candidate_poses_count")
-            if args.candidates:
-                from gough_pin.design.planner import make_candidates
-
-                viewer.show_poses(make_candidates(platform, args.candidates).poses,
-                                  "candidates", chosen=False)
             viewer.show_poses(poses, "chosen")
             viewer.display(poses[0])
-            if args.workspace:
-                viewer.show_workspace()
             if not args.no_animate:
                 report = viewer.animate(poses, steps_per_segment=args.steps)
-                print(f"animation: {report.frames} frames, {report.via_home} segments via home, "
-                      f"{report.infeasible_segments} infeasible"
+                print(f"animation: {report.frames} frames through {len(poses)} poses; "
+                      f"{report.via_home} of {len(poses) - 1} segments go via the home pose "
+                      "(the straight path between two poses left the workspace), "
+                      f"{report.infeasible_segments} stay infeasible either way"
                       + (f" ({count} candidates in the plan's set)" if count else ""))
         if args.html:
-            viewer.save_html(args.html)
+            with output_group():
+                viewer.save_html(args.html)
             print(f"wrote {args.html}")
             return 0
-        print(f"meshcat viewer at {viewer.url} (Ctrl-C to stop)", flush=True)
+        where = "" if args.host in ("127.0.0.1", "localhost", "::1") else \
+            f" (listening on {args.host}: visible to the network)"
+        print(f"meshcat viewer at {viewer.url}{where} (Ctrl-C to stop)", flush=True)
         if args.seconds is None:
             while True:
                 time.sleep(1.0)
@@ -271,11 +355,18 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
+    from gough_pin.design.compare import (
+        compare_methods,
+        markdown_table,
+        rows_as_dicts,
+        validate_methods,
+    )
     from gough_pin.fileio import write_json_atomic
 
+    require_suffix(args.out, (".json",), "--out")
+    check_distinct(_platform_inputs(args), {"--out": args.out})
+    methods = validate_methods([m.strip() for m in args.methods.split(",") if m.strip()])
     platform = _platform(args)
-    methods = tuple(m.strip() for m in args.methods.split(",") if m.strip())
     rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
                               trials=args.trials, seed=args.seed, n_starts=args.n_starts)
     table = markdown_table(rows)
@@ -284,6 +375,39 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(table)
     print(f"wrote {args.out}")
     return 0
+
+
+def _integer(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
+    """argparse type: an integer in ``[minimum, maximum]``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            bound = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+            raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
+        return value
+    return parse
+
+
+def _number(positive: bool = False) -> Callable[[str], float]:
+    """argparse type: a finite number >= 0 (> 0 when ``positive``)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not np.isfinite(value) or value < 0 or (positive and value == 0):
+            raise argparse.ArgumentTypeError(
+                f"must be a finite number {'>' if positive else '>='} 0, got {text}")
+        return value
+    return parse
+
+
+PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
+#: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
+MAX_STEPS = 1000
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -298,57 +422,66 @@ def build_parser() -> argparse.ArgumentParser:
     def add(name: str, handler: Callable[[argparse.Namespace], int], help_text: str
             ) -> argparse.ArgumentParser:
         command = sub.add_parser(name, help=help_text, description=help_text,
-                                 epilog=EPILOG_EXAMPLES.get(name))
+                                 epilog=EPILOG_EXAMPLES.get(name),
+                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
         command.set_defaults(handler=handler)
         return command
 
+    seed = _integer(0)
     urdf = add("urdf", cmd_urdf, "write the URDF and loop-closure side file of a geometry YAML")
     urdf.add_argument("--geometry", required=True, help="geometry YAML file")
-    urdf.add_argument("--out", required=True, help="URDF to write (side file goes beside it)")
+    urdf.add_argument("--out", required=True,
+                      help="URDF to write (.urdf; the .closures.yaml side file goes beside it)")
 
     summary = add("summary", cmd_summary, "kinematics summary of a platform")
-    summary.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
+    summary.add_argument("--urdf", help=PLATFORM_HELP)
 
-    plan = add("plan", cmd_plan, "choose N measurement poses (default: 18 on the corners)")
-    plan.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
-    plan.add_argument("-n", type=int, default=18, help="number of poses (default 18)")
+    plan = add("plan", cmd_plan, "choose N measurement poses")
+    plan.add_argument("--urdf", help=PLATFORM_HELP)
+    plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
-                      help="corners | random:K | poses.csv, or a union with + "
-                      "(default corners)")
+                      help="corners | random:K | poses.csv, or a union with +")
     plan.add_argument("--method", default="convex-detmax",
-                      choices=["convex-detmax", "convex", "detmax", "sqp", "random"])
-    plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"])
+                      choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
+                      help="planning method (README: Planning methods)")
+    plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"],
+                      help="design criterion")
     plan.add_argument("--solver", default="auto", choices=["auto", "cvxpy", "fast"],
-                      help="relaxation solver (auto: cvxpy up to 1000 candidates, "
-                      "then the dedicated D/A solvers)")
+                      help="relaxation (and certificate) solver; auto: cvxpy up to 1000 "
+                      "candidates, then the dedicated D/A solvers, falling back to cvxpy")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
-    plan.add_argument("--n-starts", type=int, default=40, help="SQP multistarts (method sqp)")
-    plan.add_argument("--seed", type=int, default=0)
-    plan.add_argument("--out", default="plan.json", help="plan file to write (default plan.json)")
-    plan.add_argument("--plot", help="also write a PNG of the plan (readings, weights)")
+    plan.add_argument("--n-starts", type=_integer(1), default=40,
+                      help="SQP multistarts (method sqp)")
+    plan.add_argument("--seed", type=seed, default=0, help="random seed")
+    plan.add_argument("--out", default="plan.json", help="plan file to write (.json)")
+    plan.add_argument("--plot", help="also write a picture of the plan (.png, .pdf or .svg)")
 
     simulate = add("simulate", cmd_simulate, "Monte Carlo calibration study of a plan")
     simulate.add_argument("--plan", required=True, help="plan JSON with 'poses'")
-    simulate.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
-    simulate.add_argument("--trials", type=int, default=1000)
-    simulate.add_argument("--seed", type=int, default=0)
-    simulate.add_argument("--perturbation", type=float, default=5e-3,
-                          help="half-width of the parameter perturbation [m] (default 5e-3)")
+    simulate.add_argument("--urdf", help=PLATFORM_HELP)
+    simulate.add_argument("--trials", type=_integer(2), default=1000, help="simulated robots")
+    simulate.add_argument("--seed", type=seed, default=0, help="random seed")
+    simulate.add_argument("--perturbation", type=_number(), default=5e-3,
+                          help="half-width of the parameter perturbation [m]")
     _add_noise_options(simulate)
     simulate.add_argument("--prior-std", help="prior std of the parameters [m] used by the "
                           "identification, or 'none' (default: perturbation / sqrt(3), the "
                           "simulated robots' real spread)")
-    simulate.add_argument("--out", required=True, help="report JSON to write")
-    simulate.add_argument("--measurements-out", help="also write one simulated measurement CSV")
-    simulate.add_argument("--truth-out", help="where the simulated true geometry goes (YAML)")
-    simulate.add_argument("--plot", help="also write a PNG of the per-parameter accuracy")
+    simulate.add_argument("--out", required=True, help="report JSON to write (.json)")
+    simulate.add_argument("--measurements-out",
+                          help="also write one simulated measurement CSV (.csv)")
+    simulate.add_argument("--truth-out", help="where the simulated true geometry goes (.yaml; "
+                          "default beside the measurements)")
+    simulate.add_argument("--plot", help="also write a picture of the per-parameter accuracy "
+                          "(.png, .pdf or .svg)")
 
     calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
     calibrate.add_argument("--measurements", required=True,
                            help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees)")
-    calibrate.add_argument("--urdf", help="nominal platform URDF or geometry YAML (default: "
-                           "bundled)")
-    calibrate.add_argument("--out", required=True, help="calibrated URDF to write")
+    calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
+    calibrate.add_argument("--out", required=True,
+                           help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
+                           ".report.json go beside it)")
     _add_noise_options(calibrate)
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
@@ -356,27 +489,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
                   "and Monte Carlo error")
-    compare.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
-    compare.add_argument("-n", type=int, default=18)
-    compare.add_argument("--candidates", default="corners")
+    compare.add_argument("--urdf", help=PLATFORM_HELP)
+    compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
+    compare.add_argument("--candidates", default="corners",
+                         help="corners | random:K | poses.csv, or a union with +")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
                          "convex-detmax:A,sqp",
                          help="comma-separated methods; method:criterion picks a criterion")
-    compare.add_argument("--trials", type=int, default=1000)
-    compare.add_argument("--n-starts", type=int, default=40, help="SQP multistarts")
-    compare.add_argument("--seed", type=int, default=0)
-    compare.add_argument("--out", required=True, help="JSON to write")
+    compare.add_argument("--trials", type=_integer(2), default=1000,
+                         help="Monte Carlo trials per method")
+    compare.add_argument("--n-starts", type=_integer(1), default=40, help="SQP multistarts")
+    compare.add_argument("--seed", type=seed, default=0, help="random seed")
+    compare.add_argument("--out", required=True, help="JSON to write (.json)")
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")
-    view.add_argument("--urdf", help="platform URDF or geometry YAML (default: bundled)")
-    view.add_argument("--html", help="write a self-contained HTML page instead of serving")
+    view.add_argument("--urdf", help=PLATFORM_HELP)
+    view.add_argument("--html", help="write a self-contained HTML page (.html) instead of "
+                      "serving")
     view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
     view.add_argument("--no-animate", action="store_true", help="no animation through the plan")
-    view.add_argument("--steps", type=int, default=20, help="animation frames per segment")
-    view.add_argument("--seconds", type=float, help="serve this long, then stop (default: "
+    view.add_argument("--steps", type=_integer(1, MAX_STEPS), default=20,
+                      help="animation frames per segment")
+    view.add_argument("--seconds", type=_number(), help="serve this long, then stop (default: "
                       "until Ctrl-C)")
+    view.add_argument("--host", default="127.0.0.1", help="address the live viewer listens on "
+                      "(0.0.0.0: every interface, visible to the network)")
+    view.add_argument("--port", type=_integer(1, 65535), default=7000,
+                      help="first web port to try (the next free one is used)")
     return parser
 
 
@@ -385,10 +526,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args))
+    except KeyboardInterrupt:  # outputs are staged: nothing half-written is left behind
+        print(f"gough-pin {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `gough-pin summary | head -1`: the reader has gone
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
     except (GoughPinError, OSError) as exc:  # bad input, or a file that cannot be written
         if args.debug:
             raise
         print(f"gough-pin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except UnicodeDecodeError as exc:
+        if args.debug:
+            raise
+        print(f"gough-pin {args.command}: error: an input file is not text (UTF-8): {exc}",
+              file=sys.stderr)
         return 2
 
 

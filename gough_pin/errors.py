@@ -58,3 +58,8 @@ class SolverError(GoughPinError, RuntimeError):
 
 class ViewerError(GoughPinError, RuntimeError):
     """The meshcat viewer could not be started or driven."""
+
+
+class OutputError(GoughPinError, OSError):
+    """An output file cannot be written as asked (a directory, a wrong suffix, the same file
+    as an input, an unwritable place)."""

@@ -1,41 +1,151 @@
-"""Atomic file writing: a failure never leaves a half-written output file behind."""
+"""Safe output files: atomic, through links, mode-preserving, and all-or-nothing in groups.
+
+* A regular file is written to a temporary file beside it and renamed onto it
+  (``os.replace``, atomic on POSIX): a reader sees the old file or the complete new one, and a
+  failure leaves the old one untouched.
+* The target is resolved through symbolic links first, so a link stays a link and its target
+  is replaced; an existing file keeps its permission bits (a 600 file stays 600).
+* An existing non-regular target (``/dev/null``, a FIFO, a socket) is never replaced by a
+  regular file: the content is written into it directly, when everything else has succeeded.
+* A directory as target is an :class:`~gough_pin.errors.OutputError`.
+* Inside ``with output_group():`` every write is staged, and the group is committed (all
+  renames) only when the block ends without an exception; otherwise every staged file is
+  removed and no output of the command exists.  Commands that write several files
+  (``calibrate``: URDF, side file, YAML, report) use one group.
+
+Errors name the user's path, never the temporary file.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import json
 import os
+import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+from gough_pin.errors import OutputError
+
+
+@dataclass
+class _Staged:
+    temporary: Path
+    target: Path  # resolved through links
+    user_path: Path
+    special: bool  # an existing non-regular file: write into it, do not rename
+
+
+@dataclass
+class OutputGroup:
+    """Files staged by the writes inside :func:`output_group`, committed together."""
+
+    staged: list[_Staged] = field(default_factory=list)
+
+    def commit(self) -> None:
+        for item in self.staged:
+            try:
+                if item.special:
+                    with item.temporary.open("rb") as source, item.target.open("wb") as sink:
+                        shutil.copyfileobj(source, sink)
+                    item.temporary.unlink()
+                else:
+                    os.replace(item.temporary, item.target)
+            except OSError as exc:
+                self.discard()
+                raise OutputError(f"cannot write {item.user_path}: {exc.strerror or exc}"
+                                  ) from None
+        self.staged.clear()
+
+    def discard(self) -> None:
+        for item in self.staged:
+            with contextlib.suppress(OSError):
+                item.temporary.unlink()
+        self.staged.clear()
+
+
+_ACTIVE: contextvars.ContextVar[OutputGroup | None] = contextvars.ContextVar(
+    "gough_pin_output_group", default=None)
+
+
+@contextlib.contextmanager
+def output_group() -> Iterator[OutputGroup]:
+    """Stage every output written inside the block; commit all at its end, or none."""
+    group = OutputGroup()
+    token = _ACTIVE.set(group)
+    try:
+        yield group
+    except BaseException:
+        group.discard()
+        raise
+    finally:
+        _ACTIVE.reset(token)
+    group.commit()
+
+
+def resolve_output(path: str | os.PathLike[str]) -> tuple[Path, bool]:
+    """``(target, special)``: the path through links, and whether it is an existing
+    non-regular file (device, FIFO).  A directory raises :class:`OutputError`."""
+    user = Path(path)
+    if str(path).endswith(os.sep) or user.is_dir():
+        raise OutputError(f"{path} is a directory: give a file name")
+    target = Path(os.path.realpath(user))
+    if target.is_dir():
+        raise OutputError(f"{path} is a directory: give a file name")
+    special = target.exists() and not target.is_file()
+    return target, special
+
+
+def _stage(path: str | os.PathLike[str]) -> _Staged:
+    target, special = resolve_output(path)
+    directory = Path(tempfile.gettempdir()) if special else target.parent
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    os.close(fd)
+    if not special:
+        if target.exists():
+            mode = stat.S_IMODE(target.stat().st_mode)
+        else:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask  # mkstemp makes 0600; new outputs get normal modes
+        os.chmod(name, mode)
+    return _Staged(Path(name), target, Path(path), special)
 
 
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
-
-    ``os.replace`` is atomic on POSIX when source and target are on one file system, so a
-    reader sees either the old file or the complete new one; on an exception the temporary
-    file is removed and ``path`` is untouched.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
+    """Yield a temporary path to write ``path``'s content into (module docstring for what
+    happens next); inside :func:`output_group` the file is only staged."""
+    item = _stage(path)
+    group = _ACTIVE.get()
     try:
-        yield Path(tmp_name)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp_name, 0o666 & ~umask)  # mkstemp makes 0600; outputs get normal modes
-        os.replace(tmp_name, target)
-    finally:
-        if os.path.exists(tmp_name):
-            os.unlink(tmp_name)
+        yield item.temporary
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            item.temporary.unlink()
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+    except BaseException:
+        with contextlib.suppress(OSError):
+            item.temporary.unlink()
+        raise
+    if group is not None:
+        group.staged.append(item)
+    else:
+        single = OutputGroup([item])
+        single.commit()
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (see :func:`atomic_path`)."""
+    """Write ``text`` to ``path`` safely (module docstring)."""
     with atomic_path(path) as tmp:
         with tmp.open("w", encoding="utf-8") as handle:
             handle.write(text)
@@ -45,5 +155,49 @@ def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:
 
 
 def write_json_atomic(path: str | os.PathLike[str], payload: Any) -> Path:
-    """Serialize ``payload`` as indented JSON and write it atomically."""
+    """Serialize ``payload`` as indented JSON and write it safely."""
     return write_text_atomic(path, json.dumps(payload, indent=2, sort_keys=False) + "\n")
+
+
+def same_file(first: str | os.PathLike[str], second: str | os.PathLike[str]) -> bool:
+    """True when two paths name one file (through links; also for files not yet written)."""
+    a, b = Path(first), Path(second)
+    if a.exists() and b.exists():
+        return os.path.samefile(a, b)
+    return os.path.realpath(a) == os.path.realpath(b)
+
+
+def check_distinct(inputs: dict[str, Any], outputs: dict[str, Any]) -> None:
+    """Raise :class:`OutputError` when an output is an input or another output of the same
+    command (``simulate --plan p.json --out p.json`` would destroy the plan)."""
+    named_inputs = [(k, v) for k, v in inputs.items() if v is not None]
+    named_outputs = [(k, v) for k, v in outputs.items() if v is not None]
+    for out_name, out_path in named_outputs:
+        if Path(out_path).exists() and not Path(os.path.realpath(out_path)).is_file():
+            continue  # /dev/null and FIFOs may take several outputs
+        for in_name, in_path in named_inputs:
+            if same_file(out_path, in_path):
+                raise OutputError(f"{out_name} {out_path} is the same file as {in_name} "
+                                  f"{in_path}: it would be overwritten; choose another name")
+    for k, (name_a, path_a) in enumerate(named_outputs):
+        for name_b, path_b in named_outputs[k + 1:]:
+            special = Path(path_a).exists() and not Path(os.path.realpath(path_a)).is_file()
+            if not special and same_file(path_a, path_b):
+                raise OutputError(f"{name_a} and {name_b} are the same file {path_a}: choose "
+                                  "different names")
+
+
+def require_suffix(path: str | os.PathLike[str] | None, suffixes: tuple[str, ...],
+                   option: str) -> None:
+    """Raise :class:`OutputError` unless ``path`` ends in one of ``suffixes`` (or is an
+    existing non-regular file such as ``/dev/null``)."""
+    if path is None:
+        return
+    target = Path(os.path.realpath(path))
+    if target.exists() and not target.is_file() and not target.is_dir():
+        return
+    if str(path).endswith(os.sep) or Path(path).is_dir():
+        raise OutputError(f"{option} {path} is a directory: give a file name")
+    if Path(path).suffix.lower() not in suffixes:
+        raise OutputError(f"{option} {path}: the file name must end in "
+                          f"{' or '.join(suffixes)}")

@@ -104,6 +104,22 @@ def _array(value: Any, key: str, shape: tuple[int, ...]) -> FloatArray:
     return array
 
 
+def _check_numbers(value: Any, where: str) -> None:
+    """Refuse booleans, strings and other non-numbers anywhere in a (nested) YAML value:
+    ``numpy.asarray`` would quietly turn ``true`` into 1.0 and ``"0.5"`` into 0.5."""
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind not in "fiu":
+            raise GeometryError(f"{where} must hold numbers, got {value.dtype} values")
+        return
+    items = value if isinstance(value, (list, tuple)) else [value]
+    for item in items:
+        if isinstance(item, (list, tuple, np.ndarray)):
+            _check_numbers(item, where)
+        elif isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, float,
+                                                                         np.number)):
+            raise GeometryError(f"{where} must hold numbers, got {item!r}")
+
+
 def _number_or_list(value: Any, key: str) -> Any:
     """A YAML number or list of numbers (booleans and strings are refused)."""
     if value is None:
@@ -296,6 +312,22 @@ class Geometry:
         row, leg = np.argwhere(far)[0]
         return int(row), int(leg)
 
+    def implausible_pose(self, poses: FloatArray, readings: FloatArray
+                         ) -> tuple[int, int, float, float] | None:
+        """``(row, leg, leg-length mismatch, limit)`` of the first measured row whose reading
+        differs from the nominal leg length at its measured pose by more than half the stroke
+        or 5 % of the length scale (no manufacturing error does that: a wrong pose, unit or
+        platform), or ``None``."""
+        model = closed_form.readings(poses, self.base_anchors, self.platform_anchors,
+                                     self.leg_offsets)
+        mismatch = np.abs(model - readings)
+        limit = max(0.5 * self.stroke_m, 0.05 * self.length_scale_m)
+        bad = np.argwhere(mismatch > limit)
+        if bad.size == 0:
+            return None
+        row, leg = bad[0]
+        return int(row), int(leg), float(mismatch[row, leg]), limit
+
     # ----------------------------------------------------------------- parameter vector
     def parameter_vector(self) -> FloatArray:
         """The 42 parameters, leg by leg: ``[a_1, b_1, l_1, ..., a_6, b_6, l_6]`` [m]."""
@@ -418,7 +450,13 @@ class Geometry:
         unknown = sorted(set(data) - set(REQUIRED_KEYS) - set(OPTIONAL_KEYS))
         if unknown:
             raise GeometryError(f"{source}: unknown geometry key(s) {unknown}")
+        for key in ("base_anchors", "platform_anchors", "leg_offsets", "reading_range",
+                    "home_pose", "leg_diameter", "base_cone_axes", "platform_cone_axes"):
+            if key in data:
+                _check_numbers(data[key], f"{source}: geometry key '{key}'")
         limits = data["joint_limits_deg"]
+        if isinstance(limits, dict):
+            _check_numbers(list(limits.values()), f"{source}: geometry key 'joint_limits_deg'")
         if not isinstance(limits, dict) or set(limits) != {"base", "platform"}:
             raise GeometryError(
                 f"{source}: geometry key 'joint_limits_deg' must be a mapping "
@@ -458,6 +496,10 @@ class Geometry:
             raise GeometryError(f"geometry file {path} does not exist") from None
         except yaml.YAMLError as exc:
             raise GeometryError(f"geometry file {path} is not valid YAML: {exc}") from None
+        except UnicodeDecodeError:
+            raise GeometryError(f"geometry file {path} is not a text (UTF-8 YAML) file") from None
+        except IsADirectoryError:
+            raise GeometryError(f"geometry file {path} is a directory") from None
         return cls.from_dict(data, source=f"geometry file {path}")
 
     def to_yaml(self, path: str | os.PathLike[str]) -> Path:

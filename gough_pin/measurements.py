@@ -41,6 +41,14 @@ def read_measurements_csv(
                 f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
                 f"{readings[row, col]:.6g} m is far outside the reading range [{low}, {high}] m "
                 "(readings are in metres)")
+        wrong = geometry.implausible_pose(poses, readings)
+        if wrong is not None:
+            row, leg, mismatch, limit = wrong
+            raise MeasurementError(
+                f"measurement file {path} line {row + 2}: leg {leg + 1}'s reading is "
+                f"{mismatch:.3g} m away from the nominal leg length at that line's pose (more "
+                f"than {limit:.3g} m): a wrong pose (angles in degrees under q1..q3?), wrong "
+                "units or another platform?")
     return poses, readings
 
 

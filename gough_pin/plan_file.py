@@ -28,6 +28,10 @@ def read_plan(path: str | os.PathLike[str]) -> tuple[FloatArray, dict[str, Any]]
         raise DesignError(f"plan file {path} does not exist") from None
     except json.JSONDecodeError as exc:
         raise DesignError(f"plan file {path} is not valid JSON: {exc}") from None
+    except UnicodeDecodeError:
+        raise DesignError(f"plan file {path} is not a text (UTF-8 JSON) file") from None
+    except IsADirectoryError:
+        raise DesignError(f"plan file {path} is a directory") from None
     if not isinstance(payload, dict) or "poses" not in payload:
         raise DesignError(f"plan file {path}: missing key 'poses'")
     try:

@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 from gough_pin import closed_form
 from gough_pin.errors import (
     ForwardKinematicsError,
+    GeometryError,
     MeasurementError,
     UnreachablePoseError,
 )
@@ -116,6 +117,12 @@ class Platform:
         self._base_joint_rotations = np.stack(
             [model.jointPlacements[ids[0]].rotation for ids in urdf_model.leg_joint_ids]
         )
+        home = self.feasibility(self.geometry.home_pose)
+        if not home.feasible[0]:  # e.g. legs colliding: every later search would be vain
+            raise GeometryError(
+                f"{self.source}: the home pose is not feasible: "
+                f"{'; '.join(home.violations(0))} (check 'home_pose', 'leg_diameter', the "
+                "cones and 'pose_limits')")
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -140,15 +147,16 @@ class Platform:
         return result[0] if single else result
 
     def configuration(self, pose: ArrayLike) -> FloatArray:
-        """The full Pinocchio configuration ``q (25,)`` assembling the platform at ``pose``.
+        """The full Pinocchio configuration ``q (25,)`` assembling the platform at ``pose``
+        (``(n, 25)`` for a batch of poses).
 
         Universal-joint angles come in closed form from the leg direction expressed in the
         first revolute joint's frame, :math:`d = R_{0}^T u = R_x(\\theta_1) R_y(\\theta_2) e_z
         = (\\sin\\theta_2, -\\sin\\theta_1\\cos\\theta_2, \\cos\\theta_1\\cos\\theta_2)`.
         """
         batch, single = as_pose_batch(pose)
-        if not single:
-            raise UnreachablePoseError("configuration() takes one pose (6,); loop for a batch")
+        if not single:  # a batch: one configuration per pose, (n, 25)
+            return np.stack([self.configuration(p) for p in batch])
         g = self.geometry
         legs, _ = closed_form.leg_vectors(batch, g.base_anchors, g.platform_anchors)
         lengths = np.linalg.norm(legs[0], axis=1)
@@ -232,9 +240,10 @@ class Platform:
         """
         tolerance_m = self._tolerance(tolerance_m)
         target, single = as_reading_batch(readings)
-        if not single:
-            raise MeasurementError("forward_kinematics() takes one reading set (6,); use "
-                                   "forward_kinematics_batch() for many")
+        if not single:  # a batch: Pinocchio Newton row by row (forward_kinematics_batch is
+            # the vectorized closed-form solver for many rows)
+            return np.stack([self.forward_kinematics(r, guess, continuation_steps, tolerance_m,
+                                                     max_iterations) for r in target])
         start = self.geometry.home_pose if guess is None else as_pose_batch(guess, "guess")[0][0]
         q = self.configuration(start)
         start_readings = q[self.actuated_q].copy()
@@ -352,7 +361,10 @@ class Platform:
     def jacobian(self, pose: ArrayLike) -> FloatArray:
         """Closed-chain platform Jacobian ``(6, 6)`` from Pinocchio: leg rates (m/s) ->
         platform twist ``[v (m/s), omega (rad/s)]``, LOCAL_WORLD_ALIGNED (base-frame axes)."""
-        q = self.configuration(pose)
+        batch, single = as_pose_batch(pose)
+        if not single:  # a batch: (n, 6, 6)
+            return np.stack([self.jacobian(p) for p in batch])
+        q = self.configuration(batch[0])
         residual, jac_c = self.constraint_jacobian(q)
         frame_jac = pin.getFrameJacobian(
             self.model, self.data, self.platform_frame_id, pin.LOCAL_WORLD_ALIGNED

@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from gough_pin.fileio import atomic_path
+from gough_pin.fileio import atomic_path, require_suffix
 
 
 def pyplot() -> Any:
@@ -19,12 +19,19 @@ def pyplot() -> Any:
     return plt
 
 
+#: Figure formats chosen by the file name's suffix.
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
 def save_png(fig: Any, path: str | os.PathLike[str]) -> Path:
-    """Save ``fig`` as PNG through a temporary file, then close it."""
+    """Save ``fig`` safely (:mod:`gough_pin.fileio`) in the format its suffix names (PNG, PDF
+    or SVG; another suffix is an :class:`~gough_pin.errors.OutputError`), then close it."""
     plt = pyplot()
     try:
+        require_suffix(path, FIGURE_SUFFIXES, "figure")
+        suffix = Path(path).suffix.lower()
         with atomic_path(path) as tmp:
-            fig.savefig(tmp, format="png")
+            fig.savefig(tmp, format=suffix[1:] if suffix in FIGURE_SUFFIXES else "png")
     finally:
         plt.close(fig)
     return Path(path)

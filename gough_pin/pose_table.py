@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from gough_pin.pose import FloatArray
+from gough_pin.progress import progress_lines
 
 
 def read_pose_table(path: str | os.PathLike[str], extra_columns: tuple[str, ...],
@@ -23,12 +24,26 @@ def read_pose_table(path: str | os.PathLike[str], extra_columns: tuple[str, ...]
     raises ``error`` with a message naming the ``what`` file, line and column.
     """
     path = Path(path)
-    if not path.exists():
-        raise error(f"{what} file {path} does not exist")
-    with path.open(newline="", encoding="utf-8") as handle:
+    if not path.is_file():
+        raise error(f"{what} file {path} does not exist" if not path.exists()
+                    else f"{what} file {path} is not a file")
+    try:
+        return _read(path, extra_columns, error, what)
+    except UnicodeDecodeError:
+        raise error(f"{what} file {path} is not a text (UTF-8 CSV) file") from None
+
+
+def _read(path: Path, extra_columns: tuple[str, ...], error: type[Exception], what: str
+          ) -> FloatArray:
+    # utf-8-sig: spreadsheets' "CSV UTF-8" starts with a byte-order mark
+    with path.open(newline="", encoding="utf-8-sig") as handle:
         reader = csv.DictReader(handle)
         header = [name.strip() for name in (reader.fieldnames or [])]
         degrees = all(f"q{k}_deg" in header for k in (1, 2, 3))
+        radians = any(f"q{k}" in header for k in (1, 2, 3))
+        if degrees and radians:
+            raise error(f"{what} file {path}: both q1..q3 (rad) and q1_deg..q3_deg columns; "
+                        "keep one set so the angles are not ambiguous")
         angles = [f"q{k}_deg" for k in (1, 2, 3)] if degrees else ["q1", "q2", "q3"]
         columns = ["x", "y", "z", *angles, *extra_columns]
         missing = [c for c in columns if c not in header]
@@ -36,7 +51,10 @@ def read_pose_table(path: str | os.PathLike[str], extra_columns: tuple[str, ...]
             raise error(f"{what} file {path}: missing column(s) {missing} "
                         f"(expected {','.join(columns)})")
         rows = []
+        reporter = progress_lines(f"reading {path.name}")
         for line, raw in enumerate(reader, start=2):
+            if line % 10000 == 0:
+                reporter(line - 1)
             row = {(k or "").strip(): (v or "").strip() for k, v in raw.items()}
             values = []
             for column in columns:

@@ -10,6 +10,8 @@ started on a free port and stopped by :meth:`PlatformViewer.close` (meshcat 0.3.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +28,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from gough_pin.errors import ViewerError
 from gough_pin.fileio import write_text_atomic
+from gough_pin.meshcat_server import ServerProcess, start_server
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch, rotation_matrices
 from gough_pin.urdf import urdf_text
@@ -82,10 +85,13 @@ def feasible_path(platform: Platform, poses: FloatArray, steps: int = 20
 class PlatformViewer:
     """A meshcat viewer of one platform (starts its own meshcat server)."""
 
-    def __init__(self, platform: Platform, limit_tolerance_m: float | None = None) -> None:
+    def __init__(self, platform: Platform, limit_tolerance_m: float | None = None,
+                 host: str = "127.0.0.1", port: int = 7000) -> None:
         """``limit_tolerance_m``: a leg this close to a stroke end is drawn red (default
         :data:`LIMIT_TOLERANCE` of the stroke).  Every size (markers, sleeves, camera) is
-        relative to the platform's length scale."""
+        relative to the platform's length scale.  The server listens on ``host`` only (the
+        loopback by default), from ``port`` on, and dies with this process
+        (:mod:`gough_pin.meshcat_server`)."""
         self.platform = platform
         self.scale_m = platform.length_scale_m
         self.limit_tolerance_m = (LIMIT_TOLERANCE * platform.geometry.stroke_m
@@ -94,11 +100,17 @@ class PlatformViewer:
         model = platform.model
         xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
                else urdf_text(platform.geometry))
+        self.server: ServerProcess | None = None
         try:
             self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
             self.viz = MeshcatVisualizer(model, self.visual_model, self.visual_model)
-            self.viz.initViewer(open=False)
+            self.server = start_server(host=host, port=port)
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints "open ... URL"
+                self.viz.initViewer(viewer=meshcat.Visualizer(zmq_url=self.server.zmq_url),
+                                    open=False)
         except Exception as exc:  # meshcat server or geometry failure: say which
+            if self.server is not None:
+                self.server.process.kill()
             raise ViewerError(f"could not start the meshcat viewer: {exc}") from exc
         self.viewer: meshcat.Visualizer = self.viz.viewer
         self.viz.loadViewerModel(rootNodeName=ROOT)
@@ -115,11 +127,11 @@ class PlatformViewer:
 
     def close(self) -> None:
         """Stop the meshcat server and close the socket (idempotent)."""
-        if self._closed:
+        if self._closed or not hasattr(self, "viewer"):
             return
         self._closed = True
         window = self.viewer.window
-        process = getattr(window, "server_proc", None)
+        process = self.server.process if self.server is not None else None
         if process is not None and process.poll() is None:
             process.terminate()
             try:

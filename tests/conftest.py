@@ -20,7 +20,8 @@ def feasible_poses(platform: gough_pin.Platform) -> np.ndarray:
 
 
 def _meshcat_servers() -> set[int]:
-    """PIDs of running meshcat servers (``python -m meshcat.servers.zmqserver``), from /proc."""
+    """PIDs of running meshcat servers (meshcat's own or :mod:`gough_pin.meshcat_server`),
+    from /proc."""
     from pathlib import Path
 
     pids = set()
@@ -31,7 +32,7 @@ def _meshcat_servers() -> set[int]:
             command = (entry / "cmdline").read_bytes()
         except OSError:  # the process ended meanwhile
             continue
-        if b"meshcat.servers.zmqserver" in command:
+        if b"meshcat.servers.zmqserver" in command or b"gough_pin.meshcat_server" in command:
             pids.add(int(entry.name))
     return pids
 

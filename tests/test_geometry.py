@@ -66,10 +66,10 @@ def _data() -> dict:
         ("home_pose", [0, 0, 0.9, 0, 0, 0], "'home_pose': leg 1 reads"),
         ("home_pose", [0, 0, 0.6, 0], "'home_pose' must have shape (6,)"),
         ("leg_diameter", -0.01, "'leg_diameter' must be >= 0"),
-        ("leg_diameter", "thick", "'leg_diameter' must be a number"),
+        ("leg_diameter", "thick", "'leg_diameter' must hold numbers"),
         ("joint_limits_deg", {"base": 40.0}, "'joint_limits_deg' must be a mapping"),
         ("joint_limits_deg", {"base": 40.0, "platform": 95.0}, "(0, 90) deg"),
-        ("base_anchors", "not a list", "'base_anchors' must be numbers"),
+        ("base_anchors", "not a list", "'base_anchors' must hold numbers"),
     ],
 )
 def test_bad_geometry_names_the_key(key: str, value: object, fragment: str) -> None:

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.slow
 def viewer(platform):
     with PlatformViewer(platform) as v:
         yield v
-    assert v.viewer.window.server_proc.poll() is not None  # server really stopped
+    assert v.server.process.poll() is not None  # server really stopped
 
 
 def test_live_viewer_renders_the_platform(viewer, platform, tmp_path):

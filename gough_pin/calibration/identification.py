@@ -149,6 +149,13 @@ def validate_measurements(
         raise MeasurementError(
             f"reading row {row} column L{col + 1} = {readings[row, col]:.6g} m is far outside "
             f"the reading range [{low}, {high}] m (wrong units?)")
+    wrong = geometry.implausible_pose(poses, readings)
+    if wrong is not None:
+        row, leg, mismatch, limit = wrong
+        raise MeasurementError(
+            f"measured row {row}: leg {leg + 1}'s reading is {mismatch:.3g} m away from the "
+            f"nominal leg length at that row's pose (more than {limit:.3g} m): a wrong pose, "
+            "wrong units or another platform?")
     return poses, readings
 
 

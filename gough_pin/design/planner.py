@@ -59,8 +59,13 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
     by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates."""
     if isinstance(spec, str) and "+" in spec:
         parts = [make_candidates(platform, part, seed=seed) for part in spec.split("+")]
-        return Candidates(np.vstack([part.poses for part in parts]),
-                          " + ".join(part.description for part in parts),
+        stacked = np.vstack([part.poses for part in parts])
+        scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
+        _, first = np.unique(np.round(stacked / scale, 9), axis=0, return_index=True)
+        keep = np.sort(first)  # the first occurrence of each pose, in the given order
+        duplicates = stacked.shape[0] - keep.size
+        return Candidates(stacked[keep], " + ".join(part.description for part in parts)
+                          + (f" ({duplicates} duplicates removed)" if duplicates else ""),
                           sum(part.dropped_infeasible for part in parts))
     if isinstance(spec, np.ndarray):
         poses, description = np.asarray(spec, dtype=float), f"{len(spec)} given poses"
@@ -84,10 +89,42 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
             raise DesignError(f"candidates must be 'corners', 'random:K' or a .csv file of "
                               f"poses; got {spec!r}")
         poses, description = poses_from_csv(path), f"file {path}"
-    feasible = platform.is_feasible(poses)
+    poses = _onto_stroke_ends(platform, poses)
+    report = platform.feasibility(poses)
+    feasible = report.feasible
     if not feasible.any():
-        raise DesignError(f"no feasible candidate among the {len(poses)} of {description}")
-    return Candidates(poses[feasible], description, int((~feasible).sum()))
+        raise DesignError(f"no feasible candidate among the {len(poses)} of {description} "
+                          f"(pose 0: {'; '.join(report.violations(0)[:2])})")
+    dropped = int((~feasible).sum())
+    if dropped:
+        first = int(np.flatnonzero(~feasible)[0])
+        description += (f", {dropped} infeasible dropped (pose {first}: "
+                        f"{report.violations(first)[0]})")
+    return Candidates(poses[feasible], description, dropped)
+
+
+#: Given poses (e.g. measured ones) whose readings overshoot a stroke end by at most this
+#: fraction of the stroke are moved onto the stroke end (pose noise, not a real overshoot).
+CANDIDATE_READING_TOLERANCE = 1e-3
+
+
+def _onto_stroke_ends(platform: Platform, poses: FloatArray) -> FloatArray:
+    """Poses whose readings overshoot the stroke by at most
+    :data:`CANDIDATE_READING_TOLERANCE` of it, moved by forward kinematics of the clipped
+    readings (from the pose itself) onto the stroke end; the others unchanged."""
+    low, high = platform.geometry.reading_range
+    slack = CANDIDATE_READING_TOLERANCE * (high - low)
+    readings = platform.inverse_kinematics(poses)
+    over = ((readings < low) & (readings >= low - slack)) | (
+        (readings > high) & (readings <= high + slack))
+    rows = np.flatnonzero(over.any(axis=1))
+    if rows.size == 0:
+        return poses
+    result = platform.solve_forward_batch(np.clip(readings[rows], low, high), guess=poses[rows])
+    moved = poses.copy()
+    ok = result.converged
+    moved[rows[ok]] = result.poses[ok]
+    return moved
 
 
 @dataclass(frozen=True)
