@@ -49,8 +49,12 @@ def main() -> None:
 
         t_plan = median_seconds(fresh_plan, 5)
         poses = plan(platform, 18).poses
-        t_sim = median_seconds(lambda: monte_carlo(
-            platform, poses, trials=1000, perturbation_m=5e-3 * scale, noise=noise), 5)
+        def simulate(platform: gough_pin.Platform = platform, poses: np.ndarray = poses,
+                     scale: float = scale, noise: NoiseModel = noise) -> object:
+            return monte_carlo(platform, poses, trials=1000, perturbation_m=5e-3 * scale,
+                               noise=noise)
+
+        t_sim = median_seconds(simulate, 5)
         rows.append((name, t_plan, t_sim))
     base_plan, base_sim = rows[0][1], rows[0][2]
     print("| platform | plan [s] | vs default | simulate 1000 x 18 [s] | vs default |")

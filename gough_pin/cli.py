@@ -405,6 +405,17 @@ def _number(positive: bool = False) -> Callable[[str], float]:
     return parse
 
 
+class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows ``(default: X)`` where there is a default worth showing (not None / False, and
+    not already described in the help text)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if action.default in (None, False, argparse.SUPPRESS) or "default" in text:
+            return text
+        return super()._get_help_string(action)
+
+
 PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
 #: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
 MAX_STEPS = 1000
@@ -423,7 +434,7 @@ def build_parser() -> argparse.ArgumentParser:
             ) -> argparse.ArgumentParser:
         command = sub.add_parser(name, help=help_text, description=help_text,
                                  epilog=EPILOG_EXAMPLES.get(name),
-                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+                                 formatter_class=_DefaultsFormatter)
         command.set_defaults(handler=handler)
         return command
 

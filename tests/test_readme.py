@@ -15,3 +15,19 @@ def test_readme_python_blocks_run(capsys) -> None:
         exec(compile(block, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "D-efficiency" in out and "MonteCarloResult" in out
+
+
+def test_readme_whole_loop_runs_in_its_own_folder(tmp_path) -> None:
+    import subprocess
+
+    section = README.read_text().split("## The whole loop", 1)[1]
+    block = re.search(r"```bash\n(.*?)```", section, flags=re.S).group(1)
+    lines = [line for line in block.replace("\\\n", " ").splitlines() if line.strip()]
+    batch = [line for line in lines if "--html" in line or "view" not in line]  # not the server
+    subprocess.run(["bash", "-euo", "pipefail", "-c", "\n".join(batch)], cwd=tmp_path,
+                   check=True, capture_output=True, timeout=600)
+    made = sorted(p.name for p in (tmp_path / "loop").iterdir())
+    assert {"plan.json", "report.json", "measured.csv", "measured.truth.yaml",
+            "calibrated.urdf", "calibrated.closures.yaml", "calibrated.yaml",
+            "calibrated.report.json", "plan.html"} <= set(made)
+    assert [p.name for p in tmp_path.iterdir()] == ["loop"]  # nothing outside its folder
