@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 from gough_pin.errors import MeasurementError
@@ -41,15 +42,22 @@ def read_measurements_csv(
                 f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
                 f"{readings[row, col]:.6g} m is far outside the reading range [{low}, {high}] m "
                 "(readings are in metres)")
-        wrong = geometry.implausible_pose(poses, readings)
-        if wrong is not None:
-            row, leg, mismatch, limit = wrong
-            raise MeasurementError(
-                f"measurement file {path} line {row + 2}: leg {leg + 1}'s reading is "
-                f"{mismatch:.3g} m away from the nominal leg length at that line's pose (more "
-                f"than {limit:.3g} m): a wrong pose (angles in degrees under q1..q3?), wrong "
-                "units or another platform?")
+        check_plausible_poses(geometry, poses, readings,
+                              lambda row: f"measurement file {path} line {row + 2}")
     return poses, readings
+
+
+def check_plausible_poses(geometry: Geometry, poses: FloatArray, readings: FloatArray,
+                          where: Callable[[int], str]) -> None:
+    """Raise :class:`MeasurementError` naming ``where(row)`` for the first row whose reading no
+    manufacturing error explains at its pose (:meth:`Geometry.implausible_pose`)."""
+    wrong = geometry.implausible_pose(poses, readings)
+    if wrong is not None:
+        row, leg, mismatch, limit = wrong
+        raise MeasurementError(
+            f"{where(row)}: leg {leg + 1}'s reading is {mismatch:.3g} m away from the nominal "
+            f"leg length at that pose (more than {limit:.3g} m): a wrong pose (angles in "
+            "degrees under q1..q3?), wrong units or another platform?")
 
 
 def write_measurements_csv(

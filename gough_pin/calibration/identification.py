@@ -46,6 +46,7 @@ from gough_pin.calibration.jacobian import leg_jacobians, measurement_gradients
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.measurements import check_plausible_poses
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, rotation_matrices
 from gough_pin.units import format_length
@@ -149,13 +150,7 @@ def validate_measurements(
         raise MeasurementError(
             f"reading row {row} column L{col + 1} = {readings[row, col]:.6g} m is far outside "
             f"the reading range [{low}, {high}] m (wrong units?)")
-    wrong = geometry.implausible_pose(poses, readings)
-    if wrong is not None:
-        row, leg, mismatch, limit = wrong
-        raise MeasurementError(
-            f"measured row {row}: leg {leg + 1}'s reading is {mismatch:.3g} m away from the "
-            f"nominal leg length at that row's pose (more than {limit:.3g} m): a wrong pose, "
-            "wrong units or another platform?")
+    check_plausible_poses(geometry, poses, readings, lambda row: f"measured row {row}")
     return poses, readings
 
 
