@@ -155,7 +155,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     platform = _platform(args)
     result = plan(platform, n=args.n, candidates=args.candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
-                  solver=args.solver, n_starts=args.n_starts)
+                  solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
@@ -416,6 +416,14 @@ class _DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+def _fraction(text: str) -> float:
+    """argparse type: a fraction in [0, 0.5)."""
+    value = _number()(text)
+    if value >= 0.5:
+        raise argparse.ArgumentTypeError(f"must be a fraction in [0, 0.5), got {text}")
+    return value
+
+
 PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
 #: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
 MAX_STEPS = 1000
@@ -460,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--solver", default="auto", choices=["auto", "cvxpy", "fast"],
                       help="relaxation (and certificate) solver; auto: cvxpy up to 1000 "
                       "candidates, then the dedicated D/A solvers, falling back to cvxpy")
+    plan.add_argument("--stroke-margin", type=_fraction, default=0.005,
+                      help="keep the corner candidates' legs this fraction of the stroke "
+                      "from the hard stops")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
     plan.add_argument("--n-starts", type=_integer(1), default=40,
                       help="SQP multistarts (method sqp)")

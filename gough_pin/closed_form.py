@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gough_pin.pose import FloatArray, rotation_matrices
+from gough_pin.pose import FloatArray, euler_rate_matrix, rotation_matrices
 
 
 def _legs_columns(
@@ -74,3 +74,40 @@ def inverse_jacobian(
     """Inverse Jacobians ``(n, 6, 6)``: reading rates (m/s) = J_inv @ [v (m/s), omega (rad/s)]."""
     _, jac = readings_and_inverse_jacobian(poses, base_anchors, platform_anchors, np.zeros(6))
     return jac
+
+
+def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: FloatArray,
+                            length_scale_m: float, max_iterations: int = 50
+                            ) -> tuple[FloatArray, FloatArray]:
+    r"""Poses ``(T, N, 6)`` of ``T`` robots (parameters ``(T, 42)``, leg by leg
+    ``[a, b, l]``) at reading vectors ``targets`` (``(N, 6)`` or ``(T, N, 6)``), by Newton
+    from ``guess`` (``(N, 6)`` or ``(T, N, 6)``) on :math:`L(X) - L^* = 0` with
+    :math:`\partial L / \partial X = J_{inv}\,\mathrm{diag}(I, E(q))`.  Also returns the final
+    reading residuals ``(T, N)`` [m]; rows whose step has not fallen below
+    ``1e-15 * length_scale_m`` after ``max_iterations`` keep their last iterate."""
+    per_leg = np.asarray(parameters, dtype=float).reshape(-1, 6, 7)
+    trials = per_leg.shape[0]
+    n = np.asarray(targets).shape[-2]
+    goal = np.broadcast_to(targets, (trials, n, 6))
+    poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float)
+    a = per_leg[:, :, 0:3]
+    b = per_leg[:, :, 3:6]
+    offsets = per_leg[:, :, 6]
+    residual = np.full((trials, n), np.inf)
+    for _ in range(max_iterations):
+        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+        rotated = np.einsum("tnij,tkj->tnki", rot, b)  # (T, N, 6, 3)
+        legs = rotated + poses[:, :, None, :3] - a[:, None]
+        lengths = np.linalg.norm(legs, axis=3)
+        units = legs / lengths[..., None]
+        error = lengths - offsets[:, None] - goal
+        residual = np.abs(error).max(axis=2)
+        jac = np.concatenate([units, np.cross(rotated, units)], axis=3)  # (T, N, 6, 6)
+        rate = euler_rate_matrix(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+        jac[..., 3:] = jac[..., 3:] @ rate
+        step = np.linalg.solve(jac, -error[..., None])[..., 0]
+        poses += step
+        if np.abs(step[..., :3]).max() <= 1e-15 * length_scale_m and np.abs(
+                step[..., 3:]).max() <= 1e-15:
+            break
+    return poses, residual

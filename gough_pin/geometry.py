@@ -54,7 +54,7 @@ from numpy.typing import ArrayLike
 from gough_pin import closed_form
 from gough_pin.errors import GeometryError
 from gough_pin.fileio import write_text_atomic
-from gough_pin.pose import FloatArray, euler_rate_matrix, rotation_matrices
+from gough_pin.pose import FloatArray, rotation_matrices
 
 N_LEGS = 6
 PARAMETERS_PER_LEG = 7
@@ -347,17 +347,10 @@ class Geometry:
         per_leg = _array(parameters, "parameters", (N_PARAMETERS,)).reshape(N_LEGS, 7)
         base_axes, platform_axes = self.neutral_axes()
         target = closed_form.readings(self.home_pose[None], self.base_anchors,
-                                      self.platform_anchors, self.leg_offsets)[0]
-        home = self.home_pose.copy()
-        for _ in range(50):
-            readings, jac = closed_form.readings_and_inverse_jacobian(
-                home[None], per_leg[:, 0:3], per_leg[:, 3:6], per_leg[:, 6])
-            jac[:, :, 3:] = jac[:, :, 3:] @ euler_rate_matrix(home[None, 3:])
-            step = np.linalg.solve(jac[0], target - readings[0])
-            home = home + step
-            if np.abs(step[:3]).max() <= 1e-15 * self.length_scale_m and np.abs(
-                    step[3:]).max() <= 1e-15:
-                break
+                                      self.platform_anchors, self.leg_offsets)
+        home = closed_form.forward_kinematics_many(per_leg.reshape(1, -1), target,
+                                                   self.home_pose[None], self.length_scale_m
+                                                   )[0][0, 0]
         return replace(
             self, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
             leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,

@@ -167,10 +167,32 @@ def test_simulation_is_seeded_and_bounded(platform, feasible_poses):
     other = simulate_experiments(platform.geometry, poses, 3, seed=10)
     np.testing.assert_array_equal(first.readings, again.readings)
     assert not np.allclose(first.readings, other.readings)
-    pose_noise = first.measured_poses - poses[None]
+    pose_noise = first.measured_poses - first.true_poses
     assert np.abs(pose_noise[..., :3]).max() <= 1e-5
     assert np.abs(pose_noise[..., 3:]).max() <= np.radians(0.01)
     assert np.abs(first.true_parameters - platform.geometry.parameter_vector()).max() <= 5e-3
+    assert np.abs(first.readings - first.commanded_readings[None]).max() <= 1e-5
+
+
+def test_simulated_robots_are_commanded_by_readings(platform):
+    from gough_pin import closed_form
+    from gough_pin.design.planner import plan
+
+    poses = plan(platform, 18).poses  # corners: every leg at a stroke end
+    sim = simulate_experiments(platform.geometry, poses, 20, seed=5)
+    np.testing.assert_allclose(sim.commanded_readings, platform.inverse_kinematics(poses),
+                               atol=1e-15)
+    low, high = platform.geometry.reading_range
+    for trial in range(20):  # independent check: each true robot's IK at its true poses
+        true = platform.geometry.with_parameters(sim.true_parameters[trial])
+        reached = closed_form.readings(sim.true_poses[trial], true.base_anchors,
+                                       true.platform_anchors, true.leg_offsets)
+        np.testing.assert_allclose(reached, sim.commanded_readings, atol=1e-12)
+        # the old simulation (true robot at the nominal poses) read beyond the stroke
+        at_nominal = closed_form.readings(poses, true.base_anchors, true.platform_anchors,
+                                          true.leg_offsets)
+        assert (at_nominal < low - 1e-4).any() or (at_nominal > high + 1e-4).any()
+    assert np.abs(sim.true_poses - poses[None]).max() > 1e-4  # the robots really differ
 
 
 def test_identifiability_errors(platform, feasible_poses):

@@ -29,7 +29,8 @@ CLI = [sys.executable, "-m", "gough_pin.cli"]
 @pytest.fixture(scope="module")
 def plan_file(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("plan") / "plan.json"
-    assert main(["plan", "--out", str(path)]) == 0
+    # legs right at the stroke ends: measured poses then overshoot them by noise
+    assert main(["plan", "--stroke-margin", "0", "--out", str(path)]) == 0
     return path
 
 
@@ -212,17 +213,26 @@ def test_csv_with_bom_and_ambiguous_angles(tmp_path, measured):
 
 
 def test_measured_poses_can_be_candidates(tmp_path, measured, platform):
-    poses, _ = read_measurements_csv(measured)  # noisy: some overshoot a stroke end a hair
+    # a measurement file as candidates: the nominal poses of its commanded readings
+    poses, readings = read_measurements_csv(measured)
+    low, high = platform.geometry.reading_range
+    nominal = platform.inverse_kinematics(poses)  # the real robot's poses overshoot (mm)
+    assert ((nominal < low) | (nominal > high)).any()
+    candidates = make_candidates(platform, str(measured))
+    assert candidates.poses.shape == poses.shape and candidates.dropped_infeasible == 0
+    np.testing.assert_allclose(platform.inverse_kinematics(candidates.poses),
+                               np.clip(readings, low, high), atol=1e-12)
+    # a pose-only file whose readings overshoot a stroke end by noise: moved onto it
+    noisy = candidates.poses.copy()
+    noisy[:, :3] += np.random.default_rng(0).uniform(-1e-5, 1e-5, size=(len(noisy), 3))
     path = tmp_path / "candidates.csv"
     path.write_text("x,y,z,q1,q2,q3\n" + "\n".join(",".join(repr(float(v)) for v in p)
-                                                  for p in poses) + "\n")
-    readings = platform.inverse_kinematics(poses)
-    assert (readings < platform.geometry.reading_range[0]).any() or (
-        readings > platform.geometry.reading_range[1]).any()
-    candidates = make_candidates(platform, str(path))
-    assert candidates.poses.shape == poses.shape and candidates.dropped_infeasible == 0
-    moved = np.abs(candidates.poses - poses)  # onto the stroke ends: by the noise's size
-    assert moved[:, :3].max() < 1e-4 and moved[:, 3:].max() < 1e-3
+                                                  for p in noisy) + "\n")
+    readings = platform.inverse_kinematics(noisy)
+    assert ((readings < low) | (readings > high)).any()
+    moved = make_candidates(platform, str(path))
+    assert moved.poses.shape == noisy.shape and moved.dropped_infeasible == 0
+    assert np.abs(moved.poses - noisy).max() < 1e-4
 
 
 def test_unions_are_deduplicated(platform):

@@ -1,10 +1,17 @@
-r"""Simulated calibration experiments: a perturbed "true" robot and noisy measurements.
+r"""Simulated calibration experiments: the experiment that is really run.
 
 The true robot is the nominal geometry with every one of the 42 parameters moved by a seeded
-random amount (default uniform in :math:`\pm 5` mm).  Each measured pose carries noise on its
-position (default uniform :math:`\pm 0.01` mm per coordinate) and Euler angles (default uniform
-:math:`\pm 0.01` deg each), and each reading on top of the true inverse kinematics (default
-uniform :math:`\pm 0.01` mm).  Gaussian noise takes the same numbers as standard deviations.
+random amount (default uniform in :math:`\pm 5` mm).  A hexapod is commanded by leg readings,
+not by poses: the plan's readings :math:`L^c_j` (the nominal inverse kinematics of its poses,
+inside the stroke by construction) are sent to the true robot, which goes to the pose
+:math:`X_j = \mathrm{FK}_{true}(L^c_j)` (closed-form Newton for all robots at once,
+:func:`gough_pin.closed_form.forward_kinematics_many`).  The measuring device then reports
+:math:`X_j` with noise on its position (default uniform :math:`\pm 0.01` mm per coordinate)
+and Euler angles (default uniform :math:`\pm 0.01` deg each), and the leg sensors report
+:math:`L^c_j` with noise (default uniform :math:`\pm 0.01` mm).  Gaussian noise takes the same
+numbers as standard deviations.  (Putting the true robot at the nominal poses instead would
+read up to a few mm beyond the stroke ends at the corner poses: an experiment that cannot be
+run.)
 """
 
 from __future__ import annotations
@@ -15,6 +22,7 @@ from typing import Literal
 import numpy as np
 
 from gough_pin import closed_form
+from gough_pin.errors import ForwardKinematicsError
 from gough_pin.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
@@ -52,15 +60,19 @@ PAPER_NOISE = NoiseModel()
 
 @dataclass(frozen=True)
 class SimulatedExperiments:
-    """``T`` simulated experiments on the same nominal poses.
+    """``T`` simulated experiments with the same commanded readings.
 
     Attributes:
         true_parameters: ``(T, 42)`` the robots' real parameters [m].
+        commanded_readings: ``(N, 6)`` the readings sent to every robot [m].
+        true_poses: ``(T, N, 6)`` where each robot went [m, rad].
         measured_poses: ``(T, N, 6)`` noisy pose measurements [m, rad].
         readings: ``(T, N, 6)`` noisy leg readings [m].
     """
 
     true_parameters: FloatArray
+    commanded_readings: FloatArray
+    true_poses: FloatArray
     measured_poses: FloatArray
     readings: FloatArray
 
@@ -73,27 +85,30 @@ def simulate_experiments(
     perturbation_m: float = 5e-3,
     noise: NoiseModel = PAPER_NOISE,
 ) -> SimulatedExperiments:
-    """Draw ``trials`` true robots and measure each at the commanded ``poses (N, 6)``.
-
-    The true readings are the true robot's inverse kinematics at the true poses; the
-    measurement system then reports the poses and readings with noise.
-    """
+    """Draw ``trials`` true robots, command each with the nominal readings of the planned
+    ``poses (N, 6)`` and measure where it went (module docstring)."""
     rng = np.random.default_rng(seed)
     n_poses = poses.shape[0]
     true = nominal.parameter_vector()[None, :] + rng.uniform(
         -perturbation_m, perturbation_m, size=(trials, N_PARAMETERS)
     )
-    readings = np.empty((trials, n_poses, 6))
-    for trial in range(trials):
-        per_leg = true[trial].reshape(6, 7)
-        readings[trial] = closed_form.readings(poses, per_leg[:, 0:3], per_leg[:, 3:6],
-                                               per_leg[:, 6])
+    commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
+                                     nominal.leg_offsets)
+    true_poses, residual = closed_form.forward_kinematics_many(
+        true, commanded, poses, nominal.length_scale_m)
+    if not np.all(residual < 1e-9 * nominal.length_scale_m):
+        raise ForwardKinematicsError(
+            "a simulated robot cannot reach the commanded readings (forward kinematics "
+            f"residual {np.nanmax(residual):.3g} m): the perturbation is too large for this "
+            "platform", residual_m=float(np.nanmax(residual)))
     pose_noise = np.concatenate(
         [noise.sample(rng, (trials, n_poses, 3), noise.position_m),
          noise.sample(rng, (trials, n_poses, 3), noise.angle_rad)], axis=2)
     reading_noise = noise.sample(rng, (trials, n_poses, 6), noise.reading_m)
     return SimulatedExperiments(
         true_parameters=true,
-        measured_poses=poses[None] + pose_noise,
-        readings=readings + reading_noise,
+        commanded_readings=commanded,
+        true_poses=true_poses,
+        measured_poses=true_poses + pose_noise,
+        readings=commanded[None] + reading_noise,
     )

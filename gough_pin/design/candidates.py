@@ -101,16 +101,24 @@ def corner_poses(
     continuation_steps: int = 4,
     seed: int = 0,
     dedupe_tolerance: float = 1e-6,
+    stroke_margin: float = 0.0,
 ) -> CornerCandidates:
     """Forward kinematics of the 64 stroke-end reading vectors (see module docstring).
 
+    ``stroke_margin`` (a fraction of the stroke) keeps every leg that far from its hard stops:
+    the corners are ``L_min + m`` and ``L_max - m`` with ``m = stroke_margin * stroke``.
     Starts are the home pose plus ``n_starts - 1`` seeded random feasible poses.  Two solutions
     are the same pose when they differ by less than ``dedupe_tolerance`` relative (positions
     over the length scale, angles in rad).
     """
     geometry = platform.geometry
     pose_scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
+    if not 0.0 <= stroke_margin < 0.5:
+        raise DesignError(f"stroke_margin must be a fraction of the stroke in [0, 0.5), got "
+                          f"{stroke_margin}")
     low, high = geometry.reading_range
+    margin = stroke_margin * (high - low)
+    low, high = low + margin, high - margin
     codes = np.array(list(itertools.product([False, True], repeat=6)))
     targets = np.where(codes, high, low)
     starts = np.vstack([geometry.home_pose[None],
@@ -154,3 +162,15 @@ def poses_from_csv(path: str | os.PathLike[str]) -> FloatArray:
     """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad) or angle columns
     ``q1_deg,q2_deg,q3_deg`` (degrees).  A bad row raises :class:`DesignError` naming it."""
     return read_pose_table(path, (), DesignError, "candidate")
+
+
+def readings_from_csv(path: str | os.PathLike[str]) -> FloatArray | None:
+    """The ``L1..L6`` columns ``(N, 6)`` [m] of a pose CSV that has them (a measurement file
+    reused as candidates), else ``None``."""
+    from gough_pin.measurements import READING_COLUMNS
+
+    with open(path, encoding="utf-8-sig", newline="") as handle:
+        header = [name.strip() for name in handle.readline().split(",")]
+    if not set(READING_COLUMNS) <= set(header):
+        return None
+    return read_pose_table(path, READING_COLUMNS, DesignError, "candidate")[:, 6:]

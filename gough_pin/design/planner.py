@@ -27,7 +27,12 @@ from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
-from gough_pin.design.candidates import corner_poses, poses_from_csv, random_feasible_poses
+from gough_pin.design.candidates import (
+    corner_poses,
+    poses_from_csv,
+    random_feasible_poses,
+    readings_from_csv,
+)
 from gough_pin.design.certificate import Certificate, certify
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, efficient_rounding
@@ -51,14 +56,24 @@ class Candidates:
     poses: FloatArray
     description: str
     dropped_infeasible: int = 0
+    stroke_margin: float = 0.0
+
+
+#: Default stroke-end safety margin of the corner candidates, as a fraction of the stroke
+#: (0.9 mm on the bundled 180 mm stroke): no leg is driven onto its hard stop.  Measured cost
+#: on the bundled platform (18 poses, 1000 trials): mean parameter error +2.3 % at 0.5 %,
+#: +4.3 % at 1 %, +9.6 % at 2 %, +28 % at 5 % (``python benchmarks/bench_margin.py``).
+DEFAULT_STROKE_MARGIN = 0.005
 
 
 def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArray = "corners",
-                    seed: int = 0) -> Candidates:
+                    seed: int = 0, stroke_margin: float = DEFAULT_STROKE_MARGIN) -> Candidates:
     """``"corners"``, ``"random:K"``, a CSV path, an array of poses, or a union of specs joined
-    by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates."""
+    by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates.  The corners keep
+    ``stroke_margin`` (a fraction of the stroke) from the stroke ends."""
     if isinstance(spec, str) and "+" in spec:
-        parts = [make_candidates(platform, part, seed=seed) for part in spec.split("+")]
+        parts = [make_candidates(platform, part, seed=seed, stroke_margin=stroke_margin)
+                 for part in spec.split("+")]
         stacked = np.vstack([part.poses for part in parts])
         scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
         _, first = np.unique(np.round(stacked / scale, 9), axis=0, return_index=True)
@@ -70,10 +85,11 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
     if isinstance(spec, np.ndarray):
         poses, description = np.asarray(spec, dtype=float), f"{len(spec)} given poses"
     elif str(spec) == "corners":
-        corners = corner_poses(platform, seed=seed)
+        corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
+        margin = f", {stroke_margin:.2%} stroke margin" if stroke_margin else ""
         return Candidates(corners.poses, f"corners ({corners.n_corners_feasible} of "
-                          f"{corners.n_corners} feasible)", corners.n_corners -
-                          corners.n_corners_feasible)
+                          f"{corners.n_corners} feasible{margin})", corners.n_corners -
+                          corners.n_corners_feasible, stroke_margin)
     elif str(spec).startswith("random:"):
         try:
             count = int(str(spec).split(":", 1)[1])
@@ -89,6 +105,10 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
             raise DesignError(f"candidates must be 'corners', 'random:K' or a .csv file of "
                               f"poses; got {spec!r}")
         poses, description = poses_from_csv(path), f"file {path}"
+        readings = readings_from_csv(path)
+        if readings is not None:  # measured rows: the robot was commanded by these readings
+            poses = _nominal_poses_of(platform, readings, poses)
+            description += " (nominal poses of its readings)"
     poses = _onto_stroke_ends(platform, poses)
     report = platform.feasibility(poses)
     feasible = report.feasible
@@ -106,6 +126,19 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
 #: Given poses (e.g. measured ones) whose readings overshoot a stroke end by at most this
 #: fraction of the stroke are moved onto the stroke end (pose noise, not a real overshoot).
 CANDIDATE_READING_TOLERANCE = 1e-3
+
+
+def _nominal_poses_of(platform: Platform, readings: FloatArray, guess: FloatArray
+                      ) -> FloatArray:
+    """The nominal model's poses at measured readings (clipped into the stroke: sensor
+    noise), from the measured poses; rows that do not converge keep the measured pose.
+
+    A measured pose belongs to the real robot, which differs from the drawing by the very
+    errors being calibrated (mm): as a nominal candidate it may read beyond the stroke.  The
+    readings that were commanded are what the next experiment can repeat."""
+    low, high = platform.geometry.reading_range
+    result = platform.solve_forward_batch(np.clip(readings, low, high), guess=guess)
+    return np.where(result.converged[:, None], result.poses, guess)
 
 
 def _onto_stroke_ends(platform: Platform, poses: FloatArray) -> FloatArray:
@@ -192,6 +225,7 @@ class Plan:
             "observability": self.observability.as_dict(),
             "certificate": None if self.certificate is None else self.certificate.as_dict(),
             "history_log_det": [float(v) for v in self.history],
+            "stroke_margin": self.candidates.stroke_margin,
             "identifiability": None if self.identifiability is None
             else self.identifiability.as_dict(),
             "provenance": {
@@ -269,8 +303,10 @@ def plan(
     allow_repeats: bool = False,
     solver: str = "auto",
     n_starts: int = 40,
+    stroke_margin: float = DEFAULT_STROKE_MARGIN,
 ) -> Plan:
-    """Plan ``n`` measurement poses (module docstring for the methods)."""
+    """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
+    corner candidates' distance from the stroke ends, a fraction of the stroke."""
     criterion = check_criterion(criterion)
     if method not in METHODS:
         raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
@@ -278,7 +314,7 @@ def plan(
         raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
                           f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(
-        platform, candidates, seed=seed)
+        platform, candidates, seed=seed, stroke_margin=stroke_margin)
     candidate_set = CandidateSet.from_poses(platform.geometry, pool.poses)
     if not allow_repeats and candidate_set.size < n:
         raise DesignError(f"{n} distinct poses requested but only {candidate_set.size} feasible "
