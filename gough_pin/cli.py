@@ -232,8 +232,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.identifiability import identifiability
-    from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count, identify
+    from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count
     from gough_pin.calibration.report import calibration_report
+    from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
+    from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import read_measurements_csv
     from gough_pin.urdf import side_file_path, write_urdf
@@ -241,17 +243,35 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".urdf",), "--out")
     stem = str(args.out)[:-5]
     yaml_path, report_path = stem + ".yaml", stem + ".report.json"
+    require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     check_distinct({**_platform_inputs(args), "--measurements": args.measurements},
                    {"--out": args.out, "side file": side_file_path(args.out),
-                    "calibrated geometry": yaml_path, "report": report_path})
+                    "calibrated geometry": yaml_path, "report": report_path,
+                    "--plot": args.plot})
     platform = _platform(args)
     poses, readings = read_measurements_csv(args.measurements, platform.geometry)
     noise = _noise(args)
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
-    result = identify(platform, poses, readings, noise=noise, prior_std_m=prior)
+    result, validation = validated_identify(platform, poses, readings, noise=noise,
+                                            prior_std_m=prior, holdout=args.holdout,
+                                            seed=args.seed)
+    if validation.poor and not args.accept_poor_fit:
+        raise PoorFitError(
+            f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
+            f"{validation.chi2 / validation.dof:.3g}, p = {validation.p_value:.2g}); "
+            f"{validation.diagnosis}; nothing written (--accept-poor-fit writes it anyway)")
     analysis = None if result.prior_std_m is None else identifiability(
         platform.geometry, poses, result.prior_std_m, noise)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
+    report["validation"] = validation.as_dict(first_line=2)
+    report["text"] += "\n" + validation.summary(first_line=2)
+    if validation.poor:
+        report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
+    if validation.dropped:
+        report["warnings"].append(
+            f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
+            f"{OUTLIER_Z:g} x the noise): " + ", ".join(
+                f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "
@@ -263,8 +283,13 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         write_json_atomic(report_path, report)
         result.geometry.to_yaml(yaml_path)
         write_urdf(result.geometry, stem + ".urdf")
+        if args.plot:
+            from gough_pin.calibration.figures import plot_residuals
+
+            plot_residuals(validation, args.plot)
     print(report["text"])
-    print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}")
+    print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}"
+          + (f" and {args.plot}" if args.plot else ""))
     return 0
 
 
@@ -505,6 +530,15 @@ def build_parser() -> argparse.ArgumentParser:
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
                            ".report.json go beside it)")
     _add_noise_options(calibrate)
+    calibrate.add_argument("--holdout", type=_integer(0), default=0,
+                           help="leave this many poses (seeded choice) out of the fit and "
+                           "report how well the calibration predicts them")
+    calibrate.add_argument("--seed", type=seed, default=0, help="seed of the hold-out choice")
+    calibrate.add_argument("--accept-poor-fit", action="store_true",
+                           help="write the calibration even when the goodness-of-fit test "
+                           "rejects it")
+    calibrate.add_argument("--plot", help="also write the residual plot per pose and leg "
+                           "(.png, .pdf or .svg)")
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
                            "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")

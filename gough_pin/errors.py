@@ -63,3 +63,8 @@ class ViewerError(GoughPinError, RuntimeError):
 class OutputError(GoughPinError, OSError):
     """An output file cannot be written as asked (a directory, a wrong suffix, the same file
     as an input, an unwritable place)."""
+
+
+class PoorFitError(IdentificationError):
+    """A fit that the goodness-of-fit test rejects: its residuals are implausible under the
+    noise model (wrong units, another platform, outliers, optimistic noise figures)."""

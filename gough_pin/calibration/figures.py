@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
+from gough_pin.calibration.validation import FitValidation
 from gough_pin.platform import Platform
 from gough_pin.plotting import pyplot, save_png
 from gough_pin.pose import FloatArray
@@ -151,5 +152,44 @@ def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> 
                  f"{result.before_mean * 1e3:.3g} mm, after {result.after_mean * 1e3:.3g} mm "
                  "(mean |error|)")
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    return save_png(fig, path)
+
+
+def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
+                   first_line: int = 2) -> Path:
+    """Normalized residuals :math:`z = F / \\sigma` of every pose and leg (bars per pose, one
+    colour per leg), the outlier threshold, dropped equations circled and held-out poses
+    shaded; the title carries the goodness-of-fit test."""
+    from gough_pin.calibration.validation import OUTLIER_Z
+
+    plt = pyplot()
+    z = validation.normalized
+    rows = np.arange(z.shape[0])
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(rows) + 2), 4), dpi=110)
+    width = 0.8 / 6
+    for leg in range(6):
+        ax.bar(rows + (leg - 2.5) * width, z[:, leg], width, label=f"leg {leg + 1}")
+    if validation.holdout is not None:
+        for row in validation.holdout.rows:
+            ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
+    for row, leg in validation.dropped:
+        ax.plot(row + (leg - 3.5) * width, z[row, leg - 1], "o", ms=10, mfc="none", mec="red",
+                mew=2)
+    for sign in (-1, 1):
+        ax.axhline(sign * OUTLIER_Z, color="red", linestyle="--", linewidth=1)
+    ax.set_yscale("symlog", linthresh=OUTLIER_Z)
+    top = max(float(np.abs(z).max()), OUTLIER_Z)
+    decades = [10.0**k for k in range(1, int(np.ceil(np.log10(top))) + 1)]
+    ax.set_yticks([-d for d in decades[::-1]] + [-OUTLIER_Z, 0, OUTLIER_Z] + decades)
+    ax.set_yticklabels([f"{v:g}" for v in ([-d for d in decades[::-1]] +
+                                           [-OUTLIER_Z, 0, OUTLIER_Z] + decades)])
+    ax.set_xticks(rows, [str(r + first_line) for r in rows], fontsize=7)
+    ax.set_xlabel("file line" if first_line else "row")
+    ax.set_ylabel("residual / noise model")
+    ax.set_title(f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
+                 f"(p = {validation.p_value:.2g}); red circles: outliers dropped; grey: held out",
+                 fontsize=9)
+    ax.legend(fontsize=7, ncol=6, loc="upper right")
     fig.tight_layout()
     return save_png(fig, path)

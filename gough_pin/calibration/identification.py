@@ -200,10 +200,14 @@ def row_variances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
 
 
 def posterior_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                          prior_std_m: FloatArray | None = None) -> FloatArray:
-    """Predicted covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring)."""
+                          prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
+                          ) -> FloatArray:
+    """Predicted covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring),
+    from the leg equations that ``keep (6, N)`` selects (all by default)."""
     jac = leg_jacobians(geometry, poses)
     weights = 1.0 / row_variances(geometry, poses, noise)
+    if keep is not None:
+        weights = weights * keep
     normal = np.einsum("kni,kn,knj->kij", jac, weights, jac)
     if prior_std_m is not None:
         normal = normal + np.stack([np.diag(1.0 / s**2) for s in prior_std_m.reshape(6, 7)])
@@ -211,9 +215,10 @@ def posterior_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseMod
 
 
 def predicted_std(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                  prior_std_m: FloatArray | None = None) -> FloatArray:
+                  prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
+                  ) -> FloatArray:
     """Predicted standard deviations ``(42,)`` [m] of the identified parameters."""
-    cov = posterior_covariances(geometry, poses, noise, prior_std_m)
+    cov = posterior_covariances(geometry, poses, noise, prior_std_m, keep)
     return np.sqrt(np.einsum("kii->ki", cov)).ravel()
 
 
@@ -232,13 +237,15 @@ def identify(
     noise: NoiseModel = PAPER_NOISE,
     prior_std_m: PriorSpec = FROM_GEOMETRY,
     method: str = "gauss-newton",
+    keep: np.ndarray | None = None,
 ) -> IdentificationResult:
     """Identify the 42 parameters from measured poses ``(N, 6)`` and readings ``(N, 6)``.
 
     ``prior_std_m``: the manufacturing tolerance [m] (one number or 42), ``"geometry"``
     (default: the geometry's ``parameter_std_m``, else :data:`DEFAULT_PRIOR_FRACTION` of the
     length scale) or ``None`` for no prior.  ``method`` is ``"gauss-newton"`` (batched,
-    damped) or ``"lm"`` (per-leg Levenberg-Marquardt, the reference).  Starts from, and
+    damped) or ``"lm"`` (per-leg Levenberg-Marquardt, the reference).  ``keep`` ``(6, N)``
+    bools selects the leg equations to use (outlier rejection, hold-out).  Starts from, and
     regularizes towards, the platform's nominal geometry.
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
@@ -246,11 +253,13 @@ def identify(
     prior = resolve_prior(nominal, prior_std_m)
     check_identifiable(nominal, poses, with_prior=prior is not None)
     variances = row_variances(nominal, poses, noise, readings)
+    if keep is not None:
+        variances = np.where(keep, variances, np.inf)
     if method == "lm":
         parameters, iterations = _identify_lm(nominal, poses, readings, variances, prior)
     elif method == "gauss-newton":
         estimates, iterations_batch = identify_batch(nominal, poses[None], readings[None],
-                                                     noise=noise, prior_std_m=prior)
+                                                     noise=noise, prior_std_m=prior, keep=keep)
         parameters, iterations = estimates[0], np.full(N_LEGS, iterations_batch)
     else:
         raise ValueError(f"method must be 'lm' or 'gauss-newton', got {method!r}")
@@ -261,7 +270,7 @@ def identify(
         parameters=parameters,
         residual_rms_m=np.sqrt(np.mean(residuals**2, axis=0)),
         residual_max_m=np.abs(residuals).max(axis=0),
-        predicted_std_m=predicted_std(identified, poses, noise, prior),
+        predicted_std_m=predicted_std(identified, poses, noise, prior, keep),
         prior_std_m=prior,
         iterations=iterations,
     )
@@ -329,17 +338,21 @@ def identify_batch(
     noise: NoiseModel = PAPER_NOISE,
     prior_std_m: FloatArray | None = None,
     max_iterations: int = 50,
+    keep: np.ndarray | None = None,
 ) -> tuple[FloatArray, int]:
     """Damped Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
     estimates ``(T, 42)`` and the iteration count (module docstring).  ``prior_std_m``
-    ``(42,)`` [m] or ``None``.  Raises :class:`IdentificationError` when some experiment has
-    not converged in ``max_iterations``."""
+    ``(42,)`` [m] or ``None``; ``keep`` ``(6, N)`` bools: leg equations to use (all by
+    default; a dropped outlier is False).  Raises :class:`IdentificationError` when some
+    experiment has not converged in ``max_iterations``."""
     trials, n_poses, _ = poses.shape
     rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n_poses, 3, 3)
     positions = poses[:, :, :3]
     readings_t = readings.transpose(0, 2, 1)  # (T, 6, N)
     flat = row_variances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6))
     weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
+    if keep is not None:
+        weights = weights * np.asarray(keep, dtype=float)[None]
     p0 = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
                          (trials, N_LEGS, 7)).copy()
     precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None

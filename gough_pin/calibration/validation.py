@@ -1,0 +1,236 @@
+r"""A fit is not trusted until it is validated: goodness of fit, outliers, hold-out poses.
+
+With the normalized residuals :math:`z_{ij} = F_{ij}(\hat p) / \sigma_{ij}` of the fit
+(:mod:`gough_pin.calibration.identification`), under the noise model
+:math:`\chi^2 = \sum z_{ij}^2` follows (to first order) a chi-square law with
+:math:`\nu = n - p_{\mathrm{eff}}` degrees of freedom, :math:`n` the leg equations used and
+:math:`p_{\mathrm{eff}} = \sum_i \mathrm{tr}\big((J_i^TW_iJ_i + S_i^{-2})^{-1} J_i^TW_iJ_i\big)`
+the parameters the data actually determine (42 without a prior).  So:
+
+* **Goodness of fit**: :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`POOR_FIT_P_VALUE` is a poor
+  fit: residuals far above the noise model (angles in degrees under radian headers, another
+  platform's file, noise figures that are not the instrument's).
+* **Outliers**: the leg equation with the largest :math:`|z|` above :data:`OUTLIER_Z` is
+  dropped and the fit repeated (at most :data:`MAX_OUTLIER_FRACTION` of the equations); a
+  single reading 20 mm off then no longer moves the estimate.  Each drop is reported with its
+  row (file line) and leg.
+* **Hold-out**: ``holdout`` poses are left out of the fit; their leg-length residuals are
+  compared with what the fit predicts for them,
+  :math:`\sigma^2_{pred} = \sigma^2_{noise} + g^T\mathrm{Cov}(\hat p)\,g`; an RMS ratio near 1
+  says the calibrated model predicts poses it has not seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+from scipy.stats import chi2 as chi_square
+
+from gough_pin.calibration.identification import (
+    FROM_GEOMETRY,
+    IdentificationResult,
+    PriorSpec,
+    identify,
+    posterior_covariances,
+    row_variances,
+    validate_measurements,
+)
+from gough_pin.calibration.jacobian import constraint_residuals, leg_jacobians
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
+from gough_pin.errors import IdentificationError
+from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+
+#: A fit whose chi-square p-value is below this is implausible under the noise model.
+POOR_FIT_P_VALUE = 1e-6
+#: Normalized residual above which a leg equation is an outlier.
+OUTLIER_Z = 6.0
+#: At most this fraction of the leg equations are dropped as outliers.
+MAX_OUTLIER_FRACTION = 0.1
+
+
+@dataclass(frozen=True)
+class HoldOut:
+    """Prediction of poses left out of the fit (lengths in m).
+
+    Attributes:
+        rows: the held-out rows (0-based).
+        residual_rms_m: RMS of their leg-length residuals under the calibrated model.
+        predicted_rms_m: RMS the fit predicts for them (noise + parameter uncertainty).
+        nominal_rms_m: the same residuals under the drawing, for comparison.
+    """
+
+    rows: list[int]
+    residual_rms_m: float
+    predicted_rms_m: float
+    nominal_rms_m: float
+
+    @property
+    def ratio(self) -> float:
+        return self.residual_rms_m / self.predicted_rms_m
+
+
+@dataclass(frozen=True)
+class FitValidation:
+    """The checks of one fit (module docstring).
+
+    Attributes:
+        chi2, dof, p_value: the goodness-of-fit test.
+        normalized: ``(N, 6)`` normalized residuals :math:`z` of every row and leg (held-out
+            rows included, at the final estimate).
+        dropped: ``(row, leg)`` of the equations dropped as outliers (0-based row, 1-based leg).
+        holdout: prediction of the held-out poses, or ``None``.
+        diagnosis: what looks wrong, when the fit is poor.
+    """
+
+    chi2: float
+    dof: float
+    p_value: float
+    normalized: FloatArray
+    dropped: list[tuple[int, int]] = field(default_factory=list)
+    holdout: HoldOut | None = None
+    diagnosis: str = ""
+
+    @property
+    def poor(self) -> bool:
+        return self.p_value < POOR_FIT_P_VALUE
+
+    def as_dict(self, first_line: int = 0) -> dict[str, Any]:
+        """JSON-ready; rows become file lines when ``first_line`` (the line of row 0) is
+        given."""
+        return {
+            "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
+            "chi2_per_dof": self.chi2 / max(self.dof, 1e-300), "poor_fit": self.poor,
+            "diagnosis": self.diagnosis,
+            "dropped_outliers": [{"row": r, "line": r + first_line if first_line else None,
+                                  "leg": leg} for r, leg in self.dropped],
+            "holdout": None if self.holdout is None else {
+                "rows": self.holdout.rows, "residual_rms_m": self.holdout.residual_rms_m,
+                "predicted_rms_m": self.holdout.predicted_rms_m,
+                "nominal_rms_m": self.holdout.nominal_rms_m, "ratio": self.holdout.ratio},
+        }
+
+    def summary(self, first_line: int = 0) -> str:
+        where = "line" if first_line else "row"
+        lines = [f"goodness of fit: chi2 {self.chi2:.4g} for {self.dof:.1f} degrees of freedom "
+                 f"(ratio {self.chi2 / max(self.dof, 1e-300):.3g}, p = {self.p_value:.3g})"
+                 + (": POOR" if self.poor else "")]
+        if self.dropped:
+            listed = ", ".join(f"{where} {r + first_line} leg {leg}" for r, leg in self.dropped)
+            lines.append(f"outliers dropped: {listed}")
+        if self.holdout is not None:
+            h = self.holdout
+            lines.append(f"hold-out ({len(h.rows)} poses): residual rms {h.residual_rms_m:.3g} m "
+                         f"vs {h.predicted_rms_m:.3g} m predicted (ratio {h.ratio:.3g}); "
+                         f"the drawing gives {h.nominal_rms_m:.3g} m")
+        if self.diagnosis:
+            lines.append(self.diagnosis)
+        return "\n".join(lines)
+
+
+def _effective_parameters(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
+                          prior: FloatArray | None, keep: np.ndarray) -> float:
+    if prior is None:
+        return float(N_LEGS * 7)
+    jac = leg_jacobians(geometry, poses)
+    weights = keep / row_variances(geometry, poses, noise)
+    data = np.einsum("kni,kn,knj->kij", jac, weights, jac)
+    covariance = posterior_covariances(geometry, poses, noise, prior, keep)
+    return float(np.einsum("kij,kji->", covariance, data))
+
+
+def _diagnose(normalized: FloatArray, keep: np.ndarray, chi2: float, dof: float) -> str:
+    z2 = np.where(keep, normalized**2, 0.0)
+    per_row = z2.sum(axis=1)
+    worst = np.argsort(per_row)[::-1]
+    share = per_row[worst[:2]].sum() / max(z2.sum(), 1e-300)
+    if share > 0.5:
+        return (f"what looks wrong: rows {', '.join(str(int(r)) for r in worst[:2])} carry "
+                f"{share:.0%} of the misfit: outliers (a wrong reading or pose in those rows)")
+    scale = np.sqrt(chi2 / max(dof, 1e-300))
+    return (f"what looks wrong: the residuals are {scale:.3g}x the noise model everywhere: "
+            "wrong units (angles in degrees under q1..q3? readings in mm?), another platform's "
+            "measurements, or noise figures (--position-noise, --angle-noise-deg, "
+            "--reading-noise) below the instrument's")
+
+
+def validated_identify(
+    platform: Platform | Geometry,
+    poses: ArrayLike,
+    readings: ArrayLike,
+    noise: NoiseModel = PAPER_NOISE,
+    prior_std_m: PriorSpec = FROM_GEOMETRY,
+    holdout: int = 0,
+    seed: int = 0,
+    reject_outliers: bool = True,
+) -> tuple[IdentificationResult, FitValidation]:
+    """Identify with outlier rejection, then test the fit and predict ``holdout`` poses
+    (seeded choice) left out of it (module docstring)."""
+    nominal = platform.geometry if isinstance(platform, Platform) else platform
+    poses, readings = validate_measurements(nominal, poses, readings)
+    n = poses.shape[0]
+    if holdout < 0 or holdout > n - 7:
+        raise IdentificationError(f"--holdout {holdout}: keep at least 7 of the {n} poses for "
+                                  "the fit")
+    rng = np.random.default_rng(seed)
+    held = np.sort(rng.choice(n, holdout, replace=False)) if holdout else np.zeros(0, int)
+    keep = np.ones((N_LEGS, n), dtype=bool)
+    keep[:, held] = False
+    sigma = np.sqrt(row_variances(nominal, poses, noise, readings)).T  # (N, 6)
+    dropped: list[tuple[int, int]] = []
+    budget = int(MAX_OUTLIER_FRACTION * keep.sum())
+    while True:
+        result = identify(nominal, poses, readings, noise, prior_std_m, keep=keep)
+        normalized = constraint_residuals(result.parameters, poses, readings).T / sigma
+        candidates = np.where(keep.T, np.abs(normalized), 0.0)
+        row, leg = np.unravel_index(np.argmax(candidates), candidates.shape)
+        if not reject_outliers or candidates[row, leg] <= OUTLIER_Z or len(dropped) >= budget:
+            break
+        keep[leg, row] = False
+        dropped.append((int(row), int(leg) + 1))
+    used = keep.T
+    chi2 = float((normalized[used] ** 2).sum())
+    dof = float(used.sum()) - _effective_parameters(nominal, poses, noise, result.prior_std_m,
+                                                    keep)
+    p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
+    held_out = None
+    if held.size:
+        model = nominal.with_parameters(result.parameters)
+        residual = _leg_length_residual(model, poses[held], readings[held])
+        drawing = _leg_length_residual(nominal, poses[held], readings[held])
+        predicted = _predicted_residual_rms(result, nominal, poses, held, noise, keep)
+        held_out = HoldOut(rows=[int(r) for r in held],
+                           residual_rms_m=float(np.sqrt(np.mean(residual**2))),
+                           predicted_rms_m=predicted,
+                           nominal_rms_m=float(np.sqrt(np.mean(drawing**2))))
+    validation = FitValidation(chi2=chi2, dof=dof, p_value=p_value, normalized=normalized,
+                               dropped=dropped, holdout=held_out)
+    if validation.poor:
+        validation = FitValidation(chi2, dof, p_value, normalized, dropped, held_out,
+                                   _diagnose(normalized, used, chi2, dof))
+    return result, validation
+
+
+def _leg_length_residual(geometry: Geometry, poses: FloatArray, readings: FloatArray
+                         ) -> FloatArray:
+    from gough_pin import closed_form
+
+    model = closed_form.readings(poses, geometry.base_anchors, geometry.platform_anchors,
+                                 geometry.leg_offsets)
+    return model - readings
+
+
+def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, poses: FloatArray,
+                            held: np.ndarray, noise: NoiseModel, keep: np.ndarray) -> float:
+    """RMS leg-length residual the fit predicts on the held-out rows: noise plus parameter
+    uncertainty, each converted from F (m²) to leg length by dividing by the leg length."""
+    covariance = posterior_covariances(nominal, poses, noise, result.prior_std_m, keep)
+    jac = leg_jacobians(nominal, poses[held])  # (6, H, 7), m
+    lengths = np.abs(jac[:, :, 6])  # L + l
+    parameter_var = np.einsum("kni,kij,knj->kn", jac, covariance, jac)
+    noise_var = row_variances(nominal, poses[held], noise)
+    return float(np.sqrt(np.mean((parameter_var + noise_var) / lengths**2)))
