@@ -77,7 +77,9 @@ def main() -> None:
     plot_plan(default_plan, platform.geometry, OUT / "plan.png")
     selected = default_plan.poses
     random18 = random_feasible_poses(platform, 18, seed=0)
-    fig3 = figure3(platform, random18, selected, trials=trials, seed=0)
+    fig3 = figure3(platform, random18, selected, trials=trials, seed=0,
+                   other_random=lambda k: random_feasible_poses(platform, 18, seed=1000 + k),
+                   draws=20 if args.quick else 60)
     write_json_atomic(OUT / "figure3.json", fig3.to_dict())
     plot_figure3(fig3, OUT / "figure3.png")
     plot_monte_carlo(fig3.selected, OUT / "monte_carlo_selected.png")

@@ -17,7 +17,7 @@ from gough_pin.design.candidates import (
 )
 from gough_pin.design.certificate import certify, variance_function
 from gough_pin.design.criteria import criterion_values
-from gough_pin.design.exact import detmax, detmax_recomputed, efficient_rounding
+from gough_pin.design.exact import detmax, detmax_recomputed, round_weights
 from gough_pin.design.information import CandidateSet, d_efficiency, log_det
 from gough_pin.design.planner import plan
 from gough_pin.design.relaxation import solve_relaxation
@@ -158,13 +158,13 @@ def test_equivalence_theorem_bound_holds(corner_set):
         assert bound <= actual + 1e-12 and actual <= 1 + 1e-9
 
 
-def test_efficient_rounding(corner_set):
+def test_round_weights(corner_set):
     w = np.zeros(corner_set.size)
     w[[1, 4, 9]] = [0.5, 0.25, 0.25]
-    np.testing.assert_array_equal(efficient_rounding(w, 8), [1, 1, 1, 1, 4, 4, 9, 9])
+    np.testing.assert_array_equal(round_weights(w, 8), [1, 1, 1, 1, 4, 4, 9, 9])
     fast = solve_d_optimal_fast(corner_set)
     for n, repeats in ((18, True), (18, False), (30, True)):
-        indices = efficient_rounding(fast.weights, n, repeats)
+        indices = round_weights(fast.weights, n, repeats)
         assert indices.size == n
         if not repeats:
             assert np.unique(indices).size == n

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -28,10 +28,21 @@ from gough_pin.progress import progress
 
 @dataclass(frozen=True)
 class Figure3:
-    """Figure 3 data: the two Monte Carlo studies (random and selected poses)."""
+    """Figure 3 data: the two Monte Carlo studies (random and selected poses), and the
+    mean error of many other random pose sets (one random draw is one sample of a wide
+    distribution: the band says where it lies)."""
 
     random: MonteCarloResult
     selected: MonteCarloResult
+    random_draws_m: list[float] = field(default_factory=list)
+
+    def random_band(self) -> dict[str, float]:
+        """Median and 10-90 % band of the mean error over :attr:`random_draws_m` [m]."""
+        if not self.random_draws_m:
+            return {}
+        draws = np.array(self.random_draws_m)
+        return {"draws": int(draws.size), "median": float(np.median(draws)),
+                "p10": float(np.percentile(draws, 10)), "p90": float(np.percentile(draws, 90))}
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -42,6 +53,7 @@ class Figure3:
                 "random": [self.random.after_mean, self.random.after_std],
                 "selected": [self.selected.after_mean, self.selected.after_std],
             },
+            "random_band_m": self.random_band(),
             "paper_m": {k: list(v) for k, v in PAPER_FIGURE3_M.items()},
             "improvement_random_over_selected": self.random.after_mean / self.selected.after_mean,
             "paper_improvement": PAPER_FIGURE3_M["random_18"][0] / PAPER_FIGURE3_M[
@@ -57,10 +69,18 @@ class Figure3:
 
 
 def figure3(platform: Platform, random_poses: FloatArray, selected_poses: FloatArray,
-            trials: int = 1000, seed: int = 0) -> Figure3:
-    """Monte Carlo of both pose sets with the same seed (same true robots and noise draws)."""
+            trials: int = 1000, seed: int = 0,
+            other_random: Callable[[int], FloatArray] | None = None, draws: int = 60,
+            draw_trials: int = 200) -> Figure3:
+    """Monte Carlo of both pose sets with the same seed (same true robots and noise draws);
+    with ``other_random(k)`` (the k-th other random pose set), also the mean error of
+    ``draws`` of them (``draw_trials`` trials each) for the band."""
+    band = [] if other_random is None else [
+        monte_carlo(platform, other_random(k), trials=draw_trials, seed=seed).after_mean
+        for k in progress(range(draws), "random pose sets", total=draws)]
     return Figure3(random=monte_carlo(platform, random_poses, trials=trials, seed=seed),
-                   selected=monte_carlo(platform, selected_poses, trials=trials, seed=seed))
+                   selected=monte_carlo(platform, selected_poses, trials=trials, seed=seed),
+                   random_draws_m=band)
 
 
 @dataclass(frozen=True)
@@ -107,6 +127,14 @@ def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
     ax.set_yscale("log")
     ax.set_xlabel("kinematic parameter (a_i, b_i, l_i per leg)")
     ax.set_ylabel("mean |error| [mm]")
+    band = data.random_band()
+    if band:
+        ax.axhspan(band["p10"] * 1e3, band["p90"] * 1e3, color="#e07b00", alpha=0.12,
+                   label=f"mean error of {band['draws']} other random sets (10-90 %)")
+        ax.axhline(band["median"] * 1e3, color="#e07b00", linestyle="--", linewidth=1,
+                   label="their median")
+    ax.axhline(data.selected.after_mean * 1e3, color="#1f5fbf", linestyle="--", linewidth=1,
+               label="selected: mean")
     ratio = data.random.after_mean / data.selected.after_mean
     ax.set_title(f"Figure 3 reproduced: {data.random.trials} trials; selected poses reduce the "
                  f"error {ratio:.1f}x vs random")

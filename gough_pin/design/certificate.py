@@ -27,15 +27,19 @@ from gough_pin.pose import FloatArray
 
 @dataclass(frozen=True)
 class Certificate:
-    """How close to D-optimal a plan is, over its candidate set.
+    r"""How close to D-optimal a plan is, over its candidate set.
 
     Attributes:
-        max_variance: :math:`\\max_k d_k(w)` of the relaxation's weights.
-        efficiency_bound: :math:`p / \\max_k d_k`: the relaxation is at least this efficient.
-        relaxation_log_det: :math:`\\log\\det M(w)`.
-        exact_log_det: :math:`\\log\\det(M_N/N)` of the plan.
+        max_variance: :math:`\max_k d_k(w)` of the relaxation's weights.
+        efficiency_bound: :math:`p / \max_k d_k`: the relaxation is at least this efficient.
+        relaxation_log_det: :math:`\log\det M(w)`.
+        exact_log_det: :math:`\log\det(M_N/N)` of the plan.
         exact_efficiency: the plan's D-efficiency relative to the relaxation.
         exact_efficiency_bound: lower bound on the plan's D-efficiency against the optimum.
+        continuous_max_variance: :math:`\max_X d(X, w)` found over the continuous workspace
+            (:mod:`gough_pin.design.continuous_certificate`), NaN when not computed.
+        continuous_efficiency_bound: ``exact_efficiency * 42 / continuous_max_variance``: a
+            lower bound on the plan's D-efficiency against every design on the workspace.
     """
 
     max_variance: float
@@ -44,6 +48,8 @@ class Certificate:
     exact_log_det: float
     exact_efficiency: float
     exact_efficiency_bound: float
+    continuous_max_variance: float = float("nan")
+    continuous_efficiency_bound: float = float("nan")
 
     def as_dict(self) -> dict[str, float]:
         return {key: float(value) for key, value in asdict(self).items()}

@@ -1,4 +1,4 @@
-r"""Exact N-pose designs: efficient rounding of approximate weights and DETMAX refinement.
+r"""Exact N-pose designs: rounding of approximate weights and DETMAX refinement.
 
 **Efficient rounding** (Pukelsheim & Rieder 1992): with support size :math:`l`, start from
 :math:`n_k = \lceil (N - l/2)\,w_k \rceil` and add to the smallest :math:`n_k/w_k` or remove from
@@ -65,9 +65,12 @@ class ExactDesign:
                 f"log det {self.log_det:.4f}, {self.iterations} exchanges)")
 
 
-def efficient_rounding(weights: FloatArray, n: int, allow_repeats: bool = True,
-                       threshold: float = 1e-6) -> np.ndarray:
-    """Candidate indices ``(n,)`` from approximate weights (module docstring)."""
+def round_weights(weights: FloatArray, n: int, allow_repeats: bool = True,
+                  threshold: float = 1e-6) -> np.ndarray:
+    """Candidate indices ``(n,)`` from approximate weights: Pukelsheim's efficient rounding
+    when repeats are allowed and the support is smaller than ``n``; otherwise (no repeats, or
+    a support of at least ``n``) simply the ``n`` largest weights (top-N truncation, which is
+    what efficient rounding reduces to without repeats)."""
     support = np.flatnonzero(weights > threshold * weights.max())
     if not allow_repeats or support.size >= n:
         order = np.argsort(weights)[::-1]

@@ -2,8 +2,8 @@
 
 Methods:
 
-* ``convex-detmax`` (default): D-optimal relaxation on the candidates, efficient rounding to
-  N poses, DETMAX refinement with the chosen criterion, finished by Fedorov exchanges (D/O1);
+* ``convex-detmax`` (default): D-optimal relaxation on the candidates, rounded to N poses
+  (the N largest weights; Pukelsheim's efficient rounding when repeats are allowed), DETMAX refinement with the chosen criterion, finished by Fedorov exchanges (D/O1);
 * ``convex``: the rounding alone;
 * ``detmax``: the paper's exchange algorithm from N random candidates (greedy baseline);
 * ``sqp``: the paper's continuous DETMAX with SQP additions (no candidate set);
@@ -34,8 +34,9 @@ from gough_pin.design.candidates import (
     readings_from_csv,
 )
 from gough_pin.design.certificate import Certificate, certify
+from gough_pin.design.continuous_certificate import continuous_bound, edge_poses
 from gough_pin.design.criteria import check_criterion
-from gough_pin.design.exact import detmax, efficient_rounding
+from gough_pin.design.exact import detmax, round_weights
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
@@ -90,6 +91,12 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
         return Candidates(corners.poses, f"corners ({corners.n_corners_feasible} of "
                           f"{corners.n_corners} feasible{margin})", corners.n_corners -
                           corners.n_corners_feasible, stroke_margin)
+    elif str(spec) == "boundary":
+        corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
+        edges = edge_poses(platform, stroke_margin=stroke_margin)
+        both = np.vstack([corners.poses, edges])
+        return Candidates(both, f"boundary ({corners.poses.shape[0]} corners + "
+                          f"{edges.shape[0]} edge poses)", 0, stroke_margin)
     elif str(spec).startswith("random:"):
         try:
             count = int(str(spec).split(":", 1)[1])
@@ -258,6 +265,10 @@ class Plan:
                          f"(relaxation certified >= {c.efficiency_bound:.6f}"
                          + (f", {self.relaxation_solver}" if self.relaxation_solver else "")
                          + ")")
+            if np.isfinite(c.continuous_max_variance):
+                lines.append(f"  over the continuous workspace: max variance "
+                             f"{c.continuous_max_variance:.4g} (42 at the optimum), plan "
+                             f"D-efficiency >= {c.continuous_efficiency_bound:.4f}")
         if self.identifiability is not None:
             lines.append("  " + self.identifiability.summary().replace("\n", "\n  "))
         return "\n".join(lines)
@@ -267,9 +278,11 @@ def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto
           ) -> ApproximateDesign:
     """The relaxation: cvxpy for small sets, the dedicated solvers (D, A) for large ones.
 
-    O1 is monotone in D, and O2-O4 are not concave, so those plans start from the D
-    relaxation; E always uses cvxpy."""
-    criterion = "D" if criterion in ("D", "O1", "O2", "O3", "O4") else criterion
+    O1 is a monotone function of det, so O1 plans use the D relaxation; O3 = sqrt(lambda_min)
+    is concave and its relaxation is the E problem; O2 = sigma_min / sigma_max is only
+    quasi-concave and O4 = sigma_min^2 / sigma_max neither, so those two start from the D
+    relaxation and rely on DETMAX.  E always uses cvxpy."""
+    criterion = {"O1": "D", "O2": "D", "O3": "E", "O4": "D"}.get(criterion, criterion)
     if solver == "auto":
         solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion == "E") \
             else "fast"
@@ -304,9 +317,12 @@ def plan(
     solver: str = "auto",
     n_starts: int = 40,
     stroke_margin: float = DEFAULT_STROKE_MARGIN,
+    continuous_certificate: bool = True,
 ) -> Plan:
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
-    corner candidates' distance from the stroke ends, a fraction of the stroke."""
+    corner candidates' distance from the stroke ends, a fraction of the stroke;
+    ``continuous_certificate``: also bound the efficiency over the continuous workspace
+    (:mod:`gough_pin.design.continuous_certificate`, about 0.4 s)."""
     criterion = check_criterion(criterion)
     if method not in METHODS:
         raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
@@ -331,7 +347,7 @@ def plan(
         if method in ("convex", "convex-detmax"):
             relaxation = relax(candidate_set, criterion, solver)
             weights = relaxation.weights
-            indices = efficient_rounding(weights, n, allow_repeats)
+            indices = round_weights(weights, n, allow_repeats)
         else:
             indices = np.sort(rng.choice(candidate_set.size, n, replace=allow_repeats))
         if method in ("convex-detmax", "detmax"):
@@ -343,10 +359,19 @@ def plan(
     blocks = leg_jacobians(platform.geometry, poses)
     d_weights, solver_name = (weights, relaxation.solver) if weights is not None and \
         criterion in ("D", "O1") else (None, "")
+    if method == "sqp":  # not drawn from the candidates: certify against them plus its poses
+        candidate_set = CandidateSet.from_poses(platform.geometry,
+                                                np.vstack([pool.poses, poses]))
     if d_weights is None:  # the certificate needs the D-optimal weights: same solver choice
         d_relaxation = relax(candidate_set, "D", solver)
         d_weights, solver_name = d_relaxation.weights, d_relaxation.solver
     certificate = certify(candidate_set, poses_information=blocks, weights=d_weights)
+    if continuous_certificate:
+        bound = continuous_bound(platform, candidate_set, d_weights,
+                                 stroke_margin=pool.stroke_margin)
+        certificate = replace(
+            certificate, continuous_max_variance=bound.max_variance,
+            continuous_efficiency_bound=certificate.exact_efficiency * bound.efficiency_bound)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),

@@ -1,0 +1,129 @@
+r"""The certificate over the continuous workspace, not only over the candidate set.
+
+The Kiefer-Wolfowitz bound of :mod:`gough_pin.design.certificate` holds against designs on the
+candidates.  Against every design on the feasible workspace :math:`\mathcal X` it reads
+
+.. math::  \mathrm{eff}_D(w) \ge \frac{p}{\max_{X \in \mathcal X} d(X, w)}, \qquad
+           d(X, w) = \sum_i g_i(X)^T M_i(w)^{-1} g_i(X),
+
+so the variance function is maximized over the continuous workspace: SLSQP (dimensionless
+variables and margins, as the SQP planner) from the candidates with the largest
+:math:`d` and from *edge* poses (five legs at a stroke end, one inside the stroke, the places
+where the corners' optimality is least sure), under the feasibility constraints.  A maximum
+above :math:`p = 42` means the candidate relaxation is not optimal over the workspace, and
+the reported bound says by how much at most.  :func:`edge_poses` also feeds the
+``boundary`` candidate set.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.design.information import CandidateSet
+from gough_pin.geometry import N_PARAMETERS
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+
+
+@dataclass(frozen=True)
+class ContinuousBound:
+    """Largest variance function found on the workspace, where, and the bound it gives.
+
+    Attributes:
+        max_variance: :math:`\\max_X d(X, w)` found (at least the candidates' maximum).
+        pose: ``(6,)`` where it was found.
+        efficiency_bound: ``42 / max_variance``: the relaxation's D-efficiency over the
+            whole workspace is at least this.
+        starts: local searches run.
+    """
+
+    max_variance: float
+    pose: FloatArray
+    efficiency_bound: float
+    starts: int
+
+
+def edge_poses(platform: Platform, fractions: tuple[float, ...] = (0.25, 0.5, 0.75),
+               stroke_margin: float = 0.0, steps: int = 4) -> FloatArray:
+    """Feasible poses with five legs at a stroke end and one at ``fractions`` of its stroke
+    (forward kinematics from home by continuation), distinct."""
+    low, high = platform.geometry.reading_range
+    margin = stroke_margin * (high - low)
+    ends = (low + margin, high - margin)
+    targets = []
+    for free in range(6):
+        for code in itertools.product(ends, repeat=5):
+            for fraction in fractions:
+                row = list(code)
+                row.insert(free, low + fraction * (high - low))
+                targets.append(row)
+    targets = np.array(targets)
+    home = platform.geometry.home_pose
+    start = platform.inverse_kinematics(home)
+    guess = np.tile(home, (len(targets), 1))
+    converged = np.ones(len(targets), dtype=bool)
+    for step in range(1, steps + 2):
+        result = platform.solve_forward_batch(start + step / (steps + 1) * (targets - start),
+                                              guess=guess)
+        converged &= result.converged
+        guess = np.where(converged[:, None], result.poses, guess)
+    poses = guess[converged]
+    return poses[platform.is_feasible(poses)] if poses.size else poses
+
+
+def variance_at(platform: Platform, inverse_information: FloatArray, poses: FloatArray
+                ) -> FloatArray:
+    """:math:`d(X, w)` at poses ``(n, 6)`` for per-leg :math:`M_i^{-1}` ``(6, 7, 7)``."""
+    rows = leg_jacobians(platform.geometry, poses)  # (6, n, 7)
+    return np.einsum("kna,kab,knb->n", rows, inverse_information, rows)
+
+
+def continuous_bound(platform: Platform, candidates: CandidateSet, weights: FloatArray,
+                     stroke_margin: float = 0.0, top_candidates: int = 8,
+                     edges: FloatArray | None = None, top_edges: int = 8,
+                     max_iterations: int = 40) -> ContinuousBound:
+    """Maximize :math:`d(X, w)` over the feasible workspace (module docstring), the legs
+    kept ``stroke_margin`` (fraction of the stroke) from their ends as the candidates are."""
+    inverse = np.linalg.inv(candidates.information(weights))
+    scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
+    geometry = platform.geometry
+    box = platform.workspace().box / scale[:, None]
+    d_candidates = candidates.variances(inverse)
+    order = np.argsort(d_candidates)[::-1][:top_candidates]
+    starts = [candidates.poses[order]]
+    best_value, best_pose = float(d_candidates[order[0]]), candidates.poses[order[0]]
+    if edges is None:
+        edges = edge_poses(platform, fractions=(0.5,), stroke_margin=stroke_margin)
+    if edges.size:
+        d_edges = variance_at(platform, inverse, edges)
+        pick = np.argsort(d_edges)[::-1][:top_edges]
+        starts.append(edges[pick])
+        if d_edges[pick[0]] > best_value:
+            best_value, best_pose = float(d_edges[pick[0]]), edges[pick[0]]
+    starts_all = np.vstack(starts)
+
+    def objective(z: FloatArray) -> float:
+        return -float(variance_at(platform, inverse, (z * scale)[None])[0]) / N_PARAMETERS
+
+    def margins(z: FloatArray) -> FloatArray:
+        values = platform.feasibility(z * scale).margins(0, platform.length_scale_m,
+                                                         geometry.stroke_m)
+        values[:6] -= stroke_margin  # the readings' margins come first, over the stroke
+        return values
+
+    for start in starts_all:
+        result = minimize(objective, start / scale, method="SLSQP", bounds=list(map(tuple, box)),
+                          constraints=[{"type": "ineq", "fun": margins}],
+                          options={"maxiter": max_iterations, "ftol": 1e-9})
+        pose = result.x * scale
+        if platform.is_feasible(pose) and margins(result.x)[:6].min() >= -1e-9:
+            value = -objective(result.x) * N_PARAMETERS
+            if value > best_value:
+                best_value, best_pose = value, pose
+    return ContinuousBound(max_variance=best_value, pose=best_pose,
+                           efficiency_bound=N_PARAMETERS / best_value, starts=len(starts_all))
