@@ -3,7 +3,8 @@
 Methods:
 
 * ``convex-detmax`` (default): D-optimal relaxation on the candidates, rounded to N poses
-  (the N largest weights; Pukelsheim's efficient rounding when repeats are allowed), DETMAX refinement with the chosen criterion, finished by Fedorov exchanges (D/O1);
+  (the N largest weights; Pukelsheim's efficient rounding when repeats are allowed), DETMAX
+  refinement with the chosen criterion, finished by Fedorov exchanges (D/O1);
 * ``convex``: the rounding alone;
 * ``detmax``: the paper's exchange algorithm from N random candidates (greedy baseline);
 * ``sqp``: the paper's continuous DETMAX with SQP additions (no candidate set);
