@@ -30,6 +30,7 @@ EPILOG_EXAMPLES = {
     "calibrate": "example: gough-pin calibrate --measurements measured.csv --out calibrated.urdf",
     "view": "example: gough-pin view --plan plan.json --html plan.html",
     "compare": "example: gough-pin compare --candidates corners --trials 1000 --out cmp.json",
+    "accuracy": "example: gough-pin accuracy --counts 8:80:4 --out acc.json --plot acc.png",
 }
 
 
@@ -153,7 +154,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     check_distinct({**_platform_inputs(args), "--candidates": candidates_file},
                    {"--out": args.out, "--plot": args.plot})
     platform = _platform(args)
-    result = plan(platform, n=args.n, candidates=args.candidates, method=args.method,
+    n = args.n
+    if args.target_std is not None:
+        from gough_pin.design.sizing import smallest_n
+
+        reached = smallest_n(platform, args.target_std, candidates=args.candidates,
+                             criterion=args.criterion, allow_repeats=args.allow_repeats,
+                             noise=_noise(args))
+        n = reached.n_poses
+        print(f"{n} poses reach a predicted mean parameter std of "
+              f"{format_length(reached.mean_parameter_std_m)} <= "
+              f"{format_length(args.target_std)} (pose error over the workspace "
+              f"{format_length(reached.pose_error_m)})")
+    result = plan(platform, n=n, candidates=args.candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin)
     with output_group():
@@ -379,6 +392,40 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_accuracy(args: argparse.Namespace) -> int:
+    from gough_pin.design.sizing import accuracy_curve
+    from gough_pin.fileio import write_json_atomic
+
+    require_suffix(args.out, (".json",), "--out")
+    require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
+    check_distinct(_platform_inputs(args), {"--out": args.out, "--plot": args.plot})
+    try:
+        first, last, step = (int(v) for v in args.counts.split(":"))
+    except ValueError:
+        raise GoughPinError(f"--counts must be FIRST:LAST:STEP, got {args.counts!r}") from None
+    if not 7 <= first <= last or step < 1:
+        raise GoughPinError(f"--counts {args.counts}: need 7 <= FIRST <= LAST and STEP >= 1")
+    platform = _platform(args)
+    curve = accuracy_curve(platform, range(first, last + 1, step), candidates=args.candidates,
+                           criterion=args.criterion, noise=_noise(args))
+    with output_group():
+        write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
+        if args.plot:
+            from gough_pin.design.sizing_plot import plot_accuracy_curve
+
+            plot_accuracy_curve(curve, args.plot)
+    print("   N  distinct: mean std / pose error     with repeats: mean std / pose error")
+    by_n = {a.n_poses: a for a in curve.distinct}
+    for item in curve.repeats:
+        d = by_n.get(item.n_poses)
+        left = (f"{format_length(d.mean_parameter_std_m):>10} / {format_length(d.pose_error_m):>10}"
+                if d else f"{'-':>10} / {'-':>10}")
+        print(f"{item.n_poses:4d}  {left}     {format_length(item.mean_parameter_std_m):>10} / "
+              f"{format_length(item.pose_error_m):>10}")
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from gough_pin.design.compare import (
         compare_methods,
@@ -488,11 +535,17 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
                       help="planning method (README: Planning methods)")
-    plan.add_argument("--criterion", default="D", choices=["D", "A", "E", "O1", "O2", "O3", "O4"],
-                      help="design criterion")
+    plan.add_argument("--criterion", default="D",
+                      choices=["D", "A", "E", "I", "O1", "O2", "O3", "O4"],
+                      help="design criterion (I: the predicted pose error averaged over the "
+                      "workspace)")
     plan.add_argument("--solver", default="auto", choices=["auto", "cvxpy", "fast"],
                       help="relaxation (and certificate) solver; auto: cvxpy up to 1000 "
                       "candidates, then the dedicated D/A solvers, falling back to cvxpy")
+    plan.add_argument("--target-std", type=_number(positive=True),
+                      help="choose N: the smallest number of poses whose predicted mean "
+                      "parameter std is at most this [m] (overrides -n)")
+    _add_noise_options(plan)
     plan.add_argument("--stroke-margin", type=_fraction, default=0.005,
                       help="keep the corner candidates' legs this fraction of the stroke "
                       "from the hard stops")
@@ -557,6 +610,18 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--n-starts", type=_integer(1), default=40, help="SQP multistarts")
     compare.add_argument("--seed", type=seed, default=0, help="random seed")
     compare.add_argument("--out", required=True, help="JSON to write (.json)")
+
+    accuracy = add("accuracy", cmd_accuracy, "predicted accuracy against the number of poses, "
+                   "without and with repeats (no simulation)")
+    accuracy.add_argument("--urdf", help=PLATFORM_HELP)
+    accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
+    accuracy.add_argument("--candidates", default="corners",
+                          help="corners | random:K | poses.csv, or a union with +")
+    accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
+                          help="design criterion of each plan")
+    _add_noise_options(accuracy)
+    accuracy.add_argument("--out", required=True, help="JSON to write (.json)")
+    accuracy.add_argument("--plot", help="also write the curves (.png, .pdf or .svg)")
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")

@@ -17,7 +17,9 @@ from gough_pin.errors import DesignError
 from gough_pin.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 
-CRITERIA = ("D", "A", "E", "O1", "O2", "O3", "O4")
+#: ``I`` (integrated pose-error variance over the workspace) is planned as A-optimality on
+#: transformed rows by :mod:`gough_pin.design.planner`; :func:`criterion_values` has no ``I``.
+CRITERIA = ("D", "A", "E", "I", "O1", "O2", "O3", "O4")
 
 
 def check_criterion(name: str) -> str:

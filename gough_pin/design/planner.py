@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from gough_pin.calibration.accuracy import workspace_weights
 from gough_pin.calibration.identifiability import IdentifiabilityReport, identifiability
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
@@ -275,6 +276,18 @@ class Plan:
         return "\n".join(lines)
 
 
+def _i_optimal_rows(platform: Platform, candidates: CandidateSet, seed: int) -> CandidateSet:
+    """Rows :math:`\tilde g = Q_i^{-1/2} g` per leg (:mod:`gough_pin.calibration.accuracy`):
+    A-optimal weights on them are I-optimal on the originals."""
+    weights = workspace_weights(platform, seed=seed)
+    transforms = []
+    for q in weights:
+        values, vectors = np.linalg.eigh(q + 1e-12 * np.trace(q) * np.eye(7))
+        transforms.append(vectors @ np.diag(values ** -0.5) @ vectors.T)
+    rows = np.einsum("iab,kib->kia", np.stack(transforms), candidates.rows)
+    return CandidateSet(poses=candidates.poses, rows=rows)
+
+
 def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto"
           ) -> ApproximateDesign:
     """The relaxation: cvxpy for small sets, the dedicated solvers (D, A) for large ones.
@@ -341,18 +354,24 @@ def plan(
     weights: FloatArray | None = None
     history: list[float] = []
     if method == "sqp":
+        if criterion == "I":
+            raise DesignError("the I criterion plans on candidates; use method convex-detmax "
+                              "(or detmax) with criterion I, not sqp")
         result = continuous_detmax(platform, n, criterion=criterion, seed=seed,
                                    n_starts=n_starts)
         poses, indices, history = result.poses, None, result.history
     else:
+        # I-optimality is A-optimality on rows transformed by Q_i^(-1/2) (calibration.accuracy)
+        design_set, design_criterion = (_i_optimal_rows(platform, candidate_set, seed), "A") \
+            if criterion == "I" else (candidate_set, criterion)
         if method in ("convex", "convex-detmax"):
-            relaxation = relax(candidate_set, criterion, solver)
+            relaxation = relax(design_set, design_criterion, solver)
             weights = relaxation.weights
             indices = round_weights(weights, n, allow_repeats)
         else:
             indices = np.sort(rng.choice(candidate_set.size, n, replace=allow_repeats))
         if method in ("convex-detmax", "detmax"):
-            exact = detmax(candidate_set, indices, criterion, allow_repeats,
+            exact = detmax(design_set, indices, design_criterion, allow_repeats,
                            polish=method == "convex-detmax")
             indices, history = exact.indices, exact.history
         poses = pool.poses[indices]

@@ -1,0 +1,101 @@
+r"""How many poses: predicted accuracy against N, and the smallest N that reaches a target.
+
+For each N the planner's default design is made and its accuracy predicted without simulation
+(:func:`gough_pin.calibration.accuracy.predict_accuracy`).  Two curves:
+
+* **distinct poses** (``allow_repeats=False``): once every informative corner is in the
+  design, more poses must come from less informative candidates, so the error flattens (the
+  plateau of Daney's Figure 4);
+* **with repeats** (``allow_repeats=True``): the best poses are measured again; the
+  information grows like N, so the error keeps falling like :math:`1/\sqrt N`.  Repeats help
+  when measuring a pose again costs less than finding a new informative one, and as long as
+  the noise of repeated measurements is independent (drift and systematic errors are not
+  averaged away by repeats).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
+from gough_pin.calibration.identification import default_prior_std
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
+from gough_pin.design.planner import Candidates, make_candidates, plan
+from gough_pin.errors import DesignError
+from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.platform import Platform
+from gough_pin.progress import progress
+
+
+@dataclass(frozen=True)
+class AccuracyCurve:
+    """Predicted accuracy against N, without and with repeats."""
+
+    distinct: list[AccuracyPrediction]
+    repeats: list[AccuracyPrediction]
+
+    def as_dict(self) -> dict[str, list[dict[str, float]]]:
+        def rows(items: list[AccuracyPrediction]) -> list[dict[str, float]]:
+            return [vars(item) for item in items]
+
+        return {"distinct": rows(self.distinct), "repeats": rows(self.repeats)}
+
+
+def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
+             criterion: str, noise: NoiseModel) -> AccuracyPrediction:
+    result = plan(platform, n, candidates=pool, criterion=criterion,
+                  allow_repeats=allow_repeats, continuous_certificate=False)
+    return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
+
+
+def accuracy_curve(platform: Platform, counts: Sequence[int], candidates: str = "corners",
+                   criterion: str = "D", noise: NoiseModel = PAPER_NOISE,
+                   show_progress: bool | None = None) -> AccuracyCurve:
+    """Predicted accuracy for each N in ``counts``, without and with repeats (module
+    docstring); N beyond the candidate count is skipped for distinct poses."""
+    pool = make_candidates(platform, candidates)
+    distinct, repeats = [], []
+    for n in progress(list(counts), "accuracy against N", total=len(counts),
+                      enabled=show_progress):
+        if n <= pool.poses.shape[0]:
+            distinct.append(_predict(platform, pool, n, False, criterion, noise))
+        repeats.append(_predict(platform, pool, n, True, criterion, noise))
+    return AccuracyCurve(distinct=distinct, repeats=repeats)
+
+
+def smallest_n(platform: Platform, target_std_m: float, candidates: str | Candidates = "corners",
+               criterion: str = "D", allow_repeats: bool = False,
+               noise: NoiseModel = PAPER_NOISE, max_n: int = 2000) -> AccuracyPrediction:
+    """The smallest N whose planned design has a predicted mean parameter std at most
+    ``target_std_m`` [m] (doubling, then bisection; the predicted std falls with N)."""
+    if not np.isfinite(target_std_m) or target_std_m <= 0:
+        raise DesignError(f"target std must be > 0 m, got {target_std_m}")
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
+        platform, candidates)
+    limit = max_n if allow_repeats else min(max_n, pool.poses.shape[0])
+
+    def at(n: int) -> AccuracyPrediction:
+        return _predict(platform, pool, n, allow_repeats, criterion, noise)
+
+    low, high = PARAMETERS_PER_LEG, PARAMETERS_PER_LEG
+    best = at(high)
+    while best.mean_parameter_std_m > target_std_m:
+        if high >= limit:
+            raise DesignError(
+                f"a predicted mean parameter std of {target_std_m:.3g} m is out of reach: "
+                f"{high} poses give {best.mean_parameter_std_m:.3g} m"
+                + ("" if allow_repeats else " with distinct candidates (allow repeats or add "
+                   "candidates)"))
+        low, high = high, min(2 * high, limit)
+        best = at(high)
+    while high - low > 1:
+        middle = (low + high) // 2
+        trial = at(middle)
+        if trial.mean_parameter_std_m <= target_std_m:
+            high, best = middle, trial
+        else:
+            low = middle
+    return best
