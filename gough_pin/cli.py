@@ -203,7 +203,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
-                         perturbation_m=args.perturbation, noise=noise, prior_std_m=prior)
+                         perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
+                         estimator=args.estimator)
     report = result.to_dict()
     if result.prior_std is not None:
         from gough_pin.calibration.identifiability import identifiability
@@ -267,7 +268,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
-                                            seed=args.seed)
+                                            seed=args.seed, estimator=args.estimator)
     if validation.poor and not args.accept_poor_fit:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
@@ -277,6 +278,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         platform.geometry, poses, result.prior_std_m, noise)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
     report["validation"] = validation.as_dict(first_line=2)
+    report["estimator"] = result.estimator
+    report["covariance_m2"] = result.covariance_m2.tolist()  # cross-leg terms (GLS) included
     report["text"] += "\n" + validation.summary(first_line=2)
     if validation.poor:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
@@ -317,6 +320,13 @@ def _prior_arg(text: str) -> float | None:
     if not np.isfinite(value) or value <= 0:
         raise GoughPinError(f"--prior-std must be > 0 m, got {text!r}")
     return value
+
+
+def _add_estimator_option(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--estimator", default="gls", choices=["gls", "per-leg"],
+                         help="gls: joint fit of the 42 parameters with each pose's 6x6 noise "
+                         "covariance (the pose noise is shared by the six legs); per-leg: "
+                         "Daney's six independent fits")
 
 
 def _add_noise_options(command: argparse.ArgumentParser) -> None:
@@ -564,6 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--perturbation", type=_number(), default=5e-3,
                           help="half-width of the parameter perturbation [m]")
     _add_noise_options(simulate)
+    _add_estimator_option(simulate)
     simulate.add_argument("--prior-std", help="prior std of the parameters [m] used by the "
                           "identification, or 'none' (default: perturbation / sqrt(3), the "
                           "simulated robots' real spread)")
@@ -583,6 +594,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
                            ".report.json go beside it)")
     _add_noise_options(calibrate)
+    _add_estimator_option(calibrate)
     calibrate.add_argument("--holdout", type=_integer(0), default=0,
                            help="leave this many poses (seeded choice) out of the fit and "
                            "report how well the calibration predicts them")
@@ -603,8 +615,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--candidates", default="corners",
                          help="corners | random:K | poses.csv, or a union with +")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
-                         "convex-detmax:A,sqp",
-                         help="comma-separated methods; method:criterion picks a criterion")
+                         "convex-detmax@per-leg,convex-detmax:A,convex-detmax:I,sqp",
+                         help="comma-separated methods; method:criterion picks a criterion, "
+                         "method@per-leg the per-leg estimator for its Monte Carlo")
     compare.add_argument("--trials", type=_integer(2), default=1000,
                          help="Monte Carlo trials per method")
     compare.add_argument("--n-starts", type=_integer(1), default=40, help="SQP multistarts")

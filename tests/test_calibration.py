@@ -117,9 +117,11 @@ def test_noise_free_identification_recovers_the_true_robot(platform, feasible_po
     silent = NoiseModel(position_m=0.0, angle_rad=0.0, reading_m=0.0)
     sim = simulate_experiments(platform.geometry, poses, 2, seed=4, noise=silent)
     for trial, prior in ((0, None), (1, "geometry")):  # noise-free data outweighs any prior
-        for method in ("lm", "gauss-newton"):
+        for method, estimator in (("lm", "per-leg"), ("gauss-newton", "per-leg"),
+                                  ("gauss-newton", "gls")):
             result = identify(platform, sim.measured_poses[trial], sim.readings[trial],
-                              noise=silent, prior_std_m=prior, method=method)
+                              noise=silent, prior_std_m=prior, method=method,
+                              estimator=estimator)
             np.testing.assert_allclose(result.parameters, sim.true_parameters[trial],
                                        atol=1e-9)
             assert result.residual_max_m.max() < 1e-10
@@ -133,10 +135,10 @@ def test_batched_gauss_newton_equals_levenberg_marquardt(platform, feasible_pose
     sim = simulate_experiments(platform.geometry, poses, 10, seed=11)
     prior = np.full(42, 2e-3)
     estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings,
-                                  prior_std_m=prior)
+                                  prior_std_m=prior, estimator="per-leg")
     for trial in range(10):
         lm = identify(platform, sim.measured_poses[trial], sim.readings[trial], method="lm",
-                      prior_std_m=prior)
+                      prior_std_m=prior, estimator="per-leg")
         # both converged: they agree to a tiny fraction of the statistical uncertainty
         assert np.all(np.abs(lm.parameters - estimates[trial]) < 1e-5 * lm.predicted_std_m)
         # the noisy fit is really a fit: residuals at the noise level, not zero
@@ -229,3 +231,49 @@ def test_measurement_errors(platform, feasible_poses):
         identify(platform, poses, readings)
     with pytest.raises(MeasurementError, match="shape"):
         identify(platform, feasible_poses[:10], readings[:9])
+
+
+def test_gls_equals_an_independent_least_squares_over_all_42(platform, feasible_poses):
+    from scipy.optimize import least_squares
+
+    from gough_pin.calibration.identification import pose_covariances
+    from gough_pin.calibration.jacobian import constraint_residuals
+    from gough_pin.calibration.simulation import PAPER_NOISE
+
+    poses = feasible_poses[60:80]
+    sim = simulate_experiments(platform.geometry, poses, 3, seed=12)
+    prior = np.full(42, 3e-3)
+    nominal = platform.geometry.parameter_vector()
+    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, sim.readings,
+                                  prior_std_m=prior)
+    for trial in range(3):
+        covariances = pose_covariances(platform.geometry, sim.measured_poses[trial],
+                                       PAPER_NOISE, sim.readings[trial])
+        root = np.linalg.cholesky(np.linalg.inv(covariances))  # P = L L^T: whiten by L^T
+
+        def fun(p, trial=trial, root=root):
+            r = constraint_residuals(p, sim.measured_poses[trial], sim.readings[trial]).T
+            return np.concatenate([np.einsum("nji,nj->ni", root, r).ravel(),
+                                   (p - nominal) / prior])
+
+        reference = least_squares(fun, nominal, xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+        result = identify(platform, sim.measured_poses[trial], sim.readings[trial],
+                          prior_std_m=prior)
+        np.testing.assert_allclose(result.parameters, estimates[trial], atol=1e-12)
+        assert np.all(np.abs(reference - estimates[trial]) < 1e-4 * result.predicted_std_m)
+
+
+def test_gls_beats_per_leg_and_its_covariance_is_right(platform):
+    from gough_pin.design.planner import plan
+
+    poses = plan(platform, 18).poses
+    gls = monte_carlo(platform, poses, trials=1000, seed=6)
+    per_leg = monte_carlo(platform, poses, trials=1000, seed=6, estimator="per-leg")
+    assert per_leg.after_mean / gls.after_mean > 1.3  # the shared pose noise, used
+    ratio = gls.simulated_std / gls.predicted_std
+    assert np.all(np.abs(ratio - 1) < 0.12), ratio
+    result = identify(platform, poses, platform.inverse_kinematics(poses))
+    off_block = result.covariance_m2.copy()
+    for leg in range(6):
+        off_block[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = 0
+    assert np.abs(off_block).max() > 0.1 * np.abs(np.diag(result.covariance_m2)).min()

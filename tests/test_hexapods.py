@@ -216,9 +216,9 @@ def test_gauss_newton_converges_on_metre_scale_ill_conditioned_problems():
                                noise=noise)
     for prior in (None, "geometry"):
         result = identify(platform, sim.measured_poses[0], sim.readings[0], noise=noise,
-                          prior_std_m=prior)
+                          prior_std_m=prior, estimator="per-leg")
         lm = identify(platform, sim.measured_poses[0], sim.readings[0], noise=noise,
-                      prior_std_m=prior, method="lm")
+                      prior_std_m=prior, method="lm", estimator="per-leg")
         assert np.all(np.abs(result.parameters - lm.parameters) < 1e-4 * lm.predicted_std_m)
     assert default_prior_std(platform.geometry)[0] == pytest.approx(
         100 * default_prior_std(reference_geometry())[0])

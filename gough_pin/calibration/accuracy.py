@@ -16,10 +16,12 @@ with orientation weighted by the length scale :math:`s` (radians times metres),
 .. math::  \bar e^2 = \frac1K\sum_X \mathrm{tr}(\Lambda\Sigma_X) = \mathrm{tr}(C\,Q), \qquad
            Q = \frac1K\sum_X A_X^T\Lambda A_X, \quad \Lambda = \mathrm{diag}(1,1,1,s^2,s^2,s^2).
 
-With :math:`C` block diagonal only the 7x7 diagonal blocks :math:`Q_i` of :math:`Q` matter:
+With :math:`C` block diagonal (the per-leg estimator, and the planner's surrogate) only the
+7x7 diagonal blocks :math:`Q_i` of :math:`Q` matter:
 :math:`\mathrm{tr}(CQ) = \sum_i \mathrm{tr}(C_iQ_i)`.  Minimizing it over designs is the
 I-optimal (integrated-variance) criterion; with the rows transformed as
 :math:`\tilde g = Q_i^{-1/2} g` it *is* A-optimality, which is how the planner solves it.
+The prediction itself uses the estimator's own covariance (full for GLS).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gough_pin import closed_form
-from gough_pin.calibration.identification import posterior_covariances
+from gough_pin.calibration.identification import estimate_covariance
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.geometry import N_LEGS
@@ -86,22 +88,21 @@ class AccuracyPrediction:
 
 
 def predict_accuracy(platform: Platform, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                     prior_std_m: FloatArray | None = None, samples: int = 300, seed: int = 0
-                     ) -> AccuracyPrediction:
-    """Predicted accuracy of calibrating ``platform`` from ``poses`` (module docstring)."""
+                     prior_std_m: FloatArray | None = None, samples: int = 300, seed: int = 0,
+                     estimator: str = "gls") -> AccuracyPrediction:
+    """Predicted accuracy of calibrating ``platform`` from ``poses`` with ``estimator``
+    (module docstring; for GLS, :math:`C` is the full 42x42 covariance)."""
     from gough_pin.design.candidates import random_feasible_poses
 
-    covariance = posterior_covariances(platform.geometry, poses, noise, prior_std_m)
-    full = np.zeros((42, 42))
-    for leg in range(N_LEGS):
-        full[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = covariance[leg]
+    full = estimate_covariance(platform.geometry, poses, noise, prior_std_m,
+                               estimator=estimator)
     maps = pose_error_maps(platform, random_feasible_poses(platform, samples, seed=seed))
     sigma = np.einsum("nra,ab,nsb->nrs", maps, full, maps)  # (n, 6, 6)
     position = np.einsum("nii->n", sigma[:, :3, :3]).mean()
     orientation = np.einsum("nii->n", sigma[:, 3:, 3:]).mean()
     return AccuracyPrediction(
         n_poses=int(poses.shape[0]),
-        mean_parameter_std_m=float(np.sqrt(np.einsum("kii->ki", covariance)).mean()),
+        mean_parameter_std_m=float(np.sqrt(np.diag(full)).mean()),
         pose_error_m=float(np.sqrt(position + platform.length_scale_m**2 * orientation)),
         position_error_m=float(np.sqrt(position)),
         orientation_error_rad=float(np.sqrt(orientation)))

@@ -34,6 +34,7 @@ the posterior covariance; without a prior, :math:`(J_i^T W_i J_i)^{-1}`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -64,6 +65,9 @@ ROUND_OFF_DECREMENT = 1e-8
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
 
+#: The estimators: joint generalized least squares over the 42 parameters with each pose's
+#: 6x6 constraint covariance (default), or Daney's decoupled per-leg fits.
+ESTIMATORS = ("gls", "per-leg")
 #: ``prior_std_m`` value meaning "the geometry's parameter_std_m, else the default".
 FROM_GEOMETRY = "geometry"
 PriorSpec = ArrayLike | None | Literal["geometry"]
@@ -102,7 +106,9 @@ class IdentificationResult:
         residual_rms_m: ``(6,)`` per leg, RMS of ``|P + R b - a| - (L + l)`` [m].
         residual_max_m: ``(6,)`` per leg, largest absolute such residual [m].
         predicted_std_m: ``(42,)`` predicted standard deviation of each parameter [m].
+        covariance_m2: ``(42, 42)`` predicted covariance [m²] (cross-leg terms for GLS).
         prior_std_m: ``(42,)`` the prior std used [m], or ``None`` (no prior).
+        estimator: ``"gls"`` or ``"per-leg"``.
         iterations: ``(6,)`` solver iterations (function evaluations for LM) per leg.
     """
 
@@ -111,8 +117,10 @@ class IdentificationResult:
     residual_rms_m: FloatArray
     residual_max_m: FloatArray
     predicted_std_m: FloatArray
+    covariance_m2: FloatArray
     prior_std_m: FloatArray | None
     iterations: np.ndarray
+    estimator: str = "gls"
 
     def __repr__(self) -> str:
         return (f"IdentificationResult(residual rms {format_length(self.residual_rms_m.max())} "
@@ -238,42 +246,66 @@ def identify(
     prior_std_m: PriorSpec = FROM_GEOMETRY,
     method: str = "gauss-newton",
     keep: np.ndarray | None = None,
+    estimator: str = "gls",
 ) -> IdentificationResult:
     """Identify the 42 parameters from measured poses ``(N, 6)`` and readings ``(N, 6)``.
 
-    ``prior_std_m``: the manufacturing tolerance [m] (one number or 42), ``"geometry"``
-    (default: the geometry's ``parameter_std_m``, else :data:`DEFAULT_PRIOR_FRACTION` of the
-    length scale) or ``None`` for no prior.  ``method`` is ``"gauss-newton"`` (batched,
-    damped) or ``"lm"`` (per-leg Levenberg-Marquardt, the reference).  ``keep`` ``(6, N)``
-    bools selects the leg equations to use (outlier rejection, hold-out).  Starts from, and
+    ``estimator``: ``"gls"`` (default: joint over the 42 parameters, each pose's 6x6
+    constraint covariance) or ``"per-leg"`` (Daney's decoupled fits).  ``prior_std_m``: the
+    manufacturing tolerance [m] (one number or 42), ``"geometry"`` (default: the geometry's
+    ``parameter_std_m``, else :data:`DEFAULT_PRIOR_FRACTION` of the length scale) or ``None``
+    for no prior.  ``method`` is ``"gauss-newton"`` (batched, damped) or ``"lm"`` (per-leg
+    Levenberg-Marquardt, the per-leg estimator's reference).  ``keep`` ``(6, N)`` bools
+    selects the leg equations to use (outlier rejection, hold-out).  Starts from, and
     regularizes towards, the platform's nominal geometry.
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
     prior = resolve_prior(nominal, prior_std_m)
     check_identifiable(nominal, poses, with_prior=prior is not None)
-    variances = row_variances(nominal, poses, noise, readings)
-    if keep is not None:
-        variances = np.where(keep, variances, np.inf)
     if method == "lm":
+        if estimator != "per-leg":
+            raise ValueError("method 'lm' is the per-leg estimator's reference: use "
+                             "estimator='per-leg'")
+        variances = row_variances(nominal, poses, noise, readings)
+        if keep is not None:
+            variances = np.where(keep, variances, np.inf)
         parameters, iterations = _identify_lm(nominal, poses, readings, variances, prior)
     elif method == "gauss-newton":
         estimates, iterations_batch = identify_batch(nominal, poses[None], readings[None],
-                                                     noise=noise, prior_std_m=prior, keep=keep)
+                                                     noise=noise, prior_std_m=prior, keep=keep,
+                                                     estimator=estimator)
         parameters, iterations = estimates[0], np.full(N_LEGS, iterations_batch)
     else:
         raise ValueError(f"method must be 'lm' or 'gauss-newton', got {method!r}")
     identified = nominal.with_parameters(parameters)
     residuals = leg_length_residuals(parameters, poses, readings)
+    covariance = estimate_covariance(identified, poses, noise, prior, keep, estimator)
     return IdentificationResult(
         geometry=identified,
         parameters=parameters,
         residual_rms_m=np.sqrt(np.mean(residuals**2, axis=0)),
         residual_max_m=np.abs(residuals).max(axis=0),
-        predicted_std_m=predicted_std(identified, poses, noise, prior, keep),
+        predicted_std_m=np.sqrt(np.diag(covariance)),
+        covariance_m2=covariance,
         prior_std_m=prior,
         iterations=iterations,
+        estimator=estimator,
     )
+
+
+def estimate_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
+                        prior_std_m: FloatArray | None, keep: np.ndarray | None = None,
+                        estimator: str = "gls") -> FloatArray:
+    """Predicted ``(42, 42)`` covariance of the ``estimator``'s estimate (block diagonal for
+    the per-leg one, whose legs are fitted apart)."""
+    if estimator == "gls":
+        return gls_covariance(geometry, poses, noise, prior_std_m, keep)
+    blocks = posterior_covariances(geometry, poses, noise, prior_std_m, keep)
+    full = np.zeros((N_PARAMETERS, N_PARAMETERS))
+    for leg in range(N_LEGS):
+        full[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = blocks[leg]
+    return full
 
 
 def _leg_residual_and_jacobian(
@@ -331,62 +363,86 @@ def _identify_lm(nominal: Geometry, poses: FloatArray, readings: FloatArray,
     return parameters.ravel(), iterations
 
 
-def identify_batch(
-    nominal: Geometry,
-    poses: FloatArray,
-    readings: FloatArray,
-    noise: NoiseModel = PAPER_NOISE,
-    prior_std_m: FloatArray | None = None,
-    max_iterations: int = 50,
-    keep: np.ndarray | None = None,
-) -> tuple[FloatArray, int]:
-    """Damped Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
-    estimates ``(T, 42)`` and the iteration count (module docstring).  ``prior_std_m``
-    ``(42,)`` [m] or ``None``; ``keep`` ``(6, N)`` bools: leg equations to use (all by
-    default; a dropped outlier is False).  Raises :class:`IdentificationError` when some
-    experiment has not converged in ``max_iterations``."""
-    trials, n_poses, _ = poses.shape
-    rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n_poses, 3, 3)
-    positions = poses[:, :, :3]
-    readings_t = readings.transpose(0, 2, 1)  # (T, 6, N)
-    flat = row_variances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6))
-    weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
+def _leg_model(p: FloatArray, rot: FloatArray, positions: FloatArray, readings_t: FloatArray
+               ) -> tuple[FloatArray, FloatArray]:
+    """Residuals ``F (T, 6, N)`` and their per-leg Jacobians ``(T, 6, N, 7)`` of parameters
+    ``p (T, 6, 7)`` at poses (rotations ``(T, N, 3, 3)``, positions ``(T, N, 3)``) and
+    readings ``(T, 6, N)``."""
+    trials, n_poses = rot.shape[:2]
+    a, b, offset = p[:, :, 0:3], p[:, :, 3:6], p[:, :, 6]
+    # R_n b_k for every pose and leg as one matmul: (T, 1, N, 3, 3) @ (T, 6, 1, 3, 1)
+    rotated = (rot[:, None] @ b[:, :, None, :, None])[..., 0]
+    legs = rotated + positions[:, None] - a[:, :, None, :]
+    lengths = readings_t + offset[:, :, None]
+    residual = 0.5 * ((legs * legs).sum(axis=3) - lengths**2)
+    jac = np.empty((trials, N_LEGS, n_poses, 7))
+    jac[..., 0:3] = -legs
+    jac[..., 3:6] = (legs[..., None, :] @ rot[:, None])[..., 0, :]  # R^T d
+    jac[..., 6] = -lengths
+    return residual, jac
+
+
+def pose_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
+                     readings: FloatArray | None = None, keep: np.ndarray | None = None
+                     ) -> FloatArray:
+    r"""``(N, 6, 6)`` covariances :math:`V_j = G_j\Sigma_X G_j^T + \sigma_L^2\,\mathrm{diag}(h_j^2)`
+    of the six constraints of each pose: the measured pose enters all six, so its noise
+    correlates them (:math:`G_j`: gradients in the pose, :math:`h_{ij}`: in the reading).
+    A leg equation dropped by ``keep (6, N)`` gets a huge, uncorrelated variance."""
+    grad = measurement_gradients(geometry, poses, readings)  # (6, N, 7)
+    variances = noise.variances()
+    pose_part = grad[:, :, :6].transpose(1, 0, 2)  # (N, 6 legs, 6 pose coordinates)
+    cov = np.einsum("nia,a,nja->nij", pose_part, variances[:6], pose_part)
+    cov += np.einsum("in,ij->nij", grad[:, :, 6] ** 2 * variances[6], np.eye(N_LEGS))
+    floor = (1e-9 * geometry.length_scale_m**2) ** 2
+    cov += floor * np.eye(N_LEGS)
     if keep is not None:
-        weights = weights * np.asarray(keep, dtype=float)[None]
-    p0 = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
-                         (trials, N_LEGS, 7)).copy()
-    precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None
-                 else 1.0 / prior_std_m.reshape(N_LEGS, 7) ** 2)
+        dropped = ~np.asarray(keep, dtype=bool).T  # (N, 6)
+        big = 1e24 * np.abs(np.einsum("nii->ni", cov)).max()
+        cov = np.where(dropped[:, :, None] | dropped[:, None, :], 0.0, cov)
+        cov += np.einsum("ni,ij->nij", dropped * big, np.eye(N_LEGS))
+    return cov
 
-    def evaluate(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        a, b, offset = p[:, :, 0:3], p[:, :, 3:6], p[:, :, 6]
-        # R_n b_k for every pose and leg as one matmul: (T, 1, N, 3, 3) @ (T, 6, 1, 3, 1)
-        rotated = (rot[:, None] @ b[:, :, None, :, None])[..., 0]
-        legs = rotated + positions[:, None] - a[:, :, None, :]
-        lengths = readings_t + offset[:, :, None]
-        residual = 0.5 * ((legs * legs).sum(axis=3) - lengths**2)
-        jac = np.empty((trials, N_LEGS, n_poses, 7))
-        jac[..., 0:3] = -legs
-        jac[..., 3:6] = (legs[..., None, :] @ rot[:, None])[..., 0, :]  # R^T d
-        jac[..., 6] = -lengths
-        deviation = p - p0
-        cost = (weights * residual**2).sum(axis=2) + (precision * deviation**2).sum(axis=2)
-        weighted = jac * weights[..., None]
-        normal = weighted.swapaxes(-1, -2) @ jac + precision[None, :, :, None] * \
-            np.eye(7)[None, None]
-        gradient = (weighted.swapaxes(-1, -2) @ residual[..., None])[..., 0] + \
-            precision * deviation
-        return cost, normal, gradient
 
+def _full_jacobian(jac: FloatArray) -> FloatArray:
+    """Per-leg Jacobians ``(T, 6, N, 7)`` -> the pose-major ``(T, N, 6, 42)`` one."""
+    trials, _, n_poses, _ = jac.shape
+    full = np.zeros((trials, n_poses, N_LEGS, N_PARAMETERS))
+    for leg in range(N_LEGS):
+        full[:, :, leg, 7 * leg:7 * leg + 7] = jac[:, leg]
+    return full
+
+
+def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
+                   prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
+                   ) -> FloatArray:
+    r"""Predicted ``(42, 42)`` covariance of the joint (GLS) estimate:
+    :math:`(\sum_j J_j^TV_j^{-1}J_j + S^{-2})^{-1}`, cross-leg correlations included."""
+    jac = leg_jacobians(geometry, poses)[None]  # (1, 6, N, 7)
+    full = _full_jacobian(jac)[0]  # (N, 6, 42)
+    precision = np.linalg.inv(pose_covariances(geometry, poses, noise, keep=keep))
+    normal = np.einsum("nia,nij,njb->ab", full, precision, full)
+    if prior_std_m is not None:
+        normal += np.diag(1.0 / prior_std_m**2)
+    return np.linalg.inv(normal)
+
+
+def _damped_gauss_newton(evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray,
+                                                                  FloatArray]],
+                         p0: FloatArray, max_iterations: int) -> tuple[FloatArray, int]:
+    """Gauss-Newton with Levenberg damping on independent blocks: ``p0 (T, B, k)``;
+    ``evaluate(p)`` gives the dimensionless cost ``(T, B)``, normal matrices ``(T, B, k, k)``
+    and gradients ``(T, B, k)`` (module docstring for the stopping rule)."""
+    size = p0.shape[-1]
     p = p0.copy()
     cost, normal, gradient = evaluate(p)
-    damping = np.zeros((trials, N_LEGS))
-    converged = np.zeros((trials, N_LEGS), dtype=bool)
-    at_round_off = np.zeros((trials, N_LEGS), dtype=bool)
-    decrement = np.full((trials, N_LEGS), np.inf)
+    damping = np.zeros(p.shape[:2])
+    converged = np.zeros(p.shape[:2], dtype=bool)
+    at_round_off = np.zeros(p.shape[:2], dtype=bool)
+    decrement = np.full(p.shape[:2], np.inf)
     for iteration in range(1, max_iterations + 1):
         diagonal = np.einsum("tkii->tki", normal)
-        damped = normal + (damping[..., None] * diagonal)[..., None] * np.eye(7)
+        damped = normal + (damping[..., None] * diagonal)[..., None] * np.eye(size)
         try:
             step = np.linalg.solve(damped, -gradient[..., None])[..., 0]
         except np.linalg.LinAlgError:
@@ -397,7 +453,7 @@ def identify_batch(
         decrement = np.where(undamped, -np.einsum("tki,tki->tk", gradient, step), decrement)
         converged = at_round_off | (undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost)))
         if converged.all():
-            return p.reshape(trials, -1), iteration
+            return p, iteration
         trial_p = np.where(converged[..., None], p, p + step)
         trial_cost, trial_normal, trial_gradient = evaluate(trial_p)
         better = (trial_cost <= cost) & ~converged
@@ -416,3 +472,73 @@ def identify_batch(
     raise IdentificationError(
         f"Gauss-Newton did not converge in {max_iterations} iterations (relative Newton "
         f"decrement {worst:.3g} > {DECREMENT_TOLERANCE:g})")
+
+
+def identify_batch(
+    nominal: Geometry,
+    poses: FloatArray,
+    readings: FloatArray,
+    noise: NoiseModel = PAPER_NOISE,
+    prior_std_m: FloatArray | None = None,
+    max_iterations: int = 50,
+    keep: np.ndarray | None = None,
+    estimator: str = "gls",
+) -> tuple[FloatArray, int]:
+    """Damped Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
+    estimates ``(T, 42)`` and the iteration count (module docstring).  ``estimator``:
+    ``"gls"`` (joint over the 42 parameters with each pose's 6x6 covariance, default) or
+    ``"per-leg"`` (Daney's decoupled fits, independent constraints).  ``prior_std_m``
+    ``(42,)`` [m] or ``None``; ``keep`` ``(6, N)`` bools: leg equations to use (all by
+    default; a dropped outlier is False).  Raises :class:`IdentificationError` when some
+    experiment has not converged in ``max_iterations``."""
+    if estimator not in ESTIMATORS:
+        raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
+    trials, n_poses, _ = poses.shape
+    rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n_poses, 3, 3)
+    positions = poses[:, :, :3]
+    readings_t = readings.transpose(0, 2, 1)  # (T, 6, N)
+    p0 = np.broadcast_to(nominal.parameter_vector().reshape(1, N_LEGS, 7),
+                         (trials, N_LEGS, 7)).copy()
+    precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None
+                 else 1.0 / prior_std_m.reshape(N_LEGS, 7) ** 2)
+    if estimator == "per-leg":
+        flat = row_variances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6))
+        weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
+        if keep is not None:
+            weights = weights * np.asarray(keep, dtype=float)[None]
+
+        def evaluate(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            residual, jac = _leg_model(p, rot, positions, readings_t)
+            deviation = p - p0
+            cost = (weights * residual**2).sum(axis=2) + (precision * deviation**2).sum(axis=2)
+            weighted = jac * weights[..., None]
+            normal = weighted.swapaxes(-1, -2) @ jac + precision[None, :, :, None] * \
+                np.eye(7)[None, None]
+            gradient = (weighted.swapaxes(-1, -2) @ residual[..., None])[..., 0] + \
+                precision * deviation
+            return cost, normal, gradient
+
+        p, iterations = _damped_gauss_newton(evaluate, p0, max_iterations)
+        return p.reshape(trials, -1), iterations
+
+    covariances = pose_covariances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6),
+                                   keep=None if keep is None else np.tile(keep, (1, trials)))
+    whitening = np.linalg.inv(np.linalg.cholesky(covariances)).reshape(
+        trials, n_poses, N_LEGS, N_LEGS)
+    flat_p0 = p0.reshape(trials, 1, N_PARAMETERS)
+    flat_precision = precision.reshape(1, N_PARAMETERS)
+
+    def evaluate_joint(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        residual, jac = _leg_model(p.reshape(trials, N_LEGS, 7), rot, positions, readings_t)
+        white_residual = (whitening @ residual.transpose(0, 2, 1)[..., None])[..., 0]
+        white_jac = (whitening @ _full_jacobian(jac)).reshape(trials, -1, N_PARAMETERS)
+        white_residual = white_residual.reshape(trials, -1)
+        deviation = (p - flat_p0)[:, 0]
+        cost = (white_residual**2).sum(axis=1) + (flat_precision * deviation**2).sum(axis=1)
+        normal = white_jac.swapaxes(-1, -2) @ white_jac + np.diag(flat_precision[0])
+        gradient = (white_jac.swapaxes(-1, -2) @ white_residual[..., None])[..., 0] + \
+            flat_precision * deviation
+        return cost[:, None], normal[:, None], gradient[:, None]
+
+    p, iterations = _damped_gauss_newton(evaluate_joint, flat_p0, max_iterations)
+    return p.reshape(trials, -1), iterations

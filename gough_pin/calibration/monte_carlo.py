@@ -20,8 +20,8 @@ from numpy.typing import ArrayLike
 
 from gough_pin.calibration.identification import (
     check_identifiable,
+    estimate_covariance,
     identify_batch,
-    predicted_std,
     resolve_prior,
 )
 from gough_pin.calibration.jacobian import leg_jacobians
@@ -121,11 +121,13 @@ def monte_carlo(
     chunk: int = 250,
     show_progress: bool | None = None,
     prior_std_m: ArrayLike | None | str = "perturbation",
+    estimator: str = "gls",
 ) -> MonteCarloResult:
     """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``.
 
     ``prior_std_m``: ``"perturbation"`` (default, ``perturbation_m / sqrt(3)``), numbers [m],
-    ``"geometry"`` (the geometry's tolerance) or ``None`` (no prior, the paper's method)."""
+    ``"geometry"`` (the geometry's tolerance) or ``None`` (no prior, the paper's method).
+    ``estimator``: ``"gls"`` (joint, default) or ``"per-leg"`` (Daney's)."""
     if trials < 2:
         raise DesignError(f"a Monte Carlo study needs at least 2 trials, got {trials}")
     poses, _ = as_pose_batch(poses, "poses")
@@ -143,13 +145,14 @@ def monte_carlo(
         stop = min(start + chunk, trials)
         estimates[start:stop], _ = identify_batch(
             nominal, simulated.measured_poses[start:stop], simulated.readings[start:stop],
-            noise=noise, prior_std_m=prior)
+            noise=noise, prior_std_m=prior, estimator=estimator)
     error = estimates - simulated.true_parameters
     return MonteCarloResult(
         errors_before=np.abs(nominal.parameter_vector()[None] - simulated.true_parameters),
         errors_after=np.abs(error),
         simulated_std=error.std(axis=0, ddof=1),
-        predicted_std=predicted_std(nominal, poses, noise, prior),
+        predicted_std=np.sqrt(np.diag(estimate_covariance(nominal, poses, noise, prior,
+                                                          estimator=estimator))),
         prior_std=prior,
         observability=block_observability(leg_jacobians(nominal, poses)),
         n_poses=poses.shape[0],

@@ -34,7 +34,7 @@ from gough_pin.calibration.identification import (
     IdentificationResult,
     PriorSpec,
     identify,
-    posterior_covariances,
+    pose_covariances,
     row_variances,
     validate_measurements,
 )
@@ -132,15 +132,32 @@ class FitValidation:
         return "\n".join(lines)
 
 
-def _effective_parameters(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                          prior: FloatArray | None, keep: np.ndarray) -> float:
-    if prior is None:
-        return float(N_LEGS * 7)
-    jac = leg_jacobians(geometry, poses)
-    weights = keep / row_variances(geometry, poses, noise)
-    data = np.einsum("kni,kn,knj->kij", jac, weights, jac)
-    covariance = posterior_covariances(geometry, poses, noise, prior, keep)
-    return float(np.einsum("kij,kji->", covariance, data))
+def constraint_covariances(geometry: Geometry, poses: FloatArray, readings: FloatArray,
+                           noise: NoiseModel, keep: np.ndarray, estimator: str) -> FloatArray:
+    """``(N, 6, 6)`` covariance of each pose's six constraints as the estimator models it
+    (full for GLS, diagonal for per-leg), dropped equations removed."""
+    if estimator == "gls":
+        return pose_covariances(geometry, poses, noise, readings, keep=keep)
+    variances = np.where(keep, row_variances(geometry, poses, noise, readings), 1e300)
+    return np.einsum("kn,kj->nkj", variances, np.eye(N_LEGS))
+
+
+def _full_rows(geometry: Geometry, poses: FloatArray) -> FloatArray:
+    """``(N, 6, 42)``: row i of pose j is leg i's Jacobian row in the 42 columns."""
+    jac = leg_jacobians(geometry, poses)  # (6, N, 7)
+    full = np.zeros((poses.shape[0], N_LEGS, 42))
+    for leg in range(N_LEGS):
+        full[:, leg, 7 * leg:7 * leg + 7] = jac[leg]
+    return full
+
+
+def _effective_parameters(result: IdentificationResult, rows: FloatArray,
+                          precision: FloatArray) -> float:
+    r""":math:`\mathrm{tr}(C\,\sum_j J_j^TV_j^{-1}J_j)`: 42 without a prior."""
+    if result.prior_std_m is None:
+        return 42.0
+    data = np.einsum("nia,nij,njb->ab", rows, precision, rows)
+    return float(np.trace(result.covariance_m2 @ data))
 
 
 def _diagnose(normalized: FloatArray, keep: np.ndarray, chi2: float, dof: float) -> str:
@@ -167,9 +184,12 @@ def validated_identify(
     holdout: int = 0,
     seed: int = 0,
     reject_outliers: bool = True,
+    estimator: str = "gls",
 ) -> tuple[IdentificationResult, FitValidation]:
-    """Identify with outlier rejection, then test the fit and predict ``holdout`` poses
-    (seeded choice) left out of it (module docstring)."""
+    r"""Identify with outlier rejection, then test the fit and predict ``holdout`` poses
+    (seeded choice) left out of it (module docstring).  With the GLS estimator the test uses
+    each pose's full 6x6 constraint covariance, :math:`\chi^2 = \sum_j r_j^TV_j^{-1}r_j`,
+    and outliers are judged on the marginal :math:`r_{ij}/\sqrt{V_{j,ii}}`."""
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
     n = poses.shape[0]
@@ -180,12 +200,14 @@ def validated_identify(
     held = np.sort(rng.choice(n, holdout, replace=False)) if holdout else np.zeros(0, int)
     keep = np.ones((N_LEGS, n), dtype=bool)
     keep[:, held] = False
-    sigma = np.sqrt(row_variances(nominal, poses, noise, readings)).T  # (N, 6)
+    sigma = np.sqrt(row_variances(nominal, poses, noise, readings)).T  # (N, 6), marginal
     dropped: list[tuple[int, int]] = []
     budget = int(MAX_OUTLIER_FRACTION * keep.sum())
     while True:
-        result = identify(nominal, poses, readings, noise, prior_std_m, keep=keep)
-        normalized = constraint_residuals(result.parameters, poses, readings).T / sigma
+        result = identify(nominal, poses, readings, noise, prior_std_m, keep=keep,
+                          estimator=estimator)
+        residuals = constraint_residuals(result.parameters, poses, readings).T  # (N, 6)
+        normalized = residuals / sigma
         candidates = np.where(keep.T, np.abs(normalized), 0.0)
         row, leg = np.unravel_index(np.argmax(candidates), candidates.shape)
         if not reject_outliers or candidates[row, leg] <= OUTLIER_Z or len(dropped) >= budget:
@@ -193,9 +215,12 @@ def validated_identify(
         keep[leg, row] = False
         dropped.append((int(row), int(leg) + 1))
     used = keep.T
-    chi2 = float((normalized[used] ** 2).sum())
-    dof = float(used.sum()) - _effective_parameters(nominal, poses, noise, result.prior_std_m,
-                                                    keep)
+    precision = np.linalg.inv(constraint_covariances(nominal, poses, readings, noise, keep,
+                                                     estimator))
+    kept_residuals = np.where(used, residuals, 0.0)
+    chi2 = float(np.einsum("ni,nij,nj->", kept_residuals, precision, kept_residuals))
+    dof = float(used.sum()) - _effective_parameters(result, _full_rows(nominal, poses),
+                                                    precision)
     p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
     held_out = None
     if held.size:
@@ -228,9 +253,8 @@ def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, pos
                             held: np.ndarray, noise: NoiseModel, keep: np.ndarray) -> float:
     """RMS leg-length residual the fit predicts on the held-out rows: noise plus parameter
     uncertainty, each converted from F (m²) to leg length by dividing by the leg length."""
-    covariance = posterior_covariances(nominal, poses, noise, result.prior_std_m, keep)
-    jac = leg_jacobians(nominal, poses[held])  # (6, H, 7), m
-    lengths = np.abs(jac[:, :, 6])  # L + l
-    parameter_var = np.einsum("kni,kij,knj->kn", jac, covariance, jac)
-    noise_var = row_variances(nominal, poses[held], noise)
+    rows = _full_rows(nominal, poses[held])  # (H, 6, 42)
+    lengths = np.abs(leg_jacobians(nominal, poses[held])[:, :, 6]).T  # (H, 6): L + l
+    parameter_var = np.einsum("nia,ab,nib->ni", rows, result.covariance_m2, rows)
+    noise_var = row_variances(nominal, poses[held], noise).T
     return float(np.sqrt(np.mean((parameter_var + noise_var) / lengths**2)))

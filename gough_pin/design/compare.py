@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from gough_pin.calibration.identification import ESTIMATORS
 from gough_pin.calibration.monte_carlo import monte_carlo
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.planner import METHODS, Candidates, Plan, make_candidates, plan
@@ -18,8 +19,11 @@ from gough_pin.errors import DesignError, GoughPinError
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
-#: Methods of :func:`gough_pin.design.planner.plan`; ``"method:criterion"`` picks a criterion.
-DEFAULT_METHODS = ("random", "detmax", "convex", "convex-detmax", "convex-detmax:A", "sqp")
+#: Methods of :func:`gough_pin.design.planner.plan`; ``"method:criterion"`` picks a criterion
+#: and ``"method@per-leg"`` calibrates the Monte Carlo with Daney's per-leg estimator instead
+#: of the default joint GLS one.
+DEFAULT_METHODS = ("random", "detmax", "convex", "convex-detmax", "convex-detmax@per-leg",
+                   "convex-detmax:A", "convex-detmax:I", "sqp")
 
 
 @dataclass(frozen=True)
@@ -65,11 +69,13 @@ def compare_methods(
         platform, candidates, seed=seed)
     rows, plans = [], {}
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
-        name, _, criterion = method.partition(":")
+        spec, _, estimator = method.partition("@")
+        name, _, criterion = spec.partition(":")
         try:
             result = plan(platform, n, candidates=pool, method=name,
                           criterion=criterion or "D", seed=seed, n_starts=n_starts)
-            study = monte_carlo(platform, result.poses, trials=trials, seed=seed)
+            study = monte_carlo(platform, result.poses, trials=trials, seed=seed,
+                                estimator=estimator or "gls")
         except GoughPinError as exc:
             nan = float("nan")
             rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
@@ -92,12 +98,16 @@ def validate_methods(methods: tuple[str, ...] | list[str]) -> tuple[str, ...]:
     if not methods:
         raise DesignError(f"no method to compare: give some of {', '.join(METHODS)}")
     for method in methods:
-        name, _, criterion = method.partition(":")
+        spec, _, estimator = method.partition("@")
+        name, _, criterion = spec.partition(":")
         if name not in METHODS:
             raise DesignError(f"method must be one of {', '.join(METHODS)} (optionally "
-                              f"method:criterion); got {method!r}")
+                              f"method:criterion and @estimator); got {method!r}")
         if criterion:
             check_criterion(criterion)
+        if estimator and estimator not in ESTIMATORS:
+            raise DesignError(f"{method!r}: the estimator after @ must be one of "
+                              f"{', '.join(ESTIMATORS)}")
     return methods
 
 
