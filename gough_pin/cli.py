@@ -168,7 +168,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
               f"{format_length(reached.pose_error_m)})")
     result = plan(platform, n=n, candidates=args.candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
-                  solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin)
+                  solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
+                  information=args.information)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
@@ -559,6 +560,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--stroke-margin", type=_fraction, default=0.005,
                       help="keep the corner candidates' legs this fraction of the stroke "
                       "from the hard stops")
+    plan.add_argument("--information", default="per-leg", choices=["per-leg", "joint"],
+                      help="plan on the block-diagonal per-leg information (fast) or on the "
+                      "joint information the GLS estimator has (D criterion)")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
     plan.add_argument("--n-starts", type=_integer(1), default=40,
                       help="SQP multistarts (method sqp)")

@@ -40,6 +40,12 @@ from gough_pin.design.continuous_certificate import continuous_bound, edge_poses
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, round_weights
 from gough_pin.design.information import CandidateSet
+from gough_pin.design.joint_information import (
+    JointCandidateSet,
+    detmax_joint,
+    solve_d_optimal_joint,
+)
+from gough_pin.design.joint_information import log_det as joint_log_det
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
 from gough_pin.errors import DesignError, SolverError
@@ -276,6 +282,53 @@ class Plan:
         return "\n".join(lines)
 
 
+def _plan_joint(platform: Platform, n: int,
+                candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
+                criterion: str, seed: int, allow_repeats: bool, stroke_margin: float) -> Plan:
+    """:func:`plan` on the joint (GLS) information: D criterion, candidate methods."""
+    criterion = check_criterion(criterion)
+    if criterion not in ("D", "O1") or method == "sqp":
+        raise DesignError("planning on the joint information supports the D (O1) criterion "
+                          "and the candidate methods (convex-detmax, convex, detmax, random)")
+    if method not in METHODS:
+        raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if n < PARAMETERS_PER_LEG:
+        raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
+                          f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
+        platform, candidates, seed=seed, stroke_margin=stroke_margin)
+    joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
+    if not allow_repeats and joint.size < n:
+        raise DesignError(f"{n} distinct poses requested but only {joint.size} feasible "
+                          f"candidates in {pool.description} (allow repeats or add candidates)")
+    start = time.perf_counter()
+    relaxation = solve_d_optimal_joint(joint)
+    if method in ("convex", "convex-detmax"):
+        indices = round_weights(relaxation.weights, n, allow_repeats)
+    else:
+        rng = np.random.default_rng(seed)
+        indices = np.sort(rng.choice(joint.size, n, replace=allow_repeats))
+    if method in ("convex-detmax", "detmax"):
+        indices = detmax_joint(joint, indices, allow_repeats)
+    seconds = time.perf_counter() - start
+    poses = pool.poses[indices]
+    exact = joint_log_det(joint.information_of(indices) / n)
+    efficiency = float(np.exp((exact - relaxation.log_det) / 42))
+    certificate = Certificate(
+        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
+        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
+        exact_efficiency=efficiency,
+        exact_efficiency_bound=efficiency * relaxation.efficiency_bound)
+    blocks = leg_jacobians(platform.geometry, poses)
+    return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
+                candidate_indices=indices, weights=relaxation.weights,
+                observability=block_observability(blocks), certificate=certificate,
+                method=method, criterion=criterion, seed=seed, candidates=pool,
+                seconds=seconds, identifiability=identifiability(
+                    platform.geometry, poses, default_prior_std(platform.geometry)),
+                relaxation_solver="joint information (multiplicative, KW-certified)")
+
+
 def _i_optimal_rows(platform: Platform, candidates: CandidateSet, seed: int) -> CandidateSet:
     """Rows :math:`\tilde g = Q_i^{-1/2} g` per leg (:mod:`gough_pin.calibration.accuracy`):
     A-optimal weights on them are I-optimal on the originals."""
@@ -332,11 +385,19 @@ def plan(
     n_starts: int = 40,
     stroke_margin: float = DEFAULT_STROKE_MARGIN,
     continuous_certificate: bool = True,
+    information: str = "per-leg",
 ) -> Plan:
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
     corner candidates' distance from the stroke ends, a fraction of the stroke;
     ``continuous_certificate``: also bound the efficiency over the continuous workspace
-    (:mod:`gough_pin.design.continuous_certificate`, about 0.4 s)."""
+    (:mod:`gough_pin.design.continuous_certificate`, about 0.4 s).  ``information``:
+    ``"per-leg"`` (the block-diagonal surrogate, fast) or ``"joint"`` (what the GLS estimator
+    has, :mod:`gough_pin.design.joint_information`; D/O1 only)."""
+    if information == "joint":
+        return _plan_joint(platform, n, candidates, method, criterion, seed, allow_repeats,
+                           stroke_margin)
+    if information != "per-leg":
+        raise DesignError(f"information must be 'per-leg' or 'joint', got {information!r}")
     criterion = check_criterion(criterion)
     if method not in METHODS:
         raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
