@@ -49,12 +49,13 @@ def main() -> None:
     nominal = platform.geometry
     poses = random_feasible_poses(platform, 18, seed=0)
     sim = simulate_experiments(nominal, poses, 1000, seed=1)
-    batched, _ = identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR)
+    batched, _ = identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR,
+                                estimator="per-leg")
     subset = 40
 
     def lm_trial(t: int) -> np.ndarray:
         return identify(nominal, sim.measured_poses[t], sim.readings[t], prior_std_m=PRIOR,
-                        method="lm").parameters
+                        method="lm", estimator="per-leg").parameters
 
     naive = np.array([naive_trial(nominal, sim.measured_poses[t], sim.readings[t])
                       for t in range(subset)])
@@ -63,8 +64,8 @@ def main() -> None:
           f"max |batched - naive loop| = {np.abs(batched[:subset] - naive).max():.2e} m")
 
     t_batch = median_seconds(
-        lambda: identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR),
-        5) / 1000
+        lambda: identify_batch(nominal, sim.measured_poses, sim.readings, prior_std_m=PRIOR,
+                               estimator="per-leg"), 5) / 1000
     t_naive = median_seconds(lambda: [naive_trial(nominal, sim.measured_poses[t],
                                                   sim.readings[t]) for t in range(subset)],
                              3) / subset
@@ -73,8 +74,11 @@ def main() -> None:
           f"naive least_squares loop {t_naive * 1e3:.1f} ms")
     print(f"speed-up vs naive loop: {t_naive / t_batch:.0f}x; vs analytic LM loop: "
           f"{t_lm / t_batch:.0f}x")
-    wall = median_seconds(lambda: monte_carlo(platform, poses, trials=1000, seed=1), 5)
-    print(f"monte_carlo(1000 trials x 18 poses) wall time: {wall:.3f} s")
+    wall = median_seconds(lambda: monte_carlo(platform, poses, trials=1000, seed=1,
+                                              estimator="per-leg"), 5)
+    gls = median_seconds(lambda: monte_carlo(platform, poses, trials=1000, seed=1), 5)
+    print(f"monte_carlo(1000 trials x 18 poses) wall time: per-leg {wall:.3f} s, joint GLS "
+          f"(default) {gls:.3f} s ({gls / wall:.1f}x the per-leg one)")
 
 
 if __name__ == "__main__":

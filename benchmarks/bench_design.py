@@ -80,5 +80,28 @@ def main() -> None:
           f"same designs: {same}")
 
 
+def certificates() -> None:
+    """Continuous certificate and the joint-information relaxation on the default corners."""
+    from gough_pin.design.continuous_certificate import continuous_bound
+    from gough_pin.design.joint_information import JointCandidateSet, solve_d_optimal_joint
+    from gough_pin.design.planner import make_candidates, plan
+
+    platform = gough_pin.load_platform()
+    pool = make_candidates(platform, "corners")
+    base = plan(platform, 18, candidates=pool, continuous_certificate=False)
+    candidates = CandidateSet.from_poses(platform.geometry, pool.poses)
+    t_bound = median_seconds(lambda: continuous_bound(platform, candidates, base.weights,
+                                                      stroke_margin=pool.stroke_margin), 5)
+    t_plan = median_seconds(lambda: plan(platform, 18, candidates=pool,
+                                         continuous_certificate=False), 5)
+    joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
+    t_joint = median_seconds(lambda: solve_d_optimal_joint(joint), 5)
+    t_fast = median_seconds(lambda: solve_d_optimal_fast(candidates), 5)
+    print(f"continuous certificate {t_bound:.2f} s ({t_bound / t_plan:.1f}x the plan without "
+          f"it, {t_plan:.2f} s); joint D relaxation {t_joint:.2f} s vs per-leg dedicated "
+          f"{t_fast:.3f} s ({t_joint / t_fast:.0f}x)")
+
+
 if __name__ == "__main__":
     main()
+    certificates()

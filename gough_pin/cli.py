@@ -207,6 +207,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
                          estimator=args.estimator)
     report = result.to_dict()
+    from gough_pin.calibration.identification import estimate_covariance
+
+    report["estimator"] = args.estimator
+    report["predicted_covariance_m2"] = estimate_covariance(
+        platform.geometry, poses, noise, result.prior_std, estimator=args.estimator).tolist()
     if result.prior_std is not None:
         from gough_pin.calibration.identifiability import identifiability
 

@@ -20,10 +20,13 @@ from gough_pin.calibration.figures import (
     plot_figure4,
     plot_monte_carlo,
 )
+from gough_pin.calibration.monte_carlo import monte_carlo
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
 from gough_pin.design.plan_plot import plot_plan
 from gough_pin.design.planner import make_candidates, plan
+from gough_pin.design.sizing import accuracy_curve
+from gough_pin.design.sizing_plot import plot_accuracy_curve
 from gough_pin.fileio import write_json_atomic, write_text_atomic
 from gough_pin.plotting import pyplot, save_png
 
@@ -108,6 +111,30 @@ def main() -> None:
         "log_det": union.observability.log_det,
         "corners_only_log_det": default_plan.observability.log_det,
     })
+    # estimators and information: per-leg vs GLS, plans on the surrogate vs the joint one
+    study = {}
+    for information in ("per-leg", "joint"):
+        chosen = plan(platform, 18, candidates=corners, information=information)
+        for estimator in ("per-leg", "gls"):
+            result = monte_carlo(platform, chosen.poses, trials=trials, seed=0,
+                                 estimator=estimator)
+            study[f"{information} plan, {estimator} estimator"] = {
+                "after_mean_m": result.after_mean, "after_std_m": result.after_std,
+                "predicted_std_mean_m": float(result.predicted_std.mean()),
+                "simulated_std_mean_m": float(result.simulated_std.mean())}
+    write_json_atomic(OUT / "estimators.json", study)
+    # how stable the paper's SQP search is across seeds
+    sqp = []
+    for sqp_seed in range(2 if args.quick else 5):
+        chosen = plan(platform, 18, candidates=corners, method="sqp", seed=sqp_seed,
+                      n_starts=8 if args.quick else 40)
+        sqp.append({"seed": sqp_seed, "log_det": chosen.observability.log_det,
+                    "mc_mean_m": monte_carlo(platform, chosen.poses, trials=trials,
+                                             seed=0).after_mean})
+    write_json_atomic(OUT / "sqp_seeds.json", sqp)
+    curve = accuracy_curve(platform, range(8, 81, 8 if args.quick else 4))
+    write_json_atomic(OUT / "accuracy.json", curve.as_dict())
+    plot_accuracy_curve(curve, OUT / "accuracy.png")
     viewer_screenshot(platform, OUT / "viewer.png")
     print(json.dumps(fig3.to_dict()["ours_m"], indent=1))
     print((OUT / "comparison.md").read_text())

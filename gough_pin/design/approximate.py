@@ -40,9 +40,10 @@ from gough_pin.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 
 P = N_PARAMETERS
-#: Rounds without a 0.1 % gain in the certificate gap after which the solver gives up (the
-#: caller falls back to cvxpy) instead of running all ``max_rounds``.
-STALL_ROUNDS = 5
+#: Rounds in which the best certificate gap (max gradient / target - 1) has not shrunk by 10 %
+#: after which the solver gives up (the caller falls back to cvxpy) instead of running all
+#: ``max_rounds``.
+STALL_ROUNDS = 15
 
 # Rows are handled leg-major, ``(6, K, 7)``, so that every product is a batched matmul.
 
@@ -128,6 +129,26 @@ def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatAr
             w[off_support] = 0.0
             w /= w.sum()
             continue
+        outside = np.where(free, -np.inf, d_all)
+        best = int(np.argmax(outside))
+        if outside[best] > target * (1 + tolerance) and d_all[free].min() > target * (
+                1 - tolerance):
+            # the free points are balanced but a zero-weight point still violates the
+            # equivalence theorem: Newton on the free points cannot bring it back, so take a
+            # vertex (Fedorov-Wynn) step towards it, w <- (1 - a) w + a e_j, the step length by
+            # backtracking on the criterion (for D the exact one is (d_j - p) / (p (d_j - 1)))
+            current = criterion.value(_information(rows, w))
+            alpha = min(0.5, (outside[best] / target - 1.0) / max(outside[best] - 1.0, 1e-12))
+            while alpha > 1e-14:
+                trial = (1 - alpha) * w
+                trial[best] += alpha
+                if criterion.value(_information(rows, trial)) > current:
+                    w = trial
+                    break
+                alpha *= 0.5
+            else:
+                break
+            continue
         d, hessian = criterion.gradient_and_hessian(rows[:, index], inverse)
         step = np.zeros_like(w)
         step[index] = _newton_direction(hessian, d)
@@ -193,8 +214,8 @@ def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: floa
                 solver="fast (multiplicative + active-set Newton)",
                 seconds=time.perf_counter() - start, iterations=total_newton)
         ratios.append(ratio)
-        if len(ratios) > STALL_ROUNDS and ratio > ratios[-1 - STALL_ROUNDS] - 1e-3 * (
-                ratios[-1 - STALL_ROUNDS] - 1):
+        gaps = np.minimum.accumulate(np.array(ratios) - 1.0)  # best certificate gap so far
+        if len(gaps) > STALL_ROUNDS and gaps[-1] > 0.9 * gaps[-1 - STALL_ROUNDS]:
             raise SolverError(
                 f"the fast {criterion.name}-optimal solver stalled (max gradient / target = "
                 f"{ratio:.6g} after {len(ratios)} rounds, no progress in the last "

@@ -282,6 +282,24 @@ class Plan:
         return "\n".join(lines)
 
 
+def _checked_pool(platform: Platform, n: int,
+                  candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
+                  seed: int, allow_repeats: bool, stroke_margin: float) -> Candidates:
+    """Validate a plan request and make its candidates."""
+    if method not in METHODS:
+        raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+    if n < PARAMETERS_PER_LEG:
+        raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
+                          f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
+        platform, candidates, seed=seed, stroke_margin=stroke_margin)
+    if not allow_repeats and pool.poses.shape[0] < n:
+        raise DesignError(f"{n} distinct poses requested but only {pool.poses.shape[0]} "
+                          f"feasible candidates in {pool.description} (allow repeats or add "
+                          "candidates)")
+    return pool
+
+
 def _plan_joint(platform: Platform, n: int,
                 candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
                 criterion: str, seed: int, allow_repeats: bool, stroke_margin: float) -> Plan:
@@ -290,17 +308,8 @@ def _plan_joint(platform: Platform, n: int,
     if criterion not in ("D", "O1") or method == "sqp":
         raise DesignError("planning on the joint information supports the D (O1) criterion "
                           "and the candidate methods (convex-detmax, convex, detmax, random)")
-    if method not in METHODS:
-        raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-    if n < PARAMETERS_PER_LEG:
-        raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
-                          f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
-    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
-        platform, candidates, seed=seed, stroke_margin=stroke_margin)
+    pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
-    if not allow_repeats and joint.size < n:
-        raise DesignError(f"{n} distinct poses requested but only {joint.size} feasible "
-                          f"candidates in {pool.description} (allow repeats or add candidates)")
     start = time.perf_counter()
     relaxation = solve_d_optimal_joint(joint)
     if method in ("convex", "convex-detmax"):
@@ -399,17 +408,8 @@ def plan(
     if information != "per-leg":
         raise DesignError(f"information must be 'per-leg' or 'joint', got {information!r}")
     criterion = check_criterion(criterion)
-    if method not in METHODS:
-        raise DesignError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-    if n < PARAMETERS_PER_LEG:
-        raise DesignError(f"N = {n} poses cannot identify a leg's {PARAMETERS_PER_LEG} "
-                          f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
-    pool = candidates if isinstance(candidates, Candidates) else make_candidates(
-        platform, candidates, seed=seed, stroke_margin=stroke_margin)
+    pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     candidate_set = CandidateSet.from_poses(platform.geometry, pool.poses)
-    if not allow_repeats and candidate_set.size < n:
-        raise DesignError(f"{n} distinct poses requested but only {candidate_set.size} feasible "
-                          f"candidates in {pool.description} (allow repeats or add candidates)")
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     weights: FloatArray | None = None
