@@ -40,8 +40,9 @@ CHOSEN_COLOR = 0x1F5FBF
 #: Where hidden overlays are parked during an animation (animations move, they cannot hide),
 #: in length scales below the base.
 PARKED_SCALES = 100.0
-#: Default stroke-end highlight tolerance, as a fraction of the stroke.
-LIMIT_TOLERANCE = 5e-3
+#: Default stroke-end highlight tolerance, as a fraction of the stroke: twice the corner
+#: candidates' default safety margin, so a planned corner shows its legs at the ends.
+LIMIT_TOLERANCE = 1e-2
 
 
 @dataclass(frozen=True)

@@ -70,8 +70,8 @@ class Candidates:
 
 #: Default stroke-end safety margin of the corner candidates, as a fraction of the stroke
 #: (0.9 mm on the bundled 180 mm stroke): no leg is driven onto its hard stop.  Measured cost
-#: on the bundled platform (18 poses, 1000 trials): mean parameter error +2.3 % at 0.5 %,
-#: +4.3 % at 1 %, +9.6 % at 2 %, +28 % at 5 % (``python benchmarks/bench_margin.py``).
+#: on the bundled platform (18 poses, 1000 trials, GLS): mean parameter error +2.3 % at 0.5 %,
+#: +4.0 % at 1 %, +9.5 % at 2 %, +32 % at 5 % (``python benchmarks/bench_margin.py``).
 DEFAULT_STROKE_MARGIN = 0.005
 
 
