@@ -107,6 +107,8 @@ def test_multi_file_outputs_are_all_or_nothing(tmp_path, measured, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.yaml"]
     assert main(["plan", "-n", "8", "--out", str(tmp_path / "p.json"), "--plot",
                  "/proc/x.png"]) == 2
+    error = capsys.readouterr().err
+    assert "cannot write /proc/x.png" in error and ".tmp" not in error  # the user's path
     assert not (tmp_path / "p.json").exists()
     assert not list(tmp_path.glob(".*.tmp"))  # no temporary file left behind either
 

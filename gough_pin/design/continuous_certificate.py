@@ -18,6 +18,7 @@ the reported bound says by how much at most.  :func:`edge_poses` also feeds the
 from __future__ import annotations
 
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,17 +91,30 @@ def continuous_bound(platform: Platform, candidates: CandidateSet, weights: Floa
     """Maximize :math:`d(X, w)` over the feasible workspace (module docstring), the legs
     kept ``stroke_margin`` (fraction of the stroke) from their ends as the candidates are."""
     inverse = np.linalg.inv(candidates.information(weights))
+    return maximize_variance(platform, candidates.poses, candidates.variances(inverse),
+                             lambda poses: variance_at(platform, inverse, poses),
+                             stroke_margin, top_candidates, edges, top_edges, max_iterations)
+
+
+def maximize_variance(platform: Platform, candidate_poses: FloatArray,
+                      candidate_variances: FloatArray,
+                      variance_of: Callable[[FloatArray], FloatArray],
+                      stroke_margin: float = 0.0, top_candidates: int = 8,
+                      edges: FloatArray | None = None, top_edges: int = 8,
+                      max_iterations: int = 40) -> ContinuousBound:
+    """The search of :func:`continuous_bound` for any variance function ``variance_of(poses
+    (n, 6)) -> (n,)`` (the joint information's, for instance)."""
     scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
     geometry = platform.geometry
     box = platform.workspace().box / scale[:, None]
-    d_candidates = candidates.variances(inverse)
+    d_candidates = candidate_variances
     order = np.argsort(d_candidates)[::-1][:top_candidates]
-    starts = [candidates.poses[order]]
-    best_value, best_pose = float(d_candidates[order[0]]), candidates.poses[order[0]]
+    starts = [candidate_poses[order]]
+    best_value, best_pose = float(d_candidates[order[0]]), candidate_poses[order[0]]
     if edges is None:
         edges = edge_poses(platform, fractions=(0.5,), stroke_margin=stroke_margin)
     if edges.size:
-        d_edges = variance_at(platform, inverse, edges)
+        d_edges = variance_of(edges)
         pick = np.argsort(d_edges)[::-1][:top_edges]
         starts.append(edges[pick])
         if d_edges[pick[0]] > best_value:
@@ -108,7 +122,7 @@ def continuous_bound(platform: Platform, candidates: CandidateSet, weights: Floa
     starts_all = np.vstack(starts)
 
     def objective(z: FloatArray) -> float:
-        return -float(variance_at(platform, inverse, (z * scale)[None])[0]) / N_PARAMETERS
+        return -float(variance_of((z * scale)[None])[0]) / N_PARAMETERS
 
     def margins(z: FloatArray) -> FloatArray:
         values = platform.feasibility(z * scale).margins(0, platform.length_scale_m,

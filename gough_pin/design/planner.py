@@ -36,7 +36,11 @@ from gough_pin.design.candidates import (
     readings_from_csv,
 )
 from gough_pin.design.certificate import Certificate, certify
-from gough_pin.design.continuous_certificate import continuous_bound, edge_poses
+from gough_pin.design.continuous_certificate import (
+    continuous_bound,
+    edge_poses,
+    maximize_variance,
+)
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, round_weights
 from gough_pin.design.information import CandidateSet
@@ -323,11 +327,21 @@ def _plan_joint(platform: Platform, n: int,
     poses = pool.poses[indices]
     exact = joint_log_det(joint.information_of(indices) / n)
     efficiency = float(np.exp((exact - relaxation.log_det) / 42))
+    inverse = np.linalg.inv(joint.information(relaxation.weights))
+
+    def joint_variance(candidate_poses: FloatArray) -> FloatArray:
+        return JointCandidateSet.from_poses(platform.geometry, candidate_poses).variances(
+            inverse)
+
+    bound = maximize_variance(platform, pool.poses, joint.variances(inverse), joint_variance,
+                              stroke_margin=pool.stroke_margin)
     certificate = Certificate(
         max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
         relaxation_log_det=relaxation.log_det, exact_log_det=exact,
         exact_efficiency=efficiency,
-        exact_efficiency_bound=efficiency * relaxation.efficiency_bound)
+        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
+        continuous_max_variance=bound.max_variance,
+        continuous_efficiency_bound=efficiency * bound.efficiency_bound)
     blocks = leg_jacobians(platform.geometry, poses)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
