@@ -215,7 +215,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if result.prior_std is not None:
         from gough_pin.calibration.identifiability import identifiability
 
-        analysis = identifiability(platform.geometry, poses, result.prior_std, noise)
+        analysis = identifiability(platform.geometry, poses, result.prior_std, noise,
+                                   estimator=args.estimator)
         report["identifiability"] = analysis.as_dict()
         print(analysis.summary())
     if result.after_mean > result.before_mean:
@@ -281,7 +282,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             f"{validation.chi2 / validation.dof:.3g}, p = {validation.p_value:.2g}); "
             f"{validation.diagnosis}; nothing written (--accept-poor-fit writes it anyway)")
     analysis = None if result.prior_std_m is None else identifiability(
-        platform.geometry, poses, result.prior_std_m, noise)
+        platform.geometry, poses, result.prior_std_m, noise, estimator=args.estimator)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
     report["validation"] = validation.as_dict(first_line=2)
     report["estimator"] = result.estimator

@@ -96,10 +96,14 @@ def test_prior_keeps_small_stroke_calibration_better_than_the_drawing():
     analysis = identifiability(platform.geometry, poses, with_prior.prior_std)
     assert not analysis.well_determined and analysis.weak_directions
     assert analysis.weak_directions[0].singular_value < 1
-    # its posterior std equals the independent normal-matrix inverse
-    np.testing.assert_allclose(analysis.posterior_std_m,
+    # the per-leg analysis (SVD) equals the independent per-leg normal-matrix inverse, and the
+    # default one the GLS estimator's covariance
+    per_leg = identifiability(platform.geometry, poses, with_prior.prior_std,
+                              estimator="per-leg")
+    np.testing.assert_allclose(per_leg.posterior_std_m,
                                predicted_std(platform.geometry, poses,
                                              prior_std_m=with_prior.prior_std), rtol=1e-8)
+    np.testing.assert_allclose(analysis.posterior_std_m, with_prior.predicted_std, rtol=1e-8)
     # and the Monte Carlo confirms the posterior std (the prior is the simulation's truth)
     np.testing.assert_allclose(with_prior.simulated_std, with_prior.predicted_std, rtol=0.2)
 

@@ -14,6 +14,12 @@ combination (on a ±14 mm telescope hexapod, typically the anchors' positions al
 against the leg offsets).  Per parameter, the ratio posterior std / prior std says whether the
 data improved it (< :data:`IMPROVED_RATIO`) or left it at the drawing
 (> :data:`AT_PRIOR_RATIO`).  All of it is unchanged by a change of length unit.
+
+For the joint GLS estimator (``estimator="gls"``, the default) the posterior/prior ratios come
+from the full 42x42 information :math:`S\,(\sum_j J_j^TV_j^{-1}J_j)\,S`, cross-leg terms
+included (they equal the GLS covariance's).  The weak combinations are still reported leg by
+leg: the joint eigenvectors of a symmetric platform mix equivalent legs arbitrarily (near-equal
+eigenvalues), which says nothing more and reads far worse.
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.identification import row_variances
+from gough_pin.calibration.identification import gls_covariance, row_variances
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.geometry import LEG_PARAMETER_NAMES, N_LEGS, Geometry, parameter_names
@@ -52,20 +58,23 @@ class WeakDirection:
     vector: FloatArray
 
     def describe(self, threshold: float = 0.25) -> str:
-        """E.g. ``leg 2: 0.71 a2_z - 0.70 l2 (posterior/prior std 0.98)``."""
+        """E.g. ``leg 2: 0.71 a2_z - 0.70 l2 (posterior/prior std 0.98)``; ``leg`` 0 (and a
+        42-vector) for a combination of the joint analysis, which may span legs."""
         order = np.argsort(-np.abs(self.vector))
         sign = 1.0 if self.vector[order[0]] >= 0 else -1.0
+        names = parameter_names() if self.vector.size == 42 else [
+            f"{n[0]}{self.leg}{n[1:]}" for n in LEG_PARAMETER_NAMES]
         terms = []
         for k in order:
             weight = sign * self.vector[k]
             if abs(weight) < threshold and terms:
                 break
-            name = LEG_PARAMETER_NAMES[k]
-            label = f"{name[0]}{self.leg}{name[1:]}"
-            terms.append(f"{'-' if weight < 0 else '+'} {abs(weight):.2f} {label}")
+            terms.append(f"{'-' if weight < 0 else '+'} {abs(weight):.2f} {names[k]}")
         text = " ".join(terms)
         text = text[2:] if text.startswith("+ ") else text
-        return f"leg {self.leg}: {text} (posterior/prior std {self.std_ratio:.2f})"
+        where = f"leg {self.leg}" if self.leg else "legs " + ",".join(
+            sorted({n[1] for n in (names[k] for k in order[:len(terms)])}))
+        return f"{where}: {text} (posterior/prior std {self.std_ratio:.2f})"
 
 
 @dataclass(frozen=True)
@@ -124,8 +133,12 @@ class IdentifiabilityReport:
 
 
 def identifiability(geometry: Geometry, poses: FloatArray, prior_std_m: FloatArray,
-                    noise: NoiseModel = PAPER_NOISE) -> IdentifiabilityReport:
-    """Identifiability of the parameters from ``poses (N, 6)`` given the prior std ``(42,)``."""
+                    noise: NoiseModel = PAPER_NOISE, estimator: str = "gls"
+                    ) -> IdentifiabilityReport:
+    """Identifiability of the parameters from ``poses (N, 6)`` given the prior std ``(42,)``,
+    for the ``estimator``'s information (module docstring)."""
+    if estimator == "gls":
+        return _joint_identifiability(geometry, poses, np.asarray(prior_std_m, float), noise)
     jac = leg_jacobians(geometry, poses)  # (6, N, 7)
     whitening = 1.0 / np.sqrt(row_variances(geometry, poses, noise))
     prior = np.asarray(prior_std_m, dtype=float).reshape(N_LEGS, 7)
@@ -146,3 +159,13 @@ def identifiability(geometry: Geometry, poses: FloatArray, prior_std_m: FloatArr
     return IdentifiabilityReport(singular_values=singular, prior_std_m=prior.ravel(),
                                  posterior_std_m=flat_ratio * prior.ravel(),
                                  std_ratio=flat_ratio, weak_directions=weak)
+
+
+def _joint_identifiability(geometry: Geometry, poses: FloatArray, prior_std_m: FloatArray,
+                           noise: NoiseModel) -> IdentifiabilityReport:
+    per_leg = identifiability(geometry, poses, prior_std_m, noise, estimator="per-leg")
+    posterior = np.sqrt(np.diag(gls_covariance(geometry, poses, noise, prior_std_m)))
+    return IdentifiabilityReport(singular_values=per_leg.singular_values,
+                                 prior_std_m=prior_std_m, posterior_std_m=posterior,
+                                 std_ratio=posterior / prior_std_m,
+                                 weak_directions=per_leg.weak_directions)
