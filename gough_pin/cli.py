@@ -30,6 +30,8 @@ EPILOG_EXAMPLES = {
     "calibrate": "example: gough-pin calibrate --measurements measured.csv --out calibrated.urdf",
     "view": "example: gough-pin view --plan plan.json --html plan.html",
     "compare": "example: gough-pin compare --candidates corners --trials 1000 --out cmp.json",
+    "predict": "example: gough-pin predict --model calibrated.urdf --readings r.csv "
+               "--out predicted.csv",
     "accuracy": "example: gough-pin accuracy --counts 8:80:4 --out acc.json --plot acc.png",
 }
 
@@ -443,6 +445,25 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_predict(args: argparse.Namespace) -> int:
+    from gough_pin.measurements import read_readings_csv, write_measurements_csv
+    from gough_pin.prediction import predict_poses
+
+    require_suffix(args.out, (".csv",), "--out")
+    inputs = {"--model": args.model, "--readings": args.readings}
+    if str(args.model).lower().endswith(".urdf"):
+        from gough_pin.urdf import side_file_path
+
+        inputs["its side file"] = side_file_path(args.model)
+    check_distinct(inputs, {"--out": args.out})
+    platform = gough_pin.load_platform(args.model)
+    readings = read_readings_csv(args.readings, platform.geometry)
+    poses = predict_poses(platform, readings)
+    write_measurements_csv(args.out, poses, readings)
+    print(f"predicted {len(poses)} poses with {platform.source}; wrote {args.out}")
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from gough_pin.design.compare import (
         compare_methods,
@@ -645,6 +666,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_noise_options(accuracy)
     accuracy.add_argument("--out", required=True, help="JSON to write (.json)")
     accuracy.add_argument("--plot", help="also write the curves (.png, .pdf or .svg)")
+
+    predict = add("predict", cmd_predict, "the poses a (calibrated) model predicts at leg "
+                  "readings (forward kinematics), as a measurement CSV")
+    predict.add_argument("--model", required=True, help="platform URDF (e.g. a calibrated one) "
+                         "or geometry YAML")
+    predict.add_argument("--readings", required=True, help="CSV with columns L1..L6 [m]")
+    predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
+                         "(m, rad) and the readings")
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")

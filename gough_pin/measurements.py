@@ -70,3 +70,20 @@ def write_measurements_csv(
     for pose, reading in zip(poses, readings):
         writer.writerow([repr(float(v)) for v in (*pose, *reading)])
     return write_text_atomic(path, buffer.getvalue())
+
+
+def read_readings_csv(path: str | os.PathLike[str], geometry: Geometry | None = None
+                      ) -> FloatArray:
+    """Readings ``(N, 6)`` [m] from a CSV with columns ``L1..L6`` (others ignored); bad cells
+    and (with ``geometry``) readings far outside the range name their line and column."""
+    readings = read_pose_table(path, READING_COLUMNS, MeasurementError, "readings",
+                               with_pose=False)
+    if geometry is not None:
+        far = geometry.implausible_reading(readings)
+        if far is not None:
+            row, col = far
+            raise MeasurementError(
+                f"readings file {path} line {row + 2} column 'L{col + 1}': reading "
+                f"{readings[row, col]:.6g} m is far outside the reading range "
+                f"{geometry.reading_range.tolist()} m (readings are in metres)")
+    return readings

@@ -17,8 +17,9 @@ from gough_pin.progress import progress_lines
 
 
 def read_pose_table(path: str | os.PathLike[str], extra_columns: tuple[str, ...],
-                    error: type[Exception], what: str) -> FloatArray:
-    """Rows ``(N, 6 + len(extra_columns))``: the pose (angles converted to rad), then extras.
+                    error: type[Exception], what: str, with_pose: bool = True) -> FloatArray:
+    """Rows ``(N, 6 + len(extra_columns))``: the pose (angles converted to rad), then extras
+    (only the extras when ``with_pose`` is False).
 
     A missing file or column, an empty, non-numeric or non-finite cell, or an empty table
     raises ``error`` with a message naming the ``what`` file, line and column.
@@ -28,13 +29,13 @@ def read_pose_table(path: str | os.PathLike[str], extra_columns: tuple[str, ...]
         raise error(f"{what} file {path} does not exist" if not path.exists()
                     else f"{what} file {path} is not a file")
     try:
-        return _read(path, extra_columns, error, what)
+        return _read(path, extra_columns, error, what, with_pose)
     except UnicodeDecodeError:
         raise error(f"{what} file {path} is not a text (UTF-8 CSV) file") from None
 
 
-def _read(path: Path, extra_columns: tuple[str, ...], error: type[Exception], what: str
-          ) -> FloatArray:
+def _read(path: Path, extra_columns: tuple[str, ...], error: type[Exception], what: str,
+          with_pose: bool) -> FloatArray:
     # utf-8-sig: spreadsheets' "CSV UTF-8" starts with a byte-order mark
     with path.open(newline="", encoding="utf-8-sig") as handle:
         reader = csv.DictReader(handle)
@@ -45,7 +46,9 @@ def _read(path: Path, extra_columns: tuple[str, ...], error: type[Exception], wh
             raise error(f"{what} file {path}: both q1..q3 (rad) and q1_deg..q3_deg columns; "
                         "keep one set so the angles are not ambiguous")
         angles = [f"q{k}_deg" for k in (1, 2, 3)] if degrees else ["q1", "q2", "q3"]
-        columns = ["x", "y", "z", *angles, *extra_columns]
+        pose = ["x", "y", "z", *angles] if with_pose else []
+        degrees = degrees and with_pose
+        columns = [*pose, *extra_columns]
         missing = [c for c in columns if c not in header]
         if missing:
             raise error(f"{what} file {path}: missing column(s) {missing} "
