@@ -227,7 +227,7 @@ def validated_identify(
         model = nominal.with_parameters(result.parameters)
         residual = _leg_length_residual(model, poses[held], readings[held])
         drawing = _leg_length_residual(nominal, poses[held], readings[held])
-        predicted = _predicted_residual_rms(result, nominal, poses, held, noise, keep)
+        predicted = _predicted_residual_rms(result, nominal, poses, held, noise)
         held_out = HoldOut(rows=[int(r) for r in held],
                            residual_rms_m=float(np.sqrt(np.mean(residual**2))),
                            predicted_rms_m=predicted,
@@ -250,7 +250,7 @@ def _leg_length_residual(geometry: Geometry, poses: FloatArray, readings: FloatA
 
 
 def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, poses: FloatArray,
-                            held: np.ndarray, noise: NoiseModel, keep: np.ndarray) -> float:
+                            held: np.ndarray, noise: NoiseModel) -> float:
     """RMS leg-length residual the fit predicts on the held-out rows: noise plus parameter
     uncertainty, each converted from F (m²) to leg length by dividing by the leg length."""
     rows = _full_rows(nominal, poses[held])  # (H, 6, 42)
