@@ -335,6 +335,29 @@ class Platform:
         return ForwardBatchResult(poses=poses, converged=converged, residual_m=residual,
                                   iterations=iterations)
 
+    def solve_by_continuation(self, readings: ArrayLike, guess: ArrayLike | None = None,
+                              steps: int = 4) -> ForwardBatchResult:
+        """:meth:`solve_forward_batch` along straight paths in reading space: from each
+        guess's own readings (default the home pose) to ``readings (n, 6)`` in ``steps + 1``
+        solves, which keeps each row on its guess's assembly branch.  A row is converged only
+        if every step converged; the others keep their last converged pose."""
+        target, _ = as_reading_batch(readings)
+        n = target.shape[0]
+        start_pose = self.geometry.home_pose if guess is None else guess
+        poses = np.array(np.broadcast_to(as_pose_batch(start_pose, "guess")[0], (n, 6)))
+        start = self.inverse_kinematics(poses)
+        converged = np.ones(n, dtype=bool)
+        residual = np.zeros(n)
+        iterations = 0
+        for step in range(1, steps + 2):
+            fraction = step / (steps + 1)
+            result = self.solve_forward_batch(start + fraction * (target - start), guess=poses)
+            converged &= result.converged
+            residual, iterations = result.residual_m, max(iterations, result.iterations)
+            poses = np.where(converged[:, None], result.poses, poses)
+        return ForwardBatchResult(poses=poses, converged=converged, residual_m=residual,
+                                  iterations=iterations)
+
     def forward_kinematics_batch(
         self, readings: ArrayLike, guess: ArrayLike | None = None,
         tolerance_m: float | None = None

@@ -31,21 +31,11 @@ def predict_poses(platform: Platform, readings: FloatArray) -> FloatArray:
         raise MeasurementError(
             f"readings row {row}: L{leg + 1} = {readings[row, leg]:.6g} m is outside the "
             f"reading range [{low}, {high}] m: no pose of the robot reads that")
-    home = platform.geometry.home_pose
-    start = platform.inverse_kinematics(home)
-    guess = np.tile(home, (readings.shape[0], 1))
-    converged = np.ones(readings.shape[0], dtype=bool)
-    residual = np.zeros(readings.shape[0])
-    for step in range(1, CONTINUATION_STEPS + 2):
-        fraction = step / (CONTINUATION_STEPS + 1)
-        result = platform.solve_forward_batch(start + fraction * (readings - start), guess=guess)
-        converged &= result.converged
-        residual = result.residual_m
-        guess = np.where(converged[:, None], result.poses, guess)
-    if not converged.all():
-        row = int(np.flatnonzero(~converged)[0])
+    result = platform.solve_by_continuation(readings, steps=CONTINUATION_STEPS)
+    if not result.converged.all():
+        row = int(np.flatnonzero(~result.converged)[0])
         raise ForwardKinematicsError(
             f"readings row {row}: forward kinematics of {readings[row].tolist()} m did not "
-            f"converge (residual {residual[row]:.3g} m): outside the workspace?",
-            residual_m=float(residual[row]))
-    return guess
+            f"converge (residual {result.residual_m[row]:.3g} m): outside the workspace?",
+            residual_m=float(result.residual_m[row]))
+    return result.poses

@@ -91,20 +91,6 @@ class Workspace:
                 f"samples, seed {self.seed})")
 
 
-def _solve_from_home(platform: Platform, targets: FloatArray, steps: int) -> FloatArray:
-    """Forward kinematics of ``targets (n, 6)`` from home by continuation; converged rows."""
-    home = platform.geometry.home_pose
-    start = platform.inverse_kinematics(home)
-    guess = np.tile(home, (targets.shape[0], 1))
-    converged = np.ones(targets.shape[0], dtype=bool)
-    for step in range(1, steps + 2):
-        fraction = step / (steps + 1)
-        result = platform.solve_forward_batch(start + fraction * (targets - start), guess=guess)
-        converged &= result.converged
-        guess = np.where(converged[:, None], result.poses, guess)
-    return guess[converged]
-
-
 def _push_out(platform: Platform, pose: FloatArray, direction: FloatArray, scale: float
               ) -> float:
     """Largest ``t >= 0`` with ``pose + t * direction`` feasible, from ``t = 0`` (bracketing
@@ -152,7 +138,8 @@ def explore_workspace(platform: Platform, samples: int = 3000, seed: int = 0,
     corners = np.array(list(itertools.product([low, high], repeat=6)))
     targets = np.vstack([platform.inverse_kinematics(geometry.home_pose)[None], corners,
                          rng.uniform(low, high, size=(samples, 6))])
-    solved = _solve_from_home(platform, targets, continuation_steps)
+    result = platform.solve_by_continuation(targets, steps=continuation_steps)
+    solved = result.poses[result.converged]
     poses = solved[platform.is_feasible(solved)] if solved.size else solved
     if poses.shape[0] == 0:
         raise DesignError(

@@ -277,3 +277,13 @@ def test_gls_beats_per_leg_and_its_covariance_is_right(platform):
     for leg in range(6):
         off_block[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = 0
     assert np.abs(off_block).max() > 0.1 * np.abs(np.diag(result.covariance_m2)).min()
+
+
+def test_pose_major_rows_reorder_the_block_diagonal_jacobian(platform, feasible_poses):
+    from gough_pin.calibration.jacobian import leg_jacobians, parameter_jacobian, pose_major_rows
+
+    poses = feasible_poses[:9]
+    blocks = leg_jacobians(platform.geometry, poses)
+    rows = pose_major_rows(blocks)  # (N, 6, 42), pose-major
+    stacked = parameter_jacobian(platform.geometry, poses)  # (6N, 42), leg-major (block_diag)
+    np.testing.assert_array_equal(rows.transpose(1, 0, 2).reshape(-1, 42), stacked)

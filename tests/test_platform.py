@@ -147,3 +147,11 @@ def test_continuation_keeps_the_working_assembly_mode(feasible_poses: np.ndarray
     readings = PLATFORM.inverse_kinematics(far)
     pose = PLATFORM.forward_kinematics(readings, continuation_steps=5)
     np.testing.assert_allclose(pose, far, atol=1e-9)
+
+
+def test_continuation_reaches_far_readings_on_the_home_branch(platform, feasible_poses):
+    targets = platform.inverse_kinematics(feasible_poses[:40])
+    result = platform.solve_by_continuation(targets, steps=4)
+    assert result.converged.all()
+    np.testing.assert_allclose(result.poses, feasible_poses[:40], atol=1e-9)
+    np.testing.assert_allclose(platform.inverse_kinematics(result.poses), targets, atol=1e-12)

@@ -32,7 +32,7 @@ import numpy as np
 
 from gough_pin import closed_form
 from gough_pin.calibration.identification import estimate_covariance
-from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.geometry import N_LEGS
 from gough_pin.platform import Platform
@@ -49,9 +49,7 @@ def pose_error_maps(platform: Platform, poses: FloatArray) -> FloatArray:
     rows = leg_jacobians(g, poses)  # (6, n, 7), g_i(X); column 6 is -(L + l)
     lengths = -rows[:, :, 6]  # L + l
     inverse_jacobian = closed_form.inverse_jacobian(poses, g.base_anchors, g.platform_anchors)
-    d = np.zeros((poses.shape[0], N_LEGS, 42))
-    for leg in range(N_LEGS):
-        d[:, leg, 7 * leg:7 * leg + 7] = rows[leg] / lengths[leg][:, None]
+    d = pose_major_rows(rows / lengths[:, :, None])  # (n, 6, 42)
     return -np.linalg.solve(inverse_jacobian, d)
 
 

@@ -40,10 +40,15 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
+from scipy.linalg import block_diag
 from scipy.optimize import least_squares
 
 from gough_pin import closed_form
-from gough_pin.calibration.jacobian import leg_jacobians, measurement_gradients
+from gough_pin.calibration.jacobian import (
+    leg_jacobians,
+    measurement_gradients,
+    pose_major_rows,
+)
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
@@ -301,11 +306,7 @@ def estimate_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel
     the per-leg one, whose legs are fitted apart)."""
     if estimator == "gls":
         return gls_covariance(geometry, poses, noise, prior_std_m, keep)
-    blocks = posterior_covariances(geometry, poses, noise, prior_std_m, keep)
-    full = np.zeros((N_PARAMETERS, N_PARAMETERS))
-    for leg in range(N_LEGS):
-        full[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = blocks[leg]
-    return full
+    return block_diag(*posterior_covariances(geometry, poses, noise, prior_std_m, keep))
 
 
 def _leg_residual_and_jacobian(
@@ -404,22 +405,12 @@ def pose_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
     return cov
 
 
-def _full_jacobian(jac: FloatArray) -> FloatArray:
-    """Per-leg Jacobians ``(T, 6, N, 7)`` -> the pose-major ``(T, N, 6, 42)`` one."""
-    trials, _, n_poses, _ = jac.shape
-    full = np.zeros((trials, n_poses, N_LEGS, N_PARAMETERS))
-    for leg in range(N_LEGS):
-        full[:, :, leg, 7 * leg:7 * leg + 7] = jac[:, leg]
-    return full
-
-
 def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
                    prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
                    ) -> FloatArray:
     r"""Predicted ``(42, 42)`` covariance of the joint (GLS) estimate:
     :math:`(\sum_j J_j^TV_j^{-1}J_j + S^{-2})^{-1}`, cross-leg correlations included."""
-    jac = leg_jacobians(geometry, poses)[None]  # (1, 6, N, 7)
-    full = _full_jacobian(jac)[0]  # (N, 6, 42)
+    full = pose_major_rows(leg_jacobians(geometry, poses))  # (N, 6, 42)
     precision = np.linalg.inv(pose_covariances(geometry, poses, noise, keep=keep))
     normal = np.einsum("nia,nij,njb->ab", full, precision, full)
     if prior_std_m is not None:
@@ -531,7 +522,7 @@ def identify_batch(
     def evaluate_joint(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         residual, jac = _leg_model(p.reshape(trials, N_LEGS, 7), rot, positions, readings_t)
         white_residual = (whitening @ residual.transpose(0, 2, 1)[..., None])[..., 0]
-        white_jac = (whitening @ _full_jacobian(jac)).reshape(trials, -1, N_PARAMETERS)
+        white_jac = (whitening @ pose_major_rows(jac)).reshape(trials, -1, N_PARAMETERS)
         white_residual = white_residual.reshape(trials, -1)
         deviation = (p - flat_p0)[:, 0]
         cost = (white_residual**2).sum(axis=1) + (flat_precision * deviation**2).sum(axis=1)

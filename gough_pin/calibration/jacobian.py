@@ -49,6 +49,17 @@ def stacked_jacobian(leg_blocks: FloatArray) -> FloatArray:
     return block_diag(*leg_blocks)
 
 
+def pose_major_rows(leg_blocks: FloatArray) -> FloatArray:
+    """Per-leg rows ``(..., 6, N, 7)`` -> ``(..., N, 6, 42)``: row ``i`` of pose ``j`` is leg
+    ``i``'s row placed in its 7 of the 42 columns (the rows the joint estimator whitens pose
+    by pose)."""
+    *lead, n_legs, n_poses, width = leg_blocks.shape
+    full = np.zeros((*lead, n_poses, n_legs, n_legs * width))
+    for leg in range(n_legs):
+        full[..., :, leg, width * leg:width * (leg + 1)] = leg_blocks[..., leg, :, :]
+    return full
+
+
 def parameter_jacobian(
     geometry: Geometry, poses: FloatArray, readings: FloatArray | None = None
 ) -> FloatArray:

@@ -38,7 +38,11 @@ from gough_pin.calibration.identification import (
     row_variances,
     validate_measurements,
 )
-from gough_pin.calibration.jacobian import constraint_residuals, leg_jacobians
+from gough_pin.calibration.jacobian import (
+    constraint_residuals,
+    leg_jacobians,
+    pose_major_rows,
+)
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentificationError
 from gough_pin.geometry import N_LEGS, Geometry
@@ -142,15 +146,6 @@ def constraint_covariances(geometry: Geometry, poses: FloatArray, readings: Floa
     return np.einsum("kn,kj->nkj", variances, np.eye(N_LEGS))
 
 
-def _full_rows(geometry: Geometry, poses: FloatArray) -> FloatArray:
-    """``(N, 6, 42)``: row i of pose j is leg i's Jacobian row in the 42 columns."""
-    jac = leg_jacobians(geometry, poses)  # (6, N, 7)
-    full = np.zeros((poses.shape[0], N_LEGS, 42))
-    for leg in range(N_LEGS):
-        full[:, leg, 7 * leg:7 * leg + 7] = jac[leg]
-    return full
-
-
 def _effective_parameters(result: IdentificationResult, rows: FloatArray,
                           precision: FloatArray) -> float:
     r""":math:`\mathrm{tr}(C\,\sum_j J_j^TV_j^{-1}J_j)`: 42 without a prior."""
@@ -219,8 +214,8 @@ def validated_identify(
                                                      estimator))
     kept_residuals = np.where(used, residuals, 0.0)
     chi2 = float(np.einsum("ni,nij,nj->", kept_residuals, precision, kept_residuals))
-    dof = float(used.sum()) - _effective_parameters(result, _full_rows(nominal, poses),
-                                                    precision)
+    rows = pose_major_rows(leg_jacobians(nominal, poses))
+    dof = float(used.sum()) - _effective_parameters(result, rows, precision)
     p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
     held_out = None
     if held.size:
@@ -253,7 +248,7 @@ def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, pos
                             held: np.ndarray, noise: NoiseModel) -> float:
     """RMS leg-length residual the fit predicts on the held-out rows: noise plus parameter
     uncertainty, each converted from F (m²) to leg length by dividing by the leg length."""
-    rows = _full_rows(nominal, poses[held])  # (H, 6, 42)
+    rows = pose_major_rows(leg_jacobians(nominal, poses[held]))  # (H, 6, 42)
     lengths = np.abs(leg_jacobians(nominal, poses[held])[:, :, 6]).T  # (H, 6): L + l
     parameter_var = np.einsum("nia,ab,nib->ni", rows, result.covariance_m2, rows)
     noise_var = row_variances(nominal, poses[held], noise).T

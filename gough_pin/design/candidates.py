@@ -124,16 +124,10 @@ def corner_poses(
     starts = np.vstack([geometry.home_pose[None],
                         random_feasible_poses(platform, max(n_starts - 1, 0), seed=seed)])
     n_c, n_s = targets.shape[0], starts.shape[0]
-    guess = np.repeat(starts, n_c, axis=0)
-    start_readings = platform.inverse_kinematics(guess)
-    goal = np.tile(targets, (n_s, 1))
-    converged = np.ones(guess.shape[0], dtype=bool)
-    for step in range(1, continuation_steps + 2):
-        fraction = step / (continuation_steps + 1)
-        result = platform.solve_forward_batch(
-            start_readings + fraction * (goal - start_readings), guess=guess)
-        converged &= result.converged
-        guess = np.where(converged[:, None], result.poses, guess)
+    result = platform.solve_by_continuation(np.tile(targets, (n_s, 1)),
+                                            guess=np.repeat(starts, n_c, axis=0),
+                                            steps=continuation_steps)
+    guess, converged = result.poses, result.converged
     corner_index = np.tile(np.arange(n_c), n_s)
     poses, owners = [], []
     for corner in range(n_c):

@@ -63,17 +63,8 @@ def edge_poses(platform: Platform, fractions: tuple[float, ...] = (0.25, 0.5, 0.
                 row = list(code)
                 row.insert(free, low + fraction * (high - low))
                 targets.append(row)
-    targets = np.array(targets)
-    home = platform.geometry.home_pose
-    start = platform.inverse_kinematics(home)
-    guess = np.tile(home, (len(targets), 1))
-    converged = np.ones(len(targets), dtype=bool)
-    for step in range(1, steps + 2):
-        result = platform.solve_forward_batch(start + step / (steps + 1) * (targets - start),
-                                              guess=guess)
-        converged &= result.converged
-        guess = np.where(converged[:, None], result.poses, guess)
-    poses = guess[converged]
+    result = platform.solve_by_continuation(np.array(targets), steps=steps)
+    poses = result.poses[result.converged]
     return poses[platform.is_feasible(poses)] if poses.size else poses
 
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from gough_pin.calibration.identification import pose_covariances
-from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
@@ -43,10 +43,7 @@ class JointCandidateSet:
     @classmethod
     def from_poses(cls, geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
                    ) -> JointCandidateSet:
-        jac = leg_jacobians(geometry, poses)  # (6, K, 7)
-        rows = np.zeros((poses.shape[0], N_LEGS, P))
-        for leg in range(N_LEGS):
-            rows[:, leg, 7 * leg:7 * leg + 7] = jac[leg]
+        rows = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42)
         whitening = np.linalg.inv(np.linalg.cholesky(pose_covariances(geometry, poses, noise)))
         return cls(poses=poses, factors=whitening @ rows)
 
