@@ -413,7 +413,7 @@ def plan(
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
     corner candidates' distance from the stroke ends, a fraction of the stroke;
     ``continuous_certificate``: also bound the efficiency over the continuous workspace
-    (:mod:`gough_pin.design.continuous_certificate`, about 0.4 s).  ``information``:
+    (:mod:`gough_pin.design.continuous_certificate`, a few tenths of a second).  ``information``:
     ``"per-leg"`` (the block-diagonal surrogate, fast) or ``"joint"`` (what the GLS estimator
     has, :mod:`gough_pin.design.joint_information`; D/O1 only)."""
     if information == "joint":
