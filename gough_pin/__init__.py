@@ -22,7 +22,11 @@ DEFAULT_URDF = BUNDLED_DIR / "gough.urdf"
 
 def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     """Load a platform: the bundled default (``None``), a URDF (``.urdf``, with its
-    ``.closures.yaml`` beside it) or a geometry file (``.yaml`` / ``.yml``)."""
+    ``.closures.yaml`` beside it) or a geometry file (``.yaml`` / ``.yml``).
+
+    A URDF in gough_pin's own convention is read directly; any other (ROS, CAD export) is
+    imported by :func:`gough_pin.model_import.import_urdf`, and the platform keeps the user's
+    model for the viewer (:attr:`Platform.imported`)."""
     if path is None:
         if DEFAULT_URDF.exists():
             return Platform.from_urdf(DEFAULT_URDF)
@@ -30,7 +34,13 @@ def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".urdf":
-        return Platform.from_urdf(path)
+        from gough_pin.urdf import follows_own_convention
+
+        if follows_own_convention(path) or not path.exists():
+            return Platform.from_urdf(path)
+        from gough_pin.model_import import import_urdf
+
+        return Platform.from_imported(import_urdf(path))
     if suffix in (".yaml", ".yml"):
         return Platform.from_geometry(Geometry.from_yaml(path))
     raise UrdfConventionError(

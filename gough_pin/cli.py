@@ -1,4 +1,4 @@
-"""The ``gough-pin`` command line: urdf, summary, plan, simulate, calibrate, view.
+"""The ``gough-pin`` command line: urdf, import, summary, plan, simulate, calibrate, view.
 
 Every subcommand prints a one-line error and exits 2 on bad input (``--debug`` shows the
 traceback); every output file is written atomically.
@@ -24,6 +24,8 @@ from gough_pin.units import format_length
 EPILOG_EXAMPLES = {
     "urdf": "example: gough-pin urdf --geometry urdf/gough.yaml --out my_robot.urdf",
     "summary": "example: gough-pin summary --urdf urdf/gough.urdf",
+    "import": "example: gough-pin import --urdf my_hexapod.urdf --closures "
+              "my_hexapod.closures.yaml --out my_hexapod.yaml",
     "plan": "example: gough-pin plan -n 18 --candidates random:10000 --out plan.json",
     "simulate": "example: gough-pin simulate --plan plan.json --trials 1000 --out report.json "
                 "--measurements-out measured.csv",
@@ -92,6 +94,40 @@ def cmd_urdf(args: argparse.Namespace) -> int:
     with output_group():
         urdf, side = write_urdf(geometry, args.out)
     print(f"wrote {urdf} and {side}")
+    return 0
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    import warnings
+
+    from gough_pin.model_import import import_urdf, write_geometry_yaml
+    from gough_pin.units import format_length
+
+    require_suffix(args.out, (".yaml", ".yml"), "--out")
+    inputs = {"--urdf": args.urdf}
+    if args.closures is not None:
+        inputs["--closures"] = args.closures
+    check_distinct(inputs, {"--out": args.out})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        imported = import_urdf(args.urdf, args.closures, axis_tolerance=args.axis_tolerance)
+        gough_pin.Platform.from_imported(imported)  # the geometry must load (home feasible)
+    for warning in caught:
+        print(f"warning: {warning.message}", file=sys.stderr)
+    g = imported.geometry
+    print(f"{imported.urdf_path}: {imported.model.njoints - 1} moving joints, platform link "
+          f"'{imported.platform_frame}'")
+    for leg in imported.legs:
+        gap = max(leg.base_centre.gap_m, leg.platform_centre.gap_m, leg.prismatic_gap_m)
+        print(f"  leg {leg.leg}: prismatic '{leg.prismatic_joint}', base: "
+              f"{leg.base_centre.description}; platform: {leg.platform_centre.description}; "
+              f"largest axis gap {gap:.2g} m")
+    with output_group():
+        path = write_geometry_yaml(imported, args.out)
+    shortest = float((g.leg_offsets + g.reading_range[0]).min())
+    longest = float((g.leg_offsets + g.reading_range[1]).max())
+    print(f"wrote {path} (leg lengths {format_length(shortest)} .. {format_length(longest)}); "
+          f"next: gough-pin summary --urdf {args.urdf}")
     return 0
 
 
@@ -561,6 +597,16 @@ def build_parser() -> argparse.ArgumentParser:
     urdf.add_argument("--geometry", required=True, help="geometry YAML file")
     urdf.add_argument("--out", required=True,
                       help="URDF to write (.urdf; the .closures.yaml side file goes beside it)")
+
+    imports = add("import", cmd_import, "identify the geometry of a foreign hexapod URDF (ROS, "
+                  "CAD export) and write it as a commented geometry YAML")
+    imports.add_argument("--urdf", required=True, help="the hexapod URDF (any convention)")
+    imports.add_argument("--closures", help="its loop closures (closed_loop, type: 3d|6d; "
+                         "default: <stem>.closures.yaml beside the URDF)")
+    imports.add_argument("--out", required=True, help="geometry YAML to write")
+    imports.add_argument("--axis-tolerance", type=_fraction, default=1e-3,
+                         help="largest gap between a joint's axes, as a fraction of the mean "
+                         "leg length")
 
     summary = add("summary", cmd_summary, "kinematics summary of a platform")
     summary.add_argument("--urdf", help=PLATFORM_HELP)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -45,6 +46,9 @@ from gough_pin.pose import (
 )
 from gough_pin.urdf import UrdfModel, model_from_geometry, read_urdf
 from gough_pin.workspace import Workspace, explore_workspace
+
+if TYPE_CHECKING:
+    from gough_pin.model_import.importer import ImportedModel
 
 #: Closure residual below which a configuration counts as assembled, as a fraction of the
 #: platform's length scale (mean home leg length): 1e-12 m on a 1 m platform, 1e-15 m on a
@@ -90,6 +94,9 @@ class Platform:
         self.model: pin.Model = urdf_model.model
         self.data: pin.Data = self.model.createData()
         self.source: Path = urdf_model.urdf_path
+        #: The user's own model when the platform was imported from a foreign URDF
+        #: (:meth:`from_imported`), else ``None``.
+        self.imported: ImportedModel | None = None
         #: The platform's length scale [m] (:attr:`Geometry.length_scale_m`): every length
         #: tolerance of the kinematics is relative to it.
         self.length_scale_m: float = self.geometry.length_scale_m
@@ -129,6 +136,15 @@ class Platform:
     def from_geometry(cls, geometry: Geometry) -> Platform:
         """Build from a geometry through its URDF text (no file written)."""
         return cls(model_from_geometry(geometry))
+
+    @classmethod
+    def from_imported(cls, imported: ImportedModel) -> Platform:
+        """Build from a foreign model imported by :func:`gough_pin.model_import.import_urdf`:
+        the kinematics run on the identified geometry, the viewer draws the user's model."""
+        platform = cls.from_geometry(imported.geometry)
+        platform.imported = imported
+        platform.source = imported.urdf_path
+        return platform
 
     @classmethod
     def from_urdf(cls, urdf_path: str | os.PathLike[str]) -> Platform:

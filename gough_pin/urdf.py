@@ -35,6 +35,22 @@ PLATFORM_JOINT = "platform_joint"
 SIDE_FILE_SUFFIX = ".closures.yaml"
 
 
+def follows_own_convention(urdf_path: str | os.PathLike[str]) -> bool:
+    """Whether a URDF is written in gough_pin's convention (``platform_joint`` and the legs'
+    ``leg<i>_u1/u2/prismatic`` joints), so :func:`read_urdf` applies; any other URDF is
+    imported (:mod:`gough_pin.model_import`)."""
+    import xml.etree.ElementTree as ElementTree
+
+    try:
+        root = ElementTree.parse(urdf_path).getroot()
+    except (ElementTree.ParseError, OSError):
+        return False  # read_urdf / the importer report the file itself
+    names = {joint.get("name") for joint in root.iter("joint")}
+    wanted = {PLATFORM_JOINT} | {name for leg in range(1, N_LEGS + 1)
+                                 for name in leg_joint_names(leg)}
+    return wanted <= names
+
+
 def side_file_path(urdf_path: str | os.PathLike[str]) -> Path:
     """The loop-closure side file next to a URDF: ``gough.urdf`` -> ``gough.closures.yaml``."""
     path = Path(urdf_path)

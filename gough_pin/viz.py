@@ -2,7 +2,9 @@
 animated plans, and self-contained static HTML export.
 
 The platform is drawn by Pinocchio's ``MeshcatVisualizer`` from a loop-closed configuration
-(:meth:`Platform.configuration`), so the legs really meet the platform.  A leg whose reading
+(:meth:`Platform.configuration`), so the legs really meet the platform.  A platform imported
+from a foreign URDF is drawn from that URDF, with the user's meshes (missing ones as boxes),
+posed by solving its own closures at the legs' readings.  A leg whose reading
 is within ``limit_tolerance_m`` of a stroke end is overlaid in red.  The meshcat server is
 started on a free port and stopped by :meth:`PlatformViewer.close` (meshcat 0.3.2's own
 ``Visualizer.close()`` is broken); use the viewer as a context manager so no server outlives it.
@@ -29,6 +31,7 @@ from pinocchio.visualize import MeshcatVisualizer
 from gough_pin.errors import ViewerError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.meshcat_server import ServerProcess, start_server
+from gough_pin.model_import.meshes import visual_urdf_xml
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch, rotation_matrices
 from gough_pin.urdf import urdf_text
@@ -98,9 +101,16 @@ class PlatformViewer:
         self.limit_tolerance_m = (LIMIT_TOLERANCE * platform.geometry.stroke_m
                                   if limit_tolerance_m is None else limit_tolerance_m)
         self.parked = np.array([0.0, 0.0, -PARKED_SCALES * self.scale_m])
-        model = platform.model
-        xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
-               else urdf_text(platform.geometry))
+        self.missing_meshes: list[str] = []
+        imported = platform.imported
+        if imported is not None:  # the user's own model and meshes, posed by its closures
+            model = imported.model
+            xml, self.missing_meshes = visual_urdf_xml(imported.urdf_path, 0.05 * self.scale_m)
+        else:
+            model = platform.model
+            xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
+                   else urdf_text(platform.geometry))
+        self._model = model
         self.server: ServerProcess | None = None
         try:
             self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
@@ -179,8 +189,16 @@ class PlatformViewer:
                 mg.Cylinder(sleeve, radius), mg.MeshLambertMaterial(color=LIMIT_COLOR))
             self.viewer[f"limits/leg{leg + 1}"].set_transform(mt.translation_matrix(self.parked))
 
+    def configuration(self, pose: FloatArray) -> FloatArray:
+        """The drawn model's configuration at ``pose``: the platform's own (closed form), or
+        for an imported model its closures solved with the legs at the pose's readings."""
+        imported = self.platform.imported
+        if imported is None:
+            return self.platform.configuration(pose)
+        return imported.configuration(pose, self.platform.inverse_kinematics(pose))
+
     def _geometry_transforms(self, q: FloatArray) -> dict[str, FloatArray]:
-        model, data = self.platform.model, self.viz.data
+        model, data = self._model, self.viz.data
         pin.forwardKinematics(model, data, q)
         pin.updateGeometryPlacements(model, data, self.visual_model, self.viz.visual_data)
         transforms = {}
@@ -226,8 +244,7 @@ class PlatformViewer:
     def display(self, pose: ArrayLike) -> None:
         """Show the platform at ``pose`` (legs at a stroke limit in red)."""
         batch, _ = as_pose_batch(pose)
-        q = self.platform.configuration(batch[0])
-        self.viz.display(q)
+        self.viz.display(self.configuration(batch[0]))
         for leg, transform in enumerate(self._limit_transforms(batch[0])):
             self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
 
@@ -283,7 +300,7 @@ class PlatformViewer:
         path, report = feasible_path(self.platform, batch, steps_per_segment)
         animation = Animation(default_framerate=fps)
         for frame_index, pose in enumerate(path):
-            q = self.platform.configuration(pose)
+            q = self.configuration(pose)
             with animation.at_frame(self.viewer, frame_index) as frame:
                 for name, transform in self._geometry_transforms(q).items():
                     frame[name].set_transform(transform)

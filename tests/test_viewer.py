@@ -143,3 +143,53 @@ def test_pose_limits_bound_the_animation_and_are_drawn(platform):
         v.show_workspace(samples=300, seed=1)
         without = len(v.static_html())
     assert with_limits - before > without - base  # the limits box is in the scene too
+
+
+GREEN = ((20, 90, 30), (90, 200, 110))  # the CAD model's plate parts (0.2, 0.6, 0.3), shaded
+
+
+@pytest.mark.parametrize("name", ["leg_chain", "cad_export"])
+def test_an_imported_model_is_drawn_with_the_users_meshes(name, tmp_path):
+    from foreign_models import FOREIGN_DIR
+
+    import gough_pin
+
+    platform = gough_pin.load_platform(FOREIGN_DIR / name / "hexapod.urdf")
+    result = plan(platform, 12)
+    with PlatformViewer(platform) as viewer:
+        assert viewer.missing_meshes == []
+        names = {g.name for g in viewer.visual_model.geometryObjects}
+        assert all(g.meshPath.endswith((".stl", ".obj")) for g in
+                   viewer.visual_model.geometryObjects), names  # the user's meshes only
+        viewer.show_poses(result.poses, "chosen")
+        viewer.display(result.poses[0])  # a corner: all six legs red
+        assert viewer.limits_reached(result.poses[0]).all()
+        shot = screenshot(viewer.url, tmp_path / f"{name}.png")
+    assert shot.count(*ORANGE) > 300, "the user's leg meshes are missing"
+    assert shot.count(*RED) > 300, "the stroke-end sleeves are missing"
+    if name == "cad_export":
+        assert shot.count(*GREEN) > 1000, "the CAD plate meshes are missing"
+    assert [e for e in shot.errors if "404" not in e] == []
+
+
+def test_a_missing_mesh_is_a_warning_and_a_box(tmp_path):
+    from foreign_models import leg_chain_model, write_model
+
+    import gough_pin
+    from gough_pin.model_import.meshes import MissingMeshWarning
+
+    urdf = write_model(leg_chain_model(), tmp_path / "model")
+    (urdf.parent / "meshes" / "plateau.obj").unlink()
+    platform = gough_pin.load_platform(urdf)
+    with pytest.warns(MissingMeshWarning, match=r"mesh 'meshes/plateau.obj' not found"):
+        viewer = PlatformViewer(platform)
+    with viewer:
+        assert viewer.missing_meshes == ["meshes/plateau.obj"]
+        boxes = [g for g in viewer.visual_model.geometryObjects if not g.meshPath.endswith(
+            (".stl", ".obj"))]
+        assert len(boxes) == 1 and boxes[0].parentJoint == platform.imported.model.getJointId(
+            "pied1_rotule_3")
+        html = tmp_path / "view.html"
+        viewer.save_html(html)
+    shot = screenshot(html.as_uri(), tmp_path / "missing.png")
+    assert shot.count(*ORANGE) > 300 and shot.errors == []
