@@ -1,6 +1,6 @@
 """Make README's pictures and figure data (PNG + JSON in notebooks/figures/).
 
-Run: python notebooks/make_figures.py [--quick]
+Run: python notebooks/make_figures.py [--quick | --only imported_model]
 Seeded throughout; --quick uses fewer trials and SQP starts (for a smoke run).
 """
 
@@ -53,7 +53,7 @@ def comparison_plot(rows_by_set: dict[str, list], path: Path) -> None:
     save_png(fig, path)
 
 
-def viewer_screenshot(platform: gough_pin.Platform, path: Path) -> None:
+def viewer_screenshot(platform: gough_pin.Platform, path: Path, shown: int = 3) -> None:
     from gough_pin.screenshot import screenshot
     from gough_pin.viz import PlatformViewer
 
@@ -61,16 +61,28 @@ def viewer_screenshot(platform: gough_pin.Platform, path: Path) -> None:
     with PlatformViewer(platform) as viewer:
         viewer.show_poses(result.candidates.poses, "candidates", chosen=False)
         viewer.show_poses(result.poses, "chosen")
-        viewer.display(result.poses[3])
-        page = viewer.save_html(OUT / "viewer.html")
+        viewer.display(result.poses[shown])
+        page = viewer.save_html(OUT / (path.stem + ".html"))
     screenshot(page.as_uri(), path)
     page.unlink()
+
+
+def imported_model_screenshot(path: Path) -> None:
+    """README's "Bring your own model" picture: the foreign test model with its own meshes."""
+    urdf = Path(__file__).resolve().parent.parent / "tests/foreign/leg_chain/hexapod.urdf"
+    viewer_screenshot(gough_pin.load_platform(urdf), path, shown=5)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--only", choices=["imported_model"],
+                        help="make one picture only (the others stay as they are)")
     args = parser.parse_args()
+    if args.only == "imported_model":
+        OUT.mkdir(parents=True, exist_ok=True)
+        imported_model_screenshot(OUT / "imported_model.png")
+        return
     trials = 200 if args.quick else 1000
     OUT.mkdir(parents=True, exist_ok=True)
     platform = gough_pin.load_platform()
@@ -136,6 +148,7 @@ def main() -> None:
     write_json_atomic(OUT / "accuracy.json", curve.as_dict())
     plot_accuracy_curve(curve, OUT / "accuracy.png")
     viewer_screenshot(platform, OUT / "viewer.png")
+    imported_model_screenshot(OUT / "imported_model.png")
     print(json.dumps(fig3.to_dict()["ours_m"], indent=1))
     print((OUT / "comparison.md").read_text())
 

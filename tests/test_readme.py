@@ -31,3 +31,19 @@ def test_readme_whole_loop_runs_in_its_own_folder(tmp_path) -> None:
             "calibrated.urdf", "calibrated.closures.yaml", "calibrated.yaml",
             "calibrated.report.json", "plan.html"} <= set(made)
     assert [p.name for p in tmp_path.iterdir()] == ["loop"]  # nothing outside its folder
+
+
+def test_readme_bring_your_own_model_runs(tmp_path) -> None:
+    """The "Bring your own model" commands, from a folder holding the test models as a checkout
+    does."""
+    import shutil
+    import subprocess
+
+    section = README.read_text().split("## Bring your own model", 1)[1].split("\n## ", 1)[0]
+    block = re.search(r"```bash\n(.*?)```", section, flags=re.S).group(1)
+    shutil.copytree(README.parent / "tests" / "foreign", tmp_path / "tests" / "foreign")
+    subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=600)
+    assert sorted(p.name for p in (tmp_path / "byom").iterdir()) == [
+        "hexapod.yaml", "plan.html", "plan.json"]
+    assert "# leg 1: universal joint of revolutes" in (tmp_path / "byom/hexapod.yaml").read_text()
