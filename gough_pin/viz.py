@@ -106,10 +106,12 @@ class PlatformViewer:
         if imported is not None:  # the user's own model and meshes, posed by its closures
             model = imported.model
             xml, self.missing_meshes = visual_urdf_xml(imported.urdf_path, 0.05 * self.scale_m)
+        elif platform.source.exists():  # our convention, maybe with the user's meshes
+            model = platform.model
+            xml, self.missing_meshes = visual_urdf_xml(platform.source, 0.05 * self.scale_m)
         else:
             model = platform.model
-            xml = (platform.source.read_text(encoding="utf-8") if platform.source.exists()
-                   else urdf_text(platform.geometry))
+            xml = urdf_text(platform.geometry)
         self._model = model
         self.server: ServerProcess | None = None
         try:
