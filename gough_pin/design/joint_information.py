@@ -11,7 +11,9 @@ the Kiefer-Wolfowitz theorem holds as before (:math:`\max_k d_k \ge p = 42`, equ
 D-optimum, efficiency :math:`\ge p/\max_k d_k`).
 
 * **Relaxation**: Titterington's multiplicative algorithm :math:`w_k \leftarrow w_k d_k / p`
-  (monotone in :math:`\log\det M`), stopped when :math:`\max_k d_k \le p(1 + \text{tol})`;
+  (monotone in :math:`\log\det M`) with Harman and Pronzato's (2007) elimination of
+  candidates that cannot support the optimum, stopped when
+  :math:`\max_k d_k \le p(1 + \text{tol})`;
   cvxpy's ``log_det`` of the 42x42 affine matrix is the independent reference in the tests.
 * **Exact design**: DETMAX with rank-six updates,
   :math:`\log\det(M \pm A^TA) = \log\det M + \log\det(I_6 \pm A M^{-1} A^T)`.
@@ -27,7 +29,7 @@ from gough_pin.calibration.identification import pose_covariances
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
 P = N_PARAMETERS
@@ -35,10 +37,18 @@ P = N_PARAMETERS
 
 @dataclass(frozen=True)
 class JointCandidateSet:
-    """Candidate poses and their whitened factors :math:`A_k` ``(K, 6, 42)``."""
+    """Candidates and their whitened factors :math:`A_k` ``(K, r, p)`` (the hexapod's pose
+    rows: ``(K, 6, 42)``).  Nothing below depends on where the factors come from: a measuring
+    device's forward-method rows (:mod:`gough_pin.design.device_information`) or a serial
+    arm's regressor use the same relaxation, certificate and DETMAX."""
 
     poses: FloatArray
     factors: FloatArray
+
+    @property
+    def parameters(self) -> int:
+        r""":math:`p`, the Kiefer-Wolfowitz bound :math:`\max_k d_k \ge p`."""
+        return int(self.factors.shape[2])
 
     @classmethod
     def from_poses(cls, geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
@@ -52,14 +62,20 @@ class JointCandidateSet:
         return int(self.poses.shape[0])
 
     def information(self, weights: FloatArray) -> FloatArray:
-        return np.einsum("k,kra,krb->ab", weights, self.factors, self.factors)
+        r""":math:`M(w) = \sum_k w_k A_k^T A_k` (one BLAS product of the stacked rows)."""
+        stacked = self.factors.reshape(-1, self.parameters)
+        row_weights = np.repeat(np.asarray(weights, dtype=float), self.factors.shape[1])
+        return (stacked * row_weights[:, None]).T @ stacked
 
     def information_of(self, indices: np.ndarray) -> FloatArray:
-        rows = self.factors[np.asarray(indices, dtype=int)]
-        return np.einsum("kra,krb->ab", rows, rows)
+        rows = self.factors[np.asarray(indices, dtype=int)].reshape(-1, self.parameters)
+        return rows.T @ rows
 
     def variances(self, inverse: FloatArray) -> FloatArray:
-        return np.einsum("kra,ab,krb->k", self.factors, inverse, self.factors, optimize=True)
+        r""":math:`d_k = \mathrm{tr}(A_k M^{-1} A_k^T)` for the inverse :math:`M^{-1}`."""
+        stacked = self.factors.reshape(-1, self.parameters)
+        return np.einsum("ia,ia->i", stacked @ inverse, stacked).reshape(
+            self.size, -1).sum(axis=1)
 
 
 def log_det(information: FloatArray) -> float:
@@ -76,14 +92,20 @@ class JointDesign:
     max_variance: float
     iterations: int
 
+    parameters: int = P
+
     @property
     def efficiency_bound(self) -> float:
-        return P / self.max_variance
+        return self.parameters / self.max_variance
 
 
 def solve_d_optimal_joint(candidates: JointCandidateSet, tolerance: float = 1e-5,
                           max_iterations: int = 100_000) -> JointDesign:
-    """Multiplicative D-optimal weights (module docstring)."""
+    r"""Multiplicative D-optimal weights (module docstring), with the Harman-Pronzato
+    elimination: a candidate whose variance falls below
+    :math:`h = p(1 + \epsilon/2 - \sqrt{\epsilon(4 + \epsilon - 4/p)}/2)`,
+    :math:`\epsilon = \max_k d_k / p - 1`, supports no D-optimal design and is dropped (its
+    weight stays zero).  The stop test and the certificate use every candidate."""
     if candidates.size == 0:
         raise DesignError("the candidate set is empty")
     w = np.full(candidates.size, 1.0 / candidates.size)
@@ -91,15 +113,20 @@ def solve_d_optimal_joint(candidates: JointCandidateSet, tolerance: float = 1e-5
         raise DesignError("the candidates cannot identify the parameters: even all of them "
                           "together give a singular information matrix")
     d = np.zeros(candidates.size)
+    p = candidates.parameters
     for iteration in range(1, max_iterations + 1):
         d = candidates.variances(np.linalg.inv(candidates.information(w)))
-        if d.max() <= P * (1.0 + tolerance):
+        if d.max() <= p * (1.0 + tolerance):
             return JointDesign(weights=w, log_det=log_det(candidates.information(w)),
-                               max_variance=float(d.max()), iterations=iteration)
-        w = w * d / P
+                               max_variance=float(d.max()), iterations=iteration,
+                               parameters=p)
+        epsilon = d.max() / p - 1.0
+        threshold = p * (1.0 + epsilon / 2.0 - np.sqrt(epsilon * (4.0 + epsilon - 4.0 / p))
+                         / 2.0)
+        w = np.where(d < threshold, 0.0, w * d / p)
         w /= w.sum()
     raise SolverError(f"the joint multiplicative D-optimal solver did not certify in "
-                      f"{max_iterations} iterations (max variance / 42 = {d.max() / P:.6g})")
+                      f"{max_iterations} iterations (max variance / {p} = {d.max() / p:.6g})")
 
 
 def detmax_joint(candidates: JointCandidateSet, start: np.ndarray, allow_repeats: bool = False,
@@ -109,7 +136,7 @@ def detmax_joint(candidates: JointCandidateSet, start: np.ndarray, allow_repeats
     information = candidates.information_of(np.array(design))
     if not np.isfinite(log_det(information)):
         raise DesignError("the starting design is singular: it cannot identify the parameters")
-    eye = np.eye(N_LEGS)
+    eye = np.eye(candidates.factors.shape[1])
     for _ in range(max_iterations):
         inverse = np.linalg.inv(information)
         projected = candidates.factors @ inverse @ candidates.factors.transpose(0, 2, 1)

@@ -24,10 +24,12 @@ from typing import Any
 import numpy as np
 
 from gough_pin.calibration.accuracy import workspace_weights
+from gough_pin.calibration.devices import Device
 from gough_pin.calibration.identifiability import IdentifiabilityReport, identifiability
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
+from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
 from gough_pin.design.candidates import (
     corner_poses,
@@ -352,6 +354,73 @@ def _plan_joint(platform: Platform, n: int,
                 relaxation_solver="joint information (multiplicative, KW-certified)")
 
 
+def _plan_device(platform: Platform, n: int,
+                 candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
+                 criterion: str, seed: int, allow_repeats: bool, stroke_margin: float,
+                 device: Device, encoder_gains: bool, noise: NoiseModel | None,
+                 continuous_certificate: bool = True) -> Plan:
+    """:func:`plan` for a measuring device (:mod:`gough_pin.design.device_information`): the
+    forward-method information, D criterion, candidate methods, certified over the candidates
+    and the continuous workspace."""
+    from gough_pin.calibration.observability import observability
+    from gough_pin.design.device_information import (
+        DeviceRows,
+        device_candidate_set,
+        device_model,
+    )
+
+    criterion = check_criterion(criterion)
+    if criterion not in ("D", "O1") or method == "sqp":
+        raise DesignError("planning for a measuring device supports the D (O1) criterion and "
+                          "the candidate methods (convex-detmax, convex, detmax, random)")
+    pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
+    factor_map = DeviceRows(device_model(platform.geometry, device, encoder_gains),
+                            NoiseModel(distribution="gaussian") if noise is None else noise)
+    rows = device_candidate_set(factor_map, pool.poses)
+    p = rows.parameters
+    if n * rows.factors.shape[1] < p:
+        raise DesignError(f"N = {n} poses give {n * rows.factors.shape[1]} measurements for "
+                          f"the {p} gauge-free unknowns of this device: plan at least "
+                          f"{-(-p // rows.factors.shape[1])} poses")
+    start = time.perf_counter()
+    relaxation = solve_d_optimal_joint(rows)
+    if method in ("convex", "convex-detmax"):
+        indices = round_weights(relaxation.weights, n, allow_repeats)
+    else:
+        rng = np.random.default_rng(seed)
+        indices = np.sort(rng.choice(rows.size, n, replace=allow_repeats))
+    if method in ("convex-detmax", "detmax"):
+        indices = detmax_joint(rows, indices, allow_repeats)
+    seconds = time.perf_counter() - start
+    poses = pool.poses[indices]
+    exact = joint_log_det(rows.information_of(indices) / n)
+    efficiency = float(np.exp((exact - relaxation.log_det) / p))
+    inverse = np.linalg.inv(rows.information(relaxation.weights))
+
+    def variance(candidate_poses: FloatArray) -> FloatArray:
+        return device_candidate_set(factor_map, candidate_poses).variances(inverse)
+
+    continuous = float("nan")
+    if continuous_certificate:
+        continuous = maximize_variance(platform, pool.poses, rows.variances(inverse), variance,
+                                       stroke_margin=pool.stroke_margin).max_variance
+    certificate = Certificate(
+        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
+        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
+        exact_efficiency=efficiency,
+        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
+        continuous_max_variance=continuous,
+        continuous_efficiency_bound=efficiency * p / continuous)
+    stacked = rows.factors[indices].reshape(-1, p)
+    return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
+                candidate_indices=indices, weights=relaxation.weights,
+                observability=observability(stacked, n), certificate=certificate,
+                method=method, criterion=criterion, seed=seed, candidates=pool,
+                seconds=seconds,
+                relaxation_solver=f"{device.kind} device information ({rows.factors.shape[1]} "
+                f"rows per pose, {p} gauge-free unknowns; multiplicative, KW-certified)")
+
+
 def _i_optimal_rows(platform: Platform, candidates: CandidateSet, seed: int) -> CandidateSet:
     """Rows :math:`\tilde g = Q_i^{-1/2} g` per leg (:mod:`gough_pin.calibration.accuracy`):
     A-optimal weights on them are I-optimal on the originals."""
@@ -409,13 +478,22 @@ def plan(
     stroke_margin: float = DEFAULT_STROKE_MARGIN,
     continuous_certificate: bool = True,
     information: str = "per-leg",
+    device: Device | None = None,
+    encoder_gains: bool = False,
+    noise: NoiseModel | None = None,
 ) -> Plan:
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
     corner candidates' distance from the stroke ends, a fraction of the stroke;
     ``continuous_certificate``: also bound the efficiency over the continuous workspace
     (:mod:`gough_pin.design.continuous_certificate`, a few tenths of a second).  ``information``:
     ``"per-leg"`` (the block-diagonal surrogate, fast) or ``"joint"`` (what the GLS estimator
-    has, :mod:`gough_pin.design.joint_information`; D/O1 only)."""
+    has, :mod:`gough_pin.design.joint_information`; D/O1 only).  ``device``: plan for a
+    measuring device (a :class:`~gough_pin.calibration.devices.PointsDevice` of tracker
+    targets, or a pose device) with unknown frame (and targets, and ``encoder_gains``) on
+    the forward-method information (:mod:`gough_pin.design.device_information`)."""
+    if device is not None:
+        return _plan_device(platform, n, candidates, method, criterion, seed, allow_repeats,
+                            stroke_margin, device, encoder_gains, noise, continuous_certificate)
     if information == "joint":
         return _plan_joint(platform, n, candidates, method, criterion, seed, allow_repeats,
                            stroke_margin)

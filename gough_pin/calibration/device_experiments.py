@@ -1,0 +1,180 @@
+r"""Simulated measuring-device experiments and their Monte Carlo (forward method).
+
+The experiment that is really run: the controller commands encoder readings :math:`L_c` (the
+nominal inverse kinematics of the planned poses); the real robot, with its true geometry and
+encoder gains, goes to :math:`X = FK_{true}((1 + \gamma) L_c)`; the encoders report
+:math:`L_c + \epsilon_L` and the device sees its targets at
+:math:`{}^DT_0 (P + R t_j) + \epsilon_y`, in its own frame, wherever it stands.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from gough_pin import closed_form
+from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.forward_identification import forward_identify
+from gough_pin.calibration.gauge import align
+from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.pose import FloatArray
+from gough_pin.progress import progress
+
+#: Where the simulated tracker stands by default, in length scales from the base centre.
+TRACKER_DISTANCE_SCALES = 4.0
+
+
+@dataclass(frozen=True)
+class DeviceTruth:
+    """A simulated real rig: the robot's true geometry and gains, the device's true frame and
+    targets."""
+
+    geometry: Geometry
+    device: Device
+    gains: FloatArray
+
+
+def tracker_frame(nominal: Geometry, rng: np.random.Generator) -> FloatArray:
+    """A random ``device_from_base``: a tracker a few length scales away, turned anyhow."""
+    rotation = pin.exp3(rng.normal(0.0, 1.0, 3))
+    direction = rng.normal(0.0, 1.0, 3)
+    offset = TRACKER_DISTANCE_SCALES * nominal.length_scale_m * direction / np.linalg.norm(
+        direction)
+    return pin.SE3(rotation, -rotation @ offset).homogeneous
+
+
+def perturbed_truth(nominal: Geometry, device: Device, perturbation_m: float,
+                    rng: np.random.Generator, gain_error: float = 0.0,
+                    target_error_m: float | None = None, frame: FloatArray | None = None
+                    ) -> DeviceTruth:
+    """A true rig: parameters uniformly within ``perturbation_m`` of the drawing, encoder
+    gains within ``gain_error``, targets within ``target_error_m`` (default the same as the
+    parameters) of their nominal positions, the device at ``frame`` (default
+    :func:`tracker_frame`)."""
+    geometry = nominal.with_parameters(nominal.parameter_vector() + rng.uniform(
+        -perturbation_m, perturbation_m, nominal.parameter_vector().shape))
+    gains = rng.uniform(-gain_error, gain_error, N_LEGS) if gain_error > 0 else np.zeros(N_LEGS)
+    true_device = device.with_frame(tracker_frame(nominal, rng) if frame is None else frame)
+    if isinstance(device, PointsDevice):
+        spread = perturbation_m if target_error_m is None else target_error_m
+        true_device = true_device.with_targets(
+            device.targets_m + rng.uniform(-spread, spread, device.targets_m.shape))
+    return DeviceTruth(geometry, true_device, gains)
+
+
+def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
+    """Where the real robot goes at the commanded encoder readings."""
+    poses, _ = closed_form.forward_kinematics_many(
+        truth.geometry.parameter_vector()[None], commanded * (1.0 + truth.gains)[None], guess,
+        truth.geometry.length_scale_m)
+    return poses[0]
+
+
+def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray,
+                          noise: NoiseModel, rng: np.random.Generator
+                          ) -> tuple[FloatArray, FloatArray]:
+    """Reported readings ``(n, 6)`` and device rows ``(n, m)`` of one experiment."""
+    poses = true_poses(truth, commanded, guess)
+    rows = truth.device.measure(poses)
+    amplitudes = np.full(rows.shape[1], noise.position_m)
+    if truth.device.kind == "pose":
+        amplitudes[3:] = noise.angle_rad
+    measured = rows + noise.sample(rng, rows.shape, 1.0) * amplitudes[None]
+    readings = commanded + noise.sample(rng, commanded.shape, noise.reading_m)
+    return readings, measured
+
+
+@dataclass(frozen=True)
+class DeviceMonteCarlo:
+    """Forward-method Monte Carlo: per trial, the mean |parameter error| of the 42 geometric
+    parameters before and after (after: in the truth's gauge), and the mean held-out
+    prediction error of the device measurement (m; per point for a points device)."""
+
+    before_m: FloatArray
+    after_m: FloatArray
+    holdout_m: FloatArray
+    holdout_before_m: FloatArray
+
+    @property
+    def before_mean(self) -> float:
+        return float(self.before_m.mean())
+
+    @property
+    def after_mean(self) -> float:
+        return float(self.after_m.mean())
+
+    @property
+    def holdout_mean(self) -> float:
+        return float(self.holdout_m.mean())
+
+    def as_dict(self) -> dict[str, float]:
+        return {"before_mean_m": self.before_mean, "after_mean_m": self.after_mean,
+                "holdout_mean_m": self.holdout_mean,
+                "holdout_before_mean_m": float(self.holdout_before_m.mean()),
+                "trials": len(self.after_m)}
+
+
+def _prediction_error(device: Device, predicted: FloatArray, truth: FloatArray) -> FloatArray:
+    """Per-row error: mean point distance (points) or position error (pose)."""
+    if isinstance(device, PointsDevice):
+        return np.linalg.norm((predicted - truth).reshape(len(truth), -1, 3), axis=2).mean(1)
+    return np.linalg.norm(predicted[:, :3] - truth[:, :3], axis=1)
+
+
+def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
+                       holdout_poses: FloatArray, trials: int = 100,
+                       perturbation_m: float | None = None, noise: NoiseModel | None = None,
+                       encoder_gains: bool = False, gain_error: float = 0.0, seed: int = 0,
+                       prior_std_m: str | None = "geometry") -> DeviceMonteCarlo:
+    """Simulate ``trials`` rigs, measure them at ``poses`` (commanded by readings), identify
+    by the forward method, and score the parameters and the prediction at ``holdout_poses``."""
+    from gough_pin.calibration.forward_model import ForwardModel
+
+    noise = NoiseModel(distribution="gaussian") if noise is None else noise
+    perturbation_m = 1.5e-3 * nominal.length_scale_m if perturbation_m is None \
+        else perturbation_m
+    rng = np.random.default_rng(seed)
+    commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
+                                     nominal.leg_offsets)
+    held = closed_form.readings(holdout_poses, nominal.base_anchors, nominal.platform_anchors,
+                                nominal.leg_offsets)
+    before, after, holdout, holdout_before = [], [], [], []
+    for _ in progress(range(trials), "device Monte Carlo", total=trials):
+        truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
+        readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
+        fit = forward_identify(nominal, device, readings, measured, noise,
+                               encoder_gains=encoder_gains, prior_std_m=prior_std_m,
+                               platform_jacobian="closed-form")
+        truth_theta = _truth_vector(fit.model, truth)
+        aligned = align(fit.model, fit.theta, truth_theta)
+        before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
+                             ).mean())
+        after.append(np.abs(aligned[:42] - truth_theta[:42]).mean())
+        real = truth.device.measure(true_poses(truth, held, holdout_poses))
+        holdout.append(_prediction_error(device, fit.predict(held, holdout_poses), real).mean())
+        drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
+        start = drawing.initial_vector()
+        if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
+            start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
+        holdout_before.append(_prediction_error(
+            device, drawing.predict(start, held, holdout_poses)[0], real).mean())
+    return DeviceMonteCarlo(np.array(before), np.array(after), np.array(holdout),
+                            np.array(holdout_before))
+
+
+def _truth_vector(model, truth: DeviceTruth) -> FloatArray:  # noqa: ANN001
+    """The truth as a :math:`\\theta` of ``model`` (frame relative to the model's device)."""
+    layout = model.layout
+    theta = np.zeros(layout.size)
+    theta[layout.geometry] = truth.geometry.parameter_vector()
+    if layout.gains:
+        theta[layout.gain_slice] = truth.gains
+    if layout.device_frame:
+        theta[layout.frame_slice] = pin.log6(pin.SE3(
+            np.linalg.inv(model.device.device_from_base) @ truth.device.device_from_base)).vector
+    if layout.targets:
+        theta[layout.target_slice] = truth.device.targets_m.reshape(-1)
+    return theta

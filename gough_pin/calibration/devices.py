@@ -1,0 +1,259 @@
+r"""Measuring devices: what a calibration rig sees of the platform, in its own frame.
+
+A device measures in its frame :math:`D`, related to the base frame by the device-to-base
+transform :math:`{}^D T_0 = (R_D, p_D)` (unknown in general: a laser tracker stands wherever it
+was put).  With the platform pose :math:`X = (P, R)` in the base frame:
+
+* :class:`PoseDevice`: the platform pose in the device frame, rows
+  :math:`[p, \theta]` with :math:`p = R_D P + p_D` and the rotation :math:`R_D R` (compared by
+  its rotation vector, :meth:`PoseDevice.residuals`);
+* :class:`PointsDevice`: :math:`k \ge 1` target points (retro-reflectors) fixed on the
+  platform at :math:`t_j` (platform frame), seen at :math:`m_j = R_D (P + R t_j) + p_D`.
+
+Derivatives (rows per pose): with the platform twist :math:`[v, \omega]` (base-frame axes, the
+velocity of the platform origin), :math:`\partial m_j = R_D (v - [R t_j]_\times \omega)`; with
+the right perturbation :math:`{}^D T_0 \exp(\delta)`, :math:`\delta = [\nu, \phi]`,
+:math:`\partial m_j / \partial \delta = R_D [I, -[x_j]_\times]` at the base-frame point
+:math:`x_j = P + R t_j`; and :math:`\partial m_j / \partial t_j = R_D R`.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from gough_pin.errors import MeasurementError
+from gough_pin.fileio import write_text_atomic
+from gough_pin.geometry import POSE_COORDINATES
+from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
+
+DEVICE_KINDS = ("pose", "points")
+
+
+def skew(vectors: FloatArray) -> FloatArray:
+    """Cross-product matrices ``(..., 3, 3)`` of vectors ``(..., 3)``."""
+    x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
+    zero = np.zeros_like(x)
+    return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
+                     np.stack([-y, x, zero], -1)], -2)
+
+
+def _split_transform(device_from_base: FloatArray) -> tuple[FloatArray, FloatArray]:
+    return device_from_base[:3, :3], device_from_base[:3, 3]
+
+
+@dataclass(frozen=True)
+class PoseDevice:
+    """The full platform pose in the device frame (``device_from_base`` 4x4; identity: the
+    device measures in the base frame, today's measurement CSV)."""
+
+    device_from_base: FloatArray = field(default_factory=lambda: np.eye(4))
+    kind: str = "pose"
+
+    @property
+    def rows(self) -> int:
+        return 6
+
+    @property
+    def n_targets(self) -> int:
+        return 0
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return POSE_COORDINATES
+
+    def with_frame(self, device_from_base: FloatArray) -> PoseDevice:
+        return PoseDevice(device_from_base=np.asarray(device_from_base, dtype=float))
+
+    def with_targets(self, targets_m: FloatArray) -> PoseDevice:  # noqa: ARG002 - no targets
+        return self
+
+    def measure(self, poses: FloatArray) -> FloatArray:
+        """Rows ``(n, 6)``: ``[x, y, z, q1, q2, q3]`` of the platform frame in the device
+        frame."""
+        rot_d, p_d = _split_transform(self.device_from_base)
+        rot = rot_d[None] @ rotation_matrices(poses[:, 3:])
+        return np.hstack([poses[:, :3] @ rot_d.T + p_d, euler_from_rotation(rot)])
+
+    def residuals(self, measured: FloatArray, predicted: FloatArray) -> FloatArray:
+        """Position differences and the rotation vector of :math:`R_m R_p^T` ``(n, 6)``."""
+        rot_m = rotation_matrices(measured[:, 3:])
+        rot_p = rotation_matrices(predicted[:, 3:])
+        rotation = np.array([pin.log3(a @ b.T) for a, b in zip(rot_m, rot_p)])
+        return np.hstack([measured[:, :3] - predicted[:, :3], rotation])
+
+    def twist_jacobian(self, poses: FloatArray) -> FloatArray:
+        """``(n, 6, 6)``: d(rows)/d[v, omega] (rotation rows as rotation vectors)."""
+        rot_d, _ = _split_transform(self.device_from_base)
+        jac = np.zeros((len(poses), 6, 6))
+        jac[:, :3, :3] = rot_d
+        jac[:, 3:, 3:] = rot_d
+        return jac
+
+    def frame_jacobian(self, poses: FloatArray) -> FloatArray:
+        """``(n, 6, 6)``: d(rows)/d(delta) for ``device_from_base @ exp(delta)``."""
+        rot_d, _ = _split_transform(self.device_from_base)
+        jac = np.zeros((len(poses), 6, 6))
+        jac[:, :3, :3] = rot_d
+        jac[:, :3, 3:] = -rot_d @ skew(poses[:, :3])
+        jac[:, 3:, 3:] = rot_d
+        return jac
+
+    def target_jacobian(self, poses: FloatArray) -> FloatArray:
+        return np.zeros((len(poses), 6, 0))
+
+
+@dataclass(frozen=True)
+class PointsDevice:
+    """Positions of ``k`` target points fixed on the platform (``targets_m (k, 3)``, platform
+    frame), seen in the device frame (``device_from_base`` 4x4)."""
+
+    targets_m: FloatArray
+    device_from_base: FloatArray = field(default_factory=lambda: np.eye(4))
+    kind: str = "points"
+
+    def __post_init__(self) -> None:
+        targets = np.asarray(self.targets_m, dtype=float)
+        if targets.ndim != 2 or targets.shape[1] != 3 or len(targets) < 1:
+            raise MeasurementError(f"targets must be k >= 1 points [x, y, z] (m), got shape "
+                                   f"{targets.shape}")
+        if not np.all(np.isfinite(targets)):
+            raise MeasurementError("targets must be finite numbers (m)")
+        object.__setattr__(self, "targets_m", targets)
+        object.__setattr__(self, "device_from_base",
+                           np.asarray(self.device_from_base, dtype=float))
+
+    @property
+    def rows(self) -> int:
+        return 3 * len(self.targets_m)
+
+    @property
+    def n_targets(self) -> int:
+        return len(self.targets_m)
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return tuple(f"p{j + 1}{axis}" for j in range(self.n_targets) for axis in "xyz")
+
+    def with_frame(self, device_from_base: FloatArray) -> PointsDevice:
+        return PointsDevice(self.targets_m, np.asarray(device_from_base, dtype=float))
+
+    def with_targets(self, targets_m: FloatArray) -> PointsDevice:
+        return PointsDevice(np.asarray(targets_m, dtype=float), self.device_from_base)
+
+    def base_points(self, poses: FloatArray) -> FloatArray:
+        """Target positions in the base frame ``(n, k, 3)``."""
+        rot = rotation_matrices(poses[:, 3:])
+        return poses[:, None, :3] + np.einsum("nij,kj->nki", rot, self.targets_m)
+
+    def measure(self, poses: FloatArray) -> FloatArray:
+        """Rows ``(n, 3k)``: ``p1x, p1y, p1z, p2x, ...`` in the device frame."""
+        rot_d, p_d = _split_transform(self.device_from_base)
+        return (self.base_points(poses) @ rot_d.T + p_d).reshape(len(poses), -1)
+
+    def residuals(self, measured: FloatArray, predicted: FloatArray) -> FloatArray:
+        return measured - predicted
+
+    def twist_jacobian(self, poses: FloatArray) -> FloatArray:
+        rot_d, _ = _split_transform(self.device_from_base)
+        rot = rotation_matrices(poses[:, 3:])
+        arms = np.einsum("nij,kj->nki", rot, self.targets_m)  # R t_j, (n, k, 3)
+        jac = np.zeros((len(poses), self.n_targets, 3, 6))
+        jac[..., :3] = rot_d
+        jac[..., 3:] = -rot_d @ skew(arms)
+        return jac.reshape(len(poses), self.rows, 6)
+
+    def frame_jacobian(self, poses: FloatArray) -> FloatArray:
+        rot_d, _ = _split_transform(self.device_from_base)
+        points = self.base_points(poses)
+        jac = np.zeros((len(poses), self.n_targets, 3, 6))
+        jac[..., :3] = rot_d
+        jac[..., 3:] = -rot_d @ skew(points)
+        return jac.reshape(len(poses), self.rows, 6)
+
+    def target_jacobian(self, poses: FloatArray) -> FloatArray:
+        rot_d, _ = _split_transform(self.device_from_base)
+        block = rot_d[None] @ rotation_matrices(poses[:, 3:])  # (n, 3, 3)
+        k = self.n_targets
+        jac = np.zeros((len(poses), k, 3, k, 3))
+        for j in range(k):
+            jac[:, j, :, j, :] = block
+        return jac.reshape(len(poses), self.rows, 3 * k)
+
+
+Device = PoseDevice | PointsDevice
+
+
+# ---------------------------------------------------------------------- files
+def read_targets(path: str | os.PathLike[str]) -> FloatArray:
+    """Nominal target positions from ``targets: [[x, y, z], ...]`` (platform frame, m)."""
+    path = Path(path)
+    where = f"targets file {path}"
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MeasurementError(f"{where} does not exist") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise MeasurementError(f"{where} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict) or "targets" not in data:
+        raise MeasurementError(f"{where}: expected a mapping with key 'targets': [[x, y, z], ...]"
+                               " (platform frame, m)")
+    values = data["targets"]
+    if not isinstance(values, list) or not values or not all(
+            isinstance(row, list) and len(row) == 3 and all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+            for row in values):
+        raise MeasurementError(f"{where}: 'targets' must be a non-empty list of [x, y, z] "
+                               f"numbers (m), got {values!r}")
+    targets = np.array(values, dtype=float)
+    if not np.all(np.isfinite(targets)):
+        raise MeasurementError(f"{where}: 'targets' holds a non-finite number")
+    return targets
+
+
+def device_file_path(urdf_path: str | os.PathLike[str]) -> Path:
+    """The device side file of a calibrated model: ``cal.urdf`` -> ``cal.device.yaml``."""
+    path = Path(urdf_path)
+    return path.with_name(path.stem + ".device.yaml")
+
+
+def device_dict(device: Device) -> dict[str, Any]:
+    data: dict[str, Any] = {"device": device.kind,
+                            "device_from_base": np.asarray(device.device_from_base).tolist()}
+    if isinstance(device, PointsDevice):
+        data["targets"] = device.targets_m.tolist()
+    return data
+
+
+def write_device(device: Device, path: str | os.PathLike[str], comment: str = "") -> Path:
+    """Write the identified device (frame, targets) as YAML, atomically."""
+    header = ("# gough_pin measuring device identified with the calibration (SI): "
+              "device_from_base maps base-frame points to the device frame; targets in the "
+              "platform frame\n") + (f"# {comment}\n" if comment else "")
+    return write_text_atomic(path, header + yaml.safe_dump(device_dict(device), sort_keys=False,
+                                                           default_flow_style=None))
+
+
+def read_device(path: str | os.PathLike[str]) -> Device:
+    """Read a device file written by :func:`write_device`."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise MeasurementError(f"device file {path} does not exist") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise MeasurementError(f"device file {path} is not valid YAML: {exc}") from None
+    if not isinstance(data, dict) or data.get("device") not in DEVICE_KINDS:
+        raise MeasurementError(f"device file {path}: 'device' must be one of {DEVICE_KINDS}")
+    frame = np.array(data.get("device_from_base", np.eye(4).tolist()), dtype=float)
+    if frame.shape != (4, 4) or not np.all(np.isfinite(frame)):
+        raise MeasurementError(f"device file {path}: 'device_from_base' must be a 4x4 matrix")
+    if data["device"] == "pose":
+        return PoseDevice(frame)
+    return PointsDevice(np.array(data.get("targets", []), dtype=float), frame)

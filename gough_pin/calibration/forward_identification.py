@@ -1,0 +1,317 @@
+r"""Forward-method identification: Levenberg-Marquardt on all unknowns through the closed chain.
+
+Minimises the noise-weighted misfit of the device measurements plus the prior of the drawing,
+
+.. math::  \Phi(\theta) = \sum_j \lVert W_j (y_j - \hat y(\theta, L_j)) \rVert^2
+           + \lVert (\theta - \theta_0) / \sigma \rVert^2_{\text{finite } \sigma},
+
+with :math:`W_j^T W_j = \Sigma_j^{-1}`, :math:`\Sigma_j = \sigma_y^2 I + \sigma_L^2 (dy/dL)
+(dy/dL)^T` (reading noise reaches the measurement through the chain).  The per-leg decoupling
+of the inverse method does not hold: every measured point depends on all 42 parameters.
+Steps are taken in the gauge-free directions (:mod:`gough_pin.calibration.gauge`); the device
+frame has no prior (it is registered to the data first, by Kabsch, and its perturbation is
+folded back into it after every step, so the Jacobian is exact at each iterate).  The result
+carries the linearised posterior covariance and an identifiability analysis by SVD of the
+scaled, whitened Jacobian: the gauge dimension and the other combinations the data cannot fix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.forward_model import (
+    ForwardModel,
+    ParameterLayout,
+    base_frame_points,
+    device_points,
+    registration,
+)
+from gough_pin.calibration.gauge import free_directions, gauge_basis
+from gough_pin.calibration.identification import default_prior_std
+from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
+from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.pose import FloatArray
+
+#: Prior std of encoder gains when estimated (1000 ppm: a scale error of a few hundred ppm is
+#: typical and invisible in the residuals).
+DEFAULT_GAIN_STD = 1e-3
+#: Relative singular value below which a combination counts as unidentified.
+UNIDENTIFIED_RCOND = 1e-8
+#: Stop when the Gauss-Newton decrement is below this fraction of the cost.
+DECREMENT_TOLERANCE = 1e-12
+
+
+@dataclass(frozen=True)
+class WeakCombination:
+    """A parameter combination the data do not determine: its singular value relative to the
+    best-determined one, and its largest coefficients by name."""
+
+    relative_singular_value: float
+    terms: tuple[tuple[str, float], ...]
+
+    def __str__(self) -> str:
+        text = " ".join(f"{c:+.2f} {name}" for name, c in self.terms)
+        return f"{text} (relative singular value {self.relative_singular_value:.1e})"
+
+
+@dataclass(frozen=True)
+class ForwardCalibration:
+    """A forward-method fit: the calibrated geometry, device (frame, targets) and encoder
+    gains; :math:`\\theta` relative to the nominal model; the posterior covariance
+    (gauge-fixed); residual statistics; the identifiability analysis."""
+
+    geometry: Geometry
+    device: Device
+    gains: FloatArray
+    theta: FloatArray
+    names: tuple[str, ...]
+    covariance: FloatArray
+    #: RMS of the raw residuals (m; rad rows of a pose device count as they are).
+    residual_rms: float
+    #: Whitened misfit per degree of freedom: about 1 when the noise model holds.
+    chi2_per_dof: float
+    dof: int
+    iterations: int
+    gauge_dimension: int
+    rank: int
+    weak: tuple[WeakCombination, ...]
+    model: ForwardModel = field(repr=False)
+
+    @property
+    def std(self) -> FloatArray:
+        return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
+
+    def predict(self, readings: FloatArray, guess: FloatArray | None = None) -> FloatArray:
+        """What the device would measure ``(n, m)`` at encoder ``readings (n, 6)`` with the
+        calibrated robot, frame, targets and gains (how a held-out check or a controller uses
+        the calibration)."""
+        readings = np.atleast_2d(np.asarray(readings, dtype=float))
+        if guess is None:
+            guess = np.tile(self.geometry.home_pose, (len(readings), 1))
+        return self.model.predict(self.theta, readings, guess)[0]
+
+    def __repr__(self) -> str:
+        return (f"ForwardCalibration({len(self.theta)} unknowns, gauge {self.gauge_dimension}, "
+                f"rank {self.rank}, residual rms {self.residual_rms:.3g}, chi2/dof "
+                f"{self.chi2_per_dof:.3g}, {self.iterations} iterations)")
+
+
+def prior_for(model: ForwardModel, parameter_std_m: FloatArray | None,
+              target_std_m: float | None, gain_std: float = DEFAULT_GAIN_STD) -> FloatArray:
+    """Prior std per unknown: the geometry's (``None``: unregularized, inf), gains, none for
+    the device frame (inf), the targets' fixture tolerance."""
+    layout = model.layout
+    std = np.full(layout.size, np.inf)
+    if parameter_std_m is not None:
+        std[layout.geometry] = parameter_std_m
+    if layout.gains:
+        std[layout.gain_slice] = gain_std
+    if layout.targets and target_std_m is not None:
+        std[layout.target_slice] = target_std_m
+    return std
+
+
+def _scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
+    """Per-unknown scale of the step metric: the prior std where there is one, else the
+    length scale (m) or 1 rad / 1 (gains)."""
+    layout = model.layout
+    length = model.nominal.length_scale_m
+    typical = np.full(layout.size, 1e-3 * length)
+    if layout.gains:
+        typical[layout.gain_slice] = DEFAULT_GAIN_STD
+    if layout.device_frame:
+        typical[layout.frame_slice] = [1e-3 * length] * 3 + [1e-3] * 3
+    return np.where(np.isfinite(prior_std), prior_std, typical)
+
+
+def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
+              readings: FloatArray, guess: FloatArray, noise: NoiseModel
+              ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Whitened residuals ``(n m)``, Jacobian ``(n m, p)`` (of the prediction) and poses."""
+    predicted, poses = model.predict(theta, readings, guess)
+    jac, reading_jac = model.jacobian(theta, readings, poses)
+    residual = model.residuals(measured, predicted)
+    variances = noise.variances()
+    rows = model.rows
+    base = np.full(rows, variances[0])
+    if model.device.kind == "pose":
+        base[3:] = variances[3]
+    covariance = np.einsum("nij,nkj->nik", reading_jac, reading_jac) * variances[6] + \
+        np.diag(base)[None]
+    inverse_chol = np.linalg.inv(np.linalg.cholesky(covariance))
+    r = np.einsum("nij,nj->ni", inverse_chol, residual).reshape(-1)
+    a = np.einsum("nij,njp->nip", inverse_chol, jac).reshape(-1, jac.shape[2])
+    return r, a, poses
+
+
+def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatArray,
+                    guess: FloatArray) -> ForwardModel:
+    """The model with its device frame registered to the data (nominal geometry and
+    targets), when that frame is unknown."""
+    if not model.layout.device_frame:
+        return model
+    theta = model.initial_vector()
+    poses = model.poses(theta, readings, guess)
+    frame = registration(base_frame_points(model.device, poses),
+                         device_points(model.device, measured))
+    return ForwardModel(model.nominal, model.device.with_frame(frame), model.layout,
+                        model.platform_jacobian)
+
+
+def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
+                     measured: FloatArray, noise: NoiseModel | None = None,
+                     device_frame_unknown: bool = True, targets_unknown: bool = True,
+                     encoder_gains: bool = False,
+                     prior_std_m: FloatArray | None | str = "geometry",
+                     target_std_m: float | None = None, platform_jacobian: str = "pinocchio",
+                     max_iterations: int = 100) -> ForwardCalibration:
+    """Identify geometry, device frame, targets (and gains) from measured ``readings (n, 6)``
+    and device rows ``measured (n, m)`` (module docstring).
+
+    ``prior_std_m``: ``"geometry"`` (the drawing's ``parameter_std_m``, else 0.5 % of the leg
+    length), an array of 42 stds, or ``None`` (unregularized); ``target_std_m``: the targets'
+    fixture tolerance (default: the geometry prior's mean)."""
+    readings = np.asarray(readings, dtype=float)
+    measured = np.asarray(measured, dtype=float)
+    if readings.ndim != 2 or readings.shape[1] != 6:
+        raise MeasurementError(f"readings must be (n, 6) (m), got {readings.shape}")
+    if measured.shape != (len(readings), device.rows):
+        raise MeasurementError(f"measurements must be (n, {device.rows}) for this device "
+                               f"({', '.join(device.columns)}), got {measured.shape}")
+    for name, array in (("readings", readings), ("measurements", measured)):
+        bad = np.argwhere(~np.isfinite(array))
+        if bad.size:
+            raise MeasurementError(f"{name} row {bad[0][0]} column {bad[0][1] + 1} is not "
+                                   f"finite")
+    noise = NoiseModel() if noise is None else noise
+    targets_unknown = targets_unknown and isinstance(device, PointsDevice)
+    layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
+                             device_frame=device_frame_unknown, targets=targets_unknown)
+    model = ForwardModel(nominal, device, layout, platform_jacobian)
+    if isinstance(prior_std_m, str):
+        prior_geometry = default_prior_std(nominal)
+    else:
+        prior_geometry = None if prior_std_m is None else np.broadcast_to(
+            np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,))
+    if target_std_m is None and prior_geometry is not None:
+        target_std_m = float(np.mean(prior_geometry))
+    guess = np.tile(nominal.home_pose, (len(readings), 1))
+    guess = model.poses(model.initial_vector(), readings, guess)  # nominal FK as the guess
+    model = _register_frame(model, measured, readings, guess)
+    prior_std = prior_for(model, prior_geometry, target_std_m)
+    scale = _scale(model, prior_std)
+    prior_mean = model.initial_vector()
+    has_prior = np.isfinite(prior_std)
+    n_data = measured.size
+    free_count = layout.size - gauge_basis(model, prior_mean).shape[1]
+    if n_data + int(has_prior.sum()) < free_count:
+        raise IdentifiabilityError(
+            f"{len(readings)} poses give {n_data} measurements for {free_count} gauge-free "
+            "unknowns: measure more poses (or calibrate with a prior)")
+
+    theta = prior_mean.copy()
+
+    def cost_terms(th: FloatArray, guess_poses: FloatArray
+                   ) -> tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]:
+        r, a, poses = _whitened(model, th, measured, readings, guess_poses, noise)
+        prior_r = np.where(has_prior, (th - prior_mean) / np.where(has_prior, prior_std, 1.0),
+                           0.0)
+        return float(r @ r + prior_r @ prior_r), r, a, prior_r, poses
+
+    cost, r, a, prior_r, poses = cost_terms(theta, guess)
+    damping = 0.0
+    iterations = 0
+    prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
+    for iteration in range(1, max_iterations + 1):
+        iterations = iteration
+        basis = free_directions(model, theta, scale) * scale[:, None]  # (p, f): S N
+        reduced = -a @ basis  # residual = y - yhat: its Jacobian is -dyhat/dtheta
+        prior_reduced = prior_rows[:, None] * basis
+        normal = reduced.T @ reduced + prior_reduced.T @ prior_reduced
+        gradient = reduced.T @ r + prior_reduced.T @ prior_r
+        diagonal = np.diag(normal).copy()
+        if np.linalg.matrix_rank(normal) < normal.shape[0] and damping == 0.0:
+            damping = 1e-9
+        try:
+            z = np.linalg.solve(normal + damping * np.diag(diagonal + 1e-300), -gradient)
+        except np.linalg.LinAlgError:
+            raise IdentifiabilityError("the normal matrix is singular: the poses do not "
+                                       "identify the unknowns (calibrate with a prior)") from None
+        decrement = float(-gradient @ z)
+        if damping == 0.0 and decrement <= DECREMENT_TOLERANCE * (1.0 + cost):
+            break
+        trial = theta + basis @ z
+        try:
+            trial_cost, trial_r, trial_a, trial_prior, trial_poses = cost_terms(trial, poses)
+        except Exception:  # noqa: BLE001 - FK left the reachable region: a shorter step
+            trial_cost = np.inf
+        if trial_cost < cost:
+            theta, cost, r, a, prior_r, poses = (trial, trial_cost, trial_r, trial_a,
+                                                 trial_prior, trial_poses)
+            damping = damping / 10.0 if damping > 1e-9 else 0.0
+            theta, model, prior_mean = _fold_frame(theta, model, prior_mean)
+            if damping == 0.0 and decrement <= 1e-3 * DECREMENT_TOLERANCE * (1.0 + cost):
+                break
+        else:
+            damping = max(10.0 * damping, 1e-6)
+            if damping > 1e12:
+                break
+    else:
+        raise IdentificationError(f"Levenberg-Marquardt did not converge in {max_iterations} "
+                                  "iterations")
+    predicted, _ = model.predict(theta, readings, poses)
+    raw = model.residuals(measured, predicted)
+    return _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
+                   float(np.sqrt(np.mean(raw**2))))
+
+
+def _fold_frame(theta: FloatArray, model: ForwardModel, prior_mean: FloatArray
+                ) -> tuple[FloatArray, ForwardModel, FloatArray]:
+    """Fold the device-frame perturbation into the model's frame (delta back to zero)."""
+    layout = model.layout
+    if not layout.device_frame:
+        return theta, model, prior_mean
+    device = model.device_at(theta)
+    theta = theta.copy()
+    theta[layout.frame_slice] = 0.0
+    refreshed = ForwardModel(model.nominal, model.device.with_frame(device.device_from_base),
+                             layout, model.platform_jacobian)
+    return theta, refreshed, prior_mean
+
+
+def _result(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatArray,
+            prior_rows: FloatArray, scale: FloatArray, iterations: int,
+            nominal_device: Device, n_data: int, residual_rms: float) -> ForwardCalibration:
+    basis = free_directions(model, theta, scale)
+    scaled = -a @ (basis * scale[:, None])
+    normal = scaled.T @ scaled + ((prior_rows[:, None] * scale[:, None]) * basis).T @ (
+        (prior_rows[:, None] * scale[:, None]) * basis)
+    covariance_z = np.linalg.pinv(normal)
+    covariance = (basis * scale[:, None]) @ covariance_z @ (basis * scale[:, None]).T
+    singular, vectors = np.linalg.svd(scaled, full_matrices=False)[1:]
+    rank = int(np.sum(singular > UNIDENTIFIED_RCOND * singular[0]))
+    names = model.layout.names()
+    weak = []
+    for k in range(rank, len(singular)):
+        direction = (basis @ vectors[k]) * 1.0
+        order = np.argsort(-np.abs(direction))[:3]
+        weak.append(WeakCombination(float(singular[k] / singular[0]),
+                                    tuple((names[i], float(direction[i])) for i in order)))
+    gauge = model.layout.size - basis.shape[1]
+    dof = max(n_data - (model.layout.size - gauge), 1)
+    device = model.device_at(theta)
+    relative = theta.copy()
+    if model.layout.device_frame:  # theta's frame part relative to the nominal device frame
+        relative[model.layout.frame_slice] = pin.log6(pin.SE3(
+            np.linalg.inv(nominal_device.device_from_base) @ device.device_from_base)).vector
+    return ForwardCalibration(
+        geometry=model.geometry_at(theta), device=device, gains=model.gains(theta).copy(),
+        theta=relative, names=tuple(names), covariance=covariance,
+        residual_rms=residual_rms, chi2_per_dof=float(r @ r / dof), dof=dof,
+        iterations=iterations, gauge_dimension=gauge, rank=rank, weak=tuple(weak),
+        model=ForwardModel(model.nominal, nominal_device, model.layout, model.platform_jacobian))

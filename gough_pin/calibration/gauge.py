@@ -1,0 +1,109 @@
+r"""Gauge freedoms of the forward method, and the convention that fixes them.
+
+Some motions of the unknowns change no measurement at all (exactly, not to first order):
+
+* **base frame against device frame** (when the device frame is unknown): move the base frame
+  by a rigid :math:`G`: :math:`a_i \to G a_i`, :math:`{}^DT_0 \to {}^DT_0 G^{-1}`; the
+  mechanism moves with its base, the device sees the same;
+* **platform frame against the targets** (when the targets are unknown, points device):
+  :math:`b_i \to H b_i`, :math:`t_j \to H t_j`; the forward kinematics becomes
+  :math:`X H^{-1}` and every target :math:`X H^{-1} H t_j` stays where it was.
+
+**Convention**: the estimate's correction is kept orthogonal to these motions in the
+prior-scaled metric (:math:`\Delta\theta = S N z` with :math:`N` an orthonormal basis of the
+complement of :math:`S^{-1} G`), i.e. the base frame is the one in which the base anchors moved
+least from the drawing, and the platform frame the one in which the platform anchors and the
+targets moved least.  :func:`align` puts another solution (a simulated truth) in the same gauge
+before comparing parameters.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import null_space
+
+from gough_pin.calibration.forward_model import ForwardModel
+from gough_pin.geometry import N_LEGS
+from gough_pin.pose import FloatArray
+
+#: Step of the central differences of the (exact, nonlinear) gauge motions.
+GAUGE_STEP = 1e-6
+
+
+def _moved(model: ForwardModel, theta: FloatArray, base_twist: FloatArray | None,
+           platform_twist: FloatArray | None) -> FloatArray:
+    """:math:`\\theta` after the base-frame motion ``exp(base_twist)`` and the platform-frame
+    motion ``exp(platform_twist)`` (module docstring)."""
+    layout = model.layout
+    out = theta.copy()
+    g = out[layout.geometry].reshape(N_LEGS, 7)
+    if base_twist is not None:
+        motion = pin.exp6(base_twist)
+        g[:, 0:3] = g[:, 0:3] @ motion.rotation.T + motion.translation
+        delta = out[layout.frame_slice]
+        out[layout.frame_slice] = pin.log6(pin.exp6(delta) * motion.inverse()).vector
+    if platform_twist is not None:
+        motion = pin.exp6(platform_twist)
+        g[:, 3:6] = g[:, 3:6] @ motion.rotation.T + motion.translation
+        targets = out[layout.target_slice].reshape(-1, 3)
+        out[layout.target_slice] = (targets @ motion.rotation.T + motion.translation).reshape(-1)
+    out[layout.geometry] = g.reshape(-1)
+    return out
+
+
+def gauge_basis(model: ForwardModel, theta: FloatArray) -> FloatArray:
+    """Directions ``(p, g)`` of the gauge motions at :math:`\\theta` (0, 6 or 12 columns)."""
+    columns = []
+    kinds = []
+    if model.layout.device_frame:
+        kinds.append("base")
+    if model.layout.targets:
+        kinds.append("platform")
+    for kind in kinds:
+        for k in range(6):
+            step = np.zeros(6)
+            step[k] = GAUGE_STEP
+            plus = _moved(model, theta, step if kind == "base" else None,
+                          step if kind == "platform" else None)
+            minus = _moved(model, theta, -step if kind == "base" else None,
+                           -step if kind == "platform" else None)
+            columns.append((plus - minus) / (2 * GAUGE_STEP))
+    return np.stack(columns, axis=1) if columns else np.zeros((len(theta), 0))
+
+
+def free_directions(model: ForwardModel, theta: FloatArray, scale: FloatArray) -> FloatArray:
+    """Orthonormal ``(p, p - g)`` basis :math:`N` of the scaled complement of the gauge."""
+    basis = gauge_basis(model, theta)
+    if basis.shape[1] == 0:
+        return np.eye(len(theta))
+    return null_space((basis / scale[:, None]).T)
+
+
+def align(model: ForwardModel, theta: FloatArray, reference: FloatArray) -> FloatArray:
+    """``theta`` moved along its gauge to be closest to ``reference`` in the geometry, frame
+    and target coordinates (Gauss-Newton on the 0-12 gauge twists): the same robot and
+    device, described in the reference's frames."""
+    kinds = int(model.layout.device_frame) + int(model.layout.targets)
+    if kinds == 0:
+        return theta.copy()
+    twists = np.zeros(6 * kinds)
+
+    def moved(t: FloatArray) -> FloatArray:
+        base = t[:6] if model.layout.device_frame else None
+        platform = (t[6:] if model.layout.device_frame else t[:6]) if model.layout.targets \
+            else None
+        return _moved(model, theta, base, platform)
+
+    for _ in range(10):
+        current = moved(twists)
+        jac = np.empty((len(theta), len(twists)))
+        for k in range(len(twists)):
+            e = np.zeros(len(twists))
+            e[k] = GAUGE_STEP
+            jac[:, k] = (moved(twists + e) - moved(twists - e)) / (2 * GAUGE_STEP)
+        step = np.linalg.lstsq(jac, reference - current, rcond=None)[0]
+        twists += step
+        if np.abs(step).max() < 1e-14:
+            break
+    return moved(twists)

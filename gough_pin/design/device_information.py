@@ -1,0 +1,84 @@
+r"""Candidate information for a measuring device: the forward-method rows of each pose.
+
+Candidate pose :math:`k` contributes the whitened, gauge-free forward-method Jacobian
+
+.. math::  A_k = W_k \, \frac{dy}{d\theta}\Big|_{\theta_0, L_k} S N
+
+(:mod:`gough_pin.calibration.forward_model`, :mod:`gough_pin.calibration.gauge`): :math:`3k`
+rows for :math:`k` targets (6 for a pose device) on the :math:`p - g` gauge-free unknowns in
+the prior-scaled metric :math:`S`.  The D criterion of these factors is invariant to the
+scaling and to where the device stands (its rotation leaves the isotropic noise unchanged),
+so the nominal device frame is used.  :class:`~gough_pin.design.joint_information.
+JointCandidateSet` then runs the same relaxation, certificate and DETMAX as for the hexapod's
+own rows.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from gough_pin import closed_form
+from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.forward_identification import _scale, prior_for
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
+from gough_pin.calibration.gauge import free_directions
+from gough_pin.calibration.identification import default_prior_std
+from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.design.joint_information import JointCandidateSet
+from gough_pin.geometry import Geometry
+from gough_pin.pose import FloatArray
+
+
+def device_model(geometry: Geometry, device: Device, encoder_gains: bool = False,
+                 device_frame_unknown: bool = True, targets_unknown: bool = True
+                 ) -> ForwardModel:
+    """The forward model whose unknowns a plan for ``device`` must determine."""
+    layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
+                             device_frame=device_frame_unknown,
+                             targets=targets_unknown and isinstance(device, PointsDevice))
+    return ForwardModel(geometry, device, layout, "closed-form")
+
+
+class DeviceRows:
+    """The factor map of one device model: the gauge-free basis and noise computed once,
+    :meth:`factors` per batch of candidate poses (module docstring)."""
+
+    def __init__(self, model: ForwardModel, noise: NoiseModel) -> None:
+        self.model = model
+        self.noise = noise
+        self.theta = model.initial_vector()
+        geometry = model.nominal
+        prior = prior_for(model, default_prior_std(geometry),
+                          float(np.mean(default_prior_std(geometry))))
+        scale = _scale(model, prior)
+        self.basis = free_directions(model, self.theta, scale) * scale[:, None]
+        variances = noise.variances()
+        base = np.full(model.rows, variances[0])
+        if model.device.kind == "pose":
+            base[3:] = variances[3]
+        self._measurement_variance = np.diag(base)
+        self._reading_variance = variances[6]
+
+    def factors(self, poses: FloatArray) -> FloatArray:
+        """Whitened gauge-free factors ``(K, m, p - g)`` of candidate ``poses``."""
+        geometry = self.model.nominal
+        readings = closed_form.readings(poses, geometry.base_anchors,
+                                        geometry.platform_anchors, geometry.leg_offsets)
+        jac, reading_jac = self.model.jacobian(self.theta, readings, poses)
+        covariance = np.einsum("nij,nkj->nik", reading_jac, reading_jac) * \
+            self._reading_variance + self._measurement_variance[None]
+        whitening = np.linalg.inv(np.linalg.cholesky(covariance))
+        return whitening @ jac @ self.basis
+
+
+def device_factors(model: ForwardModel, poses: FloatArray, noise: NoiseModel) -> FloatArray:
+    """Whitened gauge-free factors ``(K, m, p - g)`` of candidate ``poses``."""
+    return DeviceRows(model, noise).factors(poses)
+
+
+def device_candidate_set(model: ForwardModel | DeviceRows, poses: FloatArray,
+                         noise: NoiseModel | None = None) -> JointCandidateSet:
+    """The candidates of a device plan as a :class:`JointCandidateSet`."""
+    noise = NoiseModel(distribution="gaussian") if noise is None else noise
+    rows = model if isinstance(model, DeviceRows) else DeviceRows(model, noise)
+    return JointCandidateSet(poses=poses, factors=rows.factors(poses))
