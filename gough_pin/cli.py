@@ -189,8 +189,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
-    check_distinct({**_platform_inputs(args), "--candidates": candidates_file},
-                   {"--out": args.out, "--plot": args.plot})
+    check_distinct({**_platform_inputs(args), "--candidates": candidates_file,
+                    "--targets": args.targets}, {"--out": args.out, "--plot": args.plot})
     platform = _platform(args)
     n = args.n
     if args.target_std is not None:
@@ -204,10 +204,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
               f"{format_length(reached.mean_parameter_std_m)} <= "
               f"{format_length(args.target_std)} (pose error over the workspace "
               f"{format_length(reached.pose_error_m)})")
+    from gough_pin.cli_devices import device_of, forward_options
+
+    device = device_of(args)
     result = plan(platform, n=n, candidates=args.candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
-                  information=args.information)
+                  information=args.information, device=device,
+                  encoder_gains=forward_options(args)["encoder_gains"],
+                  noise=_noise(args) if device is not None else None)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
@@ -233,13 +238,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     truth = None
     if args.measurements_out:
         truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
-    check_distinct({**_platform_inputs(args), "--plan": args.plan},
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
                    {"--out": args.out, "--measurements-out": args.measurements_out,
                     "true geometry": truth, "--plot": args.plot})
     platform = _platform(args)
     poses, payload = read_plan(args.plan)
     check_plan_fits(platform, poses, payload, args.plan)
     noise = _noise(args)
+    from gough_pin import cli_devices
+
+    device = cli_devices.device_of(args)
+    if device is not None:
+        return cli_devices.simulate(args, platform, device, poses, noise)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
@@ -303,14 +313,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     stem = str(args.out)[:-5]
     yaml_path, report_path = stem + ".yaml", stem + ".report.json"
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
-    check_distinct({**_platform_inputs(args), "--measurements": args.measurements},
+    from gough_pin import cli_devices
+
+    check_distinct({**_platform_inputs(args), "--measurements": args.measurements,
+                    "--targets": args.targets},
                    {"--out": args.out, "side file": side_file_path(args.out),
                     "calibrated geometry": yaml_path, "report": report_path,
-                    "--plot": args.plot})
+                    "--plot": args.plot, **cli_devices.output_files(args.out)})
     platform = _platform(args)
-    poses, readings = read_measurements_csv(args.measurements, platform.geometry)
     noise = _noise(args)
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
+    device = cli_devices.device_of(args)
+    if device is not None:
+        return cli_devices.calibrate(args, platform, device, noise, prior)
+    poses, readings = read_measurements_csv(args.measurements, platform.geometry)
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
                                             seed=args.seed, estimator=args.estimator)
@@ -372,6 +388,23 @@ def _add_estimator_option(command: argparse.ArgumentParser) -> None:
                          help="gls: joint fit of the 42 parameters with each pose's 6x6 noise "
                          "covariance (the pose noise is shared by the six legs); per-leg: "
                          "Daney's six independent fits")
+
+
+def _add_device_options(command: argparse.ArgumentParser) -> None:
+    command.add_argument("--device", default="pose", choices=["pose", "points"],
+                         help="what the rig measures: the platform pose (measurement CSV "
+                         "x..q3,L1..L6), or target points in the device's frame (points "
+                         "CSV L1..L6,p1x,p1y,p1z,...; a laser tracker); points and unknown "
+                         "frames use the forward method")
+    command.add_argument("--targets", help="targets YAML for --device points: targets: [[x, "
+                         "y, z], ...] (platform frame, m, from the fixture drawing)")
+    command.add_argument("--device-frame", choices=["known", "unknown"],
+                         help="is the device frame the base frame (known) or to be identified "
+                         "(unknown)? default: unknown for points, known for pose")
+    command.add_argument("--targets-known", action="store_true",
+                         help="trust the targets' positions (default: identify them)")
+    command.add_argument("--encoder-gains", action="store_true",
+                         help="also identify six encoder scale factors (forward method)")
 
 
 def _add_noise_options(command: argparse.ArgumentParser) -> None:
@@ -491,9 +524,16 @@ def cmd_predict(args: argparse.Namespace) -> int:
         from gough_pin.urdf import side_file_path
 
         inputs["its side file"] = side_file_path(args.model)
+    from gough_pin import cli_devices
+    from gough_pin.calibration.devices import device_file_path
+
+    if str(args.model).lower().endswith(".urdf"):
+        inputs["its device file"] = device_file_path(args.model)
     check_distinct(inputs, {"--out": args.out})
     platform = gough_pin.load_platform(args.model)
     readings = read_readings_csv(args.readings, platform.geometry)
+    if cli_devices.predict(platform, str(args.model), readings, args.out):
+        return 0
     poses = predict_poses(platform, readings)
     write_measurements_csv(args.out, poses, readings)
     print(f"predicted {len(poses)} poses with {platform.source}; wrote {args.out}")
@@ -630,6 +670,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="choose N: the smallest number of poses whose predicted mean "
                       "parameter std is at most this [m] (overrides -n)")
     _add_noise_options(plan)
+    _add_device_options(plan)
     plan.add_argument("--stroke-margin", type=_fraction, default=0.005,
                       help="keep the corner candidates' legs this fraction of the stroke "
                       "from the hard stops")
@@ -651,6 +692,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--perturbation", type=_number(), default=5e-3,
                           help="half-width of the parameter perturbation [m]")
     _add_noise_options(simulate)
+    _add_device_options(simulate)
     _add_estimator_option(simulate)
     simulate.add_argument("--prior-std", help="prior std of the parameters [m] used by the "
                           "identification, or 'none' (default: perturbation / sqrt(3), the "
@@ -671,7 +713,7 @@ def build_parser() -> argparse.ArgumentParser:
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
                            ".report.json go beside it)")
     _add_noise_options(calibrate)
-    _add_estimator_option(calibrate)
+    _add_device_options(calibrate)
     calibrate.add_argument("--holdout", type=_integer(0), default=0,
                            help="leave this many poses (seeded choice) out of the fit and "
                            "report how well the calibration predicts them")

@@ -231,13 +231,27 @@ def device_dict(device: Device) -> dict[str, Any]:
     return data
 
 
-def write_device(device: Device, path: str | os.PathLike[str], comment: str = "") -> Path:
-    """Write the identified device (frame, targets) as YAML, atomically."""
+def write_device(device: Device, path: str | os.PathLike[str], comment: str = "",
+                 encoder_gains: FloatArray | None = None) -> Path:
+    """Write the identified device (frame, targets) and encoder gains as YAML, atomically."""
     header = ("# gough_pin measuring device identified with the calibration (SI): "
               "device_from_base maps base-frame points to the device frame; targets in the "
-              "platform frame\n") + (f"# {comment}\n" if comment else "")
-    return write_text_atomic(path, header + yaml.safe_dump(device_dict(device), sort_keys=False,
+              "platform frame; true stroke = (1 + encoder_gains) x reading\n") + (
+        f"# {comment}\n" if comment else "")
+    data = device_dict(device)
+    data["encoder_gains"] = (np.zeros(6) if encoder_gains is None
+                             else np.asarray(encoder_gains, dtype=float)).tolist()
+    return write_text_atomic(path, header + yaml.safe_dump(data, sort_keys=False,
                                                            default_flow_style=None))
+
+
+def read_encoder_gains(path: str | os.PathLike[str]) -> FloatArray:
+    """The ``encoder_gains`` of a device file (zeros when absent)."""
+    data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+    gains = np.array(data.get("encoder_gains", np.zeros(6)), dtype=float)
+    if gains.shape != (6,) or not np.all(np.isfinite(gains)):
+        raise MeasurementError(f"device file {path}: 'encoder_gains' must be 6 numbers")
+    return gains
 
 
 def read_device(path: str | os.PathLike[str]) -> Device:

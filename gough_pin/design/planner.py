@@ -281,7 +281,9 @@ class Plan:
                          + ")")
             if np.isfinite(c.continuous_max_variance):
                 lines.append(f"  over the continuous workspace: max variance "
-                             f"{c.continuous_max_variance:.4g} (42 at the optimum), plan "
+                             f"{c.continuous_max_variance:.4g} "
+                             f"({round(c.max_variance * c.efficiency_bound)} at the optimum), "
+                             "plan "
                              f"D-efficiency >= {c.continuous_efficiency_bound:.4f}")
         if self.identifiability is not None:
             lines.append("  " + self.identifiability.summary().replace("\n", "\n  "))
