@@ -204,6 +204,12 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
                                 perturbation_m=args.perturbation, noise=noise,
                                 encoder_gains=bool(options["encoder_gains"]), seed=args.seed)
     report = {"device": device.kind, "plan": str(args.plan), **result.as_dict()}
+    if result.after_mean > result.before_mean:
+        print("warning: the calibration makes the parameters worse on average "
+              f"({format_length(result.after_mean)} after vs "
+              f"{format_length(result.before_mean)} before): these poses cannot identify the "
+              "full model with this device (more poses, more targets, a tighter prior)",
+              file=sys.stderr)
     truth_files = {}
     if args.measurements_out:
         rng = np.random.default_rng(args.seed + 1)

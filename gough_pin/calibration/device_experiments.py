@@ -128,14 +128,21 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                        holdout_poses: FloatArray, trials: int = 100,
                        perturbation_m: float | None = None, noise: NoiseModel | None = None,
                        encoder_gains: bool = False, gain_error: float = 0.0, seed: int = 0,
-                       prior_std_m: str | None = "geometry") -> DeviceMonteCarlo:
+                       prior_std_m: str | float | None = "perturbation") -> DeviceMonteCarlo:
     """Simulate ``trials`` rigs, measure them at ``poses`` (commanded by readings), identify
-    by the forward method, and score the parameters and the prediction at ``holdout_poses``."""
+    by the forward method, and score the parameters and the prediction at ``holdout_poses``.
+
+    ``prior_std_m``: ``"perturbation"`` (the simulated spread, ``perturbation / sqrt 3``, as
+    :func:`~gough_pin.calibration.monte_carlo.monte_carlo` does: the prior a user with that
+    tolerance would give), ``"geometry"`` (the drawing's), a number, or ``None``."""
     from gough_pin.calibration.forward_model import ForwardModel
 
     noise = NoiseModel(distribution="gaussian") if noise is None else noise
     perturbation_m = 1.5e-3 * nominal.length_scale_m if perturbation_m is None \
         else perturbation_m
+    target_std = None
+    if prior_std_m == "perturbation":
+        prior_std_m = target_std = perturbation_m / np.sqrt(3.0)
     rng = np.random.default_rng(seed)
     commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
                                      nominal.leg_offsets)
@@ -147,7 +154,7 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
         readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
         fit = forward_identify(nominal, device, readings, measured, noise,
                                encoder_gains=encoder_gains, prior_std_m=prior_std_m,
-                               platform_jacobian="closed-form")
+                               target_std_m=target_std, platform_jacobian="closed-form")
         truth_theta = _truth_vector(fit.model, truth)
         aligned = align(fit.model, fit.theta, truth_theta)
         before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
