@@ -1,6 +1,6 @@
 """Make README's pictures and figure data (PNG + JSON in notebooks/figures/).
 
-Run: python notebooks/make_figures.py [--quick | --only imported_model]
+Run: python notebooks/make_figures.py [--quick] [--only imported_model | devices]
 Seeded throughout; --quick uses fewer trials and SQP starts (for a smoke run).
 """
 
@@ -67,6 +67,43 @@ def viewer_screenshot(platform: gough_pin.Platform, path: Path, shown: int = 3) 
     page.unlink()
 
 
+DEVICE_TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+
+
+def device_table(platform: gough_pin.Platform, trials: int, path_json: Path,
+                 path_md: Path) -> None:
+    """README's measuring-device table: full pose vs 3 targets vs 1 target, planned vs
+    random, same N = 30 and noise (0.01 mm per coordinate and reading, gaussian)."""
+    from gough_pin.calibration.device_experiments import device_monte_carlo
+    from gough_pin.calibration.devices import PointsDevice, PoseDevice
+    from gough_pin.calibration.simulation import NoiseModel
+
+    noise = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")
+    held = random_feasible_poses(platform, 30, seed=99)
+    random_poses = random_feasible_poses(platform, 30, seed=5)
+    devices = {"full pose (6-DoF probe)": PoseDevice(),
+               "3 targets": PointsDevice(DEVICE_TARGETS),
+               "1 target": PointsDevice(DEVICE_TARGETS[:1])}
+    rows = []
+    for name, device in devices.items():
+        planned = plan(platform, 30, device=device, noise=noise)
+        for label, poses in (("planned", planned.poses), ("random", random_poses)):
+            result = device_monte_carlo(platform.geometry, device, poses, held, trials=trials,
+                                        perturbation_m=1e-3, noise=noise, seed=0)
+            rows.append({"device": name, "poses": label, **result.as_dict(),
+                         "unknowns": 42 + 6 + 3 * device.n_targets,
+                         "plan_efficiency_bound": planned.certificate.exact_efficiency_bound})
+    write_json_atomic(path_json, rows)
+    lines = ["| device (frame unknown) | poses | mean parameter error before → after | "
+             "held-out prediction error (drawing → calibrated) |", "|---|---|---|---|"]
+    for row in rows:
+        lines.append(f"| {row['device']} | {row['poses']} | "
+                     f"{1e6 * row['before_mean_m']:.0f} µm → {1e6 * row['after_mean_m']:.1f} µm"
+                     f" | {1e6 * row['holdout_before_mean_m']:.0f} µm → "
+                     f"{1e6 * row['holdout_mean_m']:.1f} µm |")
+    write_text_atomic(path_md, "\n".join(lines) + "\n")
+
+
 def imported_model_screenshot(path: Path) -> None:
     """README's "Bring your own model" picture: the foreign test model with its own meshes."""
     urdf = Path(__file__).resolve().parent.parent / "tests/foreign/leg_chain/hexapod.urdf"
@@ -76,12 +113,17 @@ def imported_model_screenshot(path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true")
-    parser.add_argument("--only", choices=["imported_model"],
+    parser.add_argument("--only", choices=["imported_model", "devices"],
                         help="make one picture only (the others stay as they are)")
     args = parser.parse_args()
+    OUT.mkdir(parents=True, exist_ok=True)
+    trials = 200 if args.quick else 1000
     if args.only == "imported_model":
-        OUT.mkdir(parents=True, exist_ok=True)
         imported_model_screenshot(OUT / "imported_model.png")
+        return
+    if args.only == "devices":
+        device_table(gough_pin.load_platform(), min(trials, 200), OUT / "devices.json",
+                     OUT / "devices.md")
         return
     trials = 200 if args.quick else 1000
     OUT.mkdir(parents=True, exist_ok=True)
@@ -149,6 +191,7 @@ def main() -> None:
     plot_accuracy_curve(curve, OUT / "accuracy.png")
     viewer_screenshot(platform, OUT / "viewer.png")
     imported_model_screenshot(OUT / "imported_model.png")
+    device_table(platform, min(trials, 200), OUT / "devices.json", OUT / "devices.md")
     print(json.dumps(fig3.to_dict()["ours_m"], indent=1))
     print((OUT / "comparison.md").read_text())
 

@@ -10,10 +10,11 @@ rank-one blocks.  With the whitened factor :math:`A_k = L_k^{-1}J_k` (:math:`V_k
 the Kiefer-Wolfowitz theorem holds as before (:math:`\max_k d_k \ge p = 42`, equality at the
 D-optimum, efficiency :math:`\ge p/\max_k d_k`).
 
-* **Relaxation**: Titterington's multiplicative algorithm :math:`w_k \leftarrow w_k d_k / p`
-  (monotone in :math:`\log\det M`) with Harman and Pronzato's (2007) elimination of
-  candidates that cannot support the optimum, stopped when
-  :math:`\max_k d_k \le p(1 + \text{tol})`;
+* **Relaxation**: Newton's method on a working set of candidates (gradient :math:`d_k`,
+  Hessian :math:`-\lVert A_k M^{-1} A_l^T \rVert_F^2`), falling back to Titterington's
+  multiplicative algorithm :math:`w_k \leftarrow w_k d_k / p` (monotone in
+  :math:`\log\det M`) with Harman and Pronzato's (2007) elimination of candidates that cannot
+  support the optimum; both stop when :math:`\max_k d_k \le p(1 + \text{tol})`;
   cvxpy's ``log_det`` of the 42x42 affine matrix is the independent reference in the tests.
 * **Exact design**: DETMAX with rank-six updates,
   :math:`\log\det(M \pm A^TA) = \log\det M + \log\det(I_6 \pm A M^{-1} A^T)`.
@@ -101,17 +102,94 @@ class JointDesign:
 
 def solve_d_optimal_joint(candidates: JointCandidateSet, tolerance: float = 1e-5,
                           max_iterations: int = 100_000) -> JointDesign:
-    r"""Multiplicative D-optimal weights (module docstring), with the Harman-Pronzato
-    elimination: a candidate whose variance falls below
-    :math:`h = p(1 + \epsilon/2 - \sqrt{\epsilon(4 + \epsilon - 4/p)}/2)`,
-    :math:`\epsilon = \max_k d_k / p - 1`, supports no D-optimal design and is dropped (its
-    weight stays zero).  The stop test and the certificate use every candidate."""
+    r"""D-optimal weights certified by Kiefer-Wolfowitz (:math:`\max_k d_k \le p(1 +
+    \text{tol})`): :func:`_newton_d_optimal` (second order on a working set), with the
+    multiplicative algorithm as the fallback if it stalls."""
     if candidates.size == 0:
         raise DesignError("the candidate set is empty")
     w = np.full(candidates.size, 1.0 / candidates.size)
     if not np.isfinite(log_det(candidates.information(w))):
         raise DesignError("the candidates cannot identify the parameters: even all of them "
                           "together give a singular information matrix")
+    design = _newton_d_optimal(candidates, w, tolerance)
+    if design is not None:
+        return design
+    return _multiplicative_d_optimal(candidates, w, tolerance, max_iterations)
+
+
+#: Multiplicative steps before the Newton working set is chosen.
+NEWTON_WARM_START = 20
+NEWTON_MAX_ITERATIONS = 1000
+
+
+def _newton_d_optimal(candidates: JointCandidateSet, w: FloatArray, tolerance: float
+                      ) -> JointDesign | None:
+    r"""Newton's method on a working set of candidates, ``None`` if it does not certify.
+
+    With :math:`G_{kl} = A_k M^{-1} A_l^T`, the gradient of :math:`\log\det M(w)` is
+    :math:`d_k` and its Hessian :math:`-\lVert G_{kl} \rVert_F^2`.  The working set starts as
+    the :math:`3p` heaviest candidates after a few multiplicative steps; each iteration adds
+    the worst violators of :math:`d_k \le p`, solves the equality-constrained Newton system
+    on the set (the simplex's :math:`\sum w = 1`), and takes the longest step (halved until
+    :math:`\log\det` increases) whose weights, clipped at zero, stay on the simplex."""
+    factors = candidates.factors
+    k_count, rows, p = factors.shape
+    for _ in range(NEWTON_WARM_START):
+        d = candidates.variances(np.linalg.inv(candidates.information(w)))
+        w = w * d / p
+        w /= w.sum()
+    keep = np.argsort(-w)[:min(k_count, 3 * p)]
+    w = np.zeros(k_count)
+    w[keep] = 1.0 / len(keep)
+    current = log_det(candidates.information(w))
+    if not np.isfinite(current):
+        return None
+    for iteration in range(1, NEWTON_MAX_ITERATIONS + 1):
+        inverse = np.linalg.inv(candidates.information(w))
+        d = candidates.variances(inverse)
+        if d.max() <= p * (1.0 + tolerance):
+            return JointDesign(weights=w, log_det=current, max_variance=float(d.max()),
+                               iterations=iteration, parameters=p)
+        working = w > 0
+        worst = np.argsort(-d)[:max(10, p // 2)]
+        working[worst[d[worst] > p]] = True
+        index = np.flatnonzero(working)
+        stacked = factors[index].reshape(-1, p)
+        blocks = (stacked @ inverse @ stacked.T).reshape(len(index), rows, len(index), rows)
+        hessian = -(blocks**2).sum(axis=(1, 3))
+        m = len(index)
+        kkt = np.zeros((m + 1, m + 1))
+        kkt[:m, :m] = hessian - 1e-12 * abs(np.trace(hessian)) / m * np.eye(m)
+        kkt[:m, m] = kkt[m, :m] = 1.0
+        step = np.linalg.lstsq(kkt, np.concatenate([-d[index], [0.0]]), rcond=None)[0][:m]
+        length = 1.0
+        while length > 1e-10:
+            trial = w.copy()
+            trial[index] = np.clip(w[index] + length * step, 0.0, None)
+            trial /= trial.sum()
+            value = log_det(candidates.information(trial))
+            if value > current:
+                break
+            length /= 2.0
+        else:
+            trial = w * d / p  # no Newton progress: one multiplicative step
+            trial /= trial.sum()
+            value = log_det(candidates.information(trial))
+            if not value > current:
+                return None
+        w, current = trial, value
+        w[w < 1e-14 * w.max()] = 0.0
+        w /= w.sum()
+    return None
+
+
+def _multiplicative_d_optimal(candidates: JointCandidateSet, w: FloatArray, tolerance: float,
+                              max_iterations: int) -> JointDesign:
+    r"""Multiplicative D-optimal weights (module docstring), with the Harman-Pronzato
+    elimination: a candidate whose variance falls below
+    :math:`h = p(1 + \epsilon/2 - \sqrt{\epsilon(4 + \epsilon - 4/p)}/2)`,
+    :math:`\epsilon = \max_k d_k / p - 1`, supports no D-optimal design and is dropped (its
+    weight stays zero).  The stop test and the certificate use every candidate."""
     d = np.zeros(candidates.size)
     p = candidates.parameters
     for iteration in range(1, max_iterations + 1):

@@ -1,0 +1,79 @@
+"""Forward-method identification and device planning on the bundled platform.
+
+Run: python benchmarks/bench_devices.py
+
+Medians of 5, as ratios to baselines measured in the same run:
+* forward-method identification of 60 poses x 3 tracker targets (57 unknowns: geometry,
+  tracker frame 4 length scales away, targets; Pinocchio's closed-chain Jacobian, and the
+  closed-form one) vs the inverse method (GLS) on the same 60 poses measured as full poses;
+* planning 30 poses for the 3-target device on the 64 corners (relaxation + DETMAX +
+  certificate over the candidates; the continuous certificate separately) vs the default
+  per-leg plan of 18 poses on the same corners.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+from _timing import median_seconds  # noqa: E402
+
+import gough_pin  # noqa: E402
+from gough_pin.calibration.device_experiments import (  # noqa: E402
+    perturbed_truth,
+    simulate_measurements,
+)
+from gough_pin.calibration.devices import PointsDevice, PoseDevice  # noqa: E402
+from gough_pin.calibration.forward_identification import forward_identify  # noqa: E402
+from gough_pin.calibration.identification import identify  # noqa: E402
+from gough_pin.calibration.simulation import NoiseModel  # noqa: E402
+from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
+from gough_pin.design.planner import make_candidates, plan  # noqa: E402
+
+TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+
+
+def main() -> None:
+    platform = gough_pin.load_platform()
+    g = platform.geometry
+    noise = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")
+    poses = random_feasible_poses(platform, 60, seed=2)
+    commanded = platform.inverse_kinematics(poses)
+    rng = np.random.default_rng(0)
+    device = PointsDevice(TARGETS)
+    truth = perturbed_truth(g, device, 1e-3, rng)
+    readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
+    pose_truth = perturbed_truth(g, PoseDevice(), 1e-3, rng, frame=np.eye(4))
+    pose_readings, pose_rows = simulate_measurements(pose_truth, commanded, poses, noise, rng)
+
+    fits = {}
+    for kind in ("pinocchio", "closed-form"):
+        fits[kind] = median_seconds(lambda kind=kind: forward_identify(
+            g, device, readings, measured, noise, platform_jacobian=kind), 5)
+    t_inverse = median_seconds(lambda: identify(platform, pose_rows, pose_readings,
+                                                noise=noise), 5)
+    iterations = forward_identify(g, device, readings, measured, noise).iterations
+    print(f"forward method, 60 poses x 3 targets, 57 unknowns ({iterations} LM iterations):")
+    for kind, seconds in fits.items():
+        print(f"  {kind:12s} platform Jacobian: {seconds:6.3f} s  "
+              f"({seconds / t_inverse:5.1f}x the inverse method's {t_inverse:.3f} s)")
+
+    corners = make_candidates(platform, "corners")
+    t_device = median_seconds(lambda: plan(platform, 30, candidates=corners, device=device,
+                                           continuous_certificate=False), 5)
+    t_device_cc = median_seconds(lambda: plan(platform, 30, candidates=corners, device=device),
+                                 5)
+    t_per_leg = median_seconds(lambda: plan(platform, 18, candidates=corners,
+                                            continuous_certificate=False), 5)
+    print("plan on the 64 corners:")
+    print(f"  3-target device, 30 poses:            {t_device:6.3f} s "
+          f"({t_device / t_per_leg:4.1f}x the per-leg plan's {t_per_leg:.3f} s)")
+    print(f"  ... with the continuous certificate:  {t_device_cc:6.3f} s")
+
+
+if __name__ == "__main__":
+    main()
