@@ -707,13 +707,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
     calibrate.add_argument("--measurements", required=True,
-                           help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees)")
+                           help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees), "
+                           "or L1..L6,p1x,p1y,p1z,... with --device points")
     calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
     calibrate.add_argument("--out", required=True,
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
                            ".report.json go beside it)")
     _add_noise_options(calibrate)
     _add_device_options(calibrate)
+    _add_estimator_option(calibrate)
     calibrate.add_argument("--holdout", type=_integer(0), default=0,
                            help="leave this many poses (seeded choice) out of the fit and "
                            "report how well the calibration predicts them")

@@ -47,3 +47,16 @@ def test_readme_bring_your_own_model_runs(tmp_path) -> None:
     assert sorted(p.name for p in (tmp_path / "byom").iterdir()) == [
         "hexapod.yaml", "plan.html", "plan.json"]
     assert "# leg 1: universal joint of revolutes" in (tmp_path / "byom/hexapod.yaml").read_text()
+
+
+def test_readme_measuring_device_commands_run(tmp_path) -> None:
+    """The tracker example of "Measuring devices" runs as written, in its own folder."""
+    import subprocess
+
+    section = README.read_text().split("## Measuring devices", 1)[1].split("\n## ", 1)[0]
+    block = re.search(r"```bash\n(.*?)```", section, flags=re.S).group(1)
+    subprocess.run(["bash", "-euo", "pipefail", "-c", block], cwd=tmp_path, check=True,
+                   capture_output=True, timeout=600)
+    made = sorted(p.name for p in (tmp_path / "tracker").iterdir())
+    assert {"targets.yaml", "plan.json", "report.json", "measured.csv", "calibrated.urdf",
+            "calibrated.device.yaml", "calibrated.report.json"} <= set(made)
