@@ -284,3 +284,21 @@ def test_mesh_paths_are_resolved_from_packages_and_relative_paths(tmp_path):
     assert resolve_mesh("package://hexa_description/meshes/socle.stl", tmp_path,
                         [inside]) is not None
     assert resolve_mesh("package://hexa_description/nothing.stl", folder) is None
+
+
+@pytest.mark.parametrize("factor", [0.01, 100.0])
+def test_import_does_not_depend_on_the_model_size(factor, tmp_path):
+    """The leg-chain model of a 100x smaller stage and of a 100x larger structure: tolerances
+    are relative to the model, so both import to round-off."""
+    from gough_pin.geometry import reference_geometry
+
+    truth = reference_geometry().scaled(factor)
+    urdf = write_model(leg_chain_model(truth), tmp_path / "model")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        g = import_urdf(urdf).geometry
+    scale = truth.length_scale_m
+    assert np.abs(g.base_anchors - truth.base_anchors).max() < 1e-9 * scale
+    assert np.abs(g.platform_anchors - truth.platform_anchors).max() < 1e-9 * scale
+    assert np.abs(_lengths_at_limits(g) - _lengths_at_limits(truth)).max() < 1e-9 * scale
+    gough_pin.Platform.from_geometry(g)  # and it loads (home feasible)
