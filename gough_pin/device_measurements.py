@@ -16,7 +16,7 @@ from pathlib import Path
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
-from gough_pin.measurements import READING_COLUMNS
+from gough_pin.measurements import READING_COLUMNS, check_reading_range
 from gough_pin.pose import FloatArray
 from gough_pin.pose_table import read_pose_table
 
@@ -55,13 +55,7 @@ def read_points_csv(path: str | os.PathLike[str], n_targets: int | None = None,
                             "measurement", with_pose=False)
     readings, rows = table[:, :6], table[:, 6:]
     if geometry is not None:
-        far = geometry.implausible_reading(readings)
-        if far is not None:
-            row, col = far
-            raise MeasurementError(
-                f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
-                f"{readings[row, col]:.6g} m is far outside the reading range "
-                f"{geometry.reading_range.tolist()} m (readings are in metres)")
+        check_reading_range(geometry, readings, f"measurement file {path}")
     return readings, rows
 
 

@@ -79,11 +79,17 @@ def read_readings_csv(path: str | os.PathLike[str], geometry: Geometry | None = 
     readings = read_pose_table(path, READING_COLUMNS, MeasurementError, "readings",
                                with_pose=False)
     if geometry is not None:
-        far = geometry.implausible_reading(readings)
-        if far is not None:
-            row, col = far
-            raise MeasurementError(
-                f"readings file {path} line {row + 2} column 'L{col + 1}': reading "
-                f"{readings[row, col]:.6g} m is far outside the reading range "
-                f"{geometry.reading_range.tolist()} m (readings are in metres)")
+        check_reading_range(geometry, readings, f"readings file {path}")
     return readings
+
+
+def check_reading_range(geometry: Geometry, readings: FloatArray, where: str) -> None:
+    """Raise :class:`MeasurementError` naming ``where``, the line and the column of the first
+    reading far outside the reading range (:meth:`Geometry.implausible_reading`)."""
+    far = geometry.implausible_reading(readings)
+    if far is not None:
+        row, col = far
+        raise MeasurementError(
+            f"{where} line {row + 2} column 'L{col + 1}': reading {readings[row, col]:.6g} m "
+            f"is far outside the reading range {geometry.reading_range.tolist()} m (readings "
+            "are in metres)")

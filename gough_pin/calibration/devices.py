@@ -160,22 +160,22 @@ class PointsDevice:
     def residuals(self, measured: FloatArray, predicted: FloatArray) -> FloatArray:
         return measured - predicted
 
-    def twist_jacobian(self, poses: FloatArray) -> FloatArray:
+    def _rigid_rows(self, vectors: FloatArray) -> FloatArray:
+        """``(n, 3k, 6)`` rows :math:`R_D [I, -[x]_\times]` for the vectors ``(n, k, 3)``."""
         rot_d, _ = _split_transform(self.device_from_base)
-        rot = rotation_matrices(poses[:, 3:])
-        arms = np.einsum("nij,kj->nki", rot, self.targets_m)  # R t_j, (n, k, 3)
-        jac = np.zeros((len(poses), self.n_targets, 3, 6))
+        jac = np.zeros((len(vectors), self.n_targets, 3, 6))
         jac[..., :3] = rot_d
-        jac[..., 3:] = -rot_d @ skew(arms)
-        return jac.reshape(len(poses), self.rows, 6)
+        jac[..., 3:] = -rot_d @ skew(vectors)
+        return jac.reshape(len(vectors), self.rows, 6)
+
+    def twist_jacobian(self, poses: FloatArray) -> FloatArray:
+        """d(rows)/d[v, omega]: the lever arms are :math:`R t_j`."""
+        rot = rotation_matrices(poses[:, 3:])
+        return self._rigid_rows(np.einsum("nij,kj->nki", rot, self.targets_m))
 
     def frame_jacobian(self, poses: FloatArray) -> FloatArray:
-        rot_d, _ = _split_transform(self.device_from_base)
-        points = self.base_points(poses)
-        jac = np.zeros((len(poses), self.n_targets, 3, 6))
-        jac[..., :3] = rot_d
-        jac[..., 3:] = -rot_d @ skew(points)
-        return jac.reshape(len(poses), self.rows, 6)
+        """d(rows)/d(delta): the lever arms are the base-frame points."""
+        return self._rigid_rows(self.base_points(poses))
 
     def target_jacobian(self, poses: FloatArray) -> FloatArray:
         rot_d, _ = _split_transform(self.device_from_base)

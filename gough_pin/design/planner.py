@@ -48,6 +48,7 @@ from gough_pin.design.exact import detmax, round_weights
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.joint_information import (
     JointCandidateSet,
+    JointDesign,
     detmax_joint,
     solve_d_optimal_joint,
 )
@@ -308,6 +309,28 @@ def _checked_pool(platform: Platform, n: int,
     return pool
 
 
+def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
+                  allow_repeats: bool
+                  ) -> tuple[JointDesign, np.ndarray, float, float, float, FloatArray]:
+    """The exact design of a block-factor candidate set: relaxation, rounding (or a random
+    start), DETMAX; returns the relaxation, the chosen indices, the planning time, the plan's
+    log det, its D-efficiency against the relaxation and :math:`M(w)^{-1}`."""
+    start = time.perf_counter()
+    relaxation = solve_d_optimal_joint(rows)
+    if method in ("convex", "convex-detmax"):
+        indices = round_weights(relaxation.weights, n, allow_repeats)
+    else:
+        rng = np.random.default_rng(seed)
+        indices = np.sort(rng.choice(rows.size, n, replace=allow_repeats))
+    if method in ("convex-detmax", "detmax"):
+        indices = detmax_joint(rows, indices, allow_repeats)
+    seconds = time.perf_counter() - start
+    exact = joint_log_det(rows.information_of(indices) / n)
+    efficiency = float(np.exp((exact - relaxation.log_det) / rows.parameters))
+    return (relaxation, indices, seconds, exact, efficiency,
+            np.linalg.inv(rows.information(relaxation.weights)))
+
+
 def _plan_joint(platform: Platform, n: int,
                 candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
                 criterion: str, seed: int, allow_repeats: bool, stroke_margin: float) -> Plan:
@@ -318,20 +341,9 @@ def _plan_joint(platform: Platform, n: int,
                           "and the candidate methods (convex-detmax, convex, detmax, random)")
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
-    start = time.perf_counter()
-    relaxation = solve_d_optimal_joint(joint)
-    if method in ("convex", "convex-detmax"):
-        indices = round_weights(relaxation.weights, n, allow_repeats)
-    else:
-        rng = np.random.default_rng(seed)
-        indices = np.sort(rng.choice(joint.size, n, replace=allow_repeats))
-    if method in ("convex-detmax", "detmax"):
-        indices = detmax_joint(joint, indices, allow_repeats)
-    seconds = time.perf_counter() - start
+    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
+        joint, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
-    exact = joint_log_det(joint.information_of(indices) / n)
-    efficiency = float(np.exp((exact - relaxation.log_det) / 42))
-    inverse = np.linalg.inv(joint.information(relaxation.weights))
 
     def joint_variance(candidate_poses: FloatArray) -> FloatArray:
         return JointCandidateSet.from_poses(platform.geometry, candidate_poses).variances(
@@ -384,20 +396,9 @@ def _plan_device(platform: Platform, n: int,
         raise DesignError(f"N = {n} poses give {n * rows.factors.shape[1]} measurements for "
                           f"the {p} gauge-free unknowns of this device: plan at least "
                           f"{-(-p // rows.factors.shape[1])} poses")
-    start = time.perf_counter()
-    relaxation = solve_d_optimal_joint(rows)
-    if method in ("convex", "convex-detmax"):
-        indices = round_weights(relaxation.weights, n, allow_repeats)
-    else:
-        rng = np.random.default_rng(seed)
-        indices = np.sort(rng.choice(rows.size, n, replace=allow_repeats))
-    if method in ("convex-detmax", "detmax"):
-        indices = detmax_joint(rows, indices, allow_repeats)
-    seconds = time.perf_counter() - start
+    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
+        rows, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
-    exact = joint_log_det(rows.information_of(indices) / n)
-    efficiency = float(np.exp((exact - relaxation.log_det) / p))
-    inverse = np.linalg.inv(rows.information(relaxation.weights))
 
     def variance(candidate_poses: FloatArray) -> FloatArray:
         return device_candidate_set(factor_map, candidate_poses).variances(inverse)
