@@ -252,3 +252,17 @@ def test_true_poses_follow_the_commanded_readings(platform):
     g = truth.geometry
     lengths = closed_form.readings(reached, g.base_anchors, g.platform_anchors, g.leg_offsets)
     assert np.abs(lengths - commanded * (1 + truth.gains)).max() < 1e-10
+
+
+def test_combinations_the_poses_cannot_see_are_reported_by_name(platform):
+    """One target and translations only: beyond the 12 gauge motions, a combination of base
+    and platform anchors stays undetermined; the prior holds it and the fit names it."""
+    poses = random_feasible_poses(platform, 40, seed=3)
+    poses[:, 3:] = 0.0
+    poses = poses[platform.is_feasible(poses)]
+    device = PointsDevice(TARGETS[:1])
+    _, readings, measured = _experiment(platform, device, poses=poses)
+    fit = forward_identify(platform.geometry, device, readings, measured, NOISE)
+    assert fit.gauge_dimension == 12 and fit.rank < len(fit.theta) - 12
+    assert fit.weak and all(name in fit.names for w in fit.weak for name, _ in w.terms)
+    assert "relative singular value" in str(fit.weak[0])

@@ -44,6 +44,8 @@ DEFAULT_GAIN_STD = 1e-3
 UNIDENTIFIED_RCOND = 1e-8
 #: Stop when the Gauss-Newton decrement is below this fraction of the cost.
 DECREMENT_TOLERANCE = 1e-12
+#: A rejected step whose decrement is below this fraction of the cost is round-off.
+ROUND_OFF_DECREMENT = 1e-8
 
 
 @dataclass(frozen=True)
@@ -224,7 +226,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
         return float(r @ r + prior_r @ prior_r), r, a, prior_r, poses
 
     cost, r, a, prior_r, poses = cost_terms(theta, guess)
-    damping = 0.0
+    damping, growth = 1e-3, 2.0  # Marquardt's lambda on diag(N), Nielsen's update
     iterations = 0
     prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
     for iteration in range(1, max_iterations + 1):
@@ -234,36 +236,40 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
         prior_reduced = prior_rows[:, None] * basis
         normal = reduced.T @ reduced + prior_reduced.T @ prior_reduced
         gradient = reduced.T @ r + prior_reduced.T @ prior_r
-        diagonal = np.diag(normal).copy()
-        if np.linalg.matrix_rank(normal) < normal.shape[0] and damping == 0.0:
-            damping = 1e-9
-        try:
-            z = np.linalg.solve(normal + damping * np.diag(diagonal + 1e-300), -gradient)
-        except np.linalg.LinAlgError:
-            raise IdentifiabilityError("the normal matrix is singular: the poses do not "
-                                       "identify the unknowns (calibrate with a prior)") from None
-        decrement = float(-gradient @ z)
-        if damping == 0.0 and decrement <= DECREMENT_TOLERANCE * (1.0 + cost):
+        # combinations the data cannot see (no prior on them) get no step: the minimum-norm
+        # solution leaves them at the drawing, and the result reports them
+        z = np.linalg.lstsq(normal + damping * np.diag(np.diag(normal)), -gradient,
+                            rcond=UNIDENTIFIED_RCOND**2)[0]
+        predicted = float(-2.0 * gradient @ z - z @ normal @ z)  # cost decrease, linear model
+        if predicted <= DECREMENT_TOLERANCE * (1.0 + cost):
             break
         trial = theta + basis @ z
         try:
             trial_cost, trial_r, trial_a, trial_prior, trial_poses = cost_terms(trial, poses)
         except Exception:  # noqa: BLE001 - FK left the reachable region: a shorter step
             trial_cost = np.inf
-        if trial_cost < cost:
+        gain = (cost - trial_cost) / predicted
+        if gain > 0:
             theta, cost, r, a, prior_r, poses = (trial, trial_cost, trial_r, trial_a,
                                                  trial_prior, trial_poses)
-            damping = damping / 10.0 if damping > 1e-9 else 0.0
             theta, model, prior_mean = _fold_frame(theta, model, prior_mean)
-            if damping == 0.0 and decrement <= 1e-3 * DECREMENT_TOLERANCE * (1.0 + cost):
-                break
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
+            growth = 2.0
         else:
-            damping = max(10.0 * damping, 1e-6)
+            # a step that cannot lower the cost although at most 1e-8 of it is left to
+            # gain is round-off, not a missing iteration
+            if predicted <= ROUND_OFF_DECREMENT * (1.0 + cost):
+                break
+            damping *= growth
+            growth *= 2.0
             if damping > 1e12:
                 break
     else:
-        raise IdentificationError(f"Levenberg-Marquardt did not converge in {max_iterations} "
-                                  "iterations")
+        raise IdentificationError(
+            f"Levenberg-Marquardt did not converge in {max_iterations} iterations: these poses "
+            "leave some combinations nearly undetermined and the fit wanders along them; keep "
+            "the drawing's prior (the default), add poses with varied orientations, or plan "
+            "them (gough-pin plan --device ...)")
     predicted, _ = model.predict(theta, readings, poses)
     raw = model.residuals(measured, predicted)
     return _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
