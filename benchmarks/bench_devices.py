@@ -8,7 +8,9 @@ Medians of 5, as ratios to baselines measured in the same run:
   closed-form one) vs the inverse method (GLS) on the same 60 poses measured as full poses;
 * planning 30 poses for the 3-target device on the 64 corners (relaxation + DETMAX +
   certificate over the candidates; the continuous certificate separately) vs the default
-  per-leg plan of 18 poses on the same corners.
+  per-leg plan of 18 poses on the same corners;
+* the block-factor D relaxation: Newton on a working set vs the multiplicative algorithm
+  (with Harman-Pronzato elimination), on the corners and on 1000 random candidates.
 """
 
 from __future__ import annotations
@@ -73,6 +75,33 @@ def main() -> None:
     print(f"  3-target device, 30 poses:            {t_device:6.3f} s "
           f"({t_device / t_per_leg:4.1f}x the per-leg plan's {t_per_leg:.3f} s)")
     print(f"  ... with the continuous certificate:  {t_device_cc:6.3f} s")
+
+    from gough_pin.design.device_information import (
+        DeviceRows,
+        device_candidate_set,
+        device_model,
+    )
+    from gough_pin.design.joint_information import (
+        _multiplicative_d_optimal,
+        _newton_d_optimal,
+    )
+
+    factor_map = DeviceRows(device_model(g, device), noise)
+    print("block-factor D relaxation (3-target device): Newton working set vs multiplicative")
+    for label, pool in (("64 corners", corners.poses),
+                        ("1000 random", random_feasible_poses(platform, 1000, seed=8))):
+        rows = device_candidate_set(factor_map, pool)
+        start = np.full(rows.size, 1.0 / rows.size)
+        newton = _newton_d_optimal(rows, start, 1e-5)
+        multiplicative = _multiplicative_d_optimal(rows, start, 1e-5, 100_000)
+        t_newton = median_seconds(lambda rows=rows, start=start: _newton_d_optimal(
+            rows, start, 1e-5), 3)
+        t_mult = median_seconds(lambda rows=rows, start=start: _multiplicative_d_optimal(
+            rows, start, 1e-5, 100_000), 3)
+        print(f"  {label:12s} Newton {t_newton:7.3f} s ({newton.iterations} it), "
+              f"multiplicative {t_mult:7.3f} s ({multiplicative.iterations} it): "
+              f"{t_mult / t_newton:5.1f}x; log det {newton.log_det:.7f} vs "
+              f"{multiplicative.log_det:.7f}")
 
 
 if __name__ == "__main__":
