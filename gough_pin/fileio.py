@@ -201,3 +201,21 @@ def require_suffix(path: str | os.PathLike[str] | None, suffixes: tuple[str, ...
     if Path(path).suffix.lower() not in suffixes:
         raise OutputError(f"{option} {path}: the file name must end in "
                           f"{' or '.join(suffixes)}")
+
+
+def read_yaml(path: str | os.PathLike[str], what: str, error: type[Exception]) -> Any:
+    """The YAML document of the ``what`` file at ``path``; a missing file, a directory, a
+    binary file or invalid YAML raise ``error`` with a message naming the file."""
+    import yaml
+
+    where = f"{what} file {path}"
+    try:
+        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise error(f"{where} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{where} is a directory") from None
+    except UnicodeDecodeError:
+        raise error(f"{where} is not a text (UTF-8 YAML) file") from None
+    except yaml.YAMLError as exc:
+        raise error(f"{where} is not valid YAML: {exc}") from None

@@ -29,7 +29,7 @@ import pinocchio as pin
 import yaml
 
 from gough_pin.errors import MeasurementError
-from gough_pin.fileio import write_text_atomic
+from gough_pin.fileio import read_yaml, write_text_atomic
 from gough_pin.geometry import POSE_COORDINATES
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
 
@@ -193,14 +193,8 @@ Device = PoseDevice | PointsDevice
 # ---------------------------------------------------------------------- files
 def read_targets(path: str | os.PathLike[str]) -> FloatArray:
     """Nominal target positions from ``targets: [[x, y, z], ...]`` (platform frame, m)."""
-    path = Path(path)
     where = f"targets file {path}"
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise MeasurementError(f"{where} does not exist") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MeasurementError(f"{where} is not valid YAML: {exc}") from None
+    data = read_yaml(path, "targets", MeasurementError)
     if not isinstance(data, dict) or "targets" not in data:
         raise MeasurementError(f"{where}: expected a mapping with key 'targets': [[x, y, z], ...]"
                                " (platform frame, m)")
@@ -247,7 +241,7 @@ def write_device(device: Device, path: str | os.PathLike[str], comment: str = ""
 
 def read_encoder_gains(path: str | os.PathLike[str]) -> FloatArray:
     """The ``encoder_gains`` of a device file (zeros when absent)."""
-    data = yaml.safe_load(Path(path).read_text(encoding="utf-8")) or {}
+    data = read_yaml(path, "device", MeasurementError) or {}
     gains = np.array(data.get("encoder_gains", np.zeros(6)), dtype=float)
     if gains.shape != (6,) or not np.all(np.isfinite(gains)):
         raise MeasurementError(f"device file {path}: 'encoder_gains' must be 6 numbers")
@@ -256,13 +250,7 @@ def read_encoder_gains(path: str | os.PathLike[str]) -> FloatArray:
 
 def read_device(path: str | os.PathLike[str]) -> Device:
     """Read a device file written by :func:`write_device`."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise MeasurementError(f"device file {path} does not exist") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MeasurementError(f"device file {path} is not valid YAML: {exc}") from None
+    data = read_yaml(path, "device", MeasurementError)
     if not isinstance(data, dict) or data.get("device") not in DEVICE_KINDS:
         raise MeasurementError(f"device file {path}: 'device' must be one of {DEVICE_KINDS}")
     frame = np.array(data.get("device_from_base", np.eye(4).tolist()), dtype=float)

@@ -18,12 +18,10 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import yaml
-
 from gough_pin.errors import UrdfConventionError
+from gough_pin.fileio import read_yaml
 from gough_pin.geometry import OPTIONAL_KEYS
 from gough_pin.model_import.closed_chain import CLOSURE_KINDS, Closure
 
@@ -94,16 +92,6 @@ def parse_closures(data: Any, source: str) -> ClosuresFile:
 
 def read_closures(path: str | os.PathLike[str]) -> ClosuresFile:
     """Read a closures YAML file (format in the module docstring)."""
-    path = Path(path)
     source = f"closures file {path}"
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise UrdfConventionError(f"{source} does not exist") from None
-    except IsADirectoryError:
-        raise UrdfConventionError(f"{source} is a directory") from None
-    except UnicodeDecodeError:
-        raise UrdfConventionError(f"{source} is not a text (UTF-8 YAML) file") from None
-    except yaml.YAMLError as exc:
-        raise UrdfConventionError(f"{source} is not valid YAML: {exc}") from None
+    data = read_yaml(path, "closures", UrdfConventionError)
     return parse_closures(data, source)
