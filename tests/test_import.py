@@ -302,3 +302,35 @@ def test_import_does_not_depend_on_the_model_size(factor, tmp_path):
     assert np.abs(g.platform_anchors - truth.platform_anchors).max() < 1e-9 * scale
     assert np.abs(_lengths_at_limits(g) - _lengths_at_limits(truth)).max() < 1e-9 * scale
     gough_pin.Platform.from_geometry(g)  # and it loads (home feasible)
+
+
+def test_a_prismatic_axis_pointing_down_the_leg_reads_with_its_sign(tmp_path):
+    """Leg 2's slider axis flipped (and its limits with it): the joint coordinate is minus the
+    reading; the geometry is the same and the user's model is posed with q = -L."""
+    import re
+
+    def flip(text):
+        start = text.index('<joint name="pied2_verin"')
+        end = text.index("</joint>", start)
+        block = text[start:end]
+        axis = re.search(r'<axis xyz="([^"]+)"/>', block)
+        flipped_axis = " ".join(repr(-float(v)) for v in axis.group(1).split())
+        limit = re.search(r'<limit lower="([^"]+)" upper="([^"]+)"', block)
+        low, high = float(limit.group(1)), float(limit.group(2))
+        block = block.replace(axis.group(0), f'<axis xyz="{flipped_axis}"/>').replace(
+            limit.group(0), f'<limit lower="{-high!r}" upper="{-low!r}"')
+        return text[:start] + block + text[end:]
+
+    urdf = _written(tmp_path, "leg_chain", edit=flip)
+    platform = gough_pin.load_platform(urdf)
+    imported = platform.imported
+    assert [leg.prismatic_sign for leg in imported.legs] == [1, -1, 1, 1, 1, 1]
+    truth = leg_chain_model().geometry
+    assert np.abs(_lengths_at_limits(imported.geometry) - _lengths_at_limits(truth)).max() < \
+        TOLERANCE_M
+    pose = random_feasible_poses(platform, 1, seed=8)[0]
+    readings = platform.inverse_kinematics(pose)
+    q = imported.configuration(pose, readings)
+    joint = imported.model.joints[imported.model.getJointId("pied2_verin")]
+    assert q[joint.idx_q] == pytest.approx(-readings[1], abs=1e-12)
+    assert max(e[0] for e in imported.chain.closure_errors(q)) < TOLERANCE_M
