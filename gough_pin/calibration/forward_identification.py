@@ -73,7 +73,7 @@ class ForwardCalibration:
     theta: FloatArray
     names: tuple[str, ...]
     covariance: FloatArray
-    #: RMS of the raw residuals (m; rad rows of a pose device count as they are).
+    #: RMS of the raw residuals (m; the position rows of a pose device).
     residual_rms: float
     #: Whitened misfit per degree of freedom: about 1 when the noise model holds.
     chi2_per_dof: float
@@ -272,6 +272,8 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             "them (gough-pin plan --device ...)")
     predicted, _ = model.predict(theta, readings, poses)
     raw = model.residuals(measured, predicted)
+    if device.kind == "pose":  # the length rows only: the rms is in metres
+        raw = raw[:, :3]
     return _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
                    float(np.sqrt(np.mean(raw**2))))
 
