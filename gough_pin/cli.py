@@ -441,12 +441,20 @@ def _view(args: argparse.Namespace) -> int:
     from gough_pin.viz import PlatformViewer
 
     require_suffix(args.html, (".html", ".htm"), "--html")
-    check_distinct({**_platform_inputs(args), "--plan": args.plan}, {"--html": args.html})
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
+                   {"--html": args.html})
     platform = _platform(args)
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
     if poses is not None:
         check_plan_fits(platform, poses, payload, args.plan)
+    targets = None
+    if args.targets:
+        from gough_pin.calibration.devices import read_targets
+
+        targets = read_targets(args.targets)
     with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
+        if targets is not None:
+            viewer.show_targets(targets)
         if args.candidates:
             from gough_pin.design.planner import make_candidates
 
@@ -771,6 +779,8 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", help="write a self-contained HTML page (.html) instead of "
                       "serving")
     view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
+    view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
+                      "YAML (targets: [[x, y, z], ...], platform frame, m)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
     view.add_argument("--no-animate", action="store_true", help="no animation through the plan")
     view.add_argument("--steps", type=_integer(1, MAX_STEPS), default=20,

@@ -40,6 +40,7 @@ ROOT = "gough"
 LIMIT_COLOR = 0xD62020
 CANDIDATE_COLOR = 0x8A8A8A
 CHOSEN_COLOR = 0x1F5FBF
+TARGET_COLOR = 0xD020D0
 #: Where hidden overlays are parked during an animation (animations move, they cannot hide),
 #: in length scales below the base.
 PARKED_SCALES = 100.0
@@ -113,6 +114,8 @@ class PlatformViewer:
             model = platform.model
             xml = urdf_text(platform.geometry)
         self._model = model
+        #: Tracker targets drawn on the platform (platform frame, m), see :meth:`show_targets`.
+        self.targets_m: FloatArray | None = None
         self.server: ServerProcess | None = None
         try:
             self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
@@ -244,11 +247,33 @@ class PlatformViewer:
             as_pose_batch(pose)[0][0])])
 
     def display(self, pose: ArrayLike) -> None:
-        """Show the platform at ``pose`` (legs at a stroke limit in red)."""
+        """Show the platform at ``pose`` (legs at a stroke limit in red, targets if any)."""
         batch, _ = as_pose_batch(pose)
         self.viz.display(self.configuration(batch[0]))
         for leg, transform in enumerate(self._limit_transforms(batch[0])):
             self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
+        for name, transform in self._target_transforms(batch[0]).items():
+            self.viewer[name].set_transform(transform)
+        self._pose = batch[0]
+
+    def show_targets(self, targets_m: ArrayLike) -> None:
+        """Draw tracker targets (``(k, 3)``, platform frame, m) as magenta balls riding on the
+        platform (2.5 % of the length scale), at the displayed pose and in animations."""
+        targets = np.atleast_2d(np.asarray(targets_m, dtype=float))
+        self.viewer["targets"].delete()
+        self.targets_m = targets
+        for j in range(len(targets)):
+            self.viewer[f"targets/{j + 1}"].set_object(
+                mg.Sphere(0.025 * self.scale_m), mg.MeshLambertMaterial(color=TARGET_COLOR))
+        self.display(getattr(self, "_pose", self.platform.geometry.home_pose))
+
+    def _target_transforms(self, pose: FloatArray) -> dict[str, FloatArray]:
+        if self.targets_m is None:
+            return {}
+        rot = rotation_matrices(pose[None, 3:])[0]
+        points = pose[:3] + self.targets_m @ rot.T
+        return {f"targets/{j + 1}": mt.translation_matrix(point)
+                for j, point in enumerate(points)}
 
     def show_poses(self, poses: ArrayLike, name: str = "chosen", chosen: bool = True,
                    scale: float | None = None) -> None:
@@ -308,6 +333,8 @@ class PlatformViewer:
                     frame[name].set_transform(transform)
                 for leg, transform in enumerate(self._limit_transforms(pose)):
                     frame[f"limits/leg{leg + 1}"].set_transform(transform)
+                for name, transform in self._target_transforms(pose).items():
+                    frame[name].set_transform(transform)
         self.viewer.set_animation(animation, play=True, repetitions=0)
         return report
 

@@ -193,3 +193,29 @@ def test_a_missing_mesh_is_a_warning_and_a_box(tmp_path):
         viewer.save_html(html)
     shot = screenshot(html.as_uri(), tmp_path / "missing.png")
     assert shot.count(*ORANGE) > 300 and shot.errors == []
+
+
+MAGENTA = ((150, 0, 150), (255, 90, 255))  # the targets' 0xD020D0, shaded
+
+
+def test_tracker_targets_ride_on_the_platform(platform, tmp_path, capsys):
+    targets = tmp_path / "targets.yaml"
+    targets.write_text("targets: [[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]]\n")
+    plan_file, html = tmp_path / "plan.json", tmp_path / "view.html"
+    assert main(["plan", "-n", "30", "--device", "points", "--targets", str(targets),
+                 "--out", str(plan_file)]) == 0
+    assert main(["view", "--plan", str(plan_file), "--targets", str(targets), "--html",
+                 str(html), "--steps", "2"]) == 0
+    with PlatformViewer(platform) as viewer:
+        viewer.show_targets([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+        viewer.display(platform.geometry.home_pose)
+        shot = screenshot(viewer.url, tmp_path / "targets.png")
+        # they follow the displayed pose
+        pose = platform.geometry.home_pose + np.array([0.02, 0.0, 0.01, 0.0, 0.0, 0.1])
+        transform = viewer._target_transforms(pose)["targets/1"]
+        expected = pose[:3] + np.array([0.25 * np.cos(0.1), 0.25 * np.sin(0.1), 0.03])
+        assert np.abs(transform[:3, 3] - expected).max() < 1e-12
+    with PlatformViewer(platform) as viewer:
+        bare = screenshot(viewer.url, tmp_path / "bare.png")
+    assert shot.count(*MAGENTA) > 100, "the targets are not drawn"
+    assert bare.count(*MAGENTA) < 5
