@@ -238,19 +238,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     truth = None
     if args.measurements_out:
         truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
+    from gough_pin import cli_devices
+
+    forward = cli_devices.uses_forward_method(args)
+    true_device = cli_devices.true_device_path(truth) if truth and forward else None
     check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
                    {"--out": args.out, "--measurements-out": args.measurements_out,
-                    "true geometry": truth, "--plot": args.plot})
+                    "true geometry": truth, "true device": true_device, "--plot": args.plot})
     platform = _platform(args)
     poses, payload = read_plan(args.plan)
     check_plan_fits(platform, poses, payload, args.plan)
     noise = _noise(args)
-    from gough_pin import cli_devices
-
+    prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
     if device is not None:
-        return cli_devices.simulate(args, platform, device, poses, noise)
-    prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
+        return cli_devices.simulate(args, platform, device, poses, noise, prior, truth)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
                          estimator=args.estimator)

@@ -45,10 +45,7 @@ def device_of(args: argparse.Namespace) -> Device | None:
         return PointsDevice(read_targets(args.targets))
     if getattr(args, "targets", None):
         raise GoughPinError("--targets is for --device points")
-    options = forward_options(args)
-    if options["device_frame_unknown"] or options["encoder_gains"]:
-        return PoseDevice()
-    return None
+    return PoseDevice() if uses_forward_method(args) else None
 
 
 def forward_options(args: argparse.Namespace) -> dict[str, bool]:
@@ -159,23 +156,16 @@ def output_files(out: str) -> dict[str, object]:
 def predict(platform: Platform, model_path: str, readings: FloatArray, out: str) -> bool:
     """Write the device measurement a calibrated model predicts, if the model has a device
     file; ``False`` when it has none (the caller predicts poses)."""
-    from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
+    from gough_pin.prediction import predict_poses
 
     path = device_file_path(model_path)
     if not Path(path).exists():
         return False
     device = read_device(path)
-    gains = read_encoder_gains(path)
-    layout = ParameterLayout(n_targets=device.n_targets, gains=True)
-    model = ForwardModel(platform.geometry, device, layout, "closed-form")
-    theta = model.initial_vector()
-    theta[layout.gain_slice] = gains
-    from gough_pin.prediction import predict_poses
-
-    guess = predict_poses(platform, readings * (1 + gains)[None])
-    rows, _ = model.predict(theta, readings, guess)
+    # the robot goes where the true strokes (1 + gain) x reading take it; the device sees that
+    rows = device.measure(predict_poses(platform, readings * (1 + read_encoder_gains(path))))
     if isinstance(device, PointsDevice):
         write_points_csv(out, readings, rows)
     else:
@@ -185,10 +175,25 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str)
     return True
 
 
+def uses_forward_method(args: argparse.Namespace) -> bool:
+    """Whether the options ask for the forward method (a device other than the base-frame
+    pose, or encoder gains), before any file is read."""
+    options = forward_options(args)
+    return getattr(args, "device", "pose") == "points" or options["device_frame_unknown"] \
+        or options["encoder_gains"]
+
+
+def true_device_path(true_geometry: str) -> str:
+    """Where ``simulate`` puts the simulated device beside the true geometry:
+    ``m.truth.yaml`` -> ``m.truth.device.yaml``."""
+    return str(Path(true_geometry).with_suffix("")) + ".device.yaml"
+
+
 def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses: FloatArray,
-             noise: NoiseModel) -> int:
-    """``gough-pin simulate`` for a measuring device: forward-method Monte Carlo."""
-    from gough_pin import closed_form
+             noise: NoiseModel, prior: object, truth_path: str | None) -> int:
+    """``gough-pin simulate`` for a measuring device: forward-method Monte Carlo (``prior``
+    as :func:`~gough_pin.calibration.device_experiments.device_monte_carlo` takes it); one
+    simulated experiment to ``--measurements-out``, its truth to ``truth_path`` and beside."""
     from gough_pin.calibration.device_experiments import (
         device_monte_carlo,
         perturbed_truth,
@@ -202,7 +207,8 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
                                 perturbation_m=args.perturbation, noise=noise,
-                                encoder_gains=bool(options["encoder_gains"]), seed=args.seed)
+                                encoder_gains=bool(options["encoder_gains"]), seed=args.seed,
+                                prior_std_m=prior)
     report = {"device": device.kind, "plan": str(args.plan), **result.as_dict()}
     if result.after_mean > result.before_mean:
         print("warning: the calibration makes the parameters worse on average "
@@ -213,14 +219,10 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     truth_files = {}
     if args.measurements_out:
         rng = np.random.default_rng(args.seed + 1)
-        truth = perturbed_truth(platform.geometry, device, args.perturbation
-                                or 1.5e-3 * platform.geometry.length_scale_m, rng)
-        commanded = closed_form.readings(poses, platform.geometry.base_anchors,
-                                         platform.geometry.platform_anchors,
-                                         platform.geometry.leg_offsets)
-        readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
-        stem = str(args.measurements_out)[:-4]
-        truth_files = {"geometry": stem + ".truth.yaml", "device": stem + ".truth.device.yaml"}
+        truth = perturbed_truth(platform.geometry, device, args.perturbation, rng)
+        readings, measured = simulate_measurements(
+            truth, platform.inverse_kinematics(poses), poses, noise, rng)
+        truth_files = {"geometry": str(truth_path), "device": true_device_path(truth_path)}
         report["simulated_measurements"] = {"csv": str(args.measurements_out), **truth_files}
     with output_group():
         write_json_atomic(args.out, report)

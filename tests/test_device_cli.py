@@ -110,7 +110,7 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path):
     assert np.array_equal(read_points_csv(tmp_path / "copy.csv")[1], rows)
 
 
-@pytest.mark.parametrize("name", ["telescope", "scaled_0.01"])
+@pytest.mark.parametrize("name", ["telescope", "scaled_0.01", "home_at_stroke_start"])
 def test_points_device_on_other_hexapods(name, tmp_path):
     geometry = HEXAPODS[name]()
     targets = _targets_file(tmp_path, geometry)
@@ -140,3 +140,25 @@ def test_device_option_errors(tmp_path, capsys):
                  "--measurements", str(bad), "--out", str(tmp_path / "c.urdf")]) == 2
     assert "missing column(s) ['p1z'" in capsys.readouterr().err
     assert not (tmp_path / "c.urdf").exists()
+
+
+def test_simulated_truth_goes_where_truth_out_says(tmp_path):
+    targets = _targets_file(tmp_path, gough_pin.reference_geometry())
+    plan_file = tmp_path / "plan.json"
+    assert main(["plan", "-n", "20", "--device", "points", "--targets", str(targets),
+                 "--out", str(plan_file)]) == 0
+    truth = tmp_path / "elsewhere" / "rig.yaml"
+    truth.parent.mkdir()
+    assert main(["simulate", "--plan", str(plan_file), "--device", "points", "--targets",
+                 str(targets), "--trials", "2", "--out", str(tmp_path / "r.json"),
+                 "--measurements-out", str(tmp_path / "m.csv"), "--truth-out",
+                 str(truth)]) == 0
+    assert truth.exists() and (truth.parent / "rig.device.yaml").exists()
+    assert not (tmp_path / "m.truth.yaml").exists()
+    # the simulated device file may not replace an input
+    clash = tmp_path / "x.truth.device.yaml"
+    clash.write_text(targets.read_text())
+    assert main(["simulate", "--plan", str(plan_file), "--device", "points", "--targets",
+                 str(clash), "--trials", "2", "--out", str(tmp_path / "r2.json"),
+                 "--measurements-out", str(tmp_path / "x.csv")]) == 2
+    assert clash.read_text() == targets.read_text()

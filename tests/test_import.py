@@ -334,3 +334,17 @@ def test_a_prismatic_axis_pointing_down_the_leg_reads_with_its_sign(tmp_path):
     joint = imported.model.joints[imported.model.getJointId("pied2_verin")]
     assert q[joint.idx_q] == pytest.approx(-readings[1], abs=1e-12)
     assert max(e[0] for e in imported.chain.closure_errors(q)) < TOLERANCE_M
+
+
+def test_import_of_a_model_whose_home_sits_at_a_stroke_end(tmp_path):
+    from hexapods import home_at_stroke_start
+
+    truth = home_at_stroke_start()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        imported = import_urdf(write_model(leg_chain_model(truth), tmp_path / "model"))
+    g = imported.geometry
+    assert np.abs(g.base_anchors - truth.base_anchors).max() < TOLERANCE_M
+    assert np.abs(_lengths_at_limits(g) - _lengths_at_limits(truth)).max() < TOLERANCE_M
+    platform = gough_pin.Platform.from_imported(imported)
+    assert platform.is_feasible(g.home_pose)

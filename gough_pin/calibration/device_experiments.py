@@ -17,6 +17,7 @@ import pinocchio as pin
 from gough_pin import closed_form
 from gough_pin.calibration.devices import Device, PointsDevice
 from gough_pin.calibration.forward_identification import forward_identify
+from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.geometry import N_LEGS, Geometry
@@ -172,7 +173,7 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                             np.array(holdout_before))
 
 
-def _truth_vector(model, truth: DeviceTruth) -> FloatArray:  # noqa: ANN001
+def _truth_vector(model: ForwardModel, truth: DeviceTruth) -> FloatArray:
     """The truth as a :math:`\\theta` of ``model`` (frame relative to the model's device)."""
     layout = model.layout
     theta = np.zeros(layout.size)

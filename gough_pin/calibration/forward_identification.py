@@ -118,7 +118,7 @@ def prior_for(model: ForwardModel, parameter_std_m: FloatArray | None,
     return std
 
 
-def _scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
+def step_scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
     """Per-unknown scale of the step metric: the prior std where there is one, else the
     length scale (m) or 1 rad / 1 (gains)."""
     layout = model.layout
@@ -131,6 +131,20 @@ def _scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
     return np.where(np.isfinite(prior_std), prior_std, typical)
 
 
+def measurement_whitening(model: ForwardModel, reading_jacobian: FloatArray,
+                          noise: NoiseModel) -> FloatArray:
+    r"""Per-pose whitening :math:`W_j = L_j^{-1}` ``(n, m, m)`` of
+    :math:`\Sigma_j = L_j L_j^T = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
+    (position noise on length rows, angle noise on a pose device's rotation rows)."""
+    variances = noise.variances()
+    base = np.full(model.rows, variances[0])
+    if model.device.kind == "pose":
+        base[3:] = variances[3]
+    covariance = variances[6] * np.einsum("nij,nkj->nik", reading_jacobian,
+                                          reading_jacobian) + np.diag(base)[None]
+    return np.linalg.inv(np.linalg.cholesky(covariance))
+
+
 def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
               readings: FloatArray, guess: FloatArray, noise: NoiseModel
               ) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -138,14 +152,7 @@ def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
     predicted, poses = model.predict(theta, readings, guess)
     jac, reading_jac = model.jacobian(theta, readings, poses)
     residual = model.residuals(measured, predicted)
-    variances = noise.variances()
-    rows = model.rows
-    base = np.full(rows, variances[0])
-    if model.device.kind == "pose":
-        base[3:] = variances[3]
-    covariance = np.einsum("nij,nkj->nik", reading_jac, reading_jac) * variances[6] + \
-        np.diag(base)[None]
-    inverse_chol = np.linalg.inv(np.linalg.cholesky(covariance))
+    inverse_chol = measurement_whitening(model, reading_jac, noise)
     r = np.einsum("nij,nj->ni", inverse_chol, residual).reshape(-1)
     a = np.einsum("nij,njp->nip", inverse_chol, jac).reshape(-1, jac.shape[2])
     return r, a, poses
@@ -206,7 +213,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     guess = model.poses(model.initial_vector(), readings, guess)  # nominal FK as the guess
     model = _register_frame(model, measured, readings, guess)
     prior_std = prior_for(model, prior_geometry, target_std_m)
-    scale = _scale(model, prior_std)
+    scale = step_scale(model, prior_std)
     prior_mean = model.initial_vector()
     has_prior = np.isfinite(prior_std)
     n_data = measured.size
@@ -217,18 +224,17 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             "unknowns: measure more poses (or calibrate with a prior)")
 
     theta = prior_mean.copy()
+    prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
 
     def cost_terms(th: FloatArray, guess_poses: FloatArray
                    ) -> tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]:
         r, a, poses = _whitened(model, th, measured, readings, guess_poses, noise)
-        prior_r = np.where(has_prior, (th - prior_mean) / np.where(has_prior, prior_std, 1.0),
-                           0.0)
+        prior_r = prior_rows * (th - prior_mean)
         return float(r @ r + prior_r @ prior_r), r, a, prior_r, poses
 
     cost, r, a, prior_r, poses = cost_terms(theta, guess)
     damping, growth = 1e-3, 2.0  # Marquardt's lambda on diag(N), Nielsen's update
     iterations = 0
-    prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
     for iteration in range(1, max_iterations + 1):
         iterations = iteration
         basis = free_directions(model, theta, scale) * scale[:, None]  # (p, f): S N
@@ -252,7 +258,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
         if gain > 0:
             theta, cost, r, a, prior_r, poses = (trial, trial_cost, trial_r, trial_a,
                                                  trial_prior, trial_poses)
-            theta, model, prior_mean = _fold_frame(theta, model, prior_mean)
+            theta, model = _fold_frame(theta, model)
             damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
             growth = 2.0
         else:
@@ -278,18 +284,17 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
                    float(np.sqrt(np.mean(raw**2))))
 
 
-def _fold_frame(theta: FloatArray, model: ForwardModel, prior_mean: FloatArray
-                ) -> tuple[FloatArray, ForwardModel, FloatArray]:
+def _fold_frame(theta: FloatArray, model: ForwardModel) -> tuple[FloatArray, ForwardModel]:
     """Fold the device-frame perturbation into the model's frame (delta back to zero)."""
     layout = model.layout
     if not layout.device_frame:
-        return theta, model, prior_mean
+        return theta, model
     device = model.device_at(theta)
     theta = theta.copy()
     theta[layout.frame_slice] = 0.0
     refreshed = ForwardModel(model.nominal, model.device.with_frame(device.device_from_base),
                              layout, model.platform_jacobian)
-    return theta, refreshed, prior_mean
+    return theta, refreshed
 
 
 def _result(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatArray,

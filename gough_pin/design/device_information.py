@@ -19,7 +19,11 @@ import numpy as np
 
 from gough_pin import closed_form
 from gough_pin.calibration.devices import Device, PointsDevice
-from gough_pin.calibration.forward_identification import _scale, prior_for
+from gough_pin.calibration.forward_identification import (
+    measurement_whitening,
+    prior_for,
+    step_scale,
+)
 from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions
 from gough_pin.calibration.identification import default_prior_std
@@ -48,16 +52,10 @@ class DeviceRows:
         self.noise = noise
         self.theta = model.initial_vector()
         geometry = model.nominal
-        prior = prior_for(model, default_prior_std(geometry),
-                          float(np.mean(default_prior_std(geometry))))
-        scale = _scale(model, prior)
+        drawing = default_prior_std(geometry)
+        prior = prior_for(model, drawing, float(np.mean(drawing)))
+        scale = step_scale(model, prior)
         self.basis = free_directions(model, self.theta, scale) * scale[:, None]
-        variances = noise.variances()
-        base = np.full(model.rows, variances[0])
-        if model.device.kind == "pose":
-            base[3:] = variances[3]
-        self._measurement_variance = np.diag(base)
-        self._reading_variance = variances[6]
 
     def factors(self, poses: FloatArray) -> FloatArray:
         """Whitened gauge-free factors ``(K, m, p - g)`` of candidate ``poses``."""
@@ -65,15 +63,7 @@ class DeviceRows:
         readings = closed_form.readings(poses, geometry.base_anchors,
                                         geometry.platform_anchors, geometry.leg_offsets)
         jac, reading_jac = self.model.jacobian(self.theta, readings, poses)
-        covariance = np.einsum("nij,nkj->nik", reading_jac, reading_jac) * \
-            self._reading_variance + self._measurement_variance[None]
-        whitening = np.linalg.inv(np.linalg.cholesky(covariance))
-        return whitening @ jac @ self.basis
-
-
-def device_factors(model: ForwardModel, poses: FloatArray, noise: NoiseModel) -> FloatArray:
-    """Whitened gauge-free factors ``(K, m, p - g)`` of candidate ``poses``."""
-    return DeviceRows(model, noise).factors(poses)
+        return measurement_whitening(self.model, reading_jac, self.noise) @ jac @ self.basis
 
 
 def device_candidate_set(model: ForwardModel | DeviceRows, poses: FloatArray,

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from gough_pin.errors import GeometryError, UnreachablePoseError, UrdfConventionError
-from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.geometry import Geometry
 from gough_pin.model_import.closed_chain import ClosedChain, frame_id
 from gough_pin.model_import.closures_file import ClosuresFile, read_closures
 from gough_pin.model_import.topology import PRISMATIC_KINDS, Edge, Topology, analyse_topology
@@ -506,8 +506,6 @@ def _geometry(model: pin.Model, closures: ClosuresFile, legs: tuple[LegImport, .
         geometry = Geometry.from_dict(data, source=f"geometry imported from {source}")
     except GeometryError as exc:
         raise UrdfConventionError(str(exc)) from None
-    if len(geometry.base_anchors) != N_LEGS:  # pragma: no cover - six legs checked above
-        raise UrdfConventionError(f"{source}: expected six legs")
     return geometry, provenance
 
 
