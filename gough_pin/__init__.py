@@ -6,12 +6,30 @@ calibrate (:mod:`gough_pin.calibration`) and show (:mod:`gough_pin.viz`).
 
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from gough_pin.errors import GoughPinError, UrdfConventionError
-from gough_pin.geometry import Geometry, reference_geometry
-from gough_pin.platform import Platform
+
+if TYPE_CHECKING:
+    from gough_pin.geometry import Geometry, reference_geometry
+    from gough_pin.platform import Platform
+
+#: Names imported on first use, so that ``import gough_pin`` (and the ``gough-pin`` command,
+#: :mod:`gough_pin.entry`) can set up its Ctrl-C handling before Pinocchio and numpy load.
+_LAZY = {"Geometry": "gough_pin.geometry", "reference_geometry": "gough_pin.geometry",
+         "Platform": "gough_pin.platform"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'gough_pin' has no attribute {name!r}")
+
 
 __version__ = "0.1.0"
 
@@ -27,6 +45,9 @@ def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     A URDF in gough_pin's own convention is read directly; any other (ROS, CAD export) is
     imported by :func:`gough_pin.model_import.import_urdf`, and the platform keeps the user's
     model for the viewer (:attr:`Platform.imported`)."""
+    from gough_pin.geometry import Geometry, reference_geometry
+    from gough_pin.platform import Platform
+
     if path is None:
         if DEFAULT_URDF.exists():
             return Platform.from_urdf(DEFAULT_URDF)

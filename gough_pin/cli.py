@@ -84,12 +84,14 @@ def check_plan_fits(platform: gough_pin.Platform, poses: np.ndarray, payload: di
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
+    from gough_pin.fileio import side_output
     from gough_pin.geometry import Geometry
     from gough_pin.urdf import side_file_path, write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
     check_distinct({"--geometry": args.geometry},
-                   {"--out": args.out, "side file": side_file_path(args.out)})
+                   {"--out": args.out, "side file": side_output(args.out,
+                                                                 side_file_path(args.out))})
     geometry = Geometry.from_yaml(args.geometry)
     with output_group():
         urdf, side = write_urdf(geometry, args.out)
@@ -104,9 +106,13 @@ def cmd_import(args: argparse.Namespace) -> int:
     from gough_pin.units import format_length
 
     require_suffix(args.out, (".yaml", ".yml"), "--out")
+    from gough_pin.urdf import side_file_path
+
     inputs = {"--urdf": args.urdf}
     if args.closures is not None:
         inputs["--closures"] = args.closures
+    else:  # the implied input: <stem>.closures.yaml beside the URDF
+        inputs["its closures file"] = side_file_path(args.urdf)
     check_distinct(inputs, {"--out": args.out})
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -237,7 +243,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     truth = None
     if args.measurements_out:
-        truth = args.truth_out or str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"
+        from gough_pin.fileio import side_output
+
+        truth = args.truth_out or str(side_output(
+            args.measurements_out, str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"))
     from gough_pin import cli_devices
 
     forward = cli_devices.uses_forward_method(args)
@@ -309,19 +318,16 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import read_measurements_csv
-    from gough_pin.urdf import side_file_path, write_urdf
+    from gough_pin.urdf import write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
-    stem = str(args.out)[:-5]
-    yaml_path, report_path = stem + ".yaml", stem + ".report.json"
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     from gough_pin import cli_devices
 
+    files = cli_devices.calibration_files(args.out)  # all into --out if it is /dev/null
+    yaml_path, report_path = files["calibrated geometry"], files["report"]
     check_distinct({**_platform_inputs(args), "--measurements": args.measurements,
-                    "--targets": args.targets},
-                   {"--out": args.out, "side file": side_file_path(args.out),
-                    "calibrated geometry": yaml_path, "report": report_path,
-                    "--plot": args.plot, **cli_devices.output_files(args.out)})
+                    "--targets": args.targets}, {**files, "--plot": args.plot})
     platform = _platform(args)
     noise = _noise(args)
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
@@ -361,13 +367,13 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     with output_group():
         write_json_atomic(report_path, report)
         result.geometry.to_yaml(yaml_path)
-        write_urdf(result.geometry, stem + ".urdf")
+        write_urdf(result.geometry, args.out)
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
             plot_residuals(validation, args.plot)
     print(report["text"])
-    print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}"
+    print(f"wrote {args.out} (+ {files['side file'].name}), {yaml_path} and {report_path}"
           + (f" and {args.plot}" if args.plot else ""))
     return 0
 
@@ -420,17 +426,22 @@ def _add_noise_options(command: argparse.ArgumentParser) -> None:
                          help="noise figures are half-widths (uniform) or std (gaussian)")
 
 
-def _raise_interrupt(signum: int, frame: object) -> None:
-    raise KeyboardInterrupt
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM while viewing: unwinds like Ctrl-C (closing the server), but exits 0."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise _Terminated
 
 
 def cmd_view(args: argparse.Namespace) -> int:
-    # a kill must still stop the meshcat server: turn SIGTERM into KeyboardInterrupt before
-    # any server exists, so the with-block below always closes it
-    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
+    # a kill must still stop the meshcat server: turn SIGTERM into an exception before any
+    # server exists, so the with-block below always closes it; Ctrl-C (KeyboardInterrupt)
+    # goes on to main(): "interrupted", exit 130, as for every command
+    previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         return _view(args)
-    except KeyboardInterrupt:
+    except _Terminated:
         return 0
     finally:
         signal.signal(signal.SIGTERM, previous)
@@ -565,6 +576,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     platform = _platform(args)
     rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
                               trials=args.trials, seed=args.seed, n_starts=args.n_starts)
+    if all(row.failed for row in rows):
+        from gough_pin.errors import DesignError
+
+        reasons = sorted({row.error for row in rows})
+        raise DesignError(f"every method failed, nothing written: {'; '.join(reasons[:3])}"
+                          + (f" (and {len(reasons) - 3} other reasons)" if len(reasons) > 3
+                             else ""))
     table = markdown_table(rows)
     write_json_atomic(args.out, {"platform": str(platform.source), "rows": rows_as_dicts(rows),
                                  "markdown": table})
@@ -811,7 +829,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (GoughPinError, OSError) as exc:  # bad input, or a file that cannot be written
         if args.debug:
             raise
-        print(f"gough-pin {args.command}: error: {exc}", file=sys.stderr)
+        from gough_pin.native import one_line  # native library texts span lines
+
+        print(f"gough-pin {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2
     except UnicodeDecodeError as exc:
         if args.debug:

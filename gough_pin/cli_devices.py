@@ -80,7 +80,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     from gough_pin.measurements import read_measurements_csv
     from gough_pin.urdf import write_urdf
 
-    stem = str(args.out)[:-5]
+    files = calibration_files(args.out)
     if isinstance(device, PointsDevice):
         readings, rows = read_points_csv(args.measurements, device.n_targets, platform.geometry)
     else:
@@ -135,22 +135,36 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               "text": "\n".join(lines)}
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    device_path = device_file_path(stem + ".urdf")
+    device_path = files["device file"]
     with output_group():
-        write_json_atomic(stem + ".report.json", report)
-        fit.geometry.to_yaml(stem + ".yaml")
-        write_urdf(fit.geometry, stem + ".urdf")
+        write_json_atomic(files["report"], report)
+        fit.geometry.to_yaml(files["calibrated geometry"])
+        write_urdf(fit.geometry, args.out)
         write_device(fit.device, device_path, comment=f"from {args.measurements}",
                      encoder_gains=fit.gains)
     print("\n".join(lines))
-    print(f"wrote {stem}.urdf (+ .closures.yaml), {stem}.yaml, {device_path.name} and "
-          f"{stem}.report.json")
+    print(f"wrote {args.out} (+ {files['side file'].name}), {files['calibrated geometry']}, "
+          f"{device_path.name} and {files['report']}")
     return 0
 
 
+def calibration_files(out: str) -> dict[str, Path]:
+    """The files ``calibrate --out X.urdf`` writes, by role: the URDF itself (its name as
+    given, ``X.URDF`` stays ``X.URDF``), ``X.closures.yaml``, ``X.yaml``, ``X.report.json``
+    and (forward method) ``X.device.yaml``; all of them ``--out`` itself when that is a
+    device or FIFO (``--out /dev/null`` writes nothing anywhere else)."""
+    from gough_pin.fileio import side_output
+    from gough_pin.urdf import side_file_path
+
+    stem = str(out)[:-len(".urdf")]
+    derived = {"side file": side_file_path(out), "calibrated geometry": stem + ".yaml",
+               "report": stem + ".report.json", "device file": device_file_path(out)}
+    return {"--out": Path(out), **{role: side_output(out, path)
+                                   for role, path in derived.items()}}
+
+
 def output_files(out: str) -> dict[str, object]:
-    stem = str(out)[:-5]
-    return {"device file": device_file_path(stem + ".urdf")}
+    return {"device file": calibration_files(out)["device file"]}
 
 
 def predict(platform: Platform, model_path: str, readings: FloatArray, out: str) -> bool:
@@ -186,7 +200,10 @@ def uses_forward_method(args: argparse.Namespace) -> bool:
 def true_device_path(true_geometry: str) -> str:
     """Where ``simulate`` puts the simulated device beside the true geometry:
     ``m.truth.yaml`` -> ``m.truth.device.yaml``."""
-    return str(Path(true_geometry).with_suffix("")) + ".device.yaml"
+    from gough_pin.fileio import side_output
+
+    return str(side_output(true_geometry,
+                           str(Path(true_geometry).with_suffix("")) + ".device.yaml"))
 
 
 def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses: FloatArray,

@@ -7,11 +7,23 @@
   is replaced; an existing file keeps its permission bits (a 600 file stays 600).
 * An existing non-regular target (``/dev/null``, a FIFO, a socket) is never replaced by a
   regular file: the content is written into it directly, when everything else has succeeded.
-* A directory as target is an :class:`~gough_pin.errors.OutputError`.
+* A directory as target, or a loop of symbolic links, is an
+  :class:`~gough_pin.errors.OutputError` (a loop is never replaced by a regular file).
+* An existing file keeps its owner and group (when the process may set them, e.g. as root)
+  and its extended attributes (``user.*``, ACLs) besides its permission bits.
+* The temporary name is short (``.gp-XXXXXXXX.tmp``), so any name the file system allows
+  (255 bytes on most) can be written.
+* Side files of a special output (``calibrate --out /dev/null``: the .closures.yaml, .yaml and
+  .report.json) go into that same device or FIFO (:func:`side_output`), never beside it.
 * Inside ``with output_group():`` every write is staged, and the group is committed (all
   renames) only when the block ends without an exception; otherwise every staged file is
   removed and no output of the command exists.  Commands that write several files
   (``calibrate``: URDF, side file, YAML, report) use one group.
+* A group is published as a set: its renames run while holding an exclusive ``flock`` on
+  every target directory (sorted, so two groups cannot deadlock), so two commands writing
+  the same outputs at once leave one command's complete set, never a mix.  Writes into
+  special files come first, outside the lock; an interruption there (Ctrl-C on a FIFO that
+  has no reader) removes every temporary file.
 
 Errors name the user's path, never the temporary file.
 """
@@ -20,6 +32,8 @@ from __future__ import annotations
 
 import contextlib
 import contextvars
+import errno
+import fcntl
 import json
 import os
 import shutil
@@ -48,25 +62,66 @@ class OutputGroup:
     staged: list[_Staged] = field(default_factory=list)
 
     def commit(self) -> None:
-        for item in self.staged:
-            try:
+        """Write the special targets (each opened once), then rename the regular ones into
+        place under the directory locks; on any failure or interruption discard them all."""
+        item = None
+        try:
+            specials: dict[str, list[_Staged]] = {}
+            for item in self.staged:
                 if item.special:
-                    with item.temporary.open("rb") as source, item.target.open("wb") as sink:
-                        shutil.copyfileobj(source, sink)
-                    item.temporary.unlink()
-                else:
+                    specials.setdefault(str(item.target), []).append(item)
+            for items in specials.values():
+                item = items[0]
+                with item.target.open("wb") as sink:
+                    for item in items:
+                        with item.temporary.open("rb") as source:
+                            shutil.copyfileobj(source, sink)
+            regular = [entry for entry in self.staged if not entry.special]
+            with _locked_directories(entry.target.parent for entry in regular):
+                for item in regular:
                     os.replace(item.temporary, item.target)
-            except OSError as exc:
-                self.discard()
-                raise OutputError(f"cannot write {item.user_path}: {exc.strerror or exc}"
-                                  ) from None
-        self.staged.clear()
-
+        except OSError as exc:
+            self.discard()
+            where = item.user_path if item is not None else "the outputs"
+            raise OutputError(f"cannot write {where}: {exc.strerror or exc}") from None
+        except BaseException:
+            self.discard()
+            raise
+        self.discard()  # the special targets' temporary copies
     def discard(self) -> None:
         for item in self.staged:
             with contextlib.suppress(OSError):
                 item.temporary.unlink()
         self.staged.clear()
+
+
+#: Name of the lock file used where a directory itself cannot be locked (e.g. over NFS).
+LOCK_FILE_NAME = ".gough-pin.lock"
+
+
+@contextlib.contextmanager
+def _locked_directories(directories: Any) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on each directory (sorted: no deadlock between groups).
+
+    The directory itself is locked (nothing is left behind); where that is refused, a
+    :data:`LOCK_FILE_NAME` file inside it is; where neither can be locked the renames still
+    run (each one stays atomic)."""
+    with contextlib.ExitStack() as stack:
+        for directory in sorted({str(d) for d in directories}):
+            for opener in (lambda d: os.open(d, os.O_RDONLY | os.O_DIRECTORY),
+                           lambda d: os.open(os.path.join(d, LOCK_FILE_NAME),
+                                             os.O_RDWR | os.O_CREAT, 0o666)):
+                try:
+                    fd = opener(directory)
+                except OSError:
+                    continue
+                stack.callback(os.close, fd)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX)
+                    break
+                except OSError:
+                    continue
+        yield
 
 
 _ACTIVE: contextvars.ContextVar[OutputGroup | None] = contextvars.ContextVar(
@@ -88,17 +143,67 @@ def output_group() -> Iterator[OutputGroup]:
     group.commit()
 
 
+def _output_stat(path: str | os.PathLike[str]) -> os.stat_result | None:
+    """``os.stat`` of an output path through its links; ``None`` when it does not exist yet.
+    A loop of symbolic links raises :class:`OutputError`."""
+    try:
+        return os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise OutputError(f"{path} is a loop of symbolic links (or a chain too long to "
+                              "follow): fix the links or give another name") from None
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def is_special(path: str | os.PathLike[str]) -> bool:
+    """Whether ``path`` is an existing non-regular file that is not a directory (a device
+    such as ``/dev/null`` or ``/dev/stdout``, a FIFO): written into, never replaced."""
+    status = _output_stat(path)
+    return status is not None and not stat.S_ISREG(status.st_mode) \
+        and not stat.S_ISDIR(status.st_mode)
+
+
+def side_output(main_path: str | os.PathLike[str], side_path: str | os.PathLike[str]) -> Path:
+    """Where a side file derived from the output ``main_path`` goes: ``side_path``, or
+    ``main_path`` itself when that is special (:func:`is_special`): all of a command's files
+    then go into the device or FIFO one after another (``--out /dev/null`` discards them
+    all) instead of landing beside it (``/dev/null`` -> ``/dev/null.closures.yaml``)."""
+    return Path(main_path) if is_special(main_path) else Path(side_path)
+
+
 def resolve_output(path: str | os.PathLike[str]) -> tuple[Path, bool]:
     """``(target, special)``: the path through links, and whether it is an existing
-    non-regular file (device, FIFO).  A directory raises :class:`OutputError`."""
+    non-regular file (device, FIFO; then the target is ``path`` itself, opened through its
+    links, so ``/dev/stdout`` works).  A directory or a link loop raises
+    :class:`OutputError`."""
     user = Path(path)
-    if str(path).endswith(os.sep) or user.is_dir():
+    status = _output_stat(user)
+    if str(path).endswith(os.sep) or (status is not None and stat.S_ISDIR(status.st_mode)):
         raise OutputError(f"{path} is a directory: give a file name")
+    if status is not None and not stat.S_ISREG(status.st_mode):
+        return user, True
     target = Path(os.path.realpath(user))
     if target.is_dir():
         raise OutputError(f"{path} is a directory: give a file name")
-    special = target.exists() and not target.is_file()
-    return target, special
+    return target, False
+
+
+def _copy_metadata(existing: Path, temporary: str) -> None:
+    """Give ``temporary`` the owner, group, extended attributes and permission bits of the
+    ``existing`` file it replaces, as far as this process may set them."""
+    status = existing.stat()
+    try:
+        os.chown(temporary, status.st_uid, status.st_gid)
+    except OSError:
+        with contextlib.suppress(OSError):
+            os.chown(temporary, -1, status.st_gid)  # a group the user belongs to
+    with contextlib.suppress(OSError):  # file systems without extended attributes
+        for name in os.listxattr(existing):
+            with contextlib.suppress(OSError):
+                os.setxattr(temporary, name, os.getxattr(existing, name))
+    os.chmod(temporary, stat.S_IMODE(status.st_mode))
 
 
 def _stage(path: str | os.PathLike[str]) -> _Staged:
@@ -106,18 +211,18 @@ def _stage(path: str | os.PathLike[str]) -> _Staged:
     directory = Path(tempfile.gettempdir()) if special else target.parent
     try:
         directory.mkdir(parents=True, exist_ok=True)
-        fd, name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+        # a short name: target.name may already be as long as the file system allows
+        fd, name = tempfile.mkstemp(prefix=".gp-", suffix=".tmp", dir=directory)
     except OSError as exc:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
     if not special:
         if target.exists():
-            mode = stat.S_IMODE(target.stat().st_mode)
+            _copy_metadata(target, name)
         else:
             umask = os.umask(0)
             os.umask(umask)
-            mode = 0o666 & ~umask  # mkstemp makes 0600; new outputs get normal modes
-        os.chmod(name, mode)
+            os.chmod(name, 0o666 & ~umask)  # mkstemp makes 0600; new outputs get normal modes
     return _Staged(Path(name), target, Path(path), special)
 
 
@@ -193,8 +298,7 @@ def require_suffix(path: str | os.PathLike[str] | None, suffixes: tuple[str, ...
     existing non-regular file such as ``/dev/null``)."""
     if path is None:
         return
-    target = Path(os.path.realpath(path))
-    if target.exists() and not target.is_file() and not target.is_dir():
+    if is_special(path):  # also refuses a loop of symbolic links, before any work
         return
     if str(path).endswith(os.sep) or Path(path).is_dir():
         raise OutputError(f"{option} {path} is a directory: give a file name")

@@ -27,8 +27,9 @@ import pinocchio as pin
 import yaml
 
 from gough_pin.errors import UrdfConventionError
-from gough_pin.fileio import write_text_atomic
+from gough_pin.fileio import side_output, write_text_atomic
 from gough_pin.geometry import N_LEGS, OPTIONAL_KEYS, Geometry
+from gough_pin.native import native_call
 from gough_pin.pose import FloatArray
 
 PLATFORM_JOINT = "platform_joint"
@@ -220,7 +221,7 @@ def side_file_dict(geometry: Geometry) -> dict[str, Any]:
 def write_urdf(geometry: Geometry, urdf_path: str | os.PathLike[str]) -> tuple[Path, Path]:
     """Write the URDF and its side file (both atomically); return their paths."""
     urdf_path = Path(urdf_path)
-    side = side_file_path(urdf_path)
+    side = side_output(urdf_path, side_file_path(urdf_path))  # /dev/null: both into it
     header = "# gough_pin loop closures and limits for " + urdf_path.name + " (SI; cones in deg)\n"
     write_text_atomic(side, header + yaml.safe_dump(side_file_dict(geometry), sort_keys=False,
                                                     default_flow_style=None))
@@ -313,7 +314,7 @@ def urdf_model_from_xml(
     """Parse URDF ``xml`` (named ``source`` in errors) with the side-file mapping ``side``."""
     urdf_path = source
     try:
-        model = pin.buildModelFromXML(xml)
+        model = native_call(pin.buildModelFromXML, xml)
     except (RuntimeError, ValueError) as exc:
         raise UrdfConventionError(f"{urdf_path}: Pinocchio cannot parse the URDF: {exc}") from None
     platform_id = _joint(model, PLATFORM_JOINT, urdf_path, "JointModelFreeFlyer")

@@ -32,6 +32,7 @@ from gough_pin.errors import ViewerError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.meshcat_server import ServerProcess, start_server
 from gough_pin.model_import.meshes import visual_urdf_xml
+from gough_pin.native import native_call
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch, rotation_matrices
 from gough_pin.urdf import urdf_text
@@ -118,7 +119,8 @@ class PlatformViewer:
         self.targets_m: FloatArray | None = None
         self.server: ServerProcess | None = None
         try:
-            self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            self.visual_model = native_call(pin.buildGeomFromUrdfString, model, xml,
+                                            pin.GeometryType.VISUAL)
             self.viz = MeshcatVisualizer(model, self.visual_model, self.visual_model)
             self.server = start_server(host=host, port=port)
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints "open ... URL"

@@ -38,6 +38,7 @@ from gough_pin.geometry import Geometry
 from gough_pin.model_import.closed_chain import ClosedChain, frame_id
 from gough_pin.model_import.closures_file import ClosuresFile, read_closures
 from gough_pin.model_import.topology import PRISMATIC_KINDS, Edge, Topology, analyse_topology
+from gough_pin.native import native_call
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
 
 #: Largest accepted distance between a joint's axes (or a prismatic axis and the ball centre),
@@ -193,7 +194,7 @@ def import_urdf(urdf_path: str | os.PathLike[str],
     closures = read_closures(closures_path)
     source = str(urdf_path)
     try:
-        model = pin.buildModelFromUrdf(str(urdf_path))
+        model = native_call(pin.buildModelFromUrdf, str(urdf_path))
     except (RuntimeError, ValueError) as exc:
         raise UrdfConventionError(f"{urdf_path}: Pinocchio cannot parse the URDF: {exc}") from None
     for closure in closures.closures:
