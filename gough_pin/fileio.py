@@ -216,13 +216,17 @@ def _stage(path: str | os.PathLike[str]) -> _Staged:
     except OSError as exc:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     os.close(fd)
-    if not special:
-        if target.exists():
+    try:  # a name the file system refuses (too long) fails here: remove the temporary
+        if not special and target.exists():
             _copy_metadata(target, name)
-        else:
+        elif not special:
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(name, 0o666 & ~umask)  # mkstemp makes 0600; new outputs get normal modes
+    except OSError as exc:
+        with contextlib.suppress(OSError):
+            os.unlink(name)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
     return _Staged(Path(name), target, Path(path), special)
 
 
