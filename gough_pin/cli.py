@@ -664,7 +664,8 @@ def build_parser() -> argparse.ArgumentParser:
     urdf = add("urdf", cmd_urdf, "write the URDF and loop-closure side file of a geometry YAML")
     urdf.add_argument("--geometry", required=True, help="geometry YAML file")
     urdf.add_argument("--out", required=True,
-                      help="URDF to write (.urdf; the .closures.yaml side file goes beside it)")
+                      help="URDF to write (.urdf; the .closures.yaml side file goes beside it, "
+                      "or into it when it is a device or FIFO such as /dev/null)")
 
     imports = add("import", cmd_import, "identify the geometry of a foreign hexapod URDF (ROS, "
                   "CAD export) and write it as a commented geometry YAML")
@@ -729,7 +730,8 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--measurements-out",
                           help="also write one simulated measurement CSV (.csv)")
     simulate.add_argument("--truth-out", help="where the simulated true geometry goes (.yaml; "
-                          "default beside the measurements)")
+                          "default beside the measurements, or into them when they go to a "
+                          "device or FIFO)")
     simulate.add_argument("--plot", help="also write a picture of the per-parameter accuracy "
                           "(.png, .pdf or .svg)")
 
@@ -740,7 +742,8 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
     calibrate.add_argument("--out", required=True,
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
-                           ".report.json go beside it)")
+                           ".report.json go beside it; into it, one after another, when it is "
+                           "a device or FIFO such as /dev/null or /dev/stdout)")
     _add_noise_options(calibrate)
     _add_device_options(calibrate)
     _add_estimator_option(calibrate)
