@@ -343,8 +343,22 @@ def test_upper_case_suffixes_are_kept(work, tmp_path):
                                                                  "R.JSON"]
 
 
-def test_view_exits_130_on_ctrl_c(work, meshcat_servers):
-    before = meshcat_servers()
+def _servers_of(parent: int) -> list[int]:
+    """PIDs of the meshcat servers started by process ``parent`` (their ``--parent``
+    argument), so that other programs' viewers on this machine do not count."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        try:
+            command = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"gough_pin.meshcat_server" in command and b"--parent" in command \
+                and command[command.index(b"--parent") + 1] == str(parent).encode():
+            found.append(int(entry.name))
+    return found
+
+
+def test_view_exits_130_on_ctrl_c(work):
     process = subprocess.Popen([*CLI, "view", "--urdf", str(work["urdf"]), "--plan",
                                 str(work["plan"]), "--no-animate"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True)
@@ -352,6 +366,7 @@ def test_view_exits_130_on_ctrl_c(work, meshcat_servers):
         for line in process.stdout:
             if "meshcat viewer at" in line:
                 break
+        assert len(_servers_of(process.pid)) == 1
         process.send_signal(signal.SIGINT)
         _, error = process.communicate(timeout=60)
     finally:
@@ -360,7 +375,7 @@ def test_view_exits_130_on_ctrl_c(work, meshcat_servers):
     assert process.returncode == 130, error
     assert error.strip().splitlines()[-1] == "gough-pin view: interrupted"
     assert "Traceback" not in error
-    assert meshcat_servers() == before
+    assert _servers_of(process.pid) == []  # the server stopped with the view
 
 
 def test_ctrl_c_during_start_up_is_one_line_and_writes_nothing(tmp_path):
