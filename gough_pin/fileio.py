@@ -39,7 +39,7 @@ import os
 import shutil
 import stat
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -88,6 +88,7 @@ class OutputGroup:
             self.discard()
             raise
         self.discard()  # the special targets' temporary copies
+
     def discard(self) -> None:
         for item in self.staged:
             with contextlib.suppress(OSError):
@@ -100,7 +101,7 @@ LOCK_FILE_NAME = ".gough-pin.lock"
 
 
 @contextlib.contextmanager
-def _locked_directories(directories: Any) -> Iterator[None]:
+def _locked_directories(directories: Iterable[Path]) -> Iterator[None]:
     """Hold an exclusive ``flock`` on each directory (sorted: no deadlock between groups).
 
     The directory itself is locked (nothing is left behind); where that is refused, a
