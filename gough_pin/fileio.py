@@ -36,8 +36,10 @@ import errno
 import fcntl
 import json
 import os
+import re
 import shutil
 import stat
+import sys
 import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -72,7 +74,15 @@ class OutputGroup:
                     specials.setdefault(str(item.target), []).append(item)
             for items in specials.values():
                 item = items[0]
-                with item.target.open("wb") as sink:
+                descriptor = descriptor_of(item.target)
+                if descriptor is not None:  # write where the descriptor is (>> appends)
+                    with contextlib.suppress(Exception):
+                        sys.stdout.flush()
+                        sys.stderr.flush()
+                    sink_file = os.fdopen(os.dup(descriptor), "wb")
+                else:
+                    sink_file = item.target.open("wb")
+                with sink_file as sink:
                     for item in items:
                         with item.temporary.open("rb") as source:
                             shutil.copyfileobj(source, sink)
@@ -158,9 +168,31 @@ def _output_stat(path: str | os.PathLike[str]) -> os.stat_result | None:
         raise OutputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
+_DESCRIPTOR_PATH = re.compile(r"/(?:proc/(?:self|thread-self|(\d+))|dev)/fd/(\d+)")
+
+
+def descriptor_of(path: str | os.PathLike[str]) -> int | None:
+    """The open file descriptor of this process that ``path`` names (``/dev/stdout`` ->
+    ``/proc/self/fd/1`` -> 1, ``/dev/fd/3``), following symbolic links; ``None`` for any
+    other path."""
+    current = os.path.abspath(path)
+    for _ in range(40):
+        match = _DESCRIPTOR_PATH.fullmatch(current)
+        if match and match.group(1) in (None, str(os.getpid())):
+            return int(match.group(2))
+        if not os.path.islink(current):
+            return None
+        current = os.path.normpath(os.path.join(os.path.dirname(current),
+                                                os.readlink(current)))
+    return None
+
+
 def is_special(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` is an existing non-regular file that is not a directory (a device
-    such as ``/dev/null`` or ``/dev/stdout``, a FIFO): written into, never replaced."""
+    """Whether ``path`` is written into, never replaced: an open file descriptor of this
+    process (``/dev/stdout``, even redirected into a file: ``>> log`` appends to it), or an
+    existing non-regular file that is not a directory (``/dev/null``, a FIFO)."""
+    if descriptor_of(path) is not None:
+        return True
     status = _output_stat(path)
     return status is not None and not stat.S_ISREG(status.st_mode) \
         and not stat.S_ISDIR(status.st_mode)
@@ -183,7 +215,8 @@ def resolve_output(path: str | os.PathLike[str]) -> tuple[Path, bool]:
     status = _output_stat(user)
     if str(path).endswith(os.sep) or (status is not None and stat.S_ISDIR(status.st_mode)):
         raise OutputError(f"{path} is a directory: give a file name")
-    if status is not None and not stat.S_ISREG(status.st_mode):
+    if descriptor_of(user) is not None or (status is not None
+                                            and not stat.S_ISREG(status.st_mode)):
         return user, True
     target = Path(os.path.realpath(user))
     if target.is_dir():
@@ -283,16 +316,15 @@ def check_distinct(inputs: dict[str, Any], outputs: dict[str, Any]) -> None:
     named_inputs = [(k, v) for k, v in inputs.items() if v is not None]
     named_outputs = [(k, v) for k, v in outputs.items() if v is not None]
     for out_name, out_path in named_outputs:
-        if Path(out_path).exists() and not Path(os.path.realpath(out_path)).is_file():
-            continue  # /dev/null and FIFOs may take several outputs
+        if is_special(out_path):
+            continue  # /dev/null, /dev/stdout and FIFOs may take several outputs
         for in_name, in_path in named_inputs:
             if same_file(out_path, in_path):
                 raise OutputError(f"{out_name} {out_path} is the same file as {in_name} "
                                   f"{in_path}: it would be overwritten; choose another name")
     for k, (name_a, path_a) in enumerate(named_outputs):
         for name_b, path_b in named_outputs[k + 1:]:
-            special = Path(path_a).exists() and not Path(os.path.realpath(path_a)).is_file()
-            if not special and same_file(path_a, path_b):
+            if not is_special(path_a) and same_file(path_a, path_b):
                 raise OutputError(f"{name_a} and {name_b} are the same file {path_a}: choose "
                                   "different names")
 

@@ -326,6 +326,19 @@ def test_out_dev_stdout_into_a_pipe(tmp_path):
     assert yaml.safe_load(done.stdout[:start]) == yaml.safe_load(side)
     assert done.stdout[start:].startswith(urdf)
     assert done.stdout[start + len(urdf):].startswith("wrote /dev/stdout")
+    # stdout redirected into a file (`>> log`): appended to, not replaced by a new file
+    log = tmp_path / "log.txt"
+    log.write_text("earlier line\n")
+    inode = log.stat().st_ino
+    with log.open("ab") as append:
+        done = subprocess.run([*CLI, "urdf", "--geometry", str(TELESCOPE), "--out",
+                               "/dev/stdout"], stdout=append, stderr=subprocess.PIPE,
+                              text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    text = log.read_text()
+    assert log.stat().st_ino == inode and text.startswith("earlier line\n")
+    assert text[text.index(urdf.splitlines()[0]):].startswith(urdf)
+    assert text.rstrip().endswith("wrote /dev/stdout and /dev/stdout")
 
 
 def test_upper_case_suffixes_are_kept(work, tmp_path):
