@@ -68,3 +68,24 @@ class OutputError(GoughPinError, OSError):
 class PoorFitError(IdentificationError):
     """A fit that the goodness-of-fit test rejects: its residuals are implausible under the
     noise model (wrong units, another platform, outliers, optimistic noise figures)."""
+
+
+#: Longest echo of an offending value in an error message (characters).
+SHOWN_LENGTH = 80
+
+
+def shown(value: object, limit: int = SHOWN_LENGTH) -> str:
+    """``repr(value)`` for an error message, at most ``limit`` characters (``...`` marks the
+    cut).  Built by :mod:`reprlib`, which never formats more than a few items of a container,
+    so a huge value read from a file (a million-item list, nested aliases) costs nothing to
+    show and cannot flood the one-line error."""
+    import reprlib
+
+    short = reprlib.Repr()  # Python 3.11: no keyword arguments
+    short.maxlevel = 3
+    short.maxtuple = short.maxlist = short.maxarray = short.maxdict = short.maxset = 6
+    short.maxfrozenset = short.maxdeque = 6
+    short.maxstring = short.maxother = limit
+    short.maxlong = 40
+    text = " ".join(short.repr(value).split())  # a numpy array's repr spans lines
+    return text if len(text) <= limit else text[:limit - 3] + "..."

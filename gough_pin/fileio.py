@@ -203,14 +203,109 @@ def require_suffix(path: str | os.PathLike[str] | None, suffixes: tuple[str, ...
                           f"{' or '.join(suffixes)}")
 
 
+#: Most nodes that YAML aliases (``*name``) may add to a document when expanded.  Our files
+#: need a few hundred at most; a ~500-byte "billion laughs" of nested aliases expands to 10^9
+#: and costs gigabytes as soon as anything (an error message, numpy) walks it.
+MAX_ALIAS_EXPANSION = 10_000
+#: Largest YAML text read (characters): a geometry, closures, targets or device file is a few
+#: kilobytes; parsing a megabyte already takes seconds.
+MAX_YAML_CHARS = 1 << 20
+
+
+class YamlRefusedError(ValueError):
+    """A YAML text refused before it is built: too large, an alias bomb, a recursive alias."""
+
+
+def _expanded_size(root: Any) -> tuple[int, int]:
+    """``(nodes, expanded)`` of a composed YAML node graph: distinct nodes, and nodes once
+    every alias is replaced by a copy of its target (memoised, so the walk costs the distinct
+    nodes only).  A node that contains itself is a :class:`YamlRefusedError`."""
+    sizes: dict[int, int] = {}
+    on_path: set[int] = set()
+    stack: list[tuple[Any, bool]] = [(root, False)]
+    while stack:
+        node, children_done = stack.pop()
+        key = id(node)
+        if children_done:
+            on_path.discard(key)
+            children = _children(node)
+            sizes[key] = 1 + sum(sizes[id(child)] for child in children)
+            continue
+        if key in sizes:
+            continue
+        if key in on_path:
+            raise YamlRefusedError("an alias refers to a node that contains it (a "
+                                   "recursive structure): refused")
+        on_path.add(key)
+        stack.append((node, True))
+        for child in _children(node):
+            if id(child) in on_path:
+                raise YamlRefusedError("an alias refers to a node that contains it (a "
+                                       "recursive structure): refused")
+            if id(child) not in sizes:
+                stack.append((child, False))
+    return len(sizes), sizes[id(root)]
+
+
+def _children(node: Any) -> list[Any]:
+    import yaml
+
+    if isinstance(node, yaml.SequenceNode):
+        return list(node.value)
+    if isinstance(node, yaml.MappingNode):
+        return [item for pair in node.value for item in pair]
+    return []
+
+
+def load_yaml_text(text: str) -> Any:
+    """``yaml.safe_load(text)`` (libyaml's parser when present), except that aliases adding
+    more than :data:`MAX_ALIAS_EXPANSION` nodes (an alias bomb), a recursive alias or a text
+    over :data:`MAX_YAML_CHARS` raise :class:`YamlRefusedError` after composing the node
+    graph, before anything is built from it; invalid YAML raises :class:`yaml.YAMLError`.
+    The one YAML loader of gough_pin."""
+    import yaml
+
+    if len(text) > MAX_YAML_CHARS:
+        raise YamlRefusedError(f"it holds more than {MAX_YAML_CHARS} characters, far more "
+                               "than any gough_pin YAML file: refused")
+    loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        distinct, expanded = _expanded_size(node)
+        if expanded - distinct > MAX_ALIAS_EXPANSION:
+            raise YamlRefusedError(f"its aliases (*name) expand to more than "
+                                   f"{MAX_ALIAS_EXPANSION} extra nodes (an alias bomb?): "
+                                   "refused")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def yaml_problem(exc: Exception) -> str:
+    """A YAML error on one line: what is wrong and where (line, column), without the excerpt
+    PyYAML quotes over several lines."""
+    import yaml
+
+    if isinstance(exc, yaml.MarkedYAMLError):
+        mark = exc.problem_mark or exc.context_mark
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        what = " ".join(str(part) for part in (exc.context, exc.problem) if part)
+        return (" ".join(what.split()) or "invalid YAML")[:200] + where
+    return " ".join(str(exc).split())[:200]
+
+
 def read_yaml(path: str | os.PathLike[str], what: str, error: type[Exception]) -> Any:
     """The YAML document of the ``what`` file at ``path``; a missing file, a directory, a
-    binary file or invalid YAML raise ``error`` with a message naming the file."""
+    binary file, invalid YAML or an alias bomb (:func:`load_yaml_text`) raise ``error`` with
+    a one-line message naming the file."""
     import yaml
 
     where = f"{what} file {path}"
     try:
-        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+        with Path(path).open(encoding="utf-8") as handle:  # no more than the limit + 1
+            return load_yaml_text(handle.read(MAX_YAML_CHARS + 1))
     except FileNotFoundError:
         raise error(f"{where} does not exist") from None
     except IsADirectoryError:
@@ -218,4 +313,6 @@ def read_yaml(path: str | os.PathLike[str], what: str, error: type[Exception]) -
     except UnicodeDecodeError:
         raise error(f"{where} is not a text (UTF-8 YAML) file") from None
     except yaml.YAMLError as exc:
-        raise error(f"{where} is not valid YAML: {exc}") from None
+        raise error(f"{where} is not valid YAML: {yaml_problem(exc)}") from None
+    except YamlRefusedError as exc:
+        raise error(f"{where}: {exc}") from None

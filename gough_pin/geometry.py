@@ -52,8 +52,8 @@ import yaml
 from numpy.typing import ArrayLike
 
 from gough_pin import closed_form
-from gough_pin.errors import GeometryError
-from gough_pin.fileio import write_text_atomic
+from gough_pin.errors import GeometryError, shown
+from gough_pin.fileio import YamlRefusedError, load_yaml_text, write_text_atomic, yaml_problem
 from gough_pin.pose import FloatArray, rotation_matrices
 
 N_LEGS = 6
@@ -117,7 +117,7 @@ def _check_numbers(value: Any, where: str) -> None:
             _check_numbers(item, where)
         elif isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, float,
                                                                          np.number)):
-            raise GeometryError(f"{where} must hold numbers, got {item!r}")
+            raise GeometryError(f"{where} must hold numbers, got {shown(item)}")
 
 
 def _number_or_list(value: Any, key: str) -> Any:
@@ -127,7 +127,7 @@ def _number_or_list(value: Any, key: str) -> Any:
     items = value if isinstance(value, list) else [value]
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in items):
         raise GeometryError(f"geometry key '{key}' must be a number or a list of numbers, got "
-                            f"{value!r}")
+                            f"{shown(value)}")
     return value
 
 
@@ -139,12 +139,13 @@ def _pose_limits(value: Any) -> FloatArray:
     if not isinstance(value, dict) or not set(value) <= set(POSE_COORDINATES):
         raise GeometryError(
             f"geometry key 'pose_limits' must be a mapping with keys among "
-            f"{list(POSE_COORDINATES)}, each [lo, hi] (m, rad, relative to home); got {value!r}")
+            f"{list(POSE_COORDINATES)}, each [lo, hi] (m, rad, relative to home); got "
+            f"{shown(value)}")
     for name, pair in value.items():
         pair = _number_or_list(pair, f"pose_limits.{name}")
         if not isinstance(pair, list) or len(pair) != 2:
             raise GeometryError(f"geometry key 'pose_limits.{name}' must be [lo, hi], got "
-                                f"{pair!r}")
+                                f"{shown(pair)}")
         limits[POSE_COORDINATES.index(name)] = pair
     return limits
 
@@ -442,7 +443,7 @@ class Geometry:
             raise GeometryError(f"{source}: missing geometry key(s) {missing}")
         unknown = sorted(set(data) - set(REQUIRED_KEYS) - set(OPTIONAL_KEYS))
         if unknown:
-            raise GeometryError(f"{source}: unknown geometry key(s) {unknown}")
+            raise GeometryError(f"{source}: unknown geometry key(s) {shown(unknown)}")
         for key in ("base_anchors", "platform_anchors", "leg_offsets", "reading_range",
                     "home_pose", "leg_diameter", "base_cone_axes", "platform_cone_axes"):
             if key in data:
@@ -453,7 +454,7 @@ class Geometry:
         if not isinstance(limits, dict) or set(limits) != {"base", "platform"}:
             raise GeometryError(
                 f"{source}: geometry key 'joint_limits_deg' must be a mapping "
-                f"{{base: deg, platform: deg}}, got {limits!r}"
+                f"{{base: deg, platform: deg}}, got {shown(limits)}"
             )
         try:
             diameter = float(data["leg_diameter"])
@@ -484,11 +485,14 @@ class Geometry:
         """Read a geometry YAML file (format in the module docstring)."""
         path = Path(path)
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = load_yaml_text(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
             raise GeometryError(f"geometry file {path} does not exist") from None
         except yaml.YAMLError as exc:
-            raise GeometryError(f"geometry file {path} is not valid YAML: {exc}") from None
+            raise GeometryError(f"geometry file {path} is not valid YAML: {yaml_problem(exc)}"
+                                ) from None
+        except YamlRefusedError as exc:
+            raise GeometryError(f"geometry file {path}: {exc}") from None
         except UnicodeDecodeError:
             raise GeometryError(f"geometry file {path} is not a text (UTF-8 YAML) file") from None
         except IsADirectoryError:

@@ -26,10 +26,11 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from gough_pin.errors import UrdfConventionError
-from gough_pin.fileio import write_text_atomic
+from gough_pin.errors import UrdfConventionError, shown
+from gough_pin.fileio import YamlRefusedError, load_yaml_text, write_text_atomic, yaml_problem
 from gough_pin.geometry import N_LEGS, OPTIONAL_KEYS, Geometry
 from gough_pin.pose import FloatArray
+from gough_pin.xml_input import read_urdf_xml
 
 PLATFORM_JOINT = "platform_joint"
 SIDE_FILE_SUFFIX = ".closures.yaml"
@@ -39,11 +40,9 @@ def follows_own_convention(urdf_path: str | os.PathLike[str]) -> bool:
     """Whether a URDF is written in gough_pin's convention (``platform_joint`` and the legs'
     ``leg<i>_u1/u2/prismatic`` joints), so :func:`read_urdf` applies; any other URDF is
     imported (:mod:`gough_pin.model_import`)."""
-    import xml.etree.ElementTree as ElementTree
-
     try:
-        root = ElementTree.parse(urdf_path).getroot()
-    except (ElementTree.ParseError, OSError):
+        _, root = read_urdf_xml(urdf_path)
+    except (UrdfConventionError, OSError):
         return False  # read_urdf / the importer report the file itself
     names = {joint.get("name") for joint in root.iter("joint")}
     wanted = {PLATFORM_JOINT} | {name for leg in range(1, N_LEGS + 1)
@@ -250,14 +249,18 @@ def _load_side_file(urdf_path: Path) -> dict[str, Any]:
             "(write both with `gough-pin urdf`)"
         )
     try:
-        data = yaml.safe_load(side.read_text(encoding="utf-8"))
+        data = load_yaml_text(side.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
-        raise UrdfConventionError(f"side file {side} is not valid YAML: {exc}") from None
+        raise UrdfConventionError(f"side file {side} is not valid YAML: {yaml_problem(exc)}"
+                                  ) from None
+    except YamlRefusedError as exc:
+        raise UrdfConventionError(f"side file {side}: {exc}") from None
     if not isinstance(data, dict) or "closed_loop" not in data:
         raise UrdfConventionError(f"side file {side}: missing key 'closed_loop'")
     if data.get("type", "3d") != "3d":
         raise UrdfConventionError(
-            f"side file {side}: closure type {data.get('type')!r} unsupported (ball joints: '3d')"
+            f"side file {side}: closure type {shown(data.get('type'))} unsupported (ball joints: "
+            "'3d')"
         )
     loops = data["closed_loop"]
     if not isinstance(loops, list) or len(loops) != N_LEGS or not all(
@@ -294,8 +297,9 @@ def read_urdf(urdf_path: str | os.PathLike[str]) -> UrdfModel:
     if not urdf_path.exists():
         raise UrdfConventionError(f"URDF file {urdf_path} does not exist")
     side = _load_side_file(urdf_path)
+    text, _ = read_urdf_xml(urdf_path)  # DOCTYPE refused before Pinocchio's parser sees it
     return urdf_model_from_xml(
-        urdf_path.read_text(encoding="utf-8"), side, urdf_path,
+        text, side, urdf_path,
         side_name=side_file_path(urdf_path).name,
     )
 

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from gough_pin.errors import MeasurementError
+from gough_pin.errors import MeasurementError, shown
 from gough_pin.fileio import read_yaml, write_text_atomic
 from gough_pin.geometry import POSE_COORDINATES
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
@@ -204,7 +204,7 @@ def read_targets(path: str | os.PathLike[str]) -> FloatArray:
                 isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
             for row in values):
         raise MeasurementError(f"{where}: 'targets' must be a non-empty list of [x, y, z] "
-                               f"numbers (m), got {values!r}")
+                               f"numbers (m), got {shown(values)}")
     targets = np.array(values, dtype=float)
     if not np.all(np.isfinite(targets)):
         raise MeasurementError(f"{where}: 'targets' holds a non-finite number")

@@ -20,15 +20,18 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
-from gough_pin.errors import UrdfConventionError
+from gough_pin.errors import UrdfConventionError, shown
 from gough_pin.fileio import read_yaml
-from gough_pin.geometry import OPTIONAL_KEYS
+from gough_pin.geometry import N_LEGS, OPTIONAL_KEYS
 from gough_pin.model_import.closed_chain import CLOSURE_KINDS, Closure
 
 OVERRIDE_KEYS = ("reading_range", "joint_limits_deg", "home_pose", "leg_diameter",
                  *OPTIONAL_KEYS)
 _IGNORED_KEYS = ("joint_name", "joint_type")
 _KNOWN_KEYS = ("closed_loop", "type", "name_mot", "platform", *OVERRIDE_KEYS, *_IGNORED_KEYS)
+#: Most closures a file may declare: a hexapod has six ball joints, a CAD export a few welds
+#: per leg more; thousands would only make the closed-chain solver crawl.
+MAX_CLOSURES = 1000
 
 
 @dataclass(frozen=True)
@@ -44,7 +47,8 @@ class ClosuresFile:
 
 def _names(value: Any, key: str, source: str) -> list[str]:
     if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
-        raise UrdfConventionError(f"{source}: '{key}' must be a list of names, got {value!r}")
+        raise UrdfConventionError(f"{source}: '{key}' must be a list of names, got "
+                                  f"{shown(value)}")
     return value
 
 
@@ -55,10 +59,13 @@ def parse_closures(data: Any, source: str) -> ClosuresFile:
     unknown = sorted(set(data) - set(_KNOWN_KEYS))
     if unknown:
         raise UrdfConventionError(
-            f"{source}: unknown key(s) {unknown} (known: {', '.join(_KNOWN_KEYS)})")
+            f"{source}: unknown key(s) {shown(unknown)} (known: {', '.join(_KNOWN_KEYS)})")
     if "closed_loop" not in data:
         raise UrdfConventionError(f"{source}: missing key 'closed_loop' (frame pairs)")
     pairs = data["closed_loop"]
+    if isinstance(pairs, list) and len(pairs) > MAX_CLOSURES:
+        raise UrdfConventionError(f"{source}: 'closed_loop' lists {len(pairs)} closures, more "
+                                  f"than {MAX_CLOSURES}: refused")
     if not isinstance(pairs, list) or not pairs or not all(
             isinstance(p, list) and len(p) == 2 and all(isinstance(n, str) and n for n in p)
             for p in pairs):
@@ -69,21 +76,26 @@ def parse_closures(data: Any, source: str) -> ClosuresFile:
     if not isinstance(kinds, list) or len(kinds) != len(pairs):
         raise UrdfConventionError(
             f"{source}: 'type' must be one of {CLOSURE_KINDS} or a list of them, one per "
-            f"closure ({len(pairs)}); got {data.get('type')!r}")
+            f"closure ({len(pairs)}); got {shown(data.get('type'))}")
     closures = []
     for k, ((frame_a, frame_b), kind) in enumerate(zip(pairs, kinds), start=1):
         kind_text = str(kind).lower()
         if kind_text not in CLOSURE_KINDS:
             raise UrdfConventionError(
-                f"{source}: closure {k} [{frame_a}, {frame_b}] has type {kind!r}; "
+                f"{source}: closure {k} [{frame_a}, {frame_b}] has type {shown(kind)}; "
                 f"expected 3d (ball) or 6d (weld)")
         closures.append(Closure(frame_a, frame_b, kind_text))
     actuated = data.get("name_mot")
     if actuated is not None:
         actuated = tuple(_names(actuated, "name_mot", source))
+        if len(actuated) != N_LEGS:
+            raise UrdfConventionError(
+                f"{source}: 'name_mot' lists {len(actuated)} joints; it names the {N_LEGS} "
+                f"actuated (prismatic) joints, in leg order: {shown(list(actuated))}")
     platform = data.get("platform")
     if platform is not None and not (isinstance(platform, str) and platform):
-        raise UrdfConventionError(f"{source}: 'platform' must be a link name, got {platform!r}")
+        raise UrdfConventionError(f"{source}: 'platform' must be a link name, got "
+                                  f"{shown(platform)}")
     return ClosuresFile(
         closures=tuple(closures), source=source, actuated_joints=actuated,
         platform_link=platform,

@@ -16,6 +16,22 @@ def _row(values: np.ndarray) -> str:
     return "[" + ", ".join(repr(float(v)) for v in values) + "]"
 
 
+class _NoAliasDumper(yaml.SafeDumper):
+    """Writes a repeated value again instead of an ``&anchor`` / ``*alias`` pair."""
+
+    def ignore_aliases(self, data: object) -> bool:
+        return True
+
+
+def _flow(value: object) -> str:
+    """``value`` as one line of YAML flow style (a number, ``[...]`` or ``{...}``), to follow
+    ``key:`` in the block mapping: ``yaml.safe_dump`` of a whole mapping of scalars writes a
+    top-level ``{key: value}``, which cannot follow block keys."""
+    text = yaml.dump([value], Dumper=_NoAliasDumper, default_flow_style=True,
+                     width=1 << 30).strip()
+    return text[1:-1]  # drop the wrapping list's brackets
+
+
 def geometry_yaml_text(imported: ImportedModel) -> str:
     """The geometry file of ``imported`` (readable by :meth:`Geometry.from_yaml`), commented."""
     g, p = imported.geometry, imported.provenance
@@ -55,7 +71,7 @@ def geometry_yaml_text(imported: ImportedModel) -> str:
     optional = g.optional_dict()
     if optional:
         lines.append("# from the closures file:")
-        lines.append(yaml.safe_dump(optional, sort_keys=False, default_flow_style=None).rstrip())
+        lines += [f"{key}: {_flow(value)}" for key, value in optional.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -33,12 +33,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from gough_pin.errors import GeometryError, UnreachablePoseError, UrdfConventionError
+from gough_pin.errors import GeometryError, UnreachablePoseError, UrdfConventionError, shown
 from gough_pin.geometry import Geometry
 from gough_pin.model_import.closed_chain import ClosedChain, frame_id
 from gough_pin.model_import.closures_file import ClosuresFile, read_closures
 from gough_pin.model_import.topology import PRISMATIC_KINDS, Edge, Topology, analyse_topology
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
+from gough_pin.xml_input import read_urdf_xml
 
 #: Largest accepted distance between a joint's axes (or a prismatic axis and the ball centre),
 #: as a fraction of the mean leg length: 1 mm on a 1 m leg.  Nearly-meeting axes are accepted
@@ -183,6 +184,7 @@ def import_urdf(urdf_path: str | os.PathLike[str],
     urdf_path = Path(urdf_path)
     if not urdf_path.is_file():
         raise UrdfConventionError(f"URDF file {urdf_path} does not exist")
+    urdf_xml, urdf_root = read_urdf_xml(urdf_path)  # no DOCTYPE, sane joints: before Pinocchio
     if closures_path is None:
         closures_path = urdf_path.with_name(urdf_path.stem + ".closures.yaml")
         if not closures_path.exists():
@@ -193,9 +195,10 @@ def import_urdf(urdf_path: str | os.PathLike[str],
     closures = read_closures(closures_path)
     source = str(urdf_path)
     try:
-        model = pin.buildModelFromUrdf(str(urdf_path))
+        model = pin.buildModelFromXML(urdf_xml)  # the checked text, not the path
     except (RuntimeError, ValueError) as exc:
-        raise UrdfConventionError(f"{urdf_path}: Pinocchio cannot parse the URDF: {exc}") from None
+        raise UrdfConventionError(f"{urdf_path}: Pinocchio cannot parse the URDF: "
+                                  f"{' '.join(str(exc).split())[:300]}") from None
     for closure in closures.closures:
         for name in (closure.frame_a, closure.frame_b):
             if not model.existFrame(name):
@@ -223,7 +226,7 @@ def import_urdf(urdf_path: str | os.PathLike[str],
                 f"{source}: leg chain {names} has {len(found)} prismatic joints; a U-P-S leg "
                 "has one")
         prismatic_edges.append(found[0])
-    legs_order = _leg_order(model, closures, _joint_order(urdf_path), prismatic_edges)
+    legs_order = _leg_order(model, closures, _joint_order(urdf_root), prismatic_edges)
     chains = [topology.legs[k] for k in legs_order]
     prismatic_edges = [prismatic_edges[k] for k in legs_order]
     result = _within_strokes(model, chain_solver, closures, result,
@@ -333,17 +336,14 @@ def _leg_order(model: pin.Model, closures: ClosuresFile, urdf_order: dict[str, i
     wanted = list(closures.actuated_joints)
     if sorted(wanted) != sorted(names):
         raise UrdfConventionError(
-            f"{closures.source}: 'name_mot' lists {wanted}, but the legs' prismatic joints are "
-            f"{names}")
+            f"{closures.source}: 'name_mot' lists {shown(wanted)}, but the legs' prismatic "
+            f"joints are {names}")
     return [names.index(name) for name in wanted]
 
 
-def _joint_order(urdf_path: Path) -> dict[str, int]:
-    """Joint name -> its position in the URDF file (Pinocchio's joint ids follow its own tree
-    walk, not the file)."""
-    import xml.etree.ElementTree as ElementTree
-
-    root = ElementTree.parse(urdf_path).getroot()
+def _joint_order(root: Any) -> dict[str, int]:
+    """Joint name -> its position in the URDF file (its parsed ``root``; Pinocchio's joint ids
+    follow its own tree walk, not the file)."""
     return {joint.get("name", ""): k for k, joint in enumerate(root.iter("joint"))}
 
 
