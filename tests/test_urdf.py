@@ -93,7 +93,7 @@ def test_missing_side_file_and_bad_xml(tmp_path: Path) -> None:
         read_urdf(urdf)
     write_urdf(reference_geometry(), urdf)
     urdf.write_text("<robot name='x'><link name='base'></robot")
-    with pytest.raises(UrdfConventionError, match="cannot parse"):
+    with pytest.raises(UrdfConventionError, match="not well-formed XML: unclosed token"):
         read_urdf(urdf)
     with pytest.raises(UrdfConventionError, match="does not exist"):
         read_urdf(tmp_path / "nowhere.urdf")

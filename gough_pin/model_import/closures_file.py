@@ -22,7 +22,7 @@ from typing import Any
 
 from gough_pin.errors import UrdfConventionError, shown
 from gough_pin.fileio import read_yaml
-from gough_pin.geometry import N_LEGS, OPTIONAL_KEYS
+from gough_pin.geometry import OPTIONAL_KEYS
 from gough_pin.model_import.closed_chain import CLOSURE_KINDS, Closure
 
 OVERRIDE_KEYS = ("reading_range", "joint_limits_deg", "home_pose", "leg_diameter",
@@ -88,10 +88,6 @@ def parse_closures(data: Any, source: str) -> ClosuresFile:
     actuated = data.get("name_mot")
     if actuated is not None:
         actuated = tuple(_names(actuated, "name_mot", source))
-        if len(actuated) != N_LEGS:
-            raise UrdfConventionError(
-                f"{source}: 'name_mot' lists {len(actuated)} joints; it names the {N_LEGS} "
-                f"actuated (prismatic) joints, in leg order: {shown(list(actuated))}")
     platform = data.get("platform")
     if platform is not None and not (isinstance(platform, str) and platform):
         raise UrdfConventionError(f"{source}: 'platform' must be a link name, got "
