@@ -215,6 +215,9 @@ def test_a_ros_package_beside_the_model_and_ros_package_path_are_package_folders
     assert locate_mesh(str(workspace / "plain_folder/meshes/m.stl"), urdf_dir).path is not None
     assert locate_mesh("package://plain_folder/../robot_meshes/meshes/m.stl",
                        urdf_dir).path is None  # still no climbing out of the package
+    # the URDF's own folder named like the package, no package.xml: inside the folder, read
+    assert locate_mesh("package://meshes/m.stl", workspace / "plain_folder" / "meshes"
+                       ).path == (workspace / "plain_folder/meshes/m.stl").resolve()
 
 
 # ---------------------------------------------------------------------- XML entities

@@ -8,7 +8,7 @@ after every symbolic link is resolved, inside one of the model's *roots*:
 * the URDF's folder (relative paths, ``file://`` and absolute paths inside it);
 * a package folder: ``package://<pkg>/<rest>`` (``<pkg>`` a plain folder name) is
   ``<dir>/<pkg>/<rest>``, or ``<dir>/<rest>`` when ``<dir>`` is named ``<pkg>``, for ``<dir>``
-  each given package folder and each ``ROS_PACKAGE_PATH`` entry; ``<urdf folder>/<pkg>``;
+  each given package folder, each ``ROS_PACKAGE_PATH`` entry and the URDF's folder;
   and a ROS package (a folder holding ``package.xml``) named ``<pkg>`` that is one of the
   URDF's ancestors or a child of one.  The file must be inside the package folder it was found
   in (``package://pkg/../../x`` climbs out and is refused); absolute paths inside a given
@@ -91,9 +91,9 @@ def _package_dirs(package: str, urdf_dir: Path,
         for found in (folder / package, folder if folder.name == package else None):
             if found is not None and found.is_dir():
                 candidates.append((found, _real(found)))
-    inside = urdf_dir / package
-    if inside.is_dir():
-        candidates.append((inside, _real(urdf_dir)))  # a symlink out of the folder is refused
+    for inside in (urdf_dir / package, urdf_dir if urdf_dir.name == package else None):
+        if inside is not None and inside.is_dir():  # a symlink out of the folder is refused
+            candidates.append((inside, _real(urdf_dir)))
     for ancestor in (urdf_dir, *urdf_dir.parents):
         for found in (ancestor, ancestor / package):
             if found.is_dir() and _is_ros_package(found, package):
