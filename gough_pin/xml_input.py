@@ -53,7 +53,7 @@ def read_xml_file(path: str | os.PathLike[str], what: str,
     missing, binary or non-UTF-8 file raises ``error`` naming it."""
     source = f"{what} file {path}"
     try:
-        text = Path(path).read_text(encoding="utf-8")
+        text = Path(path).read_text(encoding="utf-8-sig")  # a BOM is dropped
     except FileNotFoundError:
         raise error(f"{source} does not exist") from None
     except IsADirectoryError:
