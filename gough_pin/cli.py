@@ -191,6 +191,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
     check_distinct({**_platform_inputs(args), "--candidates": candidates_file,
                     "--targets": args.targets}, {"--out": args.out, "--plot": args.plot})
+    _check_plan_size(f"-n {args.n:,}", args.n)
     platform = _platform(args)
     n = args.n
     if args.target_std is not None:
@@ -231,6 +232,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from gough_pin.measurements import write_measurements_csv
     from gough_pin.plan_file import read_plan
 
+    _check_trials(args.trials, None)
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.measurements_out, (".csv",), "--measurements-out")
     require_suffix(args.truth_out, (".yaml", ".yml"), "--truth-out")
@@ -247,7 +249,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                     "true geometry": truth, "true device": true_device, "--plot": args.plot})
     platform = _platform(args)
     poses, payload = read_plan(args.plan)
+    _check_trials(args.trials, len(poses))
     check_plan_fits(platform, poses, payload, args.plan)
+    _check_perturbation(platform, args.perturbation)
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
@@ -322,6 +326,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                    {"--out": args.out, "side file": side_file_path(args.out),
                     "calibrated geometry": yaml_path, "report": report_path,
                     "--plot": args.plot, **cli_devices.output_files(args.out)})
+    _check_calibration_rows(args.measurements)
     platform = _platform(args)
     noise = _noise(args)
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
@@ -370,6 +375,58 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}"
           + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def _check_plan_size(request: str, n_poses: int) -> None:
+    """Refuse a plan of ``n_poses`` poses that cannot fit (:mod:`gough_pin.resources`)."""
+    from gough_pin import resources
+
+    resources.check_fits(request, n_poses, "poses", resources.plan_bytes,
+                         cap=resources.MAX_PLAN_POSES)
+
+
+def _check_trials(trials: int, n_poses: int | None) -> None:
+    """Refuse a Monte Carlo study that cannot fit: the work cap first (no file read yet),
+    then the memory of ``trials`` x ``n_poses`` once the plan is known."""
+    from gough_pin import resources
+
+    if n_poses is None:
+        resources.check_fits(f"--trials {trials:,}", trials, "trials", lambda t: 0,
+                             cap=resources.MAX_TRIALS)
+        return
+    resources.check_fits(f"--trials {trials:,} x {n_poses} poses", trials, "trials",
+                         lambda t: resources.monte_carlo_bytes(t, n_poses),
+                         cap=resources.MAX_TRIALS)
+
+
+def _check_calibration_rows(path: str) -> None:
+    """Refuse a measurement file with more rows than fit (counted before it is parsed)."""
+    from gough_pin import resources
+
+    rows = resources.count_data_rows(path)
+    resources.check_fits(f"--measurements {path} ({rows:,} rows)", rows, "rows",
+                         resources.calibration_bytes, cap=resources.MAX_CALIBRATION_ROWS)
+
+
+def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float) -> None:
+    """``--perturbation`` must stay a small fraction of the platform: the simulated robots
+    are the drawing with every parameter moved by up to this much."""
+    from gough_pin.errors import DesignError
+
+    limit = MAX_PERTURBATION_FRACTION * platform.geometry.stroke_m
+    if perturbation_m > limit:
+        raise DesignError(
+            f"--perturbation {perturbation_m:g} m is beyond what this platform can be built "
+            f"with: at most {MAX_PERTURBATION_FRACTION:g} x its stroke "
+            f"({format_length(limit)}; mean leg length "
+            f"{format_length(platform.length_scale_m)}, stroke "
+            f"{format_length(platform.geometry.stroke_m)})")
+
+
+#: Largest ``--perturbation`` as a fraction of the stroke: a robot whose anchors and leg
+#: offsets are each wrong by a quarter of the stroke is not this drawing any more (and the
+#: commanded readings cannot take it to the planned poses).
+MAX_PERTURBATION_FRACTION = 0.25
 
 
 def _prior_arg(text: str) -> float | None:
@@ -503,6 +560,13 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
         raise GoughPinError(f"--counts must be FIRST:LAST:STEP, got {args.counts!r}") from None
     if not 7 <= first <= last or step < 1:
         raise GoughPinError(f"--counts {args.counts}: need 7 <= FIRST <= LAST and STEP >= 1")
+    _check_plan_size(f"--counts {args.counts}", last)
+    planned = 2 * sum(range(first, last + 1, step))  # distinct and with repeats
+    from gough_pin import resources
+
+    resources.check_fits(f"--counts {args.counts} ({planned:,} poses planned in all)", planned,
+                         "poses planned in all", resources.plan_bytes,
+                         cap=10 * resources.MAX_PLAN_POSES)
     platform = _platform(args)
     curve = accuracy_curve(platform, range(first, last + 1, step), candidates=args.candidates,
                            criterion=args.criterion, noise=_noise(args))
@@ -562,6 +626,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     check_distinct(_platform_inputs(args), {"--out": args.out})
     methods = validate_methods([m.strip() for m in args.methods.split(",") if m.strip()])
+    _check_plan_size(f"-n {args.n:,}", args.n)
+    _check_trials(args.trials, args.n)
     platform = _platform(args)
     rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
                               trials=args.trials, seed=args.seed, n_starts=args.n_starts)
@@ -576,15 +642,27 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def _integer(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
     """argparse type: an integer in ``[minimum, maximum]``."""
     def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        value = _integer_value(text)
         if value < minimum or (maximum is not None and value > maximum):
             bound = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
             raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
         return value
     return parse
+
+
+def _integer_value(text: str) -> int:
+    """An integer written as ``1000`` or ``1e6`` (an integral number in float notation)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        number = float(text)
+    except ValueError:
+        number = float("nan")
+    if not np.isfinite(number) or number != int(number):
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
+    return int(number)
 
 
 def _number(positive: bool = False) -> Callable[[str], float]:

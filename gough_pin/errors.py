@@ -68,3 +68,8 @@ class OutputError(GoughPinError, OSError):
 class PoorFitError(IdentificationError):
     """A fit that the goodness-of-fit test rejects: its residuals are implausible under the
     noise model (wrong units, another platform, outliers, optimistic noise figures)."""
+
+
+class ResourceLimitError(GoughPinError, ValueError):
+    """A request that cannot fit: its estimated memory is over the budget, or its size over a
+    documented work limit (:mod:`gough_pin.resources`)."""

@@ -147,7 +147,8 @@ def identifiability(geometry: Geometry, poses: FloatArray, prior_std_m: FloatArr
     ratio = np.empty((N_LEGS, 7))
     weak: list[WeakDirection] = []
     for leg in range(N_LEGS):
-        _, sigma, vt = np.linalg.svd(scaled[leg], full_matrices=True)
+        # full V (7 x 7) even with fewer than 7 poses; never the N x N U (memory N^2)
+        _, sigma, vt = np.linalg.svd(scaled[leg], full_matrices=scaled.shape[1] < 7)
         singular[leg, : sigma.size] = sigma
         shrink = 1.0 / (1.0 + singular[leg] ** 2)
         ratio[leg] = np.sqrt(np.einsum("ki,k,ki->i", vt, shrink, vt))
