@@ -351,6 +351,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     report["text"] += "\n" + validation.summary(first_line=2)
     if validation.poor:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
+    from gough_pin.calibration.validation import too_good_warning
+
+    too_good = too_good_warning(validation.chi2, validation.dof)
+    if too_good:
+        report["warnings"].append(too_good)
     if validation.dropped:
         report["warnings"].append(
             f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "

@@ -90,7 +90,13 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
                            noise, prior_std_m=prior, **forward_options(args))
     p_value = float(chi2.sf(fit.chi2_per_dof * fit.dof, fit.dof))
     poor = p_value < POOR_FIT_P
+    check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements)
     warnings = []
+    from gough_pin.calibration.validation import too_good_warning
+
+    too_good = too_good_warning(fit.chi2_per_dof * fit.dof, fit.dof)
+    if too_good:
+        warnings.append(too_good)
     lines = [f"forward-method calibration ({device.kind} device, "
              f"{len(fit_rows)} poses, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
              f"rank {fit.rank}): residual rms {format_length(fit.residual_rms)}, chi2/dof "
@@ -146,6 +152,47 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     print(f"wrote {stem}.urdf (+ .closures.yaml), {stem}.yaml, {device_path.name} and "
           f"{stem}.report.json")
     return 0
+
+
+def minimum_device_poses(unknowns: int, rows_per_pose: int) -> int:
+    """Fewest distinct poses a forward-method calibration accepts: enough that the data alone
+    could determine the gauge-free unknowns (``unknowns / rows_per_pose``, rounded up), and
+    never fewer than the inverse method's 7 (each leg has 7 parameters)."""
+    from gough_pin.calibration.identification import MIN_POSES
+
+    return max(MIN_POSES, -(-unknowns // rows_per_pose))
+
+
+def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_prior: bool,
+                      source: str) -> None:
+    """Refuse a forward-method calibration the data cannot carry (README, Limits):
+
+    * fewer distinct poses (reading vectors) than :func:`minimum_device_poses`: whatever the
+      prior, the result would be the drawing with a few combinations moved;
+    * without a prior, a data rank below the gauge-free unknowns: the unregularized fit is
+      arbitrary along the missing combinations.
+
+    With a prior and enough poses a rank-deficient set is a legitimate MAP estimate: the
+    combinations the data miss stay at the drawing and are reported as warnings."""
+    from gough_pin.errors import IdentifiabilityError
+
+    unknowns = len(fit.theta) - fit.gauge_dimension
+    rows = fit.model.device.rows
+    scale = platform.geometry.stroke_m
+    distinct = int(np.unique(np.round(readings / scale, 9), axis=0).shape[0])
+    needed = minimum_device_poses(unknowns, rows)
+    if distinct < needed:
+        raise IdentifiabilityError(
+            f"{source}: {distinct} distinct pose(s) (reading vectors) for {unknowns} gauge-free "
+            f"unknowns at {rows} measurements a pose: a calibration needs at least {needed} "
+            "distinct poses, prior or not (the data fix only "
+            f"{fit.rank} of {unknowns} combinations); nothing written")
+    if no_prior and fit.rank < unknowns:
+        raise IdentifiabilityError(
+            f"{source}: the data determine {fit.rank} of the {unknowns} gauge-free unknowns and "
+            "there is no prior (--prior-std none): the fit is arbitrary along the others; add "
+            "poses with varied orientations or calibrate with the drawing's prior; nothing "
+            "written")
 
 
 def output_files(out: str) -> dict[str, object]:

@@ -227,3 +227,259 @@ def test_a_perturbation_beyond_the_platform_scale_is_one_line(tmp_path, name):
                    "--trials", "4", "--perturbation", repr(0.01 * geometry.stroke_m),
                    "--out", "r.json"], tmp_path)
     assert done.returncode == 0, done.stderr
+
+
+# ------------------------------------------------------- plausibility of what is read back
+def _targets_file(folder: Path, geometry) -> Path:
+    radius = 0.8 * float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max())
+    angles = np.radians([0.0, 120.0, 240.0])
+    height = 0.05 * geometry.length_scale_m
+    path = folder / "targets.yaml"
+    path.write_text(yaml.safe_dump({"targets": [
+        [float(radius * np.cos(a)), float(radius * np.sin(a)), float(height)] for a in angles]}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def points_setup(tmp_path_factory):
+    """A points-device plan, simulated measurements, and the calibrated model with its
+    device file (the thing predict reads back)."""
+    folder = tmp_path_factory.mktemp("points")
+    targets = _targets_file(folder, gough_pin.load_platform().geometry)
+    plan = folder / "plan.json"
+    assert main(["plan", "-n", "30", "--device", "points", "--targets", str(targets),
+                 "--out", str(plan)]) == 0
+    measured = folder / "measured.csv"
+    assert main(["simulate", "--plan", str(plan), "--device", "points", "--targets",
+                 str(targets), "--trials", "2", "--perturbation", "1e-3", "--out",
+                 str(folder / "r.json"), "--measurements-out", str(measured)]) == 0
+    model = folder / "cal.urdf"
+    assert main(["calibrate", "--device", "points", "--targets", str(targets),
+                 "--measurements", str(measured), "--out", str(model)]) == 0
+    readings = folder / "readings.csv"
+    from gough_pin.device_measurements import read_points_csv
+
+    values, _ = read_points_csv(measured)
+    readings.write_text("L1,L2,L3,L4,L5,L6\n" + "\n".join(
+        ",".join(repr(float(v)) for v in row) for row in values[:5]) + "\n")
+    return {"folder": folder, "targets": targets, "measured": measured, "model": model,
+            "readings": readings}
+
+
+def _tampered(setup, tmp_path, edit) -> Path:
+    """A copy of the calibrated model whose device file went through ``edit(data)``."""
+    import shutil
+
+    folder = setup["folder"]
+    for name in ("cal.urdf", "cal.closures.yaml", "cal.yaml", "cal.device.yaml"):
+        shutil.copy(folder / name, tmp_path / name)
+    path = tmp_path / "cal.device.yaml"
+    data = yaml.safe_load(path.read_text())
+    edit(data)
+    path.write_text(yaml.safe_dump(data, default_flow_style=None))
+    return tmp_path / "cal.urdf"
+
+
+def _set(key, value):
+    def edit(data):
+        data[key] = value(data[key]) if callable(value) else value
+    return edit
+
+
+TAMPERINGS = {
+    "scaled frame": (_set("device_from_base", lambda m: (2.5 * np.array(m)).tolist()),
+                     "device_from_base", "not a rigid transform"),
+    "all-zero frame": (_set("device_from_base", [[0.0] * 4] * 4), "device_from_base",
+                       "not a rigid transform"),
+    "mirrored frame": (_set("device_from_base", lambda m: (np.diag([1, 1, -1, 1]) @ np.array(
+        m)).tolist()), "device_from_base", "mirror"),
+    "sheared frame": (_set("device_from_base", lambda m: (np.array(m) + np.array(
+        [[0, 1e-3, 0, 0]] + [[0] * 4] * 3)).tolist()), "device_from_base", "orthonormal"),
+    "last row": (_set("device_from_base", lambda m: m[:3] + [[0.0, 0.0, 1.0, 1.0]]),
+                 "device_from_base", "last row"),
+    "strings in the frame": (_set("device_from_base", lambda m: [["a"] * 4] + m[1:]),
+                             "device_from_base", "4x4 matrix of numbers"),
+    "ragged frame": (_set("device_from_base", lambda m: [m[0][:3]] + m[1:]),
+                     "device_from_base", "4x4 matrix of numbers"),
+    "gains as a mapping": (_set("encoder_gains", {"leg1": 0.0}), "encoder_gains", "6 numbers"),
+    "five gains": (_set("encoder_gains", [0.0] * 5), "encoder_gains", "6 numbers"),
+    "negative stroke gain": (_set("encoder_gains", [-1.5] + [0.0] * 5), "encoder_gains",
+                             "negative stroke"),
+    "absurd gain": (_set("encoder_gains", [0.0] * 5 + [0.2]), "encoder_gains", "leg 6"),
+    "boolean gain": (_set("encoder_gains", [True] + [0.0] * 5), "encoder_gains", "6 numbers"),
+    "string targets": (_set("targets", lambda t: [["x", 0, 0]] + t[1:]), "targets",
+                       "[x, y, z] numbers"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(TAMPERINGS))
+def test_predict_refuses_a_tampered_device_file_naming_file_and_key(points_setup, tmp_path,
+                                                                     capsys, case):
+    edit, key, what = TAMPERINGS[case]
+    model = _tampered(points_setup, tmp_path, edit)
+    out = tmp_path / "pred.csv"
+    code = main(["predict", "--model", str(model), "--readings", str(points_setup["readings"]),
+                 "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "cal.device.yaml" in err and f"'{key}'" in err and what in err, err
+    assert not out.exists()
+
+
+def test_predict_accepts_the_file_calibrate_wrote_and_small_negative_gains(points_setup,
+                                                                          tmp_path, capsys):
+    """The other side: the untouched file, a rigid transform rounded to 12 digits, and
+    legal gains of either sign (an encoder that over-reads by 300 ppm)."""
+    def edit(data):
+        data["device_from_base"] = np.round(np.array(data["device_from_base"]), 12).tolist()
+        data["encoder_gains"] = [-3e-4, 2e-4, 0.0, 0.0, 1e-5, -0.049]
+
+    for model in (points_setup["model"], _tampered(points_setup, tmp_path, edit)):
+        out = tmp_path / "pred.csv"
+        assert main(["predict", "--model", str(model), "--readings",
+                     str(points_setup["readings"]), "--out", str(out)]) == 0
+        assert out.exists()
+        out.unlink()
+    capsys.readouterr()
+
+
+def test_rigid_transform_check_against_random_rotations():
+    """Random rotations (pinocchio's exp map) pass; any non-unit scale, shear or mirror of
+    them beyond the tolerance fails."""
+    import pinocchio as pin
+
+    from gough_pin.calibration.devices import RIGID_TOLERANCE, check_rigid_transform
+    from gough_pin.errors import MeasurementError
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        matrix = pin.exp6(pin.Motion(rng.normal(size=6))).homogeneous
+        check_rigid_transform(matrix, "test")
+        bad = matrix.copy()
+        bad[:3, :3] = bad[:3, :3] @ np.diag(1 + rng.choice([-1, 1], 3) * rng.uniform(
+            10 * RIGID_TOLERANCE, 0.5, 3))
+        with pytest.raises(MeasurementError):
+            check_rigid_transform(bad, "test")
+        mirror = matrix.copy()
+        mirror[:3, 0] *= -1
+        with pytest.raises(MeasurementError, match="mirror"):
+            check_rigid_transform(mirror, "test")
+
+
+def _points_rows(setup, indices) -> Path:
+    from gough_pin.device_measurements import read_points_csv, write_points_csv
+
+    readings, rows = read_points_csv(setup["measured"])
+    path = setup["folder"] / f"subset_{len(indices)}_{len(set(indices))}.csv"
+    write_points_csv(path, readings[indices], rows[indices])
+    return path
+
+
+@pytest.mark.parametrize("indices", [[0, 1], [4] * 30], ids=["2 poses", "one row x30"])
+def test_a_points_calibration_the_data_cannot_carry_is_refused(points_setup, tmp_path, capsys,
+                                                               indices):
+    measured = _points_rows(points_setup, indices)
+    out = tmp_path / "cal.urdf"
+    code = main(["calibrate", "--device", "points", "--targets", str(points_setup["targets"]),
+                 "--measurements", str(measured), "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1, err
+    assert f"{len(set(indices))} distinct pose(s)" in err[0] and "at least" in err[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_points_rank_rule_both_sides(points_setup, tmp_path, capsys):
+    """Enough distinct poses but rank-deficient data (pure vertical translations: a and b of
+    each leg are confounded when R = I): with the drawing's prior the MAP fit is written, the
+    missed combinations as warnings; without a prior it is refused.  Full-rank data (the
+    30-pose plan) are written without a prior too."""
+    import json
+
+    from gough_pin.cli_devices import minimum_device_poses
+
+    platform = gough_pin.load_platform()
+    home = platform.geometry.home_pose
+    lifts = np.linspace(-0.3, 0.3, 12) * platform.geometry.stroke_m
+    poses = np.array([home + [0, 0, dz, 0, 0, 0] for dz in lifts])
+    poses = poses[platform.feasibility(poses).feasible]
+    assert len(poses) >= 8
+    # the drawing's robot measured without noise: it moves without rotating (R = I)
+    from gough_pin.calibration.devices import PointsDevice, read_targets
+    from gough_pin.device_measurements import write_points_csv
+
+    device = PointsDevice(read_targets(points_setup["targets"]))
+    measured = tmp_path / "lifts.csv"
+    write_points_csv(measured, platform.inverse_kinematics(poses), device.measure(poses))
+    targets = ["--device", "points", "--targets", str(points_setup["targets"])]
+    capsys.readouterr()
+    assert main(["calibrate", *targets, "--measurements", str(measured), "--out",
+                 str(tmp_path / "prior.urdf")]) == 0
+    report = json.loads((tmp_path / "prior.report.json").read_text())
+    unknowns = len(report["unknowns"]) - report["gauge_dimension"]
+    assert len(poses) >= minimum_device_poses(unknowns, 9)
+    assert report["rank"] < unknowns and report["warnings"]
+    assert "not determined by these poses" in capsys.readouterr().err
+    code = main(["calibrate", *targets, "--measurements", str(measured), "--prior-std", "none",
+                 "--out", str(tmp_path / "none.urdf")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert f"determine {report['rank']} of the {unknowns}" in err[0]
+    assert not (tmp_path / "none.urdf").exists() and not (tmp_path / "none.yaml").exists()
+    assert main(["calibrate", *targets, "--measurements", str(points_setup["measured"]),
+                 "--prior-std", "none", "--out", str(tmp_path / "full.urdf")]) == 0
+    full = json.loads((tmp_path / "full.report.json").read_text())
+    assert full["rank"] == unknowns
+
+
+# -------------------------------------------------------------- the lower tail of chi2
+PESSIMISTIC = ["--position-noise", "1e-2", "--reading-noise", "1e-2", "--angle-noise-deg", "10"]
+
+
+def test_a_noise_model_1000x_too_pessimistic_is_flagged_inverse_method(tmp_path, plan_file,
+                                                                      capsys):
+    measured = tmp_path / "m.csv"
+    assert main(["simulate", "--plan", str(plan_file), "--trials", "2", "--out",
+                 str(tmp_path / "r.json"), "--measurements-out", str(measured)]) == 0
+    capsys.readouterr()
+    assert main(["calibrate", "--measurements", str(measured), "--out",
+                 str(tmp_path / "right.urdf")]) == 0
+    assert "less noisy" not in capsys.readouterr().err
+    assert main(["calibrate", "--measurements", str(measured), *PESSIMISTIC, "--out",
+                 str(tmp_path / "wrong.urdf")]) == 0
+    err = capsys.readouterr().err
+    assert "far less noisy than the stated noise" in err
+    report = yaml.safe_load((tmp_path / "wrong.report.json").read_text())
+    assert any("far less noisy" in w for w in report["warnings"])
+    # the figure it quotes is the fit's own lower tail
+    from scipy.stats import chi2
+
+    validation = report["validation"]
+    assert chi2.cdf(validation["chi2"], validation["dof"]) < 1e-6
+
+
+def test_a_noise_model_1000x_too_pessimistic_is_flagged_device_fit(points_setup, tmp_path,
+                                                                  capsys):
+    base = ["calibrate", "--device", "points", "--targets", str(points_setup["targets"]),
+            "--measurements", str(points_setup["measured"])]
+    assert main(base + ["--out", str(tmp_path / "right.urdf")]) == 0
+    assert "less noisy" not in capsys.readouterr().err
+    assert main(base + PESSIMISTIC + ["--out", str(tmp_path / "wrong.urdf")]) == 0
+    assert "far less noisy than the stated noise" in capsys.readouterr().err
+    report = yaml.safe_load((tmp_path / "wrong.report.json").read_text())
+    assert report["chi2_per_dof"] < 1e-3 and any("less noisy" in w for w in report["warnings"])
+
+
+def test_lower_tail_against_a_simulated_chi_square():
+    """lower_tail_p is the chi-square CDF: the fraction of simulated chi2(nu) draws below a
+    value, and the warning fires exactly below the threshold."""
+    from gough_pin.calibration.validation import TOO_GOOD_P_VALUE, lower_tail_p, \
+        too_good_warning
+
+    rng = np.random.default_rng(5)
+    for dof in (3, 40, 400):
+        draws = (rng.normal(size=(20000, dof)) ** 2).sum(axis=1)
+        for value in np.quantile(draws, [0.01, 0.3, 0.9]):
+            assert abs(lower_tail_p(value, dof) - np.mean(draws <= value)) < 0.01
+    assert too_good_warning(400.0, 400) is None
+    assert too_good_warning(0.016 * 400, 400) is not None
+    assert lower_tail_p(0.016 * 400, 400) < TOO_GOOD_P_VALUE

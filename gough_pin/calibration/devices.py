@@ -239,23 +239,95 @@ def write_device(device: Device, path: str | os.PathLike[str], comment: str = ""
                                                            default_flow_style=None))
 
 
+#: Largest ``|encoder gain|`` a device file may hold: a 5 % scale error is a wrong encoder
+#: resolution in the controller, not a calibration correction (fitted gains are ppm).
+MAX_ENCODER_GAIN = 0.05
+#: Tolerance on :math:`R^TR = I` and on the last row ``[0, 0, 0, 1]`` of ``device_from_base``
+#: (the file holds 17 significant digits; an edited or scaled matrix is far off).
+RIGID_TOLERANCE = 1e-6
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _number_table(value: object, shape: tuple[int, ...], where: str, key: str,
+                  what: str) -> FloatArray:
+    """``value`` as a finite float array of ``shape``, from nested YAML lists of numbers only
+    (strings, mappings, ragged rows are refused by name)."""
+    def valid(item: object, dims: tuple[int, ...]) -> bool:
+        if not dims:
+            return _is_number(item)
+        return isinstance(item, list) and len(item) == dims[0] and all(
+            valid(sub, dims[1:]) for sub in item)
+
+    if not valid(value, shape):
+        shown = repr(value)
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        raise MeasurementError(f"{where}: {key!r} must be {what}, got {shown}")
+    array = np.array(value, dtype=float)
+    if not np.all(np.isfinite(array)):
+        raise MeasurementError(f"{where}: {key!r} holds a non-finite number")
+    return array
+
+
+def check_rigid_transform(matrix: FloatArray, where: str, key: str = "device_from_base"
+                          ) -> FloatArray:
+    r"""Refuse a 4x4 that is not a rigid transform: :math:`R^TR = I` and :math:`\det R = +1`
+    within :data:`RIGID_TOLERANCE`, last row ``[0, 0, 0, 1]`` (a scaled, sheared, mirrored or
+    all-zero matrix would silently move every prediction)."""
+    rotation = matrix[:3, :3]
+    error = float(np.abs(rotation.T @ rotation - np.eye(3)).max())
+    if error > RIGID_TOLERANCE:
+        scale = np.sqrt(np.abs(np.linalg.eigvalsh(rotation.T @ rotation)))
+        raise MeasurementError(
+            f"{where}: {key!r} is not a rigid transform: its rotation block is not orthonormal "
+            f"(|R^T R - I| = {error:.3g}, axis scales {np.round(scale, 6).tolist()})")
+    if np.linalg.det(rotation) < 0:
+        raise MeasurementError(f"{where}: {key!r} is not a rigid transform: its rotation block "
+                               "is a mirror (det R = -1)")
+    if np.abs(matrix[3] - [0.0, 0.0, 0.0, 1.0]).max() > RIGID_TOLERANCE:
+        raise MeasurementError(f"{where}: {key!r} is not a rigid transform: its last row is "
+                               f"{matrix[3].tolist()}, not [0, 0, 0, 1]")
+    return matrix
+
+
 def read_encoder_gains(path: str | os.PathLike[str]) -> FloatArray:
-    """The ``encoder_gains`` of a device file (zeros when absent)."""
+    """The ``encoder_gains`` of a device file (zeros when absent): six numbers with
+    ``|gain| <=`` :data:`MAX_ENCODER_GAIN` (true stroke ``(1 + gain) x reading``)."""
+    where = f"device file {path}"
     data = read_yaml(path, "device", MeasurementError) or {}
-    gains = np.array(data.get("encoder_gains", np.zeros(6)), dtype=float)
-    if gains.shape != (6,) or not np.all(np.isfinite(gains)):
-        raise MeasurementError(f"device file {path}: 'encoder_gains' must be 6 numbers")
+    if not isinstance(data, dict):
+        raise MeasurementError(f"{where}: expected a mapping (device, device_from_base, ...)")
+    if "encoder_gains" not in data:
+        return np.zeros(6)
+    gains = _number_table(data["encoder_gains"], (6,), where, "encoder_gains",
+                          "6 numbers (true stroke = (1 + gain) x reading)")
+    worst = int(np.argmax(np.abs(gains)))
+    if abs(gains[worst]) > MAX_ENCODER_GAIN:
+        raise MeasurementError(
+            f"{where}: 'encoder_gains' leg {worst + 1} is {gains[worst]:g}: a scale error "
+            f"beyond {MAX_ENCODER_GAIN:g} ({MAX_ENCODER_GAIN:.0%}"
+            f"{'; a negative stroke' if gains[worst] <= -1 else ''}) is a wrong encoder "
+            "resolution, not a calibration result")
     return gains
 
 
 def read_device(path: str | os.PathLike[str]) -> Device:
-    """Read a device file written by :func:`write_device`."""
+    """Read a device file written by :func:`write_device`; a tampered frame (not a rigid
+    transform, strings, ragged rows) or targets are refused with the file and key."""
+    where = f"device file {path}"
     data = read_yaml(path, "device", MeasurementError)
     if not isinstance(data, dict) or data.get("device") not in DEVICE_KINDS:
-        raise MeasurementError(f"device file {path}: 'device' must be one of {DEVICE_KINDS}")
-    frame = np.array(data.get("device_from_base", np.eye(4).tolist()), dtype=float)
-    if frame.shape != (4, 4) or not np.all(np.isfinite(frame)):
-        raise MeasurementError(f"device file {path}: 'device_from_base' must be a 4x4 matrix")
+        raise MeasurementError(f"{where}: 'device' must be one of {DEVICE_KINDS}")
+    frame = np.eye(4) if "device_from_base" not in data else _number_table(
+        data["device_from_base"], (4, 4), where, "device_from_base",
+        "a 4x4 matrix of numbers (rows of 4)")
+    check_rigid_transform(frame, where)
     if data["device"] == "pose":
         return PoseDevice(frame)
-    return PointsDevice(np.array(data.get("targets", []), dtype=float), frame)
+    targets = data.get("targets")
+    count = len(targets) if isinstance(targets, list) and targets else 1
+    return PointsDevice(_number_table(targets, (count, 3), where, "targets",
+                                      "a non-empty list of [x, y, z] numbers (platform "
+                                      "frame, m)"), frame)

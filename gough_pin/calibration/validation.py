@@ -253,3 +253,30 @@ def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, pos
     parameter_var = np.einsum("nia,ab,nib->ni", rows, result.covariance_m2, rows)
     noise_var = row_variances(nominal, poses[held], noise).T
     return float(np.sqrt(np.mean((parameter_var + noise_var) / lengths**2)))
+
+
+#: Lower-tail p-value below which the residuals are implausibly *small* for the noise model.
+TOO_GOOD_P_VALUE = 1e-6
+
+
+def lower_tail_p(chi2: float, dof: float) -> float:
+    r""":math:`P(\chi^2_\nu \le \chi^2)`: tiny when the data are far less noisy than the stated
+    noise model (noise figures too pessimistic; 1.0 when there are no degrees of freedom)."""
+    return float(chi_square.cdf(chi2, dof)) if dof > 0 else 1.0
+
+
+def too_good_warning(chi2: float, dof: float) -> str | None:
+    r"""A warning when :math:`P(\chi^2_\nu \le \chi^2) <` :data:`TOO_GOOD_P_VALUE`: the
+    residuals are :math:`\sqrt{\chi^2/\nu}` times the noise model, far below it.  The noise
+    figures are then too pessimistic: the reported standard deviations are inflated by about
+    :math:`1/\sqrt{\chi^2/\nu}`, and with a prior the fit leans on the drawing more than the
+    data warrant.  ``None`` when the fit is not too good."""
+    p_lower = lower_tail_p(chi2, dof)
+    if p_lower >= TOO_GOOD_P_VALUE:
+        return None
+    scale = np.sqrt(chi2 / dof)
+    return (f"the residuals are {scale:.3g}x the noise model (chi2/dof {chi2 / dof:.3g}, "
+            f"lower-tail p = {p_lower:.2g}): the data are far less noisy than the stated noise "
+            "(--position-noise, --angle-noise-deg, --reading-noise, --distribution are too "
+            "pessimistic), so the reported std are inflated and a prior weighs too much; "
+            "give the instrument's real figures")
