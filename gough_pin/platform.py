@@ -33,6 +33,7 @@ from gough_pin.errors import (
     ForwardKinematicsError,
     GeometryError,
     MeasurementError,
+    PoseError,
     UnreachablePoseError,
 )
 from gough_pin.feasibility import FeasibilityReport, feasibility_report, feasible_mask
@@ -171,8 +172,9 @@ class Platform:
         = (\\sin\\theta_2, -\\sin\\theta_1\\cos\\theta_2, \\cos\\theta_1\\cos\\theta_2)`.
         """
         batch, single = as_pose_batch(pose)
-        if not single:  # a batch: one configuration per pose, (n, 25)
-            return np.stack([self.configuration(p) for p in batch])
+        if not single:  # a batch: one configuration per pose, (n, 25); (0, 25) when empty
+            return np.stack([self.configuration(p) for p in batch]) if len(batch) else \
+                np.empty((0, self.model.nq))
         g = self.geometry
         legs, _ = closed_form.leg_vectors(batch, g.base_anchors, g.platform_anchors)
         lengths = np.linalg.norm(legs[0], axis=1)
@@ -200,15 +202,26 @@ class Platform:
 
     def pose_from_configuration(self, q: ArrayLike) -> FloatArray:
         """The platform pose ``(6,)`` [m, rad] held in a full configuration ``q``."""
-        q = np.asarray(q, dtype=float)
+        q = self._configuration_vector(q)
         platform = q[self._platform_q]
         rot = pin.Quaternion(platform[6], *platform[3:6]).toRotationMatrix()
         return np.concatenate([platform[:3], euler_from_rotation(rot[None])[0]])
 
+    def _configuration_vector(self, q: ArrayLike) -> FloatArray:
+        """``q`` as a finite ``(nq,)`` vector, or a :class:`PoseError` naming the shape (not
+        Pinocchio's multi-line C++ message)."""
+        vector = np.asarray(q, dtype=float)
+        if vector.shape != (self.model.nq,):
+            raise PoseError(f"configuration q must have shape ({self.model.nq},) for this "
+                            f"model, got {vector.shape}")
+        if not np.all(np.isfinite(vector)):
+            raise PoseError("configuration q holds a non-finite number")
+        return vector
+
     # ------------------------------------------------------------------ closures
     def closure_residual(self, q: ArrayLike) -> FloatArray:
         """Stacked closure residuals ``(18,)`` [m] of configuration ``q`` (leg tip - anchor)."""
-        q = np.asarray(q, dtype=float)
+        q = self._configuration_vector(q)
         pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
         residual = np.empty(3 * len(self.constraint_models))
@@ -223,7 +236,7 @@ class Platform:
         Call order matters (Pinocchio gives a silently wrong Jacobian otherwise):
         ``forwardKinematics`` -> ``computeJointJacobians`` -> ``calc`` -> ``jacobian``.
         """
-        q = np.asarray(q, dtype=float)
+        q = self._configuration_vector(q)
         model, data = self.model, self.data
         pin.forwardKinematics(model, data, q)
         pin.computeJointJacobians(model, data, q)
@@ -257,7 +270,9 @@ class Platform:
         tolerance_m = self._tolerance(tolerance_m)
         target, single = as_reading_batch(readings)
         if not single:  # a batch: Pinocchio Newton row by row (forward_kinematics_batch is
-            # the vectorized closed-form solver for many rows)
+            # the vectorized closed-form solver for many rows); (0, 6) when empty
+            if not len(target):
+                return np.empty((0, 6))
             return np.stack([self.forward_kinematics(r, guess, continuation_steps, tolerance_m,
                                                      max_iterations) for r in target])
         start = self.geometry.home_pose if guess is None else as_pose_batch(guess, "guess")[0][0]
@@ -401,8 +416,9 @@ class Platform:
         """Closed-chain platform Jacobian ``(6, 6)`` from Pinocchio: leg rates (m/s) ->
         platform twist ``[v (m/s), omega (rad/s)]``, LOCAL_WORLD_ALIGNED (base-frame axes)."""
         batch, single = as_pose_batch(pose)
-        if not single:  # a batch: (n, 6, 6)
-            return np.stack([self.jacobian(p) for p in batch])
+        if not single:  # a batch: (n, 6, 6); (0, 6, 6) when empty
+            return np.stack([self.jacobian(p) for p in batch]) if len(batch) else \
+                np.empty((0, 6, 6))
         q = self.configuration(batch[0])
         residual, jac_c = self.constraint_jacobian(q)
         frame_jac = pin.getFrameJacobian(

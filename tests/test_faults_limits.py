@@ -483,3 +483,38 @@ def test_lower_tail_against_a_simulated_chi_square():
     assert too_good_warning(400.0, 400) is None
     assert too_good_warning(0.016 * 400, 400) is not None
     assert lower_tail_p(0.016 * 400, 400) < TOO_GOOD_P_VALUE
+
+
+# ------------------------------------------------------------------------ empty batches
+BATCH_APIS = ["inverse_kinematics", "configuration", "inverse_jacobian", "jacobian",
+              "conditioning", "is_feasible", "forward_kinematics", "forward_kinematics_batch"]
+
+
+@pytest.mark.parametrize("name", BATCH_APIS)
+def test_batch_apis_take_an_empty_batch(platform, name):
+    """A (0, 6) batch gives an empty result shaped like a one-row batch's, minus the row."""
+    method = getattr(platform, name)
+    home = platform.geometry.home_pose
+    one = np.asarray(method(platform.inverse_kinematics(home[None]) if "forward" in name
+                            else home[None]))
+    empty = np.asarray(method(np.zeros((0, 6))))
+    assert empty.shape == (0, *one.shape[1:])
+
+
+def test_solvers_and_feasibility_take_an_empty_batch(platform):
+    for result in (platform.solve_forward_batch(np.zeros((0, 6))),
+                   platform.solve_by_continuation(np.zeros((0, 6)))):
+        assert result.poses.shape == (0, 6) and result.converged.shape == (0,)
+    assert platform.feasibility(np.zeros((0, 6))).feasible.shape == (0,)
+
+
+@pytest.mark.parametrize("q", [np.zeros(0), np.zeros(24), np.zeros((2, 25)),
+                               np.full(25, np.nan)])
+def test_configuration_apis_refuse_a_wrong_q_in_one_line(platform, q):
+    from gough_pin.errors import PoseError
+
+    for call in (platform.pose_from_configuration, platform.closure_residual,
+                 platform.constraint_jacobian):
+        with pytest.raises(PoseError, match="configuration q") as caught:
+            call(q)
+        assert "\n" not in str(caught.value)
