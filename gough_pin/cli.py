@@ -499,8 +499,6 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    import time
-
     from gough_pin.plan_file import read_plan
     from gough_pin.viz import PlatformViewer
 
@@ -545,11 +543,32 @@ def _view(args: argparse.Namespace) -> int:
         where = "" if args.host in ("127.0.0.1", "localhost", "::1") else \
             f" (listening on {args.host}: visible to the network)"
         print(f"meshcat viewer at {viewer.url}{where} (Ctrl-C to stop)", flush=True)
-        if args.seconds is None:
-            while True:
-                time.sleep(1.0)
-        time.sleep(args.seconds)
+        _serve(viewer, args.seconds)
     return 0
+
+
+#: How often a live ``view`` checks that its meshcat server is still running [s].
+SERVER_POLL_S = 0.5
+
+
+def _serve(viewer: object, seconds: float | None) -> None:
+    """Wait ``seconds`` (``None``: until Ctrl-C) while the meshcat server runs; a server that
+    dies (killed, crashed) ends the command with a one-line :class:`ViewerError`."""
+    import time
+
+    from gough_pin.errors import ViewerError
+
+    deadline = None if seconds is None else time.monotonic() + seconds
+    while deadline is None or time.monotonic() < deadline:
+        left = SERVER_POLL_S if deadline is None else min(SERVER_POLL_S,
+                                                          deadline - time.monotonic())
+        time.sleep(max(left, 0.0))
+        process = viewer.server.process  # type: ignore[attr-defined]
+        code = process.poll()
+        if code is not None:
+            raise ViewerError(f"the meshcat server (pid {process.pid}) stopped with exit code "
+                              f"{code} while serving: the live view is gone; run gough-pin "
+                              "view again")
 
 
 def cmd_accuracy(args: argparse.Namespace) -> int:

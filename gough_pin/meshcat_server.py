@@ -8,7 +8,10 @@ session of its own).  This module is the same server (:class:`ZMQWebSocketBridge
 * the web server and the ZeroMQ socket listen on ``--host`` only (default 127.0.0.1);
 * on Linux the kernel sends it SIGTERM when its parent dies (``PR_SET_PDEATHSIG``), and a
   watchdog thread also exits when the parent process is gone (any POSIX system);
-* it prints ``zmq_url=...`` and ``web_url=...`` like meshcat's, and nothing else.
+* it prints ``zmq_url=...`` and ``web_url=...`` like meshcat's, and nothing else;
+* an IPv6 address (``::1``, ``::``) is bracketed in both URLs and the ZeroMQ sockets get
+  ``IPV6`` on (:func:`enable_ipv6`, also on the client side); a host name is refused (the
+  ZeroMQ socket binds addresses only).
 
 :func:`start_server` launches it and returns the process and its URLs.
 """
@@ -39,9 +42,43 @@ class ServerProcess:
     web_url: str
 
 
+def is_ipv6(host: str) -> bool:
+    """Whether ``host`` is an IPv6 address (``::1``, ``::``, ``[::1]``)."""
+    import ipaddress
+
+    try:
+        return ipaddress.ip_address(host.strip("[]")).version == 6
+    except ValueError:
+        return False
+
+
+def check_host(host: str) -> str:
+    """The address to listen on without brackets, or a :class:`ValueError` naming ``--host``
+    when it is not an IP address (``localhost`` is taken as 127.0.0.1)."""
+    import ipaddress
+
+    bare = host.strip().strip("[]")
+    if bare == "localhost":
+        return "127.0.0.1"
+    try:
+        ipaddress.ip_address(bare)
+    except ValueError:
+        raise ValueError(f"--host {host!r}: give an IP address to listen on (127.0.0.1, ::1, "
+                         "0.0.0.0, ::, or an interface's address), not a host name") from None
+    return bare
+
+
+def enable_ipv6(context: object) -> None:
+    """New sockets of this ZeroMQ ``context`` accept IPv6 endpoints (``tcp://[::1]:6000``)."""
+    import zmq
+
+    context.setsockopt(zmq.IPV6, 1)  # type: ignore[attr-defined]
+
+
 def start_server(host: str = "127.0.0.1", port: int = 7000, timeout_s: float = 30.0
                  ) -> ServerProcess:
     """Start the server as a child process and wait for its URLs."""
+    host = check_host(host)
     command = [sys.executable, "-u", "-m", "gough_pin.meshcat_server", "--host", host,
                "--port", str(port), "--parent", str(os.getpid())]
     process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
@@ -101,7 +138,11 @@ def main() -> None:
     tornado.web.Application.listen = listen_on_host
     sys.stderr = open(os.devnull, "w")  # meshcat's "Port in use, trying another" chatter
     zmqserver.DEFAULT_FILESERVER_PORT = args.port
-    bridge = zmqserver.ZMQWebSocketBridge(host=args.host)
+    url_host = args.host
+    if is_ipv6(args.host):  # tornado takes the bare address, the URLs want brackets
+        enable_ipv6(zmqserver.ZMQWebSocketBridge.context)
+        url_host = f"[{args.host}]"
+    bridge = zmqserver.ZMQWebSocketBridge(host=url_host)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     bridge.run()

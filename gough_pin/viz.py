@@ -30,7 +30,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from gough_pin.errors import ViewerError
 from gough_pin.fileio import write_text_atomic
-from gough_pin.meshcat_server import ServerProcess, start_server
+from gough_pin.meshcat_server import ServerProcess, enable_ipv6, is_ipv6, start_server
 from gough_pin.model_import.meshes import visual_urdf_xml
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch, rotation_matrices
@@ -121,6 +121,8 @@ class PlatformViewer:
             self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
             self.viz = MeshcatVisualizer(model, self.visual_model, self.visual_model)
             self.server = start_server(host=host, port=port)
+            if is_ipv6(host):
+                enable_ipv6(meshcat.visualizer.ViewerWindow.context)
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints "open ... URL"
                 self.viz.initViewer(viewer=meshcat.Visualizer(zmq_url=self.server.zmq_url),
                                     open=False)

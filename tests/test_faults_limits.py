@@ -518,3 +518,76 @@ def test_configuration_apis_refuse_a_wrong_q_in_one_line(platform, q):
         with pytest.raises(PoseError, match="configuration q") as caught:
             call(q)
         assert "\n" not in str(caught.value)
+
+
+# ---------------------------------------------------------------------------- the viewer
+def _server_of(parent: int) -> int | None:
+    """PID of the gough_pin meshcat server started by process ``parent`` (from /proc)."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            command = (entry / "cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"gough_pin.meshcat_server" in command and str(parent).encode() in command:
+            return int(entry.name)
+    return None
+
+
+def test_a_live_view_whose_server_dies_exits_with_one_line(tmp_path):
+    import signal
+
+    process = subprocess.Popen(CLI + ["view", "--port", "7400"], cwd=tmp_path, env=ENV,
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert "meshcat viewer at" in process.stdout.readline()
+        server = _server_of(process.pid)
+        assert server is not None
+        os.kill(server, signal.SIGKILL)
+        code = process.wait(timeout=30)
+        err = process.stderr.read().strip().splitlines()
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert code == 2 and len(err) == 1, err
+    assert "meshcat server" in err[0] and f"pid {server}" in err[0] and "-9" in err[0]
+
+
+def _listening(port: int) -> set[str]:
+    """Local addresses listening on ``port`` (IPv4 and IPv6, from /proc/net)."""
+    found = set()
+    for name, width in (("tcp", 8), ("tcp6", 32)):
+        for line in Path(f"/proc/net/{name}").read_text().splitlines()[1:]:
+            local, state = line.split()[1], line.split()[3]
+            address, hex_port = local.split(":")
+            if state == "0A" and int(hex_port, 16) == port:
+                found.add(f"{name}:{address[:width]}")
+    return found
+
+
+def test_the_viewer_serves_on_ipv6_loopback_only(platform):
+    import urllib.request
+    from urllib.parse import urlparse
+
+    from gough_pin.viz import PlatformViewer
+
+    with PlatformViewer(platform, host="::1", port=7450) as viewer:
+        url = viewer.url
+        assert url.startswith("http://[::1]:")
+        with urllib.request.urlopen(url, timeout=10) as response:  # noqa: S310 - loopback
+            assert response.status == 200 and b"meshcat" in response.read().lower()
+        port = urlparse(url).port
+        loopback6 = "tcp6:" + "0" * 24 + "01000000"
+        assert _listening(port) == {loopback6}  # ::1 only: not 0.0.0.0, not ::
+        zmq_port = urlparse(viewer.server.zmq_url.replace("tcp://", "http://")).port
+        assert _listening(zmq_port) == {loopback6}
+        viewer.display(platform.geometry.home_pose)  # the ZeroMQ link over IPv6 works
+
+
+@pytest.mark.parametrize("host", ["nosuchhost.invalid", "local host"])
+def test_a_host_name_is_refused_naming_the_option(tmp_path, host):
+    done, _ = run(["view", "--host", host, "--seconds", "1"], tmp_path)
+    line = one_line_error(done)
+    assert "--host" in line and "IP address" in line
