@@ -251,7 +251,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     poses, payload = read_plan(args.plan)
     _check_trials(args.trials, len(poses))
     check_plan_fits(platform, poses, payload, args.plan)
-    _check_perturbation(platform, args.perturbation)
+    _check_perturbation(platform, args.perturbation, default_prior=args.prior_std is None)
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
@@ -413,10 +413,17 @@ def _check_calibration_rows(path: str) -> None:
                          resources.calibration_bytes, cap=resources.MAX_CALIBRATION_ROWS)
 
 
-def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float) -> None:
+def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float,
+                        default_prior: bool = True) -> None:
     """``--perturbation`` must stay a small fraction of the platform: the simulated robots
-    are the drawing with every parameter moved by up to this much."""
+    are the drawing with every parameter moved by up to this much.  Zero is refused with the
+    default prior (its std is ``perturbation / sqrt(3)``: a zero std is no prior)."""
     from gough_pin.errors import DesignError
+
+    if perturbation_m == 0 and default_prior:
+        raise DesignError("--perturbation 0: the default prior std is perturbation / sqrt(3) "
+                          "= 0, which pins every parameter to the drawing; give --prior-std "
+                          "(a length, or 'none') or a perturbation > 0")
 
     limit = MAX_PERTURBATION_FRACTION * platform.geometry.stroke_m
     if perturbation_m > limit:

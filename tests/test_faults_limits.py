@@ -229,6 +229,18 @@ def test_a_perturbation_beyond_the_platform_scale_is_one_line(tmp_path, name):
     assert done.returncode == 0, done.stderr
 
 
+
+def test_a_zero_perturbation_needs_an_explicit_prior(tmp_path, plan_file):
+    """The default prior std is perturbation / sqrt(3): zero would be an infinite weight on
+    the drawing (a NaN fit and a traceback before); with --prior-std the study runs."""
+    base = ["simulate", "--plan", str(plan_file), "--trials", "2", "--perturbation", "0",
+            "--out", "r.json"]
+    line = one_line_error(run(base, tmp_path)[0])
+    assert "--perturbation 0" in line and "--prior-std" in line
+    assert not (tmp_path / "r.json").exists()
+    done, _ = run(base + ["--prior-std", "1e-3"], tmp_path)
+    assert done.returncode == 0, done.stderr
+
 # ------------------------------------------------------- plausibility of what is read back
 def _targets_file(folder: Path, geometry) -> Path:
     radius = 0.8 * float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max())
