@@ -484,8 +484,11 @@ def test_a_noise_model_1000x_too_pessimistic_is_flagged_device_fit(points_setup,
 def test_lower_tail_against_a_simulated_chi_square():
     """lower_tail_p is the chi-square CDF: the fraction of simulated chi2(nu) draws below a
     value, and the warning fires exactly below the threshold."""
-    from gough_pin.calibration.validation import TOO_GOOD_P_VALUE, lower_tail_p, \
-        too_good_warning
+    from gough_pin.calibration.validation import (
+        TOO_GOOD_P_VALUE,
+        lower_tail_p,
+        too_good_warning,
+    )
 
     rng = np.random.default_rng(5)
     for dof in (3, 40, 400):
