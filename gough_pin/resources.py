@@ -44,9 +44,10 @@ MAX_PLAN_POSES = 100_000
 #: refits up to 10 % of them; 10^5 rows is hours of measurements at 10 Hz.
 MAX_CALIBRATION_ROWS = 100_000
 
-#: Fixed memory of a command beyond its size-dependent arrays [bytes] (the candidate set,
-#: the model, temporaries of fixed size).
-BASE_BYTES = 64 * 2**20
+#: Fixed memory of a command beyond its size-dependent arrays [bytes]: the interpreter with
+#: numpy, scipy, Pinocchio and cvxpy loaded (about 200 MB of RSS), the model, the candidate
+#: set and temporaries of fixed size.
+BASE_BYTES = 256 * 2**20
 #: Identification batches of the Monte Carlo (:func:`gough_pin.calibration.monte_carlo.
 #: monte_carlo` ``chunk``).
 MONTE_CARLO_CHUNK = 250

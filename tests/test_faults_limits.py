@@ -76,14 +76,14 @@ def test_a_non_integer_trial_count_is_a_usage_error(tmp_path, plan_file):
 
 
 def test_memory_over_the_budget_is_refused_with_the_limit_and_what_fits(tmp_path, plan_file):
-    env = {**ENV, resources.MEMORY_LIMIT_ENV: "100M"}
+    env = {**ENV, resources.MEMORY_LIMIT_ENV: "400M"}
     done, seconds = run(["simulate", "--plan", str(plan_file), "--trials", "50000", "--out",
                          "r.json"], tmp_path, env=env)
     line = one_line_error(done)
-    assert "over the limit of 100 MB" in line and resources.MEMORY_LIMIT_ENV in line
+    assert "over the limit of 400 MB" in line and resources.MEMORY_LIMIT_ENV in line
     fits = int(line.split("at most ")[1].split(" trials")[0].replace(",", ""))
     # the figure it names is right: that many fit, one more does not
-    budget = 100 * 2**20
+    budget = 400 * 2**20
     assert resources.monte_carlo_bytes(fits, 18) <= budget < resources.monte_carlo_bytes(
         fits + 1, 18)
     assert seconds < REFUSAL_S and not list(tmp_path.iterdir())
@@ -606,3 +606,23 @@ def test_a_host_name_is_refused_naming_the_option(tmp_path, host):
     done, _ = run(["view", "--host", host, "--seconds", "1"], tmp_path)
     line = one_line_error(done)
     assert "--host" in line and "IP address" in line
+
+
+def test_gls_covariance_equals_the_explicit_sum(platform, feasible_poses):
+    """The BLAS form of the GLS normal matrix against the plain sum over poses."""
+    from gough_pin.calibration.identification import (
+        default_prior_std,
+        gls_covariance,
+        pose_covariances,
+    )
+    from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
+    from gough_pin.calibration.simulation import PAPER_NOISE
+
+    poses = feasible_poses[:40]
+    prior = default_prior_std(platform.geometry)
+    full = pose_major_rows(leg_jacobians(platform.geometry, poses))
+    covariances = pose_covariances(platform.geometry, poses, PAPER_NOISE)
+    normal = sum(j.T @ np.linalg.solve(v, j) for j, v in zip(full, covariances))
+    expected = np.linalg.inv(normal + np.diag(1.0 / prior**2))
+    got = gls_covariance(platform.geometry, poses, PAPER_NOISE, prior)
+    assert np.allclose(got, expected, rtol=1e-8, atol=1e-8 * np.abs(expected).max())

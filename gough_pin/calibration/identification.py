@@ -412,7 +412,9 @@ def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PA
     :math:`(\sum_j J_j^TV_j^{-1}J_j + S^{-2})^{-1}`, cross-leg correlations included."""
     full = pose_major_rows(leg_jacobians(geometry, poses))  # (N, 6, 42)
     precision = np.linalg.inv(pose_covariances(geometry, poses, noise, keep=keep))
-    normal = np.einsum("nia,nij,njb->ab", full, precision, full)
+    # sum_n J_n^T V_n^-1 J_n as one BLAS product (a three-operand einsum loops over every
+    # index: 8 s for 20 000 poses)
+    normal = full.reshape(-1, N_PARAMETERS).T @ (precision @ full).reshape(-1, N_PARAMETERS)
     if prior_std_m is not None:
         normal += np.diag(1.0 / prior_std_m**2)
     return np.linalg.inv(normal)
