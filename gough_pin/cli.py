@@ -334,6 +334,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if device is not None:
         return cli_devices.calibrate(args, platform, device, noise, prior)
     poses, readings = read_measurements_csv(args.measurements, platform.geometry)
+    announce_long_fit(len(poses))
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
                                             seed=args.seed, estimator=args.estimator)
@@ -411,6 +412,16 @@ def _check_calibration_rows(path: str) -> None:
     rows = resources.count_data_rows(path)
     resources.check_fits(f"--measurements {path} ({rows:,} rows)", rows, "rows",
                          resources.calibration_bytes, cap=resources.MAX_CALIBRATION_ROWS)
+
+
+def announce_long_fit(rows: int) -> None:
+    """Before a long, silent fit (read and checked data): a line saying how long to expect."""
+    from gough_pin import resources
+
+    if rows >= resources.LONG_CALIBRATION_ROWS:
+        print(f"calibrate: {rows:,} rows: expect about "
+              f"{rows * resources.CALIBRATION_SECONDS_PER_ROW:.0f} s", file=sys.stderr,
+              flush=True)
 
 
 def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float,

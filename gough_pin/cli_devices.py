@@ -86,6 +86,9 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     else:
         rows, readings = read_measurements_csv(args.measurements)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
+    from gough_pin.cli import announce_long_fit
+
+    announce_long_fit(len(readings))
     fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
                            noise, prior_std_m=prior, **forward_options(args))
     p_value = float(chi2.sf(fit.chi2_per_dof * fit.dof, fit.dof))

@@ -44,6 +44,11 @@ MAX_PLAN_POSES = 100_000
 #: refits up to 10 % of them; 10^5 rows is hours of measurements at 10 Hz.
 MAX_CALIBRATION_ROWS = 100_000
 
+#: Calibration time a row [s]: 10^5 rows took 107 s on a loaded 2-core machine.
+CALIBRATION_SECONDS_PER_ROW = 1.1e-3
+#: From this many rows ``calibrate`` first says how long the fit will take (about 10 s).
+LONG_CALIBRATION_ROWS = 10_000
+
 #: Fixed memory of a command beyond its size-dependent arrays [bytes]: the interpreter with
 #: numpy, scipy, Pinocchio and cvxpy loaded (about 200 MB of RSS), the model, the candidate
 #: set and temporaries of fixed size.

@@ -626,3 +626,35 @@ def test_gls_covariance_equals_the_explicit_sum(platform, feasible_poses):
     expected = np.linalg.inv(normal + np.diag(1.0 / prior**2))
     got = gls_covariance(platform.geometry, poses, PAPER_NOISE, prior)
     assert np.allclose(got, expected, rtol=1e-8, atol=1e-8 * np.abs(expected).max())
+
+
+def test_a_long_fit_is_announced_with_its_expected_time(capsys):
+    from gough_pin.cli import announce_long_fit
+
+    announce_long_fit(resources.LONG_CALIBRATION_ROWS - 1)
+    assert capsys.readouterr().err == ""
+    announce_long_fit(50_000)
+    expected = 50_000 * resources.CALIBRATION_SECONDS_PER_ROW
+    assert capsys.readouterr().err == f"calibrate: 50,000 rows: expect about {expected:.0f} s\n"
+
+
+def test_identifiability_is_unchanged_without_the_full_u(platform, feasible_poses):
+    """The reduced SVD gives the same report as the full one (which cost N² memory), with
+    fewer poses than parameters too (V must stay 7 x 7)."""
+    from gough_pin.calibration.identifiability import identifiability
+    from gough_pin.calibration.identification import default_prior_std, row_variances
+    from gough_pin.calibration.jacobian import leg_jacobians
+
+    prior = default_prior_std(platform.geometry)
+    for n in (3, 7, 60):
+        poses = feasible_poses[:n]
+        report = identifiability(platform.geometry, poses, prior, estimator="per-leg")
+        jac = leg_jacobians(platform.geometry, poses)
+        scaled = jac / np.sqrt(row_variances(platform.geometry, poses))[:, :, None] * \
+            prior.reshape(6, 7)[:, None, :]
+        for leg in range(6):
+            _, sigma, vt = np.linalg.svd(scaled[leg], full_matrices=True)
+            full = np.zeros(7)
+            full[: sigma.size] = sigma
+            ratio = np.sqrt(np.einsum("ki,k,ki->i", vt, 1.0 / (1.0 + full**2), vt))
+            assert np.allclose(report.std_ratio.reshape(6, 7)[leg], ratio, rtol=1e-10)
