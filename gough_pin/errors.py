@@ -70,6 +70,11 @@ class PoorFitError(IdentificationError):
     noise model (wrong units, another platform, outliers, optimistic noise figures)."""
 
 
+class ResourceLimitError(GoughPinError, ValueError):
+    """A request that cannot fit: its estimated memory is over the budget, or its size over a
+    documented work limit (:mod:`gough_pin.resources`)."""
+
+
 #: Longest echo of an offending value in an error message (characters).
 SHOWN_LENGTH = 80
 
