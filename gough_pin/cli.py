@@ -104,10 +104,9 @@ def cmd_import(args: argparse.Namespace) -> int:
 
     from gough_pin.model_import import import_urdf, write_geometry_yaml
     from gough_pin.units import format_length
-
-    require_suffix(args.out, (".yaml", ".yml"), "--out")
     from gough_pin.urdf import side_file_path
 
+    require_suffix(args.out, (".yaml", ".yml"), "--out")
     inputs = {"--urdf": args.urdf}
     if args.closures is not None:
         inputs["--closures"] = args.closures

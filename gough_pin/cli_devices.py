@@ -163,10 +163,6 @@ def calibration_files(out: str) -> dict[str, Path]:
                                    for role, path in derived.items()}}
 
 
-def output_files(out: str) -> dict[str, object]:
-    return {"device file": calibration_files(out)["device file"]}
-
-
 def predict(platform: Platform, model_path: str, readings: FloatArray, out: str) -> bool:
     """Write the device measurement a calibrated model predicts, if the model has a device
     file; ``False`` when it has none (the caller predicts poses)."""

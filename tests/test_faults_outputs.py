@@ -174,6 +174,7 @@ def test_two_concurrent_runs_leave_one_runs_complete_set(tmp_path):
                                                                 "same.urdf"]  # no temp left
 
 
+@pytest.mark.slow
 def test_concurrent_calibrations_leave_one_runs_complete_set(work, tmp_path):
     """A few races of two ``calibrate --out same.urdf`` from different measurements: URDF,
     closures, geometry YAML and report all come from one run."""
