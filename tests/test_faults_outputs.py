@@ -392,6 +392,10 @@ def test_view_exits_130_on_ctrl_c(work):
     assert _servers_of(process.pid) == []  # the server stopped with the view
 
 
+#: Modules that run before :mod:`gough_pin.entry` can install its SIGINT handler.
+BEFORE_THE_GUARD = ("gough_pin/__init__.py", "gough_pin/errors.py", "gough_pin/__main__.py")
+
+
 def test_ctrl_c_during_start_up_is_one_line_and_writes_nothing(tmp_path):
     """``python -m gough_pin`` runs what the ``gough-pin`` script runs (gough_pin.entry).
     Ctrl-C at 0.05 .. 0.4 s lands in the interpreter start, the imports or the command: each
@@ -399,7 +403,9 @@ def test_ctrl_c_during_start_up_is_one_line_and_writes_nothing(tmp_path):
     the signal before Python installed its handler: -SIGINT, silent, which a shell also shows
     as 130), or a complete output when the command had already finished.  A Ctrl-C inside
     the interpreter's own site import, before gough_pin's first line, is Python's to report
-    (``Fatal Python error: init_import_site``); it too writes nothing."""
+    (``Fatal Python error: init_import_site``), as is one inside the few milliseconds of
+    ``import gough_pin`` itself before the entry module runs (a short traceback); both write
+    nothing."""
     outcomes = []
     for delay in (0.05, 0.1, 0.1, 0.15, 0.2, 0.3, 0.4):
         out = tmp_path / f"imported_{delay}_{len(outcomes)}.yaml"
@@ -414,6 +420,15 @@ def test_ctrl_c_during_start_up_is_one_line_and_writes_nothing(tmp_path):
             # before any gough_pin code can run: Python's message, and nothing written
             assert process.returncode != 0 and not out.exists()
             outcomes.append("interpreter")
+            continue
+        frames = [line.split('"')[1] for line in error.splitlines()
+                  if line.strip().startswith('File "')]
+        if frames and all(f.startswith("<frozen") or f.endswith(BEFORE_THE_GUARD)
+                          for f in frames):
+            # the ~4 ms of `import gough_pin` itself (runpy, __init__, errors) before the
+            # entry module installs its handler: Python's traceback, and nothing written
+            assert error.rstrip().endswith("KeyboardInterrupt") and not out.exists()
+            outcomes.append("package import")
             continue
         assert "Traceback" not in error and "KeyboardInterrupt" not in error, error
         lines = error.strip().splitlines()
