@@ -213,10 +213,6 @@ def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_
             "written")
 
 
-def output_files(out: str) -> dict[str, object]:
-    return {"device file": calibration_files(out)["device file"]}
-
-
 def predict(platform: Platform, model_path: str, readings: FloatArray, out: str) -> bool:
     """Write the device measurement a calibrated model predicts, if the model has a device
     file; ``False`` when it has none (the caller predicts poses)."""
