@@ -318,7 +318,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin import cli_devices
 
     check_distinct({**_platform_inputs(args), "--measurements": args.measurements,
-                    "--targets": args.targets},
+                    "--targets": args.targets, "--plan": args.plan},
                    {"--out": args.out, "side file": side_file_path(args.out),
                     "calibrated geometry": yaml_path, "report": report_path,
                     "--plot": args.plot, **cli_devices.output_files(args.out)})
@@ -351,6 +351,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
             f"{OUTLIER_Z:g} x the noise): " + ", ".join(
                 f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
+    from gough_pin import cli_report
+
+    report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,
+                                                           result, validation, noise)
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "
@@ -738,6 +742,9 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
                            "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
+    from gough_pin import cli_report
+
+    cli_report.add_calibrate_options(calibrate)
 
     compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
                   "and Monte Carlo error")
@@ -774,6 +781,8 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--readings", required=True, help="CSV with columns L1..L6 [m]")
     predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
                          "(m, rad) and the readings")
+
+    cli_report.add_report_parser(add, _integer)
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")

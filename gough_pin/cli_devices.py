@@ -133,6 +133,10 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               "gauge_dimension": fit.gauge_dimension, "rank": fit.rank,
               "encoder_gains": fit.gains.tolist(), "holdout": holdout, "warnings": warnings,
               "text": "\n".join(lines)}
+    from gough_pin.cli_report import forward_certificate
+
+    report["certificate"] = forward_certificate(args, platform, device, readings, rows, fit,
+                                                held_rows, noise, prior)
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
     device_path = device_file_path(stem + ".urdf")

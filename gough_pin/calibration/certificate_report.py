@@ -1,0 +1,891 @@
+r"""The calibration certificate: a self-contained HTML page (and its PDF) from ``cal.report.json``.
+
+What a customer receives with a calibrated hexapod: the instrument and its noise model, the
+plan the poses came from and its certificate, the identified parameters by name with their
+expanded uncertainty :math:`U = k\,u` (:math:`k = 2`, about 95 % for a Gaussian estimate, GUM
+6.2/6.3; :math:`u` the linearised posterior std of the fit), the correlation matrix
+:math:`\rho_{ab} = C_{ab} / \sqrt{C_{aa} C_{bb}}`, the residuals of every pose in µm/µrad, the
+outliers removed and why, the goodness-of-fit test and hold-out prediction, the predicted pose
+accuracy over the workspace before (the drawing's tolerance, the prior) and after (the
+posterior) calibration (:mod:`gough_pin.calibration.accuracy_maps`), identifiability, and the
+provenance (command line, date, package versions, SHA-256 of the inputs).
+
+Every picture is a matplotlib PNG inlined as base64, the style sheet is inline: the page loads
+nothing from anywhere.  The PDF is the page printed by headless Chromium
+(``--print-to-pdf``).  Works for the inverse method (pose instrument: residuals by pose and
+leg) and the forward method (pose or points device: residuals by pose and coordinate/target);
+a section whose data the report does not hold says so.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import json
+import os
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gough_pin.errors import GoughPinError, OutputError
+from gough_pin.fileio import atomic_path, write_text_atomic
+from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.plotting import label_log_axis, pyplot
+from gough_pin.pose import FloatArray
+from gough_pin.units import display_angle_unit, display_length_unit, display_unit_of
+
+#: Coverage factor of the expanded uncertainty.
+COVERAGE_K = 2.0
+
+#: The page's sections, in order (the ids are the slugs of the titles).
+SECTIONS = (
+    "Summary",
+    "Instrument and noise model",
+    "Measurement plan and its certificate",
+    "Identified parameters",
+    "Correlation matrix",
+    "Residuals",
+    "Outliers removed",
+    "Goodness of fit and hold-out",
+    "Predicted pose accuracy over the workspace",
+    "Identifiability",
+    "Provenance",
+)
+
+
+class ReportInputError(GoughPinError, ValueError):
+    """A calibration report that cannot be certified (missing, not JSON, not a report)."""
+
+
+def slug(title: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in title.lower()).strip("-")
+
+
+# ----------------------------------------------------------------------------- the data
+@dataclass(frozen=True)
+class CertificateData:
+    """The report's contents in one shape for both methods.
+
+    ``values``/``nominal``/``std`` are in SI per :attr:`units` (``"m"``, ``"rad"`` or ``"1"``);
+    ``covariance`` is over all unknowns; ``geometry_covariance_m2`` over the 42 parameters.
+    """
+
+    method: str  # "inverse" | "forward"
+    names: list[str]
+    units: list[str]
+    nominal: FloatArray
+    values: FloatArray
+    std: FloatArray
+    covariance: FloatArray | None
+    prior_std_m: FloatArray | None
+    report: dict[str, Any]
+    record: dict[str, Any] | None
+
+    @property
+    def geometry_covariance_m2(self) -> FloatArray | None:
+        if self.covariance is None:
+            return None
+        return self.covariance[:N_PARAMETERS, :N_PARAMETERS]
+
+    @property
+    def expanded_uncertainty(self) -> FloatArray:
+        """:math:`U = k u` with :data:`COVERAGE_K`."""
+        return COVERAGE_K * self.std
+
+
+def _unit_of(name: str) -> str:
+    if name.startswith("gain"):
+        return "1"
+    if name.startswith("frame_w"):
+        return "rad"
+    return "m"
+
+
+def load_report(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """The JSON of a calibration report, or :class:`ReportInputError` naming the file."""
+    where = f"calibration report {path}"
+    try:
+        payload = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ReportInputError(f"{where} does not exist") from None
+    except IsADirectoryError:
+        raise ReportInputError(f"{where} is a directory") from None
+    except UnicodeDecodeError:
+        raise ReportInputError(f"{where} is not a text (UTF-8 JSON) file") from None
+    except json.JSONDecodeError as exc:
+        raise ReportInputError(f"{where} is not valid JSON: {exc}") from None
+    if not isinstance(payload, dict) or not ("parameters" in payload or "unknowns" in payload):
+        raise ReportInputError(f"{where} is not a calibration report (no 'parameters' or "
+                               "'unknowns'): give the .report.json that `gough-pin calibrate` "
+                               "writes beside the calibrated URDF")
+    return payload
+
+
+def certificate_data(report: dict[str, Any]) -> CertificateData:
+    """Unify the inverse-method and forward-method reports."""
+    record = report.get("certificate")
+    if "parameters" in report:
+        names = list(report["parameters"])
+        table = report["parameters"]
+        covariance = report.get("covariance_m2")
+        prior = report.get("prior_std_m")
+        return CertificateData(
+            method="inverse", names=names, units=["m"] * len(names),
+            nominal=np.array([table[n]["nominal_m"] for n in names]),
+            values=np.array([table[n]["identified_m"] for n in names]),
+            std=np.array([table[n]["predicted_std_m"] for n in names]),
+            covariance=None if covariance is None else np.asarray(covariance, float),
+            prior_std_m=None if prior is None else np.asarray(prior, float),
+            report=report, record=record)
+    names = list(report["unknowns"])
+    values = np.asarray(report["theta"], float)
+    nominal = np.asarray(record["nominal_theta"], float) if record and \
+        "nominal_theta" in record else np.full(len(names), np.nan)
+    covariance = record.get("covariance") if record else None
+    prior = record.get("prior_std_m") if record else None
+    return CertificateData(
+        method="forward", names=names, units=[_unit_of(n) for n in names], nominal=nominal,
+        values=values, std=np.asarray(report["std"], float),
+        covariance=None if covariance is None else np.asarray(covariance, float),
+        prior_std_m=None if prior is None else np.asarray(prior, float),
+        report=report, record=record)
+
+
+# ----------------------------------------------------------------------------- pictures
+def _png(fig: Any) -> str:
+    """``<img>`` with the figure as an inline base64 PNG; closes the figure."""
+    plt = pyplot()
+    buffer = io.BytesIO()
+    try:
+        fig.savefig(buffer, format="png", dpi=110)
+    finally:
+        plt.close(fig)
+    data = base64.b64encode(buffer.getvalue()).decode("ascii")
+    return f'<img class="figure" alt="figure" src="data:image/png;base64,{data}">'
+
+
+def correlation_figure(names: list[str], covariance: FloatArray) -> Any:
+    r"""The correlation matrix :math:`\rho` as a picture, every parameter named."""
+    plt = pyplot()
+    std = np.sqrt(np.clip(np.diag(covariance), 1e-300, None))
+    rho = covariance / np.outer(std, std)
+    n = len(names)
+    size = min(11.0, max(6.0, 0.16 * n + 2.5))
+    fig, ax = plt.subplots(figsize=(size + 1.2, size), dpi=110)
+    image = ax.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1, interpolation="nearest")
+    font = 7 if n <= 42 else 5.5
+    ax.set_xticks(range(n), names, rotation=90, fontsize=font)
+    ax.set_yticks(range(n), names, fontsize=font)
+    if n >= N_PARAMETERS:
+        for k in range(7, N_PARAMETERS, 7):  # the legs' blocks
+            ax.axhline(k - 0.5, color="k", linewidth=0.5)
+            ax.axvline(k - 0.5, color="k", linewidth=0.5)
+    bar = fig.colorbar(image, ax=ax, fraction=0.046, pad=0.03)
+    bar.set_label("correlation coefficient ρ (dimensionless)")
+    ax.set_title("correlation of the identified parameters (lines: leg blocks)")
+    fig.tight_layout()
+    return fig
+
+
+def uncertainty_figure(names: list[str], expanded: FloatArray, prior: FloatArray | None) -> Any:
+    """Expanded uncertainty U (k = 2) of each length parameter, against the prior's 2σ."""
+    plt = pyplot()
+    unit, size = display_unit_of(np.concatenate([expanded, [] if prior is None else 2 * prior]))
+    index = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
+    ax.bar(index, expanded / size, color="#1f5fbf", label="after calibration: U (k = 2)")
+    if prior is not None:
+        ax.plot(index, 2 * prior[: len(names)] / size, "_", color="#999999", ms=9, mew=2,
+                label="before (the drawing's tolerance): 2 × prior std")
+    ax.set_yscale("log")
+    label_log_axis(ax.yaxis)
+    ax.set_xticks(index, names, rotation=90, fontsize=7)
+    ax.set_xlim(-0.7, len(names) - 0.3)
+    ax.set_xlabel("kinematic parameter (a_i: base anchor, b_i: platform anchor, l_i: leg "
+                  "offset of leg i)")
+    ax.set_ylabel(f"expanded uncertainty U [{unit}]")
+    ax.grid(axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def residual_figure(residuals: FloatArray, columns: list[str], units: list[str],
+                    first_line: int, held_out: list[int], dropped: list[tuple[int, int]],
+                    group: str) -> Any:
+    """Residuals by pose (file line) and leg/coordinate, one panel per unit (µm, µrad)."""
+    plt = pyplot()
+    kinds = [u for u in ("m", "rad") if u in units]
+    rows = np.arange(residuals.shape[0])
+    fig, axes = plt.subplots(len(kinds), 1, figsize=(max(7.0, 0.3 * len(rows) + 3),
+                                                    3.4 * len(kinds)), dpi=110, squeeze=False)
+    for ax, kind in zip(axes[:, 0], kinds):
+        cols = [k for k, u in enumerate(units) if u == kind]
+        unit, size = display_unit_of(residuals[:, cols], "angle" if kind == "rad" else "length")
+        width = 0.8 / len(cols)
+        for j, col in enumerate(cols):
+            ax.bar(rows + (j - (len(cols) - 1) / 2) * width, residuals[:, col] / size, width,
+                   label=columns[col])
+        for row in held_out:
+            ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
+        for row, col in dropped:
+            j = cols.index(col) if col in cols else None
+            if j is not None:
+                ax.plot(row + (j - (len(cols) - 1) / 2) * width, residuals[row, col] / size,
+                        "o", ms=9, mfc="none", mec="red", mew=2)
+        ax.axhline(0, color="k", linewidth=0.6)
+        step = max(1, len(rows) // 40)
+        ax.set_xticks(rows[::step], [str(r + first_line) for r in rows[::step]], fontsize=7)
+        ax.set_xlim(-0.7, len(rows) - 0.3)
+        ax.set_xlabel("pose (measurement file line)")
+        quantity = "orientation residual" if kind == "rad" else f"{group} residual"
+        ax.set_ylabel(f"{quantity} [{unit}]")
+        ax.grid(axis="y", alpha=0.3)
+        ax.legend(fontsize=7, ncol=min(len(cols), 9), loc="upper right")
+    axes[0, 0].set_title("measured minus calibrated model; grey: held-out poses; red circles: "
+                         "outliers removed", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def accuracy_map_figure(maps: Any) -> Any:
+    """Position and orientation std maps before and after, one colour scale per map."""
+    plt = pyplot()
+    whens = list(maps.position_std_m)
+    fig, axes = plt.subplots(2, len(whens), figsize=(5.2 * len(whens), 8.4), dpi=110,
+                             squeeze=False)
+    unit_x, size_x = display_length_unit(np.abs(np.concatenate([maps.x_m, maps.y_m])).max())
+    extent = [maps.x_m[0] / size_x, maps.x_m[-1] / size_x, maps.y_m[0] / size_x,
+              maps.y_m[-1] / size_x]
+    titles = {"before": "before calibration (prior: the drawing's tolerance)",
+              "after": "after calibration (posterior)"}
+    for row, (quantity, data, kind) in enumerate(
+            (("position std σ_P", maps.position_std_m, "length"),
+             ("orientation std σ_θ", maps.orientation_std_rad, "angle"))):
+        for col, when in enumerate(whens):
+            ax = axes[row, col]
+            unit, size = display_unit_of(data[when], kind)
+            image = ax.imshow(data[when] / size, origin="lower", extent=extent, cmap="viridis",
+                              aspect="equal")
+            bar = fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
+            bar.set_label(f"{quantity} [{unit}]")
+            ax.set_xlabel(f"platform x in the base frame [{unit_x}]")
+            ax.set_ylabel(f"platform y in the base frame [{unit_x}]")
+            ax.set_title(f"{quantity}\n{titles[when]}", fontsize=9)
+    fig.suptitle(f"grid at the home height z = {maps.z_m / size_x:.4g} {unit_x} and home "
+                 "orientation; white: outside the workspace", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+def std_ratio_figure(names: list[str], ratio: FloatArray) -> Any:
+    """Posterior std over prior std of each parameter (1: the data taught nothing)."""
+    plt = pyplot()
+    from gough_pin.calibration.identifiability import AT_PRIOR_RATIO, IMPROVED_RATIO
+
+    index = np.arange(len(names))
+    fig, ax = plt.subplots(figsize=(11, 3.8), dpi=110)
+    colours = np.where(ratio < IMPROVED_RATIO, "#1f5fbf",
+                       np.where(ratio > AT_PRIOR_RATIO, "#c0392b", "#e07b00"))
+    ax.bar(index, ratio, color=colours)
+    ax.axhline(IMPROVED_RATIO, color="#e07b00", linestyle="--", linewidth=1,
+               label=f"clearly improved below {IMPROVED_RATIO}")
+    ax.axhline(AT_PRIOR_RATIO, color="#c0392b", linestyle="--", linewidth=1,
+               label=f"left at the drawing above {AT_PRIOR_RATIO}")
+    ax.set_yscale("log")
+    label_log_axis(ax.yaxis)
+    ax.set_xticks(index, names, rotation=90, fontsize=7)
+    ax.set_xlim(-0.7, len(names) - 0.3)
+    ax.set_ylabel("posterior std / prior std (dimensionless)")
+    ax.set_xlabel("kinematic parameter")
+    ax.grid(axis="y", which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+# ----------------------------------------------------------------------------- HTML helpers
+def _e(value: object) -> str:
+    return html.escape(str(value))
+
+
+def _table(header: list[str], rows: list[list[object]], cls: str = "") -> str:
+    head = "".join(f"<th>{_e(h)}</th>" for h in header)
+    body = "".join("<tr>" + "".join(f"<td>{_e(c)}</td>" for c in row) + "</tr>" for row in rows)
+    return f'<table class="{cls}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+
+
+def _none(text: str) -> str:
+    return f'<p class="nodata">{_e(text)}</p>'
+
+
+def _length(value_m: float, unit: tuple[str, float] | None = None, digits: int = 4) -> str:
+    if value_m is None or not np.isfinite(value_m):
+        return "–"
+    name, size = unit or display_length_unit(value_m)
+    return f"{value_m / size:.{digits}g} {name}"
+
+
+def _angle(value_rad: float) -> str:
+    name, size = display_angle_unit(value_rad)
+    return f"{value_rad / size:.4g} {name}"
+
+
+# ----------------------------------------------------------------------------- sections
+def _summary(data: CertificateData, maps_stats: dict[str, Any] | None) -> str:
+    report, record = data.report, data.record
+    rows: list[list[object]] = [["calibration method", {
+        "inverse": "inverse (leg-length equations, measured platform poses)",
+        "forward": "forward (device measurements through the closed chain)"}[data.method]]]
+    rows.append(["measurements", report.get("source") or report.get("measurements", "–")])
+    if record:
+        rows.append(["instrument", record["instrument"].get("kind", "–")])
+        rows.append(["poses measured", len(record["residuals"]["values"])])
+        rows.append(["date (UTC)", record["provenance"]["date_utc"]])
+    fit = _fit_numbers(data)
+    if fit:
+        rows.append(["goodness of fit", f"χ²/dof {fit['chi2_per_dof']:.3g}, p = "
+                     f"{fit['p_value']:.3g}"])
+    if maps_stats:
+        for when in ("before", "after"):
+            key = f"position_std_m_{when}"
+            if key in maps_stats:
+                rows.append([f"predicted position std over the map, {when}",
+                             f"mean {_length(maps_stats[key]['mean'])}, max "
+                             f"{_length(maps_stats[key]['max'])}"])
+    text = _table(["", ""], rows, "keyvalue")
+    warnings = report.get("warnings") or []
+    if warnings:
+        text += "<p><b>Warnings of the calibration:</b></p><ul>" + "".join(
+            f"<li>{_e(w)}</li>" for w in warnings) + "</ul>"
+    else:
+        text += "<p>The calibration raised no warning.</p>"
+    return text
+
+
+def _instrument(data: CertificateData) -> str:
+    record = data.record
+    if not record:
+        return _none("Not recorded: this report was written before calibrate stored its "
+                     "instrument and noise model (re-run gough-pin calibrate).")
+    instrument = record["instrument"]
+    rows = [[k.replace("_", " "), _format_value(v)] for k, v in instrument.items()]
+    noise = record["noise"]
+    kind = "half-width (uniform)" if noise["distribution"] == "uniform" else "std (gaussian)"
+    rows += [["noise distribution", noise["distribution"]],
+             [f"position noise, {kind}", _length(noise["position_m"])],
+             [f"orientation noise, {kind}", f"{_angle(noise['angle_rad'])} "
+              f"({np.degrees(noise['angle_rad']):.4g} deg)"],
+             [f"leg reading noise, {kind}", _length(noise["reading_m"])]]
+    prior = record.get("prior_std_m")
+    if prior is not None:
+        prior = np.asarray(prior)
+        rows.append(["prior std of the parameters (the drawing's tolerance)",
+                     _length(prior.min()) if np.allclose(prior, prior[0]) else
+                     f"{_length(prior.min())} .. {_length(prior.max())}"])
+    else:
+        rows.append(["prior", "none (unregularized fit)"])
+    rows.append(["nominal geometry", record.get("nominal_source") or "–"])
+    return _table(["", ""], rows, "keyvalue")
+
+
+def _format_value(value: object) -> str:
+    if isinstance(value, list):
+        return json.dumps(value)
+    return str(value)
+
+
+def _plan(data: CertificateData) -> str:
+    plan = data.record.get("plan") if data.record else None
+    if not plan:
+        return _none("No plan recorded: calibrate was not given --plan, so the report does not "
+                     "know which plan the poses came from.")
+    rows: list[list[object]] = [["plan file", plan["path"]], ["poses in the plan",
+                                                              plan["n_poses"]]]
+    provenance = plan.get("provenance") or {}
+    for key in ("method", "criterion", "candidates", "seed", "platform"):
+        if key in provenance:
+            rows.append([f"plan {key}", provenance[key]])
+    observability = plan.get("observability") or {}
+    for key, value in observability.items():
+        rows.append([f"index {key}", f"{value:.5g}" if isinstance(value, float) else value])
+    text = _table(["", ""], rows, "keyvalue")
+    certificate = plan.get("certificate")
+    if certificate:
+        explain = {
+            "exact_efficiency": "D-efficiency of the plan against the relaxation's optimum",
+            "exact_efficiency_bound": "D-efficiency against the best N-pose plan over these "
+                                      "candidates is at least",
+            "efficiency_bound": "the relaxation is certified optimal to at least",
+            "continuous_efficiency_bound": "D-efficiency over the continuous workspace is at "
+                                           "least"}
+        rows = [[explain.get(k, k.replace("_", " ")), f"{v:.6g}" if isinstance(v, float)
+                 else v] for k, v in certificate.items()]
+        text += "<h3>Certificate of the plan</h3>" + _table(["", ""], rows, "keyvalue")
+    else:
+        text += _none("The plan file carries no certificate (a plan from a method without "
+                      "one, or a hand-written plan).")
+    return text
+
+
+def _parameters(data: CertificateData) -> str:
+    expanded = data.expanded_uncertainty
+    length_rows = [k for k, u in enumerate(data.units) if u == "m"]
+    u_unit = display_unit_of(expanded[length_rows]) if length_rows else ("µm", 1e-6)
+    change = data.values - data.nominal
+    geometry_rows = [k for k in length_rows if k < N_PARAMETERS]
+    c_unit = display_unit_of(change[geometry_rows]) if geometry_rows else ("µm", 1e-6)
+    prior = data.prior_std_m
+    rows = []
+    for k, name in enumerate(data.names):
+        unit = data.units[k]
+        if name.startswith("frame_"):  # the device's placement: no drawing, no change
+            if unit == "m":
+                shown = ["–", f"{data.values[k] * 1e3:.4f}", "–",
+                         f"{data.std[k] / u_unit[1]:.3g}", f"{expanded[k] / u_unit[1]:.3g}"]
+            else:
+                a_unit = display_angle_unit(expanded[k])
+                shown = ["–", f"{data.values[k] * 1e3:.4f} mrad", "–",
+                         f"{data.std[k] / a_unit[1]:.3g} {a_unit[0]}",
+                         f"{expanded[k] / a_unit[1]:.3g} {a_unit[0]}"]
+        elif unit == "m":
+            nominal = f"{data.nominal[k] * 1e3:.4f}" if np.isfinite(data.nominal[k]) else "–"
+            value = f"{data.values[k] * 1e3:.4f}"
+            delta = f"{change[k] / c_unit[1]:+.4g}" if np.isfinite(change[k]) else "–"
+            shown = [nominal, value, delta, f"{data.std[k] / u_unit[1]:.3g}",
+                     f"{expanded[k] / u_unit[1]:.3g}"]
+        elif unit == "rad":
+            a_unit = display_angle_unit(expanded[k])
+            shown = ["0", f"{data.values[k] * 1e3:.4g} mrad", f"{data.values[k] / a_unit[1]:+.4g}"
+                     f" {a_unit[0]}", f"{data.std[k] / a_unit[1]:.3g} {a_unit[0]}",
+                     f"{expanded[k] / a_unit[1]:.3g} {a_unit[0]}"]
+        else:  # encoder gain, dimensionless
+            shown = ["0", f"{data.values[k] * 1e6:.4g} ppm", f"{data.values[k] * 1e6:+.4g} ppm",
+                     f"{data.std[k] * 1e6:.3g} ppm", f"{expanded[k] * 1e6:.3g} ppm"]
+        prior_text = "–"
+        if prior is not None and k < N_PARAMETERS:
+            prior_text = f"{prior[k] / u_unit[1]:.4g}"
+        rows.append([k + 1, name] + shown + [prior_text])
+    header = ["#", "parameter", "nominal [mm]", "identified [mm]",
+              f"change [{c_unit[0]}]", f"u (1σ) [{u_unit[0]}]",
+              f"U (k = 2) [{u_unit[0]}]", f"prior std [{u_unit[0]}]"]
+    text = ("<p>Names: <code>a{i}_x, a{i}_y, a{i}_z</code> the base anchor of leg i (base frame), "
+            "<code>b{i}_*</code> its platform anchor (platform frame), <code>l{i}</code> its "
+            "length offset (leg length = reading + l{i}); legs numbered from 1. "
+            f"U = {COVERAGE_K:g} u, u the linearised posterior standard uncertainty of the fit "
+            "under the stated noise model (coverage about 95 % for a Gaussian estimate). "
+            "Rows in other units (gains) carry their unit in the cell; frame_v*, frame_w*: "
+            "the device's placement in the base frame (translation and rotation vector of the "
+            "twist from the nominal frame), which has no drawing; t{j}_*: the position of "
+            "target j in the platform frame.</p>")
+    text += _table(header, rows, "numbers")
+    geometry_names = data.names[:N_PARAMETERS]
+    text += _png(uncertainty_figure(geometry_names, expanded[:N_PARAMETERS],
+                                    None if prior is None else prior[:N_PARAMETERS]))
+    return text
+
+
+def _correlation(data: CertificateData) -> str:
+    if data.covariance is None:
+        return _none("The report holds no covariance matrix, so no correlation can be shown.")
+    strongest = _strongest_correlations(data.names, data.covariance)
+    text = _png(correlation_figure(data.names, data.covariance))
+    if strongest:
+        text += "<p>Strongest correlations:</p>" + _table(
+            ["parameter", "parameter", "ρ"], [[a, b, f"{r:+.3f}"] for a, b, r in strongest])
+    return text
+
+
+def _strongest_correlations(names: list[str], covariance: FloatArray, count: int = 6
+                            ) -> list[tuple[str, str, float]]:
+    std = np.sqrt(np.clip(np.diag(covariance), 1e-300, None))
+    rho = covariance / np.outer(std, std)
+    upper = np.triu_indices(len(names), 1)
+    order = np.argsort(-np.abs(rho[upper]))[:count]
+    return [(names[upper[0][k]], names[upper[1][k]], float(rho[upper][k])) for k in order]
+
+
+def _residual_groups(columns: list[str], method: str, instrument: str) -> tuple[str, list[str]]:
+    if method == "inverse":
+        return "leg-length", columns
+    if instrument == "points":
+        return "target position", columns
+    return "position", columns
+
+
+def _residuals(data: CertificateData) -> str:
+    record = data.record
+    if not record:
+        return _none("Not recorded: this report holds only per-leg residual summaries "
+                     "(re-run gough-pin calibrate to store the residuals of every pose).") + \
+            _residual_summary(data)
+    res = record["residuals"]
+    values = np.asarray(res["values"], float)
+    columns, units = res["columns"], res["units"]
+    first, held = res["first_line"], res["held_out_rows"]
+    dropped = _dropped(data)
+    group, _ = _residual_groups(columns, data.method, record["instrument"].get("kind", ""))
+    text = ""
+    if data.method == "inverse":
+        text += ("<p>Leg-length residual of each pose and leg: the measured reading minus the "
+                 "reading the calibrated model gives at the measured pose.</p>")
+    elif record["instrument"].get("kind") == "points":
+        text += ("<p>Target residuals: each target's measured position minus the position the "
+                 "calibrated robot, device frame and targets predict at the readings (device "
+                 "frame); the table gives each target's distance |r|.</p>")
+    else:
+        text += ("<p>Pose residuals: measured minus predicted platform position (x, y, z) and "
+                 "the rotation vector of R_measured R_predictedᵀ (rx, ry, rz).</p>")
+    column_index = {c: k for k, c in enumerate(columns)}
+    flat_dropped = [(r, column_index.get(f"leg {leg}", leg - 1)) for r, leg in dropped]
+    text += _png(residual_figure(values, columns, units, first, held, flat_dropped, group))
+    # the table: one row per pose
+    shown_cols = _table_columns(values, columns, units, record)
+    header = ["line"] + [f"{name} [{unit}]" for name, _, unit, _ in shown_cols] + ["note"]
+    rows = []
+    for r in range(values.shape[0]):
+        cells: list[object] = [r + first]
+        for name, getter, _, size in shown_cols:
+            sign = "" if name.startswith("|") else "+"
+            cells.append(f"{getter(values[r]) / size:{sign}.3g}")
+        note = "held out" if r in held else ""
+        legs = [leg for row, leg in dropped if row == r]
+        if legs:
+            note = (note + "; " if note else "") + "outlier: " + ", ".join(
+                f"{columns[leg - 1] if data.method == 'inverse' else leg}" for leg in legs)
+        cells.append(note)
+        rows.append(cells)
+    text += _table(header, rows, "numbers small")
+    fitted = [r for r in range(values.shape[0]) if r not in held]
+    summary = []
+    for name, getter, unit, size in shown_cols:
+        column = np.array([getter(values[r]) for r in fitted])
+        summary.append([name, f"{np.sqrt(np.mean(column**2)) / size:.3g} {unit}",
+                        f"{np.abs(column).max() / size:.3g} {unit}"])
+    text += "<p>Over the fitted poses:</p>" + _table(["", "rms", "max |r|"], summary)
+    return text
+
+
+def _table_columns(values: FloatArray, columns: list[str], units: list[str],
+                   record: dict[str, Any]) -> list[tuple[str, Any, str, float]]:
+    """(name, value getter, unit name, unit size) of the residual table's columns."""
+    if record["instrument"].get("kind") == "points" and record["method"] == "forward":
+        k = len(columns) // 3
+        distances = np.linalg.norm(values.reshape(len(values), k, 3), axis=2)
+        unit, size = display_unit_of(distances)
+        return [(f"|r| target {t + 1}", (lambda row, t=t: float(np.linalg.norm(
+            row[3 * t:3 * t + 3]))), unit, size) for t in range(k)]
+    shown = []
+    for kind in ("m", "rad"):
+        cols = [k for k, u in enumerate(units) if u == kind]
+        if not cols:
+            continue
+        unit, size = display_unit_of(values[:, cols], "angle" if kind == "rad" else "length")
+        shown += [(columns[c], (lambda row, c=c: float(row[c])), unit, size) for c in cols]
+    return shown
+
+
+def _residual_summary(data: CertificateData) -> str:
+    report = data.report
+    if "residual_rms_m" in report and isinstance(report["residual_rms_m"], list):
+        rms = np.asarray(report["residual_rms_m"])
+        peak = np.asarray(report.get("residual_max_m", rms))
+        return _table(["leg", "residual rms", "residual max"],
+                      [[k + 1, _length(rms[k]), _length(peak[k])] for k in range(len(rms))])
+    if "residual_rms" in report:
+        return f"<p>Residual rms {_e(_length(report['residual_rms']))}.</p>"
+    return ""
+
+
+def _dropped(data: CertificateData) -> list[tuple[int, int]]:
+    validation = data.report.get("validation") or {}
+    return [(int(d["row"]), int(d["leg"])) for d in validation.get("dropped_outliers", [])]
+
+
+def _outliers(data: CertificateData) -> str:
+    if data.method == "forward":
+        return _none("The forward method removes no outliers: every measured row is in the fit "
+                     "(a bad row shows as a large residual above and in the goodness of fit).")
+    validation = data.report.get("validation")
+    if validation is None:
+        return _none("The report holds no validation, so the outlier screening is unknown.")
+    from gough_pin.calibration.validation import MAX_OUTLIER_FRACTION, OUTLIER_Z
+
+    rule = (f"<p>Rule: the leg equation with the largest normalised residual |r / σ| above "
+            f"{OUTLIER_Z:g} (σ: the noise model's std of that equation) is removed and the fit "
+            f"repeated, at most {MAX_OUTLIER_FRACTION:.0%} of the equations.</p>")
+    dropped = validation.get("dropped_outliers", [])
+    if not dropped:
+        return rule + "<p>None removed: every leg equation is within the threshold.</p>"
+    record = data.record
+    rows = []
+    for item in dropped:
+        row, leg = int(item["row"]), int(item["leg"])
+        residual = "–"
+        if record:
+            value = record["residuals"]["values"][row][leg - 1]
+            residual = _length(value)
+        rows.append([item.get("line") or row, f"leg {leg}", residual,
+                     f"|r/σ| > {OUTLIER_Z:g}"])
+    return rule + _table(["file line", "leg", "residual at the final estimate", "why"], rows)
+
+
+def _fit_numbers(data: CertificateData) -> dict[str, float] | None:
+    report = data.report
+    if data.method == "inverse":
+        v = report.get("validation")
+        if not v:
+            return None
+        return {"chi2": v["chi2"], "dof": v["dof"], "chi2_per_dof": v["chi2_per_dof"],
+                "p_value": v["p_value"]}
+    if "chi2_per_dof" not in report:
+        return None
+    return {"chi2": report["chi2_per_dof"] * report["dof"], "dof": report["dof"],
+            "chi2_per_dof": report["chi2_per_dof"], "p_value": report["p_value"]}
+
+
+def _fit(data: CertificateData) -> str:
+    fit = _fit_numbers(data)
+    if fit is None:
+        return _none("The report holds no goodness-of-fit test.")
+    rows = [["χ² (noise-weighted misfit)", f"{fit['chi2']:.4g}"],
+            ["degrees of freedom", f"{fit['dof']:.4g}"],
+            ["χ² / dof (about 1 when the noise model holds)", f"{fit['chi2_per_dof']:.3g}"],
+            ["p-value P(χ²_dof ≥ χ²)", f"{fit['p_value']:.3g}"]]
+    text = _table(["", ""], rows, "keyvalue")
+    report = data.report
+    if data.method == "inverse":
+        holdout = (report.get("validation") or {}).get("holdout")
+        if holdout:
+            text += "<h3>Hold-out</h3>" + _table(["", ""], [
+                ["poses held out of the fit", len(holdout["rows"])],
+                ["leg-length residual rms, calibrated model", _length(holdout["residual_rms_m"])],
+                ["rms the fit predicts (noise + parameter uncertainty)",
+                 _length(holdout["predicted_rms_m"])],
+                ["ratio (about 1: the model predicts poses it has not seen)",
+                 f"{holdout['ratio']:.3g}"],
+                ["the drawing (nominal model)", _length(holdout["nominal_rms_m"])]], "keyvalue")
+        else:
+            text += _none("No hold-out: calibrate ran without --holdout.")
+    else:
+        holdout = report.get("holdout")
+        if holdout:
+            text += "<h3>Hold-out</h3>" + _table(["", ""], [
+                ["poses held out of the fit", holdout["poses"]],
+                ["rms prediction error, calibrated model", _length(holdout["rms_after_m"])],
+                ["the drawing, in the fitted frame", _length(holdout["rms_drawing_m"])]],
+                "keyvalue")
+        else:
+            text += _none("No hold-out: calibrate ran without --holdout.")
+    return text
+
+
+def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
+    if maps is None:
+        return _none(why_not)
+    stats = maps.statistics()
+    rows = []
+    for when in ("before", "after"):
+        p, o = stats.get(f"position_std_m_{when}"), stats.get(f"orientation_std_rad_{when}")
+        if p:
+            rows.append([when, _length(p["mean"]), _length(p["max"]), _angle(o["mean"]),
+                         _angle(o["max"]), p["poses"]])
+    text = ("<p>σ_P: the RMS position error (square root of the sum of the x, y, z variances) "
+            "and σ_θ the RMS orientation error of the pose the robot reaches when commanded by "
+            "its leg readings, predicted from the parameter covariance (before: the prior, the "
+            "drawing's tolerance; after: the calibration's posterior), linearised; the "
+            "measurement noise of the instrument is not included.</p>")
+    if data.method == "forward":
+        text += ("<p>Forward method: the covariance of the 42 geometry parameters in the "
+                 "calibration's gauge; device frame, targets and encoder gains are not part "
+                 "of the map.</p>")
+    text += _table(["", "mean σ_P", "max σ_P", "mean σ_θ", "max σ_θ", "grid poses"], rows)
+    text += _png(accuracy_map_figure(maps))
+    return text
+
+
+def _identifiability(data: CertificateData) -> str:
+    text = ""
+    analysis = data.report.get("identifiability")
+    if data.method == "inverse":
+        if not analysis:
+            return _none("No identifiability analysis: the fit had no prior (an unregularized "
+                         "fit has no prior to compare the posterior with).")
+        improved, at_prior = analysis.get("improved", []), analysis.get("at_prior", [])
+        text += (f"<p>{len(improved)} of {N_PARAMETERS} parameters clearly improved by the "
+                 f"data; {len(at_prior)} stay at the drawing"
+                 + (f" ({_e(', '.join(at_prior))})" if at_prior else "") + ".</p>")
+        weak = analysis.get("weak_directions", [])
+        if weak:
+            text += "<p>Combinations weaker than the prior:</p><ul>" + "".join(
+                f"<li><code>{_e(w)}</code></li>" for w in weak[:12]) + "</ul>"
+        ratio_map = analysis.get("std_ratio", {})
+        names = list(ratio_map)
+        text += _png(std_ratio_figure(names, np.array([ratio_map[n] for n in names])))
+        return text
+    report = data.report
+    text += _table(["", ""], [["unknowns", len(data.names)],
+                              ["gauge dimension (directions no measurement can see)",
+                               report.get("gauge_dimension", "–")],
+                              ["rank of the whitened Jacobian", report.get("rank", "–")]],
+                   "keyvalue")
+    weak = [w for w in report.get("warnings", []) if w.startswith("not determined")]
+    text += ("<ul>" + "".join(f"<li><code>{_e(w)}</code></li>" for w in weak) + "</ul>"
+             if weak else "<p>Every gauge-free combination is determined by the data.</p>")
+    if data.prior_std_m is not None:
+        names = data.names[:N_PARAMETERS]
+        text += _png(std_ratio_figure(names, data.std[:N_PARAMETERS] / data.prior_std_m))
+    return text
+
+
+def _provenance(data: CertificateData, report_path: str | None) -> str:
+    record = data.record
+    rows: list[list[object]] = []
+    if report_path is not None:
+        from gough_pin.calibration.certificate_record import sha256_of
+
+        rows.append(["calibration report", f"{report_path} (sha256 {sha256_of(report_path)})"])
+    if not record:
+        return _table(["", ""], rows, "keyvalue") + _none(
+            "No provenance recorded: the report predates the certificate record (re-run "
+            "gough-pin calibrate).")
+    provenance = record["provenance"]
+    rows += [["date of the calibration (UTC)", provenance["date_utc"]],
+             ["command line", " ".join(provenance["command_line"])],
+             ["working directory", provenance["working_directory"]]]
+    text = _table(["", ""], rows, "keyvalue")
+    text += "<h3>Input files</h3>" + _table(
+        ["option", "file", "SHA-256"],
+        [[k, v["path"], v["sha256"] or "missing"] for k, v in provenance["inputs"].items()],
+        "small")
+    text += "<h3>Package versions</h3>" + _table(
+        ["package", "version"], [[k, v] for k, v in provenance["versions"].items()])
+    return text
+
+
+STYLE = """
+body { font-family: "DejaVu Sans", Arial, sans-serif; margin: 24px auto; max-width: 1150px;
+       color: #222; font-size: 14px; }
+h1 { font-size: 24px; border-bottom: 2px solid #1f5fbf; padding-bottom: 6px; }
+h2 { font-size: 19px; color: #1f5fbf; margin-top: 28px; border-bottom: 1px solid #ccc; }
+h3 { font-size: 15px; }
+table { border-collapse: collapse; margin: 8px 0; }
+th, td { border: 1px solid #ccc; padding: 2px 8px; text-align: left; }
+th { background: #eef2fa; }
+table.numbers td, table.numbers th { text-align: right; font-variant-numeric: tabular-nums; }
+table.small { font-size: 11px; }
+table.keyvalue thead { display: none; }
+table.keyvalue td:first-child { color: #555; }
+.nodata { color: #8a5a00; background: #fff6e0; padding: 6px 10px; border-left: 4px solid #e0a000; }
+img.figure { max-width: 100%; height: auto; display: block; margin: 10px 0; }
+code { font-size: 12px; }
+nav ol { columns: 2; }
+@page { size: A4; margin: 12mm; }
+@media print {
+  h3, section > p:first-of-type { break-after: avoid; }
+  body { margin: 0; max-width: none; font-size: 11px; }
+  h2 { break-after: avoid; }
+  img.figure, table { break-inside: avoid; }
+  nav { display: none; }
+}
+"""
+
+
+def certificate_html(report: dict[str, Any], report_path: str | None = None,
+                     map_points: int = 25) -> str:
+    """The certificate page (module docstring) of a calibration report mapping."""
+    data = certificate_data(report)
+    maps, why_not = None, ""
+    covariance = data.geometry_covariance_m2
+    if data.record is None:
+        why_not = ("Not recorded: the report predates the certificate record, so the nominal "
+                   "geometry the maps need is unknown (re-run gough-pin calibrate).")
+    elif covariance is None:
+        why_not = "The report holds no parameter covariance: no accuracy can be predicted."
+    else:
+        import gough_pin
+        from gough_pin.calibration.accuracy_maps import accuracy_maps
+
+        nominal = Geometry.from_dict(data.record["nominal_geometry"], source="report's nominal")
+        platform = gough_pin.Platform.from_geometry(nominal)
+        prior = data.prior_std_m
+        maps = accuracy_maps(platform, covariance, None if prior is None else np.diag(prior**2),
+                             points=map_points)
+    builders = {
+        "Summary": lambda: _summary(data, None if maps is None else maps.statistics()),
+        "Instrument and noise model": lambda: _instrument(data),
+        "Measurement plan and its certificate": lambda: _plan(data),
+        "Identified parameters": lambda: _parameters(data),
+        "Correlation matrix": lambda: _correlation(data),
+        "Residuals": lambda: _residuals(data),
+        "Outliers removed": lambda: _outliers(data),
+        "Goodness of fit and hold-out": lambda: _fit(data),
+        "Predicted pose accuracy over the workspace": lambda: _accuracy(data, maps, why_not),
+        "Identifiability": lambda: _identifiability(data),
+        "Provenance": lambda: _provenance(data, report_path),
+    }
+    body = []
+    for number, title in enumerate(SECTIONS, start=1):
+        body.append(f'<section id="{slug(title)}"><h2>{number}. {_e(title)}</h2>'
+                    f"{builders[title]()}</section>")
+    nav = "<nav><ol>" + "".join(f'<li><a href="#{slug(t)}">{_e(t)}</a></li>'
+                                for t in SECTIONS) + "</ol></nav>"
+    title = f"Calibration certificate: {_e(report.get('source') or report.get('measurements'))}"
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+            f"<title>{title}</title><style>{STYLE}</style></head><body>"
+            f"<h1>{title}</h1>{nav}{''.join(body)}"
+            f'<p class="small">Made by gough_pin ({_e(_version())}).</p></body></html>\n')
+
+
+def _version() -> str:
+    import gough_pin
+
+    return f"gough_pin {gough_pin.__version__}"
+
+
+def write_certificate_html(path: str | os.PathLike[str], page: str) -> Path:
+    """Write the page atomically."""
+    return write_text_atomic(path, page)
+
+
+#: Chromium flags for printing as root on a headless machine (NOTES.md).
+PDF_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             "--no-pdf-header-footer")
+
+
+def print_pdf(page: str, path: str | os.PathLike[str], timeout_s: float = 180.0) -> Path:
+    """Print the HTML ``page`` to the PDF ``path`` with headless Chromium (atomically)."""
+    from gough_pin.screenshot import chromium_path
+
+    try:
+        browser = chromium_path()
+    except GoughPinError as exc:
+        raise OutputError(f"cannot print {path}: {exc}") from None
+    with tempfile.TemporaryDirectory(prefix="gough_pin_pdf_") as scratch:
+        source = Path(scratch) / "certificate.html"
+        source.write_text(page, encoding="utf-8")
+        printed = Path(scratch) / "certificate.pdf"
+        command = [browser, *PDF_FLAGS, f"--user-data-dir={Path(scratch) / 'profile'}",
+                   f"--print-to-pdf={printed}", source.as_uri()]
+        try:
+            run = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            raise OutputError(f"cannot print {path}: chromium did not finish in "
+                              f"{timeout_s:g} s") from None
+        if run.returncode != 0 or not printed.exists() or printed.stat().st_size == 0:
+            tail = (run.stderr or "").strip().splitlines()[-1:] or ["no output"]
+            raise OutputError(f"cannot print {path}: chromium failed (exit {run.returncode}: "
+                              f"{tail[0]})")
+        with atomic_path(path) as tmp:
+            tmp.write_bytes(printed.read_bytes())
+    return Path(path)
+
+
+__all__ = ["SECTIONS", "CertificateData", "ReportInputError", "certificate_data",
+           "certificate_html", "load_report", "print_pdf", "write_certificate_html"]
