@@ -770,6 +770,7 @@ def _provenance(data: CertificateData, report_path: str | None) -> str:
 
 STYLE = """
 body { font-family: "DejaVu Sans", Arial, sans-serif; margin: 24px auto; max-width: 1150px;
+       padding: 0 16px;
        color: #222; font-size: 14px; }
 h1 { font-size: 24px; border-bottom: 2px solid #1f5fbf; padding-bottom: 6px; }
 h2 { font-size: 19px; color: #1f5fbf; margin-top: 28px; border-bottom: 1px solid #ccc; }
@@ -788,7 +789,7 @@ nav ol { columns: 2; }
 @page { size: A4; margin: 12mm; }
 @media print {
   h3, section > p:first-of-type { break-after: avoid; }
-  body { margin: 0; max-width: none; font-size: 11px; }
+  body { margin: 0; padding: 0; max-width: none; font-size: 11px; }
   h2 { break-after: avoid; }
   img.figure, table { break-inside: avoid; }
   nav { display: none; }

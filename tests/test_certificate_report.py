@@ -1,0 +1,296 @@
+"""The calibration certificate (`gough-pin report`): what calibrate records for it, the page in
+the real browser (every section, no page error, nothing loaded from outside, screenshots), the
+PDF printed by Chromium (pages rendered by poppler, section text), and its numbers against
+independent computations."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from hexapods import geometry_file
+
+import gough_pin
+from gough_pin.calibration.accuracy_maps import accuracy_maps, pose_std
+from gough_pin.calibration.certificate_report import certificate_html, load_report
+from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
+from gough_pin.cli import main
+from gough_pin.geometry import Geometry, parameter_names
+from gough_pin.measurements import write_measurements_csv
+from gough_pin.pose import rotation_matrices
+from gough_pin.units import display_angle_unit, display_length_unit
+
+#: The sections issue 19 asks for, as the page must title them.
+SECTION_TITLES = [
+    "Summary", "Instrument and noise model", "Measurement plan and its certificate",
+    "Identified parameters", "Correlation matrix", "Residuals", "Outliers removed",
+    "Goodness of fit and hold-out", "Predicted pose accuracy over the workspace",
+    "Identifiability", "Provenance",
+]
+OUTLIER_ROW, OUTLIER_LEG = 5, 3  # 0-based row (file line 7), 1-based leg
+
+
+def _browser_check(html_path: Path, shots: Path) -> dict:
+    """Load the page in headless Chromium at two widths: headings, errors, requests, images,
+    full-page screenshots."""
+    pytest.importorskip("playwright")
+    from playwright.sync_api import sync_playwright
+
+    from gough_pin.screenshot import CHROMIUM_ARGS, chromium_path
+
+    if shutil.which("chromium") is None:
+        pytest.skip("Debian's chromium is not installed (bash .ci/install)")
+    errors, requests, result = [], [], {}
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
+        try:
+            for width in (800, 1280):
+                page = browser.new_page(viewport={"width": width, "height": 900})
+                page.on("pageerror", lambda error: errors.append(f"pageerror: {error}"))
+                page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+                page.on("request", lambda request: requests.append(request.url))
+                page.goto(html_path.as_uri())
+                page.wait_for_load_state("load")
+                result["headings"] = [t.strip() for t in page.locator("h2").all_text_contents()]
+                result["broken_images"] = page.evaluate(
+                    "[...document.images].filter(i => !i.complete || i.naturalWidth === 0)"
+                    ".length")
+                result["images"] = page.evaluate("document.images.length")
+                result["text"] = page.text_content("body")
+                result[f"overflow_{width}"] = page.evaluate(
+                    "document.documentElement.scrollWidth - window.innerWidth")
+                path = shots / f"certificate_{width}.png"
+                page.screenshot(path=str(path), full_page=True)
+                result[f"shot_{width}"] = path
+                page.close()
+        finally:
+            browser.close()
+    result["errors"], result["requests"] = errors, requests
+    return result
+
+
+def _pdf_pages(pdf: Path, out: Path) -> tuple[int, str, list[Path]]:
+    if shutil.which("pdftoppm") is None:
+        pytest.skip("poppler-utils is not installed (bash .ci/install)")
+    info = subprocess.run(["pdfinfo", str(pdf)], capture_output=True, text=True, check=True)
+    pages = int(next(line.split()[-1] for line in info.stdout.splitlines()
+                     if line.startswith("Pages:")))
+    text = subprocess.run(["pdftotext", "-layout", str(pdf), "-"], capture_output=True,
+                          text=True, check=True).stdout
+    subprocess.run(["pdftoppm", "-r", "40", "-png", str(pdf), str(out / "page")], check=True)
+    return pages, text, sorted(out.glob("page-*.png"))
+
+
+def _not_blank(png: Path) -> bool:
+    from PIL import Image
+
+    pixels = np.asarray(Image.open(png).convert("L"), dtype=float)
+    return pixels.std() > 5.0 and (pixels < 128).mean() > 0.002
+
+
+@pytest.fixture(scope="module")
+def inverse_calibration(tmp_path_factory):
+    """plan -> simulated measurements with one bad reading -> calibrate (hold-out, --plan)."""
+    tmp = tmp_path_factory.mktemp("inverse")
+    platform = gough_pin.load_platform()
+    plan = tmp / "plan.json"
+    assert main(["plan", "-n", "20", "--out", str(plan)]) == 0
+    poses = np.asarray(json.loads(plan.read_text())["poses"])
+    noise = NoiseModel()
+    one = simulate_experiments(platform.geometry, poses, 1, seed=3, noise=noise)
+    readings = one.readings[0].copy()
+    readings[OUTLIER_ROW, OUTLIER_LEG - 1] += 2e-3  # 2 mm off: 200 noise levels
+    measured = tmp / "measured.csv"
+    write_measurements_csv(measured, one.measured_poses[0], readings)
+    out = tmp / "cal.urdf"
+    assert main(["calibrate", "--measurements", str(measured), "--holdout", "3", "--plan",
+                 str(plan), "--out", str(out)]) == 0
+    return {"dir": tmp, "report": tmp / "cal.report.json", "urdf": out, "poses":
+            one.measured_poses[0], "readings": readings, "plan": plan, "measured": measured}
+
+
+def test_calibrate_records_residuals_that_pinocchio_reproduces(inverse_calibration):
+    """The recorded leg residuals are measured reading minus the calibrated model's reading;
+    Pinocchio's inverse kinematics of the written URDF gives the same numbers."""
+    report = json.loads(inverse_calibration["report"].read_text())
+    record = report["certificate"]
+    residuals = np.asarray(record["residuals"]["values"])
+    calibrated = gough_pin.load_platform(inverse_calibration["urdf"])
+    independent = inverse_calibration["readings"] - calibrated.inverse_kinematics(
+        inverse_calibration["poses"])
+    assert np.abs(residuals - independent).max() < 1e-9
+    assert abs(residuals[OUTLIER_ROW, OUTLIER_LEG - 1]) > 1e-3  # the bad reading stands out
+    provenance = record["provenance"]
+    digest = __import__("hashlib").sha256(inverse_calibration["measured"].read_bytes())
+    assert provenance["inputs"]["--measurements"]["sha256"] == digest.hexdigest()
+    assert provenance["command_line"][:2] == ["gough-pin", "calibrate"] or \
+        provenance["command_line"][0] != ""
+    assert record["plan"]["certificate"]["exact_efficiency"] > 0
+    assert len(record["residuals"]["held_out_rows"]) == 3
+
+
+def test_certificate_renders_every_section_in_chromium_and_as_pdf(inverse_calibration,
+                                                                  tmp_path):
+    html, pdf = tmp_path / "cert.html", tmp_path / "cert.pdf"
+    assert main(["report", "--calibration", str(inverse_calibration["report"]), "--out",
+                 str(html), "--out", str(pdf)]) == 0
+    page = _browser_check(html, tmp_path)
+    assert page["errors"] == []
+    assert [h.split(". ", 1)[1] for h in page["headings"]] == SECTION_TITLES
+    # self-contained: the page itself is the only request (pictures are data: URLs)
+    assert all(u.startswith(("file:", "data:")) for u in page["requests"]), page["requests"]
+    assert len({u for u in page["requests"] if u.startswith("file:")}) == 1
+    assert page["images"] >= 5 and page["broken_images"] == 0
+    text = page["text"]
+    assert "not recorded" not in text.lower()
+    for name in ("a1_x", "b6_z", "l6", "U (k = 2)", "µm"):
+        assert name in text
+    # the outlier is named by file line and leg, and why
+    assert f"outlier: leg {OUTLIER_LEG}" in text and "|r/σ| > 6" in text
+    assert page["overflow_1280"] <= 0
+    for width in (800, 1280):
+        assert _not_blank(page[f"shot_{width}"])
+    pages, pdf_text, pngs = _pdf_pages(pdf, tmp_path)
+    assert pages >= 2 and len(pngs) == pages
+    for title in SECTION_TITLES:
+        assert title in pdf_text, title
+    assert all(_not_blank(p) for p in pngs[:-1])
+
+
+def test_expanded_uncertainty_in_the_page_is_twice_the_covariance_std(inverse_calibration):
+    """The U column is k = 2 times the square root of the covariance diagonal the report
+    stores (a different field from the per-parameter std the table is built from)."""
+    report = load_report(inverse_calibration["report"])
+    page = certificate_html(report, map_points=7)
+    covariance = np.asarray(report["covariance_m2"])
+    expanded_um = 2e6 * np.sqrt(np.diag(covariance))
+    for k in (0, 6, 20, 41):
+        name = parameter_names()[k]
+        row = page.split(f"<td>{name}</td>", 1)[1].split("</tr>", 1)[0]
+        cells = [c.split("</td>")[0] for c in row.split("<td>")[1:]]
+        assert float(cells[4]) == pytest.approx(expanded_um[k], rel=5e-3)
+
+
+def test_accuracy_maps_match_finite_differences_of_forward_kinematics():
+    """The predicted position/orientation std at a pose equals sqrt(tr(A C A^T)) with A from
+    central differences of Pinocchio's forward kinematics at the pose's readings (another
+    platform than the bundled one, a random covariance)."""
+    geometry = Geometry.from_yaml(geometry_file("vertical_horizontal"))
+    platform = gough_pin.Platform.from_geometry(geometry)
+    rng = np.random.default_rng(5)
+    root = rng.normal(size=(42, 42)) * 1e-5
+    covariance = root @ root.T
+    pose = geometry.home_pose.copy()
+    pose[:3] += 0.002 * rng.normal(size=3)
+    readings = platform.inverse_kinematics(pose)
+    p0 = geometry.parameter_vector()
+    step = 1e-7
+    columns = []
+    for k in range(42):
+        ends = []
+        for sign in (-1, 1):
+            p = p0.copy()
+            p[k] += sign * step
+            moved = gough_pin.Platform.from_geometry(geometry.with_parameters(p))
+            ends.append(moved.forward_kinematics(readings, guess=pose))
+        rotation = rotation_matrices(ends[1][None, 3:])[0] @ rotation_matrices(
+            ends[0][None, 3:])[0].T
+
+        columns.append(np.concatenate([(ends[1][:3] - ends[0][:3]),
+                                       pin.log3(rotation)]) / (2 * step))
+    a = np.array(columns).T
+    sigma = a @ covariance @ a.T
+    position, orientation = pose_std(platform, pose[None, :], covariance)
+    assert position[0] == pytest.approx(np.sqrt(np.trace(sigma[:3, :3])), rel=1e-4)
+    assert orientation[0] == pytest.approx(np.sqrt(np.trace(sigma[3:, 3:])), rel=1e-4)
+    maps = accuracy_maps(platform, covariance, 4 * covariance, points=7)
+    ratio = maps.position_std_m["before"] / maps.position_std_m["after"]
+    finite = np.isfinite(ratio)
+    assert finite.sum() >= 9 and np.allclose(ratio[finite], 2.0)  # std scales as sqrt(C)
+
+
+@pytest.fixture(scope="module")
+def points_calibration(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("points")
+    g = gough_pin.load_platform().geometry
+    radius = 0.8 * float(np.linalg.norm(g.platform_anchors[:, :2], axis=1).max())
+    height = 0.05 * g.length_scale_m
+    targets = tmp / "targets.yaml"
+    targets.write_text(yaml.safe_dump({"targets": [
+        [float(radius * np.cos(a)), float(radius * np.sin(a)), float(height)]
+        for a in np.radians([0.0, 120.0, 240.0])]}))
+    plan, study, measured = tmp / "plan.json", tmp / "study.json", tmp / "measured.csv"
+    assert main(["plan", "-n", "24", "--device", "points", "--targets", str(targets),
+                 "--out", str(plan)]) == 0
+    assert main(["simulate", "--plan", str(plan), "--device", "points", "--targets",
+                 str(targets), "--trials", "2", "--distribution", "gaussian",
+                 "--perturbation", "1e-3", "--out", str(study), "--measurements-out",
+                 str(measured)]) == 0
+    out = tmp / "cal.urdf"
+    assert main(["calibrate", "--device", "points", "--targets", str(targets),
+                 "--measurements", str(measured), "--distribution", "gaussian",
+                 "--holdout", "4", "--out", str(out)]) == 0
+    return tmp / "cal.report.json"
+
+
+def test_points_device_certificate_shows_residuals_by_target(points_calibration, tmp_path):
+    report = json.loads(points_calibration.read_text())
+    record = report["certificate"]
+    residuals = np.asarray(record["residuals"]["values"])
+    fitted = np.setdiff1d(np.arange(len(residuals)), record["residuals"]["held_out_rows"])
+    # the fit's own residual rms, computed inside forward_identify
+    assert np.sqrt(np.mean(residuals[fitted] ** 2)) == pytest.approx(report["residual_rms"],
+                                                                    rel=1e-3)
+    assert len(record["covariance"]) == len(report["unknowns"])
+    html = tmp_path / "cert.html"
+    assert main(["report", "--calibration", str(points_calibration), "--out", str(html)]) == 0
+    page = _browser_check(html, tmp_path)
+    assert page["errors"] == []
+    assert [h.split(". ", 1)[1] for h in page["headings"]] == SECTION_TITLES
+    text = page["text"]
+    for phrase in ("|r| target 1", "|r| target 3", "removes no outliers", "frame_wz", "t3_z",
+                   "gauge dimension", "No plan recorded"):
+        assert phrase in text, phrase
+    assert _not_blank(page["shot_1280"])
+
+
+def test_a_report_without_record_says_what_is_missing(inverse_calibration, tmp_path):
+    report = json.loads(inverse_calibration["report"].read_text())
+    del report["certificate"]
+    page = certificate_html(report)
+    assert page.count("Not recorded") >= 3 and "Correlation matrix" in page
+
+
+@pytest.mark.parametrize("content, message", [
+    (None, "does not exist"), ("{", "not valid JSON"), ('{"a": 1}', "not a calibration report")])
+def test_bad_reports_are_one_line_errors(tmp_path, capsys, content, message):
+    path = tmp_path / "r.json"
+    if content is not None:
+        path.write_text(content)
+    assert main(["report", "--calibration", str(path), "--out", str(tmp_path / "c.html")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "c.html").exists()
+
+
+def test_report_refuses_an_unknown_output_format(inverse_calibration, tmp_path, capsys):
+    assert main(["report", "--calibration", str(inverse_calibration["report"]), "--out",
+                 str(tmp_path / "c.docx")]) == 2
+    assert ".html or .htm or .pdf" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("value", [3e-10, 7e-9, 2e-6, 9.99e-4, 1e-3, 0.5, 3.0, 40.0])
+def test_display_units_put_the_value_in_one_to_a_thousand(value):
+    """Brute force: the chosen unit is the largest whose value is >= 1 (nm at the bottom)."""
+    for helper, names in ((display_length_unit, ("m", "mm", "µm", "nm")),
+                          (display_angle_unit, ("rad", "mrad", "µrad", "nrad"))):
+        name, size = helper(value)
+        expected = next((k for k, s in enumerate((1.0, 1e-3, 1e-6, 1e-9)) if value >= s), 3)
+        assert name == names[expected]
+        assert value / size >= 1 or expected == 3
+        assert value / size < 1000 or expected == 0
