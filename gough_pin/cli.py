@@ -369,7 +369,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
-            plot_residuals(validation, args.plot)
+            plot_residuals(validation, args.plot, residuals_m=np.asarray(
+                report["certificate"]["residuals"]["values"]))
     print(report["text"])
     print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}"
           + (f" and {args.plot}" if args.plot else ""))

@@ -39,14 +39,19 @@ def save_png(fig: Any, path: str | os.PathLike[str]) -> Path:
 
 def label_log_axis(axis: Any) -> None:
     """Plain-number tick labels on a log-scale axis (``0.05, 0.1, 0.2, 0.5``, not ``10⁻¹``):
-    at 1, 2, 5 times each decade when the axis spans at most four decades, else at each
-    decade, so a short range still gets several labelled ticks."""
+    at every integer multiple of the decade when the axis spans about one decade or less, at
+    1, 2, 5 times each decade up to four decades, else at each decade, so that a short range
+    still gets several labelled ticks (call it after the data are plotted)."""
     import numpy as np
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
     low, high = sorted(axis.get_view_interval())
     decades = np.log10(max(high, 1e-300) / max(low, 1e-300))
-    subs = (1.0, 2.0, 5.0) if decades <= 4 else (1.0,)
+    subs: tuple[float, ...] = (1.0,)
+    if decades <= 1.3:
+        subs = tuple(float(k) for k in range(1, 10))
+    elif decades <= 4:
+        subs = (1.0, 2.0, 5.0)
     axis.set_major_locator(LogLocator(base=10, subs=subs))
     axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
     axis.set_minor_formatter(NullFormatter())

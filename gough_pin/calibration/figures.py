@@ -4,8 +4,9 @@
   poses and after calibration with N selected poses (N = 18).
 * Figure 4: mean error against the number of poses (8 to 50) for random and selected sets.
 
-Data come back as dataclasses (JSON-ready with ``to_dict``); ``plot_*`` write PNG files with
-matplotlib's Agg backend.
+Data come back as dataclasses (JSON-ready with ``to_dict``); ``*_figure`` make the matplotlib
+figures (lengths in the unit their values call for, parameters by name, legs and poses
+numbered from 1) and ``plot_*`` write them (PNG, PDF or SVG) with matplotlib's Agg backend.
 """
 
 from __future__ import annotations
@@ -20,10 +21,12 @@ import numpy as np
 
 from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
 from gough_pin.calibration.validation import FitValidation
+from gough_pin.geometry import parameter_names
 from gough_pin.platform import Platform
-from gough_pin.plotting import pyplot, save_png
+from gough_pin.plotting import label_log_axis, pyplot, save_png
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
+from gough_pin.units import display_unit_of
 
 
 @dataclass(frozen=True)
@@ -112,112 +115,178 @@ def figure4(platform: Platform, random_poses: Callable[[int], FloatArray],
                    selected_mean_m=selected_means, before_mean_m=before)
 
 
-def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
-    """Grouped bars of the per-parameter mean error (mm, log scale), PNG."""
+def _parameter_axis(ax: Any, count: int = 42) -> None:
+    """The 42 parameters by name on the x axis, legs separated by thin lines."""
+    names = parameter_names()[:count]
+    ax.set_xticks(np.arange(count), names, rotation=90, fontsize=7)
+    ax.set_xlim(-0.7, count - 0.3)
+    for k in range(7, count, 7):
+        ax.axvline(k - 0.5, color="#bbbbbb", linewidth=0.6, zorder=0)
+    ax.set_xlabel("kinematic parameter (a_i: base anchor, b_i: platform anchor, l_i: leg "
+                  "offset; legs i = 1..6)")
+
+
+def figure3_figure(data: Figure3) -> Any:
+    """Grouped bars of the per-parameter mean error (log scale, unit by magnitude)."""
     plt = pyplot()
     per = data.to_dict()["per_parameter_mean_m"]
+    band = data.random_band()
+    unit, size = display_unit_of(np.concatenate([per["before"], per["random"],
+                                                 per["selected"]]))
     index = np.arange(42)
-    fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
+    fig, ax = plt.subplots(figsize=(11, 4.8), dpi=110)
     for offset, (key, label, color) in enumerate(
             (("before", "before calibration", "#999999"),
              ("random", f"{data.random.n_poses} random poses", "#e07b00"),
              ("selected", f"{data.selected.n_poses} selected poses", "#1f5fbf"))):
-        ax.bar(index + (offset - 1) * 0.28, np.array(per[key]) * 1e3, width=0.28, label=label,
-               color=color)
+        ax.bar(index + (offset - 1) * 0.28, np.array(per[key]) / size, width=0.28,
+               label=label, color=color)
     ax.set_yscale("log")
-    ax.set_xlabel("kinematic parameter (a_i, b_i, l_i per leg)")
-    ax.set_ylabel("mean |error| [mm]")
-    band = data.random_band()
+    ax.set_ylabel(f"mean |parameter error| [{unit}]")
     if band:
-        ax.axhspan(band["p10"] * 1e3, band["p90"] * 1e3, color="#e07b00", alpha=0.12,
+        ax.axhspan(band["p10"] / size, band["p90"] / size, color="#e07b00", alpha=0.12,
                    label=f"mean error of {band['draws']} other random sets (10-90 %)")
-        ax.axhline(band["median"] * 1e3, color="#e07b00", linestyle="--", linewidth=1,
+        ax.axhline(band["median"] / size, color="#e07b00", linestyle="--", linewidth=1,
                    label="their median")
-    ax.axhline(data.selected.after_mean * 1e3, color="#1f5fbf", linestyle="--", linewidth=1,
+    ax.axhline(data.selected.after_mean / size, color="#1f5fbf", linestyle="--", linewidth=1,
                label="selected: mean")
     ratio = data.random.after_mean / data.selected.after_mean
     ax.set_title(f"Figure 3 reproduced: {data.random.trials} trials; selected poses reduce the "
                  f"error {ratio:.1f}x vs random")
-    ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
+    _parameter_axis(ax)
+    label_log_axis(ax.yaxis)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.32), ncol=3, frameon=False,
+              fontsize=8)
     fig.tight_layout()
-    return save_png(fig, path)
+    return fig
+
+
+def plot_figure3(data: Figure3, path: str | os.PathLike[str]) -> Path:
+    """Write :func:`figure3_figure`."""
+    return save_png(figure3_figure(data), path)
+
+
+def figure4_figure(data: Figure4) -> Any:
+    """Mean error against number of poses (log scale, unit by magnitude)."""
+    plt = pyplot()
+    unit, size = display_unit_of([data.before_mean_m, *data.random_mean_m,
+                                  *data.selected_mean_m])
+    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
+    ax.axhline(data.before_mean_m / size, color="#999999", linestyle="--",
+               label="before calibration")
+    ax.plot(data.counts, np.array(data.random_mean_m) / size, "o-", color="#e07b00", ms=3,
+            label="random poses")
+    ax.plot(data.counts, np.array(data.selected_mean_m) / size, "s-", color="#1f5fbf", ms=3,
+            label="selected poses (convex + DETMAX on corners)")
+    ax.set_yscale("log")
+    label_log_axis(ax.yaxis)
+    ax.set_xlabel("number of measurement poses N")
+    ax.set_ylabel(f"mean |error| over the 42 parameters [{unit}]")
+    ax.set_title("Figure 4 reproduced")
+    ax.grid(which="both", alpha=0.25)
+    ax.legend()
+    fig.tight_layout()
+    return fig
 
 
 def plot_figure4(data: Figure4, path: str | os.PathLike[str]) -> Path:
-    """Mean error against number of poses (mm, log scale), PNG."""
+    """Write :func:`figure4_figure`."""
+    return save_png(figure4_figure(data), path)
+
+
+def monte_carlo_figure(result: MonteCarloResult) -> Any:
+    """Per parameter (by name): mean |error| after calibration, Monte Carlo std and predicted
+    std, in the length unit their values call for (µm for a calibrated hexapod)."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4.2), dpi=110)
-    ax.axhline(data.before_mean_m * 1e3, color="#999999", linestyle="--",
-               label="before calibration")
-    ax.plot(data.counts, np.array(data.random_mean_m) * 1e3, "o-", color="#e07b00", ms=3,
-            label="random poses")
-    ax.plot(data.counts, np.array(data.selected_mean_m) * 1e3, "s-", color="#1f5fbf", ms=3,
-            label="selected poses (convex + DETMAX on corners)")
+    index = np.arange(42)
+    mean_after = result.errors_after.mean(axis=0)
+    unit, size = display_unit_of(np.concatenate([mean_after, result.simulated_std,
+                                                 result.predicted_std]))
+    fig, ax = plt.subplots(figsize=(11, 4.6), dpi=110)
+    ax.bar(index, mean_after / size, color="#1f5fbf", alpha=0.6,
+           label="mean |error| after calibration")
+    ax.plot(index, result.simulated_std / size, "o", color="#e07b00", label="Monte Carlo std")
+    ax.plot(index, result.predicted_std / size, "_", color="k", ms=12, mew=2,
+            label="predicted std (linearized)")
     ax.set_yscale("log")
-    ax.set_xlabel("number of measurement poses")
-    ax.set_ylabel("mean |error| over 42 parameters [mm]")
-    ax.set_title("Figure 4 reproduced")
-    ax.legend()
+    label_log_axis(ax.yaxis)
+    _parameter_axis(ax)
+    ax.set_ylabel(f"parameter error [{unit}]")
+    ax.grid(axis="y", which="both", alpha=0.25)
+    before_unit, before_size = display_unit_of([result.before_mean])
+    ax.set_title(f"{result.trials} trials x {result.n_poses} poses: mean |parameter error| "
+                 f"before {result.before_mean / before_size:.3g} {before_unit}, after "
+                 f"{result.after_mean / size:.3g} {unit}")
+    low, high = ax.get_ylim()
+    ax.set_ylim(low, high * (high / low) ** 0.35)  # room for the legend above the bars
+    label_log_axis(ax.yaxis)
+    ax.legend(fontsize=8, ncol=3, loc="upper center")
     fig.tight_layout()
-    return save_png(fig, path)
+    return fig
 
 
 def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> Path:
-    """Per parameter: mean |error| after calibration, Monte Carlo std and predicted std (mm)."""
-    plt = pyplot()
-    index = np.arange(42)
-    fig, ax = plt.subplots(figsize=(11, 4), dpi=110)
-    ax.bar(index, result.errors_after.mean(axis=0) * 1e3, color="#1f5fbf", alpha=0.6,
-           label="mean |error| after calibration")
-    ax.plot(index, result.simulated_std * 1e3, "o", color="#e07b00", label="Monte Carlo std")
-    ax.plot(index, result.predicted_std * 1e3, "_", color="k", ms=12, mew=2,
-            label="predicted std (linearized)")
-    ax.set_yscale("log")
-    ax.set_xticks(index[::7] + 3, [f"leg {k}" for k in range(1, 7)])
-    ax.set_ylabel("[mm]")
-    ax.set_title(f"{result.trials} trials x {result.n_poses} poses: before "
-                 f"{result.before_mean * 1e3:.3g} mm, after {result.after_mean * 1e3:.3g} mm "
-                 "(mean |error|)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return save_png(fig, path)
+    """Write :func:`monte_carlo_figure`."""
+    return save_png(monte_carlo_figure(result), path)
 
 
-def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
-                   first_line: int = 2) -> Path:
-    """Normalized residuals :math:`z = F / \\sigma` of every pose and leg (bars per pose, one
-    colour per leg), the outlier threshold, dropped equations circled and held-out poses
-    shaded; the title carries the goodness-of-fit test."""
+def residuals_figure(validation: FitValidation, first_line: int = 2,
+                     residuals_m: FloatArray | None = None) -> Any:
+    r"""Residuals of every pose and leg (bars per pose, one colour per leg, legs 1..6): the
+    leg-length residual in the unit its values call for (with ``residuals_m (N, 6)``,
+    measured reading minus the calibrated model's) above, the normalized residual
+    :math:`z = F / \sigma` (residual over the noise model's std) below, with the outlier
+    threshold, dropped equations circled and held-out poses shaded; the title carries the
+    goodness-of-fit test."""
     from gough_pin.calibration.validation import OUTLIER_Z
 
     plt = pyplot()
     z = validation.normalized
     rows = np.arange(z.shape[0])
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.35 * len(rows) + 2), 4), dpi=110)
+    panels = [] if residuals_m is None else [np.asarray(residuals_m, dtype=float)]
+    panels.append(z)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(max(7.0, 0.35 * len(rows) + 2),
+                                                      3.6 * len(panels)), dpi=110,
+                             squeeze=False)
     width = 0.8 / 6
-    for leg in range(6):
-        ax.bar(rows + (leg - 2.5) * width, z[:, leg], width, label=f"leg {leg + 1}")
-    if validation.holdout is not None:
-        for row in validation.holdout.rows:
-            ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
-    for row, leg in validation.dropped:
-        ax.plot(row + (leg - 3.5) * width, z[row, leg - 1], "o", ms=10, mfc="none", mec="red",
-                mew=2)
-    for sign in (-1, 1):
-        ax.axhline(sign * OUTLIER_Z, color="red", linestyle="--", linewidth=1)
-    ax.set_yscale("symlog", linthresh=OUTLIER_Z)
-    top = max(float(np.abs(z).max()), OUTLIER_Z)
-    decades = [10.0**k for k in range(1, int(np.ceil(np.log10(top))) + 1)]
-    ax.set_yticks([-d for d in decades[::-1]] + [-OUTLIER_Z, 0, OUTLIER_Z] + decades)
-    ax.set_yticklabels([f"{v:g}" for v in ([-d for d in decades[::-1]] +
-                                           [-OUTLIER_Z, 0, OUTLIER_Z] + decades)])
-    ax.set_xticks(rows, [str(r + first_line) for r in rows], fontsize=7)
-    ax.set_xlabel("file line" if first_line else "row")
-    ax.set_ylabel("residual / noise model")
-    ax.set_title(f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
-                 f"(p = {validation.p_value:.2g}); red circles: outliers dropped; grey: held out",
-                 fontsize=9)
-    ax.legend(fontsize=7, ncol=6, loc="upper right")
+    for ax, values in zip(axes[:, 0], panels):
+        normalized = values is z
+        unit, size = ("", 1.0) if normalized else display_unit_of(values)
+        for leg in range(6):
+            ax.bar(rows + (leg - 2.5) * width, values[:, leg] / size, width,
+                   label=f"leg {leg + 1}")
+        if validation.holdout is not None:
+            for row in validation.holdout.rows:
+                ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
+        for row, leg in validation.dropped:
+            ax.plot(row + (leg - 3.5) * width, values[row, leg - 1] / size, "o", ms=10,
+                    mfc="none", mec="red", mew=2)
+        ax.axhline(0, color="k", linewidth=0.6)
+        if normalized:
+            for sign in (-1, 1):
+                ax.axhline(sign * OUTLIER_Z, color="red", linestyle="--", linewidth=1)
+            ax.set_yscale("symlog", linthresh=OUTLIER_Z)
+            top = max(float(np.abs(z).max()), OUTLIER_Z)
+            decades = [10.0**k for k in range(1, int(np.ceil(np.log10(top))) + 1)]
+            ticks = [-d for d in decades[::-1]] + [-OUTLIER_Z, 0, OUTLIER_Z] + decades
+            ax.set_yticks(ticks, [f"{v:g}" for v in ticks])
+            ax.set_ylabel("normalized residual r/σ (dimensionless)")
+        else:
+            ax.set_ylabel(f"leg-length residual [{unit}]")
+            ax.grid(axis="y", alpha=0.3)
+        ax.set_xticks(rows, [str(r + first_line) for r in rows], fontsize=7)
+        ax.set_xlim(-0.7, len(rows) - 0.3)
+        ax.set_xlabel("pose (measurement file line)" if first_line else "pose (row, from 1)")
+        ax.legend(fontsize=7, ncol=6, loc="upper right")
+    axes[0, 0].set_title(
+        f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
+        f"(p = {validation.p_value:.2g}); red circles: outliers dropped (|r/σ| > "
+        f"{OUTLIER_Z:g}); grey: held out", fontsize=9)
     fig.tight_layout()
-    return save_png(fig, path)
+    return fig
+
+
+def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
+                   first_line: int = 2, residuals_m: FloatArray | None = None) -> Path:
+    """Write :func:`residuals_figure`."""
+    return save_png(residuals_figure(validation, first_line, residuals_m), path)
