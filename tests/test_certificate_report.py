@@ -24,7 +24,7 @@ from gough_pin.cli import main
 from gough_pin.geometry import Geometry, parameter_names
 from gough_pin.measurements import write_measurements_csv
 from gough_pin.pose import rotation_matrices
-from gough_pin.units import display_angle_unit, display_length_unit
+from gough_pin.units import display_angle_unit, display_length_unit, display_unit_of
 
 #: The sections issue 19 asks for, as the page must title them.
 SECTION_TITLES = [
@@ -294,3 +294,37 @@ def test_display_units_put_the_value_in_one_to_a_thousand(value):
         assert name == names[expected]
         assert value / size >= 1 or expected == 3
         assert value / size < 1000 or expected == 0
+
+
+def test_pose_device_certificate_shows_micrometres_and_microradians(inverse_calibration,
+                                                                     tmp_path):
+    """Forward method with a pose device in an unknown frame: residuals by pose and
+    coordinate, positions and rotations each in the unit their size calls for (the 2 mm bad
+    reading stays in: the forward method keeps every row); the position rows' rms is the
+    fit's own."""
+    out = tmp_path / "cal.urdf"
+    assert main(["calibrate", "--measurements", str(inverse_calibration["measured"]),
+                 "--device-frame", "unknown", "--accept-poor-fit", "--out", str(out)]) == 0
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    residuals = report["certificate"]["residuals"]
+    assert residuals["columns"] == ["x", "y", "z", "rx", "ry", "rz"]
+    assert residuals["units"] == ["m"] * 3 + ["rad"] * 3
+    values = np.asarray(residuals["values"])
+    assert np.sqrt(np.mean(values[:, :3] ** 2)) == pytest.approx(report["residual_rms"],
+                                                                 rel=1e-3)
+    page = certificate_html(report, map_points=7)
+    length_unit = display_unit_of(values[:, :3])[0]
+    angle_unit = display_unit_of(values[:, 3:], "angle")[0]
+    assert length_unit in ("µm", "mm") and angle_unit in ("µrad", "mrad")
+    for phrase in (f"x [{length_unit}]", f"rz [{angle_unit}]", "rotation vector of R_measured",
+                   "frame_wz"):
+        assert phrase in page, phrase
+
+
+def test_an_unregularized_fit_says_there_is_no_before(inverse_calibration, tmp_path):
+    out = tmp_path / "cal.urdf"
+    assert main(["calibrate", "--measurements", str(inverse_calibration["measured"]),
+                 "--prior-std", "none", "--accept-poor-fit", "--out", str(out)]) == 0
+    page = certificate_html(load_report(tmp_path / "cal.report.json"), map_points=7)
+    assert "No map before calibration" in page and "No identifiability analysis" in page
+    assert "No plan recorded" in page and "No hold-out" in page

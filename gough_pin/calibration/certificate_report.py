@@ -26,6 +26,7 @@ import json
 import os
 import subprocess
 import tempfile
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -277,8 +278,9 @@ def accuracy_map_figure(maps: Any) -> Any:
             ax.set_xlabel(f"platform x in the base frame [{unit_x}]")
             ax.set_ylabel(f"platform y in the base frame [{unit_x}]")
             ax.set_title(f"{quantity}\n{titles[when]}", fontsize=9)
-    fig.suptitle(f"grid at the home height z = {maps.z_m / size_x:.4g} {unit_x} and home "
-                 "orientation; white: outside the workspace", fontsize=9)
+    caption = (f"grid at the home height z = {maps.z_m / size_x:.4g} {unit_x} and home "
+               "orientation; white: outside the workspace")
+    fig.suptitle("\n".join(textwrap.wrap(caption, 60 * len(whens))), fontsize=9)
     fig.tight_layout()
     return fig
 
@@ -705,6 +707,9 @@ def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
                  "calibration's gauge; device frame, targets and encoder gains are not part "
                  "of the map.</p>")
     text += _table(["", "mean σ_P", "max σ_P", "mean σ_θ", "max σ_θ", "grid poses"], rows)
+    if "before" not in maps.position_std_m:
+        text += _none("No map before calibration: the fit had no prior, so the report does not know the "
+                      "drawing's tolerance (calibrate with --prior-std for one).")
     text += _png(accuracy_map_figure(maps))
     return text
 
