@@ -448,8 +448,8 @@ def _view(args: argparse.Namespace) -> int:
     from gough_pin.viz import PlatformViewer
 
     require_suffix(args.html, (".html", ".htm"), "--html")
-    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
-                   {"--html": args.html})
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets,
+                    "--nominal": args.nominal}, {"--html": args.html})
     platform = _platform(args)
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
     if poses is not None:
@@ -459,6 +459,7 @@ def _view(args: argparse.Namespace) -> int:
         from gough_pin.calibration.devices import read_targets
 
         targets = read_targets(args.targets)
+    nominal = None if args.nominal is None else gough_pin.load_platform(args.nominal).geometry
     with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
         if targets is not None:
             viewer.show_targets(targets)
@@ -480,9 +481,14 @@ def _view(args: argparse.Namespace) -> int:
                       "(the straight path between two poses left the workspace), "
                       f"{report.infeasible_segments} stay infeasible either way"
                       + (f" ({count} candidates in the plan's set)" if count else ""))
+        from gough_pin import viz_annotations
+
+        legend = viz_annotations.annotate(
+            viewer, plan=poses is not None, candidates=bool(args.candidates), nominal=nominal,
+            exaggeration=args.exaggerate)
         if args.html:
             with output_group():
-                viewer.save_html(args.html)
+                viz_annotations.save_html(viewer, args.html, legend)
             print(f"wrote {args.html}")
             return 0
         where = "" if args.host in ("127.0.0.1", "localhost", "::1") else \
@@ -794,6 +800,12 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
                       "YAML (targets: [[x, y, z], ...], platform frame, m)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
+    view.add_argument("--nominal", help="also draw this model's legs (e.g. the drawing, when "
+                      "--urdf is the calibrated model) as green lines where it puts them at "
+                      "the same readings, at the displayed pose (use with --no-animate)")
+    view.add_argument("--exaggerate", type=_number(positive=True), default=1.0,
+                      help="multiply the nominal-vs-drawn differences by this (mm on a metre "
+                      "platform are invisible otherwise)")
     view.add_argument("--no-animate", action="store_true", help="no animation through the plan")
     view.add_argument("--steps", type=_integer(1, MAX_STEPS), default=20,
                       help="animation frames per segment")

@@ -708,8 +708,8 @@ def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
                  "of the map.</p>")
     text += _table(["", "mean σ_P", "max σ_P", "mean σ_θ", "max σ_θ", "grid poses"], rows)
     if "before" not in maps.position_std_m:
-        text += _none("No map before calibration: the fit had no prior, so the report does not know the "
-                      "drawing's tolerance (calibrate with --prior-std for one).")
+        text += _none("No map before calibration: the fit had no prior, so the report does "
+                      "not know the drawing's tolerance (calibrate with --prior-std for one).")
     text += _png(accuracy_map_figure(maps))
     return text
 
