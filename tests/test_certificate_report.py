@@ -328,3 +328,31 @@ def test_an_unregularized_fit_says_there_is_no_before(inverse_calibration, tmp_p
     page = certificate_html(load_report(tmp_path / "cal.report.json"), map_points=7)
     assert "No map before calibration" in page and "No identifiability analysis" in page
     assert "No plan recorded" in page and "No hold-out" in page
+
+
+@pytest.mark.parametrize("name", ["home_at_stroke_start", "telescope"])
+def test_certificate_of_other_platforms_has_maps_and_names_weak_parameters(name, tmp_path):
+    """Another platform (home at a stroke end: the grid moves to mid-workspace height; a
+    telescope hexapod: parameters left at the drawing are named)."""
+    geometry = str(geometry_file(name))
+    plan, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    assert main(["plan", "--urdf", geometry, "-n", "16", "--out", str(plan)]) == 0
+    assert main(["simulate", "--urdf", geometry, "--plan", str(plan), "--trials", "2",
+                 "--perturbation", "2e-4", "--out", str(tmp_path / "s.json"),
+                 "--measurements-out", str(measured)]) == 0
+    assert main(["calibrate", "--urdf", geometry, "--measurements", str(measured),
+                 "--accept-poor-fit", "--out", str(tmp_path / "cal.urdf")]) == 0
+    report = load_report(tmp_path / "cal.report.json")
+    page = certificate_html(report, map_points=9)
+    assert "No pose of the grid" not in page and "Not recorded" not in page
+    from gough_pin.calibration.accuracy_maps import accuracy_maps as maps_of
+
+    record = report["certificate"]
+    platform = gough_pin.Platform.from_geometry(Geometry.from_dict(record["nominal_geometry"]))
+    maps = maps_of(platform, np.asarray(report["covariance_m2"]),
+                   np.diag(np.asarray(record["prior_std_m"]) ** 2), points=9)
+    stats = maps.statistics()
+    assert stats["position_std_m_after"]["poses"] >= 9
+    assert stats["position_std_m_after"]["max"] < stats["position_std_m_before"]["mean"]
+    at_prior = report["identifiability"]["at_prior"]
+    assert all(p in page for p in at_prior)

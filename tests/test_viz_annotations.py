@@ -53,8 +53,8 @@ def test_nominal_legs_close_at_the_calibrated_readings():
 
 def _render(html, shots, name):
     pytest.importorskip("playwright")
-    from playwright.sync_api import sync_playwright
     from PIL import Image
+    from playwright.sync_api import sync_playwright
 
     from gough_pin.screenshot import CHROMIUM_ARGS, chromium_path
 

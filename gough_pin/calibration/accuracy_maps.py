@@ -9,7 +9,9 @@ coordinates :math:`[\delta P\ (m), \delta\theta\ (rad)]`.  The maps show
            \sigma_\theta(X) = \sqrt{\mathrm{tr}\,\Sigma_X[3:, 3:]},
 
 the RMS position and orientation error (the square root of the sum of the three variances)
-at each pose of a horizontal grid through the home pose (home height and orientation), with
+at each pose of a horizontal grid in the home orientation, at the home height or at the
+explored workspace's median height, whichever has more feasible grid poses (a home at a
+stroke end leaves almost no room at its own height), with
 :math:`C` the prior (the drawing's tolerance: "before") and the posterior ("after").
 Poses outside the feasible workspace are ``nan``.
 """
@@ -34,7 +36,8 @@ class AccuracyMaps:
 
     Attributes:
         x_m, y_m: grid axes ``(nx,)``, ``(ny,)`` [m, base frame].
-        z_m: the grid's height [m]; ``orientation_rad``: its orientation (the home's).
+        z_m: the grid's height [m] (module docstring); ``orientation_rad``: its orientation
+            (the home's).
         position_std_m: ``{"before": (ny, nx), "after": (ny, nx)}`` [m], ``nan`` outside the
             workspace; ``"before"`` is absent without a prior.
         orientation_std_rad: the same for orientation [rad].
@@ -54,9 +57,10 @@ class AccuracyMaps:
                             ("orientation_std_rad", self.orientation_std_rad)):
             for when, values in maps.items():
                 finite = values[np.isfinite(values)]
-                stats[f"{label}_{when}"] = {"mean": float(finite.mean()),
-                                            "max": float(finite.max()),
-                                            "poses": int(finite.size)}
+                if finite.size:
+                    stats[f"{label}_{when}"] = {"mean": float(finite.mean()),
+                                                "max": float(finite.max()),
+                                                "poses": int(finite.size)}
         return stats
 
 
@@ -75,15 +79,22 @@ def accuracy_maps(platform: Platform, after_m2: FloatArray, before_m2: FloatArra
                   points: int = GRID_POINTS, samples: int = 3000, seed: int = 0) -> AccuracyMaps:
     """The maps over an x-y grid spanning the explored workspace's x and y extent at the home
     height and orientation (``samples``, ``seed``: the workspace exploration)."""
-    limits = platform.workspace_limits(samples=samples, seed=seed)
-    home = platform.geometry.home_pose
+    workspace = platform.workspace(samples=samples, seed=seed)
+    limits = workspace.limits
     x = np.linspace(limits[0, 0], limits[0, 1], points)
     y = np.linspace(limits[1, 0], limits[1, 1], points)
     grid_x, grid_y = np.meshgrid(x, y)
-    poses = np.tile(home, (grid_x.size, 1))
-    poses[:, 0] = grid_x.ravel()
-    poses[:, 1] = grid_y.ravel()
-    feasible = platform.feasibility(poses).feasible
+    best = None
+    for height in (platform.geometry.home_pose[2], float(np.median(workspace.poses[:, 2]))):
+        home = platform.geometry.home_pose.copy()
+        home[2] = height
+        poses = np.tile(home, (grid_x.size, 1))
+        poses[:, 0] = grid_x.ravel()
+        poses[:, 1] = grid_y.ravel()
+        feasible = platform.feasibility(poses).feasible
+        if best is None or feasible.sum() > best[2].sum():
+            best = (home, poses, feasible)
+    home, poses, feasible = best
     position: dict[str, FloatArray] = {}
     orientation: dict[str, FloatArray] = {}
     covariances = {"after": after_m2} if before_m2 is None else {"before": before_m2,

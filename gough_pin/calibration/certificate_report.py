@@ -278,7 +278,7 @@ def accuracy_map_figure(maps: Any) -> Any:
             ax.set_xlabel(f"platform x in the base frame [{unit_x}]")
             ax.set_ylabel(f"platform y in the base frame [{unit_x}]")
             ax.set_title(f"{quantity}\n{titles[when]}", fontsize=9)
-    caption = (f"grid at the home height z = {maps.z_m / size_x:.4g} {unit_x} and home "
+    caption = (f"grid at the height z = {maps.z_m / size_x:.4g} {unit_x} and the home "
                "orientation; white: outside the workspace")
     fig.suptitle("\n".join(textwrap.wrap(caption, 60 * len(whens))), fontsize=9)
     fig.tight_layout()
@@ -691,6 +691,8 @@ def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
     if maps is None:
         return _none(why_not)
     stats = maps.statistics()
+    if not stats:
+        return _none("No pose of the grid is feasible on this platform: no map.")
     rows = []
     for when in ("before", "after"):
         p, o = stats.get(f"position_std_m_{when}"), stats.get(f"orientation_std_rad_{when}")
