@@ -356,3 +356,49 @@ def test_certificate_of_other_platforms_has_maps_and_names_weak_parameters(name,
     assert stats["position_std_m_after"]["max"] < stats["position_std_m_before"]["mean"]
     at_prior = report["identifiability"]["at_prior"]
     assert all(p in page for p in at_prior)
+
+
+def test_the_certificates_uncertainties_hold_in_simulation():
+    """Try to break the certificate's numbers: over simulated robots drawn from the prior
+    and Gaussian noise, |p_hat - p_true| <= U (k = 2) for about 95 % of the parameters, and
+    the pose the calibrated robot reaches when commanded by the estimate's readings misses
+    by the predicted sigma_P / sigma_theta (RMS over the robots)."""
+    from gough_pin import closed_form
+    from gough_pin.calibration.identification import identify
+    from gough_pin.design.candidates import random_feasible_poses
+    from gough_pin.design.planner import plan
+
+    platform = gough_pin.load_platform()
+    g = platform.geometry
+    poses = plan(platform, 20, continuous_certificate=False).poses
+    noise = NoiseModel(distribution="gaussian")
+    half_width = 1e-3
+    trials = 150
+    sim = simulate_experiments(g, poses, trials, seed=11, perturbation_m=half_width,
+                               noise=noise)
+    targets = random_feasible_poses(platform, 4, seed=12)
+    inside, position_sq, angle_sq, predicted_p, predicted_o = [], [], [], [], []
+    for t in range(trials):
+        result = identify(g, sim.measured_poses[t], sim.readings[t], noise,
+                          prior_std_m=half_width / np.sqrt(3))
+        error = result.parameters - sim.true_parameters[t]
+        inside.append(np.abs(error) <= 2 * np.sqrt(np.diag(result.covariance_m2)))
+        est = result.geometry
+        commanded = closed_form.readings(targets, est.base_anchors, est.platform_anchors,
+                                         est.leg_offsets)
+        reached, _ = closed_form.forward_kinematics_many(
+            sim.true_parameters[t:t + 1], commanded, targets, g.length_scale_m)
+        reached = reached[0]
+        position_sq.append(np.sum((reached[:, :3] - targets[:, :3]) ** 2, axis=1))
+        rot = rotation_matrices(reached[:, 3:]) @ np.transpose(rotation_matrices(
+            targets[:, 3:]), (0, 2, 1))
+        angle_sq.append([np.sum(pin.log3(r) ** 2) for r in rot])
+        p, o = pose_std(platform, targets, result.covariance_m2)
+        predicted_p.append(p**2)
+        predicted_o.append(o**2)
+    coverage = float(np.mean(inside))
+    assert 0.93 <= coverage <= 0.975, coverage
+    ratio_p = np.sqrt(np.mean(position_sq, axis=0) / np.mean(predicted_p, axis=0))
+    ratio_o = np.sqrt(np.mean(angle_sq, axis=0) / np.mean(predicted_o, axis=0))
+    assert np.all((ratio_p > 0.85) & (ratio_p < 1.18)), ratio_p
+    assert np.all((ratio_o > 0.85) & (ratio_o < 1.18)), ratio_o
