@@ -68,11 +68,20 @@ def _render(html, shots, name):
             page.on("pageerror", lambda error: errors.append(str(error)))
             page.goto(html.as_uri())
             page.wait_for_selector("canvas", timeout=60_000)
-            page.wait_for_timeout(6000)
             legend = page.text_content("#gough-pin-legend") or ""
             page.evaluate("document.getElementById('gough-pin-legend').remove()")
             path = shots / f"{name}.png"
-            page.screenshot(path=str(path))
+            # the scene loads asynchronously: wait until two shots 2 s apart are identical
+            # (textures decoded, everything drawn), at most a minute on a loaded machine
+            page.wait_for_timeout(3000)
+            previous = page.screenshot()
+            for _ in range(30):
+                page.wait_for_timeout(2000)
+                current = page.screenshot()
+                if current == previous:
+                    break
+                previous = current
+            path.write_bytes(current)
         finally:
             browser.close()
     return np.asarray(Image.open(path).convert("RGB")).astype(int), legend, errors
