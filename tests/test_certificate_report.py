@@ -402,3 +402,15 @@ def test_the_certificates_uncertainties_hold_in_simulation():
     ratio_o = np.sqrt(np.mean(angle_sq, axis=0) / np.mean(predicted_o, axis=0))
     assert np.all((ratio_p > 0.85) & (ratio_p < 1.18)), ratio_p
     assert np.all((ratio_o > 0.85) & (ratio_o < 1.18)), ratio_o
+
+
+def test_no_browser_no_pdf_and_no_half_written_outputs(inverse_calibration, tmp_path,
+                                                       monkeypatch, capsys):
+    """Without Chromium the PDF fails with one line, and the HTML of the same command is not
+    left behind (the outputs are written all or nothing)."""
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    html, pdf = tmp_path / "c.html", tmp_path / "c.pdf"
+    assert main(["report", "--calibration", str(inverse_calibration["report"]), "--out",
+                 str(html), "--out", str(pdf)]) == 2
+    assert "chromium" in capsys.readouterr().err
+    assert not html.exists() and not pdf.exists()
