@@ -10,38 +10,46 @@ accuracy over the workspace before (the drawing's tolerance, the prior) and afte
 posterior) calibration (:mod:`gough_pin.calibration.accuracy_maps`), identifiability, and the
 provenance (command line, date, package versions, SHA-256 of the inputs).
 
-Every picture is a matplotlib PNG inlined as base64, the style sheet is inline: the page loads
-nothing from anywhere.  The PDF is the page printed by headless Chromium
-(``--print-to-pdf``).  Works for the inverse method (pose instrument: residuals by pose and
-leg) and the forward method (pose or points device: residuals by pose and coordinate/target);
-a section whose data the report does not hold says so.
+Every picture is a matplotlib PNG inlined as base64
+(:mod:`gough_pin.calibration.certificate_figures`), the style sheet is inline: the page loads
+nothing from anywhere; the report's contents come through
+:mod:`gough_pin.calibration.certificate_data`.  The PDF is the page printed by headless
+Chromium (:mod:`gough_pin.calibration.certificate_pdf`).  Works for the inverse method (pose
+instrument: residuals by pose and leg) and the forward method (pose or points device:
+residuals by pose and coordinate/target); a section whose data the report does not hold says
+so.
 """
 
 from __future__ import annotations
 
-import base64
 import html
-import io
 import json
 import os
-import subprocess
-import tempfile
-import textwrap
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from gough_pin.errors import GoughPinError, OutputError
-from gough_pin.fileio import atomic_path, write_text_atomic
+from gough_pin.calibration.certificate_data import (
+    COVERAGE_K,
+    CertificateData,
+    ReportInputError,
+    certificate_data,
+    load_report,
+)
+from gough_pin.calibration.certificate_figures import (
+    accuracy_map_figure,
+    correlation_figure,
+    png_img,
+    residual_figure,
+    std_ratio_figure,
+    uncertainty_figure,
+)
+from gough_pin.calibration.certificate_pdf import print_pdf
+from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import N_PARAMETERS, Geometry
-from gough_pin.plotting import label_log_axis, pyplot
 from gough_pin.pose import FloatArray
 from gough_pin.units import display_angle_unit, display_length_unit, display_unit_of
-
-#: Coverage factor of the expanded uncertainty.
-COVERAGE_K = 2.0
 
 #: The page's sections, in order (the ids are the slugs of the titles).
 SECTIONS = (
@@ -59,256 +67,8 @@ SECTIONS = (
 )
 
 
-class ReportInputError(GoughPinError, ValueError):
-    """A calibration report that cannot be certified (missing, not JSON, not a report)."""
-
-
 def slug(title: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in title.lower()).strip("-")
-
-
-# ----------------------------------------------------------------------------- the data
-@dataclass(frozen=True)
-class CertificateData:
-    """The report's contents in one shape for both methods.
-
-    ``values``/``nominal``/``std`` are in SI per :attr:`units` (``"m"``, ``"rad"`` or ``"1"``);
-    ``covariance`` is over all unknowns; ``geometry_covariance_m2`` over the 42 parameters.
-    """
-
-    method: str  # "inverse" | "forward"
-    names: list[str]
-    units: list[str]
-    nominal: FloatArray
-    values: FloatArray
-    std: FloatArray
-    covariance: FloatArray | None
-    prior_std_m: FloatArray | None
-    report: dict[str, Any]
-    record: dict[str, Any] | None
-
-    @property
-    def geometry_covariance_m2(self) -> FloatArray | None:
-        if self.covariance is None:
-            return None
-        return self.covariance[:N_PARAMETERS, :N_PARAMETERS]
-
-    @property
-    def expanded_uncertainty(self) -> FloatArray:
-        """:math:`U = k u` with :data:`COVERAGE_K`."""
-        return COVERAGE_K * self.std
-
-
-def _unit_of(name: str) -> str:
-    if name.startswith("gain"):
-        return "1"
-    if name.startswith("frame_w"):
-        return "rad"
-    return "m"
-
-
-def load_report(path: str | os.PathLike[str]) -> dict[str, Any]:
-    """The JSON of a calibration report, or :class:`ReportInputError` naming the file."""
-    where = f"calibration report {path}"
-    try:
-        payload = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ReportInputError(f"{where} does not exist") from None
-    except IsADirectoryError:
-        raise ReportInputError(f"{where} is a directory") from None
-    except UnicodeDecodeError:
-        raise ReportInputError(f"{where} is not a text (UTF-8 JSON) file") from None
-    except json.JSONDecodeError as exc:
-        raise ReportInputError(f"{where} is not valid JSON: {exc}") from None
-    if not isinstance(payload, dict) or not ("parameters" in payload or "unknowns" in payload):
-        raise ReportInputError(f"{where} is not a calibration report (no 'parameters' or "
-                               "'unknowns'): give the .report.json that `gough-pin calibrate` "
-                               "writes beside the calibrated URDF")
-    return payload
-
-
-def certificate_data(report: dict[str, Any]) -> CertificateData:
-    """Unify the inverse-method and forward-method reports."""
-    record = report.get("certificate")
-    if "parameters" in report:
-        names = list(report["parameters"])
-        table = report["parameters"]
-        covariance = report.get("covariance_m2")
-        prior = report.get("prior_std_m")
-        return CertificateData(
-            method="inverse", names=names, units=["m"] * len(names),
-            nominal=np.array([table[n]["nominal_m"] for n in names]),
-            values=np.array([table[n]["identified_m"] for n in names]),
-            std=np.array([table[n]["predicted_std_m"] for n in names]),
-            covariance=None if covariance is None else np.asarray(covariance, float),
-            prior_std_m=None if prior is None else np.asarray(prior, float),
-            report=report, record=record)
-    names = list(report["unknowns"])
-    values = np.asarray(report["theta"], float)
-    nominal = np.asarray(record["nominal_theta"], float) if record and \
-        "nominal_theta" in record else np.full(len(names), np.nan)
-    covariance = record.get("covariance") if record else None
-    prior = record.get("prior_std_m") if record else None
-    return CertificateData(
-        method="forward", names=names, units=[_unit_of(n) for n in names], nominal=nominal,
-        values=values, std=np.asarray(report["std"], float),
-        covariance=None if covariance is None else np.asarray(covariance, float),
-        prior_std_m=None if prior is None else np.asarray(prior, float),
-        report=report, record=record)
-
-
-# ----------------------------------------------------------------------------- pictures
-def _png(fig: Any) -> str:
-    """``<img>`` with the figure as an inline base64 PNG; closes the figure."""
-    plt = pyplot()
-    buffer = io.BytesIO()
-    try:
-        fig.savefig(buffer, format="png", dpi=110)
-    finally:
-        plt.close(fig)
-    data = base64.b64encode(buffer.getvalue()).decode("ascii")
-    return f'<img class="figure" alt="figure" src="data:image/png;base64,{data}">'
-
-
-def correlation_figure(names: list[str], covariance: FloatArray) -> Any:
-    r"""The correlation matrix :math:`\rho` as a picture, every parameter named."""
-    plt = pyplot()
-    std = np.sqrt(np.clip(np.diag(covariance), 1e-300, None))
-    rho = covariance / np.outer(std, std)
-    n = len(names)
-    size = min(11.0, max(6.0, 0.16 * n + 2.5))
-    fig, ax = plt.subplots(figsize=(size + 1.2, size), dpi=110)
-    image = ax.imshow(rho, cmap="RdBu_r", vmin=-1, vmax=1, interpolation="nearest")
-    font = 7 if n <= 42 else 5.5
-    ax.set_xticks(range(n), names, rotation=90, fontsize=font)
-    ax.set_yticks(range(n), names, fontsize=font)
-    if n >= N_PARAMETERS:
-        for k in range(7, N_PARAMETERS, 7):  # the legs' blocks
-            ax.axhline(k - 0.5, color="k", linewidth=0.5)
-            ax.axvline(k - 0.5, color="k", linewidth=0.5)
-    bar = fig.colorbar(image, ax=ax, fraction=0.046, pad=0.03)
-    bar.set_label("correlation coefficient ρ (dimensionless)")
-    ax.set_title("correlation of the identified parameters (lines: leg blocks)")
-    fig.tight_layout()
-    return fig
-
-
-def uncertainty_figure(names: list[str], expanded: FloatArray, prior: FloatArray | None) -> Any:
-    """Expanded uncertainty U (k = 2) of each length parameter, against the prior's 2σ."""
-    plt = pyplot()
-    unit, size = display_unit_of(np.concatenate([expanded, [] if prior is None else 2 * prior]))
-    index = np.arange(len(names))
-    fig, ax = plt.subplots(figsize=(11, 4.2), dpi=110)
-    ax.bar(index, expanded / size, color="#1f5fbf", label="after calibration: U (k = 2)")
-    if prior is not None:
-        ax.plot(index, 2 * prior[: len(names)] / size, "_", color="#999999", ms=9, mew=2,
-                label="before (the drawing's tolerance): 2 × prior std")
-    ax.set_yscale("log")
-    label_log_axis(ax.yaxis)
-    ax.set_xticks(index, names, rotation=90, fontsize=7)
-    ax.set_xlim(-0.7, len(names) - 0.3)
-    ax.set_xlabel("kinematic parameter (a_i: base anchor, b_i: platform anchor, l_i: leg "
-                  "offset of leg i)")
-    ax.set_ylabel(f"expanded uncertainty U [{unit}]")
-    ax.grid(axis="y", which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
-
-
-def residual_figure(residuals: FloatArray, columns: list[str], units: list[str],
-                    first_line: int, held_out: list[int], dropped: list[tuple[int, int]],
-                    group: str) -> Any:
-    """Residuals by pose (file line) and leg/coordinate, one panel per unit (µm, µrad)."""
-    plt = pyplot()
-    kinds = [u for u in ("m", "rad") if u in units]
-    rows = np.arange(residuals.shape[0])
-    fig, axes = plt.subplots(len(kinds), 1, figsize=(max(7.0, 0.3 * len(rows) + 3),
-                                                    3.4 * len(kinds)), dpi=110, squeeze=False)
-    for ax, kind in zip(axes[:, 0], kinds):
-        cols = [k for k, u in enumerate(units) if u == kind]
-        unit, size = display_unit_of(residuals[:, cols], "angle" if kind == "rad" else "length")
-        width = 0.8 / len(cols)
-        for j, col in enumerate(cols):
-            ax.bar(rows + (j - (len(cols) - 1) / 2) * width, residuals[:, col] / size, width,
-                   label=columns[col])
-        for row in held_out:
-            ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
-        for row, col in dropped:
-            j = cols.index(col) if col in cols else None
-            if j is not None:
-                ax.plot(row + (j - (len(cols) - 1) / 2) * width, residuals[row, col] / size,
-                        "o", ms=9, mfc="none", mec="red", mew=2)
-        ax.axhline(0, color="k", linewidth=0.6)
-        step = max(1, len(rows) // 40)
-        ax.set_xticks(rows[::step], [str(r + first_line) for r in rows[::step]], fontsize=7)
-        ax.set_xlim(-0.7, len(rows) - 0.3)
-        ax.set_xlabel("pose (measurement file line)")
-        quantity = "orientation residual" if kind == "rad" else f"{group} residual"
-        ax.set_ylabel(f"{quantity} [{unit}]")
-        ax.grid(axis="y", alpha=0.3)
-        ax.legend(fontsize=7, ncol=min(len(cols), 9), loc="upper right")
-    axes[0, 0].set_title("measured minus calibrated model; grey: held-out poses; red circles: "
-                         "outliers removed", fontsize=9)
-    fig.tight_layout()
-    return fig
-
-
-def accuracy_map_figure(maps: Any) -> Any:
-    """Position and orientation std maps before and after, one colour scale per map."""
-    plt = pyplot()
-    whens = list(maps.position_std_m)
-    fig, axes = plt.subplots(2, len(whens), figsize=(5.2 * len(whens), 8.4), dpi=110,
-                             squeeze=False)
-    unit_x, size_x = display_length_unit(np.abs(np.concatenate([maps.x_m, maps.y_m])).max())
-    extent = [maps.x_m[0] / size_x, maps.x_m[-1] / size_x, maps.y_m[0] / size_x,
-              maps.y_m[-1] / size_x]
-    titles = {"before": "before calibration (prior: the drawing's tolerance)",
-              "after": "after calibration (posterior)"}
-    for row, (quantity, data, kind) in enumerate(
-            (("position std σ_P", maps.position_std_m, "length"),
-             ("orientation std σ_θ", maps.orientation_std_rad, "angle"))):
-        for col, when in enumerate(whens):
-            ax = axes[row, col]
-            unit, size = display_unit_of(data[when], kind)
-            image = ax.imshow(data[when] / size, origin="lower", extent=extent, cmap="viridis",
-                              aspect="equal")
-            bar = fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04)
-            bar.set_label(f"{quantity} [{unit}]")
-            ax.set_xlabel(f"platform x in the base frame [{unit_x}]")
-            ax.set_ylabel(f"platform y in the base frame [{unit_x}]")
-            ax.set_title(f"{quantity}\n{titles[when]}", fontsize=9)
-    caption = (f"grid at the height z = {maps.z_m / size_x:.4g} {unit_x} and the home "
-               "orientation; white: outside the workspace")
-    fig.suptitle("\n".join(textwrap.wrap(caption, 60 * len(whens))), fontsize=9)
-    fig.tight_layout()
-    return fig
-
-
-def std_ratio_figure(names: list[str], ratio: FloatArray) -> Any:
-    """Posterior std over prior std of each parameter (1: the data taught nothing)."""
-    plt = pyplot()
-    from gough_pin.calibration.identifiability import AT_PRIOR_RATIO, IMPROVED_RATIO
-
-    index = np.arange(len(names))
-    fig, ax = plt.subplots(figsize=(11, 3.8), dpi=110)
-    colours = np.where(ratio < IMPROVED_RATIO, "#1f5fbf",
-                       np.where(ratio > AT_PRIOR_RATIO, "#c0392b", "#e07b00"))
-    ax.bar(index, ratio, color=colours)
-    ax.axhline(IMPROVED_RATIO, color="#e07b00", linestyle="--", linewidth=1,
-               label=f"clearly improved below {IMPROVED_RATIO}")
-    ax.axhline(AT_PRIOR_RATIO, color="#c0392b", linestyle="--", linewidth=1,
-               label=f"left at the drawing above {AT_PRIOR_RATIO}")
-    ax.set_yscale("log")
-    label_log_axis(ax.yaxis)
-    ax.set_xticks(index, names, rotation=90, fontsize=7)
-    ax.set_xlim(-0.7, len(names) - 0.3)
-    ax.set_ylabel("posterior std / prior std (dimensionless)")
-    ax.set_xlabel("kinematic parameter")
-    ax.grid(axis="y", which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    return fig
 
 
 # ----------------------------------------------------------------------------- HTML helpers
@@ -487,7 +247,7 @@ def _parameters(data: CertificateData) -> str:
             "target j in the platform frame.</p>")
     text += _table(header, rows, "numbers")
     geometry_names = data.names[:N_PARAMETERS]
-    text += _png(uncertainty_figure(geometry_names, expanded[:N_PARAMETERS],
+    text += png_img(uncertainty_figure(geometry_names, expanded[:N_PARAMETERS],
                                     None if prior is None else prior[:N_PARAMETERS]))
     return text
 
@@ -496,7 +256,7 @@ def _correlation(data: CertificateData) -> str:
     if data.covariance is None:
         return _none("The report holds no covariance matrix, so no correlation can be shown.")
     strongest = _strongest_correlations(data.names, data.covariance)
-    text = _png(correlation_figure(data.names, data.covariance))
+    text = png_img(correlation_figure(data.names, data.covariance))
     if strongest:
         text += "<p>Strongest correlations:</p>" + _table(
             ["parameter", "parameter", "ρ"], [[a, b, f"{r:+.3f}"] for a, b, r in strongest])
@@ -512,12 +272,11 @@ def _strongest_correlations(names: list[str], covariance: FloatArray, count: int
     return [(names[upper[0][k]], names[upper[1][k]], float(rho[upper][k])) for k in order]
 
 
-def _residual_groups(columns: list[str], method: str, instrument: str) -> tuple[str, list[str]]:
+def _residual_quantity(method: str, instrument: str) -> str:
+    """What the length residuals are, for the picture's axis."""
     if method == "inverse":
-        return "leg-length", columns
-    if instrument == "points":
-        return "target position", columns
-    return "position", columns
+        return "leg-length"
+    return "target position" if instrument == "points" else "position"
 
 
 def _residuals(data: CertificateData) -> str:
@@ -531,7 +290,7 @@ def _residuals(data: CertificateData) -> str:
     columns, units = res["columns"], res["units"]
     first, held = res["first_line"], res["held_out_rows"]
     dropped = _dropped(data)
-    group, _ = _residual_groups(columns, data.method, record["instrument"].get("kind", ""))
+    group = _residual_quantity(data.method, record["instrument"].get("kind", ""))
     text = ""
     if data.method == "inverse":
         text += ("<p>Leg-length residual of each pose and leg: the measured reading minus the "
@@ -545,7 +304,7 @@ def _residuals(data: CertificateData) -> str:
                  "the rotation vector of R_measured R_predictedᵀ (rx, ry, rz).</p>")
     column_index = {c: k for k, c in enumerate(columns)}
     flat_dropped = [(r, column_index.get(f"leg {leg}", leg - 1)) for r, leg in dropped]
-    text += _png(residual_figure(values, columns, units, first, held, flat_dropped, group))
+    text += png_img(residual_figure(values, columns, units, first, held, flat_dropped, group))
     # the table: one row per pose
     shown_cols = _table_columns(values, columns, units, record)
     header = ["line"] + [f"{name} [{unit}]" for name, _, unit, _ in shown_cols] + ["note"]
@@ -712,7 +471,7 @@ def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
     if "before" not in maps.position_std_m:
         text += _none("No map before calibration: the fit had no prior, so the report does "
                       "not know the drawing's tolerance (calibrate with --prior-std for one).")
-    text += _png(accuracy_map_figure(maps))
+    text += png_img(accuracy_map_figure(maps))
     return text
 
 
@@ -733,7 +492,7 @@ def _identifiability(data: CertificateData) -> str:
                 f"<li><code>{_e(w)}</code></li>" for w in weak[:12]) + "</ul>"
         ratio_map = analysis.get("std_ratio", {})
         names = list(ratio_map)
-        text += _png(std_ratio_figure(names, np.array([ratio_map[n] for n in names])))
+        text += png_img(std_ratio_figure(names, np.array([ratio_map[n] for n in names])))
         return text
     report = data.report
     text += _table(["", ""], [["unknowns", len(data.names)],
@@ -746,7 +505,7 @@ def _identifiability(data: CertificateData) -> str:
              if weak else "<p>Every gauge-free combination is determined by the data.</p>")
     if data.prior_std_m is not None:
         names = data.names[:N_PARAMETERS]
-        text += _png(std_ratio_figure(names, data.std[:N_PARAMETERS] / data.prior_std_m))
+        text += png_img(std_ratio_figure(names, data.std[:N_PARAMETERS] / data.prior_std_m))
     return text
 
 
@@ -859,40 +618,6 @@ def _version() -> str:
 def write_certificate_html(path: str | os.PathLike[str], page: str) -> Path:
     """Write the page atomically."""
     return write_text_atomic(path, page)
-
-
-#: Chromium flags for printing as root on a headless machine (NOTES.md).
-PDF_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--no-pdf-header-footer")
-
-
-def print_pdf(page: str, path: str | os.PathLike[str], timeout_s: float = 180.0) -> Path:
-    """Print the HTML ``page`` to the PDF ``path`` with headless Chromium (atomically)."""
-    from gough_pin.screenshot import chromium_path
-
-    try:
-        browser = chromium_path()
-    except GoughPinError as exc:
-        raise OutputError(f"cannot print {path}: {exc}") from None
-    with tempfile.TemporaryDirectory(prefix="gough_pin_pdf_") as scratch:
-        source = Path(scratch) / "certificate.html"
-        source.write_text(page, encoding="utf-8")
-        printed = Path(scratch) / "certificate.pdf"
-        command = [browser, *PDF_FLAGS, f"--user-data-dir={Path(scratch) / 'profile'}",
-                   f"--print-to-pdf={printed}", source.as_uri()]
-        try:
-            run = subprocess.run(command, capture_output=True, text=True, timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            raise OutputError(f"cannot print {path}: chromium did not finish in "
-                              f"{timeout_s:g} s") from None
-        if run.returncode != 0 or not printed.exists() or printed.stat().st_size == 0:
-            tail = (run.stderr or "").strip().splitlines()[-1:] or ["no output"]
-            raise OutputError(f"cannot print {path}: chromium failed (exit {run.returncode}: "
-                              f"{tail[0]})")
-        with atomic_path(path) as tmp:
-            tmp.write_bytes(printed.read_bytes())
-    return Path(path)
 
 
 __all__ = ["SECTIONS", "CertificateData", "ReportInputError", "certificate_data",
