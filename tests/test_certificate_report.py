@@ -135,6 +135,7 @@ def test_calibrate_records_residuals_that_pinocchio_reproduces(inverse_calibrati
     assert len(record["residuals"]["held_out_rows"]) == 3
 
 
+@pytest.mark.slow  # Chromium (pyproject: browser tests are 'slow')
 def test_certificate_renders_every_section_in_chromium_and_as_pdf(inverse_calibration,
                                                                   tmp_path):
     html, pdf = tmp_path / "cert.html", tmp_path / "cert.pdf"
@@ -239,6 +240,7 @@ def points_calibration(tmp_path_factory):
     return tmp / "cal.report.json"
 
 
+@pytest.mark.slow  # Chromium (pyproject: browser tests are 'slow')
 def test_points_device_certificate_shows_residuals_by_target(points_calibration, tmp_path):
     report = json.loads(points_calibration.read_text())
     record = report["certificate"]
