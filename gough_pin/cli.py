@@ -330,7 +330,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     files = cli_devices.calibration_files(args.out)  # all into --out if it is /dev/null
     yaml_path, report_path = files["calibrated geometry"], files["report"]
     check_distinct({**_platform_inputs(args), "--measurements": args.measurements,
-                    "--targets": args.targets}, {**files, "--plot": args.plot})
+                    "--targets": args.targets, "--plan": args.plan},
+                   {**files, "--plot": args.plot})
     _check_calibration_rows(args.measurements)
     platform = _platform(args)
     noise = _noise(args)
@@ -367,6 +368,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
             f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
             f"{OUTLIER_Z:g} x the noise): " + ", ".join(
                 f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
+    from gough_pin import cli_report
+
+    report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,
+                                                           result, validation, noise)
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "
@@ -381,7 +386,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
-            plot_residuals(validation, args.plot)
+            plot_residuals(validation, args.plot, residuals_m=np.asarray(
+                report["certificate"]["residuals"]["values"]))
     print(report["text"])
     print(f"wrote {args.out} (+ {files['side file'].name}), {yaml_path} and {report_path}"
           + (f" and {args.plot}" if args.plot else ""))
@@ -531,8 +537,8 @@ def _view(args: argparse.Namespace) -> int:
     from gough_pin.viz import PlatformViewer
 
     require_suffix(args.html, (".html", ".htm"), "--html")
-    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
-                   {"--html": args.html})
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets,
+                    "--nominal": args.nominal}, {"--html": args.html})
     platform = _platform(args)
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
     if poses is not None:
@@ -542,6 +548,7 @@ def _view(args: argparse.Namespace) -> int:
         from gough_pin.calibration.devices import read_targets
 
         targets = read_targets(args.targets)
+    nominal = None if args.nominal is None else gough_pin.load_platform(args.nominal).geometry
     with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
         if targets is not None:
             viewer.show_targets(targets)
@@ -563,9 +570,14 @@ def _view(args: argparse.Namespace) -> int:
                       "(the straight path between two poses left the workspace), "
                       f"{report.infeasible_segments} stay infeasible either way"
                       + (f" ({count} candidates in the plan's set)" if count else ""))
+        from gough_pin import viz_annotations
+
+        legend = viz_annotations.annotate(
+            viewer, plan=poses is not None, candidates=bool(args.candidates), nominal=nominal,
+            exaggeration=args.exaggerate)
         if args.html:
             with output_group():
-                viewer.save_html(args.html)
+                viz_annotations.save_html(viewer, args.html, legend)
             print(f"wrote {args.html}")
             return 0
         where = "" if args.host in ("127.0.0.1", "localhost", "::1") else \
@@ -878,6 +890,9 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
                            "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
+    from gough_pin import cli_report
+
+    cli_report.add_calibrate_options(calibrate)
 
     compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
                   "and Monte Carlo error")
@@ -915,6 +930,8 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
                          "(m, rad) and the readings")
 
+    cli_report.add_report_parser(add, _integer)
+
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")
     view.add_argument("--urdf", help=PLATFORM_HELP)
@@ -924,6 +941,12 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
                       "YAML (targets: [[x, y, z], ...], platform frame, m)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
+    view.add_argument("--nominal", help="also draw this model's legs (e.g. the drawing, when "
+                      "--urdf is the calibrated model) as green lines where it puts them at "
+                      "the same readings, at the displayed pose (use with --no-animate)")
+    view.add_argument("--exaggerate", type=_number(positive=True), default=1.0,
+                      help="multiply the nominal-vs-drawn differences by this (mm on a metre "
+                      "platform are invisible otherwise)")
     view.add_argument("--no-animate", action="store_true", help="no animation through the plan")
     view.add_argument("--steps", type=_integer(1, MAX_STEPS), default=20,
                       help="animation frames per segment")
