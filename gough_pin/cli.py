@@ -189,8 +189,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
+    require_suffix(args.sheet, (".csv",), "--sheet")
     check_distinct({**_platform_inputs(args), "--candidates": candidates_file,
-                    "--targets": args.targets}, {"--out": args.out, "--plot": args.plot})
+                    "--targets": args.targets}, {"--out": args.out, "--plot": args.plot,
+                                                 "--sheet": args.sheet})
     platform = _platform(args)
     n = args.n
     if args.target_std is not None:
@@ -213,14 +215,25 @@ def cmd_plan(args: argparse.Namespace) -> int:
                   information=args.information, device=device,
                   encoder_gains=forward_options(args)["encoder_gains"],
                   noise=_noise(args) if device is not None else None)
+    sheet = None
+    if args.sheet:
+        from gough_pin.sheet import make_sheet
+
+        sheet = make_sheet(platform, result.poses)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
             from gough_pin.design.plan_plot import plot_plan
 
             plot_plan(result, platform.geometry, args.plot)
+        if sheet is not None:
+            from gough_pin.sheet import write_sheet
+
+            write_sheet(args.sheet, sheet)
     print(result.summary())
-    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "")
+          + (f" and the operator's sheet {args.sheet} ({len(sheet.kinds)} steps, the home "
+             "pose at the start, middle and end as drift checks)" if sheet else ""))
     return 0
 
 
@@ -242,7 +255,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     forward = cli_devices.uses_forward_method(args)
     true_device = cli_devices.true_device_path(truth) if truth and forward else None
-    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
+    require_suffix(args.sheet, (".csv",), "--sheet")
+    if args.sheet and not args.measurements_out:
+        raise GoughPinError("--sheet simulates the sheet's experiment into --measurements-out: "
+                            "give --measurements-out")
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets,
+                    "--sheet": args.sheet},
                    {"--out": args.out, "--measurements-out": args.measurements_out,
                     "true geometry": truth, "true device": true_device, "--plot": args.plot})
     platform = _platform(args)
@@ -277,8 +295,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["paper_figure3_m"] = PAPER_FIGURE3_M
     report["plan"] = str(args.plan)
     if args.measurements_out:
-        one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
-                                   perturbation_m=args.perturbation, noise=noise)
+        if args.sheet:  # the sheet's experiment: its rows in order, drift checks included
+            from gough_pin.sheet import read_sheet, simulate_sheet
+
+            one = simulate_sheet(platform, read_sheet(args.sheet), seed=args.seed + 1,
+                                 perturbation_m=args.perturbation, noise=noise,
+                                 drift_m=args.drift)
+        else:
+            one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
+                                       perturbation_m=args.perturbation, noise=noise)
         true_geometry = platform.geometry.with_parameters(one.true_parameters[0])
         report["simulated_measurements"] = {"csv": str(args.measurements_out),
                                             "true_geometry": truth}
@@ -287,7 +312,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.measurements_out:
             true_geometry.to_yaml(truth)
             write_measurements_csv(args.measurements_out, one.measured_poses[0],
-                                   one.readings[0])
+                                   one.readings[0], kinds=getattr(one, "kinds", None))
         if args.plot:
             from gough_pin.calibration.figures import plot_monte_carlo
 
@@ -308,7 +333,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
-    from gough_pin.measurements import read_measurements_csv
+    from gough_pin.measurements import read_measurement_rows
     from gough_pin.urdf import side_file_path, write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
@@ -328,7 +353,19 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     device = cli_devices.device_of(args)
     if device is not None:
         return cli_devices.calibrate(args, platform, device, noise, prior)
-    poses, readings = read_measurements_csv(args.measurements, platform.geometry)
+    from gough_pin.csv_table import parse_units
+    from gough_pin.sheet import check_kinds, drift_check, fitted_rows
+
+    measured = read_measurement_rows(args.measurements, platform.geometry,
+                                     parse_units(args.units))
+    kinds = measured.text["kind"]
+    kinds = None if kinds is None else check_kinds(kinds, measured.lines,
+                                                   f"measurement file {args.measurements}")
+    drift = None if kinds is None else drift_check(
+        measured.values[:, :6], measured.values[:, 6:], kinds, measured.lines, noise)
+    fitted = fitted_rows(kinds, len(measured.lines))
+    poses, readings = measured.values[fitted, :6], measured.values[fitted, 6:]
+    lines = [int(v) for v in measured.lines[fitted]]  # the file line of each fitted row
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
                                             seed=args.seed, estimator=args.estimator)
@@ -340,17 +377,22 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     analysis = None if result.prior_std_m is None else identifiability(
         platform.geometry, poses, result.prior_std_m, noise, estimator=args.estimator)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
-    report["validation"] = validation.as_dict(first_line=2)
+    report["validation"] = validation.as_dict(first_line=lines)
     report["estimator"] = result.estimator
     report["covariance_m2"] = result.covariance_m2.tolist()  # cross-leg terms (GLS) included
-    report["text"] += "\n" + validation.summary(first_line=2)
+    report["text"] += "\n" + validation.summary(first_line=lines)
+    if drift is not None:
+        report["drift_check"] = drift.as_dict()
+        report["text"] += "\n" + drift.summary()
+        if drift.drifted:
+            report["warnings"].append(drift.summary())
     if validation.poor:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
     if validation.dropped:
         report["warnings"].append(
             f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
             f"{OUTLIER_Z:g} x the noise): " + ", ".join(
-                f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
+                f"line {lines[r]} leg {leg}" for r, leg in validation.dropped))
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "
@@ -365,7 +407,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
-            plot_residuals(validation, args.plot)
+            plot_residuals(validation, args.plot, first_line=lines)
     print(report["text"])
     print(f"wrote {stem}.urdf (+ .closures.yaml), {yaml_path} and {report_path}"
           + (f" and {args.plot}" if args.plot else ""))
@@ -541,7 +583,9 @@ def cmd_predict(args: argparse.Namespace) -> int:
         inputs["its device file"] = device_file_path(args.model)
     check_distinct(inputs, {"--out": args.out})
     platform = gough_pin.load_platform(args.model)
-    readings = read_readings_csv(args.readings, platform.geometry)
+    from gough_pin.csv_table import parse_units
+
+    readings = read_readings_csv(args.readings, platform.geometry, parse_units(args.units))
     if cli_devices.predict(platform, str(args.model), readings, args.out):
         return 0
     poses = predict_poses(platform, readings)
@@ -621,6 +665,8 @@ def _fraction(text: str) -> float:
 
 
 PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
+UNITS_HELP = ("units of the CSV's unitless columns: a length and/or an angle unit, e.g. "
+              "mm,deg or um (default m,rad; header suffixes such as x_mm win)")
 #: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
 MAX_STEPS = 1000
 
@@ -693,6 +739,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--seed", type=seed, default=0, help="random seed")
     plan.add_argument("--out", default="plan.json", help="plan file to write (.json)")
     plan.add_argument("--plot", help="also write a picture of the plan (.png, .pdf or .svg)")
+    plan.add_argument("--sheet", help="also write the operator's sheet (.csv): the readings "
+                      "to command in measurement order, the home pose at the start, middle and "
+                      "end as drift checks (column kind = measure / drift)")
 
     simulate = add("simulate", cmd_simulate, "Monte Carlo calibration study of a plan")
     simulate.add_argument("--plan", required=True, help="plan JSON with 'poses'")
@@ -710,6 +759,12 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", required=True, help="report JSON to write (.json)")
     simulate.add_argument("--measurements-out",
                           help="also write one simulated measurement CSV (.csv)")
+    simulate.add_argument("--sheet", help="simulate this operator's sheet (plan --sheet) "
+                          "for --measurements-out: its rows in order, drift checks included "
+                          "(column kind kept)")
+    simulate.add_argument("--drift", type=_number(), default=0.0,
+                          help="with --sheet: the legs grow linearly in time by this much [m] "
+                          "over the sheet (thermal drift), for the drift check")
     simulate.add_argument("--truth-out", help="where the simulated true geometry goes (.yaml; "
                           "default beside the measurements)")
     simulate.add_argument("--plot", help="also write a picture of the per-parameter accuracy "
@@ -735,6 +790,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "rejects it")
     calibrate.add_argument("--plot", help="also write the residual plot per pose and leg "
                            "(.png, .pdf or .svg)")
+    calibrate.add_argument("--units", help=UNITS_HELP)
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
                            "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
@@ -774,6 +830,11 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--readings", required=True, help="CSV with columns L1..L6 [m]")
     predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
                          "(m, rad) and the readings")
+    predict.add_argument("--units", help=UNITS_HELP)
+
+    from gough_pin.cli_command import add_command_parser
+
+    add_command_parser(add)
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")

@@ -81,10 +81,14 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     from gough_pin.urdf import write_urdf
 
     stem = str(args.out)[:-5]
+    from gough_pin.csv_table import parse_units
+
+    units = parse_units(getattr(args, "units", None))
     if isinstance(device, PointsDevice):
-        readings, rows = read_points_csv(args.measurements, device.n_targets, platform.geometry)
+        readings, rows = read_points_csv(args.measurements, device.n_targets, platform.geometry,
+                                         units)
     else:
-        rows, readings = read_measurements_csv(args.measurements)
+        rows, readings = read_measurements_csv(args.measurements, units=units)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
                            noise, prior_std_m=prior, **forward_options(args))

@@ -1,7 +1,9 @@
 """Measurement CSV files of a points device (laser tracker, CMM): readings and target points.
 
 Columns ``L1..L6`` (encoder readings, m) then ``p1x,p1y,p1z[,p2x,p2y,p2z,...]`` (the targets'
-positions in the device frame, m), one row per pose; extra columns are ignored.  The same
+positions in the device frame, m), one row per pose; extra columns are ignored, target
+columns beyond the targets file are refused.  File rules (units, delimiters, comments, aliases):
+:mod:`gough_pin.csv_table`.  The same
 columns are what ``gough-pin predict`` writes for a calibrated points-device model.
 """
 
@@ -13,12 +15,13 @@ import os
 import re
 from pathlib import Path
 
+from gough_pin.csv_table import SI, Units
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
 from gough_pin.measurements import READING_COLUMNS, check_reading_range
 from gough_pin.pose import FloatArray
-from gough_pin.pose_table import read_pose_table
+from gough_pin.pose_table import read_pose_rows, table_header
 
 
 def point_columns(n_targets: int) -> tuple[str, ...]:
@@ -27,16 +30,9 @@ def point_columns(n_targets: int) -> tuple[str, ...]:
 
 def count_targets(path: str | os.PathLike[str]) -> int:
     """How many targets the header of a points CSV holds (``p<j>x`` columns, j = 1..k)."""
-    path = Path(path)
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:
-            header = [name.strip() for name in next(csv.reader(handle), [])]
-    except FileNotFoundError:
-        raise MeasurementError(f"measurement file {path} does not exist") from None
-    except UnicodeDecodeError:
-        raise MeasurementError(f"measurement file {path} is not a text (UTF-8 CSV) file"
-                               ) from None
-    found = sorted(int(m.group(1)) for name in header if (m := re.fullmatch(r"p(\d+)x", name)))
+    table = table_header(path, MeasurementError, "measurement")
+    found = sorted(int(m.group(1)) for name in table.columns
+                   if (m := re.fullmatch(r"p(\d+)x", name)))
     if not found:
         raise MeasurementError(f"measurement file {path}: no target columns p1x,p1y,p1z "
                                f"(a points-device CSV has L1..L6,p1x,p1y,p1z,...)")
@@ -47,16 +43,28 @@ def count_targets(path: str | os.PathLike[str]) -> int:
 
 
 def read_points_csv(path: str | os.PathLike[str], n_targets: int | None = None,
-                    geometry: Geometry | None = None) -> tuple[FloatArray, FloatArray]:
+                    geometry: Geometry | None = None, units: Units = SI
+                    ) -> tuple[FloatArray, FloatArray]:
     """Readings ``(n, 6)`` and device rows ``(n, 3k)`` of a points CSV (bad cells name their
-    line and column; with ``geometry``, readings far out of range too)."""
+    line and column; with ``geometry``, readings far out of range too).  With ``n_targets``
+    (the targets file's count), a header with target columns beyond it is refused: data the
+    fit would silently ignore."""
     k = count_targets(path) if n_targets is None else n_targets
-    table = read_pose_table(path, (*READING_COLUMNS, *point_columns(k)), MeasurementError,
-                            "measurement", with_pose=False)
-    readings, rows = table[:, :6], table[:, 6:]
+    if n_targets is not None:
+        table = table_header(path, MeasurementError, "measurement")
+        beyond = sorted({int(m.group(1)) for name in table.columns
+                         if (m := re.fullmatch(r"p(\d+)[xyz]", name))} - set(range(1, k + 1)))
+        if beyond:
+            raise MeasurementError(
+                f"measurement file {path}: target columns for target(s) {beyond} but the "
+                f"targets file has {k} target(s): another fixture or the wrong targets file "
+                "(the extra data would be ignored)")
+    rows = read_pose_rows(path, (*READING_COLUMNS, *point_columns(k)), MeasurementError,
+                          "measurement", with_pose=False, units=units)
+    readings, points = rows.values[:, :6], rows.values[:, 6:]
     if geometry is not None:
-        check_reading_range(geometry, readings, f"measurement file {path}")
-    return readings, rows
+        check_reading_range(geometry, readings, f"measurement file {path}", rows.lines)
+    return readings, points
 
 
 def write_points_csv(path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray

@@ -68,3 +68,13 @@ class OutputError(GoughPinError, OSError):
 class PoorFitError(IdentificationError):
     """A fit that the goodness-of-fit test rejects: its residuals are implausible under the
     noise model (wrong units, another platform, outliers, optimistic noise figures)."""
+
+
+class InfeasibleCommandError(GoughPinError, ValueError):
+    """A desired pose cannot be commanded: its readings leave the stroke, a joint leaves its
+    cone, legs collide or the pose is beyond the controller's limits.  ``rows`` are the
+    refused rows (0-based) of the request."""
+
+    def __init__(self, message: str, rows: tuple[int, ...] = ()) -> None:
+        super().__init__(message)
+        self.rows = rows

@@ -1,8 +1,11 @@
 """Measurement CSV files: measured poses and leg readings, one row per pose.
 
 Columns ``x,y,z,q1,q2,q3,L1,L2,L3,L4,L5,L6``: the measured platform pose (m, rad; Euler
-convention of :mod:`gough_pin.pose`) and the six sensor readings (m).  Angles may be given in
-degrees instead, in columns ``q1_deg,q2_deg,q3_deg``.  Extra columns are ignored.
+convention of :mod:`gough_pin.pose`, or a quaternion ``qw,qx,qy,qz``) and the six sensor
+readings (m).  Other units in the header (``q1_deg``, ``x [mm]``) or as the reader's default
+(``--units``), delimiters, comments and header aliases: :mod:`gough_pin.csv_table`.  Extra
+columns are ignored, except ``kind`` (``measure`` / ``drift``: an operator sheet's drift checks,
+:mod:`gough_pin.sheet`).
 """
 
 from __future__ import annotations
@@ -13,17 +16,20 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+
+from gough_pin.csv_table import SI, Units
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
 from gough_pin.pose import FloatArray
-from gough_pin.pose_table import read_pose_table
+from gough_pin.pose_table import PoseRows, read_pose_rows
 
 READING_COLUMNS = tuple(f"L{k}" for k in range(1, 7))
 
 
 def read_measurements_csv(
-    path: str | os.PathLike[str], geometry: Geometry | None = None
+    path: str | os.PathLike[str], geometry: Geometry | None = None, units: Units = SI
 ) -> tuple[FloatArray, FloatArray]:
     """Poses ``(N, 6)`` [m, rad] and readings ``(N, 6)`` [m] from a measurement CSV.
 
@@ -31,20 +37,29 @@ def read_measurements_csv(
     reading more than one stroke outside the reading range raises :class:`MeasurementError`
     naming the file line and column.
     """
-    table = read_pose_table(path, READING_COLUMNS, MeasurementError, "measurement")
-    poses, readings = table[:, :6], table[:, 6:]
+    table = read_measurement_rows(path, geometry, units)
+    return table.values[:, :6], table.values[:, 6:]
+
+
+def read_measurement_rows(path: str | os.PathLike[str], geometry: Geometry | None = None,
+                          units: Units = SI) -> PoseRows:
+    """:func:`read_measurements_csv` as :class:`~gough_pin.pose_table.PoseRows` (values
+    ``(N, 12)``, each row's file line, the ``kind`` column when there is one)."""
+    rows = read_pose_rows(path, READING_COLUMNS, MeasurementError, "measurement", units=units,
+                          text_columns=("kind",))
+    poses, readings = rows.values[:, :6], rows.values[:, 6:]
     if geometry is not None:
         far = geometry.implausible_reading(readings)
         if far is not None:
             row, col = far
             low, high = geometry.reading_range
             raise MeasurementError(
-                f"measurement file {path} line {row + 2} column 'L{col + 1}': reading "
+                f"measurement file {path} line {rows.lines[row]} column 'L{col + 1}': reading "
                 f"{readings[row, col]:.6g} m is far outside the reading range [{low}, {high}] m "
-                "(readings are in metres)")
+                "(metres unless --units or the header names a unit, e.g. L1_mm)")
         check_plausible_poses(geometry, poses, readings,
-                              lambda row: f"measurement file {path} line {row + 2}")
-    return poses, readings
+                              lambda row: f"measurement file {path} line {rows.lines[row]}")
+    return rows
 
 
 def check_plausible_poses(geometry: Geometry, poses: FloatArray, readings: FloatArray,
@@ -61,35 +76,42 @@ def check_plausible_poses(geometry: Geometry, poses: FloatArray, readings: Float
 
 
 def write_measurements_csv(
-    path: str | os.PathLike[str], poses: FloatArray, readings: FloatArray
+    path: str | os.PathLike[str], poses: FloatArray, readings: FloatArray,
+    kinds: tuple[str, ...] | None = None
 ) -> Path:
-    """Write poses (m, rad) and readings (m) as a measurement CSV, atomically."""
+    """Write poses (m, rad) and readings (m) as a measurement CSV, atomically; with ``kinds``
+    (an operator sheet's ``measure`` / ``drift``) a first column ``kind``."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["x", "y", "z", "q1", "q2", "q3", *READING_COLUMNS])
-    for pose, reading in zip(poses, readings):
-        writer.writerow([repr(float(v)) for v in (*pose, *reading)])
+    writer.writerow([*(["kind"] if kinds else []), "x", "y", "z", "q1", "q2", "q3",
+                     *READING_COLUMNS])
+    for k, (pose, reading) in enumerate(zip(poses, readings)):
+        writer.writerow([*([kinds[k]] if kinds else []),
+                         *(repr(float(v)) for v in (*pose, *reading))])
     return write_text_atomic(path, buffer.getvalue())
 
 
-def read_readings_csv(path: str | os.PathLike[str], geometry: Geometry | None = None
-                      ) -> FloatArray:
+def read_readings_csv(path: str | os.PathLike[str], geometry: Geometry | None = None,
+                      units: Units = SI) -> FloatArray:
     """Readings ``(N, 6)`` [m] from a CSV with columns ``L1..L6`` (others ignored); bad cells
     and (with ``geometry``) readings far outside the range name their line and column."""
-    readings = read_pose_table(path, READING_COLUMNS, MeasurementError, "readings",
-                               with_pose=False)
+    rows = read_pose_rows(path, READING_COLUMNS, MeasurementError, "readings",
+                          with_pose=False, units=units)
     if geometry is not None:
-        check_reading_range(geometry, readings, f"readings file {path}")
-    return readings
+        check_reading_range(geometry, rows.values, f"readings file {path}", rows.lines)
+    return rows.values
 
 
-def check_reading_range(geometry: Geometry, readings: FloatArray, where: str) -> None:
+def check_reading_range(geometry: Geometry, readings: FloatArray, where: str,
+                        lines: np.ndarray | None = None) -> None:
     """Raise :class:`MeasurementError` naming ``where``, the line and the column of the first
-    reading far outside the reading range (:meth:`Geometry.implausible_reading`)."""
+    reading far outside the reading range (:meth:`Geometry.implausible_reading`); ``lines``
+    are the rows' file lines (default: row + 2, a file without comments)."""
     far = geometry.implausible_reading(readings)
     if far is not None:
         row, col = far
+        line = row + 2 if lines is None else int(lines[row])
         raise MeasurementError(
-            f"{where} line {row + 2} column 'L{col + 1}': reading {readings[row, col]:.6g} m "
-            f"is far outside the reading range {geometry.reading_range.tolist()} m (readings "
-            "are in metres)")
+            f"{where} line {line} column 'L{col + 1}': reading {readings[row, col]:.6g} m "
+            f"is far outside the reading range {geometry.reading_range.tolist()} m (metres "
+            "unless --units or the header names a unit, e.g. L1_mm)")

@@ -156,10 +156,36 @@ class Platform:
 
     # ------------------------------------------------------------------ inverse kinematics
     def inverse_kinematics(self, poses: ArrayLike) -> FloatArray:
-        """Readings (m) of poses ``(6,)`` -> ``(6,)`` or ``(n, 6)`` -> ``(n, 6)`` (closed form)."""
+        """Readings (m) of poses ``(6,)`` -> ``(6,)`` or ``(n, 6)`` -> ``(n, 6)`` (closed form).
+
+        Unchecked: the leg equations' values, also beyond the stroke or through colliding
+        legs (the maths needs them so).  To command the machine use :meth:`command_readings`.
+        """
         batch, single = as_pose_batch(poses)
         g = self.geometry
         result = closed_form.readings(batch, g.base_anchors, g.platform_anchors, g.leg_offsets)
+        return result[0] if single else result
+
+    def command_readings(self, poses: ArrayLike, check: bool = True) -> FloatArray:
+        """The readings (m) to command for poses ``(6,)`` or ``(n, 6)`` [m, rad]: the
+        inverse kinematics, with (``check=True``) every constraint of :meth:`feasibility`
+        checked first (stroke, cones, leg clearance, pose limits).  An infeasible pose raises
+        :class:`~gough_pin.errors.InfeasibleCommandError` naming the pose row, the leg and by
+        how much; nothing is returned for the others then."""
+        from gough_pin.errors import InfeasibleCommandError
+
+        batch, single = as_pose_batch(poses)
+        if check:
+            report = self.feasibility(batch)
+            bad = np.flatnonzero(~report.feasible)
+            if bad.size:
+                shown = "; ".join(f"pose row {k} {np.round(batch[k], 6).tolist()}: "
+                                  f"{', '.join(report.violations(k))}" for k in bad[:5])
+                more = f" (and {bad.size - 5} more)" if bad.size > 5 else ""
+                raise InfeasibleCommandError(
+                    f"{bad.size} of {len(batch)} pose(s) cannot be commanded on {self.source}: "
+                    f"{shown}{more}", rows=tuple(int(k) for k in bad))
+        result = self.inverse_kinematics(batch)
         return result[0] if single else result
 
     def configuration(self, pose: ArrayLike) -> FloatArray:

@@ -210,7 +210,7 @@ def test_csv_with_bom_and_ambiguous_angles(tmp_path, measured):
     both = tmp_path / "both.csv"
     both.write_text("\n".join([lines[0] + ",q1_deg,q2_deg,q3_deg"]
                               + [line + ",0,0,0" for line in lines[1:]]) + "\n")
-    with pytest.raises(MeasurementError, match="both q1..q3 .* and q1_deg"):
+    with pytest.raises(MeasurementError, match="both give .q1."):
         read_measurements_csv(both)
 
 

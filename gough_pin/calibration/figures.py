@@ -185,7 +185,7 @@ def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> 
 
 
 def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
-                   first_line: int = 2) -> Path:
+                   first_line: int | Sequence[int] = 2) -> Path:
     """Normalized residuals :math:`z = F / \\sigma` of every pose and leg (bars per pose, one
     colour per leg), the outlier threshold, dropped equations circled and held-out poses
     shaded; the title carries the goodness-of-fit test."""
@@ -212,8 +212,10 @@ def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
     ax.set_yticks([-d for d in decades[::-1]] + [-OUTLIER_Z, 0, OUTLIER_Z] + decades)
     ax.set_yticklabels([f"{v:g}" for v in ([-d for d in decades[::-1]] +
                                            [-OUTLIER_Z, 0, OUTLIER_Z] + decades)])
-    ax.set_xticks(rows, [str(r + first_line) for r in rows], fontsize=7)
-    ax.set_xlabel("file line" if first_line else "row")
+    from gough_pin.calibration.validation import row_line
+
+    ax.set_xticks(rows, [str(row_line(r, first_line)) for r in rows], fontsize=7)
+    ax.set_xlabel("file line" if not isinstance(first_line, int) or first_line else "row")
     ax.set_ylabel("residual / noise model")
     ax.set_title(f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
                  f"(p = {validation.p_value:.2g}); red circles: outliers dropped; grey: held out",

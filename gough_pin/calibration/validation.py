@@ -22,6 +22,7 @@ the parameters the data actually determine (42 without a prior).  So:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -78,6 +79,16 @@ class HoldOut:
         return self.residual_rms_m / self.predicted_rms_m
 
 
+def _given(first_line: int | Sequence[int]) -> bool:
+    return bool(first_line) if isinstance(first_line, int) else len(first_line) > 0
+
+
+def row_line(row: int, first_line: int | Sequence[int]) -> int:
+    """The file line of ``row``: ``row + first_line``, or ``first_line[row]`` when every row's
+    line is given (a file with comment lines, or rows left out of the fit)."""
+    return row + first_line if isinstance(first_line, int) else int(first_line[row])
+
+
 @dataclass(frozen=True)
 class FitValidation:
     """The checks of one fit (module docstring).
@@ -103,28 +114,30 @@ class FitValidation:
     def poor(self) -> bool:
         return self.p_value < POOR_FIT_P_VALUE
 
-    def as_dict(self, first_line: int = 0) -> dict[str, Any]:
-        """JSON-ready; rows become file lines when ``first_line`` (the line of row 0) is
-        given."""
+    def as_dict(self, first_line: int | Sequence[int] = 0) -> dict[str, Any]:
+        """JSON-ready; rows become file lines when ``first_line`` (the line of row 0, or every
+        row's line) is given."""
         return {
             "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
             "chi2_per_dof": self.chi2 / max(self.dof, 1e-300), "poor_fit": self.poor,
             "diagnosis": self.diagnosis,
-            "dropped_outliers": [{"row": r, "line": r + first_line if first_line else None,
-                                  "leg": leg} for r, leg in self.dropped],
+            "dropped_outliers": [{"row": r, "leg": leg,
+                                  "line": row_line(r, first_line) if _given(first_line) else None}
+                                 for r, leg in self.dropped],
             "holdout": None if self.holdout is None else {
                 "rows": self.holdout.rows, "residual_rms_m": self.holdout.residual_rms_m,
                 "predicted_rms_m": self.holdout.predicted_rms_m,
                 "nominal_rms_m": self.holdout.nominal_rms_m, "ratio": self.holdout.ratio},
         }
 
-    def summary(self, first_line: int = 0) -> str:
-        where = "line" if first_line else "row"
+    def summary(self, first_line: int | Sequence[int] = 0) -> str:
+        where = "line" if _given(first_line) else "row"
         lines = [f"goodness of fit: chi2 {self.chi2:.4g} for {self.dof:.1f} degrees of freedom "
                  f"(ratio {self.chi2 / max(self.dof, 1e-300):.3g}, p = {self.p_value:.3g})"
                  + (": POOR" if self.poor else "")]
         if self.dropped:
-            listed = ", ".join(f"{where} {r + first_line} leg {leg}" for r, leg in self.dropped)
+            listed = ", ".join(f"{where} {row_line(r, first_line)} leg {leg}"
+                               for r, leg in self.dropped)
             lines.append(f"outliers dropped: {listed}")
         if self.holdout is not None:
             h = self.holdout

@@ -153,8 +153,8 @@ def corner_poses(
 
 
 def poses_from_csv(path: str | os.PathLike[str]) -> FloatArray:
-    """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad) or angle columns
-    ``q1_deg,q2_deg,q3_deg`` (degrees).  A bad row raises :class:`DesignError` naming it."""
+    """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad), units and quaternions
+    as :mod:`gough_pin.csv_table` reads them.  A bad row raises :class:`DesignError` naming it."""
     return read_pose_table(path, (), DesignError, "candidate")
 
 
@@ -162,9 +162,8 @@ def readings_from_csv(path: str | os.PathLike[str]) -> FloatArray | None:
     """The ``L1..L6`` columns ``(N, 6)`` [m] of a pose CSV that has them (a measurement file
     reused as candidates), else ``None``."""
     from gough_pin.measurements import READING_COLUMNS
+    from gough_pin.pose_table import table_header
 
-    with open(path, encoding="utf-8-sig", newline="") as handle:
-        header = [name.strip() for name in handle.readline().split(",")]
-    if not set(READING_COLUMNS) <= set(header):
+    if not all(table_header(path, DesignError, "candidate").has(c) for c in READING_COLUMNS):
         return None
     return read_pose_table(path, READING_COLUMNS, DesignError, "candidate")[:, 6:]
