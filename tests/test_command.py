@@ -1,0 +1,202 @@
+"""Commanding the calibrated machine: checked readings, the operator's sheet with drift checks,
+and the round trip truth -> sheet -> measurements -> calibrate -> command -> truth's FK."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import gough_pin
+from gough_pin import closed_form
+from gough_pin.cli import main
+from gough_pin.command import command_table, pose_errors, predicted_pose_std
+from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.errors import InfeasibleCommandError
+from gough_pin.geometry import Geometry
+from gough_pin.measurements import read_measurement_rows, read_readings_csv
+from gough_pin.sheet import DRIFT, MEASURE, read_sheet
+from tests.hexapods import geometry_file
+
+#: (platform file or None for the bundled one, length scale factor of the noise/perturbation)
+PLATFORMS = {"bundled": (None, 1.0), "scaled_0.01": (geometry_file("scaled_0.01"), 0.01),
+             "telescope": (geometry_file("telescope"), 0.2)}
+
+
+def _platform_args(path) -> list[str]:
+    return [] if path is None else ["--urdf", str(path)]
+
+
+def _noise_args(scale: float) -> list[str]:
+    return ["--position-noise", str(1e-5 * scale), "--reading-noise", str(1e-5 * scale)]
+
+
+def test_command_readings_refuses_out_of_stroke_naming_pose_and_leg(platform):
+    home = platform.geometry.home_pose
+    np.testing.assert_allclose(platform.command_readings(home), platform.inverse_kinematics(home))
+    far = home + np.array([0.0, 0.0, 10 * platform.geometry.stroke_m, 0, 0, 0])
+    raw = platform.inverse_kinematics(far)  # the raw IK answers, out of stroke
+    assert (raw > platform.geometry.reading_range[1]).all()
+    with pytest.raises(InfeasibleCommandError, match=r"pose row 1 .*leg 1 reading .* out of "
+                       r"range") as caught:
+        platform.command_readings(np.stack([home, far]))
+    assert caught.value.rows == (1,)
+    np.testing.assert_allclose(platform.command_readings(far, check=False), raw)
+
+
+def test_command_table_matches_feasibility_and_drawing(platform):
+    poses = random_feasible_poses(platform, 20, seed=3)
+    poses[4, 2] += 5 * platform.geometry.stroke_m  # out of stroke
+    truth = platform.geometry.with_parameters(platform.geometry.parameter_vector() + 1e-3)
+    calibrated = gough_pin.Platform.from_geometry(truth)
+    table = command_table(calibrated, poses, drawing=platform.geometry)
+    np.testing.assert_array_equal(table.feasible, calibrated.is_feasible(poses))
+    assert 4 in table.refused and table.violations[4]
+    # correction: calibrated minus drawing readings, leg by leg, from the closed form
+    g = platform.geometry
+    drawing = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    np.testing.assert_allclose(table.correction_m, table.readings - drawing, atol=1e-15)
+
+
+def _write_desired(path, poses: np.ndarray, quaternion: bool = False) -> None:
+    """Desired poses in mm and degrees (or a quaternion), ';'-separated, with comments."""
+    from scipy.spatial.transform import Rotation
+
+    lines = ["# desired poses from the customer", "# mm and deg"]
+    if quaternion:
+        lines.append("X [mm];Y [mm];Z [mm];qx;qy;qz;qw")
+        quats = Rotation.from_euler("xyz", poses[:, 3:]).as_quat()  # scalar last
+        lines += [";".join(repr(float(v)) for v in (*(p[:3] * 1e3), *q)) for p, q in zip(poses, quats)]
+    else:
+        lines.append("X;Y;Z;Q1;Q2;Q3")
+        lines += [";".join(repr(float(v)) for v in (*(p[:3] * 1e3), *np.degrees(p[3:])))
+                  for p in poses]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+@pytest.mark.parametrize("name", list(PLATFORMS))
+def test_round_trip_truth_sheet_calibrate_command(tmp_path, capsys, name):
+    """The issue's Done-when: the truth's forward kinematics at the commanded readings lies
+    within k = 3 of the predicted accuracy of every desired pose; the drawing's readings do
+    not (the test can fail)."""
+    platform_file, scale = PLATFORMS[name]
+    where = _platform_args(platform_file)
+    noise = _noise_args(scale)
+    perturbation = 5e-3 * scale
+    plan, sheet = tmp_path / "plan.json", tmp_path / "sheet.csv"
+    assert main(["plan", *where, "-n", "20", "--out", str(plan), "--sheet", str(sheet)]) == 0
+    read = read_sheet(sheet)
+    assert read.kinds.count(DRIFT) == 3 and read.kinds.count(MEASURE) == 20
+    assert read.kinds[0] == read.kinds[11] == read.kinds[-1] == DRIFT
+    measured = tmp_path / "m.csv"
+    assert main(["simulate", *where, "--plan", str(plan), "--sheet", str(sheet), "--trials", "2",
+                 "--perturbation", str(perturbation), *noise, "--out", str(tmp_path / "s.json"),
+                 "--measurements-out", str(measured)]) == 0
+    rows = read_measurement_rows(measured)
+    assert rows.text["kind"] == list(read.kinds)
+    cal = tmp_path / "cal.urdf"
+    assert main(["calibrate", *where, "--measurements", str(measured), "--out", str(cal),
+                 *noise, "--prior-std", str(perturbation / np.sqrt(3))]) == 0
+    out = capsys.readouterr().out
+    assert "no drift beyond the noise" in out
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    assert report["drift_check"]["lines"] == [2, 13, 24]
+    calibrated = gough_pin.load_platform(cal)
+    desired = random_feasible_poses(calibrated, 200, seed=11)
+    desired_csv = tmp_path / "desired.csv"
+    _write_desired(desired_csv, desired, quaternion=name == "telescope")
+    readings_csv = tmp_path / "readings.csv"
+    assert main(["command", "--model", str(cal), "--poses", str(desired_csv), "--out",
+                 str(readings_csv), "--units", "mm,deg", "--correction"]) == 0
+    commanded = read_readings_csv(readings_csv)  # header L1_mm..: read back in metres
+    header = readings_csv.read_text().splitlines()[0].split(",")
+    assert header[:2] == ["line", "x_mm"] and "dL6_mm" in header and "angle_std_deg" in header
+    columns = np.loadtxt(readings_csv, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(columns[:, 0], np.arange(4, 204))  # input file lines
+    position_std = columns[:, header.index("position_std_mm")] * 1e-3
+    angle_std = np.radians(columns[:, header.index("angle_std_deg")])
+    np.testing.assert_allclose(commanded, calibrated.inverse_kinematics(desired), rtol=0,
+                               atol=1e-12 * calibrated.length_scale_m)
+    truth = Geometry.from_yaml(tmp_path / "m.truth.yaml")
+
+    def truth_errors(readings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        reached, residual = closed_form.forward_kinematics_many(
+            truth.parameter_vector()[None], readings, desired, truth.length_scale_m)
+        assert (residual < 1e-9 * truth.length_scale_m).all()
+        return pose_errors(reached[0], desired)
+
+    position, angle = truth_errors(commanded)
+    assert (position <= 3 * position_std).all(), (position / position_std).max()
+    assert (angle <= 3 * angle_std).all(), (angle / angle_std).max()
+    assert np.median(position / position_std) > 0.05  # the bound is not vacuous
+    # the drawing's readings miss the bound: the check above can fail
+    position_drawing, _ = truth_errors(gough_pin.load_platform(
+        platform_file).inverse_kinematics(desired))
+    assert np.mean(position_drawing > 3 * position_std) > 0.9
+    # the std columns are the covariance's first-order prediction; check it against a Monte
+    # Carlo of robots drawn from the posterior N(p_hat, C), reached by nonlinear Newton
+    covariance = np.array(report["covariance_m2"])
+    ref_position, ref_angle = predicted_pose_std(calibrated, desired, covariance)
+    np.testing.assert_allclose(position_std, ref_position, rtol=1e-9)
+    np.testing.assert_allclose(angle_std, ref_angle, rtol=1e-9)
+    rng = np.random.default_rng(0)
+    robots = rng.multivariate_normal(calibrated.geometry.parameter_vector(), covariance, 400)
+    reached, _ = closed_form.forward_kinematics_many(robots, commanded[:10], desired[:10],
+                                                     truth.length_scale_m)
+    sampled = np.array([pose_errors(r, desired[:10]) for r in reached])  # (400, 2, 10)
+    rms = np.sqrt((sampled**2).mean(axis=0))
+    np.testing.assert_allclose(rms[0], position_std[:10], rtol=0.15)
+    np.testing.assert_allclose(rms[1], angle_std[:10], rtol=0.15)
+
+
+def test_command_refuses_infeasible_rows_by_line(tmp_path, capsys, platform):
+    poses = random_feasible_poses(platform, 6, seed=5)
+    poses[2, 2] += 3 * platform.geometry.stroke_m
+    poses[4, 0] += 10 * platform.length_scale_m
+    desired = tmp_path / "desired.csv"
+    _write_desired(desired, poses)
+    out = tmp_path / "r.csv"
+    assert main(["command", "--model", str(platform.source), "--poses", str(desired),
+                 "--out", str(out), "--units", "mm,deg"]) == 2
+    error = capsys.readouterr().err
+    assert "2 of 6 desired pose(s) cannot be commanded" in error
+    assert "line 6:" in error and "line 8:" in error and "nothing written" in error
+    assert len(error.strip().splitlines()) == 1 and not out.exists()
+    assert main(["command", "--model", str(platform.source), "--poses", str(desired),
+                 "--out", str(out), "--units", "mm,deg", "--skip-infeasible"]) == 0
+    assert "line 6:" in capsys.readouterr().err
+    lines = np.loadtxt(out, delimiter=",", skiprows=1)[:, 0]
+    np.testing.assert_array_equal(lines, [4, 5, 7, 9])
+    # a correction needs a report (the bundled model has none) or a drawing
+    assert main(["command", "--model", str(platform.source), "--poses", str(desired),
+                 "--out", str(out), "--units", "mm,deg", "--correction"]) == 2
+    assert "--correction needs the model's calibration report" in capsys.readouterr().err
+
+
+def test_calibrate_warns_of_drift_with_its_size(tmp_path, capsys):
+    plan, sheet = tmp_path / "plan.json", tmp_path / "sheet.csv"
+    assert main(["plan", "-n", "16", "--out", str(plan), "--sheet", str(sheet)]) == 0
+    measured = tmp_path / "m.csv"
+    assert main(["simulate", "--plan", str(plan), "--sheet", str(sheet), "--trials", "2",
+                 "--drift", "2e-4", "--out", str(tmp_path / "s.json"),
+                 "--measurements-out", str(measured)]) == 0
+    capsys.readouterr()
+    assert main(["calibrate", "--measurements", str(measured), "--out",
+                 str(tmp_path / "c.urdf"), "--accept-poor-fit"]) == 0
+    error = capsys.readouterr().err
+    assert "warning: drift check, reference pose line 2 repeated at line 11" in error
+    assert "drift beyond the noise" in error
+    report = json.loads((tmp_path / "c.report.json").read_text())
+    drift = report["drift_check"]
+    assert drift["drifted"] and drift["z"][-1] > drift["z"][0] > 0
+    # the legs grew 2e-4 m by the end: the reference pose moved by about that much
+    assert 0.5e-4 < drift["position_m"][-1] < 4e-4
+
+
+def test_fitted_rows_use_the_first_drift_row_once():
+    from gough_pin.sheet import fitted_rows
+
+    kinds = (DRIFT, MEASURE, MEASURE, DRIFT, MEASURE, DRIFT)
+    np.testing.assert_array_equal(fitted_rows(kinds, 6), [0, 1, 2, 4])
+    np.testing.assert_array_equal(fitted_rows(None, 4), [0, 1, 2, 3])
