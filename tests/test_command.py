@@ -67,7 +67,8 @@ def _write_desired(path, poses: np.ndarray, quaternion: bool = False) -> None:
     if quaternion:
         lines.append("X [mm];Y [mm];Z [mm];qx;qy;qz;qw")
         quats = Rotation.from_euler("xyz", poses[:, 3:]).as_quat()  # scalar last
-        lines += [";".join(repr(float(v)) for v in (*(p[:3] * 1e3), *q)) for p, q in zip(poses, quats)]
+        lines += [";".join(repr(float(v)) for v in (*(p[:3] * 1e3), *q))
+                  for p, q in zip(poses, quats)]
     else:
         lines.append("X;Y;Z;Q1;Q2;Q3")
         lines += [";".join(repr(float(v)) for v in (*(p[:3] * 1e3), *np.degrees(p[3:])))
