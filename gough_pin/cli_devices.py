@@ -75,20 +75,30 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
 
     from gough_pin.calibration.forward_identification import forward_identify
     from gough_pin.calibration.forward_model import ForwardModel
-    from gough_pin.device_measurements import read_points_csv
+    from gough_pin.device_measurements import read_points_rows
     from gough_pin.errors import PoorFitError
-    from gough_pin.measurements import read_measurements_csv
+    from gough_pin.measurements import read_measurement_rows
     from gough_pin.urdf import write_urdf
 
     stem = str(args.out)[:-5]
     from gough_pin.csv_table import parse_units
+    from gough_pin.sheet import check_kinds, drift_check, drift_check_points, fitted_rows
 
     units = parse_units(getattr(args, "units", None))
     if isinstance(device, PointsDevice):
-        readings, rows = read_points_csv(args.measurements, device.n_targets, platform.geometry,
-                                         units)
+        table = read_points_rows(args.measurements, device.n_targets, platform.geometry, units)
+        readings, rows = table.values[:, :6], table.values[:, 6:]
     else:
-        rows, readings = read_measurements_csv(args.measurements, units=units)
+        table = read_measurement_rows(args.measurements, units=units)
+        rows, readings = table.values[:, :6], table.values[:, 6:]
+    kinds = table.text["kind"]
+    drift = None
+    if kinds is not None:  # an operator sheet's run: check the repeats, fit each pose once
+        kinds = check_kinds(kinds, table.lines, f"measurement file {args.measurements}")
+        check = drift_check_points if isinstance(device, PointsDevice) else drift_check
+        drift = check(rows, readings, kinds, table.lines, noise)
+        keep = fitted_rows(kinds, len(kinds))
+        rows, readings = rows[keep], readings[keep]
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
                            noise, prior_std_m=prior, **forward_options(args))
@@ -137,6 +147,12 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               "gauge_dimension": fit.gauge_dimension, "rank": fit.rank,
               "encoder_gains": fit.gains.tolist(), "holdout": holdout, "warnings": warnings,
               "text": "\n".join(lines)}
+    if drift is not None:
+        report["drift_check"] = drift.as_dict()
+        lines.append(drift.summary())
+        report["text"] = "\n".join(lines)
+        if drift.drifted:
+            warnings.append(drift.summary())
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
     device_path = device_file_path(stem + ".urdf")
@@ -207,6 +223,9 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
 
+    if getattr(args, "drift", 0.0):
+        raise GoughPinError("--drift is simulated for the inverse method (pose device in the "
+                            "base frame) only; the device simulation has no drift model")
     held = random_feasible_poses(platform, 30, seed=args.seed + 7)
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
@@ -224,8 +243,17 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     if args.measurements_out:
         rng = np.random.default_rng(args.seed + 1)
         truth = perturbed_truth(platform.geometry, device, args.perturbation, rng)
-        readings, measured = simulate_measurements(
-            truth, platform.inverse_kinematics(poses), poses, noise, rng)
+        kinds = None
+        if getattr(args, "sheet", None):  # the sheet's rows in order, drift checks included
+            from gough_pin.sheet import read_sheet
+
+            sheet = read_sheet(args.sheet)
+            readings, measured = simulate_measurements(truth, sheet.readings, sheet.poses,
+                                                       noise, rng)
+            kinds = sheet.kinds
+        else:
+            readings, measured = simulate_measurements(
+                truth, platform.inverse_kinematics(poses), poses, noise, rng)
         truth_files = {"geometry": str(truth_path), "device": true_device_path(truth_path)}
         report["simulated_measurements"] = {"csv": str(args.measurements_out), **truth_files}
     with output_group():
@@ -235,9 +263,9 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             write_device(truth.device, truth_files["device"], comment="simulated truth",
                          encoder_gains=truth.gains)
             if isinstance(device, PointsDevice):
-                write_points_csv(args.measurements_out, readings, measured)
+                write_points_csv(args.measurements_out, readings, measured, kinds)
             else:
-                write_measurements_csv(args.measurements_out, measured, readings)
+                write_measurements_csv(args.measurements_out, measured, readings, kinds)
     print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {len(poses)} poses: mean "
           f"|parameter error| {format_length(result.before_mean)} before, "
           f"{format_length(result.after_mean)} after (in the truth's gauge); held-out "

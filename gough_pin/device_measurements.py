@@ -21,7 +21,7 @@ from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
 from gough_pin.measurements import READING_COLUMNS, check_reading_range
 from gough_pin.pose import FloatArray
-from gough_pin.pose_table import read_pose_rows, table_header
+from gough_pin.pose_table import PoseRows, read_pose_rows, table_header
 
 
 def point_columns(n_targets: int) -> tuple[str, ...]:
@@ -49,6 +49,14 @@ def read_points_csv(path: str | os.PathLike[str], n_targets: int | None = None,
     line and column; with ``geometry``, readings far out of range too).  With ``n_targets``
     (the targets file's count), a header with target columns beyond it is refused: data the
     fit would silently ignore."""
+    rows = read_points_rows(path, n_targets, geometry, units)
+    return rows.values[:, :6], rows.values[:, 6:]
+
+
+def read_points_rows(path: str | os.PathLike[str], n_targets: int | None = None,
+                     geometry: Geometry | None = None, units: Units = SI) -> PoseRows:
+    """:func:`read_points_csv` as :class:`~gough_pin.pose_table.PoseRows` (values
+    ``L1..L6, p1x..``, each row's file line, the ``kind`` column when there is one)."""
     k = count_targets(path) if n_targets is None else n_targets
     if n_targets is not None:
         table = table_header(path, MeasurementError, "measurement")
@@ -60,19 +68,22 @@ def read_points_csv(path: str | os.PathLike[str], n_targets: int | None = None,
                 f"targets file has {k} target(s): another fixture or the wrong targets file "
                 "(the extra data would be ignored)")
     rows = read_pose_rows(path, (*READING_COLUMNS, *point_columns(k)), MeasurementError,
-                          "measurement", with_pose=False, units=units)
-    readings, points = rows.values[:, :6], rows.values[:, 6:]
+                          "measurement", with_pose=False, units=units, text_columns=("kind",))
     if geometry is not None:
-        check_reading_range(geometry, readings, f"measurement file {path}", rows.lines)
-    return readings, points
+        check_reading_range(geometry, rows.values[:, :6], f"measurement file {path}",
+                            rows.lines)
+    return rows
 
 
-def write_points_csv(path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray
-                     ) -> Path:
-    """Write readings and target points (m) as a points CSV, atomically."""
+def write_points_csv(path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
+                     kinds: tuple[str, ...] | None = None) -> Path:
+    """Write readings and target points (m) as a points CSV, atomically; with ``kinds`` (an
+    operator sheet's ``measure`` / ``drift``) a first column ``kind``."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*READING_COLUMNS, *point_columns(rows.shape[1] // 3)])
-    for reading, row in zip(readings, rows):
-        writer.writerow([repr(float(v)) for v in (*reading, *row)])
+    writer.writerow([*(["kind"] if kinds else []), *READING_COLUMNS,
+                     *point_columns(rows.shape[1] // 3)])
+    for k, (reading, row) in enumerate(zip(readings, rows)):
+        writer.writerow([*([kinds[k]] if kinds else []),
+                         *(repr(float(v)) for v in (*reading, *row))])
     return write_text_atomic(path, buffer.getvalue())

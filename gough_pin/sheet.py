@@ -133,7 +133,9 @@ class DriftCheck:
     def summary(self) -> str:
         from gough_pin.units import format_length
 
-        parts = [f"line {line}: {format_length(p)}, {np.degrees(a):.3g} deg, readings "
+        angles = self.angle_rad.any()  # a points device measures no angle
+        parts = [f"line {line}: {format_length(p)}"
+                 + (f", {np.degrees(a):.3g} deg" if angles else "") + ", readings "
                  f"{format_length(r)} ({z:.1f} sigma)"
                  for line, p, a, r, z in zip(self.lines[1:], self.position_m, self.angle_rad,
                                              self.reading_m, self.z)]
@@ -148,22 +150,46 @@ class DriftCheck:
                 "z": self.z.tolist(), "drifted": self.drifted, "threshold_z": DRIFT_Z}
 
 
-def drift_check(poses: FloatArray, readings: FloatArray, kinds: tuple[str, ...],
+def drift_check(measured: FloatArray, readings: FloatArray, kinds: tuple[str, ...],
                 lines: np.ndarray, noise: NoiseModel) -> DriftCheck | None:
-    """The drift check of the ``drift`` rows (module docstring); ``None`` with fewer than 2."""
+    """The drift check of the ``drift`` rows (module docstring); ``None`` with fewer than 2.
+
+    ``measured`` is the measured pose ``(n, 6)`` [m, rad] of each row (a pose device; a
+    points device: :func:`drift_check_points`)."""
+    return _drift(measured, readings, kinds, lines, noise, pose_rows=True)
+
+
+def drift_check_points(measured: FloatArray, readings: FloatArray, kinds: tuple[str, ...],
+                       lines: np.ndarray, noise: NoiseModel) -> DriftCheck | None:
+    """:func:`drift_check` for a points device: ``measured (n, 3k)`` target positions [m],
+    each coordinate with the position noise; the position drift is the largest target's."""
+    return _drift(measured, readings, kinds, lines, noise, pose_rows=False)
+
+
+def _drift(measured: FloatArray, readings: FloatArray, kinds: tuple[str, ...],
+           lines: np.ndarray, noise: NoiseModel, pose_rows: bool) -> DriftCheck | None:
     index = np.array([k for k, kind in enumerate(kinds) if kind == DRIFT], dtype=int)
     if index.size < 2:
         return None
-    measured = np.concatenate([poses[index], readings[index]], axis=1)  # (r, 12)
-    change = measured[1:] - measured[0]
+    rows = np.concatenate([measured[index], readings[index]], axis=1)
+    change = rows[1:] - rows[0]
     variances = noise.variances()
-    sigma = np.sqrt(2.0 * np.concatenate([variances[:6], np.full(6, variances[6])]))
+    m = measured.shape[1]
+    device = np.full(m, variances[0])
+    if pose_rows:
+        device[3:6] = variances[3]
+    sigma = np.sqrt(2.0 * np.concatenate([device, np.full(6, variances[6])]))
     with np.errstate(divide="ignore", invalid="ignore"):
         z = np.where(sigma > 0, np.abs(change) / sigma, np.where(change != 0, np.inf, 0.0))
-    return DriftCheck(lines=tuple(int(v) for v in lines[index]),
-                      position_m=np.linalg.norm(change[:, :3], axis=1),
-                      angle_rad=np.abs(change[:, 3:6]).max(axis=1),
-                      reading_m=np.abs(change[:, 6:]).max(axis=1), z=z.max(axis=1))
+    if pose_rows:
+        position = np.linalg.norm(change[:, :3], axis=1)
+        angle = np.abs(change[:, 3:6]).max(axis=1)
+    else:
+        position = np.linalg.norm(change[:, :m].reshape(len(change), -1, 3), axis=2).max(axis=1)
+        angle = np.zeros(len(change))
+    return DriftCheck(lines=tuple(int(v) for v in lines[index]), position_m=position,
+                      angle_rad=angle, reading_m=np.abs(change[:, m:]).max(axis=1),
+                      z=z.max(axis=1))
 
 
 def fitted_rows(kinds: tuple[str, ...] | None, n: int) -> np.ndarray:

@@ -201,3 +201,34 @@ def test_fitted_rows_use_the_first_drift_row_once():
     kinds = (DRIFT, MEASURE, MEASURE, DRIFT, MEASURE, DRIFT)
     np.testing.assert_array_equal(fitted_rows(kinds, 6), [0, 1, 2, 4])
     np.testing.assert_array_equal(fitted_rows(None, 4), [0, 1, 2, 3])
+
+
+def test_points_device_runs_the_sheet_with_drift_rows(tmp_path, capsys):
+    """The sheet and its drift check work for a tracker (points device) too."""
+    import yaml
+
+    g = gough_pin.reference_geometry()
+    radius = 0.8 * float(np.linalg.norm(g.platform_anchors[:, :2], axis=1).max())
+    targets = tmp_path / "targets.yaml"
+    targets.write_text(yaml.safe_dump({"targets": [
+        [float(radius * np.cos(a)), float(radius * np.sin(a)), 0.05 * g.length_scale_m]
+        for a in np.radians([0.0, 120.0, 240.0])]}))
+    device = ["--device", "points", "--targets", str(targets)]
+    plan, sheet, measured = tmp_path / "plan.json", tmp_path / "sheet.csv", tmp_path / "m.csv"
+    assert main(["plan", "-n", "24", *device, "--out", str(plan), "--sheet", str(sheet)]) == 0
+    assert main(["simulate", "--plan", str(plan), *device, "--sheet", str(sheet), "--trials",
+                 "2", "--perturbation", "1e-3", "--out", str(tmp_path / "s.json"),
+                 "--measurements-out", str(measured)]) == 0
+    header = measured.read_text().splitlines()[0]
+    assert header.startswith("kind,L1") and "p3z" in header
+    assert main(["calibrate", *device, "--measurements", str(measured), "--out",
+                 str(tmp_path / "c.urdf")]) == 0
+    out = capsys.readouterr().out
+    assert "drift check, reference pose line 2 repeated at line 15" in out
+    assert "no drift beyond the noise" in out
+    report = json.loads((tmp_path / "c.report.json").read_text())
+    assert report["drift_check"]["lines"] == [2, 15, 28] and not report["drift_check"]["drifted"]
+    assert main(["simulate", "--plan", str(plan), *device, "--sheet", str(sheet), "--drift",
+                 "1e-4", "--trials", "2", "--out", str(tmp_path / "s.json"),
+                 "--measurements-out", str(tmp_path / "m2.csv")]) == 2
+    assert "--drift is simulated for the inverse method" in capsys.readouterr().err
