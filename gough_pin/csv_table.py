@@ -30,6 +30,7 @@ a partial quaternion, and angle columns of another convention (``rx,ry,rz``, ``r
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import math
 import os
@@ -142,10 +143,17 @@ def canonical_name(raw: str) -> tuple[str, str | None]:
     return key, unit
 
 
+def _short(text: str, limit: int = 40) -> str:
+    """``text`` for an error message: at most ``limit`` characters (a hostile field is not
+    echoed whole)."""
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
 @dataclass
 class CsvTable:
-    """A read CSV: canonical column names (with their header units), the rows as text and
-    each row's file line."""
+    """A CSV's parsed header (canonical column names with their header units) and, until
+    :meth:`read_rows` consumes them, its remaining lines: the rows are streamed, converted as
+    they are read, never held as text."""
 
     path: Path
     what: str
@@ -153,9 +161,13 @@ class CsvTable:
     raw_header: list[str]
     columns: dict[str, int]
     header_units: dict[str, str | None]
-    rows: list[list[str]] = field(default_factory=list)
-    lines: list[int] = field(default_factory=list)
-    decimal_comma: bool = False
+    header_line: int = 1
+    delimiter: str = ","
+    source: Iterator[tuple[int, str]] | None = field(default=None, repr=False)
+
+    @property
+    def decimal_comma(self) -> bool:
+        return self.delimiter != ","
 
     def fail(self, message: str) -> Exception:
         return self.error(f"{self.what} file {self.path}{message}")
@@ -164,45 +176,85 @@ class CsvTable:
         return name in self.columns
 
     def raw_name(self, name: str) -> str:
-        return self.raw_header[self.columns[name]].strip()
+        return _short(self.raw_header[self.columns[name]].strip())
 
-    def text_column(self, name: str) -> list[str]:
-        index = self.columns[name]
-        return [row[index].strip() for row in self.rows]
+    def header_text(self) -> str:
+        return _short(",".join(h.strip() for h in self.raw_header), 200)
 
-    def numbers(self, names: Sequence[str], scale: Sequence[float], limit: Sequence[float]
-                ) -> FloatArray:
-        """``(n, len(names))`` floats, each column times ``scale`` and bounded by ``limit``."""
+    def read_rows(self, names: Sequence[str], scale: Sequence[float], limit: Sequence[float],
+                  text_names: Sequence[str] = ()
+                  ) -> tuple[FloatArray, np.ndarray, dict[str, list[str]]]:
+        """``(values (n, len(names)), file lines (n,), {text column: cells})``: each numeric
+        column times ``scale`` [SI per file unit] and bounded by ``limit`` [SI]."""
+        if self.source is None:
+            raise RuntimeError("the rows of this table were read already")
+        source, self.source = self.source, None
         indices = [self.columns[name] for name in names]
-        out = np.empty((len(self.rows), len(names)))
+        text_indices = {name: self.columns[name] for name in text_names}
+        texts: dict[str, list[str]] = {name: [] for name in text_names}
+        chunks: list[FloatArray] = []
+        chunk = np.empty((ROWS_PER_CHUNK, len(names)))
+        lines: list[int] = []
+        width = len(self.raw_header)
         reporter = progress_lines(f"reading {self.path.name}")
-        for r, row in enumerate(self.rows):
-            if r and r % 10000 == 0:
-                reporter(r)
+        filled = 0
+        for number, text in source:
+            cells = self._cells(number, text, width)
+            if filled == ROWS_PER_CHUNK:
+                chunks.append(chunk)
+                chunk = np.empty((ROWS_PER_CHUNK, len(names)))
+                filled = 0
+                reporter(len(lines))
             for c, index in enumerate(indices):
-                cell = row[index].strip()
-                try:
-                    value = float(cell)
-                except ValueError:
-                    value = self._decimal_comma(cell, r, names[c])
-                if not math.isfinite(value):
-                    raise self.fail(f" line {self.lines[r]} column '{names[c]}' is not finite")
-                value *= scale[c]
-                if abs(value) > limit[c]:
-                    raise self.fail(
-                        f" line {self.lines[r]} column '{names[c]}': {cell} is implausibly "
-                        f"large (more than {limit[c]:g} in SI units): wrong units or a "
-                        "corrupted file")
-                out[r, c] = value
-        return out
+                chunk[filled, c] = self._number(cells[index].strip(), number, names[c],
+                                                scale[c], limit[c])
+            for name, index in text_indices.items():
+                texts[name].append(cells[index].strip())
+            lines.append(number)
+            filled += 1
+        chunks.append(chunk[:filled])
+        return np.concatenate(chunks), np.asarray(lines, dtype=int), texts
 
-    def _decimal_comma(self, cell: str, r: int, name: str) -> float:
+    def _cells(self, number: int, text: str, width: int) -> list[str]:
+        try:
+            cells = next(csv.reader([text], delimiter=self.delimiter))
+        except csv.Error as exc:
+            raise self.fail(f" line {number}: not CSV ({exc})") from None
+        if len(cells) != width:
+            raise self.fail(f" line {number} has {len(cells)} fields but the header (line "
+                            f"{self.header_line}) has {width}")
+        longest = max(range(width), key=lambda k: len(cells[k]))
+        if len(cells[longest]) > MAX_FIELD_CHARS:
+            raise self.fail(f" line {number} column '{_short(self.raw_header[longest].strip())}':"
+                            f" a field of {len(cells[longest])} characters (at most "
+                            f"{MAX_FIELD_CHARS}): not a number")
+        return cells
+
+    def _number(self, cell: str, number: int, name: str, scale: float, limit: float) -> float:
+        try:
+            value = float(cell)
+        except ValueError:
+            value = self._decimal_comma(cell, number, name)
+        if not math.isfinite(value):
+            raise self.fail(f" line {number} column '{name}' is not finite")
+        value *= scale
+        if abs(value) > limit:
+            raise self.fail(f" line {number} column '{name}': {_short(cell)} is implausibly "
+                            f"large (more than {limit:g} in SI units): wrong units or a "
+                            "corrupted file")
+        return value
+
+    def _decimal_comma(self, cell: str, number: int, name: str) -> float:
         if self.decimal_comma and cell.count(",") == 1 and "." not in cell:
             try:
                 return float(cell.replace(",", "."))
             except ValueError:
                 pass
-        raise self.fail(f" line {self.lines[r]} column '{name}': {cell!r} is not a number")
+        raise self.fail(f" line {number} column '{name}': {_short(cell)!r} is not a number")
+
+
+#: Rows converted per numpy block while streaming (memory grows by blocks, not by strings).
+ROWS_PER_CHUNK = 10_000
 
 
 def _lines(handle, table_path: Path, what: str, error: type[Exception]
@@ -229,56 +281,57 @@ def _delimiter(header: str) -> str:
     return best if counts[best] else ","
 
 
-def read_csv_table(path: str | os.PathLike[str], error: type[Exception], what: str
-                   ) -> CsvTable:
-    """Read ``path`` under the module's rules (header, rows, lines); structural faults raise
-    ``error`` naming the ``what`` file and line."""
+@contextlib.contextmanager
+def open_csv_table(path: str | os.PathLike[str], error: type[Exception], what: str
+                   ) -> Iterator[CsvTable]:
+    """The table of ``path`` with its header parsed and its rows ready to stream
+    (:meth:`CsvTable.read_rows`) while the context is open; structural faults raise ``error``
+    naming the ``what`` file and line."""
     path = Path(path)
     if not path.is_file():
         raise error(f"{what} file {path} does not exist" if not path.exists()
                     else f"{what} file {path} is not a file")
     try:
-        return _read_table(path, error, what)
+        with path.open(newline="", encoding="utf-8-sig") as handle:
+            yield _header(handle, path, error, what)
     except UnicodeDecodeError:
         raise error(f"{what} file {path} is not a text (UTF-8 CSV) file") from None
 
 
-def _read_table(path: Path, error: type[Exception], what: str) -> CsvTable:
-    with path.open(newline="", encoding="utf-8-sig") as handle:
-        source = _lines(handle, path, what, error)
-        first = next(source, None)
-        if first is None:
-            raise error(f"{what} file {path} holds no header (only comments or nothing)")
-        header_line, header_text = first
-        delimiter = _delimiter(header_text)
+def read_csv_header(path: str | os.PathLike[str], error: type[Exception], what: str
+                    ) -> CsvTable:
+    """Only the header of ``path`` (the rows are not read)."""
+    with open_csv_table(path, error, what) as table:
+        table.source = None
+        return table
+
+
+def _header(handle, path: Path, error: type[Exception], what: str) -> CsvTable:
+    source = _lines(handle, path, what, error)
+    first = next(source, None)
+    if first is None:
+        raise error(f"{what} file {path} holds no header (only comments or nothing)")
+    header_line, header_text = first
+    delimiter = _delimiter(header_text)
+    try:
         raw = next(csv.reader([header_text], delimiter=delimiter))
-        table = CsvTable(path, what, error, raw, {}, {}, decimal_comma=delimiter != ",")
-        for index, cell in enumerate(raw):
-            name, unit = canonical_name(cell)
-            if not name:
-                continue
-            if name in table.columns:
-                raise error(f"{what} file {path} line {header_line}: columns "
-                            f"'{raw[table.columns[name]].strip()}' and '{cell.strip()}' both "
-                            f"give '{name}'; keep one so the file is not ambiguous")
-            table.columns[name] = index
-            table.header_units[name] = unit
-        width = len(raw)
-        for number, text in source:
-            try:
-                cells = next(csv.reader([text], delimiter=delimiter))
-            except csv.Error as exc:
-                raise error(f"{what} file {path} line {number}: not CSV ({exc})") from None
-            if len(cells) != width:
-                raise error(f"{what} file {path} line {number} has {len(cells)} fields but the "
-                            f"header (line {header_line}) has {width}")
-            longest = max(range(width), key=lambda k: len(cells[k]))
-            if len(cells[longest]) > MAX_FIELD_CHARS:
-                raise error(f"{what} file {path} line {number} column "
-                            f"'{raw[longest].strip()}': a field of {len(cells[longest])} "
-                            f"characters (at most {MAX_FIELD_CHARS}): not a number")
-            table.rows.append(cells)
-            table.lines.append(number)
+    except csv.Error as exc:
+        raise error(f"{what} file {path} line {header_line}: not CSV ({exc})") from None
+    table = CsvTable(path, what, error, raw, {}, {}, header_line, delimiter, source)
+    for index, cell in enumerate(raw):
+        if len(cell) > MAX_FIELD_CHARS:
+            raise table.fail(f" line {header_line}: a header name of {len(cell)} characters "
+                             f"(at most {MAX_FIELD_CHARS})")
+        name, unit = canonical_name(cell)
+        if not name:
+            continue
+        if name in table.columns:
+            raise table.fail(f" line {header_line}: columns "
+                             f"'{_short(raw[table.columns[name]].strip())}' and "
+                             f"'{_short(cell.strip())}' both give '{_short(name)}'; keep one "
+                             "so the file is not ambiguous")
+        table.columns[name] = index
+        table.header_units[name] = unit
     return table
 
 
@@ -297,17 +350,17 @@ def unit_scale(table: CsvTable, name: str, units: Units) -> tuple[float, float]:
     unit = table.header_units.get(name)
     if kind == "length":
         if unit is not None and unit not in LENGTH_UNITS:
-            raise table.fail(f": column '{table.raw_name(name)}' has unit {unit!r}, not a length "
-                             f"unit ({', '.join(LENGTH_UNITS)})")
+            raise table.fail(f": column '{table.raw_name(name)}' has unit {_short(unit)!r}, "
+                             f"not a length unit ({', '.join(LENGTH_UNITS)})")
         return (units.length_m if unit is None else LENGTH_UNITS[unit]), MAX_ABS_LENGTH_M
     if kind == "angle":
         if unit is not None and unit not in ANGLE_UNITS:
-            raise table.fail(f": column '{table.raw_name(name)}' has unit {unit!r}, not an angle "
-                             f"unit ({', '.join(ANGLE_UNITS)})")
+            raise table.fail(f": column '{table.raw_name(name)}' has unit {_short(unit)!r}, "
+                             f"not an angle unit ({', '.join(ANGLE_UNITS)})")
         return (units.angle_rad if unit is None else ANGLE_UNITS[unit]), MAX_ABS_ANGLE_RAD
     if unit is not None:
         raise table.fail(f": column '{table.raw_name(name)}' is dimensionless but has a unit "
-                         f"{unit!r}")
+                         f"{_short(unit)!r}")
     return 1.0, 10.0 if name in QUATERNION_COLUMNS else np.inf
 
 
@@ -334,14 +387,15 @@ def orientation_columns(table: CsvTable) -> str:
     return "euler"
 
 
-def quaternions_to_euler(table: CsvTable, quaternions: FloatArray) -> FloatArray:
+def quaternions_to_euler(table: CsvTable, quaternions: FloatArray, lines: np.ndarray
+                         ) -> FloatArray:
     """Euler angles ``(n, 3)`` of quaternion rows ``(n, 4)`` ``[w, x, y, z]`` (refusing one
     whose norm is not 1 within the tolerance)."""
     norms = np.linalg.norm(quaternions, axis=1)
     bad = np.flatnonzero(np.abs(norms - 1.0) > QUATERNION_NORM_TOLERANCE)
     if bad.size:
         r = int(bad[0])
-        raise table.fail(f" line {table.lines[r]}: quaternion qw,qx,qy,qz has norm "
+        raise table.fail(f" line {lines[r]}: quaternion qw,qx,qy,qz has norm "
                          f"{norms[r]:.6g}, not 1 (within {QUATERNION_NORM_TOLERANCE:g})")
     w, x, y, z = (quaternions / norms[:, None]).T
     rot = np.empty((len(w), 3, 3))

@@ -19,9 +19,10 @@ from gough_pin.csv_table import (
     SI,
     CsvTable,
     Units,
+    open_csv_table,
     orientation_columns,
     quaternions_to_euler,
-    read_csv_table,
+    read_csv_header,
     unit_scale,
 )
 from gough_pin.pose import FloatArray
@@ -55,31 +56,34 @@ def read_pose_rows(path: str | os.PathLike[str], extra_columns: tuple[str, ...],
                    error: type[Exception], what: str, with_pose: bool = True,
                    units: Units = SI, text_columns: tuple[str, ...] = ()) -> PoseRows:
     """:func:`read_pose_table` with each row's file line and the optional ``text_columns``."""
-    table = read_csv_table(path, error, what)
-    orientation = orientation_columns(table) if with_pose else "none"
-    if orientation == "quaternion":
-        pose = [*POSITION_COLUMNS, *QUATERNION_COLUMNS]
-    elif orientation == "euler":
-        pose = [*POSITION_COLUMNS, "q1", "q2", "q3"]
-    else:
-        pose = []
-    columns = [*pose, *extra_columns]
-    missing = [c for c in columns if not table.has(c)]
-    if missing:
-        raise table.fail(f": missing column(s) {missing} (expected {','.join(columns)}; header "
-                         f"{','.join(h.strip() for h in table.raw_header)})")
-    if not table.rows:
+    with open_csv_table(path, error, what) as table:
+        orientation = orientation_columns(table) if with_pose else "none"
+        if orientation == "quaternion":
+            pose = [*POSITION_COLUMNS, *QUATERNION_COLUMNS]
+        elif orientation == "euler":
+            pose = [*POSITION_COLUMNS, "q1", "q2", "q3"]
+        else:
+            pose = []
+        columns = [*pose, *extra_columns]
+        missing = [c for c in columns if not table.has(c)]
+        if missing:
+            raise table.fail(f": missing column(s) {missing} (expected {','.join(columns)}; "
+                             f"header {table.header_text()})")
+        scales = [unit_scale(table, c, units) for c in columns]
+        present = [name for name in text_columns if table.has(name)]
+        values, lines, texts = table.read_rows(columns, [s for s, _ in scales],
+                                               [m for _, m in scales], present)
+    if not len(lines):
         raise table.fail(" holds no row")
-    scales = [unit_scale(table, c, units) for c in columns]
-    values = table.numbers(columns, [s for s, _ in scales], [m for _, m in scales])
     if orientation == "quaternion":
-        values = np.concatenate([values[:, :3], quaternions_to_euler(table, values[:, 3:7]),
+        values = np.concatenate([values[:, :3],
+                                 quaternions_to_euler(table, values[:, 3:7], lines),
                                  values[:, 7:]], axis=1)
-    text = {name: table.text_column(name) if table.has(name) else None for name in text_columns}
-    return PoseRows(values=values, lines=np.asarray(table.lines), text=text)
+    text = {name: texts.get(name) for name in text_columns}
+    return PoseRows(values=values, lines=lines, text=text)
 
 
 def table_header(path: str | os.PathLike[str], error: type[Exception], what: str) -> CsvTable:
-    """The parsed table (canonical header names included) of a CSV, for callers that decide
-    the columns from the header (e.g. how many targets a points CSV holds)."""
-    return read_csv_table(path, error, what)
+    """The parsed header (canonical names) of a CSV, rows unread, for callers that decide the
+    columns from the header (e.g. how many targets a points CSV holds)."""
+    return read_csv_header(path, error, what)

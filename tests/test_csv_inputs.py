@@ -269,3 +269,24 @@ def test_units_option_on_predict_and_calibrate(tmp_path, capsys, table, platform
                  "--out", str(out_mm)]) == 2
     assert "unless --units or the header names a unit" in capsys.readouterr().err
     assert gough_pin.load_platform() is not None
+
+
+def test_errors_do_not_echo_hostile_cells(tmp_path, table):
+    header = ",".join(SI_HEADER)
+    body = [",".join(repr(float(v)) for v in row) for row in table]
+    long_name = _write(tmp_path, header + ",c" + "x" * 5000 + "\n"
+                       + "\n".join(b + ",0" for b in body) + "\n", "name.csv")
+    with pytest.raises(MeasurementError, match="line 1: a header name of 5001 characters"):
+        _read(long_name)
+    junk = "j" * (MAX_FIELD_CHARS - 10)
+    bad = _write(tmp_path, header + "\n" + body[0].replace(body[0].split(",")[0], junk, 1)
+                 + "\n", "junk.csv")
+    with pytest.raises(MeasurementError, match=r"line 2 column 'x': 'j{40}\.\.\. \(990 "
+                       r"characters\)' is not a number") as caught:
+        _read(bad)
+    assert len(str(caught.value)) < 300
+    missing = _write(tmp_path, ",".join(["y"] * 1 + [f"c{k}" for k in range(3000)]) + "\n",
+                     "wide.csv")
+    with pytest.raises(MeasurementError, match=r"missing column\(s\)") as caught:
+        _read(missing)
+    assert len(str(caught.value)) < 600
