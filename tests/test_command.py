@@ -232,3 +232,29 @@ def test_points_device_runs_the_sheet_with_drift_rows(tmp_path, capsys):
                  "1e-4", "--trials", "2", "--out", str(tmp_path / "s.json"),
                  "--measurements-out", str(tmp_path / "m2.csv")]) == 2
     assert "--drift is simulated for the inverse method" in capsys.readouterr().err
+
+
+def test_calibrate_names_file_lines_with_comments_and_drift_rows(tmp_path, capsys):
+    """Outliers are named by the file's own line, past comment lines and left-out repeats."""
+    plan, sheet = tmp_path / "plan.json", tmp_path / "sheet.csv"
+    assert main(["plan", "-n", "20", "--out", str(plan), "--sheet", str(sheet)]) == 0
+    measured = tmp_path / "m.csv"
+    assert main(["simulate", "--plan", str(plan), "--sheet", str(sheet), "--trials", "2",
+                 "--out", str(tmp_path / "s.json"), "--measurements-out", str(measured)]) == 0
+    lines = measured.read_text().splitlines()
+    # row 15 of the data (a measure row after the middle drift row): leg 4 off by 40 noise
+    cells = lines[15].split(",")
+    assert cells[0] == MEASURE
+    cells[10] = repr(float(cells[10]) + 4e-4)
+    lines[15] = ",".join(cells)
+    edited = ["# run of 2026-12-15", lines[0], "# operator: B.", *lines[1:]]
+    path = tmp_path / "commented.csv"
+    path.write_text("\n".join(edited) + "\n")
+    capsys.readouterr()
+    assert main(["calibrate", "--measurements", str(path), "--out", str(tmp_path / "c.urdf"),
+                 "--accept-poor-fit"]) == 0
+    error = capsys.readouterr().err
+    assert "dropped as outliers" in error and "line 18 leg 4" in error, error
+    report = json.loads((tmp_path / "c.report.json").read_text())
+    assert {"row": 13, "leg": 4, "line": 18} in report["validation"]["dropped_outliers"]
+    assert report["drift_check"]["lines"] == [4, 15, 26]
