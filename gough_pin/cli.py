@@ -585,11 +585,12 @@ def cmd_predict(args: argparse.Namespace) -> int:
     platform = gough_pin.load_platform(args.model)
     from gough_pin.csv_table import parse_units
 
-    readings = read_readings_csv(args.readings, platform.geometry, parse_units(args.units))
-    if cli_devices.predict(platform, str(args.model), readings, args.out):
+    units = parse_units(args.units)
+    readings = read_readings_csv(args.readings, platform.geometry, units)
+    if cli_devices.predict(platform, str(args.model), readings, args.out, units):
         return 0
     poses = predict_poses(platform, readings)
-    write_measurements_csv(args.out, poses, readings)
+    write_measurements_csv(args.out, poses, readings, units=units)
     print(f"predicted {len(poses)} poses with {platform.source}; wrote {args.out}")
     return 0
 
@@ -830,7 +831,8 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--readings", required=True, help="CSV with columns L1..L6 [m]")
     predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
                          "(m, rad) and the readings")
-    predict.add_argument("--units", help=UNITS_HELP)
+    predict.add_argument("--units", help=UNITS_HELP + "; the output is written in them, the "
+                         "unit in its header (x_mm, q1_deg)")
 
     from gough_pin.cli_command import add_command_parser
 

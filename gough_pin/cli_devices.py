@@ -173,9 +173,14 @@ def output_files(out: str) -> dict[str, object]:
     return {"device file": device_file_path(stem + ".urdf")}
 
 
-def predict(platform: Platform, model_path: str, readings: FloatArray, out: str) -> bool:
-    """Write the device measurement a calibrated model predicts, if the model has a device
-    file; ``False`` when it has none (the caller predicts poses)."""
+def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
+            units: object = None) -> bool:
+    """Write the device measurement a calibrated model predicts (in ``units``, a
+    :class:`~gough_pin.csv_table.Units`; default SI), if the model has a device file;
+    ``False`` when it has none (the caller predicts poses)."""
+    from gough_pin.csv_table import SI
+
+    units = SI if units is None else units
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
     from gough_pin.prediction import predict_poses
@@ -187,9 +192,9 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str)
     # the robot goes where the true strokes (1 + gain) x reading take it; the device sees that
     rows = device.measure(predict_poses(platform, readings * (1 + read_encoder_gains(path))))
     if isinstance(device, PointsDevice):
-        write_points_csv(out, readings, rows)
+        write_points_csv(out, readings, rows, units=units)
     else:
-        write_measurements_csv(out, rows, readings)
+        write_measurements_csv(out, rows, readings, units=units)
     print(f"predicted the {device.kind} device's view of {len(rows)} reading sets with "
           f"{platform.source} and {path.name}; wrote {out}")
     return True

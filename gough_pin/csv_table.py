@@ -344,6 +344,17 @@ def column_kind(name: str) -> str:
     return "number"
 
 
+def output_column(name: str, units: Units) -> tuple[str, float]:
+    """``(header name, SI per written unit)`` of a canonical column written in ``units``:
+    ``('L1_mm', 1e-3)``; SI columns keep their plain name (``'L1'``, ``'q1'``)."""
+    kind = column_kind(name)
+    if kind == "length" and units.length_name != "m":
+        return f"{name}_{units.length_name}", units.length_m
+    if kind == "angle" and units.angle_name != "rad":
+        return f"{name}_{units.angle_name}", units.angle_rad
+    return name, 1.0
+
+
 def unit_scale(table: CsvTable, name: str, units: Units) -> tuple[float, float]:
     """``(SI per file unit, SI magnitude limit)`` of column ``name``."""
     kind = column_kind(name)

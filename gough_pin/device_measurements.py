@@ -76,14 +76,17 @@ def read_points_rows(path: str | os.PathLike[str], n_targets: int | None = None,
 
 
 def write_points_csv(path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
-                     kinds: tuple[str, ...] | None = None) -> Path:
+                     kinds: tuple[str, ...] | None = None, units: Units = SI) -> Path:
     """Write readings and target points (m) as a points CSV, atomically; with ``kinds`` (an
-    operator sheet's ``measure`` / ``drift``) a first column ``kind``."""
+    operator sheet's ``measure`` / ``drift``) a first column ``kind``; lengths in ``units``
+    (the unit in the header, ``L1_mm``, when not metres)."""
+    size = units.length_m
+    suffix = "" if units.length_name == "m" else f"_{units.length_name}"
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*(["kind"] if kinds else []), *READING_COLUMNS,
-                     *point_columns(rows.shape[1] // 3)])
+    writer.writerow([*(["kind"] if kinds else []),
+                     *(c + suffix for c in (*READING_COLUMNS, *point_columns(rows.shape[1] // 3)))])
     for k, (reading, row) in enumerate(zip(readings, rows)):
         writer.writerow([*([kinds[k]] if kinds else []),
-                         *(repr(float(v)) for v in (*reading, *row))])
+                         *(repr(float(v) / size) for v in (*reading, *row))])
     return write_text_atomic(path, buffer.getvalue())

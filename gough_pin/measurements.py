@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gough_pin.csv_table import SI, Units
+from gough_pin.csv_table import SI, Units, output_column
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
 from gough_pin.geometry import Geometry
@@ -77,17 +77,20 @@ def check_plausible_poses(geometry: Geometry, poses: FloatArray, readings: Float
 
 def write_measurements_csv(
     path: str | os.PathLike[str], poses: FloatArray, readings: FloatArray,
-    kinds: tuple[str, ...] | None = None
+    kinds: tuple[str, ...] | None = None, units: Units = SI
 ) -> Path:
     """Write poses (m, rad) and readings (m) as a measurement CSV, atomically; with ``kinds``
-    (an operator sheet's ``measure`` / ``drift``) a first column ``kind``."""
+    (an operator sheet's ``measure`` / ``drift``) a first column ``kind``; in ``units`` with
+    the unit in the header (``x_mm``, ``q1_deg``) when they are not SI."""
+    columns = [output_column(c, units) for c in ("x", "y", "z", "q1", "q2", "q3",
+                                                  *READING_COLUMNS)]
+    scale = np.array([size for _, size in columns])
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*(["kind"] if kinds else []), "x", "y", "z", "q1", "q2", "q3",
-                     *READING_COLUMNS])
+    writer.writerow([*(["kind"] if kinds else []), *(name for name, _ in columns)])
     for k, (pose, reading) in enumerate(zip(poses, readings)):
         writer.writerow([*([kinds[k]] if kinds else []),
-                         *(repr(float(v)) for v in (*pose, *reading))])
+                         *(repr(float(v)) for v in np.concatenate([pose, reading]) / scale)])
     return write_text_atomic(path, buffer.getvalue())
 
 

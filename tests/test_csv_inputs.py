@@ -263,12 +263,34 @@ def test_units_option_on_predict_and_calibrate(tmp_path, capsys, table, platform
     si = _write(tmp_path, _text(LEGS, table[:, 6:]), "si.csv")
     assert main(["predict", "--model", str(platform.source), "--readings", str(si),
                  "--out", str(out_m)]) == 0
+    assert out_mm.read_text().startswith("x_mm,y_mm,z_mm,q1,q2,q3,L1_mm")
     np.testing.assert_allclose(_read(out_mm), _read(out_m), rtol=1e-12, atol=1e-15)
     # without --units the mm readings are far outside the range, and the error says units
     assert main(["predict", "--model", str(platform.source), "--readings", str(readings),
                  "--out", str(out_mm)]) == 2
     assert "unless --units or the header names a unit" in capsys.readouterr().err
-    assert gough_pin.load_platform() is not None
+
+
+def test_calibrate_with_units_gives_the_si_calibration(tmp_path, capsys):
+    plan, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    assert main(["plan", "-n", "16", "--out", str(plan)]) == 0
+    assert main(["simulate", "--plan", str(plan), "--trials", "2", "--out",
+                 str(tmp_path / "s.json"), "--measurements-out", str(measured)]) == 0
+    poses, readings = read_measurements_csv(measured)
+    converted = np.concatenate([poses[:, :3] * 1e3, np.degrees(poses[:, 3:]), readings * 1e3],
+                               axis=1)
+    in_mm = _write(tmp_path, _text(SI_HEADER, converted, ";", decimal_comma=True), "mm.csv")
+    for source, extra, name in ((measured, [], "si.urdf"), (in_mm, ["--units", "mm,deg"],
+                                                            "mm.urdf")):
+        assert main(["calibrate", "--measurements", str(source), "--out",
+                     str(tmp_path / name), *extra]) == 0
+    si = gough_pin.load_platform(tmp_path / "si.urdf").geometry.parameter_vector()
+    mm = gough_pin.load_platform(tmp_path / "mm.urdf").geometry.parameter_vector()
+    np.testing.assert_allclose(mm, si, rtol=0, atol=1e-9)
+    # the same file without --units: refused, and the message says why
+    assert main(["calibrate", "--measurements", str(in_mm), "--out",
+                 str(tmp_path / "x.urdf")]) == 2
+    assert "far outside the reading range" in capsys.readouterr().err
 
 
 def test_errors_do_not_echo_hostile_cells(tmp_path, table):
