@@ -12,7 +12,7 @@ import gough_pin
 from gough_pin import closed_form
 from gough_pin.cli import main
 from gough_pin.command import command_table, pose_errors, predicted_pose_std
-from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.design.candidates import corner_poses, random_feasible_poses
 from gough_pin.errors import InfeasibleCommandError
 from gough_pin.geometry import Geometry
 from gough_pin.measurements import read_measurement_rows, read_readings_csv
@@ -104,7 +104,10 @@ def test_round_trip_truth_sheet_calibrate_command(tmp_path, capsys, name):
     report = json.loads((tmp_path / "cal.report.json").read_text())
     assert report["drift_check"]["lines"] == [2, 13, 24]
     calibrated = gough_pin.load_platform(cal)
-    desired = random_feasible_poses(calibrated, 200, seed=11)
+    # the adversarial part: the stroke-end corners, where the errors are largest, and 200
+    # random workspace poses
+    desired = np.vstack([corner_poses(calibrated).poses,
+                         random_feasible_poses(calibrated, 200, seed=11)])
     desired_csv = tmp_path / "desired.csv"
     _write_desired(desired_csv, desired, quaternion=name == "telescope")
     readings_csv = tmp_path / "readings.csv"
@@ -114,7 +117,7 @@ def test_round_trip_truth_sheet_calibrate_command(tmp_path, capsys, name):
     header = readings_csv.read_text().splitlines()[0].split(",")
     assert header[:2] == ["line", "x_mm"] and "dL6_mm" in header and "angle_std_deg" in header
     columns = np.loadtxt(readings_csv, delimiter=",", skiprows=1)
-    np.testing.assert_array_equal(columns[:, 0], np.arange(4, 204))  # input file lines
+    np.testing.assert_array_equal(columns[:, 0], np.arange(4, 4 + len(desired)))  # file lines
     position_std = columns[:, header.index("position_std_mm")] * 1e-3
     angle_std = np.radians(columns[:, header.index("angle_std_deg")])
     np.testing.assert_allclose(commanded, calibrated.inverse_kinematics(desired), rtol=0,
@@ -128,6 +131,8 @@ def test_round_trip_truth_sheet_calibrate_command(tmp_path, capsys, name):
         return pose_errors(reached[0], desired)
 
     position, angle = truth_errors(commanded)
+    print(f"{name}: max |error| / predicted RMS over {len(desired)} poses: position "
+          f"{(position / position_std).max():.2f}, angle {(angle / angle_std).max():.2f}")
     assert (position <= 3 * position_std).all(), (position / position_std).max()
     assert (angle <= 3 * angle_std).all(), (angle / angle_std).max()
     assert np.median(position / position_std) > 0.05  # the bound is not vacuous
