@@ -3,8 +3,9 @@ r"""What a (calibrated) model predicts the device measures at given leg readings
 For each row of readings :math:`L` the platform pose :math:`X = \mathrm{FK}(L)` of the model,
 by batched Newton on the closed-form leg equations from the home pose along a straight
 continuation path in reading space (the working assembly branch, as for the workspace).  This is
-how a calibration is checked on held-out data (compare with the measured poses) and how a
-controller compensates (command the readings whose predicted pose is the wanted one).
+how a calibration is checked on held-out data (compare with the measured poses).  The inverse
+question, which readings to command for a wanted pose, is :mod:`gough_pin.command`
+(``gough-pin command``).
 """
 
 from __future__ import annotations
