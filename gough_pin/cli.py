@@ -256,6 +256,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     forward = cli_devices.uses_forward_method(args)
     true_device = cli_devices.true_device_path(truth) if truth and forward else None
     require_suffix(args.sheet, (".csv",), "--sheet")
+    if args.drift and not args.sheet:
+        raise GoughPinError("--drift simulates drift over an operator's sheet: give --sheet")
     if args.sheet and not args.measurements_out:
         raise GoughPinError("--sheet simulates the sheet's experiment into --measurements-out: "
                             "give --measurements-out")
@@ -266,6 +268,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     platform = _platform(args)
     poses, payload = read_plan(args.plan)
     check_plan_fits(platform, poses, payload, args.plan)
+    sheet = None
+    if args.sheet:  # read (and refused) before the Monte Carlo, not after it
+        from gough_pin.measurements import check_reading_range
+        from gough_pin.sheet import read_sheet
+
+        sheet = read_sheet(args.sheet)
+        check_reading_range(platform.geometry, sheet.readings, f"sheet file {args.sheet}")
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
@@ -295,10 +304,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["paper_figure3_m"] = PAPER_FIGURE3_M
     report["plan"] = str(args.plan)
     if args.measurements_out:
-        if args.sheet:  # the sheet's experiment: its rows in order, drift checks included
-            from gough_pin.sheet import read_sheet, simulate_sheet
+        if sheet is not None:  # the sheet's experiment: its rows in order, drift checks
+            from gough_pin.sheet import simulate_sheet
 
-            one = simulate_sheet(platform, read_sheet(args.sheet), seed=args.seed + 1,
+            one = simulate_sheet(platform, sheet, seed=args.seed + 1,
                                  perturbation_m=args.perturbation, noise=noise,
                                  drift_m=args.drift)
         else:

@@ -228,9 +228,6 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
 
-    if getattr(args, "drift", 0.0):
-        raise GoughPinError("--drift is simulated for the inverse method (pose device in the "
-                            "base frame) only; the device simulation has no drift model")
     held = random_feasible_poses(platform, 30, seed=args.seed + 7)
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
@@ -250,11 +247,11 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         truth = perturbed_truth(platform.geometry, device, args.perturbation, rng)
         kinds = None
         if getattr(args, "sheet", None):  # the sheet's rows in order, drift checks included
-            from gough_pin.sheet import read_sheet
+            from gough_pin.sheet import read_sheet, simulate_device_sheet
 
             sheet = read_sheet(args.sheet)
-            readings, measured = simulate_measurements(truth, sheet.readings, sheet.poses,
-                                                       noise, rng)
+            readings, measured = simulate_device_sheet(truth, sheet, noise, rng,
+                                                       getattr(args, "drift", 0.0))
             kinds = sheet.kinds
         else:
             readings, measured = simulate_measurements(

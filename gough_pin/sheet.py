@@ -214,6 +214,26 @@ class SheetExperiment:
     kinds: tuple[str, ...]
 
 
+def _drifted_poses(parameters: FloatArray, readings: FloatArray, guess: FloatArray,
+                   drift_m: float, length_scale_m: float) -> FloatArray:
+    """Poses ``(n, 6)`` of a robot with ``parameters (42,)`` at ``readings (n, 6)``, its leg
+    offsets grown linearly from 0 at the first row to ``drift_m`` at the last."""
+    from gough_pin import closed_form
+    from gough_pin.errors import ForwardKinematicsError
+
+    n = readings.shape[0]
+    per_step = np.tile(parameters, (n, 1)).reshape(n, 6, 7)
+    per_step[:, :, 6] += drift_m * (np.arange(n) / max(n - 1, 1))[:, None]
+    poses, residual = closed_form.forward_kinematics_many(
+        per_step.reshape(n, 42), readings[:, None, :], guess[:, None, :], length_scale_m)
+    if not np.all(residual < 1e-9 * length_scale_m):
+        raise ForwardKinematicsError(
+            "a simulated robot cannot reach the sheet's readings (forward kinematics residual "
+            f"{np.nanmax(residual):.3g} m): the perturbation is too large for this platform",
+            residual_m=float(np.nanmax(residual)))
+    return poses[:, 0, :]
+
+
 def simulate_sheet(platform: Platform, sheet: Sheet, seed: int, perturbation_m: float,
                    noise: NoiseModel, drift_m: float = 0.0) -> SheetExperiment:
     r"""The sheet's experiment on a seeded true robot (parameters perturbed uniformly by
@@ -221,8 +241,6 @@ def simulate_sheet(platform: Platform, sheet: Sheet, seed: int, perturbation_m: 
     where the robot went, with noise.  ``drift_m`` lengthens every leg offset linearly in
     time, from 0 at the first step to ``drift_m`` at the last (thermal growth), so the drift
     check has something to find."""
-    from gough_pin import closed_form
-    from gough_pin.errors import ForwardKinematicsError
     from gough_pin.geometry import N_PARAMETERS
 
     nominal = platform.geometry
@@ -230,20 +248,31 @@ def simulate_sheet(platform: Platform, sheet: Sheet, seed: int, perturbation_m: 
     true = nominal.parameter_vector() + rng.uniform(-perturbation_m, perturbation_m,
                                                     size=N_PARAMETERS)
     n = len(sheet.kinds)
-    per_step = np.tile(true, (n, 1)).reshape(n, 6, 7)
-    per_step[:, :, 6] += drift_m * (np.arange(n) / max(n - 1, 1))[:, None]
-    poses, residual = closed_form.forward_kinematics_many(
-        per_step.reshape(n, 42), sheet.readings[:, None, :], sheet.poses[:, None, :],
-        nominal.length_scale_m)
-    if not np.all(residual < 1e-9 * nominal.length_scale_m):
-        raise ForwardKinematicsError(
-            "a simulated robot cannot reach the sheet's readings (forward kinematics residual "
-            f"{np.nanmax(residual):.3g} m): the perturbation is too large for this platform",
-            residual_m=float(np.nanmax(residual)))
-    true_poses = poses[:, 0, :]
+    true_poses = _drifted_poses(true, sheet.readings, sheet.poses, drift_m,
+                                nominal.length_scale_m)
     pose_noise = np.concatenate([noise.sample(rng, (n, 3), noise.position_m),
                                  noise.sample(rng, (n, 3), noise.angle_rad)], axis=1)
     reading_noise = noise.sample(rng, (n, 6), noise.reading_m)
     return SheetExperiment(true_parameters=true[None], true_poses=true_poses[None],
                            measured_poses=(true_poses + pose_noise)[None],
                            readings=(sheet.readings + reading_noise)[None], kinds=sheet.kinds)
+
+
+def simulate_device_sheet(truth: object, sheet: Sheet, noise: NoiseModel,
+                          rng: np.random.Generator, drift_m: float = 0.0
+                          ) -> tuple[FloatArray, FloatArray]:
+    """The sheet's experiment on a simulated rig (a
+    :class:`~gough_pin.calibration.device_experiments.DeviceTruth`): reported readings
+    ``(n, 6)`` and device rows, as
+    :func:`~gough_pin.calibration.device_experiments.simulate_measurements` with the legs
+    drifting by ``drift_m`` over the run."""
+    geometry, device, gains = truth.geometry, truth.device, truth.gains
+    poses = _drifted_poses(geometry.parameter_vector(), sheet.readings * (1.0 + gains)[None],
+                           sheet.poses, drift_m, geometry.length_scale_m)
+    rows = device.measure(poses)
+    amplitudes = np.full(rows.shape[1], noise.position_m)
+    if device.kind == "pose":
+        amplitudes[3:] = noise.angle_rad
+    measured = rows + noise.sample(rng, rows.shape, 1.0) * amplitudes[None]
+    readings = sheet.readings + noise.sample(rng, sheet.readings.shape, noise.reading_m)
+    return readings, measured

@@ -200,6 +200,24 @@ def test_calibrate_warns_of_drift_with_its_size(tmp_path, capsys):
     assert 0.5e-4 < drift["position_m"][-1] < 4e-4
 
 
+def test_sheet_options_refused_without_their_partners(tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    poses = random_feasible_poses(gough_pin.load_platform(), 8, seed=1)
+    plan.write_text(json.dumps({"poses": poses.tolist()}))
+    base = ["simulate", "--plan", str(plan), "--trials", "2", "--out", str(tmp_path / "s.json")]
+    assert main([*base, "--drift", "1e-4"]) == 2
+    assert "--drift simulates drift over an operator's sheet: give --sheet" in \
+        capsys.readouterr().err
+    assert main([*base, "--sheet", str(tmp_path / "sheet.csv")]) == 2
+    assert "give --measurements-out" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("kind,x,y,z,q1,q2,q3,L1,L2,L3,L4,L5,L6\nrepeat" + ",0" * 12 + "\n")
+    assert main([*base, "--sheet", str(bad), "--measurements-out", str(tmp_path / "m.csv")]) == 2
+    assert "line 2 column 'kind': 'repeat' is not one of measure, drift" in \
+        capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.csv", "plan.json"]
+
+
 def test_fitted_rows_use_the_first_drift_row_once():
     from gough_pin.sheet import fitted_rows
 
@@ -233,10 +251,17 @@ def test_points_device_runs_the_sheet_with_drift_rows(tmp_path, capsys):
     assert "no drift beyond the noise" in out
     report = json.loads((tmp_path / "c.report.json").read_text())
     assert report["drift_check"]["lines"] == [2, 15, 28] and not report["drift_check"]["drifted"]
+    drifting = tmp_path / "m2.csv"
     assert main(["simulate", "--plan", str(plan), *device, "--sheet", str(sheet), "--drift",
-                 "1e-4", "--trials", "2", "--out", str(tmp_path / "s.json"),
-                 "--measurements-out", str(tmp_path / "m2.csv")]) == 2
-    assert "--drift is simulated for the inverse method" in capsys.readouterr().err
+                 "2e-4", "--trials", "2", "--perturbation", "1e-3", "--out",
+                 str(tmp_path / "s.json"), "--measurements-out", str(drifting)]) == 0
+    capsys.readouterr()
+    assert main(["calibrate", *device, "--measurements", str(drifting), "--out",
+                 str(tmp_path / "d.urdf"), "--accept-poor-fit"]) == 0
+    error = capsys.readouterr().err
+    assert "warning: drift check, reference pose line 2 repeated at line 15" in error
+    drift = json.loads((tmp_path / "d.report.json").read_text())["drift_check"]
+    assert drift["drifted"] and 0.5e-4 < drift["position_m"][-1] < 4e-4
 
 
 def test_calibrate_names_file_lines_with_comments_and_drift_rows(tmp_path, capsys):
