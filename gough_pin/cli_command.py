@@ -16,12 +16,18 @@ import json
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gough_pin.csv_table import Units, parse_units
 from gough_pin.errors import GoughPinError, InfeasibleCommandError, PoseError
 from gough_pin.pose import FloatArray
+
+if TYPE_CHECKING:  # the parser is built before any heavy import (start-up time, Ctrl-C)
+    from gough_pin.command import CommandTable
+    from gough_pin.geometry import Geometry
+    from gough_pin.platform import Platform
 
 EPILOG = ("example: gough-pin command --model calibrated.urdf --poses desired.csv --out "
           "readings.csv --correction")
@@ -66,7 +72,9 @@ def _read_report(path: Path) -> dict:
     return report
 
 
-def _nominal_from_report(platform, report: dict, path: Path):
+def _nominal_from_report(platform: Platform, report: dict, path: Path) -> Geometry:
+    """The drawing recorded in a calibration report (its ``nominal_m`` parameters) on the
+    calibrated model's stroke, limits and frames."""
     from gough_pin.geometry import parameter_names
 
     try:
@@ -96,8 +104,10 @@ def _suffix(name: str, unit: str, si: str) -> str:
     return name if unit == si else f"{name}_{unit}"
 
 
-def _table_text(lines: np.ndarray, table, units: Units, position_std: FloatArray | None,
-                angle_std: FloatArray | None, keep: np.ndarray) -> str:
+def _table_text(lines: np.ndarray, table: CommandTable, units: Units,
+                position_std: FloatArray | None, angle_std: FloatArray | None,
+                keep: np.ndarray) -> str:
+    """The output CSV: one row per kept desired pose, in ``units``."""
     length, angle = units.length_m, units.angle_rad
     lu, au = units.length_name, units.angle_name
     header = ["line", *(_suffix(c, lu, "m") for c in "xyz"),
