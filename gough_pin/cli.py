@@ -342,7 +342,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
-    from gough_pin.measurements import read_measurement_rows
     from gough_pin.urdf import side_file_path, write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
@@ -363,18 +362,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if device is not None:
         return cli_devices.calibrate(args, platform, device, noise, prior)
     from gough_pin.csv_table import parse_units
-    from gough_pin.sheet import check_kinds, drift_check, fitted_rows
+    from gough_pin.sheet import read_fit_rows
 
-    measured = read_measurement_rows(args.measurements, platform.geometry,
-                                     parse_units(args.units))
-    kinds = measured.text["kind"]
-    kinds = None if kinds is None else check_kinds(kinds, measured.lines,
-                                                   f"measurement file {args.measurements}")
-    drift = None if kinds is None else drift_check(
-        measured.values[:, :6], measured.values[:, 6:], kinds, measured.lines, noise)
-    fitted = fitted_rows(kinds, len(measured.lines))
-    poses, readings = measured.values[fitted, :6], measured.values[fitted, 6:]
-    lines = [int(v) for v in measured.lines[fitted]]  # the file line of each fitted row
+    rows = read_fit_rows(args.measurements, platform.geometry, parse_units(args.units), noise)
+    poses, readings, lines, drift = rows.poses, rows.readings, rows.lines, rows.drift
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
                                             seed=args.seed, estimator=args.estimator)
@@ -382,7 +373,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
             f"{validation.chi2 / validation.dof:.3g}, p = {validation.p_value:.2g}); "
-            f"{validation.diagnosis}; nothing written (--accept-poor-fit writes it anyway)")
+            f"{validation.diagnosis}{rows.drift_note()}; nothing written (--accept-poor-fit "
+            "writes it anyway)")
     analysis = None if result.prior_std_m is None else identifiability(
         platform.geometry, poses, result.prior_std_m, noise, estimator=args.estimator)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)

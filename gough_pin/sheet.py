@@ -203,6 +203,41 @@ def fitted_rows(kinds: tuple[str, ...] | None, n: int) -> np.ndarray:
 
 
 @dataclass(frozen=True)
+class FitRows:
+    """The rows of a measurement CSV that a fit uses (:func:`fitted_rows`): poses ``(n, 6)``
+    [m, rad], readings ``(n, 6)`` [m], each row's file line, and the drift check of the
+    sheet's repeats (``None`` without a ``kind`` column or with fewer than 2 repeats)."""
+
+    poses: FloatArray
+    readings: FloatArray
+    lines: list[int]
+    drift: DriftCheck | None
+
+    def drift_note(self) -> str:
+        """``'; <drift summary>'`` when the repeats drifted (for an error message), else ``''``."""
+        return f"; {self.drift.summary()}" if self.drift is not None and self.drift.drifted \
+            else ""
+
+
+def read_fit_rows(path: str | os.PathLike[str], geometry: object, units: object,
+                  noise: NoiseModel) -> FitRows:
+    """Read a pose-device measurement CSV (:func:`gough_pin.measurements.read_measurement_rows`
+    with ``geometry`` and ``units``), check its ``kind`` column and drift rows, and keep the
+    rows the fit uses."""
+    from gough_pin.measurements import read_measurement_rows
+
+    measured = read_measurement_rows(path, geometry, units)
+    kinds = measured.text["kind"]
+    kinds = None if kinds is None else check_kinds(kinds, measured.lines,
+                                                   f"measurement file {path}")
+    drift = None if kinds is None else drift_check(
+        measured.values[:, :6], measured.values[:, 6:], kinds, measured.lines, noise)
+    keep = fitted_rows(kinds, len(measured.lines))
+    return FitRows(poses=measured.values[keep, :6], readings=measured.values[keep, 6:],
+                   lines=[int(v) for v in measured.lines[keep]], drift=drift)
+
+
+@dataclass(frozen=True)
 class SheetExperiment:
     """One simulated run of a sheet (shapes as :class:`~gough_pin.calibration.simulation.
     SimulatedExperiments` with ``T = 1``), plus the sheet's kinds."""

@@ -188,6 +188,12 @@ def test_calibrate_warns_of_drift_with_its_size(tmp_path, capsys):
                  "--drift", "2e-4", "--out", str(tmp_path / "s.json"),
                  "--measurements-out", str(measured)]) == 0
     capsys.readouterr()
+    # the drifting run fits poorly: the refusal says the repeats drifted, and by how much
+    assert main(["calibrate", "--measurements", str(measured), "--out",
+                 str(tmp_path / "c.urdf")]) == 2
+    error = capsys.readouterr().err
+    assert "the fit is implausible" in error and "drift beyond the noise" in error
+    assert len(error.strip().splitlines()) == 1 and not (tmp_path / "c.urdf").exists()
     assert main(["calibrate", "--measurements", str(measured), "--out",
                  str(tmp_path / "c.urdf"), "--accept-poor-fit"]) == 0
     error = capsys.readouterr().err
