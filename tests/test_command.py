@@ -4,6 +4,7 @@ and the round trip truth -> sheet -> measurements -> calibrate -> command -> tru
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -294,3 +295,39 @@ def test_calibrate_names_file_lines_with_comments_and_drift_rows(tmp_path, capsy
     report = json.loads((tmp_path / "c.report.json").read_text())
     assert {"row": 13, "leg": 4, "line": 18} in report["validation"]["dropped_outliers"]
     assert report["drift_check"]["lines"] == [4, 15, 26]
+
+
+def test_command_names_each_kind_of_violation(tmp_path, capsys):
+    """Stroke, cone and pose-limit refusals each named on the pose's line; collisions too."""
+    import dataclasses
+
+    base = gough_pin.reference_geometry()
+    limits = np.full((6, 2), [-np.inf, np.inf])
+    limits[2] = [-1e-3, 1e-3]  # the controller allows z within 1 mm of home
+    g = dataclasses.replace(base, pose_limits=limits, joint_limits_rad=np.radians([10.0, 10.0]))
+    model = tmp_path / "limited.yaml"
+    g.to_yaml(model)
+    platform = gough_pin.load_platform(model)
+    home = g.home_pose
+    rng = np.random.default_rng(0)
+    trial = home + rng.uniform(-1, 1, (4000, 6)) * np.array([0.05, 0.05, 5e-4, 0.6, 0.6, 3.0])
+    report = platform.feasibility(trial)
+    # on this design legs only touch beyond the stroke and the cones: the clash is then one
+    # violation among several, all of them listed by the API
+    clash = np.flatnonzero(report.clearance_margin_m.min(axis=1) < 0)[0]
+    table = command_table(platform, trial[clash:clash + 1])
+    assert any("closer than the leg diameter" in v for v in table.violations[0])
+    cone = trial[np.flatnonzero(((report.base_cone_margin_rad.min(axis=1) < 0)
+                                 | (report.platform_cone_margin_rad.min(axis=1) < 0))
+                                & (report.reading_margin_m.min(axis=1) >= 0))[0]]
+    poses = np.stack([home, home + [0, 0, 2e-3, 0, 0, 0], cone, home + [0, 0, 0.5, 0, 0, 0]])
+    desired = tmp_path / "desired.csv"
+    desired.write_text("x,y,z,q1,q2,q3\n" + "\n".join(",".join(repr(float(v)) for v in p)
+                                                      for p in poses) + "\n")
+    assert main(["command", "--model", str(model), "--poses", str(desired), "--out",
+                 str(tmp_path / "r.csv")]) == 2
+    error = capsys.readouterr().err
+    assert "3 of 4 desired pose(s) cannot be commanded" in error
+    assert "line 3: z is 0.001 m beyond the controller's pose limit" in error
+    assert re.search(r"line 4: leg \d (base|platform) joint exceeds its cone", error)
+    assert re.search(r"line 5: leg 1 reading [^;]* is out of range", error)
