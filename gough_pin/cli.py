@@ -774,8 +774,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
     calibrate.add_argument("--measurements", required=True,
-                           help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees), "
-                           "or L1..L6,p1x,p1y,p1z,... with --device points")
+                           help="CSV with x,y,z,q1,q2,q3 (or qw,qx,qy,qz),L1..L6 (m, rad; "
+                           "--units or header suffixes such as q1_deg, x_mm), or "
+                           "L1..L6,p1x,p1y,p1z,... with --device points; an operator sheet's "
+                           "kind column (measure/drift) gets its drift rows checked")
     calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
     calibrate.add_argument("--out", required=True,
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
