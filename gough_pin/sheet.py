@@ -15,7 +15,9 @@ deviation :math:`\sqrt2\,\sigma_c` (:meth:`~gough_pin.calibration.simulation.Noi
 variances`).  A :math:`|\Delta_c| > z\sqrt2\,\sigma_c` with :data:`DRIFT_Z` = 4 (for uniform
 noise the largest possible difference is :math:`2.45\,\sqrt2\sigma`, for Gaussian noise
 :math:`P = 6\cdot10^{-5}` per coordinate) is drift (thermal growth, a knocked target, a
-slipping fixture): a warning with its size.
+slipping fixture): a warning with its size.  For a points device the coordinates are the
+targets' positions (each with the position noise) and the drift's size is the largest
+target's displacement.
 
 **Which rows are fitted**: the ``measure`` rows and the *first* ``drift`` row (the reference
 pose is a pose like any other, measured once); the later repeats serve only the drift check,

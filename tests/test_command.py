@@ -331,3 +331,39 @@ def test_command_names_each_kind_of_violation(tmp_path, capsys):
     assert "line 3: z is 0.001 m beyond the controller's pose limit" in error
     assert re.search(r"line 4: leg \d (base|platform) joint exceeds its cone", error)
     assert re.search(r"line 5: leg 1 reading [^;]* is out of range", error)
+
+
+@pytest.mark.parametrize("distribution", ["uniform", "gaussian"])
+def test_drift_check_false_alarms_and_power(distribution):
+    """Noise alone: with uniform noise never beyond 2.45 sigma (so never flagged), with
+    Gaussian noise flagged at the rate 4 sigma gives (12 coordinates x 2 repeats); a drift of
+    10 sigma of a difference in one coordinate is always flagged."""
+    from scipy.stats import norm
+
+    from gough_pin.calibration.simulation import NoiseModel
+    from gough_pin.sheet import drift_check
+
+    noise = NoiseModel(distribution=distribution)
+    rng = np.random.default_rng(3)
+    kinds = (DRIFT, MEASURE, DRIFT, MEASURE, DRIFT)
+    lines = np.arange(2, 7)
+    variances = noise.variances()
+    sigma = np.sqrt(2 * np.concatenate([variances[:6], np.full(6, variances[6])]))
+    trials, flagged, largest, caught = 1500, 0, 0.0, 0
+    for _ in range(trials):
+        pose = np.concatenate([rng.uniform(-0.1, 0.1, 3), rng.uniform(-0.2, 0.2, 3)])
+        poses = pose + np.concatenate([noise.sample(rng, (5, 3), noise.position_m),
+                                       noise.sample(rng, (5, 3), noise.angle_rad)], axis=1)
+        readings = 0.1 + noise.sample(rng, (5, 6), noise.reading_m)
+        check = drift_check(poses, readings, kinds, lines, noise)
+        flagged += check.drifted
+        largest = max(largest, float(check.z.max()))
+        moved = poses.copy()
+        moved[4, 0] += 10 * sigma[0]  # the last repeat moved by 10 sigma in x
+        caught += drift_check(moved, readings, kinds, lines, noise).drifted
+    assert caught == trials
+    if distribution == "uniform":
+        assert flagged == 0 and largest <= 2 * np.sqrt(3) / np.sqrt(2)
+    else:
+        rate = 1 - (1 - 2 * norm.sf(4.0)) ** 24  # upper bound: the coordinates independent
+        assert flagged <= 5 * rate * trials + 3
