@@ -55,6 +55,20 @@ def _platform_inputs(args: argparse.Namespace) -> dict[str, object]:
     return files
 
 
+def _candidates(args: argparse.Namespace, platform: gough_pin.Platform) -> object:
+    """``--candidates`` as given, or, with ``--units``, the candidates made here so that a
+    CSV's unitless columns are read in those units (same seed and stroke margin as the
+    planner would use)."""
+    if getattr(args, "units", None) is None:
+        return args.candidates
+    from gough_pin.csv_table import parse_units
+    from gough_pin.design.planner import DEFAULT_STROKE_MARGIN, make_candidates
+
+    return make_candidates(platform, args.candidates, seed=getattr(args, "seed", 0),
+                           stroke_margin=getattr(args, "stroke_margin", DEFAULT_STROKE_MARGIN),
+                           units=parse_units(args.units))
+
+
 def _noise(args: argparse.Namespace) -> object:
     from gough_pin.calibration.simulation import NoiseModel
 
@@ -194,11 +208,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     "--targets": args.targets}, {"--out": args.out, "--plot": args.plot,
                                                  "--sheet": args.sheet})
     platform = _platform(args)
+    candidates = _candidates(args, platform)
     n = args.n
     if args.target_std is not None:
         from gough_pin.design.sizing import smallest_n
 
-        reached = smallest_n(platform, args.target_std, candidates=args.candidates,
+        reached = smallest_n(platform, args.target_std, candidates=candidates,
                              criterion=args.criterion, allow_repeats=args.allow_repeats,
                              noise=_noise(args))
         n = reached.n_poses
@@ -209,7 +224,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.cli_devices import device_of, forward_options
 
     device = device_of(args)
-    result = plan(platform, n=n, candidates=args.candidates, method=args.method,
+    result = plan(platform, n=n, candidates=candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
                   information=args.information, device=device,
@@ -503,7 +518,8 @@ def _view(args: argparse.Namespace) -> int:
         if args.candidates:
             from gough_pin.design.planner import make_candidates
 
-            viewer.show_poses(make_candidates(platform, args.candidates).poses, "candidates",
+            viewer.show_poses(_candidates(args, platform).poses if args.units else
+                              make_candidates(platform, args.candidates).poses, "candidates",
                               chosen=False)
         if args.workspace:
             viewer.show_workspace()
@@ -547,7 +563,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     if not 7 <= first <= last or step < 1:
         raise GoughPinError(f"--counts {args.counts}: need 7 <= FIRST <= LAST and STEP >= 1")
     platform = _platform(args)
-    curve = accuracy_curve(platform, range(first, last + 1, step), candidates=args.candidates,
+    curve = accuracy_curve(platform, range(first, last + 1, step),
+                           candidates=_candidates(args, platform),
                            criterion=args.criterion, noise=_noise(args))
     with output_group():
         write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
@@ -609,7 +626,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_distinct(_platform_inputs(args), {"--out": args.out})
     methods = validate_methods([m.strip() for m in args.methods.split(",") if m.strip()])
     platform = _platform(args)
-    rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
+    rows, _ = compare_methods(platform, args.n, candidates=_candidates(args, platform),
+                              methods=methods,
                               trials=args.trials, seed=args.seed, n_starts=args.n_starts)
     table = markdown_table(rows)
     write_json_atomic(args.out, {"platform": str(platform.source), "rows": rows_as_dicts(rows),
@@ -714,6 +732,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
                       help="corners | random:K | poses.csv, or a union with +")
+    plan.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
                       help="planning method (README: Planning methods)")
@@ -805,6 +825,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
     compare.add_argument("--candidates", default="corners",
                          help="corners | random:K | poses.csv, or a union with +")
+    compare.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
                          "convex-detmax@per-leg,convex-detmax:A,convex-detmax:I,sqp",
                          help="comma-separated methods; method:criterion picks a criterion, "
@@ -821,6 +843,8 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
     accuracy.add_argument("--candidates", default="corners",
                           help="corners | random:K | poses.csv, or a union with +")
+    accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     _add_noise_options(accuracy)
@@ -847,6 +871,8 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", help="write a self-contained HTML page (.html) instead of "
                       "serving")
     view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
+    view.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
                       "YAML (targets: [[x, y, z], ...], platform frame, m)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")

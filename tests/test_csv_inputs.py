@@ -312,3 +312,27 @@ def test_errors_do_not_echo_hostile_cells(tmp_path, table):
     with pytest.raises(MeasurementError, match=r"missing column\(s\)") as caught:
         _read(missing)
     assert len(str(caught.value)) < 600
+
+
+def test_units_option_on_candidate_files(tmp_path, platform, capsys):
+    """plan and accuracy read a --candidates CSV in --units: the same plan as from SI."""
+    import json
+
+    poses = random_feasible_poses(platform, 60, seed=4)
+    si = _write(tmp_path, _text(["x", "y", "z", "q1", "q2", "q3"], poses), "si.csv")
+    converted = np.concatenate([poses[:, :3] * 1e3, np.degrees(poses[:, 3:])], axis=1)
+    mm = _write(tmp_path, _text(["x", "y", "z", "q1", "q2", "q3"], converted, "\t"), "mm.csv")
+    plans = {}
+    for name, extra in (("si", []), ("mm", ["--units", "mm,deg"])):
+        out = tmp_path / f"{name}.json"
+        assert main(["plan", "-n", "12", "--candidates", str(tmp_path / f"{name}.csv"),
+                     *extra, "--out", str(out)]) == 0
+        plans[name] = np.array(json.loads(out.read_text())["poses"])
+    np.testing.assert_allclose(plans["mm"], plans["si"], rtol=1e-12, atol=1e-15)
+    # without --units the mm file is another set of poses: none of them feasible
+    assert main(["plan", "-n", "12", "--candidates", str(mm), "--out",
+                 str(tmp_path / "x.json")]) == 2
+    assert "no feasible candidate" in capsys.readouterr().err
+    assert main(["accuracy", "--counts", "8:10:2", "--candidates", str(mm), "--units",
+                 "mm,deg", "--out", str(tmp_path / "acc.json")]) == 0
+    assert si.exists()

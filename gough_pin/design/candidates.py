@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gough_pin.csv_table import SI, Units
 from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
@@ -152,13 +153,13 @@ def corner_poses(
     )
 
 
-def poses_from_csv(path: str | os.PathLike[str]) -> FloatArray:
+def poses_from_csv(path: str | os.PathLike[str], units: Units = SI) -> FloatArray:
     """Read poses from a CSV with header ``x,y,z,q1,q2,q3`` (m, rad), units and quaternions
     as :mod:`gough_pin.csv_table` reads them.  A bad row raises :class:`DesignError` naming it."""
-    return read_pose_table(path, (), DesignError, "candidate")
+    return read_pose_table(path, (), DesignError, "candidate", units=units)
 
 
-def readings_from_csv(path: str | os.PathLike[str]) -> FloatArray | None:
+def readings_from_csv(path: str | os.PathLike[str], units: Units = SI) -> FloatArray | None:
     """The ``L1..L6`` columns ``(N, 6)`` [m] of a pose CSV that has them (a measurement file
     reused as candidates), else ``None``."""
     from gough_pin.measurements import READING_COLUMNS
@@ -166,4 +167,4 @@ def readings_from_csv(path: str | os.PathLike[str]) -> FloatArray | None:
 
     if not all(table_header(path, DesignError, "candidate").has(c) for c in READING_COLUMNS):
         return None
-    return read_pose_table(path, READING_COLUMNS, DesignError, "candidate")[:, 6:]
+    return read_pose_table(path, READING_COLUMNS, DesignError, "candidate", units=units)[:, 6:]

@@ -30,6 +30,7 @@ from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.csv_table import SI, Units
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
 from gough_pin.design.candidates import (
     corner_poses,
@@ -83,12 +84,15 @@ DEFAULT_STROKE_MARGIN = 0.005
 
 
 def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArray = "corners",
-                    seed: int = 0, stroke_margin: float = DEFAULT_STROKE_MARGIN) -> Candidates:
+                    seed: int = 0, stroke_margin: float = DEFAULT_STROKE_MARGIN,
+                    units: Units = SI) -> Candidates:
     """``"corners"``, ``"random:K"``, a CSV path, an array of poses, or a union of specs joined
     by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates.  The corners keep
-    ``stroke_margin`` (a fraction of the stroke) from the stroke ends."""
+    ``stroke_margin`` (a fraction of the stroke) from the stroke ends; a CSV's unitless
+    columns are in ``units`` (:mod:`gough_pin.csv_table`)."""
     if isinstance(spec, str) and "+" in spec:
-        parts = [make_candidates(platform, part, seed=seed, stroke_margin=stroke_margin)
+        parts = [make_candidates(platform, part, seed=seed, stroke_margin=stroke_margin,
+                                 units=units)
                  for part in spec.split("+")]
         stacked = np.vstack([part.poses for part in parts])
         scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
@@ -126,8 +130,8 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
         if path.suffix.lower() != ".csv":
             raise DesignError(f"candidates must be 'corners', 'random:K' or a .csv file of "
                               f"poses; got {spec!r}")
-        poses, description = poses_from_csv(path), f"file {path}"
-        readings = readings_from_csv(path)
+        poses, description = poses_from_csv(path, units), f"file {path}"
+        readings = readings_from_csv(path, units)
         if readings is not None:  # measured rows: the robot was commanded by these readings
             poses = _nominal_poses_of(platform, readings, poses)
             description += " (nominal poses of its readings)"

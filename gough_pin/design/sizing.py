@@ -51,12 +51,14 @@ def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
     return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
 
 
-def accuracy_curve(platform: Platform, counts: Sequence[int], candidates: str = "corners",
+def accuracy_curve(platform: Platform, counts: Sequence[int],
+                   candidates: str | Candidates = "corners",
                    criterion: str = "D", noise: NoiseModel = PAPER_NOISE,
                    show_progress: bool | None = None) -> AccuracyCurve:
     """Predicted accuracy for each N in ``counts``, without and with repeats (module
     docstring); N beyond the candidate count is skipped for distinct poses."""
-    pool = make_candidates(platform, candidates)
+    pool = candidates if isinstance(candidates, Candidates) else make_candidates(platform,
+                                                                               candidates)
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
                       enabled=show_progress):
