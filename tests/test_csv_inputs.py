@@ -255,7 +255,7 @@ def test_points_csv_faults_and_extra_targets(tmp_path, table, capsys):
     assert "the targets file has 2 target(s)" in capsys.readouterr().err
 
 
-def test_units_option_on_predict_and_calibrate(tmp_path, capsys, table, platform):
+def test_units_option_on_predict(tmp_path, capsys, table, platform):
     readings = _write(tmp_path, _text(LEGS, table[:, 6:] * 1e3), "r.csv")
     out_mm, out_m = tmp_path / "mm.csv", tmp_path / "m.csv"
     assert main(["predict", "--model", str(platform.source), "--readings", str(readings),
