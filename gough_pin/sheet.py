@@ -32,14 +32,20 @@ import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.csv_table import Units
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import write_text_atomic
+from gough_pin.geometry import Geometry
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch
+
+if TYPE_CHECKING:
+    from gough_pin.calibration.device_experiments import DeviceTruth
 
 MEASURE = "measure"
 DRIFT = "drift"
@@ -221,7 +227,7 @@ class FitRows:
             else ""
 
 
-def read_fit_rows(path: str | os.PathLike[str], geometry: object, units: object,
+def read_fit_rows(path: str | os.PathLike[str], geometry: Geometry | None, units: Units,
                   noise: NoiseModel) -> FitRows:
     """Read a pose-device measurement CSV (:func:`gough_pin.measurements.read_measurement_rows`
     with ``geometry`` and ``units``), check its ``kind`` column and drift rows, and keep the
@@ -295,7 +301,7 @@ def simulate_sheet(platform: Platform, sheet: Sheet, seed: int, perturbation_m: 
                            readings=(sheet.readings + reading_noise)[None], kinds=sheet.kinds)
 
 
-def simulate_device_sheet(truth: object, sheet: Sheet, noise: NoiseModel,
+def simulate_device_sheet(truth: DeviceTruth, sheet: Sheet, noise: NoiseModel,
                           rng: np.random.Generator, drift_m: float = 0.0
                           ) -> tuple[FloatArray, FloatArray]:
     """The sheet's experiment on a simulated rig (a
