@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gough_pin.errors import GoughPinError
 from gough_pin.geometry import Geometry
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch
@@ -79,8 +80,9 @@ def pose_error_covariances(platform: Platform, poses: FloatArray, covariance_m2:
 
     batch, _ = as_pose_batch(poses, "desired poses")
     covariance = np.asarray(covariance_m2, dtype=float)
-    if covariance.shape != (42, 42):
-        raise ValueError(f"the parameter covariance must be 42 x 42, got {covariance.shape}")
+    if covariance.shape != (42, 42) or not np.isfinite(covariance).all():
+        raise GoughPinError(f"the parameter covariance must be a finite 42 x 42 matrix [m^2], "
+                            f"got shape {covariance.shape}")
     maps = pose_error_maps(platform, batch)
     return np.einsum("nra,ab,nsb->nrs", maps, covariance, maps)
 
