@@ -195,6 +195,9 @@ def cmd_command(args: argparse.Namespace) -> int:
         worst = float(position_std[keep].max())
         notes.append(f"predicted RMS position error {format_length(worst)} at worst (x3 for a "
                      "k = 3 bound)")
+    else:
+        notes.append("no predicted accuracy (the model has no calibration report with a "
+                     "parameter covariance beside it)")
     print("; ".join(notes) + f"; wrote {args.out}"
           + ("" if units.is_si else f" (lengths in {units.length_name}, angles in "
              f"{units.angle_name})"))
