@@ -55,6 +55,20 @@ def _platform_inputs(args: argparse.Namespace) -> dict[str, object]:
     return files
 
 
+def _candidates(args: argparse.Namespace, platform: gough_pin.Platform) -> object:
+    """``--candidates`` as given, or, with ``--units``, the candidates made here so that a
+    CSV's unitless columns are read in those units (same seed and stroke margin as the
+    planner would use)."""
+    if getattr(args, "units", None) is None:
+        return args.candidates
+    from gough_pin.csv_table import parse_units
+    from gough_pin.design.planner import DEFAULT_STROKE_MARGIN, make_candidates
+
+    return make_candidates(platform, args.candidates, seed=getattr(args, "seed", 0),
+                           stroke_margin=getattr(args, "stroke_margin", DEFAULT_STROKE_MARGIN),
+                           units=parse_units(args.units))
+
+
 def _noise(args: argparse.Namespace) -> object:
     from gough_pin.calibration.simulation import NoiseModel
 
@@ -194,15 +208,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
+    require_suffix(args.sheet, (".csv",), "--sheet")
     check_distinct({**_platform_inputs(args), "--candidates": candidates_file,
-                    "--targets": args.targets}, {"--out": args.out, "--plot": args.plot})
+                    "--targets": args.targets}, {"--out": args.out, "--plot": args.plot,
+                                                 "--sheet": args.sheet})
     _check_plan_size(f"-n {args.n:,}", args.n)
     platform = _platform(args)
+    candidates = _candidates(args, platform)
     n = args.n
     if args.target_std is not None:
         from gough_pin.design.sizing import smallest_n
 
-        reached = smallest_n(platform, args.target_std, candidates=args.candidates,
+        reached = smallest_n(platform, args.target_std, candidates=candidates,
                              criterion=args.criterion, allow_repeats=args.allow_repeats,
                              noise=_noise(args))
         n = reached.n_poses
@@ -213,20 +230,31 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.cli_devices import device_of, forward_options
 
     device = device_of(args)
-    result = plan(platform, n=n, candidates=args.candidates, method=args.method,
+    result = plan(platform, n=n, candidates=candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
                   information=args.information, device=device,
                   encoder_gains=forward_options(args)["encoder_gains"],
                   noise=_noise(args) if device is not None else None)
+    sheet = None
+    if args.sheet:
+        from gough_pin.sheet import make_sheet
+
+        sheet = make_sheet(platform, result.poses)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
             from gough_pin.design.plan_plot import plot_plan
 
             plot_plan(result, platform.geometry, args.plot)
+        if sheet is not None:
+            from gough_pin.sheet import write_sheet
+
+            write_sheet(args.sheet, sheet)
     print(result.summary())
-    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else "")
+          + (f" and the operator's sheet {args.sheet} ({len(sheet.kinds)} steps, the home "
+             "pose at the start, middle and end as drift checks)" if sheet else ""))
     return 0
 
 
@@ -252,7 +280,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     forward = cli_devices.uses_forward_method(args)
     true_device = cli_devices.true_device_path(truth) if truth and forward else None
-    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets},
+    require_suffix(args.sheet, (".csv",), "--sheet")
+    if args.drift and not args.sheet:
+        raise GoughPinError("--drift simulates drift over an operator's sheet: give --sheet")
+    if args.sheet and not args.measurements_out:
+        raise GoughPinError("--sheet simulates the sheet's experiment into --measurements-out: "
+                            "give --measurements-out")
+    check_distinct({**_platform_inputs(args), "--plan": args.plan, "--targets": args.targets,
+                    "--sheet": args.sheet},
                    {"--out": args.out, "--measurements-out": args.measurements_out,
                     "true geometry": truth, "true device": true_device, "--plot": args.plot})
     platform = _platform(args)
@@ -260,6 +295,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     _check_trials(args.trials, len(poses))
     check_plan_fits(platform, poses, payload, args.plan)
     _check_perturbation(platform, args.perturbation, default_prior=args.prior_std is None)
+    sheet = None
+    if args.sheet:  # read (and refused) before the Monte Carlo, not after it
+        from gough_pin.measurements import check_reading_range
+        from gough_pin.sheet import read_sheet
+
+        sheet = read_sheet(args.sheet)
+        check_reading_range(platform.geometry, sheet.readings, f"sheet file {args.sheet}")
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
@@ -289,8 +331,15 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["paper_figure3_m"] = PAPER_FIGURE3_M
     report["plan"] = str(args.plan)
     if args.measurements_out:
-        one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
-                                   perturbation_m=args.perturbation, noise=noise)
+        if sheet is not None:  # the sheet's experiment: its rows in order, drift checks
+            from gough_pin.sheet import simulate_sheet
+
+            one = simulate_sheet(platform, sheet, seed=args.seed + 1,
+                                 perturbation_m=args.perturbation, noise=noise,
+                                 drift_m=args.drift)
+        else:
+            one = simulate_experiments(platform.geometry, poses, 1, seed=args.seed + 1,
+                                       perturbation_m=args.perturbation, noise=noise)
         true_geometry = platform.geometry.with_parameters(one.true_parameters[0])
         report["simulated_measurements"] = {"csv": str(args.measurements_out),
                                             "true_geometry": truth}
@@ -299,7 +348,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         if args.measurements_out:
             true_geometry.to_yaml(truth)
             write_measurements_csv(args.measurements_out, one.measured_poses[0],
-                                   one.readings[0])
+                                   one.readings[0], kinds=getattr(one, "kinds", None))
         if args.plot:
             from gough_pin.calibration.figures import plot_monte_carlo
 
@@ -320,7 +369,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
-    from gough_pin.measurements import read_measurements_csv
     from gough_pin.urdf import write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
@@ -339,7 +387,11 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     device = cli_devices.device_of(args)
     if device is not None:
         return cli_devices.calibrate(args, platform, device, noise, prior)
-    poses, readings = read_measurements_csv(args.measurements, platform.geometry)
+    from gough_pin.csv_table import parse_units
+    from gough_pin.sheet import read_fit_rows
+
+    rows = read_fit_rows(args.measurements, platform.geometry, parse_units(args.units), noise)
+    poses, readings, lines, drift = rows.poses, rows.readings, rows.lines, rows.drift
     announce_long_fit(len(poses))
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
@@ -348,14 +400,20 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
             f"{validation.chi2 / validation.dof:.3g}, p = {validation.p_value:.2g}); "
-            f"{validation.diagnosis}; nothing written (--accept-poor-fit writes it anyway)")
+            f"{validation.diagnosis}{rows.drift_note()}; nothing written (--accept-poor-fit "
+            "writes it anyway)")
     analysis = None if result.prior_std_m is None else identifiability(
         platform.geometry, poses, result.prior_std_m, noise, estimator=args.estimator)
     report = calibration_report(platform.geometry, result, str(args.measurements), analysis)
-    report["validation"] = validation.as_dict(first_line=2)
+    report["validation"] = validation.as_dict(first_line=lines)
     report["estimator"] = result.estimator
     report["covariance_m2"] = result.covariance_m2.tolist()  # cross-leg terms (GLS) included
-    report["text"] += "\n" + validation.summary(first_line=2)
+    report["text"] += "\n" + validation.summary(first_line=lines)
+    if drift is not None:
+        report["drift_check"] = drift.as_dict()
+        report["text"] += "\n" + drift.summary()
+        if drift.drifted:
+            report["warnings"].append(drift.summary())
     if validation.poor:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
     from gough_pin.calibration.validation import too_good_warning
@@ -367,7 +425,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         report["warnings"].append(
             f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
             f"{OUTLIER_Z:g} x the noise): " + ", ".join(
-                f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
+                f"line {lines[r]} leg {leg}" for r, leg in validation.dropped))
     from gough_pin import cli_report
 
     report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,
@@ -386,7 +444,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
-            plot_residuals(validation, args.plot, residuals_m=np.asarray(
+            plot_residuals(validation, args.plot, first_line=lines, residuals_m=np.asarray(
                 report["certificate"]["residuals"]["values"]))
     print(report["text"])
     print(f"wrote {args.out} (+ {files['side file'].name}), {yaml_path} and {report_path}"
@@ -555,7 +613,8 @@ def _view(args: argparse.Namespace) -> int:
         if args.candidates:
             from gough_pin.design.planner import make_candidates
 
-            viewer.show_poses(make_candidates(platform, args.candidates).poses, "candidates",
+            viewer.show_poses(_candidates(args, platform).poses if args.units else
+                              make_candidates(platform, args.candidates).poses, "candidates",
                               chosen=False)
         if args.workspace:
             viewer.show_workspace()
@@ -632,7 +691,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                          "poses planned in all", resources.plan_bytes,
                          cap=10 * resources.MAX_PLAN_POSES)
     platform = _platform(args)
-    curve = accuracy_curve(platform, range(first, last + 1, step), candidates=args.candidates,
+    curve = accuracy_curve(platform, range(first, last + 1, step),
+                           candidates=_candidates(args, platform),
                            criterion=args.criterion, noise=_noise(args))
     with output_group():
         write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
@@ -669,11 +729,14 @@ def cmd_predict(args: argparse.Namespace) -> int:
         inputs["its device file"] = device_file_path(args.model)
     check_distinct(inputs, {"--out": args.out})
     platform = gough_pin.load_platform(args.model)
-    readings = read_readings_csv(args.readings, platform.geometry)
-    if cli_devices.predict(platform, str(args.model), readings, args.out):
+    from gough_pin.csv_table import parse_units
+
+    units = parse_units(args.units)
+    readings = read_readings_csv(args.readings, platform.geometry, units)
+    if cli_devices.predict(platform, str(args.model), readings, args.out, units):
         return 0
     poses = predict_poses(platform, readings)
-    write_measurements_csv(args.out, poses, readings)
+    write_measurements_csv(args.out, poses, readings, units=units)
     print(f"predicted {len(poses)} poses with {platform.source}; wrote {args.out}")
     return 0
 
@@ -693,7 +756,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
     _check_plan_size(f"-n {args.n:,}", args.n)
     _check_trials(args.trials, args.n)
     platform = _platform(args)
-    rows, _ = compare_methods(platform, args.n, candidates=args.candidates, methods=methods,
+    rows, _ = compare_methods(platform, args.n, candidates=_candidates(args, platform),
+                              methods=methods,
                               trials=args.trials, seed=args.seed, n_starts=args.n_starts)
     if all(row.failed for row in rows):
         from gough_pin.errors import DesignError
@@ -770,6 +834,8 @@ def _fraction(text: str) -> float:
 
 
 PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
+UNITS_HELP = ("units of the CSV's unitless columns: a length and/or an angle unit, e.g. "
+              "mm,deg or um (default m,rad; header suffixes such as x_mm win)")
 #: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
 MAX_STEPS = 1000
 
@@ -816,6 +882,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
                       help="corners | random:K | poses.csv, or a union with +")
+    plan.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
                       help="planning method (README: Planning methods)")
@@ -843,6 +911,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--seed", type=seed, default=0, help="random seed")
     plan.add_argument("--out", default="plan.json", help="plan file to write (.json)")
     plan.add_argument("--plot", help="also write a picture of the plan (.png, .pdf or .svg)")
+    plan.add_argument("--sheet", help="also write the operator's sheet (.csv): the readings "
+                      "to command in measurement order, the home pose at the start, middle and "
+                      "end as drift checks (column kind = measure / drift)")
 
     simulate = add("simulate", cmd_simulate, "Monte Carlo calibration study of a plan")
     simulate.add_argument("--plan", required=True, help="plan JSON with 'poses'")
@@ -860,6 +931,12 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--out", required=True, help="report JSON to write (.json)")
     simulate.add_argument("--measurements-out",
                           help="also write one simulated measurement CSV (.csv)")
+    simulate.add_argument("--sheet", help="simulate this operator's sheet (plan --sheet) "
+                          "for --measurements-out: its rows in order, drift checks included "
+                          "(column kind kept)")
+    simulate.add_argument("--drift", type=_number(), default=0.0,
+                          help="with --sheet: the legs grow linearly in time by this much [m] "
+                          "over the sheet (thermal drift), for the drift check")
     simulate.add_argument("--truth-out", help="where the simulated true geometry goes (.yaml; "
                           "default beside the measurements, or into them when they go to a "
                           "device or FIFO)")
@@ -868,8 +945,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     calibrate = add("calibrate", cmd_calibrate, "identify the 42 parameters from measurements")
     calibrate.add_argument("--measurements", required=True,
-                           help="CSV with x,y,z,q1,q2,q3,L1..L6 (m, rad; q*_deg for degrees), "
-                           "or L1..L6,p1x,p1y,p1z,... with --device points")
+                           help="CSV with x,y,z,q1,q2,q3 (or qw,qx,qy,qz),L1..L6 (m, rad; "
+                           "--units or header suffixes such as q1_deg, x_mm), or "
+                           "L1..L6,p1x,p1y,p1z,... with --device points; an operator sheet's "
+                           "kind column (measure/drift) gets its drift rows checked")
     calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
     calibrate.add_argument("--out", required=True,
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
@@ -887,6 +966,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "rejects it")
     calibrate.add_argument("--plot", help="also write the residual plot per pose and leg "
                            "(.png, .pdf or .svg)")
+    calibrate.add_argument("--units", help=UNITS_HELP)
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
                            "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
@@ -900,6 +980,8 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
     compare.add_argument("--candidates", default="corners",
                          help="corners | random:K | poses.csv, or a union with +")
+    compare.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
                          "convex-detmax@per-leg,convex-detmax:A,convex-detmax:I,sqp",
                          help="comma-separated methods; method:criterion picks a criterion, "
@@ -916,6 +998,8 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
     accuracy.add_argument("--candidates", default="corners",
                           help="corners | random:K | poses.csv, or a union with +")
+    accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     _add_noise_options(accuracy)
@@ -929,6 +1013,12 @@ def build_parser() -> argparse.ArgumentParser:
     predict.add_argument("--readings", required=True, help="CSV with columns L1..L6 [m]")
     predict.add_argument("--out", required=True, help="CSV to write (.csv): x,y,z,q1,q2,q3 "
                          "(m, rad) and the readings")
+    predict.add_argument("--units", help=UNITS_HELP + "; the output is written in them, the "
+                         "unit in its header (x_mm, q1_deg)")
+
+    from gough_pin.cli_command import add_command_parser
+
+    add_command_parser(add)
 
     cli_report.add_report_parser(add, _integer)
 
@@ -938,6 +1028,8 @@ def build_parser() -> argparse.ArgumentParser:
     view.add_argument("--html", help="write a self-contained HTML page (.html) instead of "
                       "serving")
     view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
+    view.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
     view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
                       "YAML (targets: [[x, y, z], ...], platform frame, m)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")

@@ -94,3 +94,13 @@ def shown(value: object, limit: int = SHOWN_LENGTH) -> str:
     short.maxlong = 40
     text = " ".join(short.repr(value).split())  # a numpy array's repr spans lines
     return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+class InfeasibleCommandError(GoughPinError, ValueError):
+    """A desired pose cannot be commanded: its readings leave the stroke, a joint leaves its
+    cone, legs collide or the pose is beyond the controller's limits.  ``rows`` are the
+    refused rows (0-based) of the request."""
+
+    def __init__(self, message: str, rows: tuple[int, ...] = ()) -> None:
+        super().__init__(message)
+        self.rows = rows

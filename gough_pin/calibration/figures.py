@@ -230,7 +230,7 @@ def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> 
     return save_png(monte_carlo_figure(result), path)
 
 
-def residuals_figure(validation: FitValidation, first_line: int = 2,
+def residuals_figure(validation: FitValidation, first_line: int | Sequence[int] = 2,
                      residuals_m: FloatArray | None = None) -> Any:
     r"""Residuals of every pose and leg (bars per pose, one colour per leg, legs 1..6): the
     leg-length residual in the unit its values call for (with ``residuals_m (N, 6)``,
@@ -238,7 +238,7 @@ def residuals_figure(validation: FitValidation, first_line: int = 2,
     :math:`z = F / \sigma` (residual over the noise model's std) below, with the outlier
     threshold, dropped equations circled and held-out poses shaded; the title carries the
     goodness-of-fit test."""
-    from gough_pin.calibration.validation import OUTLIER_Z
+    from gough_pin.calibration.validation import OUTLIER_Z, row_line
 
     plt = pyplot()
     z = validation.normalized
@@ -274,9 +274,10 @@ def residuals_figure(validation: FitValidation, first_line: int = 2,
         else:
             ax.set_ylabel(f"leg-length residual [{unit}]")
             ax.grid(axis="y", alpha=0.3)
-        ax.set_xticks(rows, [str(r + first_line) for r in rows], fontsize=7)
+        ax.set_xticks(rows, [str(row_line(r, first_line)) for r in rows], fontsize=7)
         ax.set_xlim(-0.7, len(rows) - 0.3)
-        ax.set_xlabel("pose (measurement file line)" if first_line else "pose (row, from 1)")
+        ax.set_xlabel("pose (measurement file line)"
+                      if not isinstance(first_line, int) or first_line else "pose (row)")
         ax.legend(fontsize=7, ncol=6, loc="upper right")
     axes[0, 0].set_title(
         f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
@@ -287,6 +288,7 @@ def residuals_figure(validation: FitValidation, first_line: int = 2,
 
 
 def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
-                   first_line: int = 2, residuals_m: FloatArray | None = None) -> Path:
+                   first_line: int | Sequence[int] = 2,
+                   residuals_m: FloatArray | None = None) -> Path:
     """Write :func:`residuals_figure`."""
     return save_png(residuals_figure(validation, first_line, residuals_m), path)
