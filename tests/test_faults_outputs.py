@@ -68,9 +68,18 @@ def _read_fifo(path: Path, sink: list[bytes]) -> threading.Thread:
 
 
 def _stop_reader(path: Path, thread: threading.Thread) -> None:
-    with path.open("wb"):
-        pass
-    thread.join(timeout=30)
+    """Open and close the FIFO until the reader sees an empty write.  One open is not enough:
+    an open that joins the last writer's session (the reader still draining its data) is not
+    an empty write of its own, and the reader would then wait for a writer forever."""
+    deadline = time.monotonic() + 30
+    while thread.is_alive() and time.monotonic() < deadline:
+        try:
+            descriptor = os.open(path, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError:  # ENXIO: the reader is between two opens
+            time.sleep(0.01)
+            continue
+        os.close(descriptor)
+        thread.join(timeout=0.5)
     assert not thread.is_alive()
 
 
