@@ -644,13 +644,14 @@ def test_identifiability_is_unchanged_without_the_full_u(platform, feasible_pose
     from gough_pin.calibration.identifiability import identifiability
     from gough_pin.calibration.identification import default_prior_std, row_variances
     from gough_pin.calibration.jacobian import leg_jacobians
+    from gough_pin.calibration.simulation import PAPER_NOISE
 
     prior = default_prior_std(platform.geometry)
     for n in (3, 7, 60):
         poses = feasible_poses[:n]
         report = identifiability(platform.geometry, poses, prior, estimator="per-leg")
         jac = leg_jacobians(platform.geometry, poses)
-        scaled = jac / np.sqrt(row_variances(platform.geometry, poses))[:, :, None] * \
+        scaled = jac / np.sqrt(row_variances(platform.geometry, poses, PAPER_NOISE))[:, :, None] * \
             prior.reshape(6, 7)[:, None, :]
         for leg in range(6):
             _, sigma, vt = np.linalg.svd(scaled[leg], full_matrices=True)
