@@ -183,15 +183,15 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from gough_pin.design.planner import plan
-    from gough_pin.plan_file import write_plan
-
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
     check_distinct({**_platform_inputs(args), "--candidates": candidates_file,
                     "--targets": args.targets}, {"--out": args.out, "--plot": args.plot})
     _check_plan_size(f"-n {args.n:,}", args.n)
+    from gough_pin.design.planner import plan  # after the size check: cvxpy takes a second
+    from gough_pin.plan_file import write_plan
+
     platform = _platform(args)
     n = args.n
     if args.target_std is not None:
