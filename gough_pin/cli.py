@@ -414,14 +414,16 @@ def _check_calibration_rows(path: str) -> None:
                          resources.calibration_bytes, cap=resources.MAX_CALIBRATION_ROWS)
 
 
-def announce_long_fit(rows: int) -> None:
-    """Before a long, silent fit (read and checked data): a line saying how long to expect."""
+def announce_long_fit(rows: int, seconds_per_row: float | None = None) -> None:
+    """Before a long, silent fit (read and checked data): a line saying how long to expect
+    (when it is about 10 s or more)."""
     from gough_pin import resources
 
-    if rows >= resources.LONG_CALIBRATION_ROWS:
-        print(f"calibrate: {rows:,} rows: expect about "
-              f"{rows * resources.CALIBRATION_SECONDS_PER_ROW:.0f} s", file=sys.stderr,
-              flush=True)
+    per_row = resources.CALIBRATION_SECONDS_PER_ROW if seconds_per_row is None \
+        else seconds_per_row
+    if rows * per_row >= resources.LONG_CALIBRATION_ROWS * resources.CALIBRATION_SECONDS_PER_ROW:
+        print(f"calibrate: {rows:,} rows: expect about {rows * per_row:.0f} s",
+              file=sys.stderr, flush=True)
 
 
 def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float,

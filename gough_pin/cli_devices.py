@@ -81,14 +81,16 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     from gough_pin.urdf import write_urdf
 
     stem = str(args.out)[:-5]
+    _check_device_rows(args, device)
     if isinstance(device, PointsDevice):
         readings, rows = read_points_csv(args.measurements, device.n_targets, platform.geometry)
     else:
         rows, readings = read_measurements_csv(args.measurements)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
+    from gough_pin import resources
     from gough_pin.cli import announce_long_fit
 
-    announce_long_fit(len(readings))
+    announce_long_fit(len(readings), resources.DEVICE_SECONDS_PER_ROW)
     fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
                            noise, prior_std_m=prior, **forward_options(args))
     p_value = float(chi2.sf(fit.chi2_per_dof * fit.dof, fit.dof))
@@ -155,6 +157,24 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     print(f"wrote {stem}.urdf (+ .closures.yaml), {stem}.yaml, {device_path.name} and "
           f"{stem}.report.json")
     return 0
+
+
+def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
+    """Refuse a device measurement file with more poses than the forward fit can take
+    (:mod:`gough_pin.resources`), counted before it is parsed."""
+    from gough_pin import resources
+    from gough_pin.calibration.forward_model import ParameterLayout
+
+    options = forward_options(args)
+    unknowns = ParameterLayout(n_targets=device.n_targets, gains=options["encoder_gains"],
+                               device_frame=options["device_frame_unknown"],
+                               targets=options["targets_unknown"] and device.n_targets > 0
+                               ).size
+    count = resources.count_data_rows(args.measurements)
+    resources.check_fits(
+        f"--measurements {args.measurements} ({count:,} poses, {device.kind} device)", count,
+        "poses", lambda n: resources.device_calibration_bytes(n, device.rows, unknowns),
+        cap=resources.MAX_DEVICE_CALIBRATION_ROWS)
 
 
 def minimum_device_poses(unknowns: int, rows_per_pose: int) -> int:

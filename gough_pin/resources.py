@@ -18,8 +18,8 @@ Two limits:
   Linux) only the work caps apply.
 * **Work**: documented caps on sizes past which the answer does not improve while the run
   time grows linearly (:data:`MAX_TRIALS`, :data:`MAX_PLAN_POSES`,
-  :data:`MAX_CALIBRATION_ROWS`); the figures are measured on the bundled platform (README,
-  Limits).
+  :data:`MAX_CALIBRATION_ROWS`, :data:`MAX_DEVICE_CALIBRATION_ROWS`); the figures are
+  measured on the bundled platform (README, Limits).
 """
 
 from __future__ import annotations
@@ -44,6 +44,11 @@ MAX_PLAN_POSES = 100_000
 #: refits up to 10 % of them; 10^5 rows is hours of measurements at 10 Hz.
 MAX_CALIBRATION_ROWS = 100_000
 
+#: Poses of one forward-method (device) calibration: the fit through the closed chain costs
+#: about 30 ms a pose (1000 poses: 34 s on a loaded 2-core machine), 10^4 poses 5 minutes.
+MAX_DEVICE_CALIBRATION_ROWS = 10_000
+#: Forward-method calibration time a pose [s].
+DEVICE_SECONDS_PER_ROW = 3e-2
 #: Calibration time a row [s]: 10^5 rows took 107 s on a loaded 2-core machine.
 CALIBRATION_SECONDS_PER_ROW = 1.1e-3
 #: From this many rows ``calibrate`` first says how long the fit will take (about 10 s).
@@ -83,6 +88,16 @@ def calibration_bytes(rows: int) -> int:
     normalized residuals and masks: about 650 floats (5.2 kB), counted as 800 for the
     temporaries of the outlier loop."""
     return BASE_BYTES + _FLOAT * 800 * rows
+
+
+def device_calibration_bytes(rows: int, rows_per_pose: int, unknowns: int) -> int:
+    r"""Peak bytes of a forward-method calibration (:func:`~gough_pin.calibration.
+    forward_identification.forward_identify`) of ``rows`` poses: the whitened Jacobian
+    :math:`(m\,\text{rows}, p)` and its gauge-reduced copy, each held twice across a step
+    (current and trial), and the chain's per-pose solves: about
+    :math:`6\,m\,p` floats a pose (25 kB for three targets, :math:`m = 9`, :math:`p = 57`;
+    17 kB measured with tracemalloc)."""
+    return BASE_BYTES + _FLOAT * 6 * rows_per_pose * unknowns * rows
 
 
 def plan_bytes(n_poses: int) -> int:

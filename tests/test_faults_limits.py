@@ -659,3 +659,46 @@ def test_identifiability_is_unchanged_without_the_full_u(platform, feasible_pose
             full[: sigma.size] = sigma
             ratio = np.sqrt(np.einsum("ki,k,ki->i", vt, 1.0 / (1.0 + full**2), vt))
             assert np.allclose(report.std_ratio.reshape(6, 7)[leg], ratio, rtol=1e-10)
+
+
+def test_a_device_calibration_beyond_its_limit_is_refused_before_it_is_parsed(points_setup,
+                                                                            tmp_path):
+    """The forward fit costs about 30 ms a pose: 20 000 poses are refused at once."""
+    measured = tmp_path / "big.csv"
+    header = "L1,L2,L3,L4,L5,L6," + ",".join(f"p{j}{a}" for j in (1, 2, 3) for a in "xyz")
+    measured.write_text(header + "\n" + ("0.1," * 14 + "0.1\n") * 20_000)
+    done, seconds = run(["calibrate", "--device", "points", "--targets",
+                         str(points_setup["targets"]), "--measurements", str(measured),
+                         "--out", "c.urdf"], tmp_path)
+    line = one_line_error(done)
+    assert "20,000 poses, points device" in line
+    assert f"at most {resources.MAX_DEVICE_CALIBRATION_ROWS:,}" in line
+    assert seconds < REFUSAL_S and sorted(p.name for p in tmp_path.iterdir()) == ["big.csv"]
+
+
+@pytest.mark.slow
+def test_device_calibration_memory_estimate_bounds_the_measured_growth(platform,
+                                                                       feasible_poses):
+    from gough_pin.calibration.devices import PointsDevice
+    from gough_pin.calibration.forward_identification import forward_identify
+    from gough_pin.calibration.simulation import NoiseModel
+
+    g = platform.geometry
+    radius = 0.8 * float(np.linalg.norm(g.platform_anchors[:, :2], axis=1).max())
+    device = PointsDevice(np.array([[radius * np.cos(a), radius * np.sin(a),
+                                     0.05 * g.length_scale_m]
+                                    for a in np.radians([0.0, 120.0, 240.0])]))
+    rng = np.random.default_rng(0)
+
+    def fit(rows: int) -> None:
+        poses = feasible_poses[np.arange(rows) % 200]
+        measured = device.measure(poses) + rng.normal(0.0, 1e-5, (rows, 9))
+        forward_identify(g, device, platform.inverse_kinematics(poses), measured,
+                         NoiseModel(distribution="gaussian"))
+
+    small, large = 200, 600
+    peaks = [_traced_peak(lambda r=r: fit(r)) for r in (small, large)]
+    measured = (peaks[1] - peaks[0]) / (large - small)
+    estimated = (resources.device_calibration_bytes(large, 9, 57)
+                 - resources.device_calibration_bytes(small, 9, 57)) / (large - small)
+    assert measured <= estimated <= 2.5 * measured, (measured, estimated)
