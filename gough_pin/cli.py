@@ -202,9 +202,6 @@ def cmd_summary(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from gough_pin.design.planner import plan
-    from gough_pin.plan_file import write_plan
-
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     candidates_file = args.candidates if str(args.candidates).lower().endswith(".csv") else None
@@ -213,6 +210,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
                     "--targets": args.targets}, {"--out": args.out, "--plot": args.plot,
                                                  "--sheet": args.sheet})
     _check_plan_size(f"-n {args.n:,}", args.n)
+    from gough_pin.design.planner import plan  # after the size check: cvxpy takes a second
+    from gough_pin.plan_file import write_plan
+
     platform = _platform(args)
     candidates = _candidates(args, platform)
     n = args.n
@@ -483,14 +483,16 @@ def _check_calibration_rows(path: str) -> None:
                          resources.calibration_bytes, cap=resources.MAX_CALIBRATION_ROWS)
 
 
-def announce_long_fit(rows: int) -> None:
-    """Before a long, silent fit (read and checked data): a line saying how long to expect."""
+def announce_long_fit(rows: int, seconds_per_row: float | None = None) -> None:
+    """Before a long, silent fit (read and checked data): a line saying how long to expect
+    (when it is about 10 s or more)."""
     from gough_pin import resources
 
-    if rows >= resources.LONG_CALIBRATION_ROWS:
-        print(f"calibrate: {rows:,} rows: expect about "
-              f"{rows * resources.CALIBRATION_SECONDS_PER_ROW:.0f} s", file=sys.stderr,
-              flush=True)
+    per_row = resources.CALIBRATION_SECONDS_PER_ROW if seconds_per_row is None \
+        else seconds_per_row
+    if rows * per_row >= resources.LONG_CALIBRATION_ROWS * resources.CALIBRATION_SECONDS_PER_ROW:
+        print(f"calibrate: {rows:,} rows: expect about {rows * per_row:.0f} s",
+              file=sys.stderr, flush=True)
 
 
 def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float,

@@ -85,6 +85,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     from gough_pin.sheet import check_kinds, drift_check, drift_check_points, fitted_rows
 
     units = parse_units(getattr(args, "units", None))
+    _check_device_rows(args, device)
     if isinstance(device, PointsDevice):
         table = read_points_rows(args.measurements, device.n_targets, platform.geometry, units)
         readings, rows = table.values[:, :6], table.values[:, 6:]
@@ -100,9 +101,10 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         keep = fitted_rows(kinds, len(kinds))
         rows, readings = rows[keep], readings[keep]
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
+    from gough_pin import resources
     from gough_pin.cli import announce_long_fit
 
-    announce_long_fit(len(readings))
+    announce_long_fit(len(readings), resources.DEVICE_SECONDS_PER_ROW)
     fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
                            noise, prior_std_m=prior, **forward_options(args))
     p_value = float(chi2.sf(fit.chi2_per_dof * fit.dof, fit.dof))
@@ -194,6 +196,24 @@ def calibration_files(out: str) -> dict[str, Path]:
                "report": stem + ".report.json", "device file": device_file_path(out)}
     return {"--out": Path(out), **{role: side_output(out, path)
                                    for role, path in derived.items()}}
+
+
+def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
+    """Refuse a device measurement file with more poses than the forward fit can take
+    (:mod:`gough_pin.resources`), counted before it is parsed."""
+    from gough_pin import resources
+    from gough_pin.calibration.forward_model import ParameterLayout
+
+    options = forward_options(args)
+    unknowns = ParameterLayout(n_targets=device.n_targets, gains=options["encoder_gains"],
+                               device_frame=options["device_frame_unknown"],
+                               targets=options["targets_unknown"] and device.n_targets > 0
+                               ).size
+    count = resources.count_data_rows(args.measurements)
+    resources.check_fits(
+        f"--measurements {args.measurements} ({count:,} poses, {device.kind} device)", count,
+        "poses", lambda n: resources.device_calibration_bytes(n, device.rows, unknowns),
+        cap=resources.MAX_DEVICE_CALIBRATION_ROWS)
 
 
 def minimum_device_poses(unknowns: int, rows_per_pose: int) -> int:
