@@ -1,19 +1,21 @@
 r"""A fit is not trusted until it is validated: goodness of fit, outliers, hold-out poses.
 
-With the normalized residuals :math:`z_{ij} = F_{ij}(\hat p) / \sigma_{ij}` of the fit
-(:mod:`gough_pin.calibration.identification`), under the noise model
-:math:`\chi^2 = \sum z_{ij}^2` follows (to first order) a chi-square law with
-:math:`\nu = n - p_{\mathrm{eff}}` degrees of freedom, :math:`n` the leg equations used and
-:math:`p_{\mathrm{eff}} = \sum_i \mathrm{tr}\big((J_i^TW_iJ_i + S_i^{-2})^{-1} J_i^TW_iJ_i\big)`
-the parameters the data actually determine (42 without a prior).  So:
+The inverse method's pose fit goes through the one validation of every fit,
+:func:`gough_pin.calibration.fit_checks.validate_fit` (the forward method's device fits use
+the same, :func:`validated_forward_identify`):
 
-* **Goodness of fit**: :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`POOR_FIT_P_VALUE` is a poor
-  fit: residuals far above the noise model (angles in degrees under radian headers, another
-  platform's file, noise figures that are not the instrument's).
-* **Outliers**: the leg equation with the largest :math:`|z|` above :data:`OUTLIER_Z` is
-  dropped and the fit repeated (at most :data:`MAX_OUTLIER_FRACTION` of the equations); a
-  single reading 20 mm off then no longer moves the estimate.  Each drop is reported with its
-  row (file line) and leg.
+* **Goodness of fit**: :math:`\chi^2 = \sum_j r_j^TV_j^{-1}r_j + (\hat p - p_0)^TS^{-2}
+  (\hat p - p_0)` (data and prior) against :math:`\chi^2_\nu`, :math:`\nu = m + q - p`
+  (the effective parameter count :math:`\mathrm{tr}\,H` evaluated at the fitted point; see
+  :mod:`~gough_pin.calibration.fit_checks`); :math:`p <`
+  :data:`~gough_pin.calibration.fit_checks.SIGNIFICANCE` is a poor fit: residuals far above
+  the noise model (angles in degrees under radian headers, another platform's file, noise
+  figures that are not the instrument's).
+* **Outliers by pose**: a pose (its six leg equations, correlated by the pose noise) is one
+  observation group; a robust fit, then Baarda's data snooping on the groups' leverage- and
+  correlation-corrected statistics, removes whole poses and reports each by its row (file
+  line), with the minimal detectable bias of every pose.  When the data cannot say which pose
+  is wrong the fit is refused, naming the candidates.
 * **Hold-out**: ``holdout`` poses are left out of the fit; their leg-length residuals are
   compared with what the fit predicts for them,
   :math:`\sigma^2_{pred} = \sigma^2_{noise} + g^T\mathrm{Cov}(\hat p)\,g`; an RMS ratio near 1
@@ -27,14 +29,22 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.stats import chi2 as chi_square
 
+from gough_pin.calibration.fit_checks import (
+    PRIOR_SIGMAS,
+    SIGNIFICANCE,
+    FitChecks,
+    LinearizedFit,
+    describe_groups,
+    validate_fit,
+)
 from gough_pin.calibration.identification import (
     FROM_GEOMETRY,
     IdentificationResult,
     PriorSpec,
     identify,
     pose_covariances,
+    resolve_prior,
     row_variances,
     validate_measurements,
 )
@@ -45,16 +55,16 @@ from gough_pin.calibration.jacobian import (
 )
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentificationError
-from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 
-#: A fit whose chi-square p-value is below this is implausible under the noise model.
-POOR_FIT_P_VALUE = 1e-6
-#: Normalized residual above which a leg equation is an outlier.
+#: A fit whose chi-square p-value is below this is implausible under the noise model (the one
+#: threshold of every fit, inverse and forward).
+POOR_FIT_P_VALUE = SIGNIFICANCE
+#: Reference line of the residual plot (normalized residual); outliers are decided by the
+#: group tests, not by this.
 OUTLIER_Z = 6.0
-#: At most this fraction of the leg equations are dropped as outliers.
-MAX_OUTLIER_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -83,49 +93,83 @@ class FitValidation:
     """The checks of one fit (module docstring).
 
     Attributes:
-        chi2, dof, p_value: the goodness-of-fit test.
-        normalized: ``(N, 6)`` normalized residuals :math:`z` of every row and leg (held-out
-            rows included, at the final estimate).
-        dropped: ``(row, leg)`` of the equations dropped as outliers (0-based row, 1-based leg).
+        chi2, dof, p_value: the goodness-of-fit test (data plus prior).
+        normalized: ``(N, 6)`` normalized residuals :math:`F/\sigma` of every row and leg
+            (held-out rows included, at the final estimate).
+        dropped: rows (poses, 0-based) removed as outliers.
         holdout: prediction of the held-out poses, or ``None``.
-        diagnosis: what looks wrong, when the fit is poor.
+        diagnosis: what looks wrong, when the fit is refused.
+        checks: the full validation (group statistics, minimal detectable biases,
+            candidates, estimates that moved from the prior).
     """
 
     chi2: float
     dof: float
     p_value: float
     normalized: FloatArray
-    dropped: list[tuple[int, int]] = field(default_factory=list)
+    dropped: list[int] = field(default_factory=list)
     holdout: HoldOut | None = None
     diagnosis: str = ""
+    checks: FitChecks | None = None
 
     @property
     def poor(self) -> bool:
+        """Refused: a poor fit, or an outlier the data cannot place."""
+        if self.checks is not None:
+            return self.checks.refused
         return self.p_value < POOR_FIT_P_VALUE
+
+    @property
+    def effective_parameters(self) -> float:
+        return float("nan") if self.checks is None else self.checks.fit.effective_parameters
+
+    def warnings(self, first_line: int = 0) -> list[str]:
+        """The estimates that moved more than 3 prior std from the drawing."""
+        if self.checks is None or not self.checks.moved:
+            return []
+        listed = ", ".join(f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in
+                           self.checks.moved)
+        return [f"moved more than {PRIOR_SIGMAS:g} prior std from the drawing: {listed}: "
+                "the drawing or the data is wrong"]
 
     def as_dict(self, first_line: int = 0) -> dict[str, Any]:
         """JSON-ready; rows become file lines when ``first_line`` (the line of row 0) is
         given."""
-        return {
+        def line(r: int) -> int | None:
+            return r + first_line if first_line else None
+
+        out = {
             "chi2": self.chi2, "dof": self.dof, "p_value": self.p_value,
             "chi2_per_dof": self.chi2 / max(self.dof, 1e-300), "poor_fit": self.poor,
             "diagnosis": self.diagnosis,
-            "dropped_outliers": [{"row": r, "line": r + first_line if first_line else None,
-                                  "leg": leg} for r, leg in self.dropped],
+            "dropped_outliers": [{"row": r, "line": line(r)} for r in self.dropped],
             "holdout": None if self.holdout is None else {
                 "rows": self.holdout.rows, "residual_rms_m": self.holdout.residual_rms_m,
                 "predicted_rms_m": self.holdout.predicted_rms_m,
                 "nominal_rms_m": self.holdout.nominal_rms_m, "ratio": self.holdout.ratio},
         }
+        if self.checks is not None:
+            out["checks"] = self.checks.as_dict(lambda g: {"row": g, "line": line(g)})
+        return out
 
     def summary(self, first_line: int = 0) -> str:
         where = "line" if first_line else "row"
+        effective = ("" if self.checks is None else
+                     f", {self.checks.fit.effective_parameters:.1f} effective parameters")
         lines = [f"goodness of fit: chi2 {self.chi2:.4g} for {self.dof:.1f} degrees of freedom "
-                 f"(ratio {self.chi2 / max(self.dof, 1e-300):.3g}, p = {self.p_value:.3g})"
-                 + (": POOR" if self.poor else "")]
+                 f"(ratio {self.chi2 / max(self.dof, 1e-300):.3g}, p = {self.p_value:.3g}"
+                 f"{effective})" + (": POOR" if self.poor else "")]
         if self.dropped:
-            listed = ", ".join(f"{where} {r + first_line} leg {leg}" for r, leg in self.dropped)
-            lines.append(f"outliers dropped: {listed}")
+            listed = ", ".join(f"{where} {r + first_line}" for r in self.dropped)
+            lines.append(f"outlier poses removed: {listed}")
+        if self.checks is not None:
+            used = self.checks.groups.used
+            if used.any():
+                worst = float(np.max(np.where(used, self.checks.groups.mdb_rows.max(axis=1),
+                                              0.0)))
+                lines.append(f"minimal detectable error of one reading (alpha "
+                             f"{SIGNIFICANCE:g} over the poses, power 0.8): at most "
+                             f"{worst:.3g} m")
         if self.holdout is not None:
             h = self.holdout
             lines.append(f"hold-out ({len(h.rows)} poses): residual rms {h.residual_rms_m:.3g} m "
@@ -146,17 +190,37 @@ def constraint_covariances(geometry: Geometry, poses: FloatArray, readings: Floa
     return np.einsum("kn,kj->nkj", variances, np.eye(N_LEGS))
 
 
-def _effective_parameters(result: IdentificationResult, rows: FloatArray,
-                          precision: FloatArray) -> float:
-    r""":math:`\mathrm{tr}(C\,\sum_j J_j^TV_j^{-1}J_j)`: 42 without a prior."""
-    if result.prior_std_m is None:
-        return 42.0
-    data = np.einsum("nia,nij,njb->ab", rows, precision, rows)
-    return float(np.trace(result.covariance_m2 @ data))
+def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatArray,
+                          noise: NoiseModel, prior_std_m: FloatArray | None,
+                          parameters: FloatArray, estimator: str = "gls") -> LinearizedFit:
+    r"""The inverse-method fit as the whitened linear problem of
+    :mod:`gough_pin.calibration.fit_checks`: a group is a pose (its six leg equations),
+    whitened by the estimator's own constraint covariance (at the drawing, as the fit weighs
+    them), the Jacobian at the fitted ``parameters``, the unknowns scaled by the prior std
+    (:math:`z = (\theta - \theta_0)/s`); a physical row is one leg reading [m]."""
+    keep = np.ones((N_LEGS, poses.shape[0]), dtype=bool)
+    covariance = constraint_covariances(nominal, poses, readings, noise, keep, estimator)
+    white = np.linalg.inv(np.linalg.cholesky(covariance))  # (N, 6, 6)
+    residual = np.einsum("nij,jn->ni", white,
+                         constraint_residuals(parameters, poses, readings))
+    fitted = nominal.with_parameters(parameters)
+    rows = pose_major_rows(leg_jacobians(fitted, poses, readings))  # (N, 6, 42)
+    scale = prior_std_m if prior_std_m is not None else np.full(
+        N_PARAMETERS, 1e-3 * nominal.length_scale_m)
+    jacobian = np.einsum("nij,nja->nia", white, rows) * scale[None, None, :]
+    if prior_std_m is None:
+        prior_residual, prior_jacobian, names = np.zeros(0), np.zeros((0, N_PARAMETERS)), ()
+    else:
+        prior_residual = (parameters - nominal.parameter_vector()) / prior_std_m
+        prior_jacobian, names = np.eye(N_PARAMETERS), tuple(parameter_names())
+    lengths = readings + fitted.leg_offsets[None, :]  # dF_ij / dL_ij = -(L_ij + l_i)
+    row_to_white = -white * lengths[:, None, :]
+    return LinearizedFit(residual, jacobian, prior_residual, prior_jacobian, names,
+                         row_to_white, "m")
 
 
-def _diagnose(normalized: FloatArray, keep: np.ndarray, chi2: float, dof: float) -> str:
-    z2 = np.where(keep, normalized**2, 0.0)
+def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float) -> str:
+    z2 = np.where(used[:, None], normalized**2, 0.0)
     per_row = z2.sum(axis=1)
     worst = np.argsort(per_row)[::-1]
     share = per_row[worst[:2]].sum() / max(z2.sum(), 1e-300)
@@ -170,6 +234,25 @@ def _diagnose(normalized: FloatArray, keep: np.ndarray, chi2: float, dof: float)
             "--reading-noise) below the instrument's")
 
 
+def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int = 0,
+              what: str = "pose") -> str:
+    """What looks wrong with a refused fit, groups named by file line (``first_line``: the
+    line of row 0) or by 0-based row."""
+    def label(g: int) -> str:
+        return f"line {g + first_line}" if first_line else f"row {g}"
+
+    if checks.candidates:
+        return (f"what looks wrong: {describe_groups(checks.candidates, label)}: one of these "
+                f"{what}s is wrong and the data cannot say which (each of them alone explains "
+                "the misfit); remeasure them, or remove the wrong one")
+    used = np.ones(normalized.shape[0], dtype=bool)
+    used[checks.removed + checks.held_out] = False
+    text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof)
+    if checks.removed:
+        text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
+    return text
+
+
 def validated_identify(
     platform: Platform | Geometry,
     poses: ArrayLike,
@@ -180,11 +263,12 @@ def validated_identify(
     seed: int = 0,
     reject_outliers: bool = True,
     estimator: str = "gls",
+    first_line: int = 0,
 ) -> tuple[IdentificationResult, FitValidation]:
-    r"""Identify with outlier rejection, then test the fit and predict ``holdout`` poses
-    (seeded choice) left out of it (module docstring).  With the GLS estimator the test uses
-    each pose's full 6x6 constraint covariance, :math:`\chi^2 = \sum_j r_j^TV_j^{-1}r_j`,
-    and outliers are judged on the marginal :math:`r_{ij}/\sqrt{V_{j,ii}}`."""
+    r"""Identify with outlier rejection by pose, then test the fit and predict ``holdout``
+    poses (seeded choice) left out of it (module docstring and
+    :func:`gough_pin.calibration.fit_checks.validate_fit`).  ``first_line``: the file line of
+    row 0, to name rows in the diagnosis (0: name 0-based rows)."""
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
     n = poses.shape[0]
@@ -193,30 +277,22 @@ def validated_identify(
                                   "the fit")
     rng = np.random.default_rng(seed)
     held = np.sort(rng.choice(n, holdout, replace=False)) if holdout else np.zeros(0, int)
-    keep = np.ones((N_LEGS, n), dtype=bool)
-    keep[:, held] = False
+    held_mask = np.zeros(n, dtype=bool)
+    held_mask[held] = True
+    prior = resolve_prior(nominal, prior_std_m)
+
+    def refit(weights: FloatArray) -> tuple[LinearizedFit, IdentificationResult]:
+        keep = np.repeat((weights > 0)[None, :], N_LEGS, axis=0)
+        pose_weights = None if np.all((weights == 0) | (weights == 1)) else np.where(
+            weights > 0, weights, 1.0)
+        result = identify(nominal, poses, readings, noise, prior, keep=keep,
+                          estimator=estimator, pose_weights=pose_weights)
+        return inverse_linearization(nominal, poses, readings, noise, prior,
+                                     result.parameters, estimator), result
+
+    checks, result = validate_fit(refit, n, held_mask, reject_outliers)
     sigma = np.sqrt(row_variances(nominal, poses, noise, readings)).T  # (N, 6), marginal
-    dropped: list[tuple[int, int]] = []
-    budget = int(MAX_OUTLIER_FRACTION * keep.sum())
-    while True:
-        result = identify(nominal, poses, readings, noise, prior_std_m, keep=keep,
-                          estimator=estimator)
-        residuals = constraint_residuals(result.parameters, poses, readings).T  # (N, 6)
-        normalized = residuals / sigma
-        candidates = np.where(keep.T, np.abs(normalized), 0.0)
-        row, leg = np.unravel_index(np.argmax(candidates), candidates.shape)
-        if not reject_outliers or candidates[row, leg] <= OUTLIER_Z or len(dropped) >= budget:
-            break
-        keep[leg, row] = False
-        dropped.append((int(row), int(leg) + 1))
-    used = keep.T
-    precision = np.linalg.inv(constraint_covariances(nominal, poses, readings, noise, keep,
-                                                     estimator))
-    kept_residuals = np.where(used, residuals, 0.0)
-    chi2 = float(np.einsum("ni,nij,nj->", kept_residuals, precision, kept_residuals))
-    rows = pose_major_rows(leg_jacobians(nominal, poses))
-    dof = float(used.sum()) - _effective_parameters(result, rows, precision)
-    p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
+    normalized = constraint_residuals(result.parameters, poses, readings).T / sigma
     held_out = None
     if held.size:
         model = nominal.with_parameters(result.parameters)
@@ -227,11 +303,11 @@ def validated_identify(
                            residual_rms_m=float(np.sqrt(np.mean(residual**2))),
                            predicted_rms_m=predicted,
                            nominal_rms_m=float(np.sqrt(np.mean(drawing**2))))
-    validation = FitValidation(chi2=chi2, dof=dof, p_value=p_value, normalized=normalized,
-                               dropped=dropped, holdout=held_out)
-    if validation.poor:
-        validation = FitValidation(chi2, dof, p_value, normalized, dropped, held_out,
-                                   _diagnose(normalized, used, chi2, dof))
+    text = diagnosis(checks, normalized, first_line) if checks.refused else ""
+    validation = FitValidation(chi2=checks.fit.chi2, dof=checks.fit.dof,
+                               p_value=checks.fit.p_value, normalized=normalized,
+                               dropped=checks.removed, holdout=held_out, diagnosis=text,
+                               checks=checks)
     return result, validation
 
 

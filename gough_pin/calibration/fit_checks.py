@@ -1,0 +1,472 @@
+r"""One validation for every fit: goodness of fit, outliers by observation group, the prior.
+
+Every fit of the package (the inverse method's pose fit, the forward method's device fits) is,
+near its solution, the same whitened linear problem.  With the free unknowns :math:`z` (scaled,
+gauge removed), observation groups :math:`g` (a pose: its six leg equations or its six pose
+components; a tracker shot: one pose's target coordinates), whitened residuals
+:math:`r_g = W_g (y_g - \hat y_g)` (:math:`W_g^TW_g = \Sigma_g^{-1}`), their Jacobian
+:math:`J_g = \partial r_g/\partial z` at the **fitted** point, and the prior as :math:`q`
+pseudo-observations :math:`r_P = P (\theta - \theta_0)` (:math:`P^TP` the prior precision),
+the fit minimises :math:`\sum_g w_g\lVert r_g\rVert^2 + \lVert r_P\rVert^2` and
+
+.. math::  N = \sum_g w_g J_g^TJ_g + P^TP, \qquad
+           H = \begin{bmatrix} J \\ P\end{bmatrix} N^{+} \begin{bmatrix} J \\ P\end{bmatrix}^T
+
+is the hat matrix of the augmented (data + prior) system, a projection of rank
+:math:`p = \mathrm{rank}\,N` (the unknowns that the data or the prior determine).
+
+**Goodness of fit** (the textbook form for a Bayesian linear model whose truth is drawn from
+its prior): the residual of the augmented system is :math:`(I - H)e` with :math:`e \sim N(0,
+I)`, so
+
+.. math::  \chi^2 = \sum_g w_g r_g^Tr_g + (\theta - \theta_0)^T P^TP\,(\theta - \theta_0)
+           \sim \chi^2_\nu, \qquad \nu = m + q - p
+           = \big(m - \mathrm{tr}\,H_{dd}\big) + \big(q - \mathrm{tr}\,H_{PP}\big),
+
+:math:`m` the data rows used.  :math:`p_{\mathrm{eff}} = \mathrm{tr}\,H_{dd} =
+\mathrm{tr}\big(J N^{+}J^T\big)` is the effective number of parameters the data determine
+(:math:`\le p`, strictly below it when the prior carries some weight), and
+:math:`\mathrm{tr}\,H_{PP}` the part the prior determines.  Both are evaluated with the
+Jacobian at the fitted point.  Without a prior, :math:`q = 0` and :math:`\nu = m - p`.  A fit
+with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.  Unknowns whose estimate
+moved more than :data:`PRIOR_SIGMAS` prior standard deviations from the drawing are named:
+the drawing or the data is wrong.
+
+**Outliers, one group at a time** (Baarda's data snooping, generalised to groups).  The
+residual covariance of a group in the fit is :math:`Q_{gg} = I - J_gN^{+}J_g^T` (leverage and
+the correlation of the group's rows included) and
+
+.. math::  T_g = r_g^T Q_{gg}^{+} r_g \sim \chi^2(\mathrm{rank}\,Q_{gg})
+
+under :math:`H_0`; it is exactly the drop of :math:`\chi^2` when the group is removed and the
+linear problem refitted.  A removed group is tested for re-admission by its prediction
+statistic :math:`r_g^T (I + J_gN^{+}J_g^T)^{-1} r_g \sim \chi^2(k)`.  Groups are tested at the
+Bonferroni level :data:`SIGNIFICANCE` / (number of groups).  The snooping starts from a robust
+fit (iteratively reweighted least squares per group: Huber weights, then Tukey's biweight,
+each on the leverage-corrected group size :math:`s_g = \lVert r_g\rVert /
+\sqrt{\mathrm{tr}\,Q_{gg}}`), so that one gross error cannot mask another; then the worst
+group above its critical value is removed and the problem refitted, a removed group that fits
+again is re-admitted, until neither happens.
+
+**Minimal detectable bias** (Baarda): with the noncentrality :math:`\lambda_0` at which the
+group test of level :math:`\alpha` has power :math:`1-\beta` (:data:`POWER`), a bias
+:math:`\nabla` on group :math:`g` is detected when :math:`\nabla^TW_g^TQ_{gg}W_g\nabla \ge
+\lambda_0`.  Reported per group: the smallest detectable whitened bias along the worst
+direction, :math:`\sqrt{\lambda_0 / \lambda_{\min}(Q_{gg})}` (noise standard deviations), and
+per row (one reading, one coordinate) the smallest detectable error in its own unit.
+
+**Refusal**: after the snooping the fit must pass the global test and every group test; and
+for each removed group no other single group may explain the misfit equally well (removing it
+instead would also pass).  Otherwise the fit is refused, naming the candidates: the data
+cannot say which group is wrong.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from scipy.linalg import LinAlgError, cho_factor, cho_solve
+from scipy.optimize import brentq
+from scipy.stats import chi2 as chi_square
+from scipy.stats import ncx2
+
+from gough_pin.pose import FloatArray
+
+#: The one significance level: a fit whose chi-square p-value is below it is poor; the group
+#: outlier tests share it among the groups (Bonferroni).
+SIGNIFICANCE = 1e-3
+#: Power of the group tests at the minimal detectable bias (beta = 0.2).
+POWER = 0.8
+#: Estimates that moved more than this many prior std from the drawing are named.
+PRIOR_SIGMAS = 3.0
+#: At most this fraction of the groups (and at least one) is removed as outliers.
+MAX_REMOVED_FRACTION = 0.2
+#: Relative eigenvalue below which a direction counts as unseen (rank of N and of Q_gg).
+RANK_TOLERANCE = 1e-9
+#: Huber's tuning on the group size s_g (about 95 % efficiency for a normal group).
+HUBER_SCALE = 1.5
+
+
+@dataclass(frozen=True)
+class LinearizedFit:
+    """The whitened linear problem at a fitted point (module docstring).
+
+    Attributes:
+        residual: ``(G, k)`` whitened residuals of every group (removed ones included).
+        jacobian: ``(G, k, f)`` their derivatives in the free (scaled) unknowns.
+        prior_residual: ``(q,)`` whitened prior residuals.
+        prior_jacobian: ``(q, f)`` their derivatives.
+        prior_names: the ``q`` unknowns that have a prior.
+        row_to_white: ``(G, k, k)`` whitened residual per unit error of each physical row
+            (column ``i``: an error of 1 in row ``i``'s unit).
+        row_unit: the unit of a physical row (``"m"``), for the reports.
+    """
+
+    residual: FloatArray
+    jacobian: FloatArray
+    prior_residual: FloatArray
+    prior_jacobian: FloatArray
+    prior_names: tuple[str, ...]
+    row_to_white: FloatArray
+    row_unit: str = "m"
+
+
+@dataclass(frozen=True)
+class GoodnessOfFit:
+    """The chi-square test of a fit (module docstring).
+
+    Attributes:
+        chi2: data plus prior chi-square.
+        chi2_data, chi2_prior: its two parts.
+        dof: :math:`m + q - p`.
+        effective_parameters: :math:`\\mathrm{tr}\\,H_{dd}`, what the data determine.
+        prior_parameters: :math:`\\mathrm{tr}\\,H_{PP}`, what the prior determines.
+        rank: :math:`p`, unknowns determined by data or prior.
+        rows: data rows used :math:`m`; prior rows :math:`q`.
+        p_value: :math:`P(\\chi^2_\\nu \\ge \\chi^2)`.
+    """
+
+    chi2: float
+    chi2_data: float
+    chi2_prior: float
+    dof: float
+    effective_parameters: float
+    prior_parameters: float
+    rank: int
+    rows: int
+    prior_rows: int
+    p_value: float
+
+    @property
+    def poor(self) -> bool:
+        return self.p_value < SIGNIFICANCE
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"chi2": self.chi2, "chi2_data": self.chi2_data, "chi2_prior": self.chi2_prior,
+                "dof": self.dof, "chi2_per_dof": self.chi2 / max(self.dof, 1e-300),
+                "p_value": self.p_value, "effective_parameters": self.effective_parameters,
+                "prior_parameters": self.prior_parameters, "rank": self.rank,
+                "data_rows": self.rows, "prior_rows": self.prior_rows,
+                "significance": SIGNIFICANCE}
+
+
+@dataclass(frozen=True)
+class GroupTests:
+    """Per-group outlier statistics at one fit (module docstring).
+
+    Attributes:
+        statistic: ``(G,)`` :math:`T_g` (in the fit) or the prediction statistic (removed).
+        dof: ``(G,)`` its degrees of freedom.
+        p_value: ``(G,)``.
+        critical: ``(G,)`` the critical value at the Bonferroni level.
+        mdb_sigma: ``(G,)`` minimal detectable whitened bias along the worst direction
+            (noise std; inf: a direction the group cannot check).
+        mdb_rows: ``(G, k)`` minimal detectable error of each single row (row unit).
+        used: ``(G,)`` whether the group is in the fit.
+    """
+
+    statistic: FloatArray
+    dof: np.ndarray
+    p_value: FloatArray
+    critical: FloatArray
+    mdb_sigma: FloatArray
+    mdb_rows: FloatArray
+    used: np.ndarray
+
+    @property
+    def flagged(self) -> np.ndarray:
+        """Groups whose statistic exceeds its critical value."""
+        return self.statistic > self.critical
+
+
+@dataclass(frozen=True)
+class FitChecks:
+    """Everything the validation concluded (module docstring).
+
+    Attributes:
+        fit: goodness of fit of the final fit.
+        groups: group tests at the final fit.
+        removed: groups removed as outliers (0-based).
+        candidates: when refused, the groups one of which is wrong (0-based), else empty.
+        refused: the fit is not trusted (poor fit, a flagged group, an ambiguity).
+        reason: why, in words naming groups by their 0-based index ``{g}`` placeholders
+            resolved by :meth:`explain`.
+        moved: ``(name, sigmas)`` of estimates more than :data:`PRIOR_SIGMAS` prior std
+            from the drawing.
+        robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
+        refits: how many fits the validation ran.
+    """
+
+    fit: GoodnessOfFit
+    groups: GroupTests
+    removed: list[int]
+    candidates: list[int]
+    refused: bool
+    reason: str
+    moved: list[tuple[str, float]]
+    robust_weights: FloatArray
+    refits: int
+    held_out: list[int] = field(default_factory=list)
+
+    def as_dict(self, label: Callable[[int], Any] = int) -> dict[str, Any]:
+        used = self.groups.used
+        worst = float(np.max(np.where(used, self.groups.mdb_rows.max(axis=1), 0.0))) \
+            if used.any() else float("nan")
+        return {**self.fit.as_dict(), "refused": self.refused, "reason": self.reason,
+                "removed_groups": [label(g) for g in self.removed],
+                "candidate_groups": [label(g) for g in self.candidates],
+                "moved_from_prior": [{"unknown": n, "prior_sigmas": s} for n, s in self.moved],
+                "group_statistic": self.groups.statistic.tolist(),
+                "group_dof": self.groups.dof.tolist(),
+                "group_critical": self.groups.critical.tolist(),
+                "mdb_sigma": [None if not np.isfinite(v) else float(v)
+                              for v in self.groups.mdb_sigma],
+                "mdb_rows": [[None if not np.isfinite(v) else float(v) for v in row]
+                             for row in self.groups.mdb_rows],
+                "worst_mdb_row": worst, "refits": self.refits}
+
+
+def _pinv_normal(normal: FloatArray) -> tuple[FloatArray, int]:
+    """Pseudo-inverse of the symmetric PSD ``normal`` and its rank."""
+    values, vectors = np.linalg.eigh(normal)
+    top = max(float(values.max()), 1e-300) if values.size else 1.0
+    keep = values > RANK_TOLERANCE * top
+    inverse = (vectors[:, keep] / values[keep]) @ vectors[:, keep].T
+    return inverse, int(keep.sum())
+
+
+def _solve_normal(normal: FloatArray, rhs: FloatArray) -> FloatArray:
+    """``N^+ rhs``: Cholesky when ``N`` is safely positive definite, else the pseudo-inverse."""
+    try:
+        factor = cho_factor(normal)
+        if np.min(np.abs(np.diag(factor[0]))) ** 2 > RANK_TOLERANCE * np.max(np.diag(normal)):
+            return cho_solve(factor, rhs)
+    except LinAlgError:
+        pass
+    return _pinv_normal(normal)[0] @ rhs
+
+
+def normal_matrix(lin: LinearizedFit, weights: FloatArray) -> FloatArray:
+    r""":math:`N = \sum_g w_g J_g^TJ_g + P^TP`."""
+    normal = np.einsum("g,gka,gkb->ab", weights, lin.jacobian, lin.jacobian)
+    return normal + lin.prior_jacobian.T @ lin.prior_jacobian
+
+
+def goodness_of_fit(lin: LinearizedFit, used: np.ndarray) -> GoodnessOfFit:
+    """The chi-square test on the groups ``used (G,)`` (module docstring)."""
+    weights = np.asarray(used, dtype=float)
+    inverse, rank = _pinv_normal(normal_matrix(lin, weights))
+    chi2_data = float(np.einsum("g,gk,gk->", weights, lin.residual, lin.residual))
+    chi2_prior = float(lin.prior_residual @ lin.prior_residual)
+    effective = float(np.einsum("g,gka,ab,gkb->", weights, lin.jacobian, inverse, lin.jacobian))
+    prior_part = float(np.trace(lin.prior_jacobian @ inverse @ lin.prior_jacobian.T)) \
+        if lin.prior_residual.size else 0.0
+    rows = int(round(weights.sum())) * lin.residual.shape[1]
+    q = lin.prior_residual.size
+    dof = float(rows + q - rank)
+    chi2 = chi2_data + chi2_prior
+    p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
+    return GoodnessOfFit(chi2, chi2_data, chi2_prior, dof, effective, prior_part, rank, rows,
+                         q, p_value)
+
+
+@lru_cache(maxsize=256)
+def noncentrality(alpha: float, dof: int, power: float = POWER) -> float:
+    r"""Baarda's :math:`\lambda_0`: the noncentrality at which a :math:`\chi^2(dof)` test of
+    level ``alpha`` rejects with probability ``power``."""
+    critical = chi_square.isf(alpha, dof)
+    return float(brentq(lambda lam: ncx2.sf(critical, dof, lam) - power, 1e-9, 1e6))
+
+
+def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
+                ) -> GroupTests:
+    """Outlier statistics of every group (module docstring); ``alpha`` per group defaults to
+    :data:`SIGNIFICANCE` over the number of groups."""
+    used = np.asarray(used, dtype=bool)
+    n_groups, k = lin.residual.shape
+    alpha = SIGNIFICANCE / max(n_groups, 1) if alpha is None else alpha
+    inverse, _ = _pinv_normal(normal_matrix(lin, used.astype(float)))
+    leverage = np.einsum("gka,ab,glb->gkl", lin.jacobian, inverse, lin.jacobian)
+    statistic = np.zeros(n_groups)
+    dof = np.full(n_groups, k)
+    mdb_sigma = np.full(n_groups, np.inf)
+    mdb_rows = np.full((n_groups, k), np.inf)
+    lambdas: dict[int, float] = {}
+    for g in range(n_groups):
+        r = lin.residual[g]
+        if not used[g]:
+            statistic[g] = float(r @ np.linalg.solve(np.eye(k) + leverage[g], r))
+            continue
+        q_gg = np.eye(k) - leverage[g]
+        values, vectors = np.linalg.eigh(0.5 * (q_gg + q_gg.T))
+        seen = values > 1e-6  # a direction the rest of the data checks
+        dof[g] = int(seen.sum())
+        if dof[g] == 0:
+            continue
+        projected = vectors[:, seen].T @ r
+        statistic[g] = float(projected @ (projected / values[seen]))
+        lam = lambdas.setdefault(int(dof[g]), noncentrality(alpha, int(dof[g])))
+        mdb_sigma[g] = np.sqrt(lam / values[seen].min()) if seen.all() else np.inf
+        sensitivity = np.einsum("ki,kl,li->i", lin.row_to_white[g], q_gg, lin.row_to_white[g])
+        mdb_rows[g] = np.sqrt(lam / np.maximum(sensitivity, 1e-300))
+    dof_safe = np.maximum(dof, 1)
+    p_value = np.where(dof > 0, chi_square.sf(statistic, dof_safe), 1.0)
+    critical = np.where(dof > 0, chi_square.isf(alpha, dof_safe), np.inf)
+    return GroupTests(statistic, dof, p_value, critical, mdb_sigma, mdb_rows, used)
+
+
+def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
+                 ) -> FloatArray:
+    """Robust group weights on the linear problem: Huber, then Tukey's biweight."""
+    n_groups, k = lin.residual.shape
+    inverse, _ = _pinv_normal(normal_matrix(lin, (~fixed_out).astype(float)))
+    leverage = np.einsum("gka,ab,gkb->g", lin.jacobian, inverse, lin.jacobian)
+    expected = np.maximum(k - leverage, 1e-3 * k)  # tr Q_gg at full weight
+    critical = chi_square.isf(SIGNIFICANCE / max(n_groups, 1), k) / k  # on s_g^2
+    weights = np.where(fixed_out, 0.0, weights)
+    for rule in ("huber",) * 30 + ("tukey",) * 30:
+        normal = normal_matrix(lin, weights)
+        gradient = np.einsum("g,gka,gk->a", weights, lin.jacobian, lin.residual) + \
+            lin.prior_jacobian.T @ lin.prior_residual
+        step = -_solve_normal(normal, gradient)
+        moved = lin.residual + lin.jacobian @ step
+        size = np.sqrt(np.einsum("gk,gk->g", moved, moved) / expected)
+        if rule == "huber":
+            new = np.minimum(1.0, HUBER_SCALE / np.maximum(size, 1e-300))
+        else:
+            ratio = size**2 / critical
+            new = np.where(ratio < 1.0, (1.0 - ratio) ** 2, 0.0)
+        new = np.where(fixed_out, 0.0, new)
+        if np.allclose(new, weights, atol=1e-6):
+            weights = new
+            if rule == "tukey":
+                break
+            continue
+        weights = new
+    return weights
+
+
+def _alternatives(lin: LinearizedFit, used: np.ndarray, group: int) -> list[int]:
+    """Groups other than the removed ``group`` whose removal instead would also leave a fit
+    that passes (linear model, at the current linearization): the data cannot tell them
+    apart from ``group``."""
+    with_group = used.copy()
+    with_group[group] = True
+    weights = with_group.astype(float)
+    normal = normal_matrix(lin, weights)
+    inverse, _ = _pinv_normal(normal)
+    gradient = np.einsum("g,gka,gk->a", weights, lin.jacobian, lin.residual) + \
+        lin.prior_jacobian.T @ lin.prior_residual
+    step = -inverse @ gradient
+    moved = LinearizedFit(lin.residual + lin.jacobian @ step, lin.jacobian,
+                          lin.prior_residual + lin.prior_jacobian @ step, lin.prior_jacobian,
+                          lin.prior_names, lin.row_to_white, lin.row_unit)
+    fit = goodness_of_fit(moved, with_group)
+    tests = group_tests(moved, with_group)
+    out = []
+    for h in np.flatnonzero(with_group):
+        if h == group:
+            continue
+        dof = fit.dof - tests.dof[h]
+        if dof > 0 and fit.chi2 - tests.statistic[h] <= chi_square.isf(SIGNIFICANCE, dof):
+            out.append(int(h))
+    return out
+
+
+def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
+    """``(name, sigmas)`` of the unknowns more than :data:`PRIOR_SIGMAS` prior std from the
+    drawing (the whitened prior residual is the move in prior std)."""
+    return [(name, float(value)) for name, value in zip(lin.prior_names, lin.prior_residual)
+            if abs(value) > PRIOR_SIGMAS]
+
+
+def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_groups: int,
+                 held_out: np.ndarray | None = None, reject_outliers: bool = True
+                 ) -> tuple[FitChecks, Any]:
+    """Robust fit, group snooping, goodness of fit and refusal (module docstring).
+
+    ``refit(weights (G,))`` fits with group weights (0: left out) and returns the
+    linearization at its solution and the caller's fit object; ``held_out`` groups are never
+    used (hold-out).  Returns the checks and the final fit object."""
+    held = np.zeros(n_groups, dtype=bool) if held_out is None else np.asarray(held_out, bool)
+    available = int((~held).sum())
+    budget = max(1, int(MAX_REMOVED_FRACTION * available))
+    used = ~held
+    refits = 0
+
+    def fit_with(weights: FloatArray) -> tuple[LinearizedFit, Any]:
+        nonlocal refits
+        refits += 1
+        return refit(weights)
+
+    lin, result = fit_with(used.astype(float))
+    robust = used.astype(float)
+    if reject_outliers:
+        # robust start: linear IRLS at the fitted point, refitted until the weights settle
+        for _ in range(4):
+            new = _linear_irls(lin, robust, held)
+            if np.allclose(new, robust, atol=1e-3):
+                break
+            robust = new
+            lin, result = fit_with(np.where(robust > 0, np.maximum(robust, 1e-6), 0.0))
+        used = (robust > 0) & ~held
+        if (~used & ~held).sum() > budget:  # the robust fit rejects too much: start plain
+            used = ~held
+        if not np.array_equal(used, ~held) or not np.allclose(robust, 1.0 * used):
+            lin, result = fit_with(used.astype(float))
+        seen: set[bytes] = {used.tobytes()}
+        for _ in range(2 * n_groups):
+            tests = group_tests(lin, used)
+            in_fit = np.where(used, tests.statistic / tests.critical, -np.inf)
+            worst = int(np.argmax(in_fit))
+            out_fit = np.where(~used & ~held, tests.statistic / tests.critical, np.inf)
+            best_out = int(np.argmin(out_fit))
+            if in_fit[worst] > 1.0 and (~used & ~held).sum() < budget:
+                candidate = used.copy()
+                candidate[worst] = False
+            elif out_fit[best_out] <= 1.0:
+                candidate = used.copy()
+                candidate[best_out] = True
+            else:
+                break
+            if candidate.tobytes() in seen:
+                break
+            seen.add(candidate.tobytes())
+            used = candidate
+            lin, result = fit_with(used.astype(float))
+    fit = goodness_of_fit(lin, used)
+    tests = group_tests(lin, used)
+    removed = [int(g) for g in np.flatnonzero(~used & ~held)]
+    candidates: list[int] = []
+    reason = ""
+    flagged = [int(g) for g in np.flatnonzero(tests.flagged & used)]
+    if reject_outliers and flagged:
+        candidates = sorted(set(flagged) | set(removed))
+        reason = ("after removing {removed} the groups {candidates} still fail their outlier "
+                  "test: the data cannot say which are wrong")
+    elif fit.poor:
+        reason = "poor fit"
+    elif reject_outliers:
+        for g in removed:
+            others = _alternatives(lin, used, g)
+            if others:
+                candidates = sorted({g, *others})
+                reason = "ambiguous: removing any one of {candidates} explains the misfit"
+                break
+    refused = bool(fit.poor or candidates)
+    return FitChecks(fit=fit, groups=tests, removed=removed, candidates=candidates,
+                     refused=refused, reason=reason, moved=moved_from_prior(lin),
+                     robust_weights=robust, refits=refits,
+                     held_out=[int(g) for g in np.flatnonzero(held)]), result
+
+
+def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:
+    """``"line 4, line 11 or line 12"``."""
+    names = [label(g) for g in groups]
+    if len(names) <= 1:
+        return "".join(names)
+    return ", ".join(names[:-1]) + " or " + names[-1]
