@@ -252,8 +252,8 @@ def _solve_normal(normal: FloatArray, rhs: FloatArray) -> FloatArray:
 
 def normal_matrix(lin: LinearizedFit, weights: FloatArray) -> FloatArray:
     r""":math:`N = \sum_g w_g J_g^TJ_g + P^TP`."""
-    normal = np.einsum("g,gka,gkb->ab", weights, lin.jacobian, lin.jacobian)
-    return normal + lin.prior_jacobian.T @ lin.prior_jacobian
+    rows = (lin.jacobian * np.sqrt(weights)[:, None, None]).reshape(-1, lin.jacobian.shape[2])
+    return rows.T @ rows + lin.prior_jacobian.T @ lin.prior_jacobian
 
 
 def goodness_of_fit(lin: LinearizedFit, used: np.ndarray) -> GoodnessOfFit:
@@ -262,7 +262,7 @@ def goodness_of_fit(lin: LinearizedFit, used: np.ndarray) -> GoodnessOfFit:
     inverse, rank = _pinv_normal(normal_matrix(lin, weights))
     chi2_data = float(np.einsum("g,gk,gk->", weights, lin.residual, lin.residual))
     chi2_prior = float(lin.prior_residual @ lin.prior_residual)
-    effective = float(np.einsum("g,gka,ab,gkb->", weights, lin.jacobian, inverse, lin.jacobian))
+    effective = float(weights @ np.einsum("gka,gka->g", lin.jacobian @ inverse, lin.jacobian))
     prior_part = float(np.trace(lin.prior_jacobian @ inverse @ lin.prior_jacobian.T)) \
         if lin.prior_residual.size else 0.0
     rows = int(round(weights.sum())) * lin.residual.shape[1]
@@ -290,7 +290,7 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
     n_groups, k = lin.residual.shape
     alpha = SIGNIFICANCE / max(n_groups, 1) if alpha is None else alpha
     inverse, _ = _pinv_normal(normal_matrix(lin, used.astype(float)))
-    leverage = np.einsum("gka,ab,glb->gkl", lin.jacobian, inverse, lin.jacobian)
+    leverage = (lin.jacobian @ inverse) @ lin.jacobian.transpose(0, 2, 1)
     statistic = np.zeros(n_groups)
     dof = np.full(n_groups, k)
     mdb_sigma = np.full(n_groups, np.inf)
@@ -324,13 +324,14 @@ def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
     """Robust group weights on the linear problem: Huber, then Tukey's biweight."""
     n_groups, k = lin.residual.shape
     inverse, _ = _pinv_normal(normal_matrix(lin, (~fixed_out).astype(float)))
-    leverage = np.einsum("gka,ab,gkb->g", lin.jacobian, inverse, lin.jacobian)
+    leverage = np.einsum("gka,gka->g", lin.jacobian @ inverse, lin.jacobian)
     expected = np.maximum(k - leverage, 1e-3 * k)  # tr Q_gg at full weight
     critical = chi_square.isf(SIGNIFICANCE / max(n_groups, 1), k) / k  # on s_g^2
     weights = np.where(fixed_out, 0.0, weights)
+    flat = lin.jacobian.reshape(-1, lin.jacobian.shape[2])
     for rule in ("huber",) * 30 + ("tukey",) * 30:
         normal = normal_matrix(lin, weights)
-        gradient = np.einsum("g,gka,gk->a", weights, lin.jacobian, lin.residual) + \
+        gradient = (weights[:, None] * lin.residual).reshape(-1) @ flat + \
             lin.prior_jacobian.T @ lin.prior_residual
         step = -_solve_normal(normal, gradient)
         moved = lin.residual + lin.jacobian @ step
@@ -372,7 +373,9 @@ def _alternatives(lin: LinearizedFit, used: np.ndarray, group: int) -> list[int]
         if h == group:
             continue
         dof = fit.dof - tests.dof[h]
-        if dof > 0 and fit.chi2 - tests.statistic[h] <= chi_square.isf(SIGNIFICANCE, dof):
+        # no redundancy left without h: it explains the misfit if nothing is left of it
+        critical = chi_square.isf(SIGNIFICANCE, dof) if dof > 0 else 1e-6 * max(fit.chi2, 1.0)
+        if fit.chi2 - tests.statistic[h] <= critical:
             out.append(int(h))
     return out
 
@@ -406,17 +409,16 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
     lin, result = fit_with(used.astype(float))
     robust = used.astype(float)
     if reject_outliers:
-        # robust start: linear IRLS at the fitted point, refitted until the weights settle
+        # robust start: IRLS on the linear problem at the fitted point; the groups it
+        # rejects are left out of a new fit, until that set settles
         for _ in range(4):
-            new = _linear_irls(lin, robust, held)
-            if np.allclose(new, robust, atol=1e-3):
+            robust = _linear_irls(lin, used.astype(float), held)
+            start = (robust > 0) & ~held
+            if (~start & ~held).sum() > budget:  # rejects too much: start from the plain fit
                 break
-            robust = new
-            lin, result = fit_with(np.where(robust > 0, np.maximum(robust, 1e-6), 0.0))
-        used = (robust > 0) & ~held
-        if (~used & ~held).sum() > budget:  # the robust fit rejects too much: start plain
-            used = ~held
-        if not np.array_equal(used, ~held) or not np.allclose(robust, 1.0 * used):
+            if np.array_equal(start, used):
+                break
+            used = start
             lin, result = fit_with(used.astype(float))
         seen: set[bytes] = {used.tobytes()}
         for _ in range(2 * n_groups):

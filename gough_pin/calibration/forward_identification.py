@@ -17,12 +17,13 @@ scaled, whitened Jacobian: the gauge dimension and the other combinations the da
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
 
 from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.calibration.forward_model import (
     ForwardModel,
     ParameterLayout,
@@ -83,6 +84,9 @@ class ForwardCalibration:
     rank: int
     weak: tuple[WeakCombination, ...]
     model: ForwardModel = field(repr=False)
+    #: The whitened linear problem at the solution, every pose a group (its device rows),
+    #: for :mod:`gough_pin.calibration.fit_checks`.
+    linearized: LinearizedFit | None = field(default=None, repr=False)
 
     @property
     def std(self) -> FloatArray:
@@ -147,15 +151,16 @@ def measurement_whitening(model: ForwardModel, reading_jacobian: FloatArray,
 
 def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
               readings: FloatArray, guess: FloatArray, noise: NoiseModel
-              ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Whitened residuals ``(n m)``, Jacobian ``(n m, p)`` (of the prediction) and poses."""
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """Whitened residuals ``(n m)``, Jacobian ``(n m, p)`` (of the prediction), poses and
+    the per-pose whitening ``(n, m, m)``."""
     predicted, poses = model.predict(theta, readings, guess)
     jac, reading_jac = model.jacobian(theta, readings, poses)
     residual = model.residuals(measured, predicted)
     inverse_chol = measurement_whitening(model, reading_jac, noise)
     r = np.einsum("nij,nj->ni", inverse_chol, residual).reshape(-1)
     a = np.einsum("nij,njp->nip", inverse_chol, jac).reshape(-1, jac.shape[2])
-    return r, a, poses
+    return r, a, poses, inverse_chol
 
 
 def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatArray,
@@ -178,13 +183,15 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
                      encoder_gains: bool = False,
                      prior_std_m: FloatArray | None | str = "geometry",
                      target_std_m: float | None = None, platform_jacobian: str = "pinocchio",
-                     max_iterations: int = 100) -> ForwardCalibration:
+                     max_iterations: int = 100, pose_weights: FloatArray | None = None
+                     ) -> ForwardCalibration:
     """Identify geometry, device frame, targets (and gains) from measured ``readings (n, 6)``
     and device rows ``measured (n, m)`` (module docstring).
 
     ``prior_std_m``: ``"geometry"`` (the drawing's ``parameter_std_m``, else 0.5 % of the leg
     length), an array of 42 stds, or ``None`` (unregularized); ``target_std_m``: the targets'
-    fixture tolerance (default: the geometry prior's mean)."""
+    fixture tolerance (default: the geometry prior's mean).  ``pose_weights (n,)`` in [0, 1]
+    weigh each pose's rows (0: left out, as an outlier or a held-out pose; default 1)."""
     readings = np.asarray(readings, dtype=float)
     measured = np.asarray(measured, dtype=float)
     if readings.ndim != 2 or readings.shape[1] != 6:
@@ -216,7 +223,12 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     scale = step_scale(model, prior_std)
     prior_mean = model.initial_vector()
     has_prior = np.isfinite(prior_std)
-    n_data = measured.size
+    weights = np.ones(len(readings)) if pose_weights is None else np.asarray(pose_weights,
+                                                                              dtype=float)
+    if weights.shape != (len(readings),) or np.any(weights < 0) or np.any(weights > 1):
+        raise MeasurementError(f"pose weights must be {len(readings)} numbers in [0, 1]")
+    row_weights = np.sqrt(np.repeat(weights, device.rows))
+    n_data = int(np.count_nonzero(weights)) * device.rows
     free_count = layout.size - gauge_basis(model, prior_mean).shape[1]
     if n_data + int(has_prior.sum()) < free_count:
         raise IdentifiabilityError(
@@ -228,7 +240,8 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
 
     def cost_terms(th: FloatArray, guess_poses: FloatArray
                    ) -> tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]:
-        r, a, poses = _whitened(model, th, measured, readings, guess_poses, noise)
+        r, a, poses, _ = _whitened(model, th, measured, readings, guess_poses, noise)
+        r, a = r * row_weights, a * row_weights[:, None]
         prior_r = prior_rows * (th - prior_mean)
         return float(r @ r + prior_r @ prior_r), r, a, prior_r, poses
 
@@ -277,11 +290,21 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             "the drawing's prior (the default), add poses with varied orientations, or plan "
             "them (gough-pin plan --device ...)")
     predicted, _ = model.predict(theta, readings, poses)
-    raw = model.residuals(measured, predicted)
+    raw = model.residuals(measured, predicted)[weights > 0]
     if device.kind == "pose":  # the length rows only: the rms is in metres
         raw = raw[:, :3]
-    return _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
-                   float(np.sqrt(np.mean(raw**2))))
+    r_all, a_all, _, whitening = _whitened(model, theta, measured, readings, poses, noise)
+    fit = _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
+                  float(np.sqrt(np.mean(raw**2))))
+    basis = free_directions(model, theta, scale) * scale[:, None]
+    reduced = (-a_all @ basis).reshape(len(readings), device.rows, -1)
+    names = model.layout.names()
+    linearized = LinearizedFit(
+        residual=r_all.reshape(len(readings), device.rows), jacobian=reduced,
+        prior_residual=prior_r[has_prior], prior_jacobian=(prior_rows[:, None] * basis)[has_prior],
+        prior_names=tuple(n for n, h in zip(names, has_prior) if h),
+        row_to_white=whitening, row_unit="m" if device.kind == "points" else "m or rad")
+    return replace(fit, linearized=linearized)
 
 
 def _fold_frame(theta: FloatArray, model: ForwardModel) -> tuple[FloatArray, ForwardModel]:

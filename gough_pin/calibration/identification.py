@@ -252,7 +252,6 @@ def identify(
     method: str = "gauss-newton",
     keep: np.ndarray | None = None,
     estimator: str = "gls",
-    pose_weights: ArrayLike | None = None,
 ) -> IdentificationResult:
     """Identify the 42 parameters from measured poses ``(N, 6)`` and readings ``(N, 6)``.
 
@@ -262,9 +261,8 @@ def identify(
     ``parameter_std_m``, else :data:`DEFAULT_PRIOR_FRACTION` of the length scale) or ``None``
     for no prior.  ``method`` is ``"gauss-newton"`` (batched, damped) or ``"lm"`` (per-leg
     Levenberg-Marquardt, the per-leg estimator's reference).  ``keep`` ``(6, N)`` bools
-    selects the leg equations to use (outlier rejection, hold-out); ``pose_weights (N,)``
-    in (0, 1] scale each pose's weight (a robust fit's reweighting; default 1).  Starts from,
-    and regularizes towards, the platform's nominal geometry.
+    selects the leg equations to use (outlier rejection, hold-out).  Starts from, and
+    regularizes towards, the platform's nominal geometry.
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
@@ -277,14 +275,11 @@ def identify(
         variances = row_variances(nominal, poses, noise, readings)
         if keep is not None:
             variances = np.where(keep, variances, np.inf)
-        if pose_weights is not None:
-            variances = variances / np.asarray(pose_weights, dtype=float)[None, :]
         parameters, iterations = _identify_lm(nominal, poses, readings, variances, prior)
     elif method == "gauss-newton":
         estimates, iterations_batch = identify_batch(nominal, poses[None], readings[None],
                                                      noise=noise, prior_std_m=prior, keep=keep,
-                                                     estimator=estimator,
-                                                     pose_weights=pose_weights)
+                                                     estimator=estimator)
         parameters, iterations = estimates[0], np.full(N_LEGS, iterations_batch)
     else:
         raise ValueError(f"method must be 'lm' or 'gauss-newton', got {method!r}")
@@ -479,15 +474,13 @@ def identify_batch(
     max_iterations: int = 50,
     keep: np.ndarray | None = None,
     estimator: str = "gls",
-    pose_weights: ArrayLike | None = None,
 ) -> tuple[FloatArray, int]:
     """Damped Gauss-Newton for ``T`` experiments: poses and readings ``(T, N, 6)`` ->
     estimates ``(T, 42)`` and the iteration count (module docstring).  ``estimator``:
     ``"gls"`` (joint over the 42 parameters with each pose's 6x6 covariance, default) or
     ``"per-leg"`` (Daney's decoupled fits, independent constraints).  ``prior_std_m``
     ``(42,)`` [m] or ``None``; ``keep`` ``(6, N)`` bools: leg equations to use (all by
-    default; a dropped outlier is False); ``pose_weights (N,)`` > 0 scale each pose's
-    weight (default 1).  Raises :class:`IdentificationError` when some
+    default; a dropped outlier is False).  Raises :class:`IdentificationError` when some
     experiment has not converged in ``max_iterations``."""
     if estimator not in ESTIMATORS:
         raise ValueError(f"estimator must be one of {ESTIMATORS}, got {estimator!r}")
@@ -504,8 +497,6 @@ def identify_batch(
         weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
         if keep is not None:
             weights = weights * np.asarray(keep, dtype=float)[None]
-        if pose_weights is not None:
-            weights = weights * np.asarray(pose_weights, dtype=float)[None, None, :]
 
         def evaluate(p: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
             residual, jac = _leg_model(p, rot, positions, readings_t)
@@ -525,9 +516,6 @@ def identify_batch(
                                    keep=None if keep is None else np.tile(keep, (1, trials)))
     whitening = np.linalg.inv(np.linalg.cholesky(covariances)).reshape(
         trials, n_poses, N_LEGS, N_LEGS)
-    if pose_weights is not None:
-        whitening = whitening * np.sqrt(np.asarray(pose_weights, dtype=float))[None, :, None,
-                                                                                None]
     flat_p0 = p0.reshape(trials, 1, N_PARAMETERS)
     flat_precision = precision.reshape(1, N_PARAMETERS)
 

@@ -90,7 +90,7 @@ class HoldOut:
 
 @dataclass(frozen=True)
 class FitValidation:
-    """The checks of one fit (module docstring).
+    r"""The checks of one fit (module docstring).
 
     Attributes:
         chi2, dof, p_value: the goodness-of-fit test (data plus prior).
@@ -283,10 +283,8 @@ def validated_identify(
 
     def refit(weights: FloatArray) -> tuple[LinearizedFit, IdentificationResult]:
         keep = np.repeat((weights > 0)[None, :], N_LEGS, axis=0)
-        pose_weights = None if np.all((weights == 0) | (weights == 1)) else np.where(
-            weights > 0, weights, 1.0)
         result = identify(nominal, poses, readings, noise, prior, keep=keep,
-                          estimator=estimator, pose_weights=pose_weights)
+                          estimator=estimator)
         return inverse_linearization(nominal, poses, readings, noise, prior,
                                      result.parameters, estimator), result
 
@@ -329,3 +327,33 @@ def _predicted_residual_rms(result: IdentificationResult, nominal: Geometry, pos
     parameter_var = np.einsum("nia,ab,nib->ni", rows, result.covariance_m2, rows)
     noise_var = row_variances(nominal, poses[held], noise).T
     return float(np.sqrt(np.mean((parameter_var + noise_var) / lengths**2)))
+
+
+def validated_forward_identify(nominal: Geometry, device: Any, readings: FloatArray,
+                               measured: FloatArray, noise: NoiseModel | None = None,
+                               held_out: np.ndarray | None = None,
+                               reject_outliers: bool = True, first_line: int = 0,
+                               **options: Any) -> tuple[Any, FitChecks, str]:
+    """The forward method's device fit (pose device or tracker points) through the same
+    validation as the pose fit: a group is a pose's device rows (a tracker shot), removed
+    whole; ``held_out (n,)`` bools: poses kept out of the fit (hold-out); ``options`` go to
+    :func:`~gough_pin.calibration.forward_identification.forward_identify`.  Returns the
+    final :class:`~gough_pin.calibration.forward_identification.ForwardCalibration` (fitted
+    without the removed and held-out poses), the checks and, when refused, the diagnosis."""
+    from gough_pin.calibration.forward_identification import forward_identify
+
+    readings = np.asarray(readings, dtype=float)
+    measured = np.asarray(measured, dtype=float)
+
+    def refit(weights: FloatArray) -> tuple[LinearizedFit, Any]:
+        fit = forward_identify(nominal, device, readings, measured, noise,
+                               pose_weights=weights, **options)
+        return fit.linearized, fit
+
+    checks, fit = validate_fit(refit, len(readings), held_out, reject_outliers)
+    text = ""
+    if checks.refused:
+        whitened = fit.linearized.residual
+        text = diagnosis(checks, whitened, first_line, what="shot" if device.kind == "points"
+                         else "pose")
+    return fit, checks, text

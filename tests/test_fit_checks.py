@@ -1,0 +1,289 @@
+"""The one validation of every fit (gough_pin.calibration.fit_checks), tried against brute
+force: p-values uniform (KS), the effective parameter count against finite differences of the
+nonlinear fit, the group statistic against the chi-square drop of a refit without the group,
+the minimal detectable bias against its detection rate, and a gross error scanned over every
+equation of a plan and every coordinate of a tracker data set."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hexapods import telescope
+from scipy.stats import kstest
+
+import gough_pin
+from gough_pin import closed_form
+from gough_pin.calibration.device_experiments import perturbed_truth, simulate_measurements
+from gough_pin.calibration.devices import PointsDevice
+from gough_pin.calibration.fit_checks import (
+    SIGNIFICANCE,
+    goodness_of_fit,
+    group_tests,
+)
+from gough_pin.calibration.identification import default_prior_std, identify, identify_batch
+from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
+from gough_pin.calibration.validation import (
+    inverse_linearization,
+    validated_forward_identify,
+    validated_identify,
+)
+from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.design.planner import plan
+
+GAUSSIAN = NoiseModel(distribution="gaussian")
+
+
+def _platform(name: str) -> gough_pin.Platform:
+    if name == "default":
+        return gough_pin.load_platform()
+    return gough_pin.Platform.from_geometry(telescope())
+
+
+@pytest.fixture(scope="module", params=["default", "telescope"])
+def rig(request):
+    """A rig, its 18-pose D plan, and 200 experiments whose truth is drawn from the prior
+    (gaussian, the drawing's tolerance) with gaussian noise."""
+    platform = _platform(request.param)
+    g = platform.geometry
+    poses = plan(platform, 18).poses
+    prior = default_prior_std(g)
+    rng = np.random.default_rng(1)
+    trials = 200
+    true = g.parameter_vector()[None] + rng.normal(0.0, 1.0, (trials, 42)) * prior
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    true_poses, residual = closed_form.forward_kinematics_many(true, commanded, poses,
+                                                               g.length_scale_m)
+    assert residual.max() < 1e-9
+    std = np.sqrt(GAUSSIAN.variances())
+    measured = true_poses + rng.normal(0.0, 1.0, true_poses.shape) * std[:6]
+    readings = commanded[None] + rng.normal(0.0, 1.0, true_poses.shape) * std[6]
+    return request.param, platform, poses, prior, measured, readings, true
+
+
+def test_p_values_are_uniform_with_the_truth_drawn_from_the_prior(rig):
+    name, platform, poses, prior, measured, readings, _ = rig
+    estimates, _ = identify_batch(platform.geometry, measured, readings, GAUSSIAN, prior)
+    p_values, effective = [], []
+    for k in range(len(measured)):
+        lin = inverse_linearization(platform.geometry, measured[k], readings[k], GAUSSIAN,
+                                    prior, estimates[k])
+        fit = goodness_of_fit(lin, np.ones(len(poses), dtype=bool))
+        p_values.append(fit.p_value)
+        effective.append(fit.effective_parameters)
+        assert fit.dof == pytest.approx(6 * len(poses))  # m + q - p with q = p = 42
+    assert kstest(p_values, "uniform").pvalue > 1e-3
+    # what the data determine is below the 42 parameters, far below on the small stroke
+    assert max(effective) < 42.0
+    if name == "telescope":
+        assert 20 < np.mean(effective) < 35
+    # the validation reports the same statistic
+    _, validation = validated_identify(platform, measured[0], readings[0], GAUSSIAN, prior)
+    assert validation.p_value == pytest.approx(p_values[0], rel=1e-6)
+    assert validation.effective_parameters == pytest.approx(effective[0], rel=1e-6)
+
+
+def test_effective_count_equals_finite_differences_of_the_nonlinear_fit(rig):
+    # generalized degrees of freedom: tr(dfit/dy) by moving every reading and refitting
+    _, platform, poses, prior, measured, readings, _ = rig
+    g = platform.geometry
+    fit = identify(g, measured[0], readings[0], GAUSSIAN, prior)
+    lin = inverse_linearization(g, measured[0], readings[0], GAUSSIAN, prior, fit.parameters)
+    step = 0.05 * np.sqrt(GAUSSIAN.variances()[6])
+    trace = 0.0
+    for pose in range(len(poses)):
+        change = np.empty((6, 6))
+        for leg in range(6):
+            moved = []
+            for sign in (1.0, -1.0):
+                shifted = readings[0].copy()
+                shifted[pose, leg] += sign * step
+                refit = identify(g, measured[0], shifted, GAUSSIAN, prior)
+                moved.append(inverse_linearization(g, measured[0], shifted, GAUSSIAN, prior,
+                                                   refit.parameters).residual[pose])
+            change[:, leg] = (moved[0] - moved[1]) / (2 * step)
+        unit = lin.row_to_white[pose]
+        trace += np.trace((unit - change) @ np.linalg.inv(unit))
+    analytic = goodness_of_fit(lin, np.ones(len(poses), dtype=bool)).effective_parameters
+    assert analytic == pytest.approx(trace, rel=2e-3)
+    assert analytic < 42.0
+
+
+def test_group_statistic_is_the_chi_square_drop_of_a_refit_without_the_group(platform):
+    poses = plan(platform, 18).poses
+    sim = simulate_experiments(platform.geometry, poses, 1, seed=4, noise=GAUSSIAN)
+    measured, readings = sim.measured_poses[0], sim.readings[0].copy()
+    readings[3, 1] += 2e-4  # a moderate error, to have one large statistic
+    prior = default_prior_std(platform.geometry)
+    used = np.ones(18, dtype=bool)
+
+    def chi2_without(dropped: int | None) -> tuple[float, object]:
+        keep = np.ones((6, 18), dtype=bool)
+        mask = used.copy()
+        if dropped is not None:
+            keep[:, dropped] = False
+            mask[dropped] = False
+        fit = identify(platform.geometry, measured, readings, GAUSSIAN, prior, keep=keep)
+        lin = inverse_linearization(platform.geometry, measured, readings, GAUSSIAN, prior,
+                                    fit.parameters)
+        return goodness_of_fit(lin, mask).chi2, lin
+
+    full, lin = chi2_without(None)
+    tests = group_tests(lin, used)
+    for group in (3, 0, 11):
+        drop = full - chi2_without(group)[0]
+        assert tests.statistic[group] == pytest.approx(drop, rel=0.02, abs=0.05)
+    assert tests.flagged[3] and tests.flagged.sum() == 1
+
+
+def test_minimal_detectable_bias_is_detected_with_the_stated_power(platform):
+    poses = plan(platform, 18).poses
+    prior = default_prior_std(platform.geometry)
+    sim = simulate_experiments(platform.geometry, poses, 160, seed=8, noise=GAUSSIAN)
+    clean = identify(platform.geometry, sim.measured_poses[0], sim.readings[0], GAUSSIAN, prior)
+    lin = inverse_linearization(platform.geometry, sim.measured_poses[0], sim.readings[0],
+                                GAUSSIAN, prior, clean.parameters)
+    pose, leg = 7, 2
+    mdb = group_tests(lin, np.ones(18, dtype=bool)).mdb_rows[pose, leg]
+    assert 0 < mdb < 1e-3
+    readings = sim.readings.copy()
+    readings[:, pose, leg] += mdb
+    estimates, _ = identify_batch(platform.geometry, sim.measured_poses, readings, GAUSSIAN,
+                                  prior)
+    detected = [group_tests(inverse_linearization(platform.geometry, sim.measured_poses[k],
+                                                  readings[k], GAUSSIAN, prior, estimates[k]),
+                            np.ones(18, dtype=bool)).flagged[pose]
+                for k in range(len(estimates))]
+    assert np.mean(detected) == pytest.approx(0.8, abs=0.1)
+
+
+def _parameter_error(result, truth, scale):
+    return float(np.max(np.abs(result.parameters - truth) / scale))
+
+
+@pytest.mark.slow
+def test_a_20_mm_reading_error_on_every_equation_never_passes_outside_the_noise(platform):
+    poses = plan(platform, 18).poses
+    sim = simulate_experiments(platform.geometry, poses, 1, seed=5)
+    measured, readings, truth = sim.measured_poses[0], sim.readings[0], sim.true_parameters[0]
+    clean, validation = validated_identify(platform, measured, readings)
+    assert not validation.poor and not validation.dropped
+    scale = clean.predicted_std_m
+    clean_error = _parameter_error(clean, truth, scale)
+    outcome = {"handled": 0, "refused": 0, "accepted": 0}
+    worst = 0.0
+    for row in range(18):
+        for leg in range(6):
+            wrong = readings.copy()
+            wrong[row, leg] += 0.02
+            result, validation = validated_identify(platform, measured, wrong)
+            if validation.poor:
+                outcome["refused"] += 1
+                continue
+            error = _parameter_error(result, truth, scale)
+            worst = max(worst, error)
+            assert error < 3 * clean_error, (row, leg, validation.dropped)
+            outcome["handled" if validation.dropped == [row] else "accepted"] += 1
+    print(f"20 mm scan over 108 equations: {outcome}, worst accepted parameter error "
+          f"{worst:.2f} std (clean fit {clean_error:.2f} std)")
+    assert outcome["handled"] >= 100
+
+
+def test_a_pose_half_a_millimetre_off_removes_only_that_pose(platform):
+    poses = plan(platform, 18).poses
+    sim = simulate_experiments(platform.geometry, poses, 1, seed=6)
+    for row, axis in ((2, 0), (9, 2), (15, 1)):
+        measured = sim.measured_poses[0].copy()
+        measured[row, axis] += 5e-4
+        _, validation = validated_identify(platform, measured, sim.readings[0])
+        assert set(validation.dropped) <= {row}
+        assert not validation.poor
+
+
+@pytest.fixture(scope="module")
+def tracker(platform):
+    """A points device with three targets, 12 poses, one simulated experiment."""
+    g = platform.geometry
+    scale = g.length_scale_m
+    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * scale
+    device = PointsDevice(targets)
+    poses = random_feasible_poses(platform, 12, seed=3)
+    rng = np.random.default_rng(0)
+    perturbation = 1e-3
+    truth = perturbed_truth(g, device, perturbation, rng)
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
+    options = {"prior_std_m": perturbation / np.sqrt(3.0),
+               "target_std_m": perturbation / np.sqrt(3.0), "platform_jacobian": "closed-form"}
+    return device, readings, measured, truth, options
+
+
+@pytest.mark.slow
+def test_a_2_mm_error_on_every_tracker_coordinate_never_passes_outside_the_noise(platform,
+                                                                                 tracker):
+    from gough_pin.calibration.device_experiments import _truth_vector
+    from gough_pin.calibration.gauge import align
+
+    device, readings, measured, truth, options = tracker
+    g = platform.geometry
+
+    def error(fit) -> float:
+        reference = _truth_vector(fit.model, truth)
+        aligned = align(fit.model, fit.theta, reference)
+        return float(np.max(np.abs(aligned[:42] - reference[:42]) / fit.std[:42]))
+
+    clean, checks, _ = validated_forward_identify(g, device, readings, measured, GAUSSIAN,
+                                                  **options)
+    assert not checks.refused and not checks.removed
+    clean_error = error(clean)
+    outcome = {"handled": 0, "refused": 0, "accepted": 0}
+    worst = 0.0
+    for row in range(measured.shape[0]):
+        for column in range(measured.shape[1]):
+            wrong = measured.copy()
+            wrong[row, column] += 2e-3
+            fit, checks, text = validated_forward_identify(g, device, readings, wrong, GAUSSIAN,
+                                                           **options)
+            if checks.refused:
+                outcome["refused"] += 1
+                assert text
+                continue
+            worst = max(worst, error(fit))
+            assert error(fit) < 3 * max(clean_error, 1.0), (row, column, checks.removed)
+            outcome["handled" if checks.removed == [row] else "accepted"] += 1
+    print(f"2 mm scan over {measured.size} tracker coordinates: {outcome}, worst accepted "
+          f"parameter error {worst:.2f} std (clean fit {clean_error:.2f} std)")
+    assert outcome["handled"] >= 0.9 * measured.size
+
+
+def test_a_shot_half_a_millimetre_off_removes_only_that_shot(platform, tracker):
+    device, readings, measured, _, options = tracker
+    wrong = measured.copy()
+    wrong[4, 1] += 5e-4
+    _, checks, _ = validated_forward_identify(platform.geometry, device, readings, wrong,
+                                              GAUSSIAN, **options)
+    assert checks.removed == [4] and not checks.refused
+
+
+def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
+    # 8 poses and no prior: one redundant equation per leg, so a gross reading error is
+    # explained as well by removing any one of the poses: the data cannot say which
+    poses = plan(platform, 8).poses
+    sim = simulate_experiments(platform.geometry, poses, 1, seed=9)
+    readings = sim.readings[0].copy()
+    readings[3, 0] += 0.02
+    _, validation = validated_identify(platform, sim.measured_poses[0], readings,
+                                       prior_std_m=None, first_line=2)
+    assert validation.poor
+    assert validation.checks.candidates == list(range(8))
+    assert "line 5" in validation.diagnosis and "cannot say which" in validation.diagnosis
+    # with the prior (the drawing's tolerance) the same error is placed and removed
+    _, placed = validated_identify(platform, sim.measured_poses[0], readings)
+    assert placed.dropped == [3] and not placed.poor
+
+
+def test_the_poor_fit_threshold_is_one_for_both_paths():
+    from gough_pin import cli_devices
+    from gough_pin.calibration import validation
+
+    assert validation.POOR_FIT_P_VALUE == SIGNIFICANCE
+    assert not hasattr(cli_devices, "POOR_FIT_P")
