@@ -305,7 +305,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.identifiability import identifiability
     from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count
     from gough_pin.calibration.report import calibration_report
-    from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
+    from gough_pin.calibration.validation import validated_identify
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
     from gough_pin.measurements import read_measurements_csv
@@ -331,7 +331,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     poses, readings = read_measurements_csv(args.measurements, platform.geometry)
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
-                                            seed=args.seed, estimator=args.estimator)
+                                            seed=args.seed, estimator=args.estimator,
+                                            first_line=2)
     if validation.poor and not args.accept_poor_fit:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
@@ -348,9 +349,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
     if validation.dropped:
         report["warnings"].append(
-            f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
-            f"{OUTLIER_Z:g} x the noise): " + ", ".join(
-                f"line {r + 2} leg {leg}" for r, leg in validation.dropped))
+            f"{len(validation.dropped)} pose(s) removed as outliers (group test, robust "
+            "start): " + ", ".join(f"line {r + 2}" for r in validation.dropped))
+    report["warnings"].extend(validation.warnings())
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "

@@ -30,10 +30,6 @@ from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
 
-#: chi2 p-value below which a device fit is refused as implausible under the noise model.
-POOR_FIT_P = 1e-3
-
-
 def device_of(args: argparse.Namespace) -> Device | None:
     """The device the options ask for; ``None`` for today's inverse method (pose device in the
     base frame, no encoder gains)."""
@@ -70,11 +66,11 @@ def _split_holdout(n: int, holdout: int, seed: int) -> tuple[np.ndarray, np.ndar
 
 def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               noise: NoiseModel, prior: object) -> int:
-    """``gough-pin calibrate`` for a measuring device (forward method)."""
-    from scipy.stats import chi2
-
-    from gough_pin.calibration.forward_identification import forward_identify
+    """``gough-pin calibrate`` for a measuring device (forward method), validated as the pose
+    fit is (:func:`~gough_pin.calibration.validation.validated_forward_identify`): outlier
+    poses (tracker shots) removed and named by CSV line, one poor-fit threshold."""
     from gough_pin.calibration.forward_model import ForwardModel
+    from gough_pin.calibration.validation import validated_forward_identify
     from gough_pin.device_measurements import read_points_csv
     from gough_pin.errors import PoorFitError
     from gough_pin.measurements import read_measurements_csv
@@ -86,19 +82,36 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     else:
         rows, readings = read_measurements_csv(args.measurements)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
-    fit = forward_identify(platform.geometry, device, readings[fit_rows], rows[fit_rows],
-                           noise, prior_std_m=prior, **forward_options(args))
-    p_value = float(chi2.sf(fit.chi2_per_dof * fit.dof, fit.dof))
-    poor = p_value < POOR_FIT_P
+    held_mask = np.zeros(len(readings), dtype=bool)
+    held_mask[held_rows] = True
+    first_line = 2  # row 0 is line 2 of the file (header: line 1)
+    fit, checks, diagnosis = validated_forward_identify(
+        platform.geometry, device, readings, rows, noise, held_out=held_mask,
+        first_line=first_line, prior_std_m=prior, **forward_options(args))
+    gof = checks.fit
+    p_value = gof.p_value
+    poor = checks.refused
     warnings = []
+    used = len(fit_rows) - len(checks.removed)
     lines = [f"forward-method calibration ({device.kind} device, "
-             f"{len(fit_rows)} poses, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
-             f"rank {fit.rank}): residual rms {format_length(fit.residual_rms)}, chi2/dof "
-             f"{fit.chi2_per_dof:.3g} (p = {p_value:.2g}), {fit.iterations} iterations"]
+             f"{used} poses, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
+             f"rank {fit.rank}): residual rms {format_length(fit.residual_rms)}, chi2 "
+             f"{gof.chi2:.4g} for {gof.dof:.1f} degrees of freedom (data and prior; "
+             f"{gof.effective_parameters:.1f} effective parameters, p = {p_value:.2g}), "
+             f"{fit.iterations} iterations"]
+    if checks.removed:
+        listed = ", ".join(f"line {g + first_line}" for g in checks.removed)
+        lines.append(f"outlier {'shots' if device.kind == 'points' else 'poses'} removed: "
+                     f"{listed}")
+        warnings.append(f"{len(checks.removed)} pose(s) removed as outliers: {listed}")
     if fit.model.layout.gains:
         lines.append("encoder gains [ppm]: " + ", ".join(f"{1e6 * g:.0f}" for g in fit.gains))
     for weak in fit.weak:
         warnings.append(f"not determined by these poses: {weak}")
+    if checks.moved:
+        warnings.append("moved more than 3 prior std from the drawing: " + ", ".join(
+            f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in checks.moved)
+            + ": the drawing or the data is wrong")
     holdout = {}
     if len(held_rows):
         model = ForwardModel(platform.geometry, fit.device, fit.model.layout, "closed-form")
@@ -122,14 +135,17 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     if poor and not args.accept_poor_fit:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
-            f"{fit.chi2_per_dof:.3g}, p = {p_value:.2g}): wrong noise figures, a moved target "
-            "or unmodelled errors; nothing written (--accept-poor-fit writes it anyway)")
+            f"{gof.chi2 / max(gof.dof, 1e-300):.3g}, p = {p_value:.2g}); {diagnosis} (or a "
+            "moved target, unmodelled errors); nothing written (--accept-poor-fit writes it "
+            "anyway)")
     if poor:
-        warnings.append(f"poor fit accepted (chi2/dof {fit.chi2_per_dof:.3g})")
+        warnings.append(f"poor fit accepted: {diagnosis}")
     report = {"device": device.kind, "measurements": str(args.measurements),
               "unknowns": list(fit.names), "theta": fit.theta.tolist(),
               "std": fit.std.tolist(), "residual_rms": fit.residual_rms,
-              "chi2_per_dof": fit.chi2_per_dof, "p_value": p_value, "dof": fit.dof,
+              "chi2_per_dof": gof.chi2 / max(gof.dof, 1e-300), "p_value": p_value,
+              "dof": gof.dof,
+              "validation": checks.as_dict(lambda g: {"row": g, "line": g + first_line}),
               "gauge_dimension": fit.gauge_dimension, "rank": fit.rank,
               "encoder_gains": fit.gains.tolist(), "holdout": holdout, "warnings": warnings,
               "text": "\n".join(lines)}

@@ -9,7 +9,7 @@ import pytest
 
 from gough_pin.calibration.identification import identify
 from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
-from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
+from gough_pin.calibration.validation import validated_identify
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
 from gough_pin.measurements import write_measurements_csv
@@ -26,14 +26,16 @@ def experiments(platform, poses):
 
 
 def test_chi_square_follows_its_law_under_the_noise_model(platform, experiments):
-    # independent of the dof formula: p-values of correct fits are uniform on [0, 1]
+    # independent of the dof formula: p-values of correct fits are uniform on [0, 1]; the
+    # statistic holds the prior term, so the prior is the simulation's (uniform +-5 mm)
     p_values, ratios = [], []
     for trial in range(120):
         _, validation = validated_identify(platform, experiments.measured_poses[trial],
-                                           experiments.readings[trial])
+                                           experiments.readings[trial],
+                                           prior_std_m=5e-3 / np.sqrt(3.0))
         p_values.append(validation.p_value)
         ratios.append(validation.chi2 / validation.dof)
-        assert not validation.dropped  # no false outliers at 6 sigma
+        assert not validation.dropped  # no false outliers (family-wise level 1e-3)
     p_values = np.array(p_values)
     assert np.mean(ratios) == pytest.approx(1.0, abs=0.05)
     assert 0.3 < np.median(p_values) < 0.7
@@ -46,7 +48,7 @@ def test_a_wild_reading_inside_the_stroke_is_dropped(platform, experiments):
     readings = experiments.readings[0].copy()
     readings[11, 4] += 0.02  # 20 mm off, still inside the 180 mm stroke
     robust, validation = validated_identify(platform, experiments.measured_poses[0], readings)
-    assert validation.dropped == [(11, 5)]
+    assert validation.dropped == [11]  # the pose (its six equations), not the one equation
     assert not validation.poor
     shift = np.abs(robust.parameters - clean.parameters) / clean.predicted_std_m
     assert shift.max() < 1.0  # less than the noise
@@ -101,11 +103,12 @@ def test_calibrate_reports_outliers_by_line_holdout_and_plots(platform, experime
     assert main(["calibrate", "--measurements", str(csv), "--out", str(out), "--holdout", "5",
                  "--plot", str(tmp_path / "residuals.png")]) == 0
     captured = capsys.readouterr()
-    assert "line 10 leg 3" in captured.err  # row 8 is line 10 of the file (header: line 1)
+    assert "line 10" in captured.err  # row 8 is line 10 of the file (header: line 1)
     report = json.loads((tmp_path / "cal.report.json").read_text())
     validation = report["validation"]
-    assert validation["dropped_outliers"] == [{"row": 8, "line": 10, "leg": 3}]
+    assert validation["dropped_outliers"] == [{"row": 8, "line": 10}]
+    assert validation["checks"]["removed_groups"] == [{"row": 8, "line": 10}]
+    assert validation["checks"]["effective_parameters"] < 42
     assert len(validation["holdout"]["rows"]) == 5
     assert 0.5 < validation["holdout"]["ratio"] < 2.0
     assert (tmp_path / "residuals.png").read_bytes()[:4] == b"\x89PNG"
-    assert OUTLIER_Z > 3

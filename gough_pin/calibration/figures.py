@@ -187,8 +187,8 @@ def plot_monte_carlo(result: MonteCarloResult, path: str | os.PathLike[str]) -> 
 def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
                    first_line: int = 2) -> Path:
     """Normalized residuals :math:`z = F / \\sigma` of every pose and leg (bars per pose, one
-    colour per leg), the outlier threshold, dropped equations circled and held-out poses
-    shaded; the title carries the goodness-of-fit test."""
+    colour per leg), a reference line at 6, poses removed as outliers shaded red and held-out
+    poses grey; the title carries the goodness-of-fit test."""
     from gough_pin.calibration.validation import OUTLIER_Z
 
     plt = pyplot()
@@ -201,9 +201,8 @@ def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
     if validation.holdout is not None:
         for row in validation.holdout.rows:
             ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
-    for row, leg in validation.dropped:
-        ax.plot(row + (leg - 3.5) * width, z[row, leg - 1], "o", ms=10, mfc="none", mec="red",
-                mew=2)
+    for row in validation.dropped:  # a removed pose: all six of its equations
+        ax.axvspan(row - 0.45, row + 0.45, color="#f4c7c3", zorder=0)
     for sign in (-1, 1):
         ax.axhline(sign * OUTLIER_Z, color="red", linestyle="--", linewidth=1)
     ax.set_yscale("symlog", linthresh=OUTLIER_Z)
@@ -216,7 +215,7 @@ def plot_residuals(validation: FitValidation, path: str | os.PathLike[str],
     ax.set_xlabel("file line" if first_line else "row")
     ax.set_ylabel("residual / noise model")
     ax.set_title(f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
-                 f"(p = {validation.p_value:.2g}); red circles: outliers dropped; grey: held out",
+                 f"(p = {validation.p_value:.2g}); red: outlier poses removed; grey: held out",
                  fontsize=9)
     ax.legend(fontsize=7, ncol=6, loc="upper right")
     fig.tight_layout()

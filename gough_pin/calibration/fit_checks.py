@@ -446,11 +446,21 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
     candidates: list[int] = []
     reason = ""
     flagged = [int(g) for g in np.flatnonzero(tests.flagged & used)]
+    spread = False
+    if reject_outliers and flagged and len(removed) >= budget:
+        # more groups fail than outliers can explain: the misfit is everywhere (noise
+        # figures, units, another rig), so report the plain fit, nothing removed
+        used = ~held
+        lin, result = fit_with(used.astype(float))
+        fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
+        removed, flagged, spread = [], [], True
+        reason = (f"more than {budget} groups fail their outlier test: the misfit is "
+                  "everywhere, not in a few groups")
     if reject_outliers and flagged:
         candidates = sorted(set(flagged) | set(removed))
         reason = ("after removing {removed} the groups {candidates} still fail their outlier "
                   "test: the data cannot say which are wrong")
-    elif fit.poor:
+    elif fit.poor and not spread:
         reason = "poor fit"
     elif reject_outliers:
         for g in removed:
@@ -459,7 +469,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                 candidates = sorted({g, *others})
                 reason = "ambiguous: removing any one of {candidates} explains the misfit"
                 break
-    refused = bool(fit.poor or candidates)
+    refused = bool(fit.poor or candidates or spread)
     return FitChecks(fit=fit, groups=tests, removed=removed, candidates=candidates,
                      refused=refused, reason=reason, moved=moved_from_prior(lin),
                      robust_weights=robust, refits=refits,
