@@ -257,6 +257,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
                          estimator=args.estimator)
     report = result.to_dict()
+    if result.failed_trials:
+        print(f"warning: {result.failed_trials} of {result.trials} trials failed (a simulated "
+              "robot could not reach the commanded readings, or its fit did not converge); the "
+              f"statistics are over the other {result.completed_trials}", file=sys.stderr)
     from gough_pin.calibration.identification import estimate_covariance
 
     report["estimator"] = args.estimator

@@ -226,6 +226,11 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
                                 encoder_gains=bool(options["encoder_gains"]), seed=args.seed,
                                 prior_std_m=prior)
     report = {"device": device.kind, "plan": str(args.plan), **result.as_dict()}
+    if result.failed_trials:
+        print(f"warning: {result.failed_trials} of {args.trials} trials failed (a simulated "
+              "rig could not reach the commanded readings, or its fit did not converge); the "
+              f"statistics are over the other {args.trials - result.failed_trials}",
+              file=sys.stderr)
     if result.after_mean > result.before_mean:
         print("warning: the calibration makes the parameters worse on average "
               f"({format_length(result.after_mean)} after vs "

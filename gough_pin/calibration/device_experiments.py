@@ -19,7 +19,9 @@ from gough_pin.calibration.devices import Device, PointsDevice
 from gough_pin.calibration.forward_identification import forward_identify
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
+from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.errors import ForwardKinematicsError, GoughPinError
 from gough_pin.geometry import N_LEGS, Geometry
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
@@ -67,10 +69,17 @@ def perturbed_truth(nominal: Geometry, device: Device, perturbation_m: float,
 
 
 def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
-    """Where the real robot goes at the commanded encoder readings."""
-    poses, _ = closed_form.forward_kinematics_many(
+    """Where the real robot goes at the commanded encoder readings; raises
+    :class:`ForwardKinematicsError` when it cannot reach them."""
+    poses, residual = closed_form.forward_kinematics_many(
         truth.geometry.parameter_vector()[None], commanded * (1.0 + truth.gains)[None], guess,
         truth.geometry.length_scale_m)
+    worst = float(np.nan_to_num(residual, nan=np.inf).max())
+    if worst > 1e-9 * truth.geometry.length_scale_m:
+        raise ForwardKinematicsError(
+            f"the simulated robot cannot reach the commanded readings (forward kinematics "
+            f"residual {worst:.3g} m): the perturbation is too large for this platform",
+            residual_m=worst)
     return poses[0]
 
 
@@ -98,6 +107,9 @@ class DeviceMonteCarlo:
     after_m: FloatArray
     holdout_m: FloatArray
     holdout_before_m: FloatArray
+    #: trials that failed (unreachable readings, a fit that did not converge): counted, the
+    #: statistics are over the others.
+    failed_trials: int = 0
 
     @property
     def before_mean(self) -> float:
@@ -112,10 +124,14 @@ class DeviceMonteCarlo:
         return float(self.holdout_m.mean())
 
     def as_dict(self) -> dict[str, float]:
+        from gough_pin.calibration.monte_carlo import mean_interval
+
         return {"before_mean_m": self.before_mean, "after_mean_m": self.after_mean,
+                "after_mean_ci95_m": list(mean_interval(self.after_m)),
                 "holdout_mean_m": self.holdout_mean,
                 "holdout_before_mean_m": float(self.holdout_before_m.mean()),
-                "trials": len(self.after_m)}
+                "trials": len(self.after_m) + self.failed_trials,
+                "completed_trials": len(self.after_m), "failed_trials": self.failed_trials}
 
 
 def _prediction_error(device: Device, predicted: FloatArray, truth: FloatArray) -> FloatArray:
@@ -150,27 +166,36 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     held = closed_form.readings(holdout_poses, nominal.base_anchors, nominal.platform_anchors,
                                 nominal.leg_offsets)
     before, after, holdout, holdout_before = [], [], [], []
+    failed = 0
     for _ in progress(range(trials), "device Monte Carlo", total=trials):
-        truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
-        readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
-        fit = forward_identify(nominal, device, readings, measured, noise,
-                               encoder_gains=encoder_gains, prior_std_m=prior_std_m,
-                               target_std_m=target_std, platform_jacobian="closed-form")
-        truth_theta = _truth_vector(fit.model, truth)
-        aligned = align(fit.model, fit.theta, truth_theta)
+        try:
+            truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
+            readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
+            fit = forward_identify(nominal, device, readings, measured, noise,
+                                   encoder_gains=encoder_gains, prior_std_m=prior_std_m,
+                                   target_std_m=target_std, platform_jacobian="closed-form")
+            real = truth.device.measure(true_poses(truth, held, holdout_poses))
+            predicted = fit.predict(held, holdout_poses)
+            drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
+            start = drawing.initial_vector()
+            if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
+                start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
+            predicted_before = drawing.predict(start, held, holdout_poses)[0]
+            truth_theta = _truth_vector(fit.model, truth)
+            aligned = align(fit.model, fit.theta, truth_theta)
+        except GoughPinError:  # this trial's robot or fit failed: count it, go on
+            failed += 1
+            continue
         before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
                              ).mean())
         after.append(np.abs(aligned[:42] - truth_theta[:42]).mean())
-        real = truth.device.measure(true_poses(truth, held, holdout_poses))
-        holdout.append(_prediction_error(device, fit.predict(held, holdout_poses), real).mean())
-        drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
-        start = drawing.initial_vector()
-        if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
-            start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
-        holdout_before.append(_prediction_error(
-            device, drawing.predict(start, held, holdout_poses)[0], real).mean())
+        holdout.append(_prediction_error(device, predicted, real).mean())
+        holdout_before.append(_prediction_error(device, predicted_before, real).mean())
+    check_failures(failed, trials, "device Monte Carlo",
+                   f"a simulated rig cannot reach the commanded readings (perturbation "
+                   f"{perturbation_m:g} m) or its fit did not converge")
     return DeviceMonteCarlo(np.array(before), np.array(after), np.array(holdout),
-                            np.array(holdout_before))
+                            np.array(holdout_before), failed_trials=failed)
 
 
 def _truth_vector(model: ForwardModel, truth: DeviceTruth) -> FloatArray:

@@ -27,8 +27,8 @@ from gough_pin.calibration.identification import (
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
-from gough_pin.errors import DesignError
-from gough_pin.geometry import N_PARAMETERS, parameter_names
+from gough_pin.errors import DesignError, ForwardKinematicsError, GoughPinError
+from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch
 from gough_pin.progress import progress
@@ -52,7 +52,10 @@ class MonteCarloResult:
         predicted_std: ``(42,)`` linearized prediction of the same.
         prior_std: ``(42,)`` the prior std used, or ``None``.
         observability: indices of the pose set's Jacobian.
-        n_poses, trials, seed: how it was run.
+        n_poses, trials, seed: how it was run (``trials`` asked for).
+        failed_trials: trials that failed (a simulated robot that cannot reach the
+            commanded readings, a fit that did not converge); the statistics are over the
+            others.
     """
 
     errors_before: FloatArray
@@ -64,6 +67,7 @@ class MonteCarloResult:
     n_poses: int
     trials: int
     seed: int
+    failed_trials: int = 0
 
     @property
     def before_mean(self) -> float:
@@ -81,15 +85,28 @@ class MonteCarloResult:
     def after_std(self) -> float:
         return float(self.errors_after.std())
 
+    @property
+    def completed_trials(self) -> int:
+        return self.trials - self.failed_trials
+
+    @property
+    def after_mean_ci95(self) -> tuple[float, float]:
+        """95 % interval of the mean |error| after (normal approximation over the trials'
+        mean errors, which are independent)."""
+        return mean_interval(self.errors_after.mean(axis=1))
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (lengths in m)."""
         return {
             "n_poses": self.n_poses,
             "trials": self.trials,
+            "failed_trials": self.failed_trials,
+            "completed_trials": self.completed_trials,
             "seed": self.seed,
             "before_mean_m": self.before_mean,
             "before_std_m": self.before_std,
             "after_mean_m": self.after_mean,
+            "after_mean_ci95_m": list(self.after_mean_ci95),
             "after_std_m": self.after_std,
             "observability": self.observability.as_dict(),
             "per_parameter": {
@@ -138,17 +155,23 @@ def monte_carlo(
         prior = resolve_prior(nominal, prior_std_m)
     check_identifiable(nominal, poses, with_prior=prior is not None)
     simulated = simulate_experiments(nominal, poses, trials, seed=seed,
-                                     perturbation_m=perturbation_m, noise=noise)
-    estimates = np.empty_like(simulated.true_parameters)
-    starts = range(0, trials, chunk)
+                                     perturbation_m=perturbation_m, noise=noise,
+                                     allow_failures=True)
+    estimates = np.full_like(simulated.true_parameters, np.nan)
+    good = np.flatnonzero(simulated.reached)
+    starts = range(0, len(good), chunk)
     for start in progress(starts, "Monte Carlo", total=len(starts), enabled=show_progress):
-        stop = min(start + chunk, trials)
-        estimates[start:stop], _ = identify_batch(
-            nominal, simulated.measured_poses[start:stop], simulated.readings[start:stop],
-            noise=noise, prior_std_m=prior, estimator=estimator)
-    error = estimates - simulated.true_parameters
+        rows = good[start:start + chunk]
+        estimates[rows] = _identify_surviving(nominal, simulated.measured_poses[rows],
+                                              simulated.readings[rows], noise, prior,
+                                              estimator)
+    ok = np.all(np.isfinite(estimates), axis=1)
+    check_failures(int((~ok).sum()), trials, "Monte Carlo",
+                   f"a simulated robot cannot reach the commanded readings (perturbation "
+                   f"{perturbation_m:g} m on this platform) or its fit did not converge")
+    error = estimates[ok] - simulated.true_parameters[ok]
     return MonteCarloResult(
-        errors_before=np.abs(nominal.parameter_vector()[None] - simulated.true_parameters),
+        errors_before=np.abs(nominal.parameter_vector()[None] - simulated.true_parameters[ok]),
         errors_after=np.abs(error),
         simulated_std=error.std(axis=0, ddof=1),
         predicted_std=np.sqrt(np.diag(estimate_covariance(nominal, poses, noise, prior,
@@ -158,4 +181,48 @@ def monte_carlo(
         n_poses=poses.shape[0],
         trials=trials,
         seed=seed,
+        failed_trials=int((~ok).sum()),
     )
+
+
+#: A Monte Carlo is fatal only when more than this fraction of its trials fail.
+MAX_FAILED_FRACTION = 0.5
+
+
+def check_failures(failed: int, trials: int, what: str, why: str) -> None:
+    """Raise when most trials failed (more than :data:`MAX_FAILED_FRACTION`); a few failed
+    trials are counted and reported, not fatal."""
+    if failed > MAX_FAILED_FRACTION * trials:
+        raise ForwardKinematicsError(
+            f"{what}: {failed} of {trials} trials failed ({why}): reduce the perturbation "
+            "(--perturbation) or use poses further from the workspace boundary")
+
+
+def mean_interval(values: FloatArray, level: float = 0.95) -> tuple[float, float]:
+    """Normal-approximation interval of the mean of independent ``values``."""
+    from scipy.stats import norm
+
+    values = np.asarray(values, dtype=float)
+    half = float(norm.ppf(0.5 + level / 2) * values.std(ddof=1) / np.sqrt(len(values))) \
+        if len(values) > 1 else float("nan")
+    centre = float(values.mean())
+    return centre - half, centre + half
+
+
+def _identify_surviving(nominal: Geometry, measured: FloatArray, readings: FloatArray, noise: NoiseModel,
+                        prior: FloatArray | None, estimator: str) -> FloatArray:
+    """Batched estimates ``(T, 42)``; when the batch does not converge, trial by trial, a
+    failed trial's row NaN."""
+    try:
+        return identify_batch(nominal, measured, readings, noise=noise, prior_std_m=prior,
+                              estimator=estimator)[0]
+    except GoughPinError:
+        out = np.full((len(measured), N_PARAMETERS), np.nan)
+        for k in range(len(measured)):
+            try:
+                out[k] = identify_batch(nominal, measured[k:k + 1], readings[k:k + 1],
+                                        noise=noise, prior_std_m=prior,
+                                        estimator=estimator)[0][0]
+            except GoughPinError:
+                pass
+        return out

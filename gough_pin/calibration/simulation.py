@@ -75,6 +75,9 @@ class SimulatedExperiments:
     true_poses: FloatArray
     measured_poses: FloatArray
     readings: FloatArray
+    #: ``(T,)`` whether the robot reached every commanded reading (forward kinematics
+    #: converged); all True unless ``allow_failures``.
+    reached: np.ndarray | None = None
 
 
 def simulate_experiments(
@@ -84,9 +87,12 @@ def simulate_experiments(
     seed: int = 0,
     perturbation_m: float = 5e-3,
     noise: NoiseModel = PAPER_NOISE,
+    allow_failures: bool = False,
 ) -> SimulatedExperiments:
     """Draw ``trials`` true robots, command each with the nominal readings of the planned
-    ``poses (N, 6)`` and measure where it went (module docstring)."""
+    ``poses (N, 6)`` and measure where it went (module docstring).  A robot that cannot
+    reach the commanded readings raises :class:`ForwardKinematicsError`, or, with
+    ``allow_failures``, is marked in ``reached`` (a Monte Carlo counts it and goes on)."""
     rng = np.random.default_rng(seed)
     n_poses = poses.shape[0]
     true = nominal.parameter_vector()[None, :] + rng.uniform(
@@ -96,7 +102,8 @@ def simulate_experiments(
                                      nominal.leg_offsets)
     true_poses, residual = closed_form.forward_kinematics_many(
         true, commanded, poses, nominal.length_scale_m)
-    if not np.all(residual < 1e-9 * nominal.length_scale_m):
+    reached = np.all(residual.reshape(trials, -1) < 1e-9 * nominal.length_scale_m, axis=1)
+    if not reached.all() and not allow_failures:
         raise ForwardKinematicsError(
             "a simulated robot cannot reach the commanded readings (forward kinematics "
             f"residual {np.nanmax(residual):.3g} m): the perturbation is too large for this "
@@ -111,4 +118,5 @@ def simulate_experiments(
         true_poses=true_poses,
         measured_poses=true_poses + pose_noise,
         readings=commanded[None] + reading_noise,
+        reached=reached,
     )

@@ -43,6 +43,8 @@ class ComparisonRow:
     mc_mean_m: float
     mc_std_m: float
     error: str = ""
+    #: Monte Carlo trials that failed (counted, not fatal unless most fail).
+    mc_failed_trials: int = 0
 
     @property
     def failed(self) -> bool:
@@ -86,7 +88,8 @@ def compare_methods(
             method=method, candidates=pool.description, log_det=o.log_det, O1=o.O1, O2=o.O2,
             O3=o.O3, O4=o.O4, d_efficiency=c.exact_efficiency,
             d_efficiency_bound=c.exact_efficiency_bound, seconds=result.seconds,
-            mc_mean_m=study.after_mean, mc_std_m=study.after_std))
+            mc_mean_m=study.after_mean, mc_std_m=study.after_std,
+            mc_failed_trials=study.failed_trials))
         plans[method] = result
     return rows, plans
 
