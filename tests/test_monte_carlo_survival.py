@@ -104,3 +104,17 @@ def test_mean_interval_covers_the_mean_at_its_level():
     covered = [low <= 0.5 <= high for low, high in
                (mean_interval(rng.uniform(0.0, 1.0, 50)) for _ in range(4000))]
     assert np.mean(covered) == pytest.approx(0.95, abs=0.015)
+
+
+def test_compare_gives_intervals_and_paired_differences(platform):
+    rows, _ = compare_methods(platform, 18, methods=("random", "detmax"), trials=40)
+    first, second = rows
+    assert first.mc_failed_trials == second.mc_failed_trials == 0
+    assert first.mc_paired_difference_m == 0.0
+    # on the same trials the mean of the differences is the difference of the means
+    assert second.mc_paired_difference_m == pytest.approx(second.mc_mean_m - first.mc_mean_m,
+                                                          rel=1e-9)
+    low, high = second.mc_paired_difference_ci95_m
+    assert low < second.mc_paired_difference_m < high
+    assert high < 0  # the D-optimal plan beats random poses, resolved by 40 paired trials
+    assert first.mc_mean_ci95_m[0] < first.mc_mean_m < first.mc_mean_ci95_m[1]

@@ -68,6 +68,9 @@ class MonteCarloResult:
     trials: int
     seed: int
     failed_trials: int = 0
+    #: ``(completed,)`` the index of each completed trial (its seeded truth and noise), for
+    #: paired comparisons of pose sets on the same trials.
+    trial_index: np.ndarray | None = None
 
     @property
     def before_mean(self) -> float:
@@ -182,6 +185,7 @@ def monte_carlo(
         trials=trials,
         seed=seed,
         failed_trials=int((~ok).sum()),
+        trial_index=np.flatnonzero(ok),
     )
 
 

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from gough_pin.calibration.identification import ESTIMATORS
-from gough_pin.calibration.monte_carlo import monte_carlo
+from gough_pin.calibration.monte_carlo import mean_interval, monte_carlo
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.planner import METHODS, Candidates, Plan, make_candidates, plan
 from gough_pin.errors import DesignError, GoughPinError
@@ -45,6 +45,13 @@ class ComparisonRow:
     error: str = ""
     #: Monte Carlo trials that failed (counted, not fatal unless most fail).
     mc_failed_trials: int = 0
+    #: 95 % interval of the mean error (normal approximation over the trials).
+    mc_mean_ci95_m: tuple[float, float] = (float("nan"), float("nan"))
+    #: mean error minus the first method's, paired on the same seeded trials (same truths,
+    #: same noise draws), and its 95 % interval: a difference whose interval holds 0 is not
+    #: resolved by this many trials.
+    mc_paired_difference_m: float = float("nan")
+    mc_paired_difference_ci95_m: tuple[float, float] = (float("nan"), float("nan"))
 
     @property
     def failed(self) -> bool:
@@ -70,6 +77,7 @@ def compare_methods(
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(
         platform, candidates, seed=seed)
     rows, plans = [], {}
+    reference: dict[int, float] | None = None  # the first method's per-trial mean error
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
         spec, _, estimator = method.partition("@")
         name, _, criterion = spec.partition(":")
@@ -84,12 +92,19 @@ def compare_methods(
                                       nan, nan, nan, nan, error=str(exc)))
             continue
         o, c = result.observability, result.certificate
+        per_trial = dict(zip(study.trial_index.tolist(), study.errors_after.mean(axis=1)))
+        reference = per_trial if reference is None else reference
+        common = sorted(set(per_trial) & set(reference))
+        differences = np.array([per_trial[k] - reference[k] for k in common])
+        paired = mean_interval(differences) if len(common) > 1 else (float("nan"),) * 2
         rows.append(ComparisonRow(
             method=method, candidates=pool.description, log_det=o.log_det, O1=o.O1, O2=o.O2,
             O3=o.O3, O4=o.O4, d_efficiency=c.exact_efficiency,
             d_efficiency_bound=c.exact_efficiency_bound, seconds=result.seconds,
             mc_mean_m=study.after_mean, mc_std_m=study.after_std,
-            mc_failed_trials=study.failed_trials))
+            mc_failed_trials=study.failed_trials, mc_mean_ci95_m=study.after_mean_ci95,
+            mc_paired_difference_m=float(differences.mean()) if len(common) else float("nan"),
+            mc_paired_difference_ci95_m=paired))
         plans[method] = result
     return rows, plans
 
