@@ -30,6 +30,7 @@ from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
 
+
 def device_of(args: argparse.Namespace) -> Device | None:
     """The device the options ask for; ``None`` for today's inverse method (pose device in the
     base frame, no encoder gains)."""

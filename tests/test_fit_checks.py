@@ -287,3 +287,52 @@ def test_the_poor_fit_threshold_is_one_for_both_paths():
 
     assert validation.POOR_FIT_P_VALUE == SIGNIFICANCE
     assert not hasattr(cli_devices, "POOR_FIT_P")
+
+
+def test_calibrate_names_a_bad_tracker_shot_by_line(platform, tracker, tmp_path, capsys):
+    import json
+
+    import yaml
+
+    from gough_pin.cli import main
+    from gough_pin.device_measurements import write_points_csv
+
+    device, readings, measured, _, _ = tracker
+    targets = tmp_path / "targets.yaml"
+    targets.write_text(yaml.safe_dump({"targets": device.targets_m.tolist()}))
+    wrong = measured.copy()
+    wrong[6, 4] += 2e-3  # one coordinate of row 6 (line 8), 2 mm off
+    csv = tmp_path / "points.csv"
+    write_points_csv(csv, readings, wrong)
+    out = tmp_path / "cal.urdf"
+    prior = str(1e-3 / np.sqrt(3.0))
+    assert main(["calibrate", "--device", "points", "--targets", str(targets),
+                 "--measurements", str(csv), "--out", str(out), "--prior-std", prior,
+                 "--position-noise", "1e-5", "--reading-noise", "1e-5",
+                 "--distribution", "gaussian"]) == 0
+    captured = capsys.readouterr()
+    assert "removed as outliers: line 8" in captured.err
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    assert report["validation"]["removed_groups"] == [{"row": 6, "line": 8}]
+    assert report["validation"]["effective_parameters"] < report["validation"]["rank"]
+    assert not report["validation"]["refused"]
+
+
+def test_pose_device_in_an_unknown_frame_drops_the_bad_pose(platform):
+    from gough_pin.calibration.devices import PoseDevice
+
+    g = platform.geometry
+    poses = random_feasible_poses(platform, 20, seed=11)
+    rng = np.random.default_rng(3)
+    truth = perturbed_truth(g, PoseDevice(), 1e-3, rng)
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
+    options = {"prior_std_m": 1e-3 / np.sqrt(3.0), "platform_jacobian": "closed-form"}
+    _, clean, _ = validated_forward_identify(g, PoseDevice(), readings, measured, GAUSSIAN,
+                                             **options)
+    assert not clean.refused and not clean.removed
+    wrong = measured.copy()
+    wrong[13, 4] += 2e-3  # one orientation component 2 mrad off
+    _, checks, _ = validated_forward_identify(g, PoseDevice(), readings, wrong, GAUSSIAN,
+                                              **options)
+    assert checks.removed == [13] and not checks.refused

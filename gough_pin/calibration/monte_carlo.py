@@ -213,8 +213,9 @@ def mean_interval(values: FloatArray, level: float = 0.95) -> tuple[float, float
     return centre - half, centre + half
 
 
-def _identify_surviving(nominal: Geometry, measured: FloatArray, readings: FloatArray, noise: NoiseModel,
-                        prior: FloatArray | None, estimator: str) -> FloatArray:
+def _identify_surviving(nominal: Geometry, measured: FloatArray, readings: FloatArray,
+                        noise: NoiseModel, prior: FloatArray | None, estimator: str
+                        ) -> FloatArray:
     """Batched estimates ``(T, 42)``; when the batch does not converge, trial by trial, a
     failed trial's row NaN."""
     try:
