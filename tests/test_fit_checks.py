@@ -191,12 +191,36 @@ def test_a_20_mm_reading_error_on_every_equation_never_passes_outside_the_noise(
 def test_a_pose_half_a_millimetre_off_removes_only_that_pose(platform):
     poses = plan(platform, 18).poses
     sim = simulate_experiments(platform.geometry, poses, 1, seed=6)
-    for row, axis in ((2, 0), (9, 2), (15, 1)):
+    for row in range(18):  # every pose, one of its position coordinates 0.5 mm off
         measured = sim.measured_poses[0].copy()
-        measured[row, axis] += 5e-4
+        measured[row, row % 3] += 5e-4
         _, validation = validated_identify(platform, measured, sim.readings[0])
-        assert set(validation.dropped) <= {row}
+        assert set(validation.dropped) <= {row}, row
         assert not validation.poor
+
+
+def test_a_wrong_drawing_is_named(platform):
+    from gough_pin.geometry import parameter_names
+
+    g = platform.geometry
+    poses = plan(platform, 18).poses
+    prior = default_prior_std(g)
+    true = g.parameter_vector().copy()
+    true[9] += 6 * prior[9]  # one parameter of the drawing 6 tolerances off
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    true_poses, _ = closed_form.forward_kinematics_many(true[None], commanded, poses,
+                                                        g.length_scale_m)
+    rng = np.random.default_rng(2)
+    std = np.sqrt(GAUSSIAN.variances())
+    measured = true_poses[0] + rng.normal(0.0, 1.0, (18, 6)) * std[:6]
+    readings = commanded + rng.normal(0.0, 1.0, (18, 6)) * std[6]
+    _, validation = validated_identify(platform, measured, readings, GAUSSIAN, prior)
+    moved = dict(validation.checks.moved)
+    assert list(moved) == [parameter_names()[9]]
+    assert moved[parameter_names()[9]] == pytest.approx(6.0, abs=0.5)
+    assert "the drawing or the data is wrong" in validation.warnings()[0]
+    _, honest = validated_identify(platform, measured, readings, GAUSSIAN, prior * 3)
+    assert not honest.checks.moved
 
 
 @pytest.fixture(scope="module")
