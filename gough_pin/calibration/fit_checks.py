@@ -193,8 +193,7 @@ class FitChecks:
         removed: groups removed as outliers (0-based).
         candidates: when refused, the groups one of which is wrong (0-based), else empty.
         refused: the fit is not trusted (poor fit, a flagged group, an ambiguity).
-        reason: why, in words naming groups by their 0-based index ``{g}`` placeholders
-            resolved by :meth:`explain`.
+        reason: why, in words (groups by 0-based index; the callers name file lines).
         moved: ``(name, sigmas)`` of estimates more than :data:`PRIOR_SIGMAS` prior std
             from the drawing.
         robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
@@ -295,21 +294,21 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
     dof = np.full(n_groups, k)
     mdb_sigma = np.full(n_groups, np.inf)
     mdb_rows = np.full((n_groups, k), np.inf)
-    lambdas: dict[int, float] = {}
+    q_all = np.eye(k)[None] - leverage
+    eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (q_all + q_all.transpose(0, 2, 1)))
     for g in range(n_groups):
         r = lin.residual[g]
         if not used[g]:
             statistic[g] = float(r @ np.linalg.solve(np.eye(k) + leverage[g], r))
             continue
-        q_gg = np.eye(k) - leverage[g]
-        values, vectors = np.linalg.eigh(0.5 * (q_gg + q_gg.T))
+        q_gg, values, vectors = q_all[g], eigenvalues[g], eigenvectors[g]
         seen = values > 1e-6  # a direction the rest of the data checks
         dof[g] = int(seen.sum())
         if dof[g] == 0:
             continue
         projected = vectors[:, seen].T @ r
         statistic[g] = float(projected @ (projected / values[seen]))
-        lam = lambdas.setdefault(int(dof[g]), noncentrality(alpha, int(dof[g])))
+        lam = noncentrality(alpha, int(dof[g]))
         mdb_sigma[g] = np.sqrt(lam / values[seen].min()) if seen.all() else np.inf
         sensitivity = np.einsum("ki,kl,li->i", lin.row_to_white[g], q_gg, lin.row_to_white[g])
         mdb_rows[g] = np.sqrt(lam / np.maximum(sensitivity, 1e-300))
@@ -458,8 +457,8 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                   "everywhere, not in a few groups")
     if reject_outliers and flagged:
         candidates = sorted(set(flagged) | set(removed))
-        reason = ("after removing {removed} the groups {candidates} still fail their outlier "
-                  "test: the data cannot say which are wrong")
+        reason = (f"after removing groups {removed} the groups {flagged} still fail their "
+                  "outlier test: the data cannot say which are wrong")
     elif fit.poor and not spread:
         reason = "poor fit"
     elif reject_outliers:
@@ -467,7 +466,8 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             others = _alternatives(lin, used, g)
             if others:
                 candidates = sorted({g, *others})
-                reason = "ambiguous: removing any one of {candidates} explains the misfit"
+                reason = (f"ambiguous: removing any one of the groups {candidates} explains "
+                          "the misfit")
                 break
     refused = bool(fit.poor or candidates or spread)
     return FitChecks(fit=fit, groups=tests, removed=removed, candidates=candidates,
