@@ -313,6 +313,36 @@ def test_the_poor_fit_threshold_is_one_for_both_paths():
     assert not hasattr(cli_devices, "POOR_FIT_P")
 
 
+def test_device_fit_p_values_are_uniform_with_the_truth_drawn_from_the_prior(platform):
+    # the tracker's 12 gauge freedoms are pinned by the prior (the point of each gauge orbit
+    # nearest the drawing): counted among the unknowns, the prior residual taken there
+    from gough_pin.calibration.device_experiments import DeviceTruth, tracker_frame
+    from gough_pin.calibration.forward_identification import forward_identify
+
+    g = platform.geometry
+    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
+        g.length_scale_m
+    device = PointsDevice(targets)
+    poses = random_feasible_poses(platform, 12, seed=3)
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    std = 1e-3
+    rng = np.random.default_rng(0)
+    p_values = []
+    for _ in range(100):
+        truth = DeviceTruth(
+            g.with_parameters(g.parameter_vector() + rng.normal(0.0, std, 42)),
+            device.with_frame(tracker_frame(g, rng)).with_targets(
+                targets + rng.normal(0.0, std, targets.shape)), np.zeros(6))
+        readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
+        fit = forward_identify(g, device, readings, measured, GAUSSIAN, prior_std_m=std,
+                               target_std_m=std, platform_jacobian="closed-form")
+        result = goodness_of_fit(fit.linearized, np.ones(12, dtype=bool))
+        assert result.rank == 57  # 45 gauge-free unknowns + 12 gauge directions
+        assert result.effective_parameters < 45
+        p_values.append(result.p_value)
+    assert kstest(p_values, "uniform").pvalue > 1e-3
+
+
 def test_calibrate_names_a_bad_tracker_shot_by_line(platform, tracker, tmp_path, capsys):
     import json
 

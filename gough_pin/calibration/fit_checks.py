@@ -26,7 +26,10 @@ I)`, so
 :math:`m` the data rows used.  :math:`p_{\mathrm{eff}} = \mathrm{tr}\,H_{dd} =
 \mathrm{tr}\big(J N^{+}J^T\big)` is the effective number of parameters the data determine
 (:math:`\le p`, strictly below it when the prior carries some weight), and
-:math:`\mathrm{tr}\,H_{PP}` the part the prior determines.  Both are evaluated with the
+:math:`\mathrm{tr}\,H_{PP}` the part the prior determines.  Directions the data cannot see
+at all but the prior pins (the forward method's gauge: moving the base frame against the
+tracker) are unknowns too, with no data Jacobian, and the prior residual is taken at the point
+of the gauge orbit nearest the drawing, as the full MAP would.  Both are evaluated with the
 Jacobian at the fitted point.  Without a prior, :math:`q = 0` and :math:`\nu = m - p`.  A fit
 with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.  Unknowns whose estimate
 moved more than :data:`PRIOR_SIGMAS` prior standard deviations from the drawing are named:

@@ -296,15 +296,40 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     r_all, a_all, _, whitening = _whitened(model, theta, measured, readings, poses, noise)
     fit = _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
                   float(np.sqrt(np.mean(raw**2))))
+    return replace(fit, linearized=_linearized(model, theta, r_all, a_all, whitening,
+                                               prior_rows * (theta - prior_mean), prior_rows,
+                                               scale, len(readings)))
+
+
+def _linearized(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatArray,
+                whitening: FloatArray, prior_r: FloatArray, prior_rows: FloatArray,
+                scale: FloatArray, n_poses: int) -> LinearizedFit:
+    """The fit as the whitened linear problem of :mod:`~gough_pin.calibration.fit_checks`:
+    the free (scaled) directions, and the gauge directions too, which the data cannot see but
+    the prior pins (the full MAP picks, along each gauge orbit, the point nearest the drawing
+    in the prior's metric: the prior residual is taken there, and the gauge counts among the
+    unknowns the prior determines)."""
     basis = free_directions(model, theta, scale) * scale[:, None]
-    reduced = (-a_all @ basis).reshape(len(readings), device.rows, -1)
+    gauge = gauge_basis(model, theta)
+    has_prior = prior_rows > 0
+    prior_gauge = (prior_rows[:, None] * gauge)[has_prior]
+    norms = np.linalg.norm(prior_gauge, axis=0)
+    seen = norms > 0
+    gauge, prior_gauge = gauge[:, seen] / norms[seen], prior_gauge[:, seen] / norms[seen]
+    prior_residual = prior_r[has_prior]
+    if prior_gauge.shape[1]:  # the prior residual at its minimum along the gauge orbit
+        prior_residual = prior_residual - prior_gauge @ np.linalg.lstsq(
+            prior_gauge, prior_residual, rcond=None)[0]
+    columns = np.concatenate([basis, gauge], axis=1)
+    rows = whitening.shape[1]
     names = model.layout.names()
-    linearized = LinearizedFit(
-        residual=r_all.reshape(len(readings), device.rows), jacobian=reduced,
-        prior_residual=prior_r[has_prior], prior_jacobian=(prior_rows[:, None] * basis)[has_prior],
+    return LinearizedFit(
+        residual=r.reshape(n_poses, rows), jacobian=(-a @ columns).reshape(n_poses, rows, -1),
+        prior_residual=prior_residual,
+        prior_jacobian=np.concatenate([(prior_rows[:, None] * basis)[has_prior], prior_gauge],
+                                      axis=1),
         prior_names=tuple(n for n, h in zip(names, has_prior) if h),
-        row_to_white=whitening, row_unit="m" if device.kind == "points" else "m or rad")
-    return replace(fit, linearized=linearized)
+        row_to_white=whitening, row_unit="m" if model.device.kind == "points" else "m or rad")
 
 
 def _fold_frame(theta: FloatArray, model: ForwardModel) -> tuple[FloatArray, ForwardModel]:
