@@ -311,6 +311,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
                          estimator=args.estimator)
     report = result.to_dict()
+    if result.failed_trials:
+        print(f"warning: {result.failed_trials} of {result.trials} trials failed (a simulated "
+              "robot could not reach the commanded readings, or its fit did not converge); the "
+              f"statistics are over the other {result.completed_trials}", file=sys.stderr)
     from gough_pin.calibration.identification import estimate_covariance
 
     report["estimator"] = args.estimator
@@ -366,7 +370,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.identifiability import identifiability
     from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count
     from gough_pin.calibration.report import calibration_report
-    from gough_pin.calibration.validation import OUTLIER_Z, validated_identify
+    from gough_pin.calibration.validation import validated_identify
     from gough_pin.errors import PoorFitError
     from gough_pin.fileio import write_json_atomic
     from gough_pin.urdf import write_urdf
@@ -395,7 +399,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     announce_long_fit(len(poses))
     result, validation = validated_identify(platform, poses, readings, noise=noise,
                                             prior_std_m=prior, holdout=args.holdout,
-                                            seed=args.seed, estimator=args.estimator)
+                                            seed=args.seed, estimator=args.estimator,
+                                            first_line=lines)
     if validation.poor and not args.accept_poor_fit:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
@@ -423,9 +428,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         report["warnings"].append(too_good)
     if validation.dropped:
         report["warnings"].append(
-            f"{len(validation.dropped)} leg equation(s) dropped as outliers (|residual| > "
-            f"{OUTLIER_Z:g} x the noise): " + ", ".join(
-                f"line {lines[r]} leg {leg}" for r, leg in validation.dropped))
+            f"{len(validation.dropped)} pose(s) removed as outliers (group test, robust "
+            "start): " + ", ".join(f"line {lines[r]}" for r in validation.dropped))
+    report["warnings"].extend(validation.warnings())
     from gough_pin import cli_report
 
     report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,

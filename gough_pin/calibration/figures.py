@@ -235,8 +235,8 @@ def residuals_figure(validation: FitValidation, first_line: int | Sequence[int] 
     r"""Residuals of every pose and leg (bars per pose, one colour per leg, legs 1..6): the
     leg-length residual in the unit its values call for (with ``residuals_m (N, 6)``,
     measured reading minus the calibrated model's) above, the normalized residual
-    :math:`z = F / \sigma` (residual over the noise model's std) below, with the outlier
-    threshold, dropped equations circled and held-out poses shaded; the title carries the
+    :math:`z = F / \sigma` (residual over the noise model's std) below, with a reference line
+    at 6, poses removed as outliers shaded red and held-out poses grey; the title carries the
     goodness-of-fit test."""
     from gough_pin.calibration.validation import OUTLIER_Z, row_line
 
@@ -258,9 +258,8 @@ def residuals_figure(validation: FitValidation, first_line: int | Sequence[int] 
         if validation.holdout is not None:
             for row in validation.holdout.rows:
                 ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
-        for row, leg in validation.dropped:
-            ax.plot(row + (leg - 3.5) * width, values[row, leg - 1] / size, "o", ms=10,
-                    mfc="none", mec="red", mew=2)
+        for row in validation.dropped:  # a removed pose: all six of its equations
+            ax.axvspan(row - 0.45, row + 0.45, color="#f4c7c3", zorder=0)
         ax.axhline(0, color="k", linewidth=0.6)
         if normalized:
             for sign in (-1, 1):
@@ -281,8 +280,8 @@ def residuals_figure(validation: FitValidation, first_line: int | Sequence[int] 
         ax.legend(fontsize=7, ncol=6, loc="upper right")
     axes[0, 0].set_title(
         f"chi2/dof {validation.chi2 / max(validation.dof, 1e-300):.3g} "
-        f"(p = {validation.p_value:.2g}); red circles: outliers dropped (|r/σ| > "
-        f"{OUTLIER_Z:g}); grey: held out", fontsize=9)
+        f"(p = {validation.p_value:.2g}); red: outlier poses removed (group "
+        "test); grey: held out", fontsize=9)
     fig.tight_layout()
     return fig
 
