@@ -212,7 +212,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
                   information=args.information, device=device,
                   encoder_gains=forward_options(args)["encoder_gains"],
-                  noise=_noise(args) if device is not None else None)
+                  noise=_noise(args) if device is not None else None,
+                  prove_bound_s=args.prove_bound)
     with output_group():
         write_plan(args.out, result.to_dict(platform_source=str(platform.source)))
         if args.plot:
@@ -688,6 +689,11 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plan on the block-diagonal per-leg information (fast) or on the "
                       "joint information the GLS estimator has (D criterion)")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
+    plan.add_argument("--prove-bound", type=_number(), default=0.0, metavar="SECONDS",
+                      help="also prove an upper bound of the variance function over the "
+                      "continuous workspace by interval branch-and-bound within SECONDS "
+                      "(per-leg and joint information); without it the continuous figure is "
+                      "a local search's estimate")
     plan.add_argument("--n-starts", type=_integer(1), default=40,
                       help="SQP multistarts (method sqp)")
     plan.add_argument("--seed", type=seed, default=0, help="random seed")

@@ -36,10 +36,20 @@ class Certificate:
         exact_log_det: :math:`\log\det(M_N/N)` of the plan.
         exact_efficiency: the plan's D-efficiency relative to the relaxation.
         exact_efficiency_bound: lower bound on the plan's D-efficiency against the optimum.
-        continuous_max_variance: :math:`\max_X d(X, w)` found over the continuous workspace
-            (:mod:`gough_pin.design.continuous_certificate`), NaN when not computed.
-        continuous_efficiency_bound: ``exact_efficiency * 42 / continuous_max_variance``: a
-            lower bound on the plan's D-efficiency against every design on the workspace.
+        continuous_max_variance: the largest :math:`d(X, w)` a local search found over the
+            continuous workspace (:mod:`gough_pin.design.continuous_certificate`): a lower
+            estimate of the maximum, NaN when not computed.
+        continuous_efficiency_estimate: ``exact_efficiency * p / continuous_max_variance``:
+            an *estimate* (an upper one) of the plan's D-efficiency bound against every design
+            on the workspace, not a bound.
+        continuous_variance_bound: :math:`U \ge \max_X d(X, w)`, proven by interval
+            branch-and-bound (:mod:`gough_pin.design.proven_bound`), NaN when not computed.
+        continuous_efficiency_bound: ``exact_efficiency * p / continuous_variance_bound``: a
+            proven lower bound on the plan's D-efficiency against every design on the
+            workspace (NaN when not proven).
+        continuous_bound_proven: whether ``continuous_variance_bound`` was computed.
+        continuous_gap_closed: whether the branch-and-bound closed its gap to the tolerance
+            (else the budget ran out: the bound is proven but looser).
     """
 
     max_variance: float
@@ -49,10 +59,30 @@ class Certificate:
     exact_efficiency: float
     exact_efficiency_bound: float
     continuous_max_variance: float = float("nan")
+    continuous_efficiency_estimate: float = float("nan")
+    continuous_variance_bound: float = float("nan")
     continuous_efficiency_bound: float = float("nan")
+    continuous_bound_proven: bool = False
+    continuous_gap_closed: bool = False
 
-    def as_dict(self) -> dict[str, float]:
-        return {key: float(value) for key, value in asdict(self).items()}
+    def as_dict(self) -> dict[str, float | bool]:
+        return {key: value if isinstance(value, bool) else float(value)
+                for key, value in asdict(self).items()}
+
+    def continuous_summary(self) -> str:
+        """One line on the continuous workspace: the proven bound (with ``>=``) when there is
+        one, the local search's value as an estimate (never with ``>=``) otherwise."""
+        found = (f"max variance found {self.continuous_max_variance:.4g} (42 at the optimum)"
+                 if np.isfinite(self.continuous_max_variance) else "")
+        if self.continuous_bound_proven:
+            return (f"over the continuous workspace: max variance <= "
+                    f"{self.continuous_variance_bound:.4g} (proven, interval branch-and-bound"
+                    f"{'' if self.continuous_gap_closed else ', budget out: loose'}), "
+                    f"plan D-efficiency >= {self.continuous_efficiency_bound:.4f} (proven); "
+                    + found)
+        return (f"over the continuous workspace: {found} by a local search, plan D-efficiency "
+                f"estimate {self.continuous_efficiency_estimate:.4f} (an estimate, not a "
+                "bound: plan --prove-bound SECONDS proves one)")
 
 
 def variance_function(candidates: CandidateSet, weights: FloatArray) -> FloatArray:

@@ -13,19 +13,25 @@ where the corners' optimality is least sure), under the feasibility constraints.
 above :math:`p = 42` means the candidate relaxation is not optimal over the workspace, and
 the reported bound says by how much at most.  :func:`edge_poses` also feeds the
 ``boundary`` candidate set.
+
+The search's maximum is a *lower* estimate of :math:`\max_X d`, so ``p / max_variance`` is an
+estimate of the efficiency bound, not a bound; :func:`with_proven_bound` adds the proven one
+(:mod:`gough_pin.design.proven_bound`).
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import minimize
 
 from gough_pin.calibration.jacobian import leg_jacobians
+from gough_pin.design.certificate import Certificate
 from gough_pin.design.information import CandidateSet
+from gough_pin.design.proven_bound import JointVariance, PerLegVariance, prove_upper_bound
 from gough_pin.geometry import N_PARAMETERS
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
@@ -38,8 +44,8 @@ class ContinuousBound:
     Attributes:
         max_variance: :math:`\\max_X d(X, w)` found (at least the candidates' maximum).
         pose: ``(6,)`` where it was found.
-        efficiency_bound: ``42 / max_variance``: the relaxation's D-efficiency over the
-            whole workspace is at least this.
+        efficiency_bound: ``42 / max_variance``: an *estimate* (from above) of the bound on
+            the relaxation's D-efficiency over the whole workspace (a local search).
         starts: local searches run.
     """
 
@@ -47,6 +53,30 @@ class ContinuousBound:
     pose: FloatArray
     efficiency_bound: float
     starts: int
+
+
+#: Relative gap at which the proven bound's branch-and-bound stops.
+PROVEN_TOLERANCE = 0.02
+
+
+def with_proven_bound(certificate: Certificate, platform: Platform,
+                      enclosure: PerLegVariance | JointVariance,
+                      variance_of: Callable[[FloatArray], FloatArray], search: ContinuousBound,
+                      stroke_margin: float, seconds: float,
+                      tolerance: float = PROVEN_TOLERANCE) -> Certificate:
+    """``certificate`` with the proven bound of the variance function over the workspace
+    (from the local search's best pose, within ``seconds``)."""
+    proven = prove_upper_bound(platform, enclosure, variance_of, search.max_variance,
+                               search.pose, stroke_margin=stroke_margin, tolerance=tolerance,
+                               time_budget_s=seconds, progress=True)
+    return replace(certificate, continuous_max_variance=proven.best_variance,
+                   continuous_efficiency_estimate=certificate.exact_efficiency
+                   * proven.parameters / proven.best_variance,
+                   continuous_variance_bound=proven.upper_bound,
+                   continuous_efficiency_bound=certificate.exact_efficiency
+                   * proven.efficiency_bound,
+                   continuous_bound_proven=bool(np.isfinite(proven.upper_bound)),
+                   continuous_gap_closed=proven.gap_closed)
 
 
 def edge_poses(platform: Platform, fractions: tuple[float, ...] = (0.25, 0.5, 0.75),

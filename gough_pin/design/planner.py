@@ -42,6 +42,8 @@ from gough_pin.design.continuous_certificate import (
     continuous_bound,
     edge_poses,
     maximize_variance,
+    variance_at,
+    with_proven_bound,
 )
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, round_weights
@@ -53,6 +55,7 @@ from gough_pin.design.joint_information import (
     solve_d_optimal_joint,
 )
 from gough_pin.design.joint_information import log_det as joint_log_det
+from gough_pin.design.proven_bound import JointVariance, PerLegVariance
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
 from gough_pin.errors import DesignError, SolverError
@@ -280,12 +283,8 @@ class Plan:
                          f"(relaxation certified >= {c.efficiency_bound:.6f}"
                          + (f", {self.relaxation_solver}" if self.relaxation_solver else "")
                          + ")")
-            if np.isfinite(c.continuous_max_variance):
-                lines.append(f"  over the continuous workspace: max variance "
-                             f"{c.continuous_max_variance:.4g} "
-                             f"({round(c.max_variance * c.efficiency_bound)} at the optimum), "
-                             "plan "
-                             f"D-efficiency >= {c.continuous_efficiency_bound:.4f}")
+            if np.isfinite(c.continuous_max_variance) or c.continuous_bound_proven:
+                lines.append("  " + c.continuous_summary())
         if self.identifiability is not None:
             lines.append("  " + self.identifiability.summary().replace("\n", "\n  "))
         return "\n".join(lines)
@@ -333,7 +332,8 @@ def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
 
 def _plan_joint(platform: Platform, n: int,
                 candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
-                criterion: str, seed: int, allow_repeats: bool, stroke_margin: float) -> Plan:
+                criterion: str, seed: int, allow_repeats: bool, stroke_margin: float,
+                prove_bound_s: float = 0.0) -> Plan:
     """:func:`plan` on the joint (GLS) information: D criterion, candidate methods."""
     criterion = check_criterion(criterion)
     if criterion not in ("D", "O1") or method == "sqp":
@@ -357,7 +357,11 @@ def _plan_joint(platform: Platform, n: int,
         exact_efficiency=efficiency,
         exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
         continuous_max_variance=bound.max_variance,
-        continuous_efficiency_bound=efficiency * bound.efficiency_bound)
+        continuous_efficiency_estimate=efficiency * bound.efficiency_bound)
+    if prove_bound_s > 0:
+        certificate = with_proven_bound(
+            certificate, platform, JointVariance(platform.geometry, inverse), joint_variance,
+            bound, pool.stroke_margin, prove_bound_s)
     blocks = leg_jacobians(platform.geometry, poses)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
@@ -413,7 +417,7 @@ def _plan_device(platform: Platform, n: int,
         exact_efficiency=efficiency,
         exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
         continuous_max_variance=continuous,
-        continuous_efficiency_bound=efficiency * p / continuous)
+        continuous_efficiency_estimate=efficiency * p / continuous)
     stacked = rows.factors[indices].reshape(-1, p)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
@@ -484,6 +488,7 @@ def plan(
     device: Device | None = None,
     encoder_gains: bool = False,
     noise: NoiseModel | None = None,
+    prove_bound_s: float = 0.0,
 ) -> Plan:
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
     corner candidates' distance from the stroke ends, a fraction of the stroke;
@@ -493,13 +498,17 @@ def plan(
     has, :mod:`gough_pin.design.joint_information`; D/O1 only).  ``device``: plan for a
     measuring device (a :class:`~gough_pin.calibration.devices.PointsDevice` of tracker
     targets, or a pose device) with unknown frame (and targets, and ``encoder_gains``) on
-    the forward-method information (:mod:`gough_pin.design.device_information`)."""
+    the forward-method information (:mod:`gough_pin.design.device_information`).
+    ``prove_bound_s``: when positive, also *prove* an upper bound of the variance function
+    over the continuous workspace by interval branch-and-bound within that many seconds
+    (:mod:`gough_pin.design.proven_bound`; per-leg and joint information); without it the
+    continuous figure is a local search's estimate."""
     if device is not None:
         return _plan_device(platform, n, candidates, method, criterion, seed, allow_repeats,
                             stroke_margin, device, encoder_gains, noise, continuous_certificate)
     if information == "joint":
         return _plan_joint(platform, n, candidates, method, criterion, seed, allow_repeats,
-                           stroke_margin)
+                           stroke_margin, prove_bound_s)
     if information != "per-leg":
         raise DesignError(f"information must be 'per-leg' or 'joint', got {information!r}")
     criterion = check_criterion(criterion)
@@ -547,7 +556,13 @@ def plan(
                                  stroke_margin=pool.stroke_margin)
         certificate = replace(
             certificate, continuous_max_variance=bound.max_variance,
-            continuous_efficiency_bound=certificate.exact_efficiency * bound.efficiency_bound)
+            continuous_efficiency_estimate=certificate.exact_efficiency * bound.efficiency_bound)
+        if prove_bound_s > 0:
+            inverse = np.linalg.inv(candidate_set.information(d_weights))
+            certificate = with_proven_bound(
+                certificate, platform, PerLegVariance(platform.geometry, inverse),
+                lambda x: variance_at(platform, inverse, x), bound, pool.stroke_margin,
+                prove_bound_s)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),

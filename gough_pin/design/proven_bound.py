@@ -301,12 +301,23 @@ def _taylor_bound(model: _Taylor, q: FloatArray) -> FloatArray:
     linear = np.abs(2.0 * (jac.transpose(0, 2, 1) @ qg))[..., 0]  # (n, 6)
     curvature = np.abs(jac.transpose(0, 2, 1) @ (q @ jac))  # (n, 6, 6)
     absolute = np.abs(q)
-    second = np.sqrt((r * (curvature @ r[..., None])[..., 0]).sum(axis=1)) + np.sqrt(
-        (eps * (absolute @ eps)).sum(axis=(1, 2)))
-    bound = value + (linear * r).sum(axis=1) + 2.0 * (np.abs(qg) * eps).sum(axis=(1, 2)) \
-        + second**2
+    with np.errstate(invalid="ignore"):  # an infinite remainder gives an infinite bound
+        second = np.sqrt((r * (curvature @ r[..., None])[..., 0]).sum(axis=1)) + np.sqrt(
+            (eps * (absolute @ eps)).sum(axis=(1, 2)))
+    # 2 (Qg).eps by blocks: Euclidean norms of (Qg) on d_i, e_i against the norm bounds
+    blocks = qg.reshape(n, 6, 7)
+    eps_blocks = model.remainder  # (n, 6, 7): components 0-2 equal, 3-5 equal
+    cross = 2.0 * (np.linalg.norm(blocks[:, :, 0:3], axis=2) * eps_blocks[:, :, 0]
+                   + np.linalg.norm(blocks[:, :, 3:6], axis=2) * eps_blocks[:, :, 3]
+                   + np.abs(blocks[:, :, 6]) * eps_blocks[:, :, 6]).sum(axis=1)
+    spread = (curvature @ r[..., None])[..., 0] * r
+    bound = value + (linear * r).sum(axis=1) + cross + second**2
     magnitude = (np.abs(g) * (absolute @ np.abs(g))).sum(axis=(1, 2))
-    return bound * (1.0 + BOUND_PAD) + 1e-12 * magnitude
+    # what each coordinate's half-width costs (to choose the side to bisect): the linear and
+    # curvature terms by coordinate, the remainder terms shared by the half-widths
+    rest = bound - value - (linear * r).sum(axis=1) - spread.sum(axis=1)
+    score = linear * r + spread + rest[:, None] * r / np.maximum(r.sum(axis=1), 1e-300)[:, None]
+    return bound * (1.0 + BOUND_PAD) + 1e-12 * magnitude, score
 
 
 class PerLegVariance:
@@ -321,11 +332,14 @@ class PerLegVariance:
         for leg in range(6):
             self.q[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = blocks[leg]
 
-    def upper(self, enclosures: _LegEnclosures, model: _Taylor) -> FloatArray:
+    def upper(self, enclosures: _LegEnclosures, model: _Taylor
+              ) -> tuple[FloatArray, FloatArray]:
+        """Bounds ``(n,)`` over the boxes and what each side costs ``(n, 6)``."""
         rows = _rows(enclosures)
         n = rows.lo.shape[0]
+        taylor, score = _taylor_bound(model, self.q)
         return np.minimum(_quadratic_bound(rows.mid.reshape(n, 42), rows.rad.reshape(n, 42),
-                                           self.q), _taylor_bound(model, self.q))
+                                           self.q), taylor), score
 
 
 class JointVariance:
@@ -381,9 +395,12 @@ class JointVariance:
         weight[~good] = np.nan
         return weight
 
-    def upper(self, enclosures: _LegEnclosures, model: _Taylor) -> FloatArray:
+    def upper(self, enclosures: _LegEnclosures, model: _Taylor
+              ) -> tuple[FloatArray, FloatArray]:
+        """Bounds ``(n,)`` over the boxes and what each side costs ``(n, 6)``."""
         rows = _rows(enclosures)
         n = rows.lo.shape[0]
+        score = np.full((n, 6), np.nan)
         precision = self.precision_upper(enclosures)
         bad = np.isnan(precision[:, 0, 0])
         bound = np.full(n, np.inf)
@@ -393,10 +410,11 @@ class JointVariance:
             q = np.repeat(np.repeat(weight, 7, axis=1), 7, axis=2) * self.inverse[None]
             sub = _Taylor(rows=model.rows[good], jacobian=model.jacobian[good],
                           remainder=model.remainder[good], radius=model.radius[good])
+            taylor, score[good] = _taylor_bound(sub, q)
             bound[good] = np.minimum(_quadratic_bound(rows.mid[good].reshape(-1, 42),
                                                       rows.rad[good].reshape(-1, 42), q),
-                                     _taylor_bound(sub, q))
-        return bound
+                                     taylor)
+        return bound, score
 
 
 def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVariance,
@@ -413,6 +431,7 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
     box = outer_box(geometry)
     lo, hi = box[None, :, 0].copy(), box[None, :, 1].copy()
     upper = np.array([np.inf])
+    axes = np.array([-1])  # side to bisect next (-1: the widest)
     closed_max = -np.inf
     best, best_at = float(best_variance), np.asarray(best_pose, dtype=float)
     evaluated = 1
@@ -423,7 +442,7 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
         threshold = best * (1.0 + tolerance)
         if upper.max() <= threshold:
             closed_max = max(closed_max, float(upper.max()))
-            lo, hi, upper = lo[:0], hi[:0], upper[:0]
+            lo, hi, upper, axes = lo[:0], hi[:0], upper[:0], axes[:0]
             break
         if evaluated >= max_boxes or time.perf_counter() - start > time_budget_s:
             break
@@ -432,9 +451,9 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
             else np.arange(lo.shape[0])
         keep = np.ones(lo.shape[0], dtype=bool)
         keep[pick] = False
-        plo, phi, pup = lo[pick], hi[pick], upper[pick]
-        lo, hi, upper = lo[keep], hi[keep], upper[keep]
-        axis = np.argmax((phi - plo) / scale, axis=1)
+        plo, phi, pup, axis = lo[pick], hi[pick], upper[pick], axes[pick]
+        lo, hi, upper, axes = lo[keep], hi[keep], upper[keep], axes[keep]
+        axis = np.where(axis >= 0, axis, np.argmax((phi - plo) / scale, axis=1))
         mid = 0.5 * (plo[np.arange(count), axis] + phi[np.arange(count), axis])
         left_hi, right_lo = phi.copy(), plo.copy()
         left_hi[np.arange(count), axis] = mid
@@ -448,7 +467,9 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
             continue
         sub = enclosures.take(alive)
         model = _taylor(geometry, clo[alive], chi[alive], sub)
-        own = variance.upper(sub, model)
+        own, score = variance.upper(sub, model)
+        child_axes = np.where(np.isfinite(score).all(axis=1) & (own < np.inf),
+                              np.argmax(np.nan_to_num(score, nan=-1.0), axis=1), -1)
         child_upper = np.minimum(np.where(np.isnan(own), np.inf, own), parent[alive])
         centres = 0.5 * (clo[alive] + chi[alive])
         feasible = platform.is_feasible(centres)
@@ -469,6 +490,7 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
         lo = np.vstack([lo, clo[alive][open_]])
         hi = np.vstack([hi, chi[alive][open_]])
         upper = np.concatenate([upper, child_upper[open_]])
+        axes = np.concatenate([axes, child_axes[open_]])
         meter.update(clo.shape[0])
     meter.__exit__(None, None, None)
     if debug:
