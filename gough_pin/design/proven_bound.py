@@ -28,13 +28,15 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
 
   Per-leg information: :math:`Q = \mathrm{diag}_i M_i^{-1}`.  Joint (GLS) information:
   :math:`d = \mathrm{tr}(V^{-1}JM^{-1}J^T)` with the pose's constraint covariance
-  :math:`V(X)`; over the box :math:`V \succeq V_- = V_c - (\max_i \sum_j \Delta_{ij})I`
-  (:math:`V_c \pm \Delta` the entrywise enclosure; a symmetric perturbation bounded by
-  :math:`\Delta` has spectral norm at most the largest row sum), so
-  :math:`V^{-1} \preceq V_-^{-1}` and :math:`d \le g^TQg` with
-  :math:`Q_{(i,a),(j,b)} = (V_-^{-1})_{ij}(M^{-1})_{(i,a),(j,b)}`.
-* **Branching.**  The boxes with the largest upper bounds are bisected along their widest
-  side (positions over the length scale, angles in rad); a child keeps the smaller of its
+  :math:`V(X)`; over the box :math:`V^{-1} \preceq W` (:meth:`JointVariance.precision_upper`:
+  :math:`V \succeq (1-\eta)V_c` from the structure :math:`V = F\Sigma F^T + D`), so
+  :math:`d \le g^TQg` with :math:`Q_{(i,a),(j,b)} = W_{ij}(M^{-1})_{(i,a),(j,b)}`.
+* **Taylor form** (the tighter of the two, :func:`_taylor_bound`): :math:`g = g(c) +
+  J(c)\delta + \epsilon` with :math:`\epsilon` bounded from second-derivative norms; the
+  linear part of :math:`d` is maximized over the box exactly.
+* **Branching.**  The boxes with the largest upper bounds are bisected along the side that
+  costs their bound most (the widest, positions over the length scale and angles in rad,
+  while the bound is infinite); a child keeps the smaller of its
   own and its parent's bound; the feasible centres of the children (full feasibility check)
   raise the best value found.  A box whose bound is below ``best * (1 + tolerance)`` is
   closed.  The result :math:`U` is the largest bound of the closed and open boxes: proven
@@ -338,7 +340,7 @@ class PerLegVariance:
         rows = _rows(enclosures)
         n = rows.lo.shape[0]
         taylor, score = _taylor_bound(model, self.q)
-        return np.minimum(_quadratic_bound(rows.mid.reshape(n, 42), rows.rad.reshape(n, 42),
+        return np.fmin(_quadratic_bound(rows.mid.reshape(n, 42), rows.rad.reshape(n, 42),
                                            self.q), taylor), score
 
 
@@ -357,8 +359,7 @@ class JointVariance:
         self.floor = (1e-9 * geometry.length_scale_m**2) ** 2
 
     def precision_upper(self, enclosures: _LegEnclosures) -> FloatArray:
-        r""":math:`W \succeq V(X)^{-1}` over each box ``(n, 6, 6)`` (NaN where the enclosure is
-        too wide).  :math:`V = F\Sigma F^T + D` with :math:`F_i = [d_i^T, ((Rb_i)\times
+        r""":math:`W \succeq V(X)^{-1}` over each box ``(n, 6, 6)``.  :math:`V = F\Sigma F^T + D` with :math:`F_i = [d_i^T, ((Rb_i)\times
         d_i)^TE(q)]`, :math:`\Sigma` the pose noise variances and :math:`D` diagonal
         (reading noise, floor).  With :math:`F = F_c + \Delta F`, :math:`|\Delta F| \le
         R_F`, :math:`D \in D_c \pm R_D` over the box, :math:`V_c = F_c\Sigma F_c^T + D_c`,
@@ -369,7 +370,9 @@ class JointVariance:
                    \quad \eta = \frac{2\|R_F\Sigma^{1/2}\|_F}{\sqrt{\lambda_{\min}(V_c)}}
                    + \frac{\max R_D}{\lambda_{\min}(V_c)},
 
-        so :math:`V^{-1} \preceq W = V_c^{-1}/(1 - \eta)`."""
+        so :math:`V^{-1} \preceq W = V_c^{-1}/(1 - \eta)`; where :math:`\eta \ge 0.9` (a
+        wide box) :math:`V \succeq D \succeq D_{\min}` gives the cruder
+        :math:`W = D_{\min}^{-1}`."""
         e = enclosures
         c1, s1, c2, s2, c3, s3 = e.cos_sin
         w = iv.cross(e.rotated, e.relative)  # (R b) x d = (R b) x (P - a)
@@ -392,7 +395,12 @@ class JointVariance:
         good &= eta < 0.9
         weight = np.einsum("nij,nj,nkj->nik", vectors, 1.0 / np.abs(values), vectors) / (
             1.0 - np.minimum(eta, 0.9))[:, None, None]
-        weight[~good] = np.nan
+        # where the box is too wide: V >= D (the pose part is positive semidefinite), so
+        # W = D_min^-1, cruder but finite on every box
+        crude = 1.0 / np.maximum(diagonal.lo, self.floor) * (1.0 + 1e-12)
+        rows_bad = np.flatnonzero(~good)
+        weight[rows_bad] = 0.0
+        weight[rows_bad[:, None], index[None, :], index[None, :]] = crude[rows_bad]
         return weight
 
     def upper(self, enclosures: _LegEnclosures, model: _Taylor
@@ -402,7 +410,7 @@ class JointVariance:
         n = rows.lo.shape[0]
         score = np.full((n, 6), np.nan)
         precision = self.precision_upper(enclosures)
-        bad = np.isnan(precision[:, 0, 0])
+        bad = ~np.isfinite(precision).all(axis=(1, 2))
         bound = np.full(n, np.inf)
         good = np.flatnonzero(~bad)
         if good.size:
@@ -411,7 +419,7 @@ class JointVariance:
             sub = _Taylor(rows=model.rows[good], jacobian=model.jacobian[good],
                           remainder=model.remainder[good], radius=model.radius[good])
             taylor, score[good] = _taylor_bound(sub, q)
-            bound[good] = np.minimum(_quadratic_bound(rows.mid[good].reshape(-1, 42),
+            bound[good] = np.fmin(_quadratic_bound(rows.mid[good].reshape(-1, 42),
                                                       rows.rad[good].reshape(-1, 42), q),
                                      taylor)
         return bound, score
