@@ -32,9 +32,10 @@ def test_the_continuous_maximum_beats_sampling_and_the_candidates(platform, corn
     sampled = variance_at(platform, inverse, samples[inside]).max()
     edges = variance_at(platform, inverse, edge_poses(platform, stroke_margin=0.005)).max()
     assert max(sampled, edges) <= c.continuous_max_variance + 1e-9
-    assert c.continuous_efficiency_bound == pytest.approx(
+    assert c.continuous_efficiency_estimate == pytest.approx(
         c.exact_efficiency * 42.0 / c.continuous_max_variance)
-    assert c.continuous_efficiency_bound < c.exact_efficiency_bound
+    assert c.continuous_efficiency_estimate < c.exact_efficiency_bound
+    assert not c.continuous_bound_proven  # the search alone proves nothing
 
 
 def test_boundary_candidates_close_the_gap(platform, corner_plan):
@@ -48,4 +49,4 @@ def test_boundary_candidates_close_the_gap(platform, corner_plan):
 def test_sqp_plans_never_claim_more_than_full_efficiency(platform):
     result = plan(platform, 10, method="sqp", n_starts=3, candidates="random:300")
     assert result.certificate.exact_efficiency <= 1.0 + 1e-9
-    assert result.certificate.continuous_efficiency_bound <= 1.0 + 1e-9
+    assert result.certificate.continuous_efficiency_estimate <= 1.0 + 1e-9

@@ -231,7 +231,7 @@ def test_a_device_plan_beats_random_poses(platform):
     planned = plan(platform, 30, device=device)
     assert planned.certificate.efficiency_bound >= 1 - 1e-5
     assert planned.certificate.exact_efficiency_bound > 0.85
-    assert planned.certificate.continuous_efficiency_bound > 0.5
+    assert planned.certificate.continuous_efficiency_estimate > 0.5
     held = random_feasible_poses(platform, 20, seed=99)
     random = random_feasible_poses(platform, 30, seed=5)
     results = {name: device_monte_carlo(platform.geometry, device, poses, held, trials=6,

@@ -69,7 +69,7 @@ def test_joint_detmax_and_plan(platform, pool):
     assert true.certificate.exact_efficiency <= 1 + 1e-9
     c = true.certificate  # the continuous certificate on the joint variance function too
     assert c.continuous_max_variance >= c.max_variance >= 42 * (1 - 1e-9)
-    assert c.continuous_efficiency_bound <= c.exact_efficiency_bound
+    assert c.continuous_efficiency_estimate <= c.exact_efficiency_bound
     own = log_det(joint.information_of(true.candidate_indices))
     other = log_det(joint.information_of(surrogate.candidate_indices))
     assert own > other  # better on the information the estimator has

@@ -1,0 +1,81 @@
+"""The proven bound of the variance function over the continuous workspace, by platform.
+
+Run: python benchmarks/bench_certificate.py [--budget 60] [--repeats 3]
+For each platform and information (per-leg, joint): the 18-pose D plan on the corners (0.5 %
+stroke margin), its relaxation's variance function; the local search's maximum (an estimate),
+then the interval branch-and-bound of :mod:`gough_pin.design.proven_bound` within the budget:
+the proven bound U, the best feasible value found, U / best (how loose), whether the gap closed
+(2 %), boxes and seconds.  ``--repeats`` runs (the medians are printed; the default platform
+gets ``--repeats``, the others one run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import gough_pin
+from gough_pin.design.continuous_certificate import maximize_variance, variance_at
+from gough_pin.design.information import CandidateSet
+from gough_pin.design.joint_information import JointCandidateSet
+from gough_pin.design.planner import plan
+from gough_pin.design.proven_bound import JointVariance, PerLegVariance, prove_upper_bound
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from hexapods import HEXAPODS  # noqa: E402
+
+
+def _models(platform: gough_pin.Platform, information: str):
+    geometry = platform.geometry
+    if information == "per-leg":
+        result = plan(platform, 18, continuous_certificate=False)
+        inverse = np.linalg.inv(CandidateSet.from_poses(geometry, result.candidates.poses)
+                                .information(result.weights))
+        return result, PerLegVariance(geometry, inverse), lambda x: variance_at(
+            platform, inverse, x)
+    result = plan(platform, 18, information="joint")
+    joint = JointCandidateSet.from_poses(geometry, result.candidates.poses)
+    inverse = np.linalg.inv(joint.information(result.weights))
+    return result, JointVariance(geometry, inverse), lambda x: JointCandidateSet.from_poses(
+        geometry, x).variances(inverse)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--budget", type=float, default=60.0, help="seconds per bound")
+    parser.add_argument("--repeats", type=int, default=3, help="runs on the default platform")
+    parser.add_argument("--only-default", action="store_true")
+    args = parser.parse_args()
+    platforms = {"default": gough_pin.load_platform()}
+    if not args.only_default:
+        platforms.update({name: gough_pin.Platform.from_geometry(HEXAPODS[name]())
+                          for name in ("telescope", "vertical_horizontal")})
+    print(f"budget {args.budget:g} s\n\n| platform | information | search (estimate) | best found "
+          "| proven U | U / best | gap closed | boxes | seconds |\n|---|---|---|---|---|---|---|"
+          "---|---|")
+    for name, platform in platforms.items():
+        for information in ("per-leg", "joint"):
+            result, enclosure, exact = _models(platform, information)
+            margin = result.candidates.stroke_margin
+            search = maximize_variance(platform, result.candidates.poses,
+                                       exact(result.candidates.poses), exact,
+                                       stroke_margin=margin)
+            runs = [prove_upper_bound(platform, enclosure, exact, search.max_variance,
+                                      search.pose, stroke_margin=margin,
+                                      time_budget_s=args.budget)
+                    for _ in range(args.repeats if name == "default" else 1)]
+            upper = statistics.median(r.upper_bound for r in runs)
+            best = statistics.median(r.best_variance for r in runs)
+            print(f"| {name} | {information} | {search.max_variance:.2f} | {best:.2f} | "
+                  f"{upper:.4g} | {upper / best:.2f} | "
+                  f"{sum(r.gap_closed for r in runs)}/{len(runs)} | "
+                  f"{statistics.median(r.boxes for r in runs):.0f} | "
+                  f"{statistics.median(r.seconds for r in runs):.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
