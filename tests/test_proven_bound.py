@@ -24,6 +24,7 @@ from gough_pin.design.proven_bound import (
     PerLegVariance,
     _enclose_legs,
     _taylor,
+    _taylor2,
     outer_box,
     prove_upper_bound,
 )
@@ -97,11 +98,20 @@ def test_box_bounds_hold_at_every_sampled_pose(platforms, name, information):
         lo, hi = centres - half_width * scale, centres + half_width * scale
         legs = _enclose_legs(geometry, lo, hi, 0.0)
         assert legs.possible.all()  # boxes around feasible poses are never discarded
-        bound = enclosure.upper(legs, _taylor(geometry, lo, hi, legs))[0]
+        bound = enclosure.upper(legs, _taylor(geometry, lo, hi, legs), lambda k: _taylor2(
+            geometry, lo[k], hi[k], legs.take(k)))[0]
         finite += np.isfinite(bound).sum()
         for trial in range(12):
-            inside = lo + (corners[rng.integers(0, 64, size=60)] if trial < 4 else
-                           rng.uniform(size=lo.shape)) * (hi - lo)
+            unit = corners[rng.integers(0, 64, size=60)] if trial < 4 else rng.uniform(
+                size=lo.shape)
+            # the contraction cuts only infeasible poses away ...
+            anywhere = lo + unit * (hi - lo)
+            feasible = platform.is_feasible(anywhere)
+            slack = 1e-12 * scale  # lo + 1 * (hi - lo) may round one ulp past hi
+            assert ((anywhere[feasible] >= legs.lo[feasible] - slack)
+                    & (anywhere[feasible] <= legs.hi[feasible] + slack)).all()
+            # ... and the bound holds on the contracted box, feasible or not
+            inside = legs.lo + unit * (legs.hi - legs.lo)
             assert (exact(inside) <= bound).all()
     assert finite > 0  # the enclosure says something
 

@@ -51,6 +51,7 @@ worst rounding of the quadratic form.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +65,9 @@ from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress_bar
 
+#: The second-order enclosure is tried on boxes whose first-order bounds are within this
+#: factor of the closing threshold (elsewhere it costs more than it gains).
+SECOND_ORDER_RANGE = 3.0
 #: Relative pad on every box bound (rounding of the quadratic form and of the inverses).
 BOUND_PAD = 1e-8
 
@@ -122,6 +126,8 @@ def outer_box(geometry: Geometry) -> FloatArray:
 class _LegEnclosures:
     """Interval leg quantities over ``n`` boxes, arrays ``(n, 6)`` (leg last)."""
 
+    lo: FloatArray  # (n, 6) the boxes, positions contracted
+    hi: FloatArray
     legs: list[Interval]  # d_i, base frame, 3 components
     platform_legs: list[Interval]  # e_i = R^T d_i
     lengths: Interval  # rho_i
@@ -133,11 +139,43 @@ class _LegEnclosures:
     def take(self, index: np.ndarray) -> _LegEnclosures:
         """The enclosures of boxes ``index`` only."""
         return _LegEnclosures(
-            legs=[c[index] for c in self.legs],
+            lo=self.lo[index], hi=self.hi[index], legs=[c[index] for c in self.legs],
             platform_legs=[c[index] for c in self.platform_legs],
             lengths=self.lengths[index], rotated=[c[index] for c in self.rotated],
             relative=[c[index] for c in self.relative],
             cos_sin=tuple(c[index] for c in self.cos_sin), possible=self.possible[index])
+
+
+def _contract_positions(geometry: Geometry, lo: FloatArray, hi: FloatArray,
+                        rotated: list[Interval], reading_max: float, passes: int = 2
+                        ) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    r"""Shrink the position sides of boxes to what the legs' maximal lengths allow: with
+    :math:`t_i = Rb_i - a_i` (enclosed from the angles alone) and
+    :math:`\|P + t_i\| \le ho^{\max}_i = L_{\max} + l_i`, each component obeys
+    :math:`|P_c + t_{ic}| \le \sqrt{(ho^{\max}_i)^2 - \sum_{c' 
+e c}\min(P_{c'} +
+    t_{ic'})^2}`.  The part cut away holds no feasible pose.  Returns the contracted boxes
+    and which became empty."""
+    a = geometry.base_anchors
+    lo, hi = lo.copy(), hi.copy()
+    reach = np.nextafter((reading_max + geometry.leg_offsets) ** 2, np.inf)  # (6,)
+    shift = [rotated[c] - a[:, c] for c in range(3)]  # (n, 6) each
+    empty = np.zeros(lo.shape[0], dtype=bool)
+    for _ in range(passes):
+        legs = [Interval(lo[:, c:c + 1], hi[:, c:c + 1]) + shift[c] for c in range(3)]
+        squares = [leg.square().lo for leg in legs]
+        total = squares[0] + squares[1] + squares[2]
+        for c in range(3):
+            room = reach - (total - squares[c]) * (1.0 - 1e-12)
+            empty |= (room < 0).any(axis=1)
+            half = np.nextafter(np.sqrt(np.maximum(room, 0.0)), np.inf)
+            new_lo = np.nextafter(-half - shift[c].hi, -np.inf).max(axis=1)
+            new_hi = np.nextafter(half - shift[c].lo, np.inf).min(axis=1)
+            lo[:, c] = np.maximum(lo[:, c], new_lo)
+            hi[:, c] = np.minimum(hi[:, c], new_hi)
+        empty |= (lo[:, :3] > hi[:, :3]).any(axis=1)
+        hi[:, :3] = np.where(empty[:, None], lo[:, :3], hi[:, :3])
+    return lo, hi, empty
 
 
 def _enclose_legs(geometry: Geometry, lo: FloatArray, hi: FloatArray, stroke_margin: float
@@ -149,11 +187,14 @@ def _enclose_legs(geometry: Geometry, lo: FloatArray, hi: FloatArray, stroke_mar
     rot = [[c3 * c2, c3 * s2 * s1 - s3 * c1, c3 * s2 * c1 + s3 * s1],
            [s3 * c2, s3 * s2 * s1 + c3 * c1, s3 * s2 * c1 - c3 * s1],
            [-s2, c2 * s1, c2 * c1]]
+    rotated = [rot[c][0] * b[:, 0] + rot[c][1] * b[:, 1] + rot[c][2] * b[:, 2]
+               for c in range(3)]
+    low, high = geometry.reading_range
+    margin = stroke_margin * (high - low) - READING_TOLERANCE * (high - low)
+    lo, hi, empty = _contract_positions(geometry, lo, hi, rotated, high - margin)
     relative = [Interval(lo[:, c:c + 1] - a[:, c], hi[:, c:c + 1] - a[:, c]) for c in range(3)]
     relative = [Interval(np.nextafter(r.lo, -np.inf), np.nextafter(r.hi, np.inf))
                 for r in relative]
-    rotated = [rot[c][0] * b[:, 0] + rot[c][1] * b[:, 1] + rot[c][2] * b[:, 2]
-               for c in range(3)]
     legs = [relative[c] + rotated[c] for c in range(3)]
     platform_legs = [b[:, c] + (rot[0][c] * relative[0] + rot[1][c] * relative[1]
                                 + rot[2][c] * relative[2]) for c in range(3)]
@@ -165,10 +206,8 @@ def _enclose_legs(geometry: Geometry, lo: FloatArray, hi: FloatArray, stroke_mar
         relative[0] * rotated[0] + relative[1] * rotated[1] + relative[2] * rotated[2])
     squared = squared.intersect(direct)
     lengths = squared.sqrt()
-    low, high = geometry.reading_range
-    margin = stroke_margin * (high - low) - READING_TOLERANCE * (high - low)
     readings = lengths - geometry.leg_offsets
-    possible = (squared.lo <= squared.hi) & (readings.hi >= low + margin) & (
+    possible = ~empty[:, None] & (squared.lo <= squared.hi) & (readings.hi >= low + margin) & (
         readings.lo <= high - margin)
     base_axes, platform_axes = geometry.neutral_axes()
     base_limit, platform_limit = geometry.joint_limits_rad
@@ -179,7 +218,7 @@ def _enclose_legs(geometry: Geometry, lo: FloatArray, hi: FloatArray, stroke_mar
     if platform_limit < np.pi:
         platform_cos = iv.dot(platform_legs, platform_axes).divide_positive(positive)
         possible &= platform_cos.hi >= np.cos(platform_limit) - 1e-12
-    return _LegEnclosures(legs=legs, platform_legs=platform_legs, lengths=lengths,
+    return _LegEnclosures(lo=lo, hi=hi, legs=legs, platform_legs=platform_legs, lengths=lengths,
                           rotated=rotated, relative=relative,
                           cos_sin=(c1, s1, c2, s2, c3, s3), possible=possible.all(axis=1))
 
@@ -322,6 +361,149 @@ def _taylor_bound(model: _Taylor, q: FloatArray) -> FloatArray:
     return bound * (1.0 + BOUND_PAD) + 1e-12 * magnitude, score
 
 
+_SIGNS = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T  # (64, 6)
+
+
+@dataclass(frozen=True)
+class _Taylor2:
+    r"""Second-order model :math:`g(c + \delta) = g(c) + J\delta + \tfrac12 H[\delta, \delta]
+    + \epsilon_3` over each box: ``rows (n, 42)``, ``jacobian (n, 42, 6)``,
+    ``hessian (n, 42, 6, 6)``, ``remainder (n, 42)`` (bound on :math:`|\epsilon_3|`),
+    ``radius (n, 6)``."""
+
+    rows: FloatArray
+    jacobian: FloatArray
+    hessian: FloatArray
+    remainder: FloatArray
+    radius: FloatArray
+
+
+def _rotation_factors(angles: FloatArray) -> list[list[FloatArray]]:
+    """``[R_x, R_y, R_z]``, each with its first and second derivatives ``(n, 3, 3)``."""
+    c, s = np.cos(angles), np.sin(angles)
+    n = angles.shape[0]
+    factors = []
+    for k, (i, j) in enumerate([(1, 2), (2, 0), (0, 1)]):
+        m = np.zeros((n, 3, 3))
+        m[:, k, k] = 1.0
+        m[:, i, i] = m[:, j, j] = c[:, k]
+        m[:, i, j], m[:, j, i] = -s[:, k], s[:, k]
+        hat = np.zeros((3, 3))
+        hat[j, i], hat[i, j] = 1.0, -1.0
+        factors.append([m, m @ hat, m @ hat @ hat])
+    return factors
+
+
+def _taylor2(geometry: Geometry, lo: FloatArray, hi: FloatArray, enclosures: _LegEnclosures
+             ) -> _Taylor2:
+    r"""Third-order remainders from :math:`\|\partial^kR\| \le 1` (:math:`k \le 3`), with
+    :math:`s_q = \sum_k r_{q_k}`, :math:`s_P = \|r_P\|`, :math:`A_1 = s_P + \|b\|s_q`,
+    :math:`A_2 = \|b\|s_q^2`: :math:`|\epsilon_d| \le \|b\|s_q^3/6`,
+    :math:`|\epsilon_e| \le (3s_q^2s_P + \max\|P - a\|\,s_q^3)/6` and, from
+    :math:`\rho\rho''' = 3d'\cdot d'' + d\cdot d''' - 3\rho'\rho''` along a segment,
+    :math:`|\epsilon_\rho| \le (6A_1A_2/\rho_{\min} + \|b\|s_q^3 + 3A_1^3/\rho_{\min}^2)/6`."""
+    a, b = geometry.base_anchors, geometry.platform_anchors
+    centre = 0.5 * (lo + hi)
+    radius = np.nextafter(np.maximum(hi - centre, centre - lo), np.inf)
+    n = centre.shape[0]
+    (rx, rx1, rx2), (ry, ry1, ry2), (rz, rz1, rz2) = _rotation_factors(centre[:, 3:])
+    orders = {0: (rx, rx1, rx2), 1: (ry, ry1, ry2), 2: (rz, rz1, rz2)}
+
+    def derivative(counts: tuple[int, int, int]) -> FloatArray:
+        return orders[2][counts[2]] @ orders[1][counts[1]] @ orders[0][counts[0]]
+
+    rot = derivative((0, 0, 0))
+    first = [derivative(tuple(int(k == m) for m in range(3))) for k in range(3)]
+    second = [[derivative(tuple((j == m) + (k == m) for m in range(3))) for k in range(3)]
+              for j in range(3)]
+    relative = centre[:, None, :3] - a[None]  # (n, 6, 3)
+    legs = relative + np.einsum("nij,kj->nki", rot, b)
+    platform_legs = np.einsum("nji,nkj->nki", rot, relative) + b[None]
+    lengths = np.linalg.norm(legs, axis=2)
+    units = legs / lengths[..., None]
+    jac_d = np.zeros((n, 6, 3, 6))
+    jac_d[..., 0:3] = np.eye(3)
+    hess_d = np.zeros((n, 6, 3, 6, 6))
+    jac_e = np.zeros((n, 6, 3, 6))
+    jac_e[..., 0:3] = rot.transpose(0, 2, 1)[:, None]
+    hess_e = np.zeros((n, 6, 3, 6, 6))
+    for k in range(3):
+        jac_d[..., 3 + k] = np.einsum("nij,kj->nki", first[k], b)
+        jac_e[..., 3 + k] = np.einsum("nji,nkj->nki", first[k], relative)
+        cross_term = first[k].transpose(0, 2, 1)[:, None]  # d2e / dP_i dq_k = dR_k^T e_i
+        hess_e[..., 0:3, 3 + k] = cross_term
+        hess_e[..., 3 + k, 0:3] = cross_term
+        for j in range(3):
+            hess_d[..., 3 + j, 3 + k] = np.einsum("nij,kj->nki", second[j][k], b)
+            hess_e[..., 3 + j, 3 + k] = np.einsum("nji,nkj->nki", second[j][k], relative)
+    jac_rho = np.einsum("nki,nkij->nkj", units, jac_d)
+    hess_rho = (np.einsum("nkia,nkib->nkab", jac_d, jac_d)
+                - np.einsum("nka,nkb->nkab", jac_rho, jac_rho)) / lengths[..., None, None] \
+        + np.einsum("nki,nkiab->nkab", units, hess_d)
+    rows = np.concatenate([-legs, platform_legs, -lengths[..., None]], axis=2)
+    jacobian = np.concatenate([-jac_d, jac_e, -jac_rho[:, :, None]], axis=2)
+    hessian = np.concatenate([-hess_d, hess_e, -hess_rho[:, :, None]], axis=2)
+    s_q = radius[:, 3:].sum(axis=1)[:, None]
+    s_p = np.sqrt((radius[:, :3] ** 2).sum(axis=1))[:, None]
+    b_norm = np.linalg.norm(b, axis=1)[None]
+    far = np.sqrt(sum(np.maximum(np.abs(r.lo), np.abs(r.hi)) ** 2
+                      for r in enclosures.relative))
+    rho_min = enclosures.lengths.lo
+    a1, a2 = s_p + b_norm * s_q, b_norm * s_q**2
+    eps_d = b_norm * s_q**3 / 6.0
+    eps_e = (3.0 * s_q**2 * s_p + far * s_q**3) / 6.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        eps_rho = (6.0 * a1 * a2 / rho_min + b_norm * s_q**3 + 3.0 * a1**3 / rho_min**2) / 6.0
+    eps_rho = np.where(rho_min > 0, eps_rho, np.inf)
+    remainder = np.concatenate([np.repeat(eps_d[..., None], 3, axis=2),
+                                np.repeat(eps_e[..., None], 3, axis=2), eps_rho[..., None]],
+                               axis=2) * (1.0 + 1e-12)
+    return _Taylor2(rows=rows.reshape(n, 42), jacobian=jacobian.reshape(n, 42, 6),
+                    hessian=hessian.reshape(n, 42, 6, 6), remainder=remainder.reshape(n, 42),
+                    radius=radius)
+
+
+def _taylor2_bound(model: _Taylor2, q: FloatArray) -> FloatArray:
+    r"""Upper bound of :math:`g^TQg` over the box from the second-order model
+    :math:`g = g_c + J\delta + \tfrac12H[\delta,\delta] + \epsilon_3` (:math:`Q \succeq 0`):
+    with :math:`S = J^TQJ + \sum_a (Qg_c)_a H_a` (half the Hessian of :math:`d` at the
+    centre) and :math:`S^+` its positive part,
+
+    .. math::  g_c^TQg_c + \max_{\text{vertices } \delta}(2g_c^TQJ\delta + \delta^TS^+\delta)
+               + \|J\delta\|_Q\|h\|_Q + \tfrac14\|h\|_Q^2
+               + 2(|Qg_c| + |QJ|r + \tfrac12|Q|h)^T|\epsilon_3| + |\epsilon_3|^T|Q||\epsilon_3|
+
+    where :math:`h = |H|[r, r] \ge |H[\delta,\delta]|` and :math:`\|x\|_Q^2 \le
+    |x|^T|Q||x|`: the convex quadratic's maximum over a box is at a vertex."""
+    g = model.rows[..., None]
+    jac, eps, r = model.jacobian, model.remainder[..., None], model.radius
+    qg = q @ g  # (n, 42, 1)
+    value = (g * qg).sum(axis=(1, 2))
+    gradient = 2.0 * (jac.transpose(0, 2, 1) @ qg)[..., 0]  # (n, 6)
+    qj = q @ jac
+    half_hessian = jac.transpose(0, 2, 1) @ qj + np.einsum("na,naij->nij", qg[..., 0],
+                                                             model.hessian)
+    half_hessian = 0.5 * (half_hessian + half_hessian.transpose(0, 2, 1))
+    values, vectors = np.linalg.eigh(half_hessian)
+    positive = np.einsum("nij,nj,nkj->nik", vectors, np.maximum(values, 0.0), vectors)
+    steps = _SIGNS[None] * r[:, None, :]  # (n, 64, 6)
+    vertex = (steps * gradient[:, None, :]).sum(axis=2) + np.einsum(
+        "nvi,nij,nvj->nv", steps, positive, steps)
+    # the positive part's rounding: pad by the eigenvalues' scale
+    vertex_max = vertex.max(axis=1) + 1e-12 * np.abs(values).max(axis=1) * (r**2).sum(axis=1)
+    absolute = np.abs(q)
+    h = np.einsum("naij,ni,nj->na", np.abs(model.hessian), r, r)[..., None]  # (n, 42, 1)
+    with np.errstate(invalid="ignore"):
+        linear_norm = np.sqrt((r * (np.abs(jac.transpose(0, 2, 1) @ qj) @ r[..., None])[..., 0])
+                              .sum(axis=1))
+        h_norm = np.sqrt((h * (absolute @ h)).sum(axis=(1, 2)))
+        reach = np.abs(qg) + np.abs(qj) @ r[..., None] + 0.5 * (absolute @ h)
+        tail = 2.0 * (reach * eps).sum(axis=(1, 2)) + (eps * (absolute @ eps)).sum(axis=(1, 2))
+    bound = value + vertex_max + linear_norm * h_norm + 0.25 * h_norm**2 + tail
+    magnitude = (np.abs(g) * (absolute @ np.abs(g))).sum(axis=(1, 2))
+    return bound * (1.0 + BOUND_PAD) + 1e-12 * magnitude
+
+
 class PerLegVariance:
     r"""Enclosure of :math:`d(X) = \sum_i g_i^TM_i^{-1}g_i` (block-diagonal information)."""
 
@@ -334,14 +516,22 @@ class PerLegVariance:
         for leg in range(6):
             self.q[7 * leg:7 * leg + 7, 7 * leg:7 * leg + 7] = blocks[leg]
 
-    def upper(self, enclosures: _LegEnclosures, model: _Taylor
+    def upper(self, enclosures: _LegEnclosures, model: _Taylor,
+              second_order: Callable[[np.ndarray], _Taylor2], threshold: float = -np.inf
               ) -> tuple[FloatArray, FloatArray]:
-        """Bounds ``(n,)`` over the boxes and what each side costs ``(n, 6)``."""
+        """Bounds ``(n,)`` over the boxes (the least of the three enclosures; the costly
+        second-order one, ``second_order(indices)``, only where the others are between
+        ``threshold`` and :data:`SECOND_ORDER_RANGE` times it: small boxes that may close)
+        and what each side costs ``(n, 6)``."""
         rows = _rows(enclosures)
         n = rows.lo.shape[0]
         taylor, score = _taylor_bound(model, self.q)
-        return np.fmin(_quadratic_bound(rows.mid.reshape(n, 42), rows.rad.reshape(n, 42),
-                                           self.q), taylor), score
+        bound = np.fmin(_quadratic_bound(rows.mid.reshape(n, 42), rows.rad.reshape(n, 42),
+                                         self.q), taylor)
+        again = np.flatnonzero((bound > threshold) & (bound <= SECOND_ORDER_RANGE * threshold))
+        if again.size:
+            bound[again] = np.fmin(bound[again], _taylor2_bound(second_order(again), self.q))
+        return bound, score
 
 
 class JointVariance:
@@ -403,9 +593,10 @@ class JointVariance:
         weight[rows_bad[:, None], index[None, :], index[None, :]] = crude[rows_bad]
         return weight
 
-    def upper(self, enclosures: _LegEnclosures, model: _Taylor
+    def upper(self, enclosures: _LegEnclosures, model: _Taylor,
+              second_order: Callable[[np.ndarray], _Taylor2], threshold: float = -np.inf
               ) -> tuple[FloatArray, FloatArray]:
-        """Bounds ``(n,)`` over the boxes and what each side costs ``(n, 6)``."""
+        """As :meth:`PerLegVariance.upper`."""
         rows = _rows(enclosures)
         n = rows.lo.shape[0]
         score = np.full((n, 6), np.nan)
@@ -419,9 +610,14 @@ class JointVariance:
             sub = _Taylor(rows=model.rows[good], jacobian=model.jacobian[good],
                           remainder=model.remainder[good], radius=model.radius[good])
             taylor, score[good] = _taylor_bound(sub, q)
-            bound[good] = np.fmin(_quadratic_bound(rows.mid[good].reshape(-1, 42),
-                                                      rows.rad[good].reshape(-1, 42), q),
-                                     taylor)
+            cheap = np.fmin(_quadratic_bound(rows.mid[good].reshape(-1, 42),
+                                             rows.rad[good].reshape(-1, 42), q), taylor)
+            again = np.flatnonzero((cheap > threshold)
+                                   & (cheap <= SECOND_ORDER_RANGE * threshold))
+            if again.size:
+                cheap[again] = np.fmin(cheap[again], _taylor2_bound(
+                    second_order(good[again]), q[again]))
+            bound[good] = cheap
         return bound, score
 
 
@@ -474,12 +670,17 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
         if alive.size == 0:
             continue
         sub = enclosures.take(alive)
-        model = _taylor(geometry, clo[alive], chi[alive], sub)
-        own, score = variance.upper(sub, model)
+        sub_lo, sub_hi = sub.lo, sub.hi  # contracted
+        model = _taylor(geometry, sub_lo, sub_hi, sub)
+
+        def second_order(index: np.ndarray) -> _Taylor2:
+            return _taylor2(geometry, sub_lo[index], sub_hi[index], sub.take(index))
+
+        own, score = variance.upper(sub, model, second_order, best * (1.0 + tolerance))
         child_axes = np.where(np.isfinite(score).all(axis=1) & (own < np.inf),
                               np.argmax(np.nan_to_num(score, nan=-1.0), axis=1), -1)
         child_upper = np.minimum(np.where(np.isnan(own), np.inf, own), parent[alive])
-        centres = 0.5 * (clo[alive] + chi[alive])
+        centres = 0.5 * (sub_lo + sub_hi)
         feasible = platform.is_feasible(centres)
         if feasible.any():
             readings = platform.inverse_kinematics(centres[feasible])
@@ -495,8 +696,8 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
         if done.any():
             closed_max = max(closed_max, float(child_upper[done].max()))
         open_ = ~done
-        lo = np.vstack([lo, clo[alive][open_]])
-        hi = np.vstack([hi, chi[alive][open_]])
+        lo = np.vstack([lo, sub_lo[open_]])
+        hi = np.vstack([hi, sub_hi[open_]])
         upper = np.concatenate([upper, child_upper[open_]])
         axes = np.concatenate([axes, child_axes[open_]])
         meter.update(clo.shape[0])
