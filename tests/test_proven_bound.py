@@ -98,8 +98,9 @@ def test_box_bounds_hold_at_every_sampled_pose(platforms, name, information):
         lo, hi = centres - half_width * scale, centres + half_width * scale
         legs = _enclose_legs(geometry, lo, hi, 0.0)
         assert legs.possible.all()  # boxes around feasible poses are never discarded
-        bound = enclosure.upper(legs, _taylor(geometry, lo, hi, legs), lambda k: _taylor2(
-            geometry, lo[k], hi[k], legs.take(k)))[0]
+        bound = enclosure.upper(legs, _taylor(geometry, legs.lo, legs.hi, legs),
+                                lambda k, legs=legs: _taylor2(geometry, legs.lo[k], legs.hi[k],
+                                                              legs.take(k)))[0]
         finite += np.isfinite(bound).sum()
         for trial in range(12):
             unit = corners[rng.integers(0, 64, size=60)] if trial < 4 else rng.uniform(
@@ -187,7 +188,7 @@ def _vertex_poses(platform, stroke_margin, on_stroke=4, starts=2, seed=0):
     for legs in itertools.combinations(range(6), on_stroke):
         cones = [k for k in range(6) if k not in legs]
         for code in itertools.product(ends, repeat=on_stroke):
-            def residual(z, legs=list(legs), code=np.array(code), cones=cones):
+            def residual(z, legs=legs, code=code, cones=cones):
                 pose = (z * scale)[None]
                 vectors, _ = closed_form.leg_vectors(pose, geometry.base_anchors,
                                                      geometry.platform_anchors)
@@ -196,7 +197,7 @@ def _vertex_poses(platform, stroke_margin, on_stroke=4, starts=2, seed=0):
                 cosines = np.einsum("ki,ki->k", local, platform_axes) / lengths
                 angles = np.arccos(np.clip(cosines, -1.0, 1.0))
                 readings = lengths - geometry.leg_offsets
-                return np.concatenate([(readings[legs] - code) / (high - low),
+                return np.concatenate([(readings[list(legs)] - np.array(code)) / (high - low),
                                        angles[cones] - limit])
             for start in initial:
                 solution = least_squares(residual, start / scale, xtol=1e-14, ftol=1e-14,

@@ -16,6 +16,9 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
   images :math:`e_i = R^T d_i = b_i + R^T(P - a_i)` and the lengths
   :math:`\rho_i^2 = \|d_i\|^2 = \|e_i\|^2 = \|P-a_i\|^2 + \|b_i\|^2 + 2(P-a_i)\cdot Rb_i`
   (the three enclosures intersected).
+* **Contraction.**  The position sides of a box are shrunk to what the legs' maximal lengths
+  allow given its angles (:func:`_contract_positions`); the part cut away holds no feasible
+  pose.
 * **Discarding.**  A box is dropped when some leg certainly violates its stroke
   (:math:`\rho_i - l_i` outside the reading range, with the stroke margin and the
   feasibility tolerance), its base cone (:math:`d_i\cdot n^a_i/\rho_i < \cos\alpha`) or its
@@ -31,9 +34,12 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
   :math:`V(X)`; over the box :math:`V^{-1} \preceq W` (:meth:`JointVariance.precision_upper`:
   :math:`V \succeq (1-\eta)V_c` from the structure :math:`V = F\Sigma F^T + D`), so
   :math:`d \le g^TQg` with :math:`Q_{(i,a),(j,b)} = W_{ij}(M^{-1})_{(i,a),(j,b)}`.
-* **Taylor form** (the tighter of the two, :func:`_taylor_bound`): :math:`g = g(c) +
-  J(c)\delta + \epsilon` with :math:`\epsilon` bounded from second-derivative norms; the
-  linear part of :math:`d` is maximized over the box exactly.
+* **Taylor forms** (the least of the three bounds is kept): first order,
+  :math:`g = g(c) + J(c)\delta + \epsilon` with :math:`\epsilon` bounded from
+  second-derivative norms and the linear part of :math:`d` maximized over the box exactly
+  (:func:`_taylor_bound`); second order on boxes near closing, :math:`g = g(c) + J\delta +
+  \tfrac12H[\delta,\delta] + \epsilon_3` with the convex part of the quadratic model of
+  :math:`d` maximized exactly at the box's vertices (:func:`_taylor2_bound`).
 * **Branching.**  The boxes with the largest upper bounds are bisected along the side that
   costs their bound most (the widest, positions over the length scale and angles in rad,
   while the bound is infinite); a child keeps the smaller of its
@@ -42,10 +48,13 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
   closed.  The result :math:`U` is the largest bound of the closed and open boxes: proven
   whether or not the gap closed before the budget ran out (then it is only looser).
 
-Floating point: besides the outward rounding, :math:`V_-` is lowered by a further
-``1e-10`` of its norm (so its computed inverse, condition number checked below ``1e8``,
-still dominates :math:`V^{-1}`), and every box bound is raised by ``1e-8`` relative plus the
-worst rounding of the quadratic form.
+Floating point: the enclosures are rounded outward; the Taylor models' centre values
+(:math:`g`, :math:`J`, :math:`H`, :math:`V_c^{-1}`) are computed in double precision, not in
+interval arithmetic, and their rounding (about 1e-15 relative, condition of :math:`V_c` checked
+below 1e8) is covered by pads instead: every box bound is raised by ``1e-8`` relative plus
+``1e-12`` of :math:`|g|^T|Q||g|` (the worst cancellation in the quadratic form), the smallest
+eigenvalue of :math:`V_c` lowered by ``1e-9`` relative and :math:`\eta` raised by ``1e-9``.
+That part is an argument on rounding errors, not an interval proof.
 """
 
 from __future__ import annotations
@@ -151,9 +160,8 @@ def _contract_positions(geometry: Geometry, lo: FloatArray, hi: FloatArray,
                         ) -> tuple[FloatArray, FloatArray, np.ndarray]:
     r"""Shrink the position sides of boxes to what the legs' maximal lengths allow: with
     :math:`t_i = Rb_i - a_i` (enclosed from the angles alone) and
-    :math:`\|P + t_i\| \le ho^{\max}_i = L_{\max} + l_i`, each component obeys
-    :math:`|P_c + t_{ic}| \le \sqrt{(ho^{\max}_i)^2 - \sum_{c' 
-e c}\min(P_{c'} +
+    :math:`\|P + t_i\| \le \rho^{\max}_i = L_{\max} + l_i`, each component obeys
+    :math:`|P_c + t_{ic}| \le \sqrt{(\rho^{\max}_i)^2 - \sum_{c' \ne c}\min(P_{c'} +
     t_{ic'})^2}`.  The part cut away holds no feasible pose.  Returns the contracted boxes
     and which became empty."""
     a = geometry.base_anchors
@@ -202,7 +210,7 @@ def _enclose_legs(geometry: Geometry, lo: FloatArray, hi: FloatArray, stroke_mar
     squared = squared.intersect(platform_legs[0].square() + platform_legs[1].square()
                                 + platform_legs[2].square())
     direct = (relative[0].square() + relative[1].square() + relative[2].square()
-              + float(0.0) + np.einsum("kc,kc->k", b, b)) + 2.0 * (
+              + np.einsum("kc,kc->k", b, b)) + 2.0 * (
         relative[0] * rotated[0] + relative[1] * rotated[1] + relative[2] * rotated[2])
     squared = squared.intersect(direct)
     lengths = squared.sqrt()
@@ -549,7 +557,8 @@ class JointVariance:
         self.floor = (1e-9 * geometry.length_scale_m**2) ** 2
 
     def precision_upper(self, enclosures: _LegEnclosures) -> FloatArray:
-        r""":math:`W \succeq V(X)^{-1}` over each box ``(n, 6, 6)``.  :math:`V = F\Sigma F^T + D` with :math:`F_i = [d_i^T, ((Rb_i)\times
+        r""":math:`W \succeq V(X)^{-1}` over each box ``(n, 6, 6)``.
+        :math:`V = F\Sigma F^T + D` with :math:`F_i = [d_i^T, ((Rb_i)\times
         d_i)^TE(q)]`, :math:`\Sigma` the pose noise variances and :math:`D` diagonal
         (reading noise, floor).  With :math:`F = F_c + \Delta F`, :math:`|\Delta F| \le
         R_F`, :math:`D \in D_c \pm R_D` over the box, :math:`V_c = F_c\Sigma F_c^T + D_c`,
@@ -625,7 +634,8 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
                       variance_of, best_variance: float, best_pose: FloatArray,
                       stroke_margin: float = 0.0, tolerance: float = 0.02,
                       time_budget_s: float = 60.0, max_boxes: int = 20_000_000,
-                      batch: int = 2048, progress: bool = False, debug: bool = False) -> ProvenBound:
+                      batch: int = 2048, progress: bool = False, debug: bool = False
+                      ) -> ProvenBound:
     """Branch and bound (module docstring) from the best value found so far
     (``best_variance`` at the feasible ``best_pose``, e.g. the local search's);
     ``variance_of(poses (n, 6)) -> (n,)`` evaluates the variance function exactly."""
@@ -673,8 +683,9 @@ def prove_upper_bound(platform: Platform, variance: PerLegVariance | JointVarian
         sub_lo, sub_hi = sub.lo, sub.hi  # contracted
         model = _taylor(geometry, sub_lo, sub_hi, sub)
 
-        def second_order(index: np.ndarray) -> _Taylor2:
-            return _taylor2(geometry, sub_lo[index], sub_hi[index], sub.take(index))
+        def second_order(index: np.ndarray, lo_: FloatArray = sub_lo, hi_: FloatArray = sub_hi,
+                         legs_: _LegEnclosures = sub) -> _Taylor2:
+            return _taylor2(geometry, lo_[index], hi_[index], legs_.take(index))
 
         own, score = variance.upper(sub, model, second_order, best * (1.0 + tolerance))
         child_axes = np.where(np.isfinite(score).all(axis=1) & (own < np.inf),
