@@ -6,6 +6,7 @@ vertex poses) on three architectures, per-leg and joint information."""
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -255,3 +256,30 @@ def test_plans_print_the_search_as_an_estimate_and_the_proof_with_a_bound(platfo
     line = [t for t in proven.summary().splitlines() if "continuous" in t][0]
     assert "<=" in line and ">=" in line and "proven" in line
     assert proven.to_dict()["certificate"]["continuous_bound_proven"] is True
+
+
+def test_the_cli_proves_on_request(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from hexapods import geometry_file
+
+    out = tmp_path / "plan.json"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-m", "gough_pin.cli", "plan", "--urdf",
+                           str(geometry_file("vertical_horizontal")), "--prove-bound", "2",
+                           "--out", str(out)], capture_output=True, text=True, env=env,
+                          check=False)
+    assert done.returncode == 0, done.stderr
+    line = [t for t in done.stdout.splitlines() if "continuous" in t][0]
+    assert "(proven)" in line and "<=" in line
+    certificate = json.loads(out.read_text())["certificate"]
+    assert certificate["continuous_bound_proven"] is True
+    assert certificate["continuous_variance_bound"] >= certificate["continuous_max_variance"]
+    refused = subprocess.run([sys.executable, "-m", "gough_pin.cli", "plan", "--prove-bound",
+                              "-1", "--out", str(tmp_path / "x.json")], capture_output=True,
+                             text=True, env=env, check=False)
+    assert refused.returncode == 2 and "--prove-bound" in refused.stderr
