@@ -283,3 +283,22 @@ def test_the_cli_proves_on_request(tmp_path):
                               "-1", "--out", str(tmp_path / "x.json")], capture_output=True,
                              text=True, env=env, check=False)
     assert refused.returncode == 2 and "--prove-bound" in refused.stderr
+
+
+@pytest.mark.slow
+def test_the_bound_closes_on_a_small_stroke_rig_above_what_the_search_misses(platforms):
+    """Three vertical and three horizontal legs, per-leg information: the branch-and-bound
+    closes its gap (5 %) within a box budget, far above the local search's value (so that
+    value is no bound), and its best pose is feasible."""
+    platform = platforms["vertical_horizontal"]
+    result, enclosure, exact = _variance_models(platform, "per-leg")
+    margin = result.candidates.stroke_margin
+    search = maximize_variance(platform, result.candidates.poses,
+                               exact(result.candidates.poses), exact, stroke_margin=margin)
+    proven = prove_upper_bound(platform, enclosure, exact, search.max_variance, search.pose,
+                               stroke_margin=margin, tolerance=0.05, time_budget_s=600.0,
+                               max_boxes=400_000)
+    assert proven.gap_closed
+    assert proven.upper_bound <= 1.05 * proven.best_variance
+    assert proven.best_variance > 1.1 * search.max_variance
+    assert platform.is_feasible(proven.best_pose)
