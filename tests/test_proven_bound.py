@@ -302,3 +302,32 @@ def test_the_bound_closes_on_a_small_stroke_rig_above_what_the_search_misses(pla
     assert proven.upper_bound <= 1.05 * proven.best_variance
     assert proven.best_variance > 1.1 * search.max_variance
     assert platform.is_feasible(proven.best_pose)
+
+
+@pytest.mark.parametrize("half_width", [1e-4, 1e-2, 5e-2])
+def test_the_angle_columns_enclosure_holds_every_sampled_pose(platforms, half_width):
+    """The Taylor enclosure of the pose-noise gradients' angle columns, against the closed
+    form ((R b) x d)^T E(q) at poses sampled in each box (vertices included)."""
+    from gough_pin import closed_form
+    from gough_pin.design.proven_bound import _angle_columns_taylor
+    from gough_pin.pose import euler_rate_matrix
+
+    platform = platforms["default"]
+    geometry = platform.geometry
+    centres = random_feasible_poses(platform, 50, seed=1)
+    scale = np.array([geometry.length_scale_m] * 3 + [1.0] * 3)
+    legs = _enclose_legs(geometry, centres - half_width * scale, centres + half_width * scale,
+                         0.0)
+    columns = _angle_columns_taylor(geometry, legs)
+    rng = np.random.default_rng(4)
+    for trial in range(40):
+        unit = rng.integers(0, 2, size=centres.shape) if trial < 10 else rng.uniform(
+            size=centres.shape)
+        poses = legs.lo + unit * (legs.hi - legs.lo)
+        vectors, rotated = closed_form.leg_vectors(poses, geometry.base_anchors,
+                                                   geometry.platform_anchors)
+        exact = np.einsum("nki,nij->nkj", np.cross(rotated, vectors),
+                          euler_rate_matrix(poses[:, 3:]))
+        for k in range(3):
+            assert (exact[..., k] >= columns[k].lo).all()
+            assert (exact[..., k] <= columns[k].hi).all()

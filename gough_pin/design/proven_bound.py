@@ -512,6 +512,54 @@ def _taylor2_bound(model: _Taylor2, q: FloatArray) -> FloatArray:
     return bound * (1.0 + BOUND_PAD) + 1e-12 * magnitude
 
 
+def _angle_columns_taylor(geometry: Geometry, enclosures: _LegEnclosures) -> list[Interval]:
+    r"""First-order Taylor enclosures of the angle columns :math:`t_{ik} = ((Rb_i)\times
+    (P - a_i))\cdot\omega_k` of the pose-noise gradients (:math:`\omega_k` the columns of
+    :math:`E(q)`: :math:`R_zR_ye_x`, :math:`R_ze_y`, :math:`e_z`), ``(n, 6)`` each: the
+    gradient at the box centre plus, from :math:`\|(Rb)^{(m)}\| \le \|b\|s_q^m`,
+    :math:`\|\omega^{(m)}\| \le s_q^m`, :math:`\|p'\| \le s_P`, :math:`\|p\| \le
+    \max\|P - a\|` along a segment, the remainder
+    :math:`\tfrac12|t''| \le 2\|b\|s_q(\max\|P - a\|\,s_q + s_P)`.  (The naive interval
+    evaluation is about twice as wide.)"""
+    a, b = geometry.base_anchors, geometry.platform_anchors
+    lo, hi = enclosures.lo, enclosures.hi
+    centre = 0.5 * (lo + hi)
+    radius = np.nextafter(np.maximum(hi - centre, centre - lo), np.inf)
+    (rx, rx1, _), (ry, ry1, _), (rz, rz1, _) = _rotation_factors(centre[:, 3:])
+    rot = rz @ ry @ rx
+    d_rot = [rz @ ry @ rx1, rz @ ry1 @ rx, rz1 @ ry @ rx]
+    e_x, e_y, e_z = np.eye(3)
+    n = centre.shape[0]
+    omega = [rz @ ry @ e_x, rz @ e_y, np.broadcast_to(e_z, (n, 3))]
+    zero = np.zeros((n, 3))
+    d_omega = [[zero, rz @ ry1 @ e_x, rz1 @ ry @ e_x], [zero, zero, rz1 @ e_y],
+               [zero, zero, zero]]
+    relative = centre[:, None, :3] - a[None]  # (n, 6, 3)
+    rotated = np.einsum("nij,kj->nki", rot, b)
+    moment = np.cross(rotated, relative)  # (n, 6, 3)
+    s_q = radius[:, 3:].sum(axis=1)[:, None]
+    s_p = np.sqrt((radius[:, :3] ** 2).sum(axis=1))[:, None]
+    b_norm = np.linalg.norm(b, axis=1)[None]
+    far = np.sqrt(sum(np.maximum(np.abs(r.lo), np.abs(r.hi)) ** 2
+                      for r in enclosures.relative))
+    remainder = 2.0 * b_norm * s_q * (far * s_q + s_p) * (1.0 + 1e-12)
+    columns = []
+    for k in range(3):
+        value = np.einsum("nki,ni->nk", moment, omega[k])
+        spread = np.zeros_like(value)
+        by_position = np.cross(omega[k][:, None, :], rotated)  # d t / d P
+        for c in range(3):
+            spread += np.abs(by_position[:, :, c]) * radius[:, c:c + 1]
+        for j in range(3):
+            d_rotated = np.einsum("nij,kj->nki", d_rot[j], b)
+            slope = np.einsum("nki,ni->nk", np.cross(d_rotated, relative), omega[k]) + \
+                np.einsum("nki,ni->nk", moment, d_omega[k][j])
+            spread += np.abs(slope) * radius[:, 3 + j:4 + j]
+        half = (spread + remainder) * (1.0 + 1e-12) + 1e-15 * np.abs(value)
+        columns.append(Interval(value - half, value + half))
+    return columns
+
+
 class PerLegVariance:
     r"""Enclosure of :math:`d(X) = \sum_i g_i^TM_i^{-1}g_i` (block-diagonal information)."""
 
@@ -577,6 +625,8 @@ class JointVariance:
         w = iv.cross(e.rotated, e.relative)  # (R b) x d = (R b) x (P - a)
         # t = w^T E(q): E columns [c3 c2, s3 c2, -s2], [-s3, c3, 0], [0, 0, 1]
         t = [w[0] * (c3 * c2) + w[1] * (s3 * c2) - w[2] * s2, w[1] * c3 - w[0] * s3, w[2]]
+        t = [t[k].intersect(taylor) for k, taylor in enumerate(
+            _angle_columns_taylor(self.geometry, e))]
         columns = list(e.legs) + t
         f_centre = np.stack([c.mid for c in columns], axis=2)  # (n, 6, 6)
         f_radius = np.stack([c.rad for c in columns], axis=2)
