@@ -49,6 +49,8 @@ def main() -> None:
     parser.add_argument("--budget", type=float, default=60.0, help="seconds per bound")
     parser.add_argument("--repeats", type=int, default=3, help="runs on the default platform")
     parser.add_argument("--only-default", action="store_true")
+    parser.add_argument("--information", choices=["per-leg", "joint"], action="append",
+                        help="only this information (repeatable; default both)")
     args = parser.parse_args()
     platforms = {"default": gough_pin.load_platform()}
     if not args.only_default:
@@ -58,7 +60,7 @@ def main() -> None:
           "| proven U | U / best | gap closed | boxes | seconds |\n|---|---|---|---|---|---|---|"
           "---|---|")
     for name, platform in platforms.items():
-        for information in ("per-leg", "joint"):
+        for information in args.information or ("per-leg", "joint"):
             result, enclosure, exact = _models(platform, information)
             margin = result.candidates.stroke_margin
             search = maximize_variance(platform, result.candidates.poses,

@@ -10,7 +10,9 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
   hence :math:`|P - a_i|_\infty \le L_{\max} + l_i + \|b_i\|` for each leg: the intersection
   of these boxes (and of the controller's pose limits) holds every feasible position; the
   angles cover one period, :math:`q_1, q_3 \in [-\pi, \pi]`, :math:`q_2 \in [-\pi/2, \pi/2]`
-  (every rotation has such Euler angles).
+  (every rotation has such Euler angles, as :func:`gough_pin.pose.euler_from_rotation` gives
+  them; the per-leg variance depends on the rotation only, the joint one through the
+  Euler-angle noise also on the angles, so it is bounded for poses written this way).
 * **Enclosures** (:mod:`gough_pin.design.interval`, rounded outward) over a box of poses:
   the rotation's entries, the leg vectors :math:`d_i = (P - a_i) + Rb_i`, their platform-frame
   images :math:`e_i = R^T d_i = b_i + R^T(P - a_i)` and the lengths
@@ -32,7 +34,8 @@ lower estimate of it.  Here an interval branch-and-bound proves an upper bound :
   Per-leg information: :math:`Q = \mathrm{diag}_i M_i^{-1}`.  Joint (GLS) information:
   :math:`d = \mathrm{tr}(V^{-1}JM^{-1}J^T)` with the pose's constraint covariance
   :math:`V(X)`; over the box :math:`V^{-1} \preceq W` (:meth:`JointVariance.precision_upper`:
-  :math:`V \succeq (1-\eta)V_c` from the structure :math:`V = F\Sigma F^T + D`), so
+  :math:`V \succeq (1-\eta)V_c` from the structure :math:`V = F\Sigma F^T + D`, the angle
+  columns of :math:`F` enclosed by a first-order Taylor form, :func:`_angle_columns_taylor`), so
   :math:`d \le g^TQg` with :math:`Q_{(i,a),(j,b)} = W_{ij}(M^{-1})_{(i,a),(j,b)}`.
 * **Taylor forms** (the least of the three bounds is kept): first order,
   :math:`g = g(c) + J(c)\delta + \epsilon` with :math:`\epsilon` bounded from
