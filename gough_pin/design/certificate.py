@@ -78,7 +78,7 @@ class Certificate:
             return (f"over the continuous workspace: max variance <= "
                     f"{self.continuous_variance_bound:.4g} (proven, interval branch-and-bound"
                     f"{'' if self.continuous_gap_closed else ', budget out: loose'}), "
-                    f"plan D-efficiency >= {self.continuous_efficiency_bound:.4f} (proven); "
+                    f"plan D-efficiency >= {self.continuous_efficiency_bound:.4g} (proven); "
                     + found)
         return (f"over the continuous workspace: {found} by a local search, plan D-efficiency "
                 f"estimate {self.continuous_efficiency_estimate:.4f} (an estimate, not a "
