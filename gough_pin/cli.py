@@ -434,7 +434,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     from gough_pin import cli_report
 
     report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,
-                                                           result, validation, noise)
+                                                           result, validation, noise, lines)
     if distinct_pose_count(platform.geometry, poses) == MIN_POSES:
         report["warnings"].append(
             f"exactly {MIN_POSES} distinct poses for {MIN_POSES} parameters per leg: no "

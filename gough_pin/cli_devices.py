@@ -188,7 +188,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     from gough_pin.cli_report import forward_certificate
 
     report["certificate"] = forward_certificate(args, platform, device, readings, rows, fit,
-                                                held_rows, noise, prior)
+                                                held_rows, noise, prior, first_line)
     for warning in warnings:
         print(f"warning: {warning}", file=sys.stderr)
     device_path = files["device file"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,10 +21,6 @@ from gough_pin.pose import FloatArray
 
 EPILOG = ("example: gough-pin report --calibration cal.report.json --out cert.html --out "
           "cert.pdf")
-#: The measurement CSV's header is line 1: row 0 is line 2.
-FIRST_LINE = 2
-
-
 def add_calibrate_options(calibrate: argparse.ArgumentParser) -> None:
     """``calibrate --plan``: the plan the poses came from (recorded for the certificate)."""
     calibrate.add_argument("--plan", help="the plan JSON the measured poses came from: its "
@@ -50,10 +46,11 @@ def _calibrate_inputs(args: argparse.Namespace, platform: Any) -> dict[str, Any]
 
 
 def inverse_certificate(args: argparse.Namespace, platform: Any, poses: FloatArray,
-                        readings: FloatArray, result: Any, validation: Any, noise: Any
-                        ) -> dict[str, Any]:
+                        readings: FloatArray, result: Any, validation: Any, noise: Any,
+                        lines: Sequence[int]) -> dict[str, Any]:
     """The certificate record of an inverse-method calibration: leg-length residuals (measured
-    reading minus the calibrated model's reading at the measured pose) of every pose."""
+    reading minus the calibrated model's reading at the measured pose) of every pose;
+    ``lines``: each pose's line in the measurement file."""
     from gough_pin import closed_form
 
     g = result.geometry
@@ -67,16 +64,17 @@ def inverse_certificate(args: argparse.Namespace, platform: Any, poses: FloatArr
         noise=noise, nominal=platform.geometry, nominal_source=str(platform.source),
         inputs=_calibrate_inputs(args, platform),
         residual_columns=[f"leg {k + 1}" for k in range(6)],
-        residuals=readings - model, residual_units=["m"] * 6, first_line=FIRST_LINE,
+        residuals=readings - model, residual_units=["m"] * 6, lines=lines,
         held_out=held, plan=getattr(args, "plan", None), prior_std_m=result.prior_std_m)
 
 
 def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
                         readings: FloatArray, rows: FloatArray, fit: Any,
-                        held_rows: FloatArray, noise: Any, prior: Any) -> dict[str, Any]:
+                        held_rows: FloatArray, noise: Any, prior: Any, lines: Sequence[int]
+                        ) -> dict[str, Any]:
     """The certificate record of a forward-method calibration (pose or points device):
     residuals measured minus predicted of every pose, the covariance over all unknowns and
-    their nominal values."""
+    their nominal values; ``lines``: each pose's line in the measurement file."""
     from gough_pin.calibration.devices import PointsDevice
     from gough_pin.calibration.identification import resolve_prior
 
@@ -107,7 +105,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
                     "modelled", **extra_instrument},
         noise=noise, nominal=platform.geometry, nominal_source=str(platform.source),
         inputs=_calibrate_inputs(args, platform), residual_columns=columns, residuals=residuals,
-        residual_units=units, first_line=FIRST_LINE, held_out=[int(r) for r in held_rows],
+        residual_units=units, lines=lines, held_out=[int(r) for r in held_rows],
         plan=getattr(args, "plan", None),
         prior_std_m=resolve_prior(platform.geometry, prior),
         extra={"covariance": np.asarray(fit.covariance).tolist(),

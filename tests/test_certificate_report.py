@@ -152,8 +152,9 @@ def test_certificate_renders_every_section_in_chromium_and_as_pdf(inverse_calibr
     assert "not recorded" not in text.lower()
     for name in ("a1_x", "b6_z", "l6", "U (k = 2)", "µm"):
         assert name in text
-    # the outlier is named by file line and leg, and why
-    assert f"outlier: leg {OUTLIER_LEG}" in text and "|r/σ| > 6" in text
+    # the outlier pose is named (by file line in the table) and the rule that removed it
+    assert "outlier: pose removed" in text and "T = rᵀ Q⁺ r" in text
+    assert "Minimal detectable bias" in text and "effective parameters" in text
     assert page["overflow_1280"] <= 0
     for width in (800, 1280):
         assert _not_blank(page[f"shot_{width}"])
@@ -256,10 +257,74 @@ def test_points_device_certificate_shows_residuals_by_target(points_calibration,
     assert page["errors"] == []
     assert [h.split(". ", 1)[1] for h in page["headings"]] == SECTION_TITLES
     text = page["text"]
-    for phrase in ("|r| target 1", "|r| target 3", "removes no outliers", "frame_wz", "t3_z",
+    for phrase in ("|r| target 1", "|r| target 3", "None removed: every tracker shot passes",
+                   "Minimal detectable bias", "frame_wz", "t3_z",
                    "gauge dimension", "No plan recorded"):
         assert phrase in text, phrase
     assert _not_blank(page["shot_1280"])
+
+
+def _section(page: str, title: str) -> str:
+    from gough_pin.calibration.certificate_report import slug
+
+    return page.split(f'<section id="{slug(title)}">', 1)[1].split("</section>", 1)[0]
+
+
+def _rows(html_table: str) -> list[list[str]]:
+    body = html_table.split("<tbody>", 1)[1].split("</tbody>", 1)[0]
+    return [[c.split("</td>")[0] for c in row.split("<td>")[1:]]
+            for row in body.split("<tr>")[1:]]
+
+
+def _outlier_page(report: dict, lines: list[int]) -> None:
+    """The removed pose is the bad one, named by its file line in the outlier and residual
+    tables; its test statistic, recomputed from the stored group statistics, is over the
+    critical value, and no fitted pose is."""
+    from scipy.stats import chi2
+
+    checks = report["validation"]["checks"]
+    page = certificate_html(report, map_points=5)
+    outliers = _section(page, "Outliers removed")
+    removed = _rows(outliers.split("</table>", 1)[0])
+    assert [int(r[0]) for r in removed] == [lines[OUTLIER_ROW]]
+    assert f"(leg {OUTLIER_LEG})" in removed[0][1]
+    critical = chi2.isf(1e-3 / len(lines), 6)
+    assert float(removed[0][2]) > critical
+    assert float(removed[0][4]) == pytest.approx(critical, rel=1e-3)
+    fitted = [g for g in range(len(lines)) if g != OUTLIER_ROW and g not in
+              report["certificate"]["residuals"]["held_out_rows"]]
+    closest = _rows(outliers.split("</table>", 2)[1])
+    worst = max(fitted, key=lambda g: checks["group_statistic"][g])
+    assert int(closest[0][0]) == lines[worst]
+    assert float(closest[0][4]) < 1.0
+    residuals = _rows(_section(page, "Residuals").split("</table>", 1)[0])
+    noted = [int(r[0]) for r in residuals if "outlier: pose removed" in r[-1]]
+    assert noted == [lines[OUTLIER_ROW]]
+    assert [int(r[0]) for r in residuals] == lines
+
+
+def test_outlier_pose_is_named_by_its_file_line_with_its_group_test(inverse_calibration):
+    report = json.loads(inverse_calibration["report"].read_text())
+    _outlier_page(report, list(range(2, 2 + len(inverse_calibration["poses"]))))
+
+
+def test_outlier_lines_follow_comment_lines_in_the_measurement_file(inverse_calibration,
+                                                                   tmp_path):
+    """Comment and blank lines in the CSV: rows are named by their real file lines."""
+    text = inverse_calibration["measured"].read_text().splitlines()
+    header, rows = text[0], text[1:]
+    edited = [header, "# taken on Monday", ""] + rows[:OUTLIER_ROW] + ["# after lunch"] + \
+        rows[OUTLIER_ROW:]
+    measured = tmp_path / "measured.csv"
+    measured.write_text("\n".join(edited) + "\n")
+    lines = [k + 1 for k, line in enumerate(edited) if k > 0 and line and
+             not line.startswith("#")]
+    assert main(["calibrate", "--measurements", str(measured), "--out",
+                 str(tmp_path / "cal.urdf")]) == 0
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    assert report["certificate"]["residuals"]["lines"] == lines
+    assert lines[OUTLIER_ROW] == OUTLIER_ROW + 5
+    _outlier_page(report, lines)
 
 
 def test_a_report_without_record_says_what_is_missing(inverse_calibration, tmp_path):

@@ -79,9 +79,11 @@ def uncertainty_figure(names: list[str], expanded: FloatArray, prior: FloatArray
 
 
 def residual_figure(residuals: FloatArray, columns: list[str], units: list[str],
-                    first_line: int, held_out: list[int], dropped: list[tuple[int, int]],
+                    lines: list[int], held_out: list[int], dropped: list[int],
                     group: str) -> Any:
-    """Residuals by pose (file line) and leg/coordinate, one panel per unit (µm, µrad)."""
+    """Residuals by pose (``lines``: each row's file line) and leg/coordinate, one panel per
+    unit (µm, µrad); held-out rows shaded grey, ``dropped`` rows (poses or tracker shots
+    removed whole as outliers) shaded red."""
     plt = pyplot()
     kinds = [u for u in ("m", "rad") if u in units]
     rows = np.arange(residuals.shape[0])
@@ -96,22 +98,19 @@ def residual_figure(residuals: FloatArray, columns: list[str], units: list[str],
                    label=columns[col])
         for row in held_out:
             ax.axvspan(row - 0.45, row + 0.45, color="#dddddd", zorder=0)
-        for row, col in dropped:
-            j = cols.index(col) if col in cols else None
-            if j is not None:
-                ax.plot(row + (j - (len(cols) - 1) / 2) * width, residuals[row, col] / size,
-                        "o", ms=9, mfc="none", mec="red", mew=2)
+        for row in dropped:  # a removed pose or shot: every one of its rows
+            ax.axvspan(row - 0.45, row + 0.45, color="#f4c7c3", zorder=0)
         ax.axhline(0, color="k", linewidth=0.6)
         step = max(1, len(rows) // 40)
-        ax.set_xticks(rows[::step], [str(r + first_line) for r in rows[::step]], fontsize=7)
+        ax.set_xticks(rows[::step], [str(lines[r]) for r in rows[::step]], fontsize=7)
         ax.set_xlim(-0.7, len(rows) - 0.3)
         ax.set_xlabel("pose (measurement file line)")
         quantity = "orientation residual" if kind == "rad" else f"{group} residual"
         ax.set_ylabel(f"{quantity} [{unit}]")
         ax.grid(axis="y", alpha=0.3)
         ax.legend(fontsize=7, ncol=min(len(cols), 9), loc="upper right")
-    axes[0, 0].set_title("measured minus calibrated model; grey: held-out poses; red circles: "
-                         "outliers removed", fontsize=9)
+    axes[0, 0].set_title("measured minus calibrated model; grey: held-out poses; red: poses "
+                         "removed as outliers", fontsize=9)
     fig.tight_layout()
     return fig
 

@@ -17,6 +17,7 @@ import os
 import platform as python_platform
 import sys
 from dataclasses import asdict
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,7 @@ from gough_pin.pose import FloatArray
 #: Key of the record in the calibration report.
 CERTIFICATE_KEY = "certificate"
 #: Version of the record's layout (bumped when a field changes meaning).
-RECORD_VERSION = 1
+RECORD_VERSION = 2  # 2: every row's file line ('lines') instead of 'first_line'
 
 
 def sha256_of(path: str | os.PathLike[str]) -> str | None:
@@ -80,7 +81,7 @@ def _command_line(argv: list[str]) -> list[str]:
 def certificate_record(*, method: str, instrument: dict[str, Any], noise: NoiseModel,
                        nominal: Geometry, inputs: dict[str, str | os.PathLike[str] | None],
                        residual_columns: list[str], residuals: FloatArray,
-                       residual_units: list[str], first_line: int, held_out: list[int],
+                       residual_units: list[str], lines: Sequence[int], held_out: list[int],
                        plan: str | os.PathLike[str] | None = None,
                        nominal_source: str | None = None,
                        prior_std_m: FloatArray | None = None,
@@ -98,7 +99,8 @@ def certificate_record(*, method: str, instrument: dict[str, Any], noise: NoiseM
         residual_columns, residuals, residual_units: ``(N, m)`` residuals at the estimate
             (measured minus model) of every row, held-out rows included, the column names and
             their units (``"m"`` or ``"rad"``).
-        first_line: the file line of row 0 (rows are named by file line in the certificate).
+        lines: the file line of every row (rows are named by file line in the certificate;
+            a file with comment lines or an operator sheet's drift repeats is not contiguous).
         held_out: the rows left out of the fit (0-based).
         plan: the plan file the poses came from, if known.
         nominal_source: where the drawing was read from (the platform's source).
@@ -107,6 +109,9 @@ def certificate_record(*, method: str, instrument: dict[str, Any], noise: NoiseM
         argv: the command line (default: ``sys.argv``).
     """
     residuals = np.asarray(residuals, dtype=float)
+    lines = [int(line) for line in lines]
+    if len(lines) != len(residuals):
+        raise ValueError(f"{len(lines)} file lines for {len(residuals)} residual rows")
     files = {option: {"path": str(path), "sha256": sha256_of(path)}
              for option, path in inputs.items() if path is not None}
     return {
@@ -118,7 +123,7 @@ def certificate_record(*, method: str, instrument: dict[str, Any], noise: NoiseM
         "nominal_source": nominal_source,
         "prior_std_m": None if prior_std_m is None else np.asarray(prior_std_m).tolist(),
         "residuals": {"columns": list(residual_columns), "units": list(residual_units),
-                      "values": residuals.tolist(), "first_line": int(first_line),
+                      "values": residuals.tolist(), "lines": lines,
                       "held_out_rows": [int(r) for r in held_out]},
         "plan": None if plan is None else plan_summary(plan),
         "provenance": {

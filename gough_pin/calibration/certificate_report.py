@@ -109,6 +109,9 @@ def _summary(data: CertificateData, maps_stats: dict[str, Any] | None) -> str:
         rows.append(["instrument", record["instrument"].get("kind", "–")])
         rows.append(["poses measured", len(record["residuals"]["values"])])
         rows.append(["date (UTC)", record["provenance"]["date_utc"]])
+    removed = _removed(data)
+    rows.append([f"{_group_word(data)}s removed as outliers", ", ".join(
+        f"line {line}" for _, line in removed) if removed else "none"])
     fit = _fit_numbers(data)
     if fit:
         rows.append(["goodness of fit", f"χ²/dof {fit['chi2_per_dof']:.3g}, p = "
@@ -288,8 +291,9 @@ def _residuals(data: CertificateData) -> str:
     res = record["residuals"]
     values = np.asarray(res["values"], float)
     columns, units = res["columns"], res["units"]
-    first, held = res["first_line"], res["held_out_rows"]
-    dropped = _dropped(data)
+    held = res["held_out_rows"]
+    lines = _lines(record)
+    dropped = [row for row, _ in _removed(data)]
     group = _residual_quantity(data.method, record["instrument"].get("kind", ""))
     text = ""
     if data.method == "inverse":
@@ -302,27 +306,23 @@ def _residuals(data: CertificateData) -> str:
     else:
         text += ("<p>Pose residuals: measured minus predicted platform position (x, y, z) and "
                  "the rotation vector of R_measured R_predictedᵀ (rx, ry, rz).</p>")
-    column_index = {c: k for k, c in enumerate(columns)}
-    flat_dropped = [(r, column_index.get(f"leg {leg}", leg - 1)) for r, leg in dropped]
-    text += png_img(residual_figure(values, columns, units, first, held, flat_dropped, group))
+    text += png_img(residual_figure(values, columns, units, lines, held, dropped, group))
     # the table: one row per pose
     shown_cols = _table_columns(values, columns, units, record)
     header = ["line"] + [f"{name} [{unit}]" for name, _, unit, _ in shown_cols] + ["note"]
     rows = []
     for r in range(values.shape[0]):
-        cells: list[object] = [r + first]
+        cells: list[object] = [lines[r]]
         for name, getter, _, size in shown_cols:
             sign = "" if name.startswith("|") else "+"
             cells.append(f"{getter(values[r]) / size:{sign}.3g}")
         note = "held out" if r in held else ""
-        legs = [leg for row, leg in dropped if row == r]
-        if legs:
-            note = (note + "; " if note else "") + "outlier: " + ", ".join(
-                f"{columns[leg - 1] if data.method == 'inverse' else leg}" for leg in legs)
+        if r in dropped:
+            note = (note + "; " if note else "") + f"outlier: {_group_word(data)} removed"
         cells.append(note)
         rows.append(cells)
     text += _table(header, rows, "numbers small")
-    fitted = [r for r in range(values.shape[0]) if r not in held]
+    fitted = [r for r in range(values.shape[0]) if r not in held and r not in dropped]
     summary = []
     for name, getter, unit, size in shown_cols:
         column = np.array([getter(values[r]) for r in fitted])
@@ -363,37 +363,162 @@ def _residual_summary(data: CertificateData) -> str:
     return ""
 
 
-def _dropped(data: CertificateData) -> list[tuple[int, int]]:
+def _lines(record: dict[str, Any]) -> list[int]:
+    """Each residual row's file line (a record of version 1 stored only the first)."""
+    res = record["residuals"]
+    if "lines" in res:
+        return [int(line) for line in res["lines"]]
+    return [r + int(res.get("first_line", 2)) for r in range(len(res["values"]))]
+
+
+def _checks(data: CertificateData) -> dict[str, Any] | None:
+    """The group validation of :mod:`gough_pin.calibration.fit_checks` as the report stores
+    it (inverse method: ``validation.checks``; forward method: ``validation``)."""
     validation = data.report.get("validation") or {}
-    return [(int(d["row"]), int(d["leg"])) for d in validation.get("dropped_outliers", [])]
+    if data.method == "inverse":
+        return validation.get("checks")
+    return validation if "removed_groups" in validation else None
+
+
+def _removed(data: CertificateData) -> list[tuple[int, int]]:
+    """``(row, file line)`` of the poses (tracker shots) removed as outliers, in order."""
+    checks = _checks(data)
+    items = checks.get("removed_groups", []) if checks is not None else \
+        (data.report.get("validation") or {}).get("dropped_outliers", [])
+    lines = _lines(data.record) if data.record else None
+    out: dict[int, int] = {}
+    for item in items:
+        row = int(item["row"]) if isinstance(item, dict) else int(item)
+        line = item.get("line") if isinstance(item, dict) else None
+        if lines is not None and row < len(lines):
+            line = lines[row]
+        out.setdefault(row, int(line) if line is not None else row)
+    return list(out.items())
+
+
+def _group_word(data: CertificateData) -> str:
+    kind = data.record["instrument"].get("kind", "") if data.record else ""
+    return "tracker shot" if data.method == "forward" and kind == "points" else "pose"
+
+
+def _group_members(data: CertificateData) -> str:
+    if data.method == "inverse":
+        return "its six leg-length equations"
+    if _group_word(data) == "tracker shot":
+        return "the coordinates of every target seen at one pose"
+    return "its six measured pose components"
+
+
+def _largest_residual(data: CertificateData, row: int) -> str:
+    """The largest residual of one pose, with the leg/coordinate it is in."""
+    if not data.record:
+        return "–"
+    res = data.record["residuals"]
+    values = np.asarray(res["values"][row], float)
+    lengths = [k for k, u in enumerate(res["units"]) if u == "m"]
+    if not lengths:
+        return "–"
+    worst = max(lengths, key=lambda k: abs(values[k]))
+    return f"{_length(values[worst])} ({res['columns'][worst]})"
+
+
+def _finite(values: list[float | None]) -> FloatArray:
+    return np.array([v for v in values if v is not None and np.isfinite(v)], float)
+
+
+def _largest_of(values: list[float | None], unit: str) -> str:
+    finite = _finite(values)
+    return "–" if not finite.size else (_length if unit == "m" else _angle)(float(finite.max()))
+
+
+def _mdb_text(values: list[float | None], unit: str) -> str:
+    """Median and largest minimal detectable error (``unit`` ``"m"`` or ``"rad"``)."""
+    finite = _finite(values)
+    if not finite.size:
+        return "–"
+    shown = _length if unit == "m" else _angle
+    return f"median {shown(float(np.median(finite)))}, largest {shown(float(finite.max()))}"
 
 
 def _outliers(data: CertificateData) -> str:
-    if data.method == "forward":
-        return _none("The forward method removes no outliers: every measured row is in the fit "
-                     "(a bad row shows as a large residual above and in the goodness of fit).")
     validation = data.report.get("validation")
     if validation is None:
         return _none("The report holds no validation, so the outlier screening is unknown.")
-    from gough_pin.calibration.validation import MAX_OUTLIER_FRACTION, OUTLIER_Z
+    from scipy.stats import chi2 as chi_square
 
-    rule = (f"<p>Rule: the leg equation with the largest normalised residual |r / σ| above "
-            f"{OUTLIER_Z:g} (σ: the noise model's std of that equation) is removed and the fit "
-            f"repeated, at most {MAX_OUTLIER_FRACTION:.0%} of the equations.</p>")
-    dropped = validation.get("dropped_outliers", [])
-    if not dropped:
-        return rule + "<p>None removed: every leg equation is within the threshold.</p>"
-    record = data.record
+    from gough_pin.calibration.fit_checks import MAX_REMOVED_FRACTION, POWER, SIGNIFICANCE
+
+    word, checks = _group_word(data), _checks(data)
+    count = len(checks["group_statistic"]) if checks else None
+    among = f"the {count} {word}s" if count else f"the {word}s"
+    rule = (f"<p>Rule: each {word} ({_group_members(data)}) is one observation group, tested "
+            "as a whole on its residuals standardized by the residual covariance "
+            "Q = I − J N⁺ Jᵀ of the fit (leverage and the correlation of its rows included): "
+            f"T = rᵀ Q⁺ r ~ χ²(rank Q), the drop of χ² when the {word} is left out. A {word} "
+            f"whose T exceeds the critical value at the level {SIGNIFICANCE:g} shared among "
+            f"{among} (Bonferroni) is removed and the fit repeated, starting from a robust fit "
+            f"(Huber, then Tukey weights per {word}) so that one gross error cannot mask "
+            f"another; a removed {word} that fits again is re-admitted; at most "
+            f"{MAX_REMOVED_FRACTION:.0%} of them are removed.</p>")
+    removed = _removed(data)
+    if not removed:
+        text = rule + f"<p>None removed: every {word} passes its test.</p>"
+    else:
+        rows = []
+        for row, line in removed:
+            cells: list[object] = [line, _largest_residual(data, row)]
+            if checks:
+                t, dof = checks["group_statistic"][row], checks["group_dof"][row]
+                cells += [f"{t:.4g}", dof, f"{chi_square.isf(SIGNIFICANCE / count, dof):.4g}"]
+            else:
+                cells += ["–", "–", "–"]
+            rows.append(cells)
+        text = rule + _table(["file line", "largest residual at the final estimate",
+                              f"T of the {word} (prediction statistic, left out)", "dof",
+                              "critical value"], rows)
+    if not checks:
+        return text
+    if checks.get("candidate_groups"):
+        names = ", ".join(f"line {c['line'] if isinstance(c, dict) else c}"
+                          for c in checks["candidate_groups"])
+        text += (f"<p><b>Not resolved:</b> one of {_e(names)} is wrong and the data cannot "
+                 f"say which ({_e(checks.get('reason', ''))}).</p>")
+    held = set(data.record["residuals"]["held_out_rows"]) if data.record else set()
+    out = {row for row, _ in removed} | held
+    fitted = [g for g in range(count) if g not in out]
+    lines = _lines(data.record) if data.record else list(range(count))
+    ratio = {g: checks["group_statistic"][g] / checks["group_critical"][g] for g in fitted
+             if checks["group_critical"][g] not in (None, 0)}
+    closest = sorted(ratio, key=lambda g: -ratio[g])[:5]
+    units = data.record["residuals"]["units"] if data.record else ["m"] * len(
+        checks["mdb_rows"][0] if checks["mdb_rows"] else [])
     rows = []
-    for item in dropped:
-        row, leg = int(item["row"]), int(item["leg"])
-        residual = "–"
-        if record:
-            value = record["residuals"]["values"][row][leg - 1]
-            residual = _length(value)
-        rows.append([item.get("line") or row, f"leg {leg}", residual,
-                     f"|r/σ| > {OUTLIER_Z:g}"])
-    return rule + _table(["file line", "leg", "residual at the final estimate", "why"], rows)
+    for g in closest:
+        mdb = checks["mdb_rows"][g]
+        single = "; ".join(_largest_of([mdb[k] for k, u in enumerate(units) if u == kind],
+                                       kind) for kind in ("m", "rad") if kind in units)
+        sigma = checks["mdb_sigma"][g]
+        rows.append([lines[g], f"{checks['group_statistic'][g]:.4g}", checks["group_dof"][g],
+                     f"{checks['group_critical'][g]:.4g}", f"{ratio[g]:.3g}",
+                     "–" if sigma is None else f"{sigma:.3g}", single])
+    text += (f"<h3>Group tests of the fitted {word}s</h3><p>The {len(closest)} {word}s closest "
+             "to removal (T over its critical value; 1 would remove it):</p>")
+    text += _table(["file line", "T", "dof", "critical value", "T / critical",
+                    "minimal detectable bias, worst direction [σ]",
+                    "largest minimal detectable error of one reading"], rows, "numbers")
+    mdb = [[row[k] for g, row in enumerate(checks["mdb_rows"]) if g in fitted]
+           for k in range(len(units))]
+    parts = [f"{'a coordinate' if data.method == 'forward' else 'a leg reading'}"
+             f"{' (angles)' if kind == 'rad' else ''}: "
+             f"{_mdb_text([v for k, u in enumerate(units) if u == kind for v in mdb[k]], kind)}"
+             for kind in ("m", "rad") if kind in units]
+    text += (f"<p>Minimal detectable bias (Baarda; the level above, power {POWER:g}): the "
+             f"smallest error of one {word} its test detects with probability {POWER:g}. "
+             f"Along its worst direction, in noise standard deviations (table), and for a "
+             f"single reading over the fitted {word}s: {_e('; '.join(parts))}. A smaller "
+             "error can pass unnoticed; it then shows only in the residuals and the "
+             "goodness of fit.</p>")
+    return text
 
 
 def _fit_numbers(data: CertificateData) -> dict[str, float] | None:
@@ -418,6 +543,28 @@ def _fit(data: CertificateData) -> str:
             ["degrees of freedom", f"{fit['dof']:.4g}"],
             ["χ² / dof (about 1 when the noise model holds)", f"{fit['chi2_per_dof']:.3g}"],
             ["p-value P(χ²_dof ≥ χ²)", f"{fit['p_value']:.3g}"]]
+    checks = _checks(data)
+    if checks:
+        from gough_pin.calibration.fit_checks import SIGNIFICANCE
+
+        rows[0][0] = "χ² (noise-weighted misfit of the data, plus the prior's)"
+        rows += [["χ² of the data / of the prior", f"{checks['chi2_data']:.4g} / "
+                  f"{checks['chi2_prior']:.4g}"],
+                 ["data rows m / prior rows q", f"{checks['data_rows']} / "
+                  f"{checks['prior_rows']}"],
+                 ["unknowns determined p (dof = m + q − p)", checks["rank"]],
+                 ["effective parameters tr H (what the data determine)",
+                  f"{checks['effective_parameters']:.4g}"],
+                 ["determined by the prior tr H_prior", f"{checks['prior_parameters']:.4g}"],
+                 ["poor fit (refused) below", f"p = {SIGNIFICANCE:g}"]]
+        moved = checks.get("moved_from_prior") or []
+        if moved:
+            rows.append(["estimates more than 3 prior σ from the drawing",
+                         ", ".join(f"{m['unknown']} ({m['prior_sigmas']:+.1f} σ)"
+                                   for m in moved)])
+        if checks.get("refused"):
+            rows.append(["refused (accepted with --accept-poor-fit)", checks.get("reason")
+                         or "poor fit"])
     text = _table(["", ""], rows, "keyvalue")
     report = data.report
     if data.method == "inverse":
