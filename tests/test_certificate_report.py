@@ -366,9 +366,10 @@ def test_display_units_put_the_value_in_one_to_a_thousand(value):
 def test_pose_device_certificate_shows_micrometres_and_microradians(inverse_calibration,
                                                                      tmp_path):
     """Forward method with a pose device in an unknown frame: residuals by pose and
-    coordinate, positions and rotations each in the unit their size calls for (the 2 mm bad
-    reading stays in: the forward method keeps every row); the position rows' rms is the
-    fit's own."""
+    coordinate, positions and rotations each in the unit their size calls for; the pose with
+    the 2 mm bad reading is removed whole (the same group validation as the inverse method)
+    and named by its file line; the position rows' rms over the fitted poses is the fit's
+    own."""
     out = tmp_path / "cal.urdf"
     assert main(["calibrate", "--measurements", str(inverse_calibration["measured"]),
                  "--device-frame", "unknown", "--accept-poor-fit", "--out", str(out)]) == 0
@@ -377,9 +378,14 @@ def test_pose_device_certificate_shows_micrometres_and_microradians(inverse_cali
     assert residuals["columns"] == ["x", "y", "z", "rx", "ry", "rz"]
     assert residuals["units"] == ["m"] * 3 + ["rad"] * 3
     values = np.asarray(residuals["values"])
-    assert np.sqrt(np.mean(values[:, :3] ** 2)) == pytest.approx(report["residual_rms"],
-                                                                 rel=1e-3)
+    removed = [g["row"] for g in report["validation"]["removed_groups"]]
+    assert removed == [OUTLIER_ROW]
+    fitted = np.setdiff1d(np.arange(len(values)), removed)
+    assert np.sqrt(np.mean(values[fitted, :3] ** 2)) == pytest.approx(report["residual_rms"],
+                                                                      rel=1e-3)
     page = certificate_html(report, map_points=7)
+    table = _rows(_section(page, "Outliers removed").split("</table>", 1)[0])
+    assert [int(r[0]) for r in table] == [OUTLIER_ROW + 2]
     length_unit = display_unit_of(values[:, :3])[0]
     angle_unit = display_unit_of(values[:, 3:], "angle")[0]
     assert length_unit in ("µm", "mm") and angle_unit in ("µrad", "mrad")
