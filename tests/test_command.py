@@ -291,9 +291,11 @@ def test_calibrate_names_file_lines_with_comments_and_drift_rows(tmp_path, capsy
     assert main(["calibrate", "--measurements", str(path), "--out", str(tmp_path / "c.urdf"),
                  "--accept-poor-fit"]) == 0
     error = capsys.readouterr().err
-    assert "dropped as outliers" in error and "line 18 leg 4" in error, error
+    # the whole pose is removed (group test), named by its line in the edited file
+    assert re.search(r"pose\(s\) removed as outliers[^\n]*: line 18\n", error), error
     report = json.loads((tmp_path / "c.report.json").read_text())
-    assert {"row": 13, "leg": 4, "line": 18} in report["validation"]["dropped_outliers"]
+    assert report["validation"]["dropped_outliers"] == [{"row": 13, "line": 18}]
+    assert report["certificate"]["residuals"]["lines"][13] == 18
     assert report["drift_check"]["lines"] == [4, 15, 26]
 
 
