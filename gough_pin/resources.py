@@ -85,9 +85,10 @@ def calibration_bytes(rows: int) -> int:
     r"""Peak bytes of an inverse-method calibration (:func:`~gough_pin.calibration.validation.
     validated_identify`) of ``rows`` poses: per row, the pose's 6 x 42 Jacobian rows, whitened
     and its 6 x 6 covariance, precision and whitening (about 2 x 252 + 4 x 36 floats), the
-    normalized residuals and masks: about 650 floats (5.2 kB), counted as 800 for the
-    temporaries of the outlier loop."""
-    return BASE_BYTES + _FLOAT * 800 * rows
+    normalized residuals and masks, and the group validation's linearization (another 6 x 42
+    Jacobian, the 6 x 6 leverage, Q_gg and its eigenvectors of every pose): measured 6.9 kB a
+    row (tracemalloc, 1000 to 4000 rows), counted as 1100 floats (8.8 kB)."""
+    return BASE_BYTES + _FLOAT * 1100 * rows
 
 
 def device_calibration_bytes(rows: int, rows_per_pose: int, unknowns: int) -> int:

@@ -478,7 +478,14 @@ def test_a_noise_model_1000x_too_pessimistic_is_flagged_device_fit(points_setup,
     assert main(base + PESSIMISTIC + ["--out", str(tmp_path / "wrong.urdf")]) == 0
     assert "far less noisy than the stated noise" in capsys.readouterr().err
     report = yaml.safe_load((tmp_path / "wrong.report.json").read_text())
-    assert report["chi2_per_dof"] < 1e-3 and any("less noisy" in w for w in report["warnings"])
+    assert any("less noisy" in w for w in report["warnings"])
+    # chi2 counts the prior's term too (one validation): the data's part is the one 1000x
+    # too small per row, and the warning's figure is the fit's own lower tail
+    from scipy.stats import chi2
+
+    validation = report["validation"]
+    assert validation["chi2_data"] / validation["data_rows"] < 1e-3
+    assert chi2.cdf(report["chi2_per_dof"] * report["dof"], report["dof"]) < 1e-6
 
 
 def test_lower_tail_against_a_simulated_chi_square():
