@@ -16,8 +16,8 @@ import hashlib
 import os
 import platform as python_platform
 import sys
-from dataclasses import asdict
 from collections.abc import Sequence
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 

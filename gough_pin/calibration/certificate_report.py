@@ -505,7 +505,9 @@ def _outliers(data: CertificateData) -> str:
              "to removal (T over its critical value; 1 would remove it):</p>")
     text += _table(["file line", "T", "dof", "critical value", "T / critical",
                     "minimal detectable bias, worst direction [σ]",
-                    "largest minimal detectable error of one reading"], rows, "numbers")
+                    "largest minimal detectable error of one "
+                    + ("coordinate" if data.method == "forward" else "leg reading")],
+                   rows, "numbers")
     mdb = [[row[k] for g, row in enumerate(checks["mdb_rows"]) if g in fitted]
            for k in range(len(units))]
     parts = [f"{'a coordinate' if data.method == 'forward' else 'a leg reading'}"
@@ -514,8 +516,8 @@ def _outliers(data: CertificateData) -> str:
              for kind in ("m", "rad") if kind in units]
     text += (f"<p>Minimal detectable bias (Baarda; the level above, power {POWER:g}): the "
              f"smallest error of one {word} its test detects with probability {POWER:g}. "
-             f"Along its worst direction, in noise standard deviations (table), and for a "
-             f"single reading over the fitted {word}s: {_e('; '.join(parts))}. A smaller "
+             "Along its worst direction, in noise standard deviations (table), and for a "
+             f"single one over the fitted {word}s: {_e('; '.join(parts))}. A smaller "
              "error can pass unnoticed; it then shows only in the residuals and the "
              "goodness of fit.</p>")
     return text
