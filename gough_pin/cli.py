@@ -447,6 +447,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         write_json_atomic(report_path, report)
         result.geometry.to_yaml(yaml_path)
         write_urdf(result.geometry, args.out)
+        user_files = cli_devices.write_user_files(platform, result.geometry, files)
         if args.plot:
             from gough_pin.calibration.figures import plot_residuals
 
@@ -454,7 +455,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                 report["certificate"]["residuals"]["values"]))
     print(report["text"])
     print(f"wrote {args.out} (+ {files['side file'].name}), {yaml_path} and {report_path}"
-          + (f" and {args.plot}" if args.plot else ""))
+          + (f" and {args.plot}" if args.plot else "") + user_files)
     return 0
 
 
@@ -965,7 +966,9 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--urdf", help="nominal platform: " + PLATFORM_HELP)
     calibrate.add_argument("--out", required=True,
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
-                           ".report.json go beside it; into it, one after another, when it is "
+                           ".report.json go beside it, and for a model imported from your own "
+                           "URDF also X.user.urdf + X.user.closures.yaml: your URDF with the "
+                           "calibrated joint origins, names, meshes and inertias kept; into it, one after another, when it is "
                            "a device or FIFO such as /dev/null or /dev/stdout)")
     _add_noise_options(calibrate)
     _add_device_options(calibrate)

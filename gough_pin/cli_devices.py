@@ -26,6 +26,7 @@ from gough_pin.calibration.devices import (
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import GoughPinError
 from gough_pin.fileio import output_group, write_json_atomic
+from gough_pin.geometry import Geometry
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
@@ -198,25 +199,40 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         write_urdf(fit.geometry, args.out)
         write_device(fit.device, device_path, comment=f"from {args.measurements}",
                      encoder_gains=fit.gains)
+        user_files = write_user_files(platform, fit.geometry, files)
     print("\n".join(lines))
     print(f"wrote {args.out} (+ {files['side file'].name}), {files['calibrated geometry']}, "
-          f"{device_path.name} and {files['report']}")
+          f"{device_path.name} and {files['report']}{user_files}")
     return 0
 
 
 def calibration_files(out: str) -> dict[str, Path]:
     """The files ``calibrate --out X.urdf`` writes, by role: the URDF itself (its name as
     given, ``X.URDF`` stays ``X.URDF``), ``X.closures.yaml``, ``X.yaml``, ``X.report.json``
-    and (forward method) ``X.device.yaml``; all of them ``--out`` itself when that is a
+    (forward method) ``X.device.yaml`` and (a model imported from the user's URDF)
+    ``X.user.urdf`` + ``X.user.closures.yaml``; all of them ``--out`` itself when that is a
     device or FIFO (``--out /dev/null`` writes nothing anywhere else)."""
     from gough_pin.fileio import side_output
     from gough_pin.urdf import side_file_path
 
     stem = str(out)[:-len(".urdf")]
     derived = {"side file": side_file_path(out), "calibrated geometry": stem + ".yaml",
-               "report": stem + ".report.json", "device file": device_file_path(out)}
+               "report": stem + ".report.json", "device file": device_file_path(out),
+               "user URDF": stem + ".user.urdf", "user closures": stem + ".user.closures.yaml"}
     return {"--out": Path(out), **{role: side_output(out, path)
                                    for role, path in derived.items()}}
+
+
+def write_user_files(platform: Platform, geometry: Geometry, files: dict[str, Path]) -> str:
+    """For a platform imported from the user's URDF: the user's URDF with the calibrated
+    joint origins and its closures file (:mod:`gough_pin.model_import.write_back`), written
+    in the caller's output group; the text naming them for the "wrote" line ("" if none)."""
+    if platform.imported is None:
+        return ""
+    from gough_pin.model_import.write_back import write_user_model
+
+    write_user_model(platform.imported, geometry, files["user URDF"], files["user closures"])
+    return f" and the user's model {files['user URDF']} (+ {files['user closures'].name})"
 
 
 def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
