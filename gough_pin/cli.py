@@ -1037,6 +1037,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_command_parser(add)
 
     cli_report.add_report_parser(add, _integer)
+    from gough_pin.cli_datums import add_datums_parser
+
+    add_datums_parser(add, _number)
 
     view = add("view", cmd_view, "meshcat view of a platform and a plan (live or static HTML)")
     view.add_argument("--plan", help="plan JSON to show and animate")
