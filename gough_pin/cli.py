@@ -968,8 +968,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="calibrated URDF to write (.urdf; .closures.yaml, .yaml and "
                            ".report.json go beside it, and for a model imported from your own "
                            "URDF also X.user.urdf + X.user.closures.yaml: your URDF with the "
-                           "calibrated joint origins, names, meshes and inertias kept; into it, one after another, when it is "
-                           "a device or FIFO such as /dev/null or /dev/stdout)")
+                           "calibrated joint origins, names, meshes and inertias kept; into "
+                           "it, one after another, when it is a device or FIFO such as "
+                           "/dev/null or /dev/stdout)")
     _add_noise_options(calibrate)
     _add_device_options(calibrate)
     _add_estimator_option(calibrate)

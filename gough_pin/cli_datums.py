@@ -27,7 +27,9 @@ def add_datums_parser(add: Callable[..., argparse.ArgumentParser],
                          "frame)")
     command.add_argument("--datums", required=True, help="datums YAML: base: {name: [x, y, z]} "
                          "in the customer's base frame, platform: {name: [x, y, z]} in the "
-                         "customer's platform (or tool) frame [m]; >= 3 each, not collinear")
+                         "customer's platform (or tool) frame [m]; >= 3 each, not collinear; "
+                         "no platform key: base datums only (e.g. a pose device's frame), "
+                         "the platform frame kept")
     command.add_argument("--nests", required=True, help="CSV frame,name,x,y,z of the nests as "
                          "the tracker measured them (its frame, m); platform rows optionally "
                          "L1..L6: the readings they were measured at (default: the home pose)")
@@ -73,6 +75,9 @@ def cmd_datums(args: argparse.Namespace) -> int:
             write_device(device.with_frame(result.device_from_base), device_out,
                          comment=f"device frame against the customer's base frame ({args.datums})")
     for reg in (result.base, result.platform):
+        if not reg.names:
+            print(f"{reg.frame}: no datums, the calibration's {reg.frame} frame kept")
+            continue
         worst = int(np.argmax(np.linalg.norm(reg.residuals_m, axis=1)))
         print(f"{reg.frame}: {len(reg.names)} nests, residual RMS "
               f"{np.sqrt(np.mean(reg.residuals_m ** 2)) * 1e6:.3g} um (largest "

@@ -234,10 +234,42 @@ def test_datums_file_errors(tmp_path: Path) -> None:
     bad.write_text("base: {B1: [0, 0]}\nplatform: {}\n")
     with pytest.raises(MeasurementError, match="base nest 'B1' must be"):
         read_datums(bad)
-    bad.write_text("base: {}\n")
-    with pytest.raises(MeasurementError, match="'base' and 'platform'"):
+    bad.write_text("platform: {}\n")
+    with pytest.raises(MeasurementError, match="expected the keys 'base' and"):
         read_datums(bad)
     csv = tmp_path / "n.csv"
     csv.write_text("frame,name,x,y\nbase,B1,0,0\n")
     with pytest.raises(MeasurementError, match=r"missing column\(s\) \['z'\]"):
         read_nest_measurements(csv)
+
+
+def test_pose_device_registered_to_base_datums_only(tmp_path: Path) -> None:
+    """No platform datums: the base (and the device frame) go to the customer's base frame,
+    the platform frame stays; the device maps customer base points where it mapped gauge ones."""
+    scene = Scene(telescope(), seed=5)
+    scene.datums = {"base": scene.datums["base"], "platform": {}}
+    nests = scene.nests(np.random.default_rng(2))
+    result = customer_frames(scene.gauge, scene.device_from_gauge, scene.datums, nests, NOISE_M)
+    base, _ = scene.expected()
+    assert np.all(np.abs(result.geometry.base_anchors - base) <= 3 * result.base_anchor_std_m)
+    assert np.array_equal(result.geometry.platform_anchors, scene.gauge.platform_anchors)
+    points = scene.gauge.base_anchors
+    in_device = _apply(scene.device_from_gauge, points)
+    via_customer = _apply(result.device_from_base, result.base.to_customer(points))
+    assert np.abs(in_device - via_customer).max() < 1e-12 * scene.truth.length_scale_m * 1e3
+    model = tmp_path / "cal.yaml"
+    scene.gauge.to_yaml(model)
+    (tmp_path / "cal.device.yaml").write_text(yaml.safe_dump(
+        {"device": "pose", "device_from_base": scene.device_from_gauge.tolist()}))
+    datums = tmp_path / "datums.yaml"
+    datums.write_text(yaml.safe_dump({"base": {n: p.tolist()
+                                               for n, p in scene.datums["base"].items()}}))
+    measured = tmp_path / "nests.csv"
+    measured.write_text("frame,name,x,y,z\n" + "".join(
+        f"base,{n}," + ",".join(repr(float(v)) for v in p) + "\n"
+        for n, p in nests.points["base"].items()))
+    out = tmp_path / "customer.yaml"
+    assert main(["datums", "--model", str(model), "--datums", str(datums), "--nests",
+                 str(measured), "--nest-noise", str(NOISE_M), "--out", str(out)]) == 0
+    device = yaml.safe_load((tmp_path / "customer.device.yaml").read_text())
+    assert np.abs(np.array(device["device_from_base"]) - result.device_from_base).max() < 1e-12

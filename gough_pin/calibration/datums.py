@@ -7,6 +7,9 @@ customer's drawing references datum nests: at least three on the base (positions
 customer's platform frame).  The tracker measures them in its own (device) frame:
 :math:`m_k`, with the calibrated device frame :math:`{}^DT_0` (``device_from_base``).
 
+Without platform datums (a pose device registered to base datums only) the platform frame
+stays the calibration's (identity, zero covariance).
+
 * base nests: :math:`x_k = ({}^DT_0)^{-1} m_k` (gauge base frame);
 * platform nests, measured with the platform at readings :math:`L` (default: the home pose's
   readings) where the calibrated geometry's forward kinematics gives the platform pose
@@ -102,8 +105,9 @@ class Registration:
             "gauge_from_customer": self.matrix.tolist(),
             "residuals_m": {name: r.tolist() for name, r in zip(self.names, self.residuals_m)},
             "residual_norm_m": {name: float(v) for name, v in zip(self.names, norms)},
-            "rms_m": float(np.sqrt(np.mean(self.residuals_m ** 2))),
-            "expected_rms_m": float(self.noise_m * np.sqrt(max(3 * n - 6, 0) / (3 * n))),
+            "rms_m": float(np.sqrt(np.mean(self.residuals_m ** 2))) if n else 0.0,
+            "expected_rms_m": float(self.noise_m * np.sqrt(max(3 * n - 6, 0) / (3 * n)))
+            if n else 0.0,
             "twist_std": np.sqrt(np.diag(self.covariance)).tolist(),
             "twist_covariance": self.covariance.tolist(),
         }
@@ -144,13 +148,14 @@ def read_datums(path: str | os.PathLike[str]) -> dict[str, dict[str, FloatArray]
     and ``platform: {name: [x, y, z], ...}`` (customer platform frame, m)."""
     where = f"datums file {path}"
     data = read_yaml(path, "datums", MeasurementError)
-    if not isinstance(data, dict) or set(data) - set(FRAMES) or not set(FRAMES) <= set(data):
-        raise MeasurementError(f"{where}: expected exactly the keys 'base' and 'platform', "
-                               f"each a mapping name: [x, y, z] (m); got "
+    if not isinstance(data, dict) or set(data) - set(FRAMES) or "base" not in data:
+        raise MeasurementError(f"{where}: expected the keys 'base' and (optional: a pose device "
+                               f"registered to base datums only) 'platform', each a mapping "
+                               f"name: [x, y, z] (m); got "
                                f"{sorted(data) if isinstance(data, dict) else type(data).__name__}")
     out: dict[str, dict[str, FloatArray]] = {}
     for frame in FRAMES:
-        table = data[frame]
+        table = data.get(frame, {})
         if not isinstance(table, dict):
             raise MeasurementError(f"{where}: '{frame}' must map nest names to [x, y, z] (m)")
         out[frame] = {}
@@ -275,6 +280,11 @@ def customer_frames(geometry: Geometry, device_from_base: FloatArray,
     registrations = {}
     unmeasured = {}
     for frame, transform in (("base", base_from_device), ("platform", platform_from_device)):
+        if frame == "platform" and not datums[frame] and not nests.points[frame]:
+            registrations[frame] = Registration(frame, (), np.eye(3), np.zeros(3),
+                                                np.zeros((0, 3)), np.zeros((6, 6)), noise_m)
+            unmeasured[frame] = []
+            continue  # base datums only: the platform frame stays the calibration's
         names, d, m = _paired(datums[frame], nests.points[frame], frame)
         gauge = m @ transform[:3, :3].T + transform[:3, 3]
         registrations[frame] = register(d, gauge, noise_m, frame, names)

@@ -8,8 +8,11 @@ chain, assembled by the importer's own solver, has exactly that geometry.  Only 
 ``<origin>`` elements change, plus, where the URDF leaves no other way, the ``<axis>`` of a
 revolute whose child link is the platform link (below).
 
-The edit works at the configuration :math:`q` the importer assembled, with the platform link
-kept where it is (:math:`{}^0M_P`, so :math:`c'_i = {}^0M_P\, b'_i`).  Per leg, with
+The edit works at the configuration :math:`q` the importer assembled.  The platform link
+goes where the calibrated geometry's forward kinematics puts it at that configuration's
+readings (:math:`{}^0M'_P`, so :math:`c'_i = {}^0M'_P\, b'_i`; it stays at
+:math:`{}^0M_P` if that fails), so the prismatic coordinates keep their values (a CAD export
+stays assembled at its zero configuration) up to round-off.  Per leg, with
 :math:`u_i = (c_i - a_i)/\lVert c_i - a_i\rVert`, :math:`u'_i` likewise, and :math:`R_i` the
 smallest rotation taking :math:`u_i` to :math:`u'_i`, every URDF link is given a new world
 placement :math:`X\,{}^0M_{link}`:
@@ -22,8 +25,8 @@ placement :math:`X\,{}^0M_{link}`:
 * links after it up to the platform, and the frames of the leg's closures (ball and weld,
   both sides): :math:`K_i(x) = c'_i + R_i (x - c_i)`, so the ball's axes meet (or its
   closure frames coincide) at :math:`c'_i`;
-* everything else (the root, the platform link and what is fixed to it, joints outside the
-  legs): unchanged.
+* the platform link and what is fixed to it: :math:`{}^0M'_P ({}^0M_P)^{-1}`;
+* everything else (the root and what is fixed to it, joints outside the legs): unchanged.
 
 Each joint's origin is then :math:`{}^{parent}M_{joint} = ({}^0M'_{parent})^{-1}\,
 {}^0M'_{child}\, M(q')^{-1}` (:math:`M` the joint's own motion), rewritten only where it
