@@ -55,8 +55,13 @@ def _without(element: ElementTree.Element, tags: tuple[str, ...]) -> str:
     return ElementTree.tostring(copy, encoding="unicode")
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_calibration_written_back_into_user_urdf(tmp_path: Path, name: str) -> None:
+FORWARD = ["--device", "pose", "--device-frame", "unknown"]  # the forward method's writer
+
+
+@pytest.mark.parametrize("name, device", [(n, []) for n in NAMES] + [("leg_chain", FORWARD)],
+                         ids=[*NAMES, "forward-pose-device"])
+def test_calibration_written_back_into_user_urdf(tmp_path: Path, name: str,
+                                                 device: list[str]) -> None:
     urdf = write_model(MODELS[name](), tmp_path / name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -70,7 +75,7 @@ def test_calibration_written_back_into_user_urdf(tmp_path: Path, name: str) -> N
     _measurements(platform, truth, csv, seed=5)
     out = urdf.parent / "cal.urdf"
     assert main(["calibrate", "--urdf", str(urdf), "--measurements", str(csv), "--out",
-                 str(out), "--distribution", "gaussian"]) == 0
+                 str(out), "--distribution", "gaussian", *device]) == 0
     calibrated = Geometry.from_yaml(urdf.parent / "cal.yaml")
     assert np.abs(calibrated.parameter_vector() - nominal.parameter_vector()).max() > \
         1e-4 * scale, "the calibration moved nothing: the test would prove nothing"
