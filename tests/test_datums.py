@@ -273,3 +273,63 @@ def test_pose_device_registered_to_base_datums_only(tmp_path: Path) -> None:
                  str(measured), "--nest-noise", str(NOISE_M), "--out", str(out)]) == 0
     device = yaml.safe_load((tmp_path / "customer.device.yaml").read_text())
     assert np.abs(np.array(device["device_from_base"]) - result.device_from_base).max() < 1e-12
+
+
+def test_round_trip_forward_calibration_then_datums(tmp_path: Path) -> None:
+    """Simulated truth -> tracker calibration (points device, unknown tracker frame) -> datum
+    nests measured by the same tracker -> ``gough-pin datums``: the anchors in the customer's
+    frames lie within k = 3 of the combined 1σ (calibration + registration, per anchor norm;
+    an estimate: the two are taken as independent)."""
+    from gough_pin.calibration.devices import read_device
+
+    targets = tmp_path / "targets.yaml"
+    targets.write_text("targets: [[0.05, 0.0, 0.02], [-0.03, 0.05, 0.02], "
+                       "[-0.03, -0.05, 0.03]]\n")
+    plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    assert main(["plan", "-n", "20", "--out", str(plan_file)]) == 0
+    assert main(["simulate", "--plan", str(plan_file), "--device", "points", "--targets",
+                 str(targets), "--trials", "2", "--measurements-out", str(measured),
+                 "--out", str(tmp_path / "s.json")]) == 0
+    cal = tmp_path / "cal.urdf"
+    assert main(["calibrate", "--device", "points", "--targets", str(targets),
+                 "--measurements", str(measured), "--out", str(cal)]) == 0
+    truth = Geometry.from_yaml(tmp_path / "m.truth.yaml")
+    tracker = read_device(tmp_path / "m.truth.device.yaml").device_from_base
+    calibrated = gough_pin.load_platform(cal).geometry
+    s = truth.length_scale_m
+    customer_base, customer_platform = _transform(21, 0.3 * s), _transform(22, 0.1 * s)
+    rng = np.random.default_rng(8)
+    base_points = truth.base_anchors * 1.2 + [0, 0, 0.01 * s]
+    platform_points = truth.platform_anchors[::2] * 0.8 + [0, 0, 0.02 * s]
+    readings = gough_pin.Platform.from_geometry(calibrated).inverse_kinematics(
+        calibrated.home_pose)
+    pose = _pose_matrix(gough_pin.Platform.from_geometry(truth).forward_kinematics(readings))
+    datums = {"base": {f"B{k}": p for k, p in enumerate(_apply(customer_base, base_points))},
+              "platform": {f"P{k}": p for k, p in enumerate(_apply(customer_platform,
+                                                                   platform_points))}}
+    (tmp_path / "datums.yaml").write_text(yaml.safe_dump(
+        {f: {n: p.tolist() for n, p in t.items()} for f, t in datums.items()}))
+    seen = {"base": _apply(tracker, base_points),
+            "platform": _apply(tracker, _apply(pose, platform_points))}
+    lines = ["frame,name,x,y,z"] + [
+        f"{frame},{frame[0].upper()}{k}," + ",".join(repr(float(v)) for v in
+                                                    p + rng.normal(0, NOISE_M, 3))
+        for frame in ("base", "platform") for k, p in enumerate(seen[frame])]
+    (tmp_path / "nests.csv").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "customer.yaml"
+    assert main(["datums", "--model", str(cal), "--datums", str(tmp_path / "datums.yaml"),
+                 "--nests", str(tmp_path / "nests.csv"), "--nest-noise", str(NOISE_M),
+                 "--out", str(out)]) == 0
+    found = Geometry.from_yaml(out)
+    report = json.loads(out.with_name("customer.datums.json").read_text())
+    cal_report = json.loads(cal.with_name("cal.report.json").read_text())
+    std = dict(zip(cal_report["unknowns"], cal_report["std"]))
+    for key, frame, customer in (("a", "base", customer_base),
+                                 ("b", "platform", customer_platform)):
+        expected = _apply(customer, getattr(truth, f"{frame}_anchors"))
+        registration = np.array(report[f"{frame}_anchor_registration_std_m"])
+        for i in range(6):
+            calibration = np.array([std[f"{key}{i + 1}_{c}"] for c in "xyz"])
+            bound = 3 * np.sqrt(np.sum(calibration ** 2) + np.sum(registration[i] ** 2))
+            error = np.linalg.norm(getattr(found, f"{frame}_anchors")[i] - expected[i])
+            assert error <= bound, (frame, i, error, bound)
