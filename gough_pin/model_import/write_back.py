@@ -287,12 +287,6 @@ def _propagate(urdf: _Urdf, explicit: dict[str, pin.SE3],
     return moves
 
 
-def user_output_paths(out: str | os.PathLike[str]) -> tuple[Path, Path]:
-    """``X.user.urdf`` and ``X.user.closures.yaml`` beside ``calibrate --out X.urdf``."""
-    stem = str(out)[:-len(".urdf")] if str(out).lower().endswith(".urdf") else str(out)
-    return Path(stem + ".user.urdf"), Path(stem + ".user.closures.yaml")
-
-
 def write_user_model(imported: ImportedModel, geometry: Geometry,
                      urdf_path: str | os.PathLike[str],
                      closures_path: str | os.PathLike[str]) -> tuple[Path, Path]:
