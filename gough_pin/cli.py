@@ -201,6 +201,37 @@ def cmd_summary(args: argparse.Namespace) -> int:
     return 0
 
 
+def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n: int,
+                       with_device: bool) -> int:
+    """``plan --bayesian`` / ``plan --after X.report.json``
+    (:mod:`gough_pin.design.bayesian`): at the calibrated geometry with its posterior."""
+    from gough_pin.design.bayesian import plan_bayesian, prior_after
+    from gough_pin.plan_file import write_plan
+
+    from gough_pin.errors import DesignError
+
+    if with_device:
+        raise DesignError("--bayesian/--after plan the inverse method (leg readings and "
+                          "poses); not with a measuring device")
+    covariance, source = None, str(platform.source)
+    if args.after:
+        after = prior_after(args.after)
+        platform = gough_pin.Platform.from_geometry(after.geometry)
+        covariance, source = after.covariance_m2, str(after.geometry_path)
+    result = plan_bayesian(platform, n, _candidates(args, platform), method=args.method,
+                           seed=args.seed, allow_repeats=args.allow_repeats,
+                           stroke_margin=args.stroke_margin, noise=_noise(args),
+                           covariance_m2=covariance)
+    payload = result.to_dict(platform_source=source)
+    payload["bayesian"] = {"after": args.after, "summary": result.relaxation_solver}
+    with output_group():
+        write_plan(args.out, payload)
+    print(result.summary())
+    print("  " + result.relaxation_solver)
+    print(f"wrote {args.out}")
+    return 0
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
@@ -230,6 +261,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.cli_devices import device_of, forward_options
 
     device = device_of(args)
+    if args.bayesian or args.after:
+        return _plan_bayesian_cli(args, platform, n, device is not None)
     result = plan(platform, n=n, candidates=candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
@@ -914,6 +947,14 @@ def build_parser() -> argparse.ArgumentParser:
                       help="plan on the block-diagonal per-leg information (fast) or on the "
                       "joint information the GLS estimator has (D criterion)")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
+    plan.add_argument("--bayesian", action="store_true",
+                      help="Bayesian D: maximise log det(sum F'F + S^-2), the posterior "
+                      "precision with the geometry's tolerance as the prior (methods "
+                      "convex-detmax, convex, detmax)")
+    plan.add_argument("--after", metavar="X.report.json",
+                      help="plan the next poses after a calibration: Bayesian D at the "
+                      "calibrated geometry (X.yaml beside the report) with the report's "
+                      "posterior covariance as the prior")
     plan.add_argument("--prove-bound", type=_number(), default=0.0, metavar="SECONDS",
                       help="also prove an upper bound of the variance function over the "
                       "continuous workspace by interval branch-and-bound within SECONDS "

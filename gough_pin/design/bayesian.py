@@ -1,0 +1,479 @@
+r"""Bayesian D-optimal designs: plan the poses for what the prior does not already know.
+
+The MAP fit (:mod:`gough_pin.calibration.identification`) has the posterior precision
+
+.. math::  B = \sum_{k \in \text{design}} F_k^T F_k + P, \qquad P = S^{-2}
+           \;(\text{or } C^{-1} \text{ after a calibration}),
+
+with :math:`F_k` ``(6, 42)`` the Jacobian rows of pose :math:`k` (Daney's eq. 6, placed in
+their leg's 7 columns) divided row by row by the constraint's noise std
+:math:`\sigma_{ki}` (the *whitened* rows: unit noise, the units in which :math:`P = S^{-2}`
+adds to the data information).  Bayesian D maximises :math:`\log\det B`, i.e. minimises the
+volume of the posterior ellipsoid.  Where the prior already pins a combination (a small-stroke
+rig), a plain D plan spends poses on it; Bayesian D does not.
+
+* **Relaxation** (cvxpy, the reference): weights :math:`w \ge 0,\ \sum w = 1`, maximise the
+  concave :math:`\phi(w) = \log\det(N\,M(w) + P)`, :math:`M(w) = \sum_k w_k F_k^TF_k`.  Its
+  gradient is :math:`\partial\phi/\partial w_k = N d_k`, :math:`d_k = \mathrm{tr}(B^{-1}F_k^T
+  F_k)`, so concavity gives the certified gap :math:`\phi^* - \phi(w) \le N(\max_k d_k -
+  \sum_k w_k d_k)`; any exact N-pose design has :math:`\log\det B \le \phi^*`.
+* **Exact design**: the rounded relaxation (or, with ``method="detmax"``, a greedy start:
+  the prior makes :math:`B` invertible from the first pose), then Fedorov exchanges with the
+  determinant lemma :math:`\log\det(A + F_k^TF_k) = \log\det A + \log\det(I_6 + F_k A^{-1}
+  F_k^T)` until no swap gains more than 1e-10.
+
+Sequential re-planning (:func:`prior_after`): after a calibration, the next poses are planned
+at the calibrated geometry (``X.yaml`` beside ``X.report.json``) with the posterior as the
+prior, :math:`P = C^{-1}` (eigenvalues of :math:`C` floored at 1e-12 of the largest so that a
+singular covariance gives a large, finite precision).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import cvxpy as cp
+import numpy as np
+
+from gough_pin.calibration.identification import default_prior_std, row_variances
+from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
+from gough_pin.calibration.observability import block_observability
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
+from gough_pin.errors import DesignError, SolverError
+from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.platform import Platform
+from gough_pin.pose import FloatArray
+
+CRITERION = "bayes-D"
+
+
+def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
+                  ) -> FloatArray:
+    """``(K, 6, 42)`` rows :math:`F_k`: each leg equation's Jacobian row divided by its noise
+    std (dimensionless per metre of parameter: :math:`F_k^TF_k` is in m⁻², like
+    :math:`S^{-2}`)."""
+    blocks = leg_jacobians(geometry, poses)  # (6, K, 7) [m]
+    scale = 1.0 / np.sqrt(row_variances(geometry, poses, noise))  # (6, K) [m^-2]
+    return pose_major_rows(blocks * scale[:, :, None])
+
+
+def prior_precision(prior_std_m: FloatArray | None = None, covariance_m2: FloatArray | None = None
+                    ) -> FloatArray:
+    """:math:`P` ``(42, 42)`` [m⁻²]: :math:`S^{-2}` of a std vector, or the (regularised)
+    inverse of a covariance."""
+    if covariance_m2 is not None:
+        c = np.asarray(covariance_m2, dtype=float)
+        if c.shape != (N_PARAMETERS, N_PARAMETERS) or not np.all(np.isfinite(c)):
+            raise DesignError(f"the prior covariance must be a finite {N_PARAMETERS} x "
+                              f"{N_PARAMETERS} matrix [m²], got shape {c.shape}")
+        values, vectors = np.linalg.eigh((c + c.T) / 2)
+        if values.max() <= 0:
+            raise DesignError("the prior covariance has no positive eigenvalue")
+        values = np.maximum(values, 1e-12 * values.max())
+        return (vectors / values) @ vectors.T
+    if prior_std_m is None:
+        raise DesignError("Bayesian D needs a prior: a std vector or a covariance")
+    std = np.broadcast_to(np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,))
+    if not np.all(np.isfinite(std)) or np.any(std <= 0):
+        raise DesignError(f"prior std must be finite and > 0 m, got min {std.min():g}")
+    return np.diag(1.0 / std**2)
+
+
+def posterior_log_det(rows: FloatArray, precision: FloatArray) -> float:
+    """:math:`\\log\\det(\\sum_k F_k^TF_k + P)` of an exact design's rows ``(N, 6, 42)``."""
+    information = np.einsum("kia,kib->ab", rows, rows) + precision
+    sign, value = np.linalg.slogdet(information)
+    return float(value) if sign > 0 else -np.inf
+
+
+@dataclass(frozen=True)
+class BayesianRelaxation:
+    """Optimal weights of :math:`\\log\\det(N M(w) + P)`.
+
+    Attributes:
+        weights: ``(K,)`` summing to one.
+        log_det: :math:`\\phi(w)`.
+        gap_bound: certified :math:`\\phi^* - \\phi(w)` (module docstring), >= 0.
+        solver: which solver.
+    """
+
+    weights: FloatArray
+    log_det: float
+    gap_bound: float
+    solver: str
+
+
+def relaxation_gap(rows: FloatArray, precision: FloatArray, weights: FloatArray, n: int
+                   ) -> tuple[float, float]:
+    """:math:`(\\phi(w), N(\\max_k d_k - \\sum_k w_k d_k))` of weights ``w``."""
+    information = n * np.einsum("k,kia,kib->ab", weights, rows, rows) + precision
+    sign, value = np.linalg.slogdet(information)
+    inverse = np.linalg.inv(information)
+    d = np.einsum("kia,ab,kib->k", rows, inverse, rows, optimize=True)
+    return float(value), float(max(0.0, n * (d.max() - weights @ d)))
+
+
+def solve_bayesian_relaxation(rows: FloatArray, precision: FloatArray, n: int
+                              ) -> BayesianRelaxation:
+    """cvxpy: maximise ``log_det(N M(w) + P)`` (affine in ``w`` plus a constant), in units
+    whitened by :math:`T = (N M(u) + P)^{-1/2}` at the uniform design :math:`u` (Clarabel,
+    then SCS)."""
+    k = rows.shape[0]
+    uniform = n * np.einsum("kia,kib->ab", rows, rows) / k + precision
+    values, vectors = np.linalg.eigh(uniform)
+    transform = (vectors * values**-0.5) @ vectors.T
+    tr = np.einsum("ab,kib->kia", transform, rows)
+    outer = np.einsum("kia,kib->abk", tr, tr).reshape(N_PARAMETERS**2, k)
+    constant = transform @ precision @ transform
+    w = cp.Variable(k, nonneg=True)
+    matrix = cp.reshape(n * (outer @ w), (N_PARAMETERS, N_PARAMETERS), order="C") + constant
+    problem = cp.Problem(cp.Maximize(cp.log_det((matrix + matrix.T) / 2)), [cp.sum(w) == 1])
+    failures = []
+    for name in ("CLARABEL", "SCS"):
+        try:
+            problem.solve(solver=name)
+        except (cp.error.SolverError, ValueError) as exc:
+            failures.append(f"{name}: {exc}")
+            continue
+        if problem.status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE) and w.value is not None:
+            weights = np.clip(np.asarray(w.value, dtype=float), 0.0, None)
+            weights /= weights.sum()
+            value, gap = relaxation_gap(rows, precision, weights, n)
+            return BayesianRelaxation(weights, value, gap, f"cvxpy/{name}")
+        failures.append(f"{name}: status {problem.status}")
+    raise SolverError(f"cvxpy could not solve the Bayesian D relaxation on {k} candidates "
+                      f"({'; '.join(failures)})")
+
+
+def _add_gains(rows: FloatArray, inverse: FloatArray) -> FloatArray:
+    """``log det(I + F_k A^{-1} F_k^T)`` for every candidate ``(K,)``."""
+    small = np.einsum("kia,ab,kjb->kij", rows, inverse, rows, optimize=True)
+    small += np.eye(rows.shape[1])
+    return np.linalg.slogdet(small)[1]
+
+
+def greedy_design(rows: FloatArray, precision: FloatArray, n: int, allow_repeats: bool = False
+                  ) -> np.ndarray:
+    """N candidates added one at a time, each the largest gain in :math:`\\log\\det B`."""
+    information = precision.copy()
+    chosen: list[int] = []
+    for _ in range(n):
+        gains = _add_gains(rows, np.linalg.inv(information))
+        if not allow_repeats and chosen:
+            gains[chosen] = -np.inf
+        best = int(np.argmax(gains))
+        chosen.append(best)
+        information += rows[best].T @ rows[best]
+    return np.sort(np.array(chosen))
+
+
+def exchange(rows: FloatArray, precision: FloatArray, start: np.ndarray,
+             allow_repeats: bool = False, max_sweeps: int = 500) -> tuple[np.ndarray, list[float]]:
+    """Fedorov exchanges on :math:`\\log\\det B`: the best (design point, candidate) swap
+    until none gains more than 1e-10; returns the design and the log det history."""
+    design = np.array(start, dtype=int)
+    history = [posterior_log_det(rows[design], precision)]
+    for _ in range(max_sweeps):
+        full = np.einsum("kia,kib->ab", rows[design], rows[design]) + precision
+        best_gain, best_swap = 1e-10, None
+        for position, j in enumerate(design):
+            reduced = full - rows[j].T @ rows[j]
+            sign, base = np.linalg.slogdet(reduced)
+            if sign <= 0:
+                continue
+            gains = base + _add_gains(rows, np.linalg.inv(reduced)) - history[-1]
+            if not allow_repeats:
+                gains[np.delete(design, position)] = -np.inf
+            gains[j] = -np.inf
+            k = int(np.argmax(gains))
+            if gains[k] > best_gain:
+                best_gain, best_swap = float(gains[k]), (position, k)
+        if best_swap is None:
+            break
+        design[best_swap[0]] = best_swap[1]
+        history.append(posterior_log_det(rows[design], precision))
+    return np.sort(design), history
+
+
+@dataclass(frozen=True)
+class BayesianDesign:
+    """An exact Bayesian D design on a candidate set.
+
+    Attributes:
+        indices: ``(N,)`` candidate indices.
+        log_det: :math:`\\log\\det(\\sum F_k^TF_k + P)` [log m⁻⁸⁴].
+        prior_log_det: :math:`\\log\\det P` (what the prior alone knows).
+        relaxation: the relaxation (``None`` for the greedy start).
+        history: log det along the exchanges.
+    """
+
+    indices: np.ndarray
+    log_det: float
+    prior_log_det: float
+    relaxation: BayesianRelaxation | None
+    history: list[float]
+
+    @property
+    def gain_over_prior(self) -> float:
+        """:math:`\\log\\det B - \\log\\det P`: what the poses add (2x the information gain
+        in nats)."""
+        return self.log_det - self.prior_log_det
+
+
+def bayesian_design(rows: FloatArray, precision: FloatArray, n: int,
+                    method: str = "convex-detmax", allow_repeats: bool = False
+                    ) -> BayesianDesign:
+    """``method``: ``"convex-detmax"`` (relaxation, top-N rounding, exchanges),
+    ``"convex"`` (the rounding alone) or ``"detmax"`` (greedy start, exchanges)."""
+    if method not in ("convex-detmax", "convex", "detmax"):
+        raise DesignError(f"Bayesian D supports the methods convex-detmax, convex and detmax; "
+                          f"got {method!r}")
+    if not allow_repeats and rows.shape[0] < n:
+        raise DesignError(f"{n} distinct poses requested from {rows.shape[0]} candidates")
+    relaxation = None
+    if method == "detmax":
+        start = greedy_design(rows, precision, n, allow_repeats)
+    else:
+        from gough_pin.design.exact import round_weights
+
+        relaxation = solve_bayesian_relaxation(rows, precision, n)
+        start = round_weights(relaxation.weights, n, allow_repeats)
+    indices, history = (exchange(rows, precision, start, allow_repeats) if method != "convex"
+                        else (np.sort(start), [posterior_log_det(rows[start], precision)]))
+    return BayesianDesign(indices, history[-1], float(np.linalg.slogdet(precision)[1]),
+                          relaxation, history)
+
+
+@dataclass(frozen=True)
+class AfterCalibration:
+    """What a calibration report says for the next round: the calibrated geometry and the
+    posterior covariance [m²]."""
+
+    geometry: Geometry
+    covariance_m2: FloatArray
+    geometry_path: Path
+
+
+def prior_after(report_path: str | os.PathLike[str]) -> AfterCalibration:
+    """Read ``X.report.json`` (its ``covariance_m2``, or a forward-method report's geometry
+    block) and ``X.yaml`` beside it (the calibrated geometry)."""
+    from gough_pin.calibration.certificate_data import certificate_data, load_report
+
+    path = Path(report_path)
+    if not path.name.endswith(".report.json"):
+        raise DesignError(f"--after {path}: expected the X.report.json that `gough-pin "
+                          "calibrate --out X.urdf` writes")
+    data = certificate_data(load_report(path))
+    covariance = data.geometry_covariance_m2
+    if covariance is None or covariance.shape != (N_PARAMETERS, N_PARAMETERS):
+        raise DesignError(f"--after {path}: the report holds no {N_PARAMETERS} x "
+                          f"{N_PARAMETERS} parameter covariance ('covariance_m2')")
+    yaml_path = path.with_name(path.name[:-len(".report.json")] + ".yaml")
+    if not yaml_path.is_file():
+        raise DesignError(f"--after {path}: the calibrated geometry {yaml_path} beside it does "
+                          "not exist")
+    return AfterCalibration(Geometry.from_yaml(yaml_path), covariance, yaml_path)
+
+
+def plan_bayesian(platform: Platform, n: int = 18, candidates: object = "corners",
+                  method: str = "convex-detmax", seed: int = 0, allow_repeats: bool = False,
+                  stroke_margin: float | None = None, noise: NoiseModel = PAPER_NOISE,
+                  prior_std_m: FloatArray | None = None, covariance_m2: FloatArray | None = None
+                  ):  # -> gough_pin.design.planner.Plan
+    """A :class:`~gough_pin.design.planner.Plan` maximising :math:`\\log\\det(\\sum F_k^TF_k
+    + P)` on the candidates; ``P`` from ``covariance_m2`` (a posterior), else ``prior_std_m``,
+    else the geometry's tolerance (:func:`default_prior_std`).  Plan at the calibrated
+    geometry by passing a platform built on it.  No Kiefer-Wolfowitz certificate (that is the
+    plain D theorem); the relaxation's certified gap is in ``relaxation_solver``."""
+    from gough_pin.design.planner import DEFAULT_STROKE_MARGIN, Plan, _checked_pool
+
+    pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats,
+                         DEFAULT_STROKE_MARGIN if stroke_margin is None else stroke_margin)
+    geometry = platform.geometry
+    if covariance_m2 is None and prior_std_m is None:
+        prior_std_m = default_prior_std(geometry)
+    precision = prior_precision(prior_std_m, covariance_m2)
+    start = time.perf_counter()
+    rows = whitened_rows(geometry, pool.poses, noise)
+    design = bayesian_design(rows, precision, n, method, allow_repeats)
+    seconds = time.perf_counter() - start
+    poses = pool.poses[design.indices]
+    solver = "greedy + Fedorov exchange" if design.relaxation is None else (
+        f"{design.relaxation.solver}, relaxation log det {design.relaxation.log_det:.4f} "
+        f"(certified gap <= {design.relaxation.gap_bound:.2g})")
+    return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
+                candidate_indices=design.indices,
+                weights=None if design.relaxation is None else design.relaxation.weights,
+                observability=block_observability(leg_jacobians(geometry, poses)),
+                certificate=None, method=method, criterion=CRITERION, seed=seed,
+                candidates=pool, seconds=seconds, history=design.history,
+                relaxation_solver=f"Bayesian D: posterior log det {design.log_det:.4f}, "
+                f"{design.gain_over_prior:.4f} over the prior; {solver}")
+
+
+# --- Monte Carlo: truth drawn from the prior, MAP fit with the same prior -------------------
+
+
+@dataclass(frozen=True)
+class PlanComparison:
+    """Paired Monte Carlo of pose sets on the same seeded truths (lengths in m).
+
+    Attributes:
+        parameter_error: name -> ``(T,)`` mean |p̂ - p| over the 42 parameters per trial.
+        pose_error: name -> ``(T,)`` mean position error at held-out poses per trial
+            (linearised: :math:`A_X(\\hat p - p)`, :mod:`gough_pin.calibration.accuracy`).
+        failed: name -> trials that failed (excluded from the pairs of every name).
+    """
+
+    parameter_error: dict[str, FloatArray]
+    pose_error: dict[str, FloatArray]
+    failed: dict[str, int]
+
+    def paired_interval(self, a: str, b: str, which: str = "parameter") -> tuple[float, float]:
+        """95 % interval of mean(error_a - error_b) over the trials both completed."""
+        from gough_pin.calibration.monte_carlo import mean_interval
+
+        table = self.parameter_error if which == "parameter" else self.pose_error
+        diff = table[a] - table[b]
+        return mean_interval(diff[np.isfinite(diff)])
+
+    def mean(self, name: str, which: str = "parameter") -> float:
+        table = self.parameter_error if which == "parameter" else self.pose_error
+        return float(np.nanmean(table[name]))
+
+
+def _measure(nominal: Geometry, true: FloatArray, poses: FloatArray, noise: NoiseModel,
+             rng: np.random.Generator) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Robots ``true (T, 42)`` commanded with the nominal readings of ``poses``: measured
+    poses, readings ``(T, N, 6)`` and which robots reached them ``(T,)``."""
+    from gough_pin import closed_form
+
+    commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
+                                     nominal.leg_offsets)
+    reached_poses, residual = closed_form.forward_kinematics_many(
+        true, commanded, poses, nominal.length_scale_m)
+    reached = np.all(residual.reshape(true.shape[0], -1) < 1e-9 * nominal.length_scale_m,
+                     axis=1)
+    t, n = true.shape[0], poses.shape[0]
+    pose_noise = np.concatenate([noise.sample(rng, (t, n, 3), noise.position_m),
+                                 noise.sample(rng, (t, n, 3), noise.angle_rad)], axis=2)
+    readings = commanded[None] + noise.sample(rng, (t, n, 6), noise.reading_m)
+    return reached_poses + pose_noise, readings, reached
+
+
+def _map_fit(nominal: Geometry, measured: FloatArray, readings: FloatArray, noise: NoiseModel,
+             prior: FloatArray) -> FloatArray:
+    """MAP estimates ``(T, 42)``, trial by trial after a batch failure (NaN rows)."""
+    from gough_pin.calibration.identification import identify_batch
+    from gough_pin.errors import GoughPinError
+
+    try:
+        return identify_batch(nominal, measured, readings, noise=noise, prior_std_m=prior)[0]
+    except GoughPinError:
+        out = np.full((len(measured), N_PARAMETERS), np.nan)
+        for k in range(len(measured)):
+            try:
+                out[k] = identify_batch(nominal, measured[k:k + 1], readings[k:k + 1],
+                                        noise=noise, prior_std_m=prior)[0][0]
+            except GoughPinError:
+                pass
+        return out
+
+
+def _errors(platform: Platform, estimates: FloatArray, true: FloatArray, held_out: FloatArray
+            ) -> tuple[FloatArray, FloatArray]:
+    from gough_pin.calibration.accuracy import pose_error_maps
+
+    maps = pose_error_maps(platform, held_out)  # (H, 6, 42)
+    error = estimates - true
+    position = np.einsum("hra,ta->thr", maps[:, :3], error)
+    return np.abs(error).mean(axis=1), np.linalg.norm(position, axis=2).mean(axis=1)
+
+
+def compare_plans(platform: Platform, pose_sets: dict[str, FloatArray], trials: int = 100,
+                  seed: int = 0, perturbation_m: float = 5e-3, noise: NoiseModel = PAPER_NOISE,
+                  held_out: int = 200) -> PlanComparison:
+    """Each pose set calibrated on the same ``trials`` true robots (uniform ±perturbation,
+    the prior std ``perturbation/sqrt(3)`` in the MAP fit) and the same held-out poses."""
+    from gough_pin.design.candidates import random_feasible_poses
+
+    nominal = platform.geometry
+    rng = np.random.default_rng(seed)
+    true = nominal.parameter_vector()[None] + rng.uniform(-perturbation_m, perturbation_m,
+                                                          (trials, N_PARAMETERS))
+    prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
+    test_poses = random_feasible_poses(platform, held_out, seed=seed + 1)
+    parameter, pose, failed = {}, {}, {}
+    for k, (name, poses) in enumerate(pose_sets.items()):
+        measured, readings, reached = _measure(nominal, true, poses, noise,
+                                               np.random.default_rng([seed, k]))
+        estimates = np.full_like(true, np.nan)
+        estimates[reached] = _map_fit(nominal, measured[reached], readings[reached], noise,
+                                      prior)
+        parameter[name], pose[name] = _errors(platform, estimates, true, test_poses)
+        failed[name] = int((~np.isfinite(parameter[name])).sum())
+    return PlanComparison(parameter, pose, failed)
+
+
+def compare_second_round(platform: Platform, n1: int, n2: int, trials: int = 20, seed: int = 0,
+                         perturbation_m: float = 5e-3, noise: NoiseModel = PAPER_NOISE,
+                         candidates: object = "corners", held_out: int = 200
+                         ) -> PlanComparison:
+    """Round 1: ``n1`` Bayesian D poses, MAP calibration.  Round 2: ``n2`` more poses,
+    chosen (a) ``after``: Bayesian D at each trial's calibrated geometry with its posterior
+    covariance as the prior (``plan --after``), (b) ``plain-D``: plain D at the nominal,
+    (c) ``random``: random candidates; then the MAP fit of all ``n1 + n2`` poses from the
+    drawing.  Also ``round1`` (the first round alone).  Same truths and noise for all."""
+    from gough_pin.calibration.identification import gls_covariance
+    from gough_pin.design.planner import make_candidates, plan
+
+    nominal = platform.geometry
+    rng = np.random.default_rng(seed)
+    true = nominal.parameter_vector()[None] + rng.uniform(-perturbation_m, perturbation_m,
+                                                          (trials, N_PARAMETERS))
+    prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
+    pool = make_candidates(platform, candidates, seed=seed)
+    first = plan_bayesian(platform, n1, pool, method="detmax", noise=noise,
+                          prior_std_m=prior).poses
+    plain = plan(platform, n2, pool, continuous_certificate=False).poses
+    random_rng = np.random.default_rng([seed, 99])
+    measured1, readings1, reached1 = _measure(nominal, true, first, noise,
+                                              np.random.default_rng([seed, 1]))
+    estimates1 = np.full_like(true, np.nan)
+    estimates1[reached1] = _map_fit(nominal, measured1[reached1], readings1[reached1], noise,
+                                    prior)
+    from gough_pin.design.candidates import random_feasible_poses
+
+    test_poses = random_feasible_poses(platform, held_out, seed=seed + 1)
+    names = ("round1", "after", "plain-D", "random")
+    estimates = {name: np.full_like(true, np.nan) for name in names}
+    estimates["round1"] = estimates1
+    for t in range(trials):
+        if not np.all(np.isfinite(estimates1[t])):
+            continue
+        calibrated = nominal.with_parameters(estimates1[t])
+        covariance = gls_covariance(calibrated, measured1[t], noise, prior)
+        # the candidates are commanded by their nominal readings, so they stay candidates
+        # even where the calibrated model puts them a reading beyond the stroke
+        rows = whitened_rows(calibrated, pool.poses, noise)
+        after = pool.poses[bayesian_design(rows, prior_precision(covariance_m2=covariance), n2,
+                                           "detmax").indices]
+        second = {"after": after, "plain-D": plain,
+                  "random": pool.poses[random_rng.choice(pool.poses.shape[0], n2,
+                                                         replace=False)]}
+        for k, (name, poses2) in enumerate(second.items()):
+            measured2, readings2, reached2 = _measure(
+                nominal, true[t:t + 1], poses2, noise, np.random.default_rng([seed, t, 7]))
+            if not reached2[0]:
+                continue
+            both_m = np.concatenate([measured1[t:t + 1], measured2], axis=1)
+            both_r = np.concatenate([readings1[t:t + 1], readings2], axis=1)
+            estimates[name][t] = _map_fit(nominal, both_m, both_r, noise, prior)[0]
+    parameter, pose, failed = {}, {}, {}
+    for name in names:
+        parameter[name], pose[name] = _errors(platform, estimates[name], true, test_poses)
+        failed[name] = int((~np.isfinite(parameter[name])).sum())
+    return PlanComparison(parameter, pose, failed)
