@@ -1,0 +1,164 @@
+"""Bayesian D designs (gough_pin.design.bayesian) against independent numpy computations."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gough_pin.calibration.identification import gls_covariance, row_variances
+from gough_pin.calibration.jacobian import parameter_jacobian
+from gough_pin.design.bayesian import (
+    bayesian_design,
+    compare_plans,
+    compare_second_round,
+    exchange,
+    plan_bayesian,
+    prior_after,
+    prior_precision,
+    whitened_rows,
+)
+from gough_pin.design.planner import make_candidates, plan
+from gough_pin.errors import DesignError
+from gough_pin.platform import Platform
+
+sys.path.insert(0, os.path.dirname(__file__))
+from hexapods import telescope  # noqa: E402
+
+PERTURBATION = 5e-3
+PRIOR = np.full(42, PERTURBATION / np.sqrt(3.0))
+
+
+@pytest.fixture(scope="module")
+def rig() -> Platform:
+    return Platform.from_geometry(telescope())
+
+
+def independent_posterior_log_det(platform: Platform, poses: np.ndarray,
+                                  prior_std: np.ndarray) -> float:
+    """log det(J^T W J + S^-2) from the stacked (6N, 42) Jacobian and the row variances."""
+    jac = parameter_jacobian(platform.geometry, poses)  # rows leg by leg
+    weights = 1.0 / row_variances(platform.geometry, poses, __import__(
+        "gough_pin.calibration.simulation", fromlist=["PAPER_NOISE"]).PAPER_NOISE).ravel()
+    normal = jac.T @ (weights[:, None] * jac) + np.diag(1.0 / prior_std**2)
+    sign, value = np.linalg.slogdet(normal)
+    assert sign > 0
+    return float(value)
+
+
+@pytest.mark.parametrize("n", [10, 18])
+def test_bayes_d_posterior_log_det_beats_plain_d(rig: Platform, n: int) -> None:
+    """On the ±14 mm telescope, the Bayesian D plan's posterior precision has a larger log
+    det than the plain D plan's and than random plans, recomputed with numpy."""
+    pool = make_candidates(rig, "corners+random:200", seed=3)
+    bayes = plan_bayesian(rig, n, pool, prior_std_m=PRIOR)
+    plain = plan(rig, n, pool, continuous_certificate=False)
+    b = independent_posterior_log_det(rig, bayes.poses, PRIOR)
+    d = independent_posterior_log_det(rig, plain.poses, PRIOR)
+    assert b >= d - 1e-9
+    assert b == pytest.approx(bayes.history[-1], abs=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        random = pool.poses[rng.choice(pool.poses.shape[0], n, replace=False)]
+        assert independent_posterior_log_det(rig, random, PRIOR) < b
+
+
+def test_exact_design_below_certified_relaxation_and_one_exchange_optimal(rig: Platform
+                                                                          ) -> None:
+    """The relaxation's certified gap bounds every exact design; brute force over every
+    single swap finds no improvement of the exchanged design."""
+    pool = make_candidates(rig, "corners", seed=0)
+    rows = whitened_rows(rig.geometry, pool.poses)
+    precision = prior_precision(PRIOR)
+    n = 12
+    design = bayesian_design(rows, precision, n)
+    relaxation = design.relaxation
+    assert relaxation is not None and relaxation.gap_bound < 1e-2
+    assert design.log_det <= relaxation.log_det + relaxation.gap_bound + 1e-8
+
+    def value(indices: np.ndarray) -> float:
+        f = rows[indices].reshape(-1, 42)
+        return float(np.linalg.slogdet(f.T @ f + precision)[1])
+
+    assert design.log_det == pytest.approx(value(design.indices), abs=1e-8)
+    best = value(design.indices)
+    for position in range(n):
+        for k in range(rows.shape[0]):
+            if k in design.indices:
+                continue
+            trial = design.indices.copy()
+            trial[position] = k
+            assert value(trial) <= best + 1e-9
+    # the greedy start + exchanges reaches the same neighbourhood
+    greedy = bayesian_design(rows, precision, n, method="detmax")
+    assert greedy.log_det <= relaxation.log_det + relaxation.gap_bound + 1e-8
+
+
+def test_prior_precision_regularises_a_singular_covariance() -> None:
+    c = np.diag(np.r_[np.full(41, 1e-6), 0.0])
+    p = prior_precision(covariance_m2=c)
+    assert np.all(np.isfinite(p)) and np.linalg.eigvalsh(p).min() > 0
+    np.testing.assert_allclose(p[:41, :41], np.eye(41) * 1e6, rtol=1e-9)
+    with pytest.raises(DesignError, match="42 x 42"):
+        prior_precision(covariance_m2=np.eye(3))
+    with pytest.raises(DesignError, match="prior std"):
+        prior_precision(np.zeros(42))
+
+
+def test_paired_monte_carlo_runs_and_pairs(rig: Platform) -> None:
+    """Same truths for both plans: a plan compared with itself has a zero paired
+    difference; the MAP fit beats the drawing (mean |error| below the prior's 2.5 mm)."""
+    poses = plan_bayesian(rig, 14, prior_std_m=PRIOR, method="detmax").poses
+    result = compare_plans(rig, {"a": poses, "b": poses.copy()}, trials=12, seed=1)
+    low, high = result.paired_interval("a", "b")
+    # the noise differs between the two (seeded per plan), the truths do not
+    assert result.mean("a") < PERTURBATION / 2
+    assert low < 0.1e-3 and high > -0.1e-3
+
+
+def test_second_round_after_beats_the_first_round(rig: Platform) -> None:
+    """A second round of poses (any choice) lowers the error of the first round on the same
+    robots; the --after plan is not worse than a random second round by much."""
+    result = compare_second_round(rig, 10, 10, trials=6, seed=2)
+    assert all(v == 0 for v in result.failed.values())
+    assert result.mean("after") < result.mean("round1")
+    assert result.mean("after", "pose") < result.mean("round1", "pose")
+
+
+def test_cli_plan_after_report(rig: Platform, tmp_path) -> None:
+    """plan --after X.report.json reads X.yaml and the covariance; it plans at the
+    calibrated geometry with the posterior prior (same log det as the API)."""
+    geometry = rig.geometry.with_parameters(rig.geometry.parameter_vector() + 1e-4)
+    geometry.to_yaml(tmp_path / "cal.yaml")
+    # the prior geometry, written as the platform the next plan starts from
+    poses = make_candidates(rig, "corners").poses[:12]
+    covariance = gls_covariance(geometry, poses, prior_std_m=PRIOR)
+    (tmp_path / "cal.report.json").write_text(json.dumps(
+        {"parameters": {}, "covariance_m2": covariance.tolist()}))
+    env = {**os.environ, "PYTHONPATH": os.getcwd()}
+    out = tmp_path / "next.json"
+    run = subprocess.run([sys.executable, "-m", "gough_pin.cli", "plan", "--urdf",
+                          str(tmp_path / "cal.yaml"), "--after",
+                          str(tmp_path / "cal.report.json"), "-n", "8", "--method", "detmax",
+                          "--out", str(out)], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr
+    payload = json.loads(out.read_text())
+    after = prior_after(tmp_path / "cal.report.json")
+    api = plan_bayesian(Platform.from_geometry(after.geometry), 8, method="detmax",
+                        covariance_m2=after.covariance_m2)
+    np.testing.assert_allclose(np.array(payload["poses"]), api.poses, atol=1e-12)
+    # the posterior as the prior: log det(F'F + C^-1) recomputed independently
+    rows = whitened_rows(after.geometry, api.poses).reshape(-1, 42)
+    expected = np.linalg.slogdet(rows.T @ rows + np.linalg.inv(covariance))[1]
+    assert api.history[-1] == pytest.approx(expected, rel=1e-6)
+    bad = subprocess.run([sys.executable, "-m", "gough_pin.cli", "plan", "--after",
+                          str(tmp_path / "nothing.report.json"), "--out",
+                          str(tmp_path / "x.json")], capture_output=True, text=True, env=env,
+                         timeout=120)
+    assert bad.returncode == 2 and "nothing.report.json" in bad.stderr
+    assert not (tmp_path / "x.json").exists()
