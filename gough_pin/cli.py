@@ -206,9 +206,8 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     """``plan --bayesian`` / ``plan --after X.report.json``
     (:mod:`gough_pin.design.bayesian`): at the calibrated geometry with its posterior."""
     from gough_pin.design.bayesian import plan_bayesian, prior_after
-    from gough_pin.plan_file import write_plan
-
     from gough_pin.errors import DesignError
+    from gough_pin.plan_file import write_plan
 
     if with_device:
         raise DesignError("--bayesian/--after plan the inverse method (leg readings and "

@@ -10,18 +10,15 @@ import sys
 import numpy as np
 import pytest
 
-from gough_pin.calibration.identification import gls_covariance, row_variances
-from gough_pin.calibration.jacobian import parameter_jacobian
+from gough_pin.calibration.identification import gls_covariance
 from gough_pin.design.bayesian import (
     bayesian_design,
-    compare_plans,
-    compare_second_round,
-    exchange,
     plan_bayesian,
     prior_after,
     prior_precision,
     whitened_rows,
 )
+from gough_pin.design.bayesian_monte_carlo import compare_plans, compare_second_round
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
@@ -40,14 +37,12 @@ def rig() -> Platform:
 
 def independent_posterior_log_det(platform: Platform, poses: np.ndarray,
                                   prior_std: np.ndarray) -> float:
-    """log det(J^T W J + S^-2) from the stacked (6N, 42) Jacobian and the row variances."""
-    jac = parameter_jacobian(platform.geometry, poses)  # rows leg by leg
-    weights = 1.0 / row_variances(platform.geometry, poses, __import__(
-        "gough_pin.calibration.simulation", fromlist=["PAPER_NOISE"]).PAPER_NOISE).ravel()
-    normal = jac.T @ (weights[:, None] * jac) + np.diag(1.0 / prior_std**2)
-    sign, value = np.linalg.slogdet(normal)
+    """-log det of the GLS posterior covariance (identification.gls_covariance: the joint
+    fit's covariance, by explicit inverses of the pose covariances)."""
+    sign, value = np.linalg.slogdet(gls_covariance(platform.geometry, poses,
+                                                   prior_std_m=prior_std))
     assert sign > 0
-    return float(value)
+    return -float(value)
 
 
 @pytest.mark.parametrize("n", [10, 18])

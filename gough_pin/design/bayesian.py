@@ -5,11 +5,12 @@ The MAP fit (:mod:`gough_pin.calibration.identification`) has the posterior prec
 .. math::  B = \sum_{k \in \text{design}} F_k^T F_k + P, \qquad P = S^{-2}
            \;(\text{or } C^{-1} \text{ after a calibration}),
 
-with :math:`F_k` ``(6, 42)`` the Jacobian rows of pose :math:`k` (Daney's eq. 6, placed in
-their leg's 7 columns) divided row by row by the constraint's noise std
-:math:`\sigma_{ki}` (the *whitened* rows: unit noise, the units in which :math:`P = S^{-2}`
-adds to the data information).  Bayesian D maximises :math:`\log\det B`, i.e. minimises the
-volume of the posterior ellipsoid.  Where the prior already pins a combination (a small-stroke
+with :math:`F_k = L_k^{-1}J_k` ``(6, 42)`` the Jacobian rows of pose :math:`k` (Daney's eq. 6,
+placed in their leg's 7 columns) whitened by the Cholesky factor of their noise covariance
+:math:`V_k = L_kL_k^T` (the *whitened* rows: unit noise, the units in which :math:`P = S^{-2}`
+adds to the data information; :math:`B^{-1}` is then the GLS posterior covariance).
+Bayesian D maximises :math:`\log\det B`, i.e. minimises the volume of the posterior
+ellipsoid.  Where the prior already pins a combination (a small-stroke
 rig), a plain D plan spends poses on it; Bayesian D does not.
 
 * **Relaxation** (cvxpy, the reference): weights :math:`w \ge 0,\ \sum w = 1`, maximise the
@@ -38,7 +39,7 @@ from pathlib import Path
 import cvxpy as cp
 import numpy as np
 
-from gough_pin.calibration.identification import default_prior_std, row_variances
+from gough_pin.calibration.identification import default_prior_std, pose_covariances
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.observability import block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
@@ -52,12 +53,15 @@ CRITERION = "bayes-D"
 
 def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
                   ) -> FloatArray:
-    """``(K, 6, 42)`` rows :math:`F_k`: each leg equation's Jacobian row divided by its noise
-    std (dimensionless per metre of parameter: :math:`F_k^TF_k` is in m⁻², like
-    :math:`S^{-2}`)."""
-    blocks = leg_jacobians(geometry, poses)  # (6, K, 7) [m]
-    scale = 1.0 / np.sqrt(row_variances(geometry, poses, noise))  # (6, K) [m^-2]
-    return pose_major_rows(blocks * scale[:, :, None])
+    r"""``(K, 6, 42)`` rows :math:`F_k = L_k^{-1} J_k`: the pose's six constraint rows
+    (:math:`J_k`, each leg's row in its 7 columns) whitened by the Cholesky factor of their
+    covariance :math:`V_k = L_kL_k^T` under the noise (the measured pose enters all six legs,
+    :func:`~gough_pin.calibration.identification.pose_covariances`), so that
+    :math:`\sum_k F_k^TF_k` is the information the joint (GLS) fit has, in m⁻² like
+    :math:`S^{-2}`."""
+    full = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42) [m]
+    factor = np.linalg.cholesky(pose_covariances(geometry, poses, noise))  # (K, 6, 6) [m^2]
+    return np.linalg.solve(factor, full)
 
 
 def prior_precision(prior_std_m: FloatArray | None = None, covariance_m2: FloatArray | None = None
@@ -313,167 +317,3 @@ def plan_bayesian(platform: Platform, n: int = 18, candidates: object = "corners
                 relaxation_solver=f"Bayesian D: posterior log det {design.log_det:.4f}, "
                 f"{design.gain_over_prior:.4f} over the prior; {solver}")
 
-
-# --- Monte Carlo: truth drawn from the prior, MAP fit with the same prior -------------------
-
-
-@dataclass(frozen=True)
-class PlanComparison:
-    """Paired Monte Carlo of pose sets on the same seeded truths (lengths in m).
-
-    Attributes:
-        parameter_error: name -> ``(T,)`` mean |p̂ - p| over the 42 parameters per trial.
-        pose_error: name -> ``(T,)`` mean position error at held-out poses per trial
-            (linearised: :math:`A_X(\\hat p - p)`, :mod:`gough_pin.calibration.accuracy`).
-        failed: name -> trials that failed (excluded from the pairs of every name).
-    """
-
-    parameter_error: dict[str, FloatArray]
-    pose_error: dict[str, FloatArray]
-    failed: dict[str, int]
-
-    def paired_interval(self, a: str, b: str, which: str = "parameter") -> tuple[float, float]:
-        """95 % interval of mean(error_a - error_b) over the trials both completed."""
-        from gough_pin.calibration.monte_carlo import mean_interval
-
-        table = self.parameter_error if which == "parameter" else self.pose_error
-        diff = table[a] - table[b]
-        return mean_interval(diff[np.isfinite(diff)])
-
-    def mean(self, name: str, which: str = "parameter") -> float:
-        table = self.parameter_error if which == "parameter" else self.pose_error
-        return float(np.nanmean(table[name]))
-
-
-def _measure(nominal: Geometry, true: FloatArray, poses: FloatArray, noise: NoiseModel,
-             rng: np.random.Generator) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Robots ``true (T, 42)`` commanded with the nominal readings of ``poses``: measured
-    poses, readings ``(T, N, 6)`` and which robots reached them ``(T,)``."""
-    from gough_pin import closed_form
-
-    commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
-                                     nominal.leg_offsets)
-    reached_poses, residual = closed_form.forward_kinematics_many(
-        true, commanded, poses, nominal.length_scale_m)
-    reached = np.all(residual.reshape(true.shape[0], -1) < 1e-9 * nominal.length_scale_m,
-                     axis=1)
-    t, n = true.shape[0], poses.shape[0]
-    pose_noise = np.concatenate([noise.sample(rng, (t, n, 3), noise.position_m),
-                                 noise.sample(rng, (t, n, 3), noise.angle_rad)], axis=2)
-    readings = commanded[None] + noise.sample(rng, (t, n, 6), noise.reading_m)
-    return reached_poses + pose_noise, readings, reached
-
-
-def _map_fit(nominal: Geometry, measured: FloatArray, readings: FloatArray, noise: NoiseModel,
-             prior: FloatArray) -> FloatArray:
-    """MAP estimates ``(T, 42)``, trial by trial after a batch failure (NaN rows)."""
-    from gough_pin.calibration.identification import identify_batch
-    from gough_pin.errors import GoughPinError
-
-    try:
-        return identify_batch(nominal, measured, readings, noise=noise, prior_std_m=prior)[0]
-    except GoughPinError:
-        out = np.full((len(measured), N_PARAMETERS), np.nan)
-        for k in range(len(measured)):
-            try:
-                out[k] = identify_batch(nominal, measured[k:k + 1], readings[k:k + 1],
-                                        noise=noise, prior_std_m=prior)[0][0]
-            except GoughPinError:
-                pass
-        return out
-
-
-def _errors(platform: Platform, estimates: FloatArray, true: FloatArray, held_out: FloatArray
-            ) -> tuple[FloatArray, FloatArray]:
-    from gough_pin.calibration.accuracy import pose_error_maps
-
-    maps = pose_error_maps(platform, held_out)  # (H, 6, 42)
-    error = estimates - true
-    position = np.einsum("hra,ta->thr", maps[:, :3], error)
-    return np.abs(error).mean(axis=1), np.linalg.norm(position, axis=2).mean(axis=1)
-
-
-def compare_plans(platform: Platform, pose_sets: dict[str, FloatArray], trials: int = 100,
-                  seed: int = 0, perturbation_m: float = 5e-3, noise: NoiseModel = PAPER_NOISE,
-                  held_out: int = 200) -> PlanComparison:
-    """Each pose set calibrated on the same ``trials`` true robots (uniform ±perturbation,
-    the prior std ``perturbation/sqrt(3)`` in the MAP fit) and the same held-out poses."""
-    from gough_pin.design.candidates import random_feasible_poses
-
-    nominal = platform.geometry
-    rng = np.random.default_rng(seed)
-    true = nominal.parameter_vector()[None] + rng.uniform(-perturbation_m, perturbation_m,
-                                                          (trials, N_PARAMETERS))
-    prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
-    test_poses = random_feasible_poses(platform, held_out, seed=seed + 1)
-    parameter, pose, failed = {}, {}, {}
-    for k, (name, poses) in enumerate(pose_sets.items()):
-        measured, readings, reached = _measure(nominal, true, poses, noise,
-                                               np.random.default_rng([seed, k]))
-        estimates = np.full_like(true, np.nan)
-        estimates[reached] = _map_fit(nominal, measured[reached], readings[reached], noise,
-                                      prior)
-        parameter[name], pose[name] = _errors(platform, estimates, true, test_poses)
-        failed[name] = int((~np.isfinite(parameter[name])).sum())
-    return PlanComparison(parameter, pose, failed)
-
-
-def compare_second_round(platform: Platform, n1: int, n2: int, trials: int = 20, seed: int = 0,
-                         perturbation_m: float = 5e-3, noise: NoiseModel = PAPER_NOISE,
-                         candidates: object = "corners", held_out: int = 200
-                         ) -> PlanComparison:
-    """Round 1: ``n1`` Bayesian D poses, MAP calibration.  Round 2: ``n2`` more poses,
-    chosen (a) ``after``: Bayesian D at each trial's calibrated geometry with its posterior
-    covariance as the prior (``plan --after``), (b) ``plain-D``: plain D at the nominal,
-    (c) ``random``: random candidates; then the MAP fit of all ``n1 + n2`` poses from the
-    drawing.  Also ``round1`` (the first round alone).  Same truths and noise for all."""
-    from gough_pin.calibration.identification import gls_covariance
-    from gough_pin.design.planner import make_candidates, plan
-
-    nominal = platform.geometry
-    rng = np.random.default_rng(seed)
-    true = nominal.parameter_vector()[None] + rng.uniform(-perturbation_m, perturbation_m,
-                                                          (trials, N_PARAMETERS))
-    prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
-    pool = make_candidates(platform, candidates, seed=seed)
-    first = plan_bayesian(platform, n1, pool, method="detmax", noise=noise,
-                          prior_std_m=prior).poses
-    plain = plan(platform, n2, pool, continuous_certificate=False).poses
-    random_rng = np.random.default_rng([seed, 99])
-    measured1, readings1, reached1 = _measure(nominal, true, first, noise,
-                                              np.random.default_rng([seed, 1]))
-    estimates1 = np.full_like(true, np.nan)
-    estimates1[reached1] = _map_fit(nominal, measured1[reached1], readings1[reached1], noise,
-                                    prior)
-    from gough_pin.design.candidates import random_feasible_poses
-
-    test_poses = random_feasible_poses(platform, held_out, seed=seed + 1)
-    names = ("round1", "after", "plain-D", "random")
-    estimates = {name: np.full_like(true, np.nan) for name in names}
-    estimates["round1"] = estimates1
-    for t in range(trials):
-        if not np.all(np.isfinite(estimates1[t])):
-            continue
-        calibrated = nominal.with_parameters(estimates1[t])
-        covariance = gls_covariance(calibrated, measured1[t], noise, prior)
-        # the candidates are commanded by their nominal readings, so they stay candidates
-        # even where the calibrated model puts them a reading beyond the stroke
-        rows = whitened_rows(calibrated, pool.poses, noise)
-        after = pool.poses[bayesian_design(rows, prior_precision(covariance_m2=covariance), n2,
-                                           "detmax").indices]
-        second = {"after": after, "plain-D": plain,
-                  "random": pool.poses[random_rng.choice(pool.poses.shape[0], n2,
-                                                         replace=False)]}
-        for k, (name, poses2) in enumerate(second.items()):
-            measured2, readings2, reached2 = _measure(
-                nominal, true[t:t + 1], poses2, noise, np.random.default_rng([seed, t, 7]))
-            if not reached2[0]:
-                continue
-            both_m = np.concatenate([measured1[t:t + 1], measured2], axis=1)
-            both_r = np.concatenate([readings1[t:t + 1], readings2], axis=1)
-            estimates[name][t] = _map_fit(nominal, both_m, both_r, noise, prior)[0]
-    parameter, pose, failed = {}, {}, {}
-    for name in names:
-        parameter[name], pose[name] = _errors(platform, estimates[name], true, test_poses)
-        failed[name] = int((~np.isfinite(parameter[name])).sum())
-    return PlanComparison(parameter, pose, failed)
