@@ -157,3 +157,31 @@ def test_cli_plan_after_report(rig: Platform, tmp_path) -> None:
                          timeout=120)
     assert bad.returncode == 2 and "nothing.report.json" in bad.stderr
     assert not (tmp_path / "x.json").exists()
+
+
+def test_plan_after_a_real_calibration(tmp_path, capsys) -> None:
+    """plan -> simulate -> calibrate -> plan --after: the second plan is Bayesian D at the
+    calibrated geometry with the report's covariance (recomputed here with numpy), its
+    poses feasible for the calibrated robot, and it adds information the first lacks."""
+    import gough_pin
+    from gough_pin.cli import main
+
+    first, measured = tmp_path / "plan.json", tmp_path / "measured.csv"
+    assert main(["plan", "-n", "10", "--bayesian", "--method", "detmax", "--out",
+                 str(first)]) == 0
+    assert main(["simulate", "--plan", str(first), "--trials", "2", "--out",
+                 str(tmp_path / "mc.json"), "--measurements-out", str(measured)]) == 0
+    assert main(["calibrate", "--measurements", str(measured), "--out",
+                 str(tmp_path / "cal.urdf")]) == 0
+    second = tmp_path / "next.json"
+    assert main(["plan", "-n", "8", "--after", str(tmp_path / "cal.report.json"),
+                 "--method", "detmax", "--out", str(second)]) == 0
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    covariance = np.asarray(report["covariance_m2"])
+    calibrated = gough_pin.load_platform(tmp_path / "cal.yaml")
+    poses = np.asarray(json.loads(second.read_text())["poses"])
+    assert calibrated.feasibility(poses).feasible.all()
+    rows = whitened_rows(calibrated.geometry, poses).reshape(-1, 42)
+    after = np.linalg.slogdet(rows.T @ rows + np.linalg.inv(covariance))[1]
+    assert f"posterior log det {after:.4f}" in capsys.readouterr().out
+    assert after > -np.linalg.slogdet(covariance)[1] + 1.0  # the round adds information
