@@ -132,8 +132,20 @@ def test_cli_plan_after_report(rig: Platform, tmp_path) -> None:
     # the prior geometry, written as the platform the next plan starts from
     poses = make_candidates(rig, "corners").poses[:12]
     covariance = gls_covariance(geometry, poses, prior_std_m=PRIOR)
+    from gough_pin.geometry import parameter_names
+
+    table = {name: {"nominal_m": 0.0, "identified_m": 0.0, "predicted_std_m": 1e-3}
+             for name in parameter_names()}
     (tmp_path / "cal.report.json").write_text(json.dumps(
-        {"parameters": {}, "covariance_m2": covariance.tolist()}))
+        {"parameters": table, "covariance_m2": covariance.tolist()}))
+    (tmp_path / "bad.yaml").write_text((tmp_path / "cal.yaml").read_text())
+    (tmp_path / "bad.report.json").write_text(json.dumps(
+        {"parameters": dict(reversed(table.items())), "covariance_m2": covariance.tolist()}))
+    with pytest.raises(DesignError, match="not the geometry's parameters"):
+        prior_after(tmp_path / "bad.report.json")
+    (tmp_path / "bad.report.json").write_text(json.dumps({"parameters": table}))
+    with pytest.raises(DesignError, match="covariance"):
+        prior_after(tmp_path / "bad.report.json")
     env = {**os.environ, "PYTHONPATH": os.getcwd()}
     out = tmp_path / "next.json"
     run = subprocess.run([sys.executable, "-m", "gough_pin.cli", "plan", "--urdf",

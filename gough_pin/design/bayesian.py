@@ -44,7 +44,7 @@ from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.observability import block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 
@@ -272,6 +272,9 @@ def prior_after(report_path: str | os.PathLike[str]) -> AfterCalibration:
                           "calibrate --out X.urdf` writes")
     data = certificate_data(load_report(path))
     covariance = data.geometry_covariance_m2
+    if list(data.names[:N_PARAMETERS]) != parameter_names():
+        raise DesignError(f"--after {path}: the report's first {N_PARAMETERS} unknowns are not "
+                          "the geometry's parameters")
     if covariance is None or covariance.shape != (N_PARAMETERS, N_PARAMETERS):
         raise DesignError(f"--after {path}: the report holds no {N_PARAMETERS} x "
                           f"{N_PARAMETERS} parameter covariance ('covariance_m2')")
