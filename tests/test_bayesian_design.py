@@ -117,7 +117,7 @@ def test_paired_monte_carlo_runs_and_pairs(rig: Platform) -> None:
 
 def test_second_round_after_beats_the_first_round(rig: Platform) -> None:
     """A second round of poses (any choice) lowers the error of the first round on the same
-    robots; the --after plan is not worse than a random second round by much."""
+    robots (parameters and held-out poses), no trial failing."""
     result = compare_second_round(rig, 10, 10, trials=6, seed=2)
     assert all(v == 0 for v in result.failed.values())
     assert result.mean("after") < result.mean("round1")
@@ -197,3 +197,15 @@ def test_plan_after_a_real_calibration(tmp_path, capsys) -> None:
     after = np.linalg.slogdet(rows.T @ rows + np.linalg.inv(covariance))[1]
     assert f"posterior log det {after:.4f}" in capsys.readouterr().out
     assert after > -np.linalg.slogdet(covariance)[1] + 1.0  # the round adds information
+
+
+def test_large_candidate_sets_start_greedy(rig: Platform, monkeypatch) -> None:
+    """Above MAX_CVXPY_CANDIDATES convex-detmax skips cvxpy and says so; the greedy +
+    exchange design then equals the detmax method's."""
+    import gough_pin.design.bayesian as bayesian
+
+    monkeypatch.setattr(bayesian, "MAX_CVXPY_CANDIDATES", 10)
+    big = plan_bayesian(rig, 8, "corners", prior_std_m=PRIOR)
+    assert big.weights is None and "no relaxation above 10" in big.relaxation_solver
+    greedy = plan_bayesian(rig, 8, "corners", method="detmax", prior_std_m=PRIOR)
+    np.testing.assert_allclose(big.poses, greedy.poses)

@@ -49,6 +49,8 @@ from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 
 CRITERION = "bayes-D"
+#: Above this many candidates ``convex-detmax`` skips the cvxpy relaxation (greedy start).
+MAX_CVXPY_CANDIDATES = 1000
 
 
 def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
@@ -231,14 +233,16 @@ def bayesian_design(rows: FloatArray, precision: FloatArray, n: int,
                     method: str = "convex-detmax", allow_repeats: bool = False
                     ) -> BayesianDesign:
     """``method``: ``"convex-detmax"`` (relaxation, top-N rounding, exchanges),
-    ``"convex"`` (the rounding alone) or ``"detmax"`` (greedy start, exchanges)."""
+    ``"convex"`` (the rounding alone) or ``"detmax"`` (greedy start, exchanges); above
+    :data:`MAX_CVXPY_CANDIDATES` candidates ``convex-detmax`` starts greedy too (the 42 x 42
+    log det cone grows with the candidates)."""
     if method not in ("convex-detmax", "convex", "detmax"):
         raise DesignError(f"Bayesian D supports the methods convex-detmax, convex and detmax; "
                           f"got {method!r}")
     if not allow_repeats and rows.shape[0] < n:
         raise DesignError(f"{n} distinct poses requested from {rows.shape[0]} candidates")
     relaxation = None
-    if method == "detmax":
+    if method == "detmax" or (method == "convex-detmax" and rows.shape[0] > MAX_CVXPY_CANDIDATES):
         start = greedy_design(rows, precision, n, allow_repeats)
     else:
         from gough_pin.design.exact import round_weights
@@ -308,7 +312,9 @@ def plan_bayesian(platform: Platform, n: int = 18, candidates: object = "corners
     design = bayesian_design(rows, precision, n, method, allow_repeats)
     seconds = time.perf_counter() - start
     poses = pool.poses[design.indices]
-    solver = "greedy + Fedorov exchange" if design.relaxation is None else (
+    solver = "greedy + Fedorov exchange" + (
+        f" (no relaxation above {MAX_CVXPY_CANDIDATES} candidates)"
+        if method != "detmax" else "") if design.relaxation is None else (
         f"{design.relaxation.solver}, relaxation log det {design.relaxation.log_det:.4f} "
         f"(certified gap <= {design.relaxation.gap_bound:.2g})")
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
