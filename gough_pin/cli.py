@@ -209,6 +209,10 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     from gough_pin.errors import DesignError
     from gough_pin.plan_file import write_plan
 
+    if args.criterion.upper() != "D" or args.prove_bound:
+        raise DesignError("--bayesian/--after is Bayesian D (the criterion is D, on the joint "
+                          "information; no Kiefer-Wolfowitz certificate to prove): drop "
+                          "--criterion/--prove-bound")
     if with_device:
         raise DesignError("--bayesian/--after plan the inverse method (leg readings and "
                           "poses); not with a measuring device")

@@ -209,3 +209,16 @@ def test_large_candidate_sets_start_greedy(rig: Platform, monkeypatch) -> None:
     assert big.weights is None and "no relaxation above 10" in big.relaxation_solver
     greedy = plan_bayesian(rig, 8, "corners", method="detmax", prior_std_m=PRIOR)
     np.testing.assert_allclose(big.poses, greedy.poses)
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--criterion", "A"], "drop --criterion"),
+    (["--method", "sqp"], "methods convex-detmax, convex and detmax"),
+])
+def test_cli_bayesian_refuses_what_it_does_not_do(tmp_path, capsys, extra, message) -> None:
+    from gough_pin.cli import main
+
+    out = tmp_path / "p.json"
+    assert main(["plan", "--bayesian", "--out", str(out), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
