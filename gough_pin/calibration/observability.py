@@ -43,21 +43,38 @@ class Observability:
         return float(getattr(self, name))
 
 
+def index_values(eigenvalues: FloatArray, n_poses: int) -> dict[str, FloatArray]:
+    r"""O1-O4, :math:`\log\det`, :math:`\mathrm{tr}\,M^{-1}` and :math:`\lambda_{\min}` from
+    the eigenvalues ``(..., L)`` of information matrices :math:`M = J^TJ` (leading dims
+    batched; :math:`\lambda = \sigma^2`).  The one place these formulas live: the design
+    criteria (:mod:`gough_pin.design.criteria`) evaluate them too.  A non-positive smallest
+    eigenvalue gives ``log_det = -inf``, O1 = 0 and ``trace_inverse = inf``."""
+    eigenvalues = np.asarray(eigenvalues, dtype=float)
+    smallest, largest = eigenvalues.min(axis=-1), eigenvalues.max(axis=-1)
+    positive = smallest > 0
+    safe = np.where(positive[..., None], eigenvalues, 1.0)
+    log_det = np.where(positive, np.log(safe).sum(axis=-1), -np.inf)
+    clipped = np.clip(smallest, 0.0, None)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return {
+            "O1": np.exp(log_det / (2 * eigenvalues.shape[-1])) / np.sqrt(n_poses),
+            "O2": np.sqrt(clipped / largest),
+            "O3": np.sqrt(clipped),
+            "O4": clipped / np.sqrt(largest),
+            "log_det": log_det,
+            "trace_inverse": np.where(positive, (1.0 / safe).sum(axis=-1), np.inf),
+            "lambda_min": smallest,
+        }
+
+
 def indices_from_singular_values(sigma: FloatArray, n_poses: int) -> Observability:
     """Indices from the ``L`` singular values (any order; zeros allowed) at ``n_poses`` poses."""
-    sigma = np.sort(np.asarray(sigma, dtype=float))[::-1]
-    with np.errstate(divide="ignore"):
-        log_sigma = np.log(sigma)
-        trace_inverse = float(np.sum(1.0 / sigma**2))
-    sigma_min, sigma_max = float(sigma[-1]), float(sigma[0])
+    sigma = np.asarray(sigma, dtype=float)
+    values = index_values(sigma**2, n_poses)
     return Observability(
-        O1=float(np.exp(log_sigma.mean()) / np.sqrt(n_poses)),
-        O2=sigma_min / sigma_max,
-        O3=sigma_min,
-        O4=sigma_min**2 / sigma_max,
-        log_det=float(2.0 * log_sigma.sum()),
-        trace_inverse=trace_inverse,
-        sigma_min=sigma_min,
+        O1=float(values["O1"]), O2=float(values["O2"]), O3=float(values["O3"]),
+        O4=float(values["O4"]), log_det=float(values["log_det"]),
+        trace_inverse=float(values["trace_inverse"]), sigma_min=float(sigma.min()),
     )
 
 

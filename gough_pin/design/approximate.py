@@ -1,4 +1,4 @@
-r"""Dedicated approximate-design solvers (D and A) for large candidate sets.
+r"""The relaxation solver family (D and A) on any :class:`~gough_pin.design.information.BlockFactorSet`.
 
 cvxpy with Clarabel fails at about 2000 candidates with 42 parameters.  These solvers use the
 structure of the problem instead.  With :math:`\phi` the criterion to maximize
@@ -22,6 +22,15 @@ A: :math:`\sum_i g_{ki}^T M_i^{-2} g_{ki}`), the equivalence theorem says :math:
    with :math:`d_k > t` join :math:`S` and step 2 repeats, until
    :math:`\max_k d_k \le t\,(1 + \mathrm{tol})`.
 
+Written once against the block-factor representation (:mod:`gough_pin.design.information`):
+the per-leg block-diagonal candidates (:math:`g_{ki}` per leg, Hessian
+:math:`-\sum_i c_{kl}^2`) are its fast path, and the joint (GLS) pose rows and the device
+rows (:math:`F_k` of r rows, :math:`c_{kl}` becomes the block :math:`F_kM^{-1}F_l^T` and the
+products Frobenius ones) run the same code.  If the Newton solver stalls,
+:func:`multiplicative_d_optimal` (Titterington's algorithm with Harman and Pronzato's
+elimination) is the fallback of :func:`solve_d_optimal_joint`; cvxpy
+(:mod:`gough_pin.design.relaxation`) is the independent reference of the tests.
+
 The efficiency of the result is at least :math:`t/\max_k d_k` (D: D-efficiency; A: the ratio
 of the optimal to the achieved :math:`\mathrm{tr}\,M^{-1}`).
 """
@@ -33,27 +42,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gough_pin.design.information import CandidateSet, log_det
+from gough_pin.design.information import BlockFactorSet
 from gough_pin.design.relaxation import ApproximateDesign
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 
-P = N_PARAMETERS
 #: Rounds in which the best certificate gap (max gradient / target - 1) has not shrunk by 10 %
 #: after which the solver gives up (the caller falls back to cvxpy) instead of running all
 #: ``max_rounds``.
 STALL_ROUNDS = 15
 
-# Rows are handled leg-major, ``(6, K, 7)``, so that every product is a batched matmul.
 
-
-def _information(legs: FloatArray, weights: FloatArray) -> FloatArray:
-    return (legs * weights[None, :, None]).transpose(0, 2, 1) @ legs
-
-
-def _condition(legs: FloatArray, weights: FloatArray) -> float:
-    return float(np.linalg.cond(_information(legs, weights)).max())
+def _condition(candidates: BlockFactorSet, weights: FloatArray) -> float:
+    return float(np.max(np.linalg.cond(candidates.information(weights))))
 
 
 @dataclass(frozen=True)
@@ -62,32 +63,34 @@ class _Criterion:
 
     name: str
 
-    def value(self, information: FloatArray) -> float:
+    def value(self, candidates: BlockFactorSet, information: FloatArray) -> float:
         if self.name == "D":
-            return log_det(information)
-        eigenvalues = np.linalg.eigvalsh(information)
+            return candidates.log_det(information)
+        eigenvalues = candidates.eigenvalues(information)
         if eigenvalues.min() <= 0:
             return -np.inf
         return -float((1.0 / eigenvalues).sum())
 
-    def gradient(self, legs: FloatArray, inverse: FloatArray, chunk: int = 20000
-                 ) -> FloatArray:
-        """:math:`d_k` for every row (chunked over candidates)."""
-        kernel = inverse if self.name == "D" else inverse @ inverse
-        return np.concatenate([((legs[:, s:s + chunk] @ kernel) * legs[:, s:s + chunk]
-                                ).sum(axis=2).sum(axis=0)
-                               for s in range(0, legs.shape[1], chunk)])
+    def kernel(self, inverse: FloatArray) -> FloatArray:
+        return inverse if self.name == "D" else inverse @ inverse
 
-    def target(self, inverse: FloatArray) -> float:
-        return float(P) if self.name == "D" else float(np.trace(inverse, axis1=1, axis2=2).sum())
+    def gradient(self, candidates: BlockFactorSet, inverse: FloatArray) -> FloatArray:
+        """:math:`d_k` for every candidate."""
+        return candidates.variances(self.kernel(inverse))
 
-    def gradient_and_hessian(self, legs: FloatArray, inverse: FloatArray
-                             ) -> tuple[FloatArray, FloatArray]:
-        cross = (legs @ inverse) @ legs.transpose(0, 2, 1)  # g_k^T M_i^-1 g_l per leg
+    def target(self, candidates: BlockFactorSet, inverse: FloatArray) -> float:
         if self.name == "D":
-            return np.einsum("ikk->k", cross), -(cross * cross).sum(axis=0)
-        cross2 = (legs @ (inverse @ inverse)) @ legs.transpose(0, 2, 1)
-        return np.einsum("ikk->k", cross2), -2.0 * (cross * cross2).sum(axis=0)
+            return float(candidates.parameters)
+        return float(np.trace(inverse, axis1=-2, axis2=-1).sum())
+
+    def gradient_and_hessian(self, candidates: BlockFactorSet, inverse: FloatArray,
+                             index: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        if self.name == "D":
+            return (candidates.variances(inverse, index),
+                    -candidates.pair_products(inverse, inverse, index))
+        square = inverse @ inverse
+        return (candidates.variances(square, index),
+                -2.0 * candidates.pair_products(inverse, square, index))
 
     def multiplicative(self, w: FloatArray, d: FloatArray, target: float) -> FloatArray:
         updated = w * d / target if self.name == "D" else w * np.sqrt(d)
@@ -105,9 +108,9 @@ def _newton_direction(hessian: FloatArray, d: FloatArray) -> FloatArray:
     return np.linalg.lstsq(kkt, np.concatenate([-d, [0.0]]), rcond=None)[0][:n]
 
 
-def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatArray,
+def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: FloatArray,
                        tolerance: float, max_iterations: int = 400) -> tuple[FloatArray, int]:
-    """Maximize the criterion over the simplex on ``rows (6, n, 7)``; weights (some zero).
+    """Maximize the criterion over the simplex on the candidates ``rows``; weights (some zero).
 
     Each iteration first drops points that the equivalence theorem marks as off-support
     (small weight and :math:`d_k < 0.9\\,t`), then takes the Newton step on the rest,
@@ -115,9 +118,13 @@ def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatAr
     """
     w = weights / weights.sum()
     iterations = 0
+
+    def value(weights: FloatArray) -> float:
+        return criterion.value(rows, rows.information(weights))
+
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (returned)
-        inverse = np.linalg.inv(_information(rows, w))
-        target = criterion.target(inverse)
+        inverse = np.linalg.inv(rows.information(w))
+        target = criterion.target(rows, inverse)
         free = w > 0
         index = np.flatnonzero(free)
         d_all = criterion.gradient(rows, inverse)
@@ -137,19 +144,19 @@ def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatAr
             # equivalence theorem: Newton on the free points cannot bring it back, so take a
             # vertex (Fedorov-Wynn) step towards it, w <- (1 - a) w + a e_j, the step length by
             # backtracking on the criterion (for D the exact one is (d_j - p) / (p (d_j - 1)))
-            current = criterion.value(_information(rows, w))
+            current = value(w)
             alpha = min(0.5, (outside[best] / target - 1.0) / max(outside[best] - 1.0, 1e-12))
             while alpha > 1e-14:
                 trial = (1 - alpha) * w
                 trial[best] += alpha
-                if criterion.value(_information(rows, trial)) > current:
+                if value(trial) > current:
                     w = trial
                     break
                 alpha *= 0.5
             else:
                 break
             continue
-        d, hessian = criterion.gradient_and_hessian(rows[:, index], inverse)
+        d, hessian = criterion.gradient_and_hessian(rows, inverse, index)
         step = np.zeros_like(w)
         step[index] = _newton_direction(hessian, d)
         shrinking = step < 0
@@ -160,10 +167,10 @@ def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatAr
             w[first] = 0.0
             w /= w.sum()
             continue
-        current = criterion.value(_information(rows, w))
+        current = value(w)
         while t > 1e-12:
             candidate = np.clip(w + t * step, 0.0, None)
-            if criterion.value(_information(rows, candidate)) > current:
+            if value(candidate) > current:
                 break
             t *= 0.5
         else:  # no ascent along Newton (singular KKT): fall back to a multiplicative step
@@ -174,43 +181,48 @@ def _newton_on_support(criterion: _Criterion, rows: FloatArray, weights: FloatAr
     return w, iterations
 
 
-def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: float,
+def _check_identifiable(candidates: BlockFactorSet) -> None:
+    if candidates.size == 0:
+        raise DesignError("the candidate set is empty")
+    uniform = candidates.information(np.full(candidates.size, 1.0 / candidates.size))
+    if np.any(candidates.eigenvalues(uniform) <= 0):
+        what = "every leg" if candidates.block_diagonal else "the parameters"
+        raise DesignError(f"the candidates cannot identify {what}: even all of them together "
+                          "give a singular information matrix")
+
+
+def _solve_fast(candidates: BlockFactorSet, criterion: _Criterion, tolerance: float,
                 warm_start_iterations: int, working_set: int, max_rounds: int
                 ) -> ApproximateDesign:
-    rows = np.ascontiguousarray(candidates.rows.transpose(1, 0, 2))
     size = candidates.size
-    if size == 0:
-        raise DesignError("the candidate set is empty")
+    _check_identifiable(candidates)
     start = time.perf_counter()
     w = np.full(size, 1.0 / size)
-    if np.any(np.linalg.eigvalsh(_information(rows, w))[:, 0] <= 0):
-        raise DesignError("the candidates cannot identify every leg: even all of them together "
-                          "give a singular information matrix")
     for _ in range(warm_start_iterations):
-        inverse = np.linalg.inv(_information(rows, w))
-        w = criterion.multiplicative(w, criterion.gradient(rows, inverse),
-                                     criterion.target(inverse))
+        inverse = np.linalg.inv(candidates.information(w))
+        w = criterion.multiplicative(w, criterion.gradient(candidates, inverse),
+                                     criterion.target(candidates, inverse))
     support = np.argsort(w)[::-1][: min(working_set, size)]
     weights = w[support]
     total_newton = 0
     ratio = np.inf
     ratios: list[float] = []
     for _ in range(max_rounds):
-        weights, newton_iterations = _newton_on_support(criterion, rows[:, support], weights,
-                                                        tolerance)
+        working = candidates.subset(support)
+        weights, newton_iterations = _newton_on_support(criterion, working, weights, tolerance)
         total_newton += newton_iterations
         keep = weights > 0
         support, weights = support[keep], weights[keep]
-        inverse = np.linalg.inv(_information(rows[:, support], weights))
-        d = criterion.gradient(rows, inverse)
-        target = criterion.target(inverse)
+        inverse = np.linalg.inv(candidates.subset(support).information(weights))
+        d = criterion.gradient(candidates, inverse)
+        target = criterion.target(candidates, inverse)
         ratio = float(d.max() / target)
         if ratio <= 1 + tolerance:
             full = np.zeros(size)
             full[support] = weights
             return ApproximateDesign(
                 weights=full, criterion=criterion.name,
-                log_det=log_det(candidates.information(full)),
+                log_det=candidates.log_det(candidates.information(full)),
                 solver="fast (multiplicative + active-set Newton)",
                 seconds=time.perf_counter() - start, iterations=total_newton)
         ratios.append(ratio)
@@ -220,7 +232,8 @@ def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: floa
                 f"the fast {criterion.name}-optimal solver stalled (max gradient / target = "
                 f"{ratio:.6g} after {len(ratios)} rounds, no progress in the last "
                 f"{STALL_ROUNDS}): the information matrix is too ill-conditioned for it "
-                f"(condition number {_condition(rows[:, support], weights):.2g})")
+                f"(condition number "
+                f"{_condition(candidates.subset(support), weights):.2g})")
         violators = np.setdiff1d(np.argsort(d)[::-1][:20], support)
         violators = violators[d[violators] > target * (1 + tolerance)]
         share = 0.02 if violators.size else 0.0  # none: Newton needs more iterations
@@ -232,7 +245,7 @@ def _solve_fast(candidates: CandidateSet, criterion: _Criterion, tolerance: floa
         f"rounds (max gradient / target = {ratio:.6g} > 1 + {tolerance:g})")
 
 
-def solve_d_optimal_fast(candidates: CandidateSet, tolerance: float = 1e-9,
+def solve_d_optimal_fast(candidates: BlockFactorSet, tolerance: float = 1e-9,
                          warm_start_iterations: int = 20, working_set: int = 120,
                          max_rounds: int = 100) -> ApproximateDesign:
     """D-optimal weights (module docstring); on exit :math:`\\max_k d_k \\le p(1 + tol)`,
@@ -241,10 +254,69 @@ def solve_d_optimal_fast(candidates: CandidateSet, tolerance: float = 1e-9,
                        working_set, max_rounds)
 
 
-def solve_a_optimal_fast(candidates: CandidateSet, tolerance: float = 1e-9,
+def solve_a_optimal_fast(candidates: BlockFactorSet, tolerance: float = 1e-9,
                          warm_start_iterations: int = 50, working_set: int = 120,
                          max_rounds: int = 100) -> ApproximateDesign:
     """A-optimal weights (minimum :math:`\\mathrm{tr}\\,M^{-1}`, module docstring); on exit
     :math:`\\max_k g_k^T M^{-2} g_k \\le \\mathrm{tr}\\,M^{-1}(1 + tol)`."""
     return _solve_fast(candidates, _Criterion("A"), tolerance, warm_start_iterations,
                        working_set, max_rounds)
+
+
+@dataclass(frozen=True)
+class JointDesign:
+    """D-optimal weights on a block-factor candidate set and their certificate."""
+
+    weights: FloatArray
+    log_det: float
+    max_variance: float
+    iterations: int
+
+    parameters: int = 42
+    solver: str = ""
+
+    @property
+    def efficiency_bound(self) -> float:
+        return self.parameters / self.max_variance
+
+
+def solve_d_optimal_joint(candidates: BlockFactorSet, tolerance: float = 1e-5,
+                          max_iterations: int = 100_000) -> JointDesign:
+    r"""D-optimal weights certified by Kiefer-Wolfowitz (:math:`\max_k d_k \le p(1 +
+    \text{tol})`): the Newton solver of this module, with :func:`multiplicative_d_optimal`
+    as the fallback if it stalls."""
+    _check_identifiable(candidates)
+    try:
+        design = solve_d_optimal_fast(candidates, tolerance=tolerance)
+    except SolverError:
+        return multiplicative_d_optimal(candidates, np.full(candidates.size,
+                                                            1.0 / candidates.size),
+                                        tolerance, max_iterations)
+    d = candidates.variances(np.linalg.inv(candidates.information(design.weights)))
+    return JointDesign(weights=design.weights, log_det=design.log_det,
+                       max_variance=float(d.max()), iterations=design.iterations,
+                       parameters=candidates.parameters, solver=design.solver)
+
+
+def multiplicative_d_optimal(candidates: BlockFactorSet, w: FloatArray, tolerance: float,
+                             max_iterations: int) -> JointDesign:
+    r"""Multiplicative D-optimal weights :math:`w_k \leftarrow w_k d_k / p` (monotone in
+    :math:`\log\det M`), with the Harman-Pronzato elimination: a candidate whose variance
+    falls below :math:`h = p(1 + \epsilon/2 - \sqrt{\epsilon(4 + \epsilon - 4/p)}/2)`,
+    :math:`\epsilon = \max_k d_k / p - 1`, supports no D-optimal design and is dropped (its
+    weight stays zero).  The stop test and the certificate use every candidate."""
+    d = np.zeros(candidates.size)
+    p = candidates.parameters
+    for iteration in range(1, max_iterations + 1):
+        d = candidates.variances(np.linalg.inv(candidates.information(w)))
+        if d.max() <= p * (1.0 + tolerance):
+            return JointDesign(weights=w, log_det=candidates.log_det(candidates.information(w)),
+                               max_variance=float(d.max()), iterations=iteration,
+                               parameters=p, solver="multiplicative (Harman-Pronzato)")
+        epsilon = d.max() / p - 1.0
+        threshold = p * (1.0 + epsilon / 2.0 - np.sqrt(epsilon * (4.0 + epsilon - 4.0 / p))
+                         / 2.0)
+        w = np.where(d < threshold, 0.0, w * d / p)
+        w /= w.sum()
+    raise SolverError(f"the multiplicative D-optimal solver did not certify in "
+                      f"{max_iterations} iterations (max variance / {p} = {d.max() / p:.6g})")

@@ -1,5 +1,10 @@
 r"""Optimality certificates from the Kiefer-Wolfowitz equivalence theorem.
 
+Every plan path (per-leg, joint, device) builds its certificate with the one function
+:func:`assemble_certificate`, on the block-factor representation of
+:mod:`gough_pin.design.information` (:math:`p` is the number of parameters it carries: 42 for
+the hexapod, the gauge-free unknowns for a device).
+
 For an approximate design :math:`w` with information :math:`M(w)`, the variance function
 :math:`d_k(w) = \mathrm{tr}(M^{-1} J_k^TJ_k)` satisfies :math:`\max_k d_k \ge p` (p = 42), with
 equality only at the D-optimum :math:`w^*`, and
@@ -15,13 +20,18 @@ candidate set.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
 from gough_pin.design.approximate import solve_d_optimal_fast
-from gough_pin.design.information import CandidateSet, d_efficiency, log_det, normalized_log_det
-from gough_pin.geometry import N_PARAMETERS
+from gough_pin.design.information import (
+    BlockFactorSet,
+    CandidateSet,
+    d_efficiency,
+    log_det,
+    normalized_log_det,
+)
 from gough_pin.pose import FloatArray
 
 
@@ -55,24 +65,57 @@ class Certificate:
         return {key: float(value) for key, value in asdict(self).items()}
 
 
-def variance_function(candidates: CandidateSet, weights: FloatArray) -> FloatArray:
+def variance_function(candidates: BlockFactorSet, weights: FloatArray) -> FloatArray:
     """:math:`d_k(w)` for every candidate."""
     return candidates.variances(np.linalg.inv(candidates.information(weights)))
+
+
+def assemble_certificate(candidates: BlockFactorSet, weights: FloatArray, indices: np.ndarray,
+                         continuous_max_variance: float | None = None,
+                         continuous_efficiency_bound: float | None = None) -> Certificate:
+    r"""The certificate of the exact design ``indices`` (candidate indices, repeats counted)
+    against the relaxation ``weights`` on ``candidates`` (module docstring).
+
+    ``continuous_max_variance``: :math:`\max_X d(X, w)` found over the continuous workspace
+    (:mod:`gough_pin.design.continuous_certificate`), if searched; the relaxation's efficiency
+    over the workspace is then ``continuous_efficiency_bound`` (by default
+    :math:`p / \max_X d`) and the plan's is that times its efficiency against the relaxation.
+    """
+    p = candidates.parameters
+    information = candidates.information(weights)
+    max_variance = float(candidates.variances(np.linalg.inv(information)).max())
+    relaxation = log_det(information)
+    indices = np.asarray(indices, dtype=int)
+    exact = normalized_log_det(candidates.information_of(indices), indices.size)
+    efficiency = d_efficiency(exact, relaxation, p)
+    continuous, continuous_bound = float("nan"), float("nan")
+    if continuous_max_variance is not None:
+        continuous = float(continuous_max_variance)
+        continuous_bound = efficiency * (p / continuous if continuous_efficiency_bound is None
+                                         else float(continuous_efficiency_bound))
+    return Certificate(max_variance=max_variance, efficiency_bound=p / max_variance,
+                       relaxation_log_det=relaxation, exact_log_det=exact,
+                       exact_efficiency=efficiency,
+                       exact_efficiency_bound=efficiency * p / max_variance,
+                       continuous_max_variance=continuous,
+                       continuous_efficiency_bound=continuous_bound)
 
 
 def certify(candidates: CandidateSet, poses_information: FloatArray,
             weights: FloatArray | None = None) -> Certificate:
     """Certificate of a plan whose per-leg Jacobian blocks are ``poses_information (6, N, 7)``,
-    against D-optimal weights (computed with the dedicated solver if not given)."""
+    against D-optimal weights (computed with the dedicated solver if not given): the plan's
+    rows join the candidates with zero weight and :func:`assemble_certificate` does the rest."""
     if weights is None:
         weights = solve_d_optimal_fast(candidates).weights
+    plan_rows = poses_information.transpose(1, 0, 2)
+    n = plan_rows.shape[0]
+    both = CandidateSet(poses=np.zeros((candidates.size + n, 6)),
+                        rows=np.concatenate([candidates.rows, plan_rows]))
+    certificate = assemble_certificate(both, np.concatenate([weights, np.zeros(n)]),
+                                       np.arange(candidates.size, candidates.size + n))
+    # the plan's own rows are not candidates: the relaxation's bound is over the candidates
     max_variance = float(variance_function(candidates, weights).max())
-    bound = N_PARAMETERS / max_variance
-    relaxation = log_det(candidates.information(weights))
-    n = poses_information.shape[1]
-    information = np.einsum("ina,inb->iab", poses_information, poses_information)
-    exact = normalized_log_det(information, n)
-    efficiency = d_efficiency(exact, relaxation)
-    return Certificate(max_variance=max_variance, efficiency_bound=bound,
-                       relaxation_log_det=relaxation, exact_log_det=exact,
-                       exact_efficiency=efficiency, exact_efficiency_bound=efficiency * bound)
+    p = candidates.parameters
+    return replace(certificate, max_variance=max_variance, efficiency_bound=p / max_variance,
+                   exact_efficiency_bound=certificate.exact_efficiency * p / max_variance)

@@ -1,25 +1,80 @@
-r"""Design criteria on per-leg information matrices, all to be *maximized*.
+r"""Design criteria as objects in one registry, all to be *maximized*.
 
-For an exact design of :math:`m` poses with per-leg information :math:`M_i = J_i^TJ_i`, the
-singular values of the 42-column Jacobian are the square roots of the eigenvalues of all six
-:math:`M_i`, so Daney's indices (see :mod:`gough_pin.calibration.observability`) follow from
-``eigvalsh``: ``D`` = :math:`\log\det M`, ``A`` = :math:`-\mathrm{tr}\,M^{-1}`, ``E`` =
-:math:`\lambda_{\min}`, ``O1`` = :math:`\exp(\log\det M/2p)/\sqrt m`, ``O2`` =
-:math:`\sqrt{\lambda_{\min}/\lambda_{\max}}`, ``O3`` = :math:`\sqrt{\lambda_{\min}}`, ``O4`` =
-:math:`\lambda_{\min}/\sqrt{\lambda_{\max}}`.
+For an exact design of :math:`m` poses with information :math:`M = J^TJ`, the singular values of
+the Jacobian are the square roots of the eigenvalues of :math:`M` (of all six :math:`M_i` for
+the per-leg blocks), so Daney's indices follow from ``eigvalsh`` through the one set of formulas
+in :func:`gough_pin.calibration.observability.index_values`: ``D`` = :math:`\log\det M`, ``A`` =
+:math:`-\mathrm{tr}\,M^{-1}`, ``E`` = :math:`\lambda_{\min}`, ``O1`` =
+:math:`\exp(\log\det M/2p)/\sqrt m`, ``O2`` = :math:`\sqrt{\lambda_{\min}/\lambda_{\max}}`,
+``O3`` = :math:`\sqrt{\lambda_{\min}}`, ``O4`` = :math:`\lambda_{\min}/\sqrt{\lambda_{\max}}`.
+
+Each :class:`Criterion` names the relaxation that plans it (``relaxation``): O1 is a monotone
+function of det (the D relaxation); O3 is concave in the E problem; O2 is only quasi-concave
+and O4 neither, so they start from the D relaxation and rely on DETMAX.  ``I`` (integrated
+pose-error variance over the workspace) is A-optimality on transformed rows
+(:mod:`gough_pin.design.planner`); it has no value of its own on untransformed rows.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 
+from gough_pin.calibration.observability import index_values
 from gough_pin.errors import DesignError
-from gough_pin.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 
-#: ``I`` (integrated pose-error variance over the workspace) is planned as A-optimality on
-#: transformed rows by :mod:`gough_pin.design.planner`; :func:`criterion_values` has no ``I``.
-CRITERIA = ("D", "A", "E", "I", "O1", "O2", "O3", "O4")
+
+@dataclass(frozen=True)
+class Criterion:
+    """A design criterion (to maximize) of information eigenvalues.
+
+    Attributes:
+        name: its name on the command line.
+        relaxation: the convex relaxation that plans it (``"D"``, ``"A"`` or ``"E"``).
+        help: one line for ``--help``.
+        rank_updates: DETMAX may use the rank-one (determinant lemma) updates: the criterion
+            is a monotone function of :math:`\\log\\det M` at fixed N.
+    """
+
+    name: str
+    relaxation: str
+    help: str
+    rank_updates: bool
+    _value: Callable[[dict[str, FloatArray]], FloatArray]
+
+    def values(self, eigenvalues: FloatArray, n_poses: int) -> FloatArray:
+        """The criterion of information matrices with eigenvalues ``(..., p)``."""
+        return self._value(index_values(eigenvalues, n_poses))
+
+    def __repr__(self) -> str:
+        return f"Criterion({self.name}: {self.help})"
+
+
+def _undefined(values: dict[str, FloatArray]) -> FloatArray:
+    raise DesignError("the I criterion is A-optimality on the workspace-transformed rows; it "
+                      "has no value on untransformed information matrices")
+
+
+REGISTRY: dict[str, Criterion] = {c.name: c for c in (
+    Criterion("D", "D", "maximize log det M (D-optimal; the paper's O1 is equivalent)", True,
+              lambda v: v["log_det"]),
+    Criterion("A", "A", "minimize tr M^-1 (the mean parameter variance)", False,
+              lambda v: -v["trace_inverse"]),
+    Criterion("E", "E", "maximize the smallest eigenvalue of M", False,
+              lambda v: v["lambda_min"]),
+    Criterion("I", "A", "minimize the pose-error variance integrated over the workspace", False,
+              _undefined),
+    Criterion("O1", "D", "maximize O1 = det(J^TJ)^(1/2p) / sqrt(N)", True, lambda v: v["O1"]),
+    Criterion("O2", "D", "maximize O2 = sigma_min / sigma_max (inverse condition number)",
+              False, lambda v: v["O2"]),
+    Criterion("O3", "E", "maximize O3 = sigma_min", False, lambda v: v["O3"]),
+    Criterion("O4", "D", "maximize O4 = sigma_min^2 / sigma_max (noise amplification)", False,
+              lambda v: v["O4"]),
+)}
+CRITERIA = tuple(REGISTRY)
 
 
 def check_criterion(name: str) -> str:
@@ -29,28 +84,12 @@ def check_criterion(name: str) -> str:
     return upper
 
 
+def get_criterion(name: str) -> Criterion:
+    """The registered criterion ``name`` (case-insensitive); :class:`DesignError` if unknown."""
+    return REGISTRY[check_criterion(name)]
+
+
 def criterion_values(information: FloatArray, n_poses: int, name: str) -> FloatArray:
-    """Criterion of information matrices ``(..., 6, 7, 7)`` (leading dims batched)."""
-    name = check_criterion(name)
+    """Criterion of per-leg information matrices ``(..., 6, 7, 7)`` (leading dims batched)."""
     eigenvalues = np.linalg.eigvalsh(information).reshape(*information.shape[:-3], -1)
-    smallest = eigenvalues.min(axis=-1)
-    largest = eigenvalues.max(axis=-1)
-    positive = smallest > 0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_det = np.where(positive, np.log(np.where(positive, eigenvalues.T, 1.0).T).sum(axis=-1),
-                           -np.inf)
-        if name == "D":
-            return log_det
-        if name == "O1":
-            return np.exp(log_det / (2 * N_PARAMETERS)) / np.sqrt(n_poses)
-        if name == "A":
-            return np.where(positive, -(1.0 / np.where(positive[..., None], eigenvalues, 1.0)
-                                        ).sum(axis=-1), -np.inf)
-        clipped = np.clip(smallest, 0.0, None)
-        if name == "E":
-            return smallest
-        if name == "O2":
-            return np.sqrt(clipped / largest)
-        if name == "O3":
-            return np.sqrt(clipped)
-        return clipped / np.sqrt(largest)
+    return get_criterion(name).values(eigenvalues, n_poses)

@@ -7,8 +7,10 @@ the largest :math:`(n_k - 1)/w_k` until :math:`\sum n_k = N`.
 **DETMAX** (Mitchell 1974; Daney section 4): add the candidate that increases the criterion most,
 then remove the design point whose removal hurts least; stop when the point removed is the one
 just added.  When that simple exchange stalls, an *excursion* adds ``k`` points then removes
-``k`` (k = 2 .. ``max_excursion``), kept only if it improves the design.  For the D criterion the
-block-diagonal structure gives rank-one updates per leg (rank six overall):
+``k`` (k = 2 .. ``max_excursion``), kept only if it improves the design.  For the D criterion (and O1) the
+updates are rank-r on the block factors of :mod:`gough_pin.design.information`,
+:math:`\log\det(M \pm F^TF) = \log\det M + \log\det(I_r \pm FM^{-1}F^T)` with Woodbury's
+inverse; the block-diagonal per-leg fast path makes them rank-one per leg:
 
 .. math::  \log\det(M_i + g g^T) = \log\det M_i + \log(1 + g^T M_i^{-1} g), \qquad
            (M_i + g g^T)^{-1} = M_i^{-1} - \frac{M_i^{-1} g g^T M_i^{-1}}{1 + g^T M_i^{-1} g},
@@ -23,7 +25,9 @@ design point :math:`j` and candidate :math:`k` at once,
            = (1 + a_k)(1 - a_j) + c_{jk}^2, \quad a = g^T M_i^{-1} g,\;
            c_{jk} = g_j^T M_i^{-1} g_k,
 
-applying the best swap until none gains more than 1e-10 in log det (a 1-exchange optimum).
+applying the best swap until none gains more than 1e-10 in log det (a 1-exchange optimum); on
+general block factors the same ratio is :math:`\det(I_{2r} + SUM^{-1}U^T)`, :math:`U = [F_k;
+F_j]`, :math:`S = \mathrm{diag}(I, -I)`.
 Other criteria (A, E, O1-O4) evaluate every trial information matrix (batched ``eigvalsh``).
 """
 
@@ -33,8 +37,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gough_pin.design.criteria import check_criterion, criterion_values
-from gough_pin.design.information import CandidateSet, log_det
+from gough_pin.design.criteria import check_criterion, get_criterion
+from gough_pin.design.information import BlockFactorSet, log_det
 from gough_pin.errors import DesignError
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.pose import FloatArray
@@ -86,8 +90,8 @@ def round_weights(weights: FloatArray, n: int, allow_repeats: bool = True,
     return np.sort(np.repeat(support, counts))
 
 
-def _check_start(candidates: CandidateSet, start: np.ndarray, allow_repeats: bool) -> None:
-    if start.size < PARAMETERS_PER_LEG:
+def _check_start(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: bool) -> None:
+    if candidates.block_diagonal and start.size < PARAMETERS_PER_LEG:
         raise DesignError(f"a design needs at least {PARAMETERS_PER_LEG} poses (each leg has "
                           f"{PARAMETERS_PER_LEG} parameters); {start.size} requested")
     if not allow_repeats and np.unique(start).size != start.size:
@@ -97,8 +101,14 @@ def _check_start(candidates: CandidateSet, start: np.ndarray, allow_repeats: boo
                           "candidates")
 
 
+def _value(candidates: BlockFactorSet, information: FloatArray, n_poses: int, criterion: str
+           ) -> FloatArray:
+    """Criterion of (batched) information matrices, through the registry."""
+    return get_criterion(criterion).values(candidates.eigenvalues(information), n_poses)
+
+
 def detmax(
-    candidates: CandidateSet,
+    candidates: BlockFactorSet,
     start: np.ndarray,
     criterion: str = "D",
     allow_repeats: bool = True,
@@ -111,7 +121,7 @@ def detmax(
     criterion = check_criterion(criterion)
     design = np.array(start, dtype=int)
     _check_start(candidates, design, allow_repeats)
-    if criterion in ("D", "O1"):
+    if get_criterion(criterion).rank_updates:
         return _detmax_rank_one(candidates, design, criterion, allow_repeats, max_iterations,
                                 max_excursion, polish)
     return _detmax_generic(candidates, design, criterion, allow_repeats, max_iterations,
@@ -119,38 +129,30 @@ def detmax(
 
 
 class _RankOneState:
-    """Design, per-leg information inverse and log det, updated by Sherman-Morrison."""
+    """Design, information inverse and log det, updated by the determinant lemma."""
 
-    def __init__(self, candidates: CandidateSet, design: np.ndarray) -> None:
-        self.rows = candidates.rows  # (K, 6, 7)
+    def __init__(self, candidates: BlockFactorSet, design: np.ndarray) -> None:
+        self.candidates = candidates
         self.design = list(design)
         information = candidates.information_of(design)
         self.log_det = log_det(information)
         if not np.isfinite(self.log_det):
-            raise DesignError("the starting design is singular: it cannot identify every leg "
+            what = "every leg" if candidates.block_diagonal else "the parameters"
+            raise DesignError(f"the starting design is singular: it cannot identify {what} "
                               "(start from more varied poses)")
         self.inverse = np.linalg.inv(information)
 
     def add_gains(self) -> FloatArray:
         """``(K,)`` log det increase of adding each candidate."""
-        quad = np.einsum("kia,iab,kib->ki", self.rows, self.inverse, self.rows, optimize=True)
-        return np.log1p(quad).sum(axis=1)
+        return self.candidates.rank_gains(self.inverse)
 
     def remove_losses(self) -> FloatArray:
         """``(len(design),)`` log det change of removing each design point (<= 0)."""
-        rows = self.rows[self.design]
-        quad = np.einsum("kia,iab,kib->ki", rows, self.inverse, rows, optimize=True)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(quad < 1 - 1e-12, np.log1p(-np.minimum(quad, 1 - 1e-12)),
-                            -np.inf).sum(axis=1)
+        return self.candidates.rank_gains(self.inverse, np.array(self.design), -1.0)
 
     def update(self, index: int, sign: float) -> None:
-        g = self.rows[index]  # (6, 7)
-        projected = np.einsum("iab,ib->ia", self.inverse, g)
-        quad = np.einsum("ia,ia->i", projected, g)
-        self.inverse -= sign * np.einsum("ia,ib->iab", projected, projected) / (
-            1 + sign * quad)[:, None, None]
-        self.log_det += float(np.log1p(sign * quad).sum())
+        self.inverse, change = self.candidates.rank_update(self.inverse, index, sign)
+        self.log_det += change
         if sign > 0:
             self.design.append(index)
         else:
@@ -173,16 +175,9 @@ def _fedorov_polish(state: _RankOneState, allow_repeats: bool, max_swaps: int = 
                     ) -> int:
     """Best-improvement single swaps until none gains > 1e-10; returns the swap count."""
     swaps = 0
-    rows = state.rows
     for swaps in range(max_swaps):  # noqa: B007 (returned)
         design = np.array(state.design)
-        projected = np.einsum("kia,iab->kib", rows, state.inverse)  # M^-1 g_k, (K, 6, 7)
-        a_all = np.einsum("kib,kib->ki", projected, rows)  # (K, 6)
-        cross = np.einsum("jib,kib->jki", projected[design], rows)  # (N, K, 6)
-        ratio = (1 + a_all[None]) * (1 - a_all[design][:, None]) + cross**2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            gain = np.where((ratio > 0).all(axis=2), np.log(np.where(ratio > 0, ratio, 1.0)
-                                                             ).sum(axis=2), -np.inf)
+        gain = state.candidates.swap_gains(state.inverse, design)
         gain[np.arange(design.size), design] = -np.inf
         if not allow_repeats:
             gain[:, design] = -np.inf
@@ -194,7 +189,7 @@ def _fedorov_polish(state: _RankOneState, allow_repeats: bool, max_swaps: int = 
     return swaps
 
 
-def _detmax_rank_one(candidates: CandidateSet, design: np.ndarray, criterion: str,
+def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: str,
                      allow_repeats: bool, max_iterations: int, max_excursion: int,
                      polish: bool = False) -> ExactDesign:
     state = _RankOneState(candidates, design)
@@ -232,35 +227,37 @@ def _detmax_rank_one(candidates: CandidateSet, design: np.ndarray, criterion: st
             history.append(state.log_det)
     # one fresh computation guards against drift of the rank-one updates
     indices = np.sort(np.array(state.design))
-    final = log_det(candidates.information_of(indices))
+    information = candidates.information_of(indices)
+    final = log_det(information)
     value = final if criterion == "D" else float(
-        criterion_values(candidates.information_of(indices), indices.size, "O1"))
+        _value(candidates, information, indices.size, criterion))
     return ExactDesign(indices=indices, criterion=criterion, value=float(value), log_det=final,
                        iterations=iterations, history=history)
 
 
-def _detmax_generic(candidates: CandidateSet, design: np.ndarray, criterion: str,
+def _detmax_generic(candidates: BlockFactorSet, design: np.ndarray, criterion: str,
                     allow_repeats: bool, max_iterations: int, max_excursion: int
                     ) -> ExactDesign:
-    rows = candidates.rows
-    outer = np.einsum("kia,kib->kiab", rows, rows)  # (K, 6, 7, 7)
+    outer = candidates.outer_products()  # (K, *M.shape)
     design_list = list(design)
     information = outer[design].sum(axis=0)
 
+    def values(matrices: FloatArray, n: int) -> FloatArray:
+        return _value(candidates, matrices, n, criterion)
+
     def best_add() -> int:
-        values = criterion_values(information[None] + outer, len(design_list) + 1, criterion)
+        trial = values(information[None] + outer, len(design_list) + 1)
         if not allow_repeats:
-            values[np.array(design_list)] = -np.inf
-        return int(np.argmax(values))
+            trial[np.array(design_list)] = -np.inf
+        return int(np.argmax(trial))
 
     def worst_point() -> int:
         trial = information[None] - outer[np.array(design_list)]
-        values = criterion_values(trial, len(design_list) - 1, criterion)
-        return int(design_list[int(np.argmax(values))])
+        return int(design_list[int(np.argmax(values(trial, len(design_list) - 1)))])
 
     history = [log_det(information)]
     iterations = 0
-    current = float(criterion_values(information[None], len(design_list), criterion)[0])
+    current = float(values(information[None], len(design_list))[0])
     while iterations < max_iterations:
         added = best_add()
         design_list.append(added)
@@ -269,7 +266,7 @@ def _detmax_generic(candidates: CandidateSet, design: np.ndarray, criterion: str
         design_list.remove(removed)
         information = information - outer[removed]
         iterations += 1
-        new_value = float(criterion_values(information[None], len(design_list), criterion)[0])
+        new_value = float(values(information[None], len(design_list))[0])
         if removed != added and new_value > current + 1e-14 * max(1.0, abs(current)):
             current = new_value
             history.append(log_det(information))
@@ -287,7 +284,7 @@ def _detmax_generic(candidates: CandidateSet, design: np.ndarray, criterion: str
                 k = worst_point()
                 design_list.remove(k)
                 information = information - outer[k]
-            new_value = float(criterion_values(information[None], len(design_list), criterion)[0])
+            new_value = float(values(information[None], len(design_list))[0])
             if new_value > current + 1e-14 * max(1.0, abs(current)):
                 current, improved = new_value, True
                 history.append(log_det(information))
@@ -299,28 +296,31 @@ def _detmax_generic(candidates: CandidateSet, design: np.ndarray, criterion: str
     final_information = candidates.information_of(indices)
     return ExactDesign(
         indices=indices, criterion=criterion,
-        value=float(criterion_values(final_information[None], indices.size, criterion)[0]),
+        value=float(values(final_information[None], indices.size)[0]),
         log_det=log_det(final_information), iterations=iterations, history=history)
 
 
-def detmax_recomputed(candidates: CandidateSet, start: np.ndarray, allow_repeats: bool = True,
+def detmax_recomputed(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: bool = True,
                       max_iterations: int = 10_000) -> ExactDesign:
     """Simple-exchange DETMAX that recomputes every trial determinant (benchmark baseline)."""
-    outer = np.einsum("kia,kib->kiab", candidates.rows, candidates.rows)
+    outer = candidates.outer_products()
     design = list(np.array(start, dtype=int))
     _check_start(candidates, np.array(design), allow_repeats)
     information = outer[design].sum(axis=0)
     history = [log_det(information)]
     iterations = 0
     while iterations < max_iterations:
-        trial = np.linalg.slogdet(information[None] + outer)[1].sum(axis=1)
+        trial = np.linalg.slogdet(information[None] + outer)[1].reshape(outer.shape[0], -1
+                                                                         ).sum(axis=1)
         if not allow_repeats:
             trial[np.array(design)] = -np.inf
         added = int(np.argmax(trial))
         design.append(added)
         information = information + outer[added]
         removal = np.linalg.slogdet(information[None] - outer[np.array(design)])
-        values = np.where((removal[0] > 0).all(axis=1), removal[1].sum(axis=1), -np.inf)
+        count = len(design)
+        values = np.where((removal[0].reshape(count, -1) > 0).all(axis=1),
+                          removal[1].reshape(count, -1).sum(axis=1), -np.inf)
         removed = int(design[int(np.argmax(values))])
         design.remove(removed)
         information = information - outer[removed]

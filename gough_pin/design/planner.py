@@ -37,7 +37,7 @@ from gough_pin.design.candidates import (
     random_feasible_poses,
     readings_from_csv,
 )
-from gough_pin.design.certificate import Certificate, certify
+from gough_pin.design.certificate import Certificate, assemble_certificate
 from gough_pin.design.continuous_certificate import (
     continuous_bound,
     edge_poses,
@@ -45,14 +45,13 @@ from gough_pin.design.continuous_certificate import (
 )
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, round_weights
-from gough_pin.design.information import CandidateSet
+from gough_pin.design.information import BlockFactorSet, CandidateSet
 from gough_pin.design.joint_information import (
     JointCandidateSet,
     JointDesign,
     detmax_joint,
     solve_d_optimal_joint,
 )
-from gough_pin.design.joint_information import log_det as joint_log_det
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
 from gough_pin.errors import DesignError, SolverError
@@ -309,12 +308,11 @@ def _checked_pool(platform: Platform, n: int,
     return pool
 
 
-def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
-                  allow_repeats: bool
-                  ) -> tuple[JointDesign, np.ndarray, float, float, float, FloatArray]:
+def _block_design(rows: BlockFactorSet, n: int, method: str, seed: int,
+                  allow_repeats: bool) -> tuple[JointDesign, np.ndarray, float, FloatArray]:
     """The exact design of a block-factor candidate set: relaxation, rounding (or a random
-    start), DETMAX; returns the relaxation, the chosen indices, the planning time, the plan's
-    log det, its D-efficiency against the relaxation and :math:`M(w)^{-1}`."""
+    start), DETMAX; returns the relaxation, the chosen indices, the planning time and
+    :math:`M(w)^{-1}`."""
     start = time.perf_counter()
     relaxation = solve_d_optimal_joint(rows)
     if method in ("convex", "convex-detmax"):
@@ -325,10 +323,7 @@ def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
     if method in ("convex-detmax", "detmax"):
         indices = detmax_joint(rows, indices, allow_repeats)
     seconds = time.perf_counter() - start
-    exact = joint_log_det(rows.information_of(indices) / n)
-    efficiency = float(np.exp((exact - relaxation.log_det) / rows.parameters))
-    return (relaxation, indices, seconds, exact, efficiency,
-            np.linalg.inv(rows.information(relaxation.weights)))
+    return relaxation, indices, seconds, np.linalg.inv(rows.information(relaxation.weights))
 
 
 def _plan_joint(platform: Platform, n: int,
@@ -341,8 +336,7 @@ def _plan_joint(platform: Platform, n: int,
                           "and the candidate methods (convex-detmax, convex, detmax, random)")
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
-    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
-        joint, n, method, seed, allow_repeats)
+    relaxation, indices, seconds, inverse = _block_design(joint, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
 
     def joint_variance(candidate_poses: FloatArray) -> FloatArray:
@@ -351,13 +345,8 @@ def _plan_joint(platform: Platform, n: int,
 
     bound = maximize_variance(platform, pool.poses, joint.variances(inverse), joint_variance,
                               stroke_margin=pool.stroke_margin)
-    certificate = Certificate(
-        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
-        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
-        exact_efficiency=efficiency,
-        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
-        continuous_max_variance=bound.max_variance,
-        continuous_efficiency_bound=efficiency * bound.efficiency_bound)
+    certificate = assemble_certificate(joint, relaxation.weights, indices, bound.max_variance,
+                                       bound.efficiency_bound)
     blocks = leg_jacobians(platform.geometry, poses)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
@@ -396,8 +385,7 @@ def _plan_device(platform: Platform, n: int,
         raise DesignError(f"N = {n} poses give {n * rows.factors.shape[1]} measurements for "
                           f"the {p} gauge-free unknowns of this device: plan at least "
                           f"{-(-p // rows.factors.shape[1])} poses")
-    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
-        rows, n, method, seed, allow_repeats)
+    relaxation, indices, seconds, inverse = _block_design(rows, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
 
     def variance(candidate_poses: FloatArray) -> FloatArray:
@@ -407,13 +395,8 @@ def _plan_device(platform: Platform, n: int,
     if continuous_certificate:
         continuous = maximize_variance(platform, pool.poses, rows.variances(inverse), variance,
                                        stroke_margin=pool.stroke_margin).max_variance
-    certificate = Certificate(
-        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
-        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
-        exact_efficiency=efficiency,
-        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
-        continuous_max_variance=continuous,
-        continuous_efficiency_bound=efficiency * p / continuous)
+    certificate = assemble_certificate(rows, relaxation.weights, indices,
+                                       continuous if continuous_certificate else None)
     stacked = rows.factors[indices].reshape(-1, p)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
@@ -541,13 +524,15 @@ def plan(
     if d_weights is None:  # the certificate needs the D-optimal weights: same solver choice
         d_relaxation = relax(candidate_set, "D", solver)
         d_weights, solver_name = d_relaxation.weights, d_relaxation.solver
-    certificate = certify(candidate_set, poses_information=blocks, weights=d_weights)
-    if continuous_certificate:
-        bound = continuous_bound(platform, candidate_set, d_weights,
-                                 stroke_margin=pool.stroke_margin)
-        certificate = replace(
-            certificate, continuous_max_variance=bound.max_variance,
-            continuous_efficiency_bound=certificate.exact_efficiency * bound.efficiency_bound)
+    # sqp poses were appended to the candidates above: they are the certified design
+    certified = indices if method != "sqp" else np.arange(pool.poses.shape[0],
+                                                          candidate_set.size)
+    bound = continuous_bound(platform, candidate_set, d_weights,
+                             stroke_margin=pool.stroke_margin) if continuous_certificate else None
+    certificate = assemble_certificate(
+        candidate_set, d_weights, certified,
+        None if bound is None else bound.max_variance,
+        None if bound is None else bound.efficiency_bound)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),
