@@ -1,6 +1,10 @@
 """Design solvers: dedicated D solver vs cvxpy + Clarabel; 1e5 candidates; DETMAX updates.
 
-Run: python benchmarks/bench_design.py
+Run: python benchmarks/bench_design.py            (everything, a few minutes)
+     python benchmarks/bench_design.py --headline (the issue-16 rows: D relaxation on 500
+        candidates vs cvxpy + Clarabel, DETMAX rank-one vs recomputed determinants, the joint
+        and device relaxations; uses only names that exist before and after the refactor, so
+        the same script times a baseline checkout with PYTHONPATH=<baseline>)
 """
 
 from __future__ import annotations
@@ -102,6 +106,53 @@ def certificates() -> None:
           f"{t_fast:.3f} s ({t_joint / t_fast:.0f}x)")
 
 
+def headline() -> None:
+    """The rows issue 16 sets targets for, one line each (medians)."""
+    platform = gough_pin.load_platform()
+    g = platform.geometry
+    small = CandidateSet.from_poses(g, random_feasible_poses(platform, 500, seed=1))
+    fast, reference = solve_d_optimal_fast(small), solve_relaxation(small, "D")
+    t_fast = median_seconds(lambda: solve_d_optimal_fast(small), 15)
+    t_cvx = median_seconds(lambda: solve_relaxation(small, "D"), 5)
+    print(f"D relaxation, 500 candidates: fast {t_fast:.4f} s, cvxpy+Clarabel {t_cvx:.3f} s, "
+          f"ratio {t_cvx / t_fast:.0f}x (log det difference "
+          f"{fast.log_det - reference.log_det:.1e})")
+    rng = np.random.default_rng(0)
+    medium = CandidateSet.from_poses(g, random_feasible_poses(platform, 2000, seed=3))
+    starts = [rng.choice(medium.size, 18, replace=False) for _ in range(3)]
+    t_rank = median_seconds(lambda: [detmax(medium, s, allow_repeats=False, max_excursion=1)
+                                     for s in starts], 5)
+    t_recomputed = median_seconds(lambda: [detmax_recomputed(medium, s, allow_repeats=False)
+                                           for s in starts], 3)
+    same = all(np.array_equal(detmax(medium, s, allow_repeats=False, max_excursion=1).indices,
+                              detmax_recomputed(medium, s, allow_repeats=False).indices)
+               for s in starts)
+    print(f"DETMAX, 2000 candidates (3 starts): rank-one {t_rank:.4f} s, recomputed "
+          f"{t_recomputed:.3f} s, ratio {t_recomputed / t_rank:.1f}x, same designs: {same}")
+
+    from gough_pin.calibration.devices import PointsDevice
+    from gough_pin.design.joint_information import JointCandidateSet, solve_d_optimal_joint
+    from gough_pin.design.planner import make_candidates, plan
+
+    pool = make_candidates(platform, "corners")
+    joint = JointCandidateSet.from_poses(g, pool.poses)
+    t_joint = median_seconds(lambda: solve_d_optimal_joint(joint), 7)
+    big_joint = JointCandidateSet.from_poses(g, small.poses)
+    t_big_joint = median_seconds(lambda: solve_d_optimal_joint(big_joint), 3)
+    targets = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+    t_plan = median_seconds(lambda: plan(platform, 18, candidates=pool,
+                                         continuous_certificate=False), 5)
+    t_device = median_seconds(lambda: plan(platform, 30, candidates=pool,
+                                           device=PointsDevice(targets),
+                                           continuous_certificate=False), 3)
+    print(f"joint D relaxation: corners {t_joint:.4f} s, 500 random {t_big_joint:.3f} s; "
+          f"per-leg plan (18 of the corners, no continuous certificate) {t_plan:.3f} s; "
+          f"tracker-points plan (30) {t_device:.3f} s")
+
+
 if __name__ == "__main__":
-    main()
-    certificates()
+    if "--headline" in sys.argv:
+        headline()
+    else:
+        main()
+        certificates()

@@ -105,7 +105,15 @@ def _newton_direction(hessian: FloatArray, d: FloatArray) -> FloatArray:
     kkt = np.zeros((n + 1, n + 1))
     kkt[:n, :n] = hessian
     kkt[:n, n] = kkt[n, :n] = 1.0
-    return np.linalg.lstsq(kkt, np.concatenate([-d, [0.0]]), rcond=None)[0][:n]
+    rhs = np.concatenate([-d, [0.0]])
+    try:  # LU first (a tenth of the SVD's cost); the minimum-norm SVD step if it is singular
+        step = np.linalg.solve(kkt, rhs)
+        if np.all(np.isfinite(step)) and np.linalg.norm(kkt @ step - rhs) <= 1e-10 * (
+                np.linalg.norm(rhs) + np.abs(kkt).max() * np.linalg.norm(step)):
+            return step[:n]
+    except np.linalg.LinAlgError:
+        pass
+    return np.linalg.lstsq(kkt, rhs, rcond=None)[0][:n]
 
 
 def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: FloatArray,
@@ -168,6 +176,12 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             w /= w.sum()
             continue
         current = value(w)
+        if t < 1.0:  # projected Newton: the full step with the weights it drives negative at
+            # zero drops them all at once; kept only if it improves the criterion
+            projected = np.clip(w + step, 0.0, None)
+            if projected.sum() > 0 and value(projected) > current:
+                w = projected / projected.sum()
+                continue
         while t > 1e-12:
             candidate = np.clip(w + t * step, 0.0, None)
             if value(candidate) > current:

@@ -98,9 +98,9 @@ class BlockFactorSet:
     # --- information matrices -------------------------------------------------------------
     def information(self, weights: FloatArray) -> FloatArray:
         r""":math:`M(w) = \sum_k w_k F_k^T F_k` (one BLAS product of the stacked rows)."""
-        stacked = self.factors.reshape(-1, self.parameters)
-        row_weights = np.repeat(np.asarray(weights, dtype=float), self.rows_per_candidate)
-        return (stacked * row_weights[:, None]).T @ stacked
+        root = np.sqrt(np.repeat(np.asarray(weights, dtype=float), self.rows_per_candidate))
+        scaled = self.factors.reshape(-1, self.parameters) * root[:, None]  # weights >= 0
+        return scaled.T @ scaled
 
     def information_of(self, indices: np.ndarray) -> FloatArray:
         """Information of an exact design (candidate indices, repeats counted)."""

@@ -68,7 +68,8 @@ def whitening_transform(candidates: CandidateSet) -> FloatArray:
     :math:`\mathrm{tr}\,M_i^{-1} = \mathrm{tr}(T_i^T N_i^{-1} T_i)` (``matrix_frac(T_i, N_i)``),
     :math:`\lambda_{\min}(M_i) \ge t \iff N_i - t\,T_iT_i^T \succeq 0`.
     """
-    uniform = candidates.information(np.full(candidates.size, 1.0 / candidates.size))
+    uniform = np.einsum("k,kia,kib->iab", np.full(candidates.size, 1.0 / candidates.size),
+                        candidates.rows, candidates.rows)
     eigenvalues, vectors = np.linalg.eigh(uniform)
     if eigenvalues.min() <= 0:
         raise DesignError("the candidates cannot identify every leg: even all of them together "
