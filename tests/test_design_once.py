@@ -105,7 +105,8 @@ def test_rank_updates_match_brute_force_determinants(both):
 
 def test_one_relaxation_solver_on_both_representations_and_against_cvxpy(both):
     per_leg, general = both
-    fast, slow = solve_d_optimal_fast(per_leg), solve_d_optimal_fast(general)
+    # full 42x42 matrices mix the legs' scales: certify the general path to 1e-8, not 1e-9
+    fast, slow = solve_d_optimal_fast(per_leg), solve_d_optimal_fast(general, tolerance=1e-8)
     reference = solve_relaxation(per_leg, "D")
     assert fast.log_det == pytest.approx(slow.log_det, abs=1e-6)
     assert fast.log_det >= reference.log_det - 1e-6  # cvxpy's interior point stops short
