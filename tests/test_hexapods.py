@@ -186,13 +186,26 @@ def test_cone_axes_survive_a_moved_home_pose(platform):
     assert not np.allclose(without.neutral_axes()[0], base_axes)
 
 
-def test_the_fast_solver_falls_back_to_cvxpy_and_says_so():
+def test_the_fast_solver_falls_back_to_cvxpy_and_says_so(monkeypatch):
+    from gough_pin.design import approximate
+
     platform = gough_pin.Platform.from_geometry(HEXAPODS["vertical_horizontal"]())
     candidates = CandidateSet.from_poses(platform.geometry, make_candidates(platform).poses)
+    reference = relax(candidates, "A", "cvxpy")
+    certified = relax(candidates, "A", "fast")  # certifies here (max d <= t (1 + 1e-9))
+
+    def trace(weights: np.ndarray) -> float:
+        return float(np.trace(np.linalg.inv(candidates.information(weights)), axis1=1,
+                              axis2=2).sum())
+
+    assert certified.solver.startswith("fast")
+    assert trace(certified.weights) <= trace(reference.weights) * (1 + 1e-8)
+    # a solver that gives up at its first uncertified round: the real fallback path
+    monkeypatch.setattr(approximate, "STALL_ROUNDS", 0)
     design = relax(candidates, "A", "fast")
     assert "fallback" in design.solver and design.solver.startswith("cvxpy")
-    reference = relax(candidates, "A", "cvxpy")
     np.testing.assert_allclose(design.weights, reference.weights, atol=1e-6)
+    monkeypatch.undo()
     # --solver governs the certificate too: an A plan's D certificate comes from cvxpy here
     result = plan(platform, 12, criterion="A", solver="cvxpy")
     assert result.relaxation_solver.startswith("cvxpy")
