@@ -249,8 +249,8 @@ class CandidateSet(BlockFactorSet):
         """Variance function ``d_k = sum_i g_ki^T K_i g_ki`` (``K = M^{-1}``) for all (or
         ``subset``), chunked over candidates."""
         legs = self.legs if subset is None else self.legs[:, subset]
-        return np.concatenate([((legs[:, s:s + CHUNK] @ kernel) * legs[:, s:s + CHUNK]
-                                ).sum(axis=2).sum(axis=0)
+        return np.concatenate([np.einsum("ika,ika->k", legs[:, s:s + CHUNK] @ kernel,
+                                         legs[:, s:s + CHUNK])
                                for s in range(0, legs.shape[1], CHUNK)])
 
     def pair_products(self, kernel_a: FloatArray, kernel_b: FloatArray, index: np.ndarray
