@@ -159,6 +159,8 @@ def test_every_registered_criterion_is_the_textbook_index_of_the_jacobian(both):
         assert criterion.values(per_leg.eigenvalues(blocks), m) == pytest.approx(value, rel=1e-6)
         full = general.information_of(design)
         assert criterion.values(general.eigenvalues(full), m) == pytest.approx(value, rel=1e-6)
+        assert criterion.value(blocks, m, blocks=True) == pytest.approx(value, rel=1e-6)
+        assert criterion.value(full, m) == pytest.approx(value, rel=1e-6)
     indices = observability(jacobian, m)
     for name in ("O1", "O2", "O3", "O4"):
         assert indices.index(name) == pytest.approx(textbook[name], rel=1e-6)

@@ -1,4 +1,4 @@
-r"""The relaxation solver family (D and A) on any :class:`~gough_pin.design.information.BlockFactorSet`.
+r"""The relaxation solver family (D and A) on any block-factor candidate set.
 
 cvxpy with Clarabel fails at about 2000 candidates with 42 parameters.  These solvers use the
 structure of the problem instead.  With :math:`\phi` the criterion to maximize

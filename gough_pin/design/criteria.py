@@ -49,6 +49,15 @@ class Criterion:
         """The criterion of information matrices with eigenvalues ``(..., p)``."""
         return self._value(index_values(eigenvalues, n_poses))
 
+    def value(self, information: FloatArray, n_poses: int, blocks: bool = False
+              ) -> FloatArray:
+        """The criterion of information matrices ``(..., p, p)``, or of block-diagonal ones
+        given as their blocks ``(..., b, m, m)`` when ``blocks`` (the per-leg ``(6, 7, 7)``)."""
+        eigenvalues = np.linalg.eigvalsh(information)
+        if blocks:
+            eigenvalues = eigenvalues.reshape(*information.shape[:-3], -1)
+        return self.values(eigenvalues, n_poses)
+
     def __repr__(self) -> str:
         return f"Criterion({self.name}: {self.help})"
 
@@ -91,5 +100,4 @@ def get_criterion(name: str) -> Criterion:
 
 def criterion_values(information: FloatArray, n_poses: int, name: str) -> FloatArray:
     """Criterion of per-leg information matrices ``(..., 6, 7, 7)`` (leading dims batched)."""
-    eigenvalues = np.linalg.eigvalsh(information).reshape(*information.shape[:-3], -1)
-    return get_criterion(name).values(eigenvalues, n_poses)
+    return get_criterion(name).value(information, n_poses, blocks=True)

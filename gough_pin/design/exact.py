@@ -7,8 +7,8 @@ the largest :math:`(n_k - 1)/w_k` until :math:`\sum n_k = N`.
 **DETMAX** (Mitchell 1974; Daney section 4): add the candidate that increases the criterion most,
 then remove the design point whose removal hurts least; stop when the point removed is the one
 just added.  When that simple exchange stalls, an *excursion* adds ``k`` points then removes
-``k`` (k = 2 .. ``max_excursion``), kept only if it improves the design.  For the D criterion (and O1) the
-updates are rank-r on the block factors of :mod:`gough_pin.design.information`,
+``k`` (k = 2 .. ``max_excursion``), kept only if it improves the design.  For the D criterion
+(and O1) the updates are rank-r on the block factors of :mod:`gough_pin.design.information`,
 :math:`\log\det(M \pm F^TF) = \log\det M + \log\det(I_r \pm FM^{-1}F^T)` with Woodbury's
 inverse; the block-diagonal per-leg fast path makes them rank-one per leg:
 

@@ -25,7 +25,6 @@ one row :math:`g_{ki}^T` (eq. 6, 7 entries) to leg :math:`i` only: :math:`F_k` i
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np

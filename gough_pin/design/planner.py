@@ -43,7 +43,7 @@ from gough_pin.design.continuous_certificate import (
     edge_poses,
     maximize_variance,
 )
-from gough_pin.design.criteria import check_criterion
+from gough_pin.design.criteria import check_criterion, get_criterion
 from gough_pin.design.exact import detmax, round_weights
 from gough_pin.design.information import BlockFactorSet, CandidateSet
 from gough_pin.design.joint_information import (
@@ -427,7 +427,7 @@ def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto
     is concave and its relaxation is the E problem; O2 = sigma_min / sigma_max is only
     quasi-concave and O4 = sigma_min^2 / sigma_max neither, so those two start from the D
     relaxation and rely on DETMAX.  E always uses cvxpy."""
-    criterion = {"O1": "D", "O2": "D", "O3": "E", "O4": "D"}.get(criterion, criterion)
+    criterion = get_criterion(criterion).relaxation  # the registry's relaxation of each
     if solver == "auto":
         solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion == "E") \
             else "fast"
