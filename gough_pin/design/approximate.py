@@ -199,17 +199,18 @@ def _check_identifiable(candidates: BlockFactorSet) -> None:
     if candidates.size == 0:
         raise DesignError("the candidate set is empty")
     uniform = candidates.information(np.full(candidates.size, 1.0 / candidates.size))
-    if np.any(candidates.eigenvalues(uniform) <= 0):
+    if not np.isfinite(candidates.log_det(uniform)):  # PSD with a positive det: PD
         what = "every leg" if candidates.block_diagonal else "the parameters"
         raise DesignError(f"the candidates cannot identify {what}: even all of them together "
                           "give a singular information matrix")
 
 
 def _solve_fast(candidates: BlockFactorSet, criterion: _Criterion, tolerance: float,
-                warm_start_iterations: int, working_set: int, max_rounds: int
-                ) -> ApproximateDesign:
+                warm_start_iterations: int, working_set: int, max_rounds: int,
+                checked: bool = False) -> ApproximateDesign:
     size = candidates.size
-    _check_identifiable(candidates)
+    if not checked:
+        _check_identifiable(candidates)
     start = time.perf_counter()
     w = np.full(size, 1.0 / size)
     for _ in range(warm_start_iterations):
@@ -301,7 +302,7 @@ def solve_d_optimal_joint(candidates: BlockFactorSet, tolerance: float = 1e-5,
     as the fallback if it stalls."""
     _check_identifiable(candidates)
     try:
-        design = solve_d_optimal_fast(candidates, tolerance=tolerance)
+        design = _solve_fast(candidates, _Criterion("D"), tolerance, 20, 120, 100, checked=True)
     except SolverError:
         return multiplicative_d_optimal(candidates, np.full(candidates.size,
                                                             1.0 / candidates.size),
