@@ -131,7 +131,8 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
         return criterion.value(rows, rows.information(weights))
 
     for iterations in range(1, max_iterations + 1):  # noqa: B007 (returned)
-        inverse = np.linalg.inv(rows.information(w))
+        information = rows.information(w)
+        inverse = np.linalg.inv(information)
         target = criterion.target(rows, inverse)
         free = w > 0
         index = np.flatnonzero(free)
@@ -152,7 +153,7 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             # equivalence theorem: Newton on the free points cannot bring it back, so take a
             # vertex (Fedorov-Wynn) step towards it, w <- (1 - a) w + a e_j, the step length by
             # backtracking on the criterion (for D the exact one is (d_j - p) / (p (d_j - 1)))
-            current = value(w)
+            current = criterion.value(rows, information)  # at w, as computed above
             alpha = min(0.5, (outside[best] / target - 1.0) / max(outside[best] - 1.0, 1e-12))
             while alpha > 1e-14:
                 trial = (1 - alpha) * w
@@ -175,7 +176,7 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             w[first] = 0.0
             w /= w.sum()
             continue
-        current = value(w)
+        current = criterion.value(rows, information)  # at w, as computed above
         if t < 1.0:  # projected Newton: the full step with the weights it drives negative at
             # zero drops them all at once; kept only if it improves the criterion
             projected = np.clip(w + step, 0.0, None)
