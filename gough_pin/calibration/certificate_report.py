@@ -188,7 +188,10 @@ def _plan(data: CertificateData) -> str:
                                       "candidates is at least",
             "efficiency_bound": "the relaxation is certified optimal to at least",
             "continuous_efficiency_bound": "D-efficiency over the continuous workspace is at "
-                                           "least"}
+                                           "least (proven by interval branch-and-bound; NaN: "
+                                           "not proven)",
+            "continuous_efficiency_estimate": "D-efficiency over the continuous workspace, "
+                                              "estimated by a local search (not a bound)"}
         rows = [[explain.get(k, k.replace("_", " ")), f"{v:.6g}" if isinstance(v, float)
                  else v] for k, v in certificate.items()]
         text += "<h3>Certificate of the plan</h3>" + _table(["", ""], rows, "keyvalue")

@@ -38,7 +38,7 @@ from gough_pin.design.candidates import (
     random_feasible_poses,
     readings_from_csv,
 )
-from gough_pin.design.certificate import Certificate, certify
+from gough_pin.design.certificate import Certificate, assemble_certificate
 from gough_pin.design.continuous_certificate import (
     continuous_bound,
     edge_poses,
@@ -46,16 +46,15 @@ from gough_pin.design.continuous_certificate import (
     variance_at,
     with_proven_bound,
 )
-from gough_pin.design.criteria import check_criterion
+from gough_pin.design.criteria import check_criterion, get_criterion
 from gough_pin.design.exact import detmax, round_weights
-from gough_pin.design.information import CandidateSet
+from gough_pin.design.information import BlockFactorSet, CandidateSet
 from gough_pin.design.joint_information import (
     JointCandidateSet,
     JointDesign,
     detmax_joint,
     solve_d_optimal_joint,
 )
-from gough_pin.design.joint_information import log_det as joint_log_det
 from gough_pin.design.proven_bound import JointVariance, PerLegVariance
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
@@ -312,12 +311,11 @@ def _checked_pool(platform: Platform, n: int,
     return pool
 
 
-def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
-                  allow_repeats: bool
-                  ) -> tuple[JointDesign, np.ndarray, float, float, float, FloatArray]:
+def _block_design(rows: BlockFactorSet, n: int, method: str, seed: int,
+                  allow_repeats: bool) -> tuple[JointDesign, np.ndarray, float, FloatArray]:
     """The exact design of a block-factor candidate set: relaxation, rounding (or a random
-    start), DETMAX; returns the relaxation, the chosen indices, the planning time, the plan's
-    log det, its D-efficiency against the relaxation and :math:`M(w)^{-1}`."""
+    start), DETMAX; returns the relaxation, the chosen indices, the planning time and
+    :math:`M(w)^{-1}`."""
     start = time.perf_counter()
     relaxation = solve_d_optimal_joint(rows)
     if method in ("convex", "convex-detmax"):
@@ -328,10 +326,7 @@ def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
     if method in ("convex-detmax", "detmax"):
         indices = detmax_joint(rows, indices, allow_repeats)
     seconds = time.perf_counter() - start
-    exact = joint_log_det(rows.information_of(indices) / n)
-    efficiency = float(np.exp((exact - relaxation.log_det) / rows.parameters))
-    return (relaxation, indices, seconds, exact, efficiency,
-            np.linalg.inv(rows.information(relaxation.weights)))
+    return relaxation, indices, seconds, np.linalg.inv(rows.information(relaxation.weights))
 
 
 def _plan_joint(platform: Platform, n: int,
@@ -345,8 +340,7 @@ def _plan_joint(platform: Platform, n: int,
                           "and the candidate methods (convex-detmax, convex, detmax, random)")
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
-    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
-        joint, n, method, seed, allow_repeats)
+    relaxation, indices, seconds, inverse = _block_design(joint, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
 
     def joint_variance(candidate_poses: FloatArray) -> FloatArray:
@@ -355,13 +349,8 @@ def _plan_joint(platform: Platform, n: int,
 
     bound = maximize_variance(platform, pool.poses, joint.variances(inverse), joint_variance,
                               stroke_margin=pool.stroke_margin)
-    certificate = Certificate(
-        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
-        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
-        exact_efficiency=efficiency,
-        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
-        continuous_max_variance=bound.max_variance,
-        continuous_efficiency_estimate=efficiency * bound.efficiency_bound)
+    certificate = assemble_certificate(joint, relaxation.weights, indices, bound.max_variance,
+                                       bound.efficiency_bound)
     if prove_bound_s > 0:
         certificate = with_proven_bound(
             certificate, platform, JointVariance(platform.geometry, inverse), joint_variance,
@@ -404,8 +393,7 @@ def _plan_device(platform: Platform, n: int,
         raise DesignError(f"N = {n} poses give {n * rows.factors.shape[1]} measurements for "
                           f"the {p} gauge-free unknowns of this device: plan at least "
                           f"{-(-p // rows.factors.shape[1])} poses")
-    relaxation, indices, seconds, exact, efficiency, inverse = _block_design(
-        rows, n, method, seed, allow_repeats)
+    relaxation, indices, seconds, inverse = _block_design(rows, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
 
     def variance(candidate_poses: FloatArray) -> FloatArray:
@@ -415,13 +403,8 @@ def _plan_device(platform: Platform, n: int,
     if continuous_certificate:
         continuous = maximize_variance(platform, pool.poses, rows.variances(inverse), variance,
                                        stroke_margin=pool.stroke_margin).max_variance
-    certificate = Certificate(
-        max_variance=relaxation.max_variance, efficiency_bound=relaxation.efficiency_bound,
-        relaxation_log_det=relaxation.log_det, exact_log_det=exact,
-        exact_efficiency=efficiency,
-        exact_efficiency_bound=efficiency * relaxation.efficiency_bound,
-        continuous_max_variance=continuous,
-        continuous_efficiency_estimate=efficiency * p / continuous)
+    certificate = assemble_certificate(rows, relaxation.weights, indices,
+                                       continuous if continuous_certificate else None)
     stacked = rows.factors[indices].reshape(-1, p)
     return Plan(poses=poses, readings=platform.inverse_kinematics(poses),
                 candidate_indices=indices, weights=relaxation.weights,
@@ -452,7 +435,7 @@ def relax(candidate_set: CandidateSet, criterion: str = "D", solver: str = "auto
     is concave and its relaxation is the E problem; O2 = sigma_min / sigma_max is only
     quasi-concave and O4 = sigma_min^2 / sigma_max neither, so those two start from the D
     relaxation and rely on DETMAX.  E always uses cvxpy."""
-    criterion = {"O1": "D", "O2": "D", "O3": "E", "O4": "D"}.get(criterion, criterion)
+    criterion = get_criterion(criterion).relaxation  # the registry's relaxation of each
     if solver == "auto":
         solver = "cvxpy" if (candidate_set.size <= CVXPY_MAX_CANDIDATES or criterion == "E") \
             else "fast"
@@ -554,19 +537,21 @@ def plan(
     if d_weights is None:  # the certificate needs the D-optimal weights: same solver choice
         d_relaxation = relax(candidate_set, "D", solver)
         d_weights, solver_name = d_relaxation.weights, d_relaxation.solver
-    certificate = certify(candidate_set, poses_information=blocks, weights=d_weights)
-    if continuous_certificate:
-        bound = continuous_bound(platform, candidate_set, d_weights,
-                                 stroke_margin=pool.stroke_margin)
-        certificate = replace(
-            certificate, continuous_max_variance=bound.max_variance,
-            continuous_efficiency_estimate=certificate.exact_efficiency * bound.efficiency_bound)
-        if prove_bound_s > 0:
-            inverse = np.linalg.inv(candidate_set.information(d_weights))
-            certificate = with_proven_bound(
-                certificate, platform, PerLegVariance(platform.geometry, inverse),
-                lambda x: variance_at(platform, inverse, x), bound, pool.stroke_margin,
-                prove_bound_s)
+    # sqp poses were appended to the candidates above: they are the certified design
+    certified = indices if method != "sqp" else np.arange(pool.poses.shape[0],
+                                                          candidate_set.size)
+    bound = continuous_bound(platform, candidate_set, d_weights,
+                             stroke_margin=pool.stroke_margin) if continuous_certificate else None
+    certificate = assemble_certificate(
+        candidate_set, d_weights, certified,
+        None if bound is None else bound.max_variance,
+        None if bound is None else bound.efficiency_bound)
+    if bound is not None and prove_bound_s > 0:
+        inverse = np.linalg.inv(candidate_set.information(d_weights))
+        certificate = with_proven_bound(
+            certificate, platform, PerLegVariance(platform.geometry, inverse),
+            lambda x: variance_at(platform, inverse, x), bound, pool.stroke_margin,
+            prove_bound_s)
     return Plan(
         poses=poses,
         readings=platform.inverse_kinematics(poses),
