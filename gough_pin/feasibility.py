@@ -6,9 +6,26 @@ A pose is feasible when, for every leg :math:`i`,
 * the base cone angle :math:`\angle(u_i, n^a_i)` and the platform cone angle
   :math:`\angle(R^T u_i, n^b_i)` are within their limits, with :math:`u_i` the leg's unit vector
   and :math:`n^a_i, n^b_i` the neutral axes (the leg directions at the home pose);
-* every pair of legs, as segments :math:`[a_i, P + R b_i]`, is at least ``leg_diameter`` apart;
+* every pair of legs, as segments :math:`[a_i, P + R b_i]`, is at least ``leg_diameter`` apart
+  (legs that share a joint, below, are measured away from it);
 * the pose is within the controller's ``pose_limits`` (relative to home), when the geometry
   has them.
+
+Legs sharing a joint (3-6, 6-3 and octahedral layouts): two legs whose base anchors (or
+platform anchors) are closer than the leg diameter share one joint assembly there, so they do
+not collide at it.  Two straight legs of diameter :math:`d` leaving one centre at an angle
+:math:`\theta` have axes more than :math:`d` apart beyond the neighbourhood
+:math:`s = d / \sin\theta` of the shared end (a point at distance :math:`t` from the centre is
+:math:`t \sin\theta` from the other axis, for :math:`\theta \le 90` deg).  Their clearance is
+measured on the segments shortened by :math:`s` at the shared end: the bodies are clear when
+the shorter leg (length :math:`\ell`) reaches beyond the neighbourhood, with margin
+
+.. math::  \operatorname{dist}(\text{far end of the shorter leg}, \text{other leg}) - d
+           = \ell \sin\theta - d \quad (\theta \le 90^\circ), \qquad \ell - d
+           \quad (\theta > 90^\circ),
+
+which is negative exactly when the shortened segment is empty (nearly parallel legs lying on
+each other over their whole length).  Pairs that share no end use the plain segment distance.
 
 Every margin is "distance to violation": positive means satisfied, negative says by how much
 (metres for readings and clearances, radians for cones).  Readings within
@@ -180,8 +197,36 @@ def _cone_margins(geometry: Geometry, poses: FloatArray, legs: FloatArray, lengt
             platform_limit - np.arccos(np.clip(platform_cos, -1.0, 1.0)))
 
 
+def shared_ends(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
+    """``(15,)`` flags, pairs in :data:`LEG_PAIRS` order: the two legs share their base joint
+    (base anchors closer than the leg diameter), and their platform joint (same in the
+    platform frame).  A zero leg diameter shares nothing (no clearance check)."""
+    first = np.array([i for i, _ in LEG_PAIRS])
+    second = np.array([j for _, j in LEG_PAIRS])
+    limit = geometry.leg_diameter
+    base = np.linalg.norm(geometry.base_anchors[first] - geometry.base_anchors[second], axis=1)
+    platform = np.linalg.norm(
+        geometry.platform_anchors[first] - geometry.platform_anchors[second], axis=1)
+    return base < limit, platform < limit
+
+
+def _shared_end_margins(legs_first: FloatArray, legs_second: FloatArray, diameter: float
+                        ) -> FloatArray:
+    r"""Margin of leg pairs that share an end (module docstring): distance of the shorter
+    leg's far end to the other leg, minus the diameter, :math:`\ell\sin\theta - d`
+    (:math:`\ell - d` beyond 90 deg).  ``legs_*``: ``(..., 3)`` vectors from the shared end."""
+    length_first = np.linalg.norm(legs_first, axis=-1)
+    length_second = np.linalg.norm(legs_second, axis=-1)
+    cross = np.linalg.norm(np.cross(legs_first, legs_second), axis=-1)
+    dot = np.einsum("...i,...i->...", legs_first, legs_second)
+    sine = cross / np.maximum(length_first * length_second, 1e-300)
+    shorter = np.minimum(length_first, length_second)
+    return np.where(dot > 0, shorter * sine, shorter) - diameter
+
+
 def _clearance_margins(geometry: Geometry, legs: FloatArray) -> FloatArray:
-    """Leg-leg distance minus leg diameter ``(n, 15)`` [m], pairs in :data:`LEG_PAIRS` order."""
+    """Leg-leg distance minus leg diameter ``(n, 15)`` [m], pairs in :data:`LEG_PAIRS` order;
+    pairs sharing a joint measured away from it (module docstring)."""
     tips = geometry.base_anchors[None, :, :] + legs
     first = np.array([i for i, _ in LEG_PAIRS])
     second = np.array([j for _, j in LEG_PAIRS])
@@ -189,7 +234,19 @@ def _clearance_margins(geometry: Geometry, legs: FloatArray) -> FloatArray:
     distances = segment_distances(
         anchors[:, first], tips[:, first], anchors[:, second], tips[:, second]
     )
-    return distances - geometry.leg_diameter
+    margins = distances - geometry.leg_diameter
+    shared_base, shared_platform = shared_ends(geometry)
+    if shared_base.any():
+        pairs = np.flatnonzero(shared_base)
+        margins[:, pairs] = _shared_end_margins(legs[:, first[pairs]], legs[:, second[pairs]],
+                                                geometry.leg_diameter)
+    if shared_platform.any():  # vectors from the shared platform end: -legs
+        pairs = np.flatnonzero(shared_platform)
+        at_platform = _shared_end_margins(-legs[:, first[pairs]], -legs[:, second[pairs]],
+                                          geometry.leg_diameter)
+        margins[:, pairs] = np.where(shared_base[pairs], np.minimum(margins[:, pairs],
+                                                                    at_platform), at_platform)
+    return margins
 
 
 def feasible_mask(geometry: Geometry, poses: FloatArray) -> np.ndarray:
