@@ -16,6 +16,7 @@ Every plan carries the Kiefer-Wolfowitz certificate of :mod:`gough_pin.design.ce
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -45,7 +46,7 @@ from gough_pin.design.continuous_certificate import (
 )
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.exact import detmax, round_weights
-from gough_pin.design.information import CandidateSet
+from gough_pin.design.information import CandidateSet, log_det
 from gough_pin.design.joint_information import (
     JointCandidateSet,
     JointDesign,
@@ -55,6 +56,7 @@ from gough_pin.design.joint_information import (
 from gough_pin.design.joint_information import log_det as joint_log_det
 from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
+from gough_pin.design.vertices import vertex_poses
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
@@ -112,6 +114,11 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
         both = np.vstack([corners.poses, edges])
         return Candidates(both, f"boundary ({corners.poses.shape[0]} corners + "
                           f"{edges.shape[0]} edge poses)", 0, stroke_margin)
+    elif str(spec) == "vertices":
+        found = vertex_poses(platform, seed=seed, stroke_margin=stroke_margin)
+        return Candidates(found.poses, f"vertices ({found.vertices.shape[0]} vertices + "
+                          f"{found.edges.shape[0]} edge points of the feasible set)", 0,
+                          stroke_margin)
     elif str(spec).startswith("random:"):
         try:
             count = int(str(spec).split(":", 1)[1])
@@ -302,11 +309,52 @@ def _checked_pool(platform: Platform, n: int,
                           f"parameters: plan at least {PARAMETERS_PER_LEG} poses")
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(
         platform, candidates, seed=seed, stroke_margin=stroke_margin)
-    if not allow_repeats and pool.poses.shape[0] < n:
+    if isinstance(candidates, str) and candidates == "corners" and pool.poses.shape[0] < n:
+        pool = with_vertices(platform, pool, n, seed, stroke_margin)
+    if not allow_repeats and pool.poses.shape[0] < n and method != "sqp":
         raise DesignError(f"{n} distinct poses requested but only {pool.poses.shape[0]} "
-                          f"feasible candidates in {pool.description} (allow repeats or add "
-                          "candidates)")
+                          f"feasible candidates in {pool.description}: add candidates (e.g. "
+                          f"--candidates boundary, vertices or random:2000), use --method sqp, "
+                          f"or {repeats_price(platform, pool, n, seed)}")
     return pool
+
+
+def with_vertices(platform: Platform, pool: Candidates, n: int, seed: int,
+                  stroke_margin: float) -> Candidates:
+    """The corners ``pool``, too few for ``n`` poses, plus the vertices and edge points of
+    the real feasible set (:mod:`gough_pin.design.vertices`), with a message saying so."""
+    found = vertex_poses(platform, target=max(3 * n, 40), seed=seed, stroke_margin=stroke_margin)
+    stacked = np.vstack([pool.poses, found.vertices, found.edges])
+    scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
+    _, first = np.unique(np.round(stacked / scale, 6), axis=0, return_index=True)
+    message = (f"{pool.description} too few for N = {n}: added {found.vertices.shape[0]} "
+               f"vertices and {found.edges.shape[0]} edge points of the feasible set (six / "
+               "five active constraints among reading bounds, pose limits and joint cones)")
+    print(f"note: {message}", file=sys.stderr)
+    return Candidates(stacked[np.sort(first)], message, pool.dropped_infeasible,
+                      pool.stroke_margin)
+
+
+def repeats_price(platform: Platform, pool: Candidates, n: int, seed: int) -> str:
+    """What ``--allow-repeats`` costs here: the D-efficiency of the best repeats plan on
+    ``pool`` against a distinct-pose plan on ``pool`` plus 2000 random feasible poses, both by
+    relaxation, rounding and DETMAX (per-leg information)."""
+    def best(poses: FloatArray, repeats: bool) -> float:
+        rows = CandidateSet.from_poses(platform.geometry, poses)
+        weights = relax(rows, "D").weights
+        indices = detmax(rows, round_weights(weights, n, repeats), "D", repeats).indices
+        return log_det(rows.information_of(indices))
+
+    try:
+        repeated = best(pool.poses, True)
+        wider = np.vstack([pool.poses, random_feasible_poses(platform, 2000, seed=seed)])
+        distinct = best(wider, False)
+    except (DesignError, SolverError, np.linalg.LinAlgError) as exc:
+        return f"--allow-repeats (its price could not be computed: {exc})"
+    efficiency = float(np.exp((repeated - distinct) / (6 * PARAMETERS_PER_LEG)))
+    return (f"--allow-repeats at a price: its best plan has D-efficiency {efficiency:.3g} "
+            f"(log det {repeated:.4g}) against {distinct:.4g} for {n} distinct poses among "
+            "these candidates plus 2000 random feasible ones")
 
 
 def _block_design(rows: JointCandidateSet, n: int, method: str, seed: int,
