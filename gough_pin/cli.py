@@ -248,6 +248,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     platform = _platform(args)
     poses, payload = read_plan(args.plan)
     check_plan_fits(platform, poses, payload, args.plan)
+    from gough_pin.calibration.identification import check_perturbation
+
+    args.perturbation = check_perturbation(platform.geometry, args.perturbation)
     noise = _noise(args)
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
@@ -699,8 +702,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--urdf", help=PLATFORM_HELP)
     simulate.add_argument("--trials", type=_integer(2), default=1000, help="simulated robots")
     simulate.add_argument("--seed", type=seed, default=0, help="random seed")
-    simulate.add_argument("--perturbation", type=_number(), default=5e-3,
-                          help="half-width of the parameter perturbation [m]")
+    simulate.add_argument("--perturbation", type=_number(), default=None,
+                          help="half-width of the uniform parameter perturbation [m] (default: "
+                          "0.73 %% of the mean leg length, or sqrt(3) x the geometry's "
+                          "parameter_std_m: the spread whose std is calibrate's default prior)")
     _add_noise_options(simulate)
     _add_device_options(simulate)
     _add_estimator_option(simulate)
@@ -737,7 +742,8 @@ def build_parser() -> argparse.ArgumentParser:
                            "(.png, .pdf or .svg)")
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
-                           "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
+                           "geometry's parameter_std_m, else 0.42 %% of the mean leg length: "
+                           "the std of simulate's default perturbation, 0.73 %% / sqrt(3))")
 
     compare = add("compare", cmd_compare, "compare planning methods: indices, certificate, time "
                   "and Monte Carlo error")

@@ -105,7 +105,11 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         jac = np.concatenate([units, np.cross(rotated, units)], axis=3)  # (T, N, 6, 6)
         rate = euler_rate_matrix(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
         jac[..., 3:] = jac[..., 3:] @ rate
-        step = np.linalg.solve(jac, -error[..., None])[..., 0]
+        try:
+            step = np.linalg.solve(jac, -error[..., None])[..., 0]
+        except np.linalg.LinAlgError:  # a singular row: least squares, it stays unconverged
+            step = (np.linalg.pinv(jac) @ -error[..., None])[..., 0]
+        step = np.where(np.isfinite(step), step, 0.0)
         poses += step
         if np.abs(step[..., :3]).max() <= 1e-15 * length_scale_m and np.abs(
                 step[..., 3:]).max() <= 1e-15:

@@ -182,7 +182,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     """Identify geometry, device frame, targets (and gains) from measured ``readings (n, 6)``
     and device rows ``measured (n, m)`` (module docstring).
 
-    ``prior_std_m``: ``"geometry"`` (the drawing's ``parameter_std_m``, else 0.5 % of the leg
+    ``prior_std_m``: ``"geometry"`` (the drawing's ``parameter_std_m``, else 0.42 % of the leg
     length), an array of 42 stds, or ``None`` (unregularized); ``target_std_m``: the targets'
     fixture tolerance (default: the geometry prior's mean)."""
     readings = np.asarray(readings, dtype=float)

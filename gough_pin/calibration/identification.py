@@ -60,9 +60,20 @@ from gough_pin.units import format_length
 MIN_POSES = PARAMETERS_PER_LEG
 #: Largest condition number of a leg's parameter Jacobian accepted without a prior.
 MAX_CONDITION = 1e8
-#: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: this
-#: fraction of the length scale (mean home leg length), 3.4 mm on the bundled platform.
-DEFAULT_PRIOR_FRACTION = 5e-3
+#: The one rule for the defaults relative to the platform: a simulated robot differs from its
+#: drawing by a uniform ``+-p`` on every parameter with ``p`` this fraction of the length
+#: scale (mean home leg length): Daney's 5 mm on the bundled 0.686 m legs (5.0 mm there,
+#: 1.0 mm on a 0.14 m instrument, 20 mm on 2.8 m legs).
+DEFAULT_PERTURBATION_FRACTION = 7.3e-3
+#: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: the std of
+#: that uniform spread, ``p / sqrt(3)`` (0.42 % of the length scale, 2.9 mm on the bundled
+#: platform), so ``calibrate``'s prior is what ``simulate`` draws.
+DEFAULT_PRIOR_FRACTION = DEFAULT_PERTURBATION_FRACTION / np.sqrt(3.0)
+#: An explicit perturbation above this fraction of the stroke (or of the length scale,
+#: :data:`MAX_PERTURBATION_OF_LENGTH`) is refused: anchors moved that far leave the home
+#: readings outside the stroke or the robot unassemblable.
+MAX_PERTURBATION_OF_STROKE = 0.5
+MAX_PERTURBATION_OF_LENGTH = 0.05
 #: Relative Newton-decrement tolerance of the Gauss-Newton iteration (module docstring).
 DECREMENT_TOLERANCE = 1e-12
 #: Below this relative decrement a step that fails to lower the cost is round-off: stop there.
@@ -84,6 +95,40 @@ def default_prior_std(geometry: Geometry) -> FloatArray:
     if geometry.parameter_std_m is not None:
         return geometry.parameter_std_m.copy()
     return np.full(N_PARAMETERS, DEFAULT_PRIOR_FRACTION * geometry.length_scale_m)
+
+
+def default_perturbation(geometry: Geometry) -> float:
+    """The default half-width ``p`` [m] of ``simulate``'s uniform parameter perturbation:
+    ``sqrt(3)`` times the geometry's mean ``parameter_std_m`` when it has one, else
+    :data:`DEFAULT_PERTURBATION_FRACTION` of the length scale.  Its std ``p / sqrt(3)`` is
+    :func:`default_prior_std` (exactly, for a uniform tolerance)."""
+    if geometry.parameter_std_m is not None:
+        return float(np.sqrt(3.0) * geometry.parameter_std_m.mean())
+    return DEFAULT_PERTURBATION_FRACTION * geometry.length_scale_m
+
+
+def check_perturbation(geometry: Geometry, perturbation_m: float | None) -> float:
+    """The perturbation to simulate: the default (:func:`default_perturbation`) for ``None``;
+    an explicit one must be > 0 and at most :data:`MAX_PERTURBATION_OF_STROKE` of the stroke
+    and :data:`MAX_PERTURBATION_OF_LENGTH` of the length scale, else a
+    :class:`MeasurementError` that says it in this platform's terms."""
+    default = default_perturbation(geometry)
+    if perturbation_m is None:
+        return default
+    p = float(perturbation_m)
+    explain = (f"--perturbation {format_length(p)} is {p / geometry.length_scale_m:.2%} of this "
+               f"platform's {format_length(geometry.length_scale_m)} legs and "
+               f"{p / geometry.stroke_m:.1%} of its {format_length(geometry.stroke_m)} stroke")
+    if not np.isfinite(p) or p <= 0:
+        raise MeasurementError(f"--perturbation must be a length > 0 m, got {p}")
+    if p > MAX_PERTURBATION_OF_STROKE * geometry.stroke_m or \
+            p > MAX_PERTURBATION_OF_LENGTH * geometry.length_scale_m:
+        raise MeasurementError(
+            f"{explain}: above {MAX_PERTURBATION_OF_LENGTH:.0%} of the legs or "
+            f"{MAX_PERTURBATION_OF_STROKE:.0%} of the stroke the simulated robots leave the "
+            f"stroke or cannot be assembled; the default here is {format_length(default)} "
+            f"({DEFAULT_PERTURBATION_FRACTION:.2%} of the length scale)")
+    return p
 
 
 def resolve_prior(geometry: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:

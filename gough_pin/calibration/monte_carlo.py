@@ -20,6 +20,7 @@ from numpy.typing import ArrayLike
 
 from gough_pin.calibration.identification import (
     check_identifiable,
+    default_perturbation,
     estimate_covariance,
     identify_batch,
     resolve_prior,
@@ -116,7 +117,7 @@ def monte_carlo(
     poses: ArrayLike,
     trials: int = 1000,
     seed: int = 0,
-    perturbation_m: float = 5e-3,
+    perturbation_m: float | None = None,
     noise: NoiseModel = PAPER_NOISE,
     chunk: int = 250,
     show_progress: bool | None = None,
@@ -125,6 +126,8 @@ def monte_carlo(
 ) -> MonteCarloResult:
     """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``.
 
+    ``perturbation_m``: half-width of the uniform perturbation, ``None``: the platform's
+    default (:func:`~gough_pin.calibration.identification.default_perturbation`).
     ``prior_std_m``: ``"perturbation"`` (default, ``perturbation_m / sqrt(3)``), numbers [m],
     ``"geometry"`` (the geometry's tolerance) or ``None`` (no prior, the paper's method).
     ``estimator``: ``"gls"`` (joint, default) or ``"per-leg"`` (Daney's)."""
@@ -132,6 +135,8 @@ def monte_carlo(
         raise DesignError(f"a Monte Carlo study needs at least 2 trials, got {trials}")
     poses, _ = as_pose_batch(poses, "poses")
     nominal = platform.geometry
+    if perturbation_m is None:
+        perturbation_m = default_perturbation(nominal)
     if isinstance(prior_std_m, str) and prior_std_m == "perturbation":
         prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
     else:

@@ -82,11 +82,17 @@ def simulate_experiments(
     poses: FloatArray,
     trials: int,
     seed: int = 0,
-    perturbation_m: float = 5e-3,
+    perturbation_m: float | None = None,
     noise: NoiseModel = PAPER_NOISE,
 ) -> SimulatedExperiments:
     """Draw ``trials`` true robots, command each with the nominal readings of the planned
-    ``poses (N, 6)`` and measure where it went (module docstring)."""
+    ``poses (N, 6)`` and measure where it went (module docstring).  ``perturbation_m``:
+    half-width of the uniform parameter perturbation; ``None``: the platform's default
+    (:func:`gough_pin.calibration.identification.default_perturbation`)."""
+    from gough_pin.calibration.identification import default_perturbation
+
+    if perturbation_m is None:
+        perturbation_m = default_perturbation(nominal)
     rng = np.random.default_rng(seed)
     n_poses = poses.shape[0]
     true = nominal.parameter_vector()[None, :] + rng.uniform(
@@ -99,8 +105,12 @@ def simulate_experiments(
     if not np.all(residual < 1e-9 * nominal.length_scale_m):
         raise ForwardKinematicsError(
             "a simulated robot cannot reach the commanded readings (forward kinematics "
-            f"residual {np.nanmax(residual):.3g} m): the perturbation is too large for this "
-            "platform", residual_m=float(np.nanmax(residual)))
+            f"residual {np.nanmax(residual):.3g} m): the perturbation {perturbation_m:.3g} m "
+            f"({perturbation_m / nominal.length_scale_m:.2%} of the {nominal.length_scale_m:.3g}"
+            f" m legs, {perturbation_m / nominal.stroke_m:.1%} of the {nominal.stroke_m:.3g} m "
+            "stroke) is too large for this platform or these poses; use a smaller "
+            "--perturbation or drop the poses at the stroke ends",
+            residual_m=float(np.nanmax(residual)))
     pose_noise = np.concatenate(
         [noise.sample(rng, (trials, n_poses, 3), noise.position_m),
          noise.sample(rng, (trials, n_poses, 3), noise.angle_rad)], axis=2)

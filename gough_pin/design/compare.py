@@ -14,7 +14,14 @@ import numpy as np
 from gough_pin.calibration.identification import ESTIMATORS
 from gough_pin.calibration.monte_carlo import monte_carlo
 from gough_pin.design.criteria import check_criterion
-from gough_pin.design.planner import METHODS, Candidates, Plan, make_candidates, plan
+from gough_pin.design.planner import (
+    METHODS,
+    Candidates,
+    Plan,
+    make_candidates,
+    plan,
+    with_vertices,
+)
 from gough_pin.errors import DesignError, GoughPinError
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
@@ -67,6 +74,8 @@ def compare_methods(
     methods = validate_methods(methods)
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(
         platform, candidates, seed=seed)
+    if isinstance(candidates, str) and candidates == "corners" and pool.poses.shape[0] < n:
+        pool = with_vertices(platform, pool, n, seed, pool.stroke_margin)
     rows, plans = [], {}
     for method in progress(methods, "methods", total=len(methods), enabled=show_progress):
         spec, _, estimator = method.partition("@")

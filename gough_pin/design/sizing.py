@@ -23,7 +23,7 @@ import numpy as np
 from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
-from gough_pin.design.planner import Candidates, make_candidates, plan
+from gough_pin.design.planner import Candidates, make_candidates, plan, with_vertices
 from gough_pin.errors import DesignError
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
@@ -57,6 +57,9 @@ def accuracy_curve(platform: Platform, counts: Sequence[int], candidates: str = 
     """Predicted accuracy for each N in ``counts``, without and with repeats (module
     docstring); N beyond the candidate count is skipped for distinct poses."""
     pool = make_candidates(platform, candidates)
+    largest = max(counts, default=0)
+    if candidates == "corners" and pool.poses.shape[0] < largest:
+        pool = with_vertices(platform, pool, largest, 0, pool.stroke_margin)
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
                       enabled=show_progress):

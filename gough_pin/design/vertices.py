@@ -20,7 +20,8 @@ objective is maximised over the linearised constraints :math:`g(X_0) + G\,\delta
 ``scipy.optimize.linprog``, in a trust box); the six constraints tightest at the LP's vertex are
 the active set :math:`S`, solved exactly by damped Newton on :math:`g_S(X) = \epsilon` from
 :math:`X_0` (:math:`\epsilon` a hair inside).  Solutions feasible for *every* constraint (the
-leg clearance included) are kept and de-duplicated.  Edges: from each vertex, one active
+leg clearance included) and not near a singularity (:data:`MIN_CONDITIONING`) are kept and
+de-duplicated.  Edges: from each vertex, one active
 constraint is released to half its value at the start, the other five kept active (Newton
 again): a point inside an edge of the feasible set.
 """
@@ -38,6 +39,10 @@ from gough_pin.pose import FloatArray, rotation_matrices
 
 #: Active constraints are solved to this value (dimensionless), a hair inside the set.
 ACTIVE_OFFSET = 1e-9
+#: Vertices and edge points whose inverse condition number is below this fraction of the home
+#: pose's are dropped: near a singularity a robot a millimetre off its drawing cannot reach the
+#: commanded readings (seen on a 0.14 m instrument at 37 % of home's).
+MIN_CONDITIONING = 0.5
 #: LP trust box half-width in dimensionless pose units (length scales, rad).
 TRUST_BOX = 0.5
 
@@ -193,6 +198,7 @@ def vertex_poses(platform, target: int = 60, seed: int = 0, stroke_margin: float
     """Vertices (and edge points) of the feasible set, until ``target`` distinct vertices are
     found or ``max_attempts`` active sets were tried (module docstring)."""
     constraints = Constraints.of(platform, stroke_margin)
+    home_conditioning = float(platform.conditioning(platform.geometry.home_pose[None])[0])
     rng = np.random.default_rng(seed)
     found: list[FloatArray] = []
     found_active: list[np.ndarray] = []
@@ -221,6 +227,8 @@ def vertex_poses(platform, target: int = 60, seed: int = 0, stroke_margin: float
         ok &= np.all(np.isfinite(poses), axis=1)
         if ok.any():
             ok[ok] = platform.is_feasible(poses[ok])
+        if ok.any():
+            ok[ok] = platform.conditioning(poses[ok]) >= MIN_CONDITIONING * home_conditioning
         found.extend(poses[ok])
         found_active.extend(active_array[ok])
         found_starts.extend(z0[kept][ok])
@@ -239,6 +247,9 @@ def vertex_poses(platform, target: int = 60, seed: int = 0, stroke_margin: float
         edge_poses = z[ok] * constraints.scale
         if edge_poses.shape[0]:
             edge_poses = edge_poses[platform.is_feasible(edge_poses)]
+        if edge_poses.shape[0]:
+            edge_poses = edge_poses[platform.conditioning(edge_poses)
+                                    >= MIN_CONDITIONING * home_conditioning]
             edge_poses = edge_poses[_distinct(edge_poses, constraints.scale)]
     return VertexCandidates(vertices=vertices, vertex_active=vertex_active, edges=edge_poses,
                             labels=constraints.labels, attempts=attempts)
