@@ -145,17 +145,24 @@ def cmd_summary(args: argparse.Namespace) -> int:
           f"{format_length(g.reading_range[1], stroke)})")
     if g.parameter_std_m is not None:
         print(f"manufacturing tolerance (prior std) {format_length(g.parameter_std_m.max())}")
+    from gough_pin.workspace_extremes import optimised_extents
+
     workspace = platform.workspace()
-    print(f"workspace extent over {workspace.poses.shape[0]} feasible poses explored from the "
-          "readings (absolute; angles in deg):")
-    extent = workspace.limits
-    for k, name in enumerate(POSE_COORDINATES):
-        low, high = extent[k]
-        if k < 3:
-            text = f"{format_length(low, stroke)} .. {format_length(high, stroke)}"
-        else:
-            text = f"{np.degrees(low):+.4g} .. {np.degrees(high):+.4g} deg"
-        print(f"  {name:3s} {text}")
+    extents = optimised_extents(platform)
+    print(f"workspace extent, each axis extreme by constrained optimisation (SLSQP on the "
+          f"feasibility constraints from home, the extreme of {workspace.poses.shape[0]} "
+          "feasible poses explored from the readings, and a line search; absolute; angles in "
+          "deg), and what stops it:")
+
+    def shown(value: float, k: int) -> str:
+        return format_length(value, stroke) if k < 3 else f"{np.degrees(value):+.4g}"
+
+    for k, (low, high) in enumerate(extents.extremes):
+        unit = "" if k < 3 else " deg"
+        print(f"  {low.coordinate:3s} {shown(low.value, k)} .. {shown(high.value, k)}{unit}  "
+              f"(sampled {shown(low.sampled, k)} .. {shown(high.sampled, k)}); min: "
+              f"{', '.join(low.stopped_by[:3]) or '?'}; max: "
+              f"{', '.join(high.stopped_by[:3]) or '?'}")
     if g.has_pose_limits:
         print("controller pose limits (relative to home):")
         for k, name in enumerate(POSE_COORDINATES):

@@ -196,3 +196,37 @@ def test_sqp_needs_no_candidates():
     result = plan(platform, 8, candidates=few, method="sqp", n_starts=2,
                   continuous_certificate=False)
     assert result.n == 8 and platform.is_feasible(result.poses).all()
+
+
+# ----------------------------------------------------------------------------- E: extents
+def _line_search_from_home(platform, k, sign, resolution=1e-6):
+    """Independent bisection of the largest feasible step from home along axis ``k``."""
+    home = platform.geometry.home_pose
+    direction = np.zeros(6)
+    direction[k] = sign
+    low, high = 0.0, 1e-3
+    while platform.is_feasible(home + high * direction) and high < 1e3:
+        low, high = high, 2 * high
+    while high - low > resolution * max(high, 1e-9):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if platform.is_feasible(home + mid * direction) else (low, mid)
+    return home[k] + sign * low
+
+
+@pytest.mark.parametrize("name", ["paired_3_6", "small_instrument_tight"])
+def test_optimised_extremes_are_feasible_and_beat_sampling_and_line_search(name):
+    from gough_pin.workspace_extremes import optimised_extents
+
+    platform = gough_pin.Platform.from_geometry(ANY_HEXAPODS[name]())
+    extents = optimised_extents(platform)
+    limits = platform.workspace_limits()
+    improved = 0
+    for k, pair in enumerate(extents.extremes):
+        for side, (extreme, sign) in enumerate(zip(pair, (-1.0, 1.0))):
+            assert platform.is_feasible(extreme.pose) and extreme.pose[k] == extreme.value
+            assert sign * extreme.value >= sign * limits[k, side] - 1e-12
+            assert sign * extreme.value >= sign * _line_search_from_home(platform, k, sign) \
+                - 1e-6 * max(abs(extreme.value), 1.0)
+            assert extreme.stopped_by  # something stops it, named
+            improved += sign * (extreme.value - limits[k, side]) > 1e-4 * platform.length_scale_m
+    assert improved >= 3  # sampling really underestimates somewhere
