@@ -49,6 +49,84 @@ PARKED_SCALES = 100.0
 LIMIT_TOLERANCE = 1e-2
 
 
+def up_rotation(geometry) -> FloatArray:
+    """``(4, 4)`` rotation taking the platform's up (the base anchors' best-fit plane normal,
+    oriented towards the platform at home) to the view's +z: y-up or any-up worlds are seen
+    upright."""
+    base = geometry.base_anchors
+    toward = geometry.home_pose[:3] + geometry.platform_anchors.mean(axis=0) @ \
+        rotation_matrices(geometry.home_pose[None, 3:])[0].T - base.mean(axis=0)
+    normal = _plane_normal(base, toward)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(normal, z)
+    sine, cosine = np.linalg.norm(axis), float(normal @ z)
+    transform = np.eye(4)
+    if sine < 1e-12:
+        if cosine < 0:
+            transform[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        return transform
+    return mt.rotation_matrix(np.arctan2(sine, cosine), axis / sine)
+
+
+def _plane_normal(points: FloatArray, toward: FloatArray) -> FloatArray:
+    """Unit normal of the best-fit plane of ``points`` (least singular vector of the centred
+    points), on the side of ``toward``; for collinear or coincident points, ``toward``."""
+    centred = points - points.mean(axis=0)
+    _, singular, vt = np.linalg.svd(centred)
+    scale = max(float(singular[0]), 1e-300)
+    normal = vt[2] if singular[1] > 1e-6 * scale else toward / np.linalg.norm(toward)
+    return normal if normal @ toward >= 0 else -normal
+
+
+def plate_mesh(anchors: FloatArray, toward: FloatArray, margin_m: float, thickness_m: float,
+               side: float) -> tuple[FloatArray, np.ndarray]:
+    """A plate fitted to its anchors ``(6, 3)`` (their frame): centroid, best-fit plane
+    normal (towards ``toward``), outline the convex hull of the anchors in that plane pushed
+    out by ``margin_m``, extruded by ``thickness_m`` (``side -1``: under the lowest anchor,
+    ``0``: centred on the anchor plane).  Returns vertices ``(2m + 2, 3)`` and triangles ``(4m, 3)``."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    centroid = anchors.mean(axis=0)
+    normal = _plane_normal(anchors, toward)
+    helper = np.eye(3)[int(np.argmin(np.abs(normal)))]
+    e1 = np.cross(normal, helper)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    planar = (anchors - centroid) @ np.stack([e1, e2], axis=1)
+    try:
+        outline = planar[ConvexHull(planar).vertices]
+    except (QhullError, ValueError):  # collinear / coincident anchors: a disc around them
+        angles = np.linspace(0, 2 * np.pi, 24, endpoint=False)
+        outline = np.stack([np.cos(angles), np.sin(angles)], axis=1) * max(
+            float(np.linalg.norm(planar, axis=1).max()), margin_m)
+    radii = np.linalg.norm(outline, axis=1, keepdims=True)
+    outline = outline + margin_m * outline / np.maximum(radii, 1e-300)
+    ring = centroid + outline @ np.stack([e1, e2])
+    if side < 0:  # under the lowest anchor (pivots at several heights hang on the plate)
+        low = ring + normal * (float(((anchors - centroid) @ normal).min()) - thickness_m)
+    else:
+        low = ring - normal * 0.5 * thickness_m
+    high = low + normal * thickness_m
+    m = ring.shape[0]
+    vertices = np.vstack([low, high, [low.mean(axis=0)], [high.mean(axis=0)]])
+    faces = []
+    for i in range(m):
+        j = (i + 1) % m
+        faces += [[i, j, m + j], [i, m + j, m + i],  # side
+                  [2 * m, j, i], [2 * m + 1, m + i, m + j]]  # bottom, top fans
+    return vertices, np.array(faces, dtype=np.uint32)
+
+
+def _drop_generated_discs(visual_model: pin.GeometryModel) -> bool:
+    """Remove the generated URDF's base and platform discs (cylinders centred on the frames'
+    origins) so that fitted plates replace them; ``True`` when they were there."""
+    names = [g.name for g in visual_model.geometryObjects
+             if g.name in ("base_0", "platform_0") and type(g.geometry).__name__ == "Cylinder"]
+    for name in names:
+        visual_model.removeGeometryObject(name)
+    return len(names) == 2
+
+
 @dataclass(frozen=True)
 class PathReport:
     """How an animation moved between plan poses: frames, segments routed via the home pose,
@@ -119,6 +197,7 @@ class PlatformViewer:
         self.server: ServerProcess | None = None
         try:
             self.visual_model = pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.VISUAL)
+            self._fitted_plates = imported is None and _drop_generated_discs(self.visual_model)
             self.viz = MeshcatVisualizer(model, self.visual_model, self.visual_model)
             self.server = start_server(host=host, port=port)
             with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints "open ... URL"
@@ -131,6 +210,10 @@ class PlatformViewer:
         self.viewer: meshcat.Visualizer = self.viz.viewer
         self.viz.loadViewerModel(rootNodeName=ROOT)
         self._closed = False
+        self.up_rotation = up_rotation(platform.geometry)
+        self.viewer.set_transform(self.up_rotation)  # the platform's up is the view's up
+        if self._fitted_plates:
+            self._add_plates()
         self._frame_camera()
         self._add_limit_overlays()
         self.display(platform.geometry.home_pose)
@@ -171,13 +254,39 @@ class PlatformViewer:
             pass
 
     # ------------------------------------------------------------------ drawing
-    def _frame_camera(self) -> None:
-        """Aim the default camera at the centre of the whole platform at home (base and
-        platform anchors), from a three-quarter view far enough to see all of it."""
+    def _add_plates(self) -> None:
+        """Base and platform plates fitted to their anchors (:func:`plate_mesh`): the base
+        plate under its anchors (away from the platform), the platform plate through its
+        anchors; sizes are fractions of the length scale."""
         g = self.platform.geometry
-        home = g.home_pose
-        rot = rotation_matrices(home[None, 3:])[0]
-        points = np.vstack([g.base_anchors, home[:3] + g.platform_anchors @ rot.T])
+        toward = g.home_pose[:3] + g.platform_anchors.mean(axis=0) @ rotation_matrices(
+            g.home_pose[None, 3:])[0].T - g.base_anchors.mean(axis=0)
+        for name, anchors, thickness, color, side in (
+                ("base", g.base_anchors, 0.03, 0x73737F, -1.0),
+                ("platform", g.platform_anchors, 0.022, 0x3366D9, 0.0)):
+            reference = toward if name == "base" else toward @ rotation_matrices(
+                g.home_pose[None, 3:])[0]
+            vertices, faces = plate_mesh(anchors, reference, 0.06 * self.scale_m,
+                                         thickness * self.scale_m, side)
+            self.viewer[f"plates/{name}"].set_object(
+                mg.TriangularMeshGeometry(vertices, faces),
+                mg.MeshLambertMaterial(color=color))
+
+    def _plate_transform(self, pose: FloatArray) -> FloatArray:
+        transform = np.eye(4)
+        transform[:3, :3] = rotation_matrices(pose[None, 3:])[0]
+        transform[:3, 3] = pose[:3]
+        return transform
+
+    def _frame_camera(self, poses: FloatArray | None = None) -> None:
+        """Aim the default camera at the centre of every anchor (base, and platform at home
+        and at ``poses``, e.g. the plan), from a three-quarter view far enough to see all of
+        it, in the view's up-rotated frame."""
+        g = self.platform.geometry
+        batch = g.home_pose[None] if poses is None else np.vstack([g.home_pose[None], poses])
+        rot = rotation_matrices(batch[:, 3:])
+        tips = batch[:, None, :3] + np.einsum("nij,kj->nki", rot, g.platform_anchors)
+        points = np.vstack([g.base_anchors, tips.reshape(-1, 3)]) @ self.up_rotation[:3, :3].T
         centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
         radius = float(np.linalg.norm(points - centre, axis=1).max())
         self.viewer["/Cameras/default"].set_transform(mt.translation_matrix(centre))
@@ -241,6 +350,15 @@ class PlatformViewer:
             result.append(transform)
         return result
 
+    def set_legs_visible(self, visible: ArrayLike) -> None:
+        """Show or hide each leg's visuals (``(6,)`` bools), e.g. to check each is in view."""
+        flags = np.broadcast_to(np.asarray(visible, dtype=bool), (6,))
+        for geometry in self.visual_model.geometryObjects:
+            for leg in range(6):
+                if geometry.name.startswith(f"leg{leg + 1}_"):
+                    name = self.viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)
+                    self.viewer[name].set_property("visible", bool(flags[leg]))
+
     def limits_reached(self, pose: ArrayLike) -> np.ndarray:
         """``(6,)`` True for legs drawn red at ``pose`` (reading within tolerance of a limit)."""
         return np.array([t[2, 3] != self.parked[2] for t in self._limit_transforms(
@@ -250,6 +368,8 @@ class PlatformViewer:
         """Show the platform at ``pose`` (legs at a stroke limit in red, targets if any)."""
         batch, _ = as_pose_batch(pose)
         self.viz.display(self.configuration(batch[0]))
+        if self._fitted_plates:
+            self.viewer["plates/platform"].set_transform(self._plate_transform(batch[0]))
         for leg, transform in enumerate(self._limit_transforms(batch[0])):
             self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
         for name, transform in self._target_transforms(batch[0]).items():
@@ -294,6 +414,8 @@ class PlatformViewer:
             if chosen:
                 node["frame"].set_object(mg.triad(scale))
             node.set_transform(transform)
+        if chosen:
+            self._frame_camera(batch)
 
     def show_workspace(self, samples: int = 4000, seed: int = 0) -> None:
         """The hull of reachable platform positions (random feasible poses), as a wireframe,
@@ -335,6 +457,9 @@ class PlatformViewer:
                     frame[f"limits/leg{leg + 1}"].set_transform(transform)
                 for name, transform in self._target_transforms(pose).items():
                     frame[name].set_transform(transform)
+                if self._fitted_plates:
+                    frame["plates/platform"].set_transform(self._plate_transform(pose))
+        self._frame_camera(path)
         self.viewer.set_animation(animation, play=True, repetitions=0)
         return report
 

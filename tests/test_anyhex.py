@@ -230,3 +230,29 @@ def test_optimised_extremes_are_feasible_and_beat_sampling_and_line_search(name)
             assert extreme.stopped_by  # something stops it, named
             improved += sign * (extreme.value - limits[k, side]) > 1e-4 * platform.length_scale_m
     assert improved >= 3  # sampling really underestimates somewhere
+
+
+# ----------------------------------------------------------------------------- F: viewer
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["small_instrument", "octahedral_y_up"])
+def test_viewer_shows_all_six_legs_on_off_centre_and_y_up_models(name, tmp_path):
+    from gough_pin.screenshot import ORANGE, screenshot
+    from gough_pin.viz import PlatformViewer, up_rotation
+
+    platform = gough_pin.Platform.from_geometry(ANY_HEXAPODS[name]())
+    up = up_rotation(platform.geometry)[:3, :3]
+    if name == "octahedral_y_up":  # the world's y is the view's up
+        np.testing.assert_allclose(up @ [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], atol=1e-9)
+    poses = vertex_poses(platform, target=8, edges=False).vertices
+    with PlatformViewer(platform) as viewer:
+        viewer.show_poses(poses)
+        shot = screenshot(viewer.save_html(tmp_path / "all.html").as_uri(), tmp_path / "a.png")
+        assert shot.errors == []
+        everything = shot.count(*ORANGE)
+        alone = []
+        for leg in range(6):
+            viewer.set_legs_visible(np.arange(6) == leg)
+            page = viewer.save_html(tmp_path / f"leg{leg + 1}.html")
+            alone.append(screenshot(page.as_uri(), tmp_path / f"leg{leg + 1}.png").count(*ORANGE))
+    assert min(alone) > 100, alone  # every leg, alone, is on screen and big enough to see
+    assert everything > 600 and sum(alone) >= everything  # (legs may hide one another)
