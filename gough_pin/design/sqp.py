@@ -26,6 +26,12 @@ from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
 
+#: Forward-difference step of the SQP gradients (dimensionless pose units), all six
+#: neighbours evaluated in one batched call (several times faster than SLSQP's own
+#: finite differences, one pose per call).
+FD_STEP = 1.5e-8
+
+
 @dataclass(frozen=True)
 class ContinuousDesign:
     """Result of the continuous DETMAX: poses, criterion value, log det, iterations, time."""
@@ -62,9 +68,34 @@ def _best_addition(platform: Platform, information: FloatArray, n_after: int, cr
         return float(criterion_values((information + _pose_outer(platform, z * scale))[None],
                                       n_after, criterion)[0])
 
+    def _stencil(z: FloatArray) -> FloatArray:  # z and its six forward-difference neighbours
+        return (z[None] + np.vstack([np.zeros(6), FD_STEP * np.eye(6)])) * scale
+
+    def values_and_gradient(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Criterion at z and its forward-difference gradient, in one batched evaluation."""
+        rows = leg_jacobians(geometry, _stencil(z))  # (6, 7, 7)
+        blocks = information[None] + np.einsum("ika,ikb->kiab", rows, rows)
+        values = criterion_values(blocks, n_after, criterion)
+        return values[0], (values[1:] - values[0]) / FD_STEP
+
+    def margins_and_jacobian(z: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Margins at z and their forward-difference Jacobian, in one batched evaluation."""
+        key = z.tobytes()
+        if key not in cache:
+            report = platform.feasibility(_stencil(z))
+            values = np.stack([report.margins(i, platform.length_scale_m, geometry.stroke_m)
+                               for i in range(7)])
+            cache.clear()
+            cache[key] = (values[0], ((values[1:] - values[0]) / FD_STEP).T)
+        return cache[key]
+
+    cache: dict[bytes, tuple[FloatArray, FloatArray]] = {}
+
     def margins(z: FloatArray) -> FloatArray:
-        return platform.feasibility(z * scale).margins(0, platform.length_scale_m,
-                                                       geometry.stroke_m)
+        return margins_and_jacobian(z)[0]
+
+    def margins_jacobian(z: FloatArray) -> FloatArray:
+        return margins_and_jacobian(z)[1]
 
     best, best_value = None, -np.inf
     bounds = list(map(tuple, box / scale[:, None]))
@@ -73,14 +104,18 @@ def _best_addition(platform: Platform, information: FloatArray, n_after: int, cr
         if not np.isfinite(reference) or (criterion != "D" and reference == 0):
             continue
 
-        def objective(z: FloatArray, reference: float = reference) -> float:
-            v = value(z)
-            if not np.isfinite(v):
-                return 1e12
-            return -(v - reference) if criterion == "D" else -v / abs(reference)
+        def objective(z: FloatArray, reference: float = reference
+                      ) -> tuple[float, FloatArray]:
+            v, gradient = values_and_gradient(z)
+            if not np.isfinite(v) or not np.all(np.isfinite(gradient)):
+                return 1e12, np.zeros(6)
+            if criterion == "D":
+                return -(v - reference), -gradient
+            return -v / abs(reference), -gradient / abs(reference)
 
-        result = minimize(objective, start / scale, method="SLSQP", bounds=bounds,
-                          constraints=[{"type": "ineq", "fun": margins}],
+        result = minimize(objective, start / scale, method="SLSQP", jac=True, bounds=bounds,
+                          constraints=[{"type": "ineq", "fun": margins,
+                                        "jac": margins_jacobian}],
                           options={"maxiter": 60, "ftol": 1e-10})
         pose = result.x * scale
         if not platform.is_feasible(pose):
