@@ -203,7 +203,12 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
 
-    held = random_feasible_poses(platform, 30, seed=args.seed + 7)
+    # held-out poses away from singularities (as the vertex candidates): near one a rig a
+    # millimetre off its drawing cannot reach the commanded readings
+    drawn = random_feasible_poses(platform, 120, seed=args.seed + 7)
+    home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
+    held = drawn[platform.conditioning(drawn) >= 0.5 * home_conditioning][:30]
+    held = drawn[:30] if len(held) < 10 else held
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
                                 perturbation_m=args.perturbation, noise=noise,

@@ -76,6 +76,10 @@ def inverse_jacobian(
     return jac
 
 
+#: Longest Newton step of :func:`forward_kinematics_many` (length scales, rad).
+MAX_STEP = 0.05
+
+
 def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: FloatArray,
                             length_scale_m: float, max_iterations: int = 50
                             ) -> tuple[FloatArray, FloatArray]:
@@ -110,6 +114,12 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         except np.linalg.LinAlgError:  # a singular row: least squares, it stays unconverged
             step = (np.linalg.pinv(jac) @ -error[..., None])[..., 0]
         step = np.where(np.isfinite(step), step, 0.0)
+        # a step longer than MAX_STEP (positions over the length scale, angles in rad) is cut
+        # to that length: far from the solution undamped Newton can leap to another branch or
+        # diverge (a 2.8 m octahedral rig 20 mm off its drawing did); near it nothing changes
+        size = np.maximum(np.abs(step[..., :3]).max(axis=-1) / length_scale_m,
+                          np.abs(step[..., 3:]).max(axis=-1))
+        step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[..., None]
         poses += step
         if np.abs(step[..., :3]).max() <= 1e-15 * length_scale_m and np.abs(
                 step[..., 3:]).max() <= 1e-15:

@@ -124,7 +124,10 @@ def octahedral_y_up() -> Geometry:
     x-z plane, each with two base pivots 0.6 m apart in height (y = 0 and 0.6 m) whose legs
     meet at one platform pivot (three pivots on a 0.8 m circle, 60 deg off the pillars), legs
     2.58 / 3.05 m at home (mid-stroke of 0.8 m), 0.12 m legs.  Paired legs can only be
-    assembled with ``|L1 - L2| <= 0.6 m``: most stroke-end corners do not exist."""
+    assembled with ``|L1 - L2| <= 0.6 m``: most stroke-end corners do not exist.  The nearly
+    parallel paired legs (12 deg) amplify build errors into pose errors about 20 times: the
+    drawing states its tolerance (0.2 mm, a machine tool's), not 0.73 % of 2.8 m legs (20 mm,
+    which the simulated machines cannot even assemble at the commanded readings)."""
     base, platform = [], []
     for k in range(3):
         pillar, pivot = np.radians(120.0 * k), np.radians(120.0 * k + 60.0)
@@ -137,7 +140,7 @@ def octahedral_y_up() -> Geometry:
         base_anchors=base_array, platform_anchors=platform_array,
         leg_offsets=_offsets_for_home(base_array, platform_array, home, 0.40),
         reading_range=np.array([0.0, 0.80]), joint_limits_rad=np.radians([45.0, 45.0]),
-        home_pose=home, leg_diameter=0.12)
+        home_pose=home, leg_diameter=0.12, parameter_std_m=2e-4)
 
 
 def small_instrument() -> Geometry:

@@ -256,3 +256,37 @@ def test_viewer_shows_all_six_legs_on_off_centre_and_y_up_models(name, tmp_path)
             alone.append(screenshot(page.as_uri(), tmp_path / f"leg{leg + 1}.png").count(*ORANGE))
     assert min(alone) > 100, alone  # every leg, alone, is on screen and big enough to see
     assert everything > 600 and sum(alone) >= everything  # (legs may hide one another)
+
+
+# ----------------------------------------------------------------------------- every command
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_every_command_with_its_defaults(name, tmp_path, capsys):
+    urdf = str(geometry_file(name))
+    assert main(["summary", "--urdf", urdf]) == 0
+    out = capsys.readouterr().out
+    assert "what stops it" in out and ("reading range" in out or "cone" in out)
+    plan_file = tmp_path / "plan.json"
+    assert main(["plan", "--urdf", urdf, "--out", str(plan_file)]) == 0
+    for extra in (["--criterion", "A"], ["--method", "detmax"], ["--method", "random"]):
+        assert main(["plan", "--urdf", urdf, "-n", "12", "--out", str(tmp_path / "p2.json"),
+                     *extra]) == 0, extra
+    measured = tmp_path / "m.csv"
+    assert main(["simulate", "--urdf", urdf, "--plan", str(plan_file), "--trials", "20",
+                 "--out", str(tmp_path / "r.json"), "--measurements-out", str(measured)]) == 0
+    study = json.loads((tmp_path / "r.json").read_text())
+    assert study["after_mean_m"] < study["before_mean_m"]
+    cal = tmp_path / "cal.urdf"
+    assert main(["calibrate", "--urdf", urdf, "--measurements", str(measured), "--out",
+                 str(cal)]) == 0
+    readings = tmp_path / "readings.csv"
+    readings.write_text(measured.read_text())
+    assert main(["predict", "--model", str(cal), "--readings", str(readings), "--out",
+                 str(tmp_path / "pred.csv")]) == 0
+    assert main(["compare", "--urdf", urdf, "--trials", "10", "--methods",
+                 "random,convex-detmax", "--out", str(tmp_path / "cmp.json")]) == 0
+    rows = json.loads((tmp_path / "cmp.json").read_text())
+    assert not any(row.get("error") for row in rows.get("rows", [])), rows
+    assert main(["accuracy", "--urdf", urdf, "--counts", "8:24:8", "--out",
+                 str(tmp_path / "acc.json")]) == 0
+    capsys.readouterr()

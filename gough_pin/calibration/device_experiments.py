@@ -20,6 +20,7 @@ from gough_pin.calibration.forward_identification import forward_identify
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
 from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.errors import ForwardKinematicsError
 from gough_pin.geometry import N_LEGS, Geometry
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
@@ -66,12 +67,31 @@ def perturbed_truth(nominal: Geometry, device: Device, perturbation_m: float,
     return DeviceTruth(geometry, true_device, gains)
 
 
-def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
-    """Where the real robot goes at the commanded encoder readings."""
-    poses, _ = closed_form.forward_kinematics_many(
+def reachable_true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray
+                         ) -> tuple[FloatArray, np.ndarray]:
+    """Where the real robot goes at the commanded encoder readings, and which rows it really
+    reaches (forward kinematics closes to 1e-9 of the length scale)."""
+    poses, residual = closed_form.forward_kinematics_many(
         truth.geometry.parameter_vector()[None], commanded * (1.0 + truth.gains)[None], guess,
         truth.geometry.length_scale_m)
-    return poses[0]
+    reached = np.isfinite(residual[0]) & (residual[0] < 1e-9 * truth.geometry.length_scale_m)
+    return poses[0], reached
+
+
+def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
+    """Where the real robot goes at the commanded encoder readings; a
+    :class:`ForwardKinematicsError` that says what to do when it cannot get there (a pose
+    near a singularity, or a perturbation too large for the platform)."""
+    poses, reached = reachable_true_poses(truth, commanded, guess)
+    if not reached.all():
+        row = int(np.flatnonzero(~reached)[0])
+        raise ForwardKinematicsError(
+            f"the simulated rig cannot reach the commanded readings of pose {row} "
+            f"({int((~reached).sum())} of {len(reached)} poses): that pose is too close to a singularity or the "
+            "perturbation is too large for this platform; use a smaller --perturbation or "
+            "plan the poses again (gough-pin plan --device ..., which keeps away from "
+            "singular poses)")
+    return poses
 
 
 def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray,
@@ -161,14 +181,21 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
         before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
                              ).mean())
         after.append(np.abs(aligned[:42] - truth_theta[:42]).mean())
-        real = truth.device.measure(true_poses(truth, held, holdout_poses))
-        holdout.append(_prediction_error(device, fit.predict(held, holdout_poses), real).mean())
+        real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
+        if not reached.any():
+            raise ForwardKinematicsError(
+                "the simulated rig reaches none of the held-out poses: the perturbation is too "
+                "large for this platform; use a smaller --perturbation")
+        real = truth.device.measure(real_poses[reached])
+        held_reached, holdout_reached = held[reached], holdout_poses[reached]
+        holdout.append(_prediction_error(device, fit.predict(held_reached, holdout_reached),
+                                         real).mean())
         drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
         start = drawing.initial_vector()
         if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
             start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
         holdout_before.append(_prediction_error(
-            device, drawing.predict(start, held, holdout_poses)[0], real).mean())
+            device, drawing.predict(start, held_reached, holdout_reached)[0], real).mean())
     return DeviceMonteCarlo(np.array(before), np.array(after), np.array(holdout),
                             np.array(holdout_before))
 

@@ -19,3 +19,4 @@ reading_range: [0.0, 0.8]
 joint_limits_deg: {base: 45.0, platform: 45.0}
 home_pose: [0.0, 2.5, 0.0, 0.0, 0.0, 0.0]
 leg_diameter: 0.12
+parameter_std_m: 0.0002

@@ -19,6 +19,7 @@ reading_range: [0.0, 0.8]
 joint_limits_deg: {base: 45.0, platform: 45.0}
 home_pose: [0.0, 2.5, 0.0, 0.0, 0.0, 0.0]
 leg_diameter: 0.12
+parameter_std_m: 0.0002
 pose_limits:
   q1: [-0.14783333333333334, 0.16766666666666666]
   q2: [-0.10386666666666666, 0.1089]
