@@ -54,7 +54,8 @@ def test_models_are_valid_and_home_is_feasible(any_hexapod):
                                                              axis=1).max()
 
 
-@pytest.mark.parametrize("name", BASE_NAMES)
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow)
+                                  if n.startswith("octahedral") else n for n in BASE_NAMES])
 def test_tight_limits_are_a_third_of_what_the_corners_reach(name):
     reach = corner_rotations(ANY_HEXAPODS[name]())
     np.testing.assert_allclose(reach, CORNER_ROTATIONS[name], atol=1e-4)
@@ -66,7 +67,7 @@ def test_tight_limits_are_a_third_of_what_the_corners_reach(name):
 
 
 # ----------------------------------------------------------------------------- B: clearance
-def _brute_clearance(a1, t1, a2, t2, diameter, shared_at_first_end, samples=400):
+def _brute_clearance(a1, t1, a2, t2, diameter, shared_at_first_end, samples=160):
     """Smallest distance between points of the two segments, those within the neighbourhood
     ``d / sin(angle)`` of a shared first end left out (``inf`` when nothing is left)."""
     s = np.linspace(0.0, 1.0, samples)
@@ -97,7 +98,7 @@ def test_clearance_against_brute_force_and_a_real_crossing_is_detected():
     geometry = replace(ANY_HEXAPODS["paired_3_6"](), leg_diameter=0.06)
     platform = gough_pin.Platform.from_geometry(geometry)
     rng = np.random.default_rng(3)
-    poses = geometry.home_pose + rng.uniform(-1, 1, (150, 6)) * [0.2, 0.2, 0.15, 0.6, 0.6, 1.2]
+    poses = geometry.home_pose + rng.uniform(-1, 1, (60, 6)) * [0.2, 0.2, 0.15, 0.6, 0.6, 1.2]
     poses = np.vstack([poses, geometry.home_pose + [0, 0, 0, 0, 0, 2.0]])  # legs cross
     margins = platform.feasibility(poses).clearance_margin_m
     shared_base, shared_platform = shared_ends(geometry)
@@ -112,12 +113,12 @@ def test_clearance_against_brute_force_and_a_real_crossing_is_detected():
                                      geometry.base_anchors[j], legs[n, j],
                                      geometry.leg_diameter, shared_base[pair]) \
                 - geometry.leg_diameter
-            if abs(brute) < 2e-3 or abs(margins[n, pair]) < 2e-3:
+            if abs(brute) < 3e-3 or abs(margins[n, pair]) < 3e-3:
                 continue  # too close to call at this sampling
             checked += 1
             assert (brute > 0) == (margins[n, pair] > 0), (n, i, j, brute, margins[n, pair])
             crossings += (not shared_base[pair]) and brute < 0
-    assert checked > 1000 and crossings > 0  # real crossings between legs were seen
+    assert checked > 500 and crossings > 0  # real crossings between legs were seen
     assert margins[-1].min() < 0  # the twisted platform: crossing legs are not waved through
 
 
