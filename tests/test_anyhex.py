@@ -127,7 +127,7 @@ def test_simulate_spread_equals_calibrate_prior_on_the_small_instrument(tmp_path
     geometry = ANY_HEXAPODS["small_instrument"]()
     platform = gough_pin.Platform.from_geometry(geometry)
     p = default_perturbation(geometry)
-    assert p == pytest.approx(7.3e-3 * geometry.length_scale_m)
+    assert p == pytest.approx(7.2918e-3 * geometry.length_scale_m, rel=1e-4)
     np.testing.assert_allclose(default_prior_std(geometry), p / np.sqrt(3.0), rtol=1e-12)
     poses = plan(platform, 18, continuous_certificate=False).poses
     drawn = simulate_experiments(geometry, poses, 40, seed=2)

@@ -62,9 +62,9 @@ MIN_POSES = PARAMETERS_PER_LEG
 MAX_CONDITION = 1e8
 #: The one rule for the defaults relative to the platform: a simulated robot differs from its
 #: drawing by a uniform ``+-p`` on every parameter with ``p`` this fraction of the length
-#: scale (mean home leg length): Daney's 5 mm on the bundled 0.686 m legs (5.0 mm there,
-#: 1.0 mm on a 0.14 m instrument, 20 mm on 2.8 m legs).
-DEFAULT_PERTURBATION_FRACTION = 7.3e-3
+#: scale (mean home leg length): Daney's 5 mm on his (the bundled) 0.6857 m legs, i.e.
+#: 0.729 % (1.0 mm on a 0.14 m instrument, 20 mm on 2.8 m legs).
+DEFAULT_PERTURBATION_FRACTION = 5e-3 / 0.6857015874739584
 #: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: the std of
 #: that uniform spread, ``p / sqrt(3)`` (0.42 % of the length scale, 2.9 mm on the bundled
 #: platform), so ``calibrate``'s prior is what ``simulate`` draws.

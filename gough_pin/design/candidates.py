@@ -42,6 +42,10 @@ def random_feasible_poses(
     pose."""
     if count < 0:
         raise DesignError(f"count of random poses must be >= 0, got {count}")
+    cache = platform.__dict__.setdefault("_random_pose_cache", {})
+    key = (int(count), int(seed), int(max_draws))
+    if box is None and key in cache:  # seeded, so the same draw: keep it (accuracy, SQP)
+        return cache[key].copy()
     rng = np.random.default_rng(seed)
     if box is None:
         workspace = platform.workspace()
@@ -69,7 +73,15 @@ def random_feasible_poses(
             accepted.append(keep)
             total += keep.shape[0]
             bar.update(min(keep.shape[0], count - bar.n))
-    return np.concatenate(accepted)[:count]
+            # a workspace filling under 0.5 % of its sampling region (a small instrument whose
+            # frames are far from its anchors): larger chunks, fewer Python round trips
+            rate = total / drawn
+            if rate < 5e-3:
+                chunk = int(min(200_000, max(chunk, 1.2 * (count - total) / max(rate, 1e-4))))
+    poses = np.concatenate(accepted)[:count]
+    if box is None:
+        cache[key] = poses.copy()
+    return poses
 
 
 @dataclass(frozen=True)
