@@ -367,10 +367,16 @@ class Platform:
         iterations = 0
         for step in range(1, steps + 2):
             fraction = step / (steps + 1)
-            result = self.solve_forward_batch(start + fraction * (target - start), guess=poses)
-            converged &= result.converged
-            residual, iterations = result.residual_m, max(iterations, result.iterations)
-            poses = np.where(converged[:, None], result.poses, poses)
+            rows = np.flatnonzero(converged)  # a row lost at one step stays lost: skip it
+            if rows.size == 0:
+                break
+            result = self.solve_forward_batch((start + fraction * (target - start))[rows],
+                                              guess=poses[rows])
+            residual[rows] = result.residual_m
+            iterations = max(iterations, result.iterations)
+            ok = result.converged
+            poses[rows[ok]] = result.poses[ok]
+            converged[rows[~ok]] = False
         return ForwardBatchResult(poses=poses, converged=converged, residual_m=residual,
                                   iterations=iterations)
 

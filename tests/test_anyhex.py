@@ -291,3 +291,49 @@ def test_every_command_with_its_defaults(name, tmp_path, capsys):
     assert main(["accuracy", "--urdf", urdf, "--counts", "8:24:8", "--out",
                  str(tmp_path / "acc.json")]) == 0
     capsys.readouterr()
+
+
+# ----------------------------------------------------------------------------- G: tracker
+def _targets(tmp_path, geometry):
+    """Three tracker targets over the platform anchors' plane (platform frame)."""
+    import yaml
+
+    centre = geometry.platform_anchors.mean(axis=0)
+    _, _, vt = np.linalg.svd(geometry.platform_anchors - centre)
+    radius = 0.8 * np.linalg.norm(geometry.platform_anchors - centre, axis=1).max()
+    points = [centre + radius * (np.cos(a) * vt[0] + np.sin(a) * vt[1])
+              + 0.05 * geometry.length_scale_m * vt[2] for a in np.radians([0, 120, 240])]
+    path = tmp_path / "targets.yaml"
+    path.write_text(yaml.safe_dump({"targets": [[float(v) for v in p] for p in points]}))
+    return path
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paired_3_6", "small_instrument", "octahedral_y_up"])
+def test_tracker_device_with_defaults_or_a_clear_error(name, tmp_path, capsys):
+    geometry = ANY_HEXAPODS[name]()
+    urdf, targets = str(geometry_file(name)), str(_targets(tmp_path, geometry))
+    device = ["--device", "points", "--targets", targets]
+    plan_file = tmp_path / "plan.json"
+    assert main(["plan", "--urdf", urdf, "-n", "30", *device, "--out", str(plan_file)]) == 0
+    for seed in range(3):
+        report, measured = tmp_path / f"r{seed}.json", tmp_path / f"m{seed}.csv"
+        code = main(["simulate", "--urdf", urdf, "--plan", str(plan_file), *device,
+                     "--trials", "2", "--seed", str(seed), "--out", str(report),
+                     "--measurements-out", str(measured)])
+        err = capsys.readouterr().err
+        if code == 2:  # refused, with what to do: never nonsense figures
+            assert "use a smaller --perturbation" in err or "plan" in err, err
+            continue
+        assert code == 0, err
+        study = json.loads(report.read_text())
+        assert study["after_mean_m"] < study["before_mean_m"] < 0.05 * geometry.length_scale_m
+        assert study["holdout_mean_m"] < study["holdout_before_mean_m"]
+        code = main(["calibrate", "--urdf", urdf, *device, "--measurements", str(measured),
+                     "--out", str(tmp_path / f"c{seed}.urdf")])
+        assert code in (0, 2), capsys.readouterr().err
+    # a perturbation the big machine cannot take is an error in its own terms, not a traceback
+    if name == "octahedral_y_up":
+        assert main(["simulate", "--urdf", urdf, "--plan", str(plan_file), *device, "--trials",
+                     "2", "--perturbation", "0.03", "--out", str(tmp_path / "x.json")]) == 2
+        assert "--perturbation" in capsys.readouterr().err

@@ -206,9 +206,12 @@ def test_compare_keeps_the_rows_that_worked(platform):
     rows, plans = compare_methods(platform, n=40, candidates="corners",
                                   methods=("convex", "convex:A"), trials=20)
     assert [r.failed for r in rows] == [False, False]
-    rows, _ = compare_methods(platform, n=60, candidates="corners",
+    # given candidates too few for N fail with the price of repeats (the default "corners"
+    # would fall back to the vertices of the feasible set, tests/test_anyhex.py)
+    rows, _ = compare_methods(platform, n=60, candidates=make_candidates(platform, "corners"),
                               methods=("convex", "random"), trials=20)
-    assert all(r.failed and "distinct poses requested" in r.error for r in rows)
+    assert all(r.failed and "distinct poses requested" in r.error
+               and "D-efficiency" in r.error for r in rows)
 
 
 def test_gauss_newton_converges_on_metre_scale_ill_conditioned_problems():
