@@ -77,7 +77,7 @@ def inverse_jacobian(
 
 
 #: Longest Newton step of :func:`forward_kinematics_many` (length scales, rad).
-MAX_STEP = 0.05
+MAX_STEP = 0.3
 
 
 def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: FloatArray,
