@@ -46,8 +46,11 @@ class AccuracyCurve:
 
 def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
              criterion: str, noise: NoiseModel) -> AccuracyPrediction:
+    # the dedicated (Kiefer-Wolfowitz-certified, cvxpy as fallback) relaxation: one plan per
+    # N and per repeats setting, where compiling cvxpy each time dominated
     result = plan(platform, n, candidates=pool, criterion=criterion,
-                  allow_repeats=allow_repeats, continuous_certificate=False)
+                  allow_repeats=allow_repeats, continuous_certificate=False,
+                  solver="fast" if criterion in ("D", "A") else "auto")
     return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
 
 

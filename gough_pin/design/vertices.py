@@ -205,8 +205,12 @@ def vertex_poses(platform, target: int = 60, seed: int = 0, stroke_margin: float
     found_starts: list[FloatArray] = []
     attempts = 0
     batch = 60
+    pool = random_feasible_poses(platform, max_attempts, seed=int(rng.integers(2**31)))
     while attempts < max_attempts and len(found) < target:
-        starts = random_feasible_poses(platform, batch, seed=int(rng.integers(2**31)))
+        starts = pool[attempts:attempts + batch]
+        batch = starts.shape[0]
+        if batch == 0:
+            break
         z0 = starts / constraints.scale
         values = constraints.values(starts)
         jacobians = constraints.jacobian(z0)
