@@ -1,9 +1,9 @@
 r"""Daney's own method: DETMAX whose addition step is a continuous constrained optimization.
 
 From N random feasible poses: (2.3) find the pose :math:`X_{N+1}` maximizing the criterion of
-the design plus that pose, by SQP (``scipy.optimize.minimize(method="SLSQP")``) from
-``n_starts`` (Daney: :math:`N_b = 40`) random feasible starts, with the reading range, joint
-cones and leg clearance as inequality constraints; (3) add it; (4) remove the pose whose
+the design plus that pose, by SQP (``scipy.optimize.minimize(method="SLSQP")``) from the best
+third (criterion at the start) of ``n_starts`` (Daney: :math:`N_b = 40`) random feasible
+starts, with the reading range, joint cones and leg clearance as inequality constraints; (3) add it; (4) remove the pose whose
 removal leaves the best criterion; stop when the removed pose is the one just added.
 """
 
@@ -26,6 +26,10 @@ from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
 
+#: SLSQP runs from the best ``1 / SQP_STARTS_FRACTION`` of the starts, at least
+#: ``SQP_STARTS_MIN`` (ranked by the criterion at the start).
+SQP_STARTS_FRACTION = 3
+SQP_STARTS_MIN = 4
 #: Forward-difference step of the SQP gradients (dimensionless pose units), all six
 #: neighbours evaluated in one batched call (several times faster than SLSQP's own
 #: finite differences, one pose per call).
@@ -99,7 +103,15 @@ def _best_addition(platform: Platform, information: FloatArray, n_after: int, cr
 
     best, best_value = None, -np.inf
     bounds = list(map(tuple, box / scale[:, None]))
-    for start in starts:
+    # SQP from the most promising starts only: the criterion at every start in one batched
+    # call, then SLSQP from the best third (at least 4); most of the others climb to the
+    # same few optima, at 40 SLSQP runs per addition the search cost most of the plan
+    rows = leg_jacobians(geometry, starts)
+    start_values = criterion_values(information[None] + np.einsum("ika,ikb->kiab", rows, rows),
+                                    n_after, criterion)
+    keep = max(SQP_STARTS_MIN, len(starts) // SQP_STARTS_FRACTION)
+    order = np.argsort(np.where(np.isfinite(start_values), -start_values, np.inf))
+    for start in starts[order[:keep]]:
         reference = value(start / scale)
         if not np.isfinite(reference) or (criterion != "D" and reference == 0):
             continue
@@ -146,14 +158,23 @@ def continuous_detmax(
     design_seed, starts_seed = rng_seed.spawn(2)
     box = platform.workspace().box
     poses = random_feasible_poses(platform, n, seed=int(design_seed.generate_state(1)[0]))
-    start_pool = random_feasible_poses(platform, n_starts * max_iterations,
-                                       seed=int(starts_seed.generate_state(1)[0]))
+    # starts drawn ten iterations' worth at a time (DETMAX stops after ~20 iterations: drawing
+    # all n_starts * max_iterations up front cost more than the SQP on small workspaces)
+    block_seeds = starts_seed.spawn(-(-max_iterations // 10))
+    start_blocks: dict[int, FloatArray] = {}
+
+    def starts_of(iteration: int) -> FloatArray:
+        block, row = divmod(iteration - 1, 10)
+        if block not in start_blocks:
+            start_blocks[block] = random_feasible_poses(
+                platform, 10 * n_starts, seed=int(block_seeds[block].generate_state(1)[0]))
+        return start_blocks[block][row * n_starts:(row + 1) * n_starts]
     information = _information(platform, poses)
     history = [log_det(information)]
     iterations = 0
     for iterations in progress(range(1, max_iterations + 1), "SQP DETMAX", total=max_iterations,
                                enabled=show_progress):
-        starts = start_pool[(iterations - 1) * n_starts: iterations * n_starts]
+        starts = starts_of(iterations)
         added = _best_addition(platform, information, n + 1, criterion, starts, box)
         enlarged = np.vstack([poses, added[None]])
         information = information + _pose_outer(platform, added)
