@@ -675,7 +675,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--urdf", help=PLATFORM_HELP)
     plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
-                      help="corners | boundary | vertices | random:K | poses.csv, or a union with +; corners too few for N fall back to the vertices of the feasible set")
+                      help="corners | boundary | vertices | random:K | poses.csv, or a union "
+                      "with +; corners too few for N fall back to the vertices of the "
+                      "feasible set")
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
                       help="planning method (README: Planning methods)")
@@ -757,7 +759,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--urdf", help=PLATFORM_HELP)
     compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
     compare.add_argument("--candidates", default="corners",
-                         help="corners | boundary | vertices | random:K | poses.csv, or a union with +; corners too few for N fall back to the vertices of the feasible set")
+                         help="corners | boundary | vertices | random:K | poses.csv, or a "
+                         "union with +; corners too few for N fall back to the vertices "
+                         "of the feasible set")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
                          "convex-detmax@per-leg,convex-detmax:A,convex-detmax:I,sqp",
                          help="comma-separated methods; method:criterion picks a criterion, "
@@ -773,7 +777,9 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--urdf", help=PLATFORM_HELP)
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
     accuracy.add_argument("--candidates", default="corners",
-                          help="corners | boundary | vertices | random:K | poses.csv, or a union with +; corners too few for N fall back to the vertices of the feasible set")
+                          help="corners | boundary | vertices | random:K | poses.csv, or a "
+                          "union with +; corners too few for N fall back to the vertices "
+                          "of the feasible set")
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     _add_noise_options(accuracy)

@@ -83,7 +83,8 @@ def plate_mesh(anchors: FloatArray, toward: FloatArray, margin_m: float, thickne
     """A plate fitted to its anchors ``(6, 3)`` (their frame): centroid, best-fit plane
     normal (towards ``toward``), outline the convex hull of the anchors in that plane pushed
     out by ``margin_m``, extruded by ``thickness_m`` (``side -1``: under the lowest anchor,
-    ``0``: centred on the anchor plane).  Returns vertices ``(2m + 2, 3)`` and triangles ``(4m, 3)``."""
+    ``0``: centred on the anchor plane).  Returns vertices ``(2m + 2, 3)`` and triangles
+    ``(4m, 3)``."""
     from scipy.spatial import ConvexHull, QhullError
 
     centroid = anchors.mean(axis=0)

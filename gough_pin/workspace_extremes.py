@@ -9,10 +9,11 @@ pose limits; :meth:`gough_pin.feasibility.FeasibilityReport.margins`, dimensionl
 SLSQP in dimensionless coordinates (positions over the length scale, angles in rad) from
 several starts: the home pose, the sampled exploration's extreme pose
 (:func:`gough_pin.workspace.explore_workspace`) and the extreme reached from home by bisection
-along the axis.  The best feasible end point on the working assembly branch wins (forward kinematics of
-its readings by continuation from home gives it back; a slightly infeasible SLSQP end is pulled
-back towards its start by bisection), so the extreme is never below the sampled one nor the
-line search from home.  The constraints with (near) zero margin there are what stops it.
+along the axis.  The best feasible end point on the working assembly branch wins (forward
+kinematics of its readings by continuation from home gives it back; a slightly infeasible
+SLSQP end is pulled back towards its start by bisection), so the extreme is never below the
+sampled one nor the line search from home.  The constraints with (near) zero margin there
+are what stops it.
 """
 
 from __future__ import annotations
@@ -129,8 +130,9 @@ def optimised_extents(platform: Platform, max_iterations: int = 80) -> Workspace
                       _line_search(platform, g.home_pose, k, sign, 0.05 * max(width[k], 1e-9))]
             best = max(starts, key=lambda pose: sign * pose[k])
             for start in starts:
-                result = minimize(lambda z: -sign * z[k], start / scale, method="SLSQP",
-                                  jac=lambda z: -sign * np.eye(6)[k], bounds=bounds,
+                gradient = -sign * np.eye(6)[k]
+                result = minimize(lambda z, g=gradient: float(g @ z), start / scale,
+                                  method="SLSQP", jac=lambda z, g=gradient: g, bounds=bounds,
                                   constraints=[{"type": "ineq", "fun": margins}],
                                   options={"maxiter": max_iterations, "ftol": 1e-12})
                 if not np.all(np.isfinite(result.x)):

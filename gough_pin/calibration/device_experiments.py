@@ -87,7 +87,8 @@ def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> 
         row = int(np.flatnonzero(~reached)[0])
         raise ForwardKinematicsError(
             f"the simulated rig cannot reach the commanded readings of pose {row} "
-            f"({int((~reached).sum())} of {len(reached)} poses): that pose is too close to a singularity or the "
+            f"({int((~reached).sum())} of {len(reached)} poses): that pose is too close to a "
+            "singularity or the "
             "perturbation is too large for this platform; use a smaller --perturbation or "
             "plan the poses again (gough-pin plan --device ..., which keeps away from "
             "singular poses)")

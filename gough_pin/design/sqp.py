@@ -3,8 +3,9 @@ r"""Daney's own method: DETMAX whose addition step is a continuous constrained o
 From N random feasible poses: (2.3) find the pose :math:`X_{N+1}` maximizing the criterion of
 the design plus that pose, by SQP (``scipy.optimize.minimize(method="SLSQP")``) from the best
 third (criterion at the start) of ``n_starts`` (Daney: :math:`N_b = 40`) random feasible
-starts, with the reading range, joint cones and leg clearance as inequality constraints; (3) add it; (4) remove the pose whose
-removal leaves the best criterion; stop when the removed pose is the one just added.
+starts, with the reading range, joint cones and leg clearance as inequality constraints;
+(3) add it; (4) remove the pose whose removal leaves the best criterion; stop when the
+removed pose is the one just added.
 """
 
 from __future__ import annotations
@@ -24,7 +25,6 @@ from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
-
 
 #: SLSQP runs from the best ``1 / SQP_STARTS_FRACTION`` of the starts, at least
 #: ``SQP_STARTS_MIN`` (ranked by the criterion at the start).
