@@ -65,7 +65,9 @@ def test_accuracy_command_and_target_std(tmp_path, capsys):
                  str(tmp_path / "acc.png")]) == 0
     data = json.loads(out.read_text())
     assert [row["n_poses"] for row in data["repeats"]] == [8, 36, 64]
-    assert [row["n_poses"] for row in data["distinct"]] == [8, 36]  # 55 corners only
+    # 55 corners, too few for 64: the vertices of the feasible set are added (issue 18)
+    assert [row["n_poses"] for row in data["distinct"]] == [8, 36, 64]
+    assert "too few for N = 64: added" in capsys.readouterr().err
     stds = [row["mean_parameter_std_m"] for row in data["repeats"]]
     assert stds[0] > stds[1] > stds[2]
     assert (tmp_path / "acc.png").read_bytes()[:4] == b"\x89PNG"
