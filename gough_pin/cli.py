@@ -164,17 +164,24 @@ def cmd_summary(args: argparse.Namespace) -> int:
           f"{format_length(g.reading_range[1], stroke)})")
     if g.parameter_std_m is not None:
         print(f"manufacturing tolerance (prior std) {format_length(g.parameter_std_m.max())}")
+    from gough_pin.workspace_extremes import optimised_extents
+
     workspace = platform.workspace()
-    print(f"workspace extent over {workspace.poses.shape[0]} feasible poses explored from the "
-          "readings (absolute; angles in deg):")
-    extent = workspace.limits
-    for k, name in enumerate(POSE_COORDINATES):
-        low, high = extent[k]
-        if k < 3:
-            text = f"{format_length(low, stroke)} .. {format_length(high, stroke)}"
-        else:
-            text = f"{np.degrees(low):+.4g} .. {np.degrees(high):+.4g} deg"
-        print(f"  {name:3s} {text}")
+    extents = optimised_extents(platform)
+    print(f"workspace extent, each axis extreme by constrained optimisation (SLSQP on the "
+          f"feasibility constraints from home, the extreme of {workspace.poses.shape[0]} "
+          "feasible poses explored from the readings, and a line search; absolute; angles in "
+          "deg), and what stops it:")
+
+    def shown(value: float, k: int) -> str:
+        return format_length(value, stroke) if k < 3 else f"{np.degrees(value):+.4g}"
+
+    for k, (low, high) in enumerate(extents.extremes):
+        unit = "" if k < 3 else " deg"
+        print(f"  {low.coordinate:3s} {shown(low.value, k)} .. {shown(high.value, k)}{unit}  "
+              f"(sampled {shown(low.sampled, k)} .. {shown(high.sampled, k)}); min: "
+              f"{', '.join(low.stopped_by[:3]) or '?'}; max: "
+              f"{', '.join(high.stopped_by[:3]) or '?'}")
     if g.has_pose_limits:
         print("controller pose limits (relative to home):")
         for k, name in enumerate(POSE_COORDINATES):
@@ -331,7 +338,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     poses, payload = read_plan(args.plan)
     _check_trials(args.trials, len(poses))
     check_plan_fits(platform, poses, payload, args.plan)
-    _check_perturbation(platform, args.perturbation, default_prior=args.prior_std is None)
+    from gough_pin.calibration.identification import check_perturbation
+
+    args.perturbation = check_perturbation(platform.geometry, args.perturbation,
+                                           explicit_prior=args.prior_std is not None)
     sheet = None
     if args.sheet:  # read (and refused) before the Monte Carlo, not after it
         from gough_pin.measurements import check_reading_range
@@ -536,34 +546,6 @@ def announce_long_fit(rows: int, seconds_per_row: float | None = None) -> None:
     if rows * per_row >= resources.LONG_CALIBRATION_ROWS * resources.CALIBRATION_SECONDS_PER_ROW:
         print(f"calibrate: {rows:,} rows: expect about {rows * per_row:.0f} s",
               file=sys.stderr, flush=True)
-
-
-def _check_perturbation(platform: gough_pin.Platform, perturbation_m: float,
-                        default_prior: bool = True) -> None:
-    """``--perturbation`` must stay a small fraction of the platform: the simulated robots
-    are the drawing with every parameter moved by up to this much.  Zero is refused with the
-    default prior (its std is ``perturbation / sqrt(3)``: a zero std is no prior)."""
-    from gough_pin.errors import DesignError
-
-    if perturbation_m == 0 and default_prior:
-        raise DesignError("--perturbation 0: the default prior std is perturbation / sqrt(3) "
-                          "= 0, which pins every parameter to the drawing; give --prior-std "
-                          "(a length, or 'none') or a perturbation > 0")
-
-    limit = MAX_PERTURBATION_FRACTION * platform.geometry.stroke_m
-    if perturbation_m > limit:
-        raise DesignError(
-            f"--perturbation {perturbation_m:g} m is beyond what this platform can be built "
-            f"with: at most {MAX_PERTURBATION_FRACTION:g} x its stroke "
-            f"({format_length(limit)}; mean leg length "
-            f"{format_length(platform.length_scale_m)}, stroke "
-            f"{format_length(platform.geometry.stroke_m)})")
-
-
-#: Largest ``--perturbation`` as a fraction of the stroke: a robot whose anchors and leg
-#: offsets are each wrong by a quarter of the stroke is not this drawing any more (and the
-#: commanded readings cannot take it to the planned poses).
-MAX_PERTURBATION_FRACTION = 0.25
 
 
 def _prior_arg(text: str) -> float | None:
@@ -926,7 +908,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--urdf", help=PLATFORM_HELP)
     plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
-                      help="corners | random:K | poses.csv, or a union with +")
+                      help="corners | boundary | vertices | random:K | poses.csv, or a union "
+                      "with +; corners too few for N fall back to the vertices of the "
+                      "feasible set")
     plan.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     plan.add_argument("--method", default="convex-detmax",
@@ -978,8 +962,10 @@ def build_parser() -> argparse.ArgumentParser:
     simulate.add_argument("--urdf", help=PLATFORM_HELP)
     simulate.add_argument("--trials", type=_integer(2), default=1000, help="simulated robots")
     simulate.add_argument("--seed", type=seed, default=0, help="random seed")
-    simulate.add_argument("--perturbation", type=_number(), default=5e-3,
-                          help="half-width of the parameter perturbation [m]")
+    simulate.add_argument("--perturbation", type=_number(), default=None,
+                          help="half-width of the uniform parameter perturbation [m] (default: "
+                          "0.73 %% of the mean leg length, or sqrt(3) x the geometry's "
+                          "parameter_std_m: the spread whose std is calibrate's default prior)")
     _add_noise_options(simulate)
     _add_device_options(simulate)
     _add_estimator_option(simulate)
@@ -1030,7 +1016,8 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.add_argument("--units", help=UNITS_HELP)
     calibrate.add_argument("--prior-std", help="manufacturing tolerance: prior std of every "
                            "parameter [m], or 'none' for an unregularized fit (default: the "
-                           "geometry's parameter_std_m, else 0.5 %% of the mean leg length)")
+                           "geometry's parameter_std_m, else 0.42 %% of the mean leg length: "
+                           "the std of simulate's default perturbation, 0.73 %% / sqrt(3))")
     from gough_pin import cli_report
 
     cli_report.add_calibrate_options(calibrate)
@@ -1040,7 +1027,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--urdf", help=PLATFORM_HELP)
     compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
     compare.add_argument("--candidates", default="corners",
-                         help="corners | random:K | poses.csv, or a union with +")
+                         help="corners | boundary | vertices | random:K | poses.csv, or a "
+                         "union with +; corners too few for N fall back to the vertices "
+                         "of the feasible set")
     compare.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
@@ -1058,7 +1047,9 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--urdf", help=PLATFORM_HELP)
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
     accuracy.add_argument("--candidates", default="corners",
-                          help="corners | random:K | poses.csv, or a union with +")
+                          help="corners | boundary | vertices | random:K | poses.csv, or a "
+                          "union with +; corners too few for N fall back to the vertices "
+                          "of the feasible set")
     accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],

@@ -68,19 +68,32 @@ def perturbed_truth(nominal: Geometry, device: Device, perturbation_m: float,
     return DeviceTruth(geometry, true_device, gains)
 
 
-def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
-    """Where the real robot goes at the commanded encoder readings; raises
-    :class:`ForwardKinematicsError` when it cannot reach them."""
+def reachable_true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray
+                         ) -> tuple[FloatArray, np.ndarray]:
+    """Where the real robot goes at the commanded encoder readings, and which rows it really
+    reaches (forward kinematics closes to 1e-9 of the length scale)."""
     poses, residual = closed_form.forward_kinematics_many(
         truth.geometry.parameter_vector()[None], commanded * (1.0 + truth.gains)[None], guess,
         truth.geometry.length_scale_m)
-    worst = float(np.nan_to_num(residual, nan=np.inf).max())
-    if worst > 1e-9 * truth.geometry.length_scale_m:
+    reached = np.isfinite(residual[0]) & (residual[0] < 1e-9 * truth.geometry.length_scale_m)
+    return poses[0], reached
+
+
+def true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray) -> FloatArray:
+    """Where the real robot goes at the commanded encoder readings; a
+    :class:`ForwardKinematicsError` that says what to do when it cannot get there (a pose
+    near a singularity, or a perturbation too large for the platform)."""
+    poses, reached = reachable_true_poses(truth, commanded, guess)
+    if not reached.all():
+        row = int(np.flatnonzero(~reached)[0])
         raise ForwardKinematicsError(
-            f"the simulated robot cannot reach the commanded readings (forward kinematics "
-            f"residual {worst:.3g} m): the perturbation is too large for this platform",
-            residual_m=worst)
-    return poses[0]
+            f"the simulated rig cannot reach the commanded readings of pose {row} "
+            f"({int((~reached).sum())} of {len(reached)} poses): that pose is too close to a "
+            "singularity or the "
+            "perturbation is too large for this platform; use a smaller --perturbation or "
+            "plan the poses again (gough-pin plan --device ..., which keeps away from "
+            "singular poses)")
+    return poses
 
 
 def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray,
@@ -174,13 +187,19 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
             fit = forward_identify(nominal, device, readings, measured, noise,
                                    encoder_gains=encoder_gains, prior_std_m=prior_std_m,
                                    target_std_m=target_std, platform_jacobian="closed-form")
-            real = truth.device.measure(true_poses(truth, held, holdout_poses))
-            predicted = fit.predict(held, holdout_poses)
+            real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
+            if not reached.any():
+                raise ForwardKinematicsError(
+                    "the simulated rig reaches none of the held-out poses: the perturbation is "
+                    "too large for this platform; use a smaller --perturbation")
+            real = truth.device.measure(real_poses[reached])  # scored where the rig gets
+            held_reached, holdout_reached = held[reached], holdout_poses[reached]
+            predicted = fit.predict(held_reached, holdout_reached)
             drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
             start = drawing.initial_vector()
             if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
                 start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
-            predicted_before = drawing.predict(start, held, holdout_poses)[0]
+            predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
             truth_theta = _truth_vector(fit.model, truth)
             aligned = align(fit.model, fit.theta, truth_theta)
         except GoughPinError:  # this trial's robot or fit failed: count it, go on

@@ -85,14 +85,20 @@ def simulate_experiments(
     poses: FloatArray,
     trials: int,
     seed: int = 0,
-    perturbation_m: float = 5e-3,
+    perturbation_m: float | None = None,
     noise: NoiseModel = PAPER_NOISE,
     allow_failures: bool = False,
 ) -> SimulatedExperiments:
     """Draw ``trials`` true robots, command each with the nominal readings of the planned
-    ``poses (N, 6)`` and measure where it went (module docstring).  A robot that cannot
+    ``poses (N, 6)`` and measure where it went (module docstring).  ``perturbation_m``:
+    half-width of the uniform parameter perturbation; ``None``: the platform's default
+    (:func:`gough_pin.calibration.identification.default_perturbation`).  A robot that cannot
     reach the commanded readings raises :class:`ForwardKinematicsError`, or, with
     ``allow_failures``, is marked in ``reached`` (a Monte Carlo counts it and goes on)."""
+    from gough_pin.calibration.identification import default_perturbation
+
+    if perturbation_m is None:
+        perturbation_m = default_perturbation(nominal)
     rng = np.random.default_rng(seed)
     n_poses = poses.shape[0]
     true = nominal.parameter_vector()[None, :] + rng.uniform(
@@ -106,8 +112,12 @@ def simulate_experiments(
     if not reached.all() and not allow_failures:
         raise ForwardKinematicsError(
             "a simulated robot cannot reach the commanded readings (forward kinematics "
-            f"residual {np.nanmax(residual):.3g} m): the perturbation is too large for this "
-            "platform", residual_m=float(np.nanmax(residual)))
+            f"residual {np.nanmax(residual):.3g} m): the perturbation {perturbation_m:.3g} m "
+            f"({perturbation_m / nominal.length_scale_m:.2%} of the {nominal.length_scale_m:.3g}"
+            f" m legs, {perturbation_m / nominal.stroke_m:.1%} of the {nominal.stroke_m:.3g} m "
+            "stroke) is too large for this platform or these poses; use a smaller "
+            "--perturbation or drop the poses at the stroke ends",
+            residual_m=float(np.nanmax(residual)))
     pose_noise = np.concatenate(
         [noise.sample(rng, (trials, n_poses, 3), noise.position_m),
          noise.sample(rng, (trials, n_poses, 3), noise.angle_rad)], axis=2)

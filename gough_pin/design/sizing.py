@@ -23,7 +23,7 @@ import numpy as np
 from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
-from gough_pin.design.planner import Candidates, make_candidates, plan
+from gough_pin.design.planner import Candidates, make_candidates, plan, with_vertices
 from gough_pin.errors import DesignError
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
@@ -46,8 +46,11 @@ class AccuracyCurve:
 
 def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
              criterion: str, noise: NoiseModel) -> AccuracyPrediction:
+    # the dedicated (Kiefer-Wolfowitz-certified, cvxpy as fallback) relaxation: one plan per
+    # N and per repeats setting, where compiling cvxpy each time dominated
     result = plan(platform, n, candidates=pool, criterion=criterion,
-                  allow_repeats=allow_repeats, continuous_certificate=False)
+                  allow_repeats=allow_repeats, continuous_certificate=False,
+                  solver="fast" if criterion in ("D", "A") else "auto")
     return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
 
 
@@ -59,6 +62,9 @@ def accuracy_curve(platform: Platform, counts: Sequence[int],
     docstring); N beyond the candidate count is skipped for distinct poses."""
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(platform,
                                                                                candidates)
+    largest = max(counts, default=0)
+    if isinstance(candidates, str) and candidates == "corners" and pool.poses.shape[0] < largest:
+        pool = with_vertices(platform, pool, largest, 0, pool.stroke_margin)
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
                       enabled=show_progress):
