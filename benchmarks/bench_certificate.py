@@ -16,32 +16,13 @@ import statistics
 import sys
 from pathlib import Path
 
-import numpy as np
-
 import gough_pin
-from gough_pin.design.continuous_certificate import maximize_variance, variance_at
-from gough_pin.design.information import CandidateSet
-from gough_pin.design.joint_information import JointCandidateSet
-from gough_pin.design.planner import plan
-from gough_pin.design.proven_bound import JointVariance, PerLegVariance, prove_upper_bound
+from gough_pin.design.continuous_certificate import maximize_variance
+from gough_pin.design.proven_bound import prove_upper_bound
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from hexapods import HEXAPODS  # noqa: E402
-
-
-def _models(platform: gough_pin.Platform, information: str):
-    geometry = platform.geometry
-    if information == "per-leg":
-        result = plan(platform, 18, continuous_certificate=False)
-        inverse = np.linalg.inv(CandidateSet.from_poses(geometry, result.candidates.poses)
-                                .information(result.weights))
-        return result, PerLegVariance(geometry, inverse), lambda x: variance_at(
-            platform, inverse, x)
-    result = plan(platform, 18, information="joint")
-    joint = JointCandidateSet.from_poses(geometry, result.candidates.poses)
-    inverse = np.linalg.inv(joint.information(result.weights))
-    return result, JointVariance(geometry, inverse), lambda x: JointCandidateSet.from_poses(
-        geometry, x).variances(inverse)
+from test_proven_bound import _variance_models as _models  # noqa: E402  (one definition)
 
 
 def main() -> None:

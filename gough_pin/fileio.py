@@ -437,6 +437,24 @@ def yaml_problem(exc: Exception) -> str:
     return " ".join(str(exc).split())[:200]
 
 
+def read_text_file(path: str | os.PathLike[str], where: str, kind: str,
+                   error: type[Exception], limit: int | None = None,
+                   encoding: str = "utf-8") -> str:
+    """The text of an input file (at most ``limit`` characters), or ``error`` with a message
+    that starts with ``where`` (e.g. "calibration report r.json") and says what is wrong: it
+    does not exist, is a directory, or is not a ``kind`` (e.g. "UTF-8 JSON") text file.  The one
+    reader of our YAML, JSON and XML inputs."""
+    try:
+        with Path(path).open(encoding=encoding) as handle:
+            return handle.read(-1 if limit is None else limit)
+    except FileNotFoundError:
+        raise error(f"{where} does not exist") from None
+    except IsADirectoryError:
+        raise error(f"{where} is a directory") from None
+    except UnicodeDecodeError:
+        raise error(f"{where} is not a text ({kind}) file") from None
+
+
 def read_yaml(path: str | os.PathLike[str], what: str, error: type[Exception]) -> Any:
     """The YAML document of the ``what`` file at ``path``; a missing file, a directory, a
     binary file, invalid YAML or an alias bomb (:func:`load_yaml_text`) raise ``error`` with
@@ -444,15 +462,9 @@ def read_yaml(path: str | os.PathLike[str], what: str, error: type[Exception]) -
     import yaml
 
     where = f"{what} file {path}"
+    text = read_text_file(path, where, "UTF-8 YAML", error, limit=MAX_YAML_CHARS + 1)
     try:
-        with Path(path).open(encoding="utf-8") as handle:  # no more than the limit + 1
-            return load_yaml_text(handle.read(MAX_YAML_CHARS + 1))
-    except FileNotFoundError:
-        raise error(f"{where} does not exist") from None
-    except IsADirectoryError:
-        raise error(f"{where} is a directory") from None
-    except UnicodeDecodeError:
-        raise error(f"{where} is not a text (UTF-8 YAML) file") from None
+        return load_yaml_text(text)
     except yaml.YAMLError as exc:
         raise error(f"{where} is not valid YAML: {yaml_problem(exc)}") from None
     except YamlRefusedError as exc:

@@ -17,7 +17,6 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ElementTree
-from pathlib import Path
 
 import defusedxml
 import defusedxml.ElementTree as SafeElementTree
@@ -52,14 +51,9 @@ def read_xml_file(path: str | os.PathLike[str], what: str,
     """``(text, root)`` of the ``what`` XML file at ``path`` (:func:`parse_xml_text`); a
     missing, binary or non-UTF-8 file raises ``error`` naming it."""
     source = f"{what} file {path}"
-    try:
-        text = Path(path).read_text(encoding="utf-8-sig")  # a BOM is dropped
-    except FileNotFoundError:
-        raise error(f"{source} does not exist") from None
-    except IsADirectoryError:
-        raise error(f"{source} is a directory") from None
-    except UnicodeDecodeError:
-        raise error(f"{source} is not a text (UTF-8 XML) file") from None
+    from gough_pin.fileio import read_text_file
+
+    text = read_text_file(path, source, "UTF-8 XML", error, encoding="utf-8-sig")  # BOM dropped
     if "\x00" in text:
         raise error(f"{source} is not a text (UTF-8 XML) file (it holds NUL bytes)")
     return text, parse_xml_text(text, source, error)

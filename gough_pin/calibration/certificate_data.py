@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -70,14 +69,11 @@ def _unit_of(name: str) -> str:
 def load_report(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The JSON of a calibration report, or :class:`ReportInputError` naming the file."""
     where = f"calibration report {path}"
+    from gough_pin.fileio import read_text_file
+
+    text = read_text_file(path, where, "UTF-8 JSON", ReportInputError)
     try:
-        payload = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ReportInputError(f"{where} does not exist") from None
-    except IsADirectoryError:
-        raise ReportInputError(f"{where} is a directory") from None
-    except UnicodeDecodeError:
-        raise ReportInputError(f"{where} is not a text (UTF-8 JSON) file") from None
+        payload = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ReportInputError(f"{where} is not valid JSON: {exc}") from None
     if not isinstance(payload, dict) or not ("parameters" in payload or "unknowns" in payload):
