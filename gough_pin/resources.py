@@ -104,9 +104,11 @@ def device_calibration_bytes(rows: int, rows_per_pose: int, unknowns: int) -> in
 def plan_bytes(n_poses: int) -> int:
     """Peak bytes of a plan of ``n_poses`` poses beyond the candidate set: the DETMAX and
     certificate rows (6 x 7 per leg block), the identifiability and feasibility of the chosen
-    poses (Pinocchio data included): 11 kB a pose measured as the child's peak RSS
-    (tests/test_faults_limits.py), counted as 1800 floats (14 kB)."""
-    return BASE_BYTES + _FLOAT * 1800 * n_poses
+    poses (Pinocchio data included), and the plan's block factors (6 x 42 a pose, in the one
+    information representation of :mod:`gough_pin.design.information`): 24 kB a pose
+    measured as the child's peak RSS (tests/test_faults_limits.py), counted as 4000 floats
+    (32 kB)."""
+    return BASE_BYTES + _FLOAT * 4000 * n_poses
 
 
 def available_bytes() -> int | None:
