@@ -27,8 +27,11 @@ from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
 #: SLSQP runs from the best ``1 / SQP_STARTS_FRACTION`` of the starts, at least
-#: ``SQP_STARTS_MIN`` (ranked by the criterion at the start).
-SQP_STARTS_FRACTION = 3
+#: ``SQP_STARTS_MIN`` (ranked by the criterion at the start).  1: every start, as Daney does.
+#: Measured on the default platform (18 poses, seeds 0-2): a third of the starts ends at log
+#: det -69.4 ... -84.3 (main's 40 starts: -64.9 ... -60.7), half at -69.0 ... -63.1, all of
+#: them at -61.6 ... -61.0 in 13 s (batched gradients; main: 20 s).
+SQP_STARTS_FRACTION = 1
 SQP_STARTS_MIN = 4
 #: Forward-difference step of the SQP gradients (dimensionless pose units), all six
 #: neighbours evaluated in one batched call (several times faster than SLSQP's own
