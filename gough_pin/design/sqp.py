@@ -106,9 +106,8 @@ def _best_addition(platform: Platform, information: FloatArray, n_after: int, cr
 
     best, best_value = None, -np.inf
     bounds = list(map(tuple, box / scale[:, None]))
-    # SQP from the most promising starts only: the criterion at every start in one batched
-    # call, then SLSQP from the best third (at least 4); most of the others climb to the
-    # same few optima, at 40 SLSQP runs per addition the search cost most of the plan
+    # the criterion at every start in one batched call, then SLSQP from the best
+    # 1 / SQP_STARTS_FRACTION of them (every start by default: fewer lose log det, see there)
     rows = leg_jacobians(geometry, starts)
     start_values = criterion_values(information[None] + np.einsum("ika,ikb->kiab", rows, rows),
                                     n_after, criterion)
