@@ -72,10 +72,12 @@ def test_simulate_reports_failed_trials_on_stderr_and_in_the_report(small, tmp_p
 
 
 def test_compare_survives_failing_trials():
-    # the default 5 mm perturbation on a platform with 80 mm legs: some robots cannot reach
-    # the commanded readings; every method's row still has its Monte Carlo, with the count
+    # a 5 mm perturbation on a platform with 80 mm legs (the old absolute default; the
+    # default is now relative to the platform): some robots cannot reach the commanded
+    # readings; every method's row still has its Monte Carlo, with the count
     platform = gough_pin.Platform.from_geometry(scaled(0.12))
-    rows, _ = compare_methods(platform, 18, methods=("random", "detmax"), trials=60)
+    rows, _ = compare_methods(platform, 18, methods=("random", "detmax"), trials=60,
+                              perturbation_m=5e-3)
     assert not any(r.failed for r in rows)
     assert all(0 < r.mc_failed_trials < 30 for r in rows)
     assert all(np.isfinite(r.mc_mean_m) for r in rows)

@@ -74,8 +74,10 @@ def compare_methods(
     seed: int = 0,
     n_starts: int = 40,
     show_progress: bool | None = None,
+    perturbation_m: float | None = None,
 ) -> tuple[list[ComparisonRow], dict[str, Plan]]:
-    """Plan with each method on the same candidates and simulate each plan's calibration.
+    """Plan with each method on the same candidates and simulate each plan's calibration
+    (robots perturbed by up to ``perturbation_m``; ``None``: the platform's default).
 
     Every method is validated before any work starts; a method that fails at run time (a
     solver that cannot finish, too few candidates) becomes a row with its ``error`` and NaN
@@ -94,7 +96,7 @@ def compare_methods(
             result = plan(platform, n, candidates=pool, method=name,
                           criterion=criterion or "D", seed=seed, n_starts=n_starts)
             study = monte_carlo(platform, result.poses, trials=trials, seed=seed,
-                                estimator=estimator or "gls")
+                                estimator=estimator or "gls", perturbation_m=perturbation_m)
         except GoughPinError as exc:
             nan = float("nan")
             rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
