@@ -271,6 +271,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.cli_devices import device_of, forward_options
 
     device = device_of(args)
+    if device is not None:
+        from gough_pin.cli_devices import refuse_unsupported
+
+        refuse_unsupported(args, "plan")
     if args.bayesian or args.after:
         return _plan_bayesian_cli(args, platform, n, device is not None)
     result = plan(platform, n=n, candidates=candidates, method=args.method,
@@ -353,6 +357,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     prior = "perturbation" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
     if device is not None:
+        cli_devices.refuse_unsupported(args, "simulate")
         return cli_devices.simulate(args, platform, device, poses, noise, prior, truth)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,
@@ -437,6 +442,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     prior = "geometry" if args.prior_std is None else _prior_arg(args.prior_std)
     device = cli_devices.device_of(args)
     if device is not None:
+        cli_devices.refuse_unsupported(args, "calibrate")
         return cli_devices.calibrate(args, platform, device, noise, prior)
     from gough_pin.csv_table import parse_units
     from gough_pin.sheet import read_fit_rows

@@ -46,6 +46,37 @@ def device_of(args: argparse.Namespace) -> Device | None:
     return PoseDevice() if uses_forward_method(args) else None
 
 
+#: Options of the inverse method's path that a measuring device does not honour (yet), by
+#: command: (option, attribute, its default, why).  A device run with one of them set is
+#: refused, never run with the option silently ignored.
+DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
+    "plan": (("--prove-bound", "prove_bound", 0.0, "the proven bound covers the pose "
+              "instrument's per-leg and joint information only"),
+             ("--information", "information", "per-leg", "a device plan is always on its own "
+              "forward-method information")),
+    "simulate": (("--plot", "plot", None, "the per-parameter plot is drawn for the pose "
+                  "instrument's Monte Carlo only"),
+                 ("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                  "method")),
+    "calibrate": (("--plot", "plot", None, "the residual plot is drawn for the pose "
+                   "instrument only; gough-pin report draws a device's residuals by target"),
+                  ("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                   "method")),
+}
+
+
+def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
+    """Refuse, with one line, an option :data:`DEVICE_UNSUPPORTED` lists for ``command``."""
+    for option, attribute, default, why in DEVICE_UNSUPPORTED.get(command, ()):
+        value = getattr(args, attribute, default)
+        if value != default and value is not None and value is not False:
+            frame = " --device-frame unknown" if forward_options(args)[
+                "device_frame_unknown"] else ""
+            raise GoughPinError(f"{option} is not supported with a measuring device "
+                                f"(--device {getattr(args, 'device', 'pose')}{frame}): {why}; "
+                                "leave it out")
+
+
 def forward_options(args: argparse.Namespace) -> dict[str, bool]:
     """Which unknowns the forward method estimates: the device frame (default: unknown for a
     points device, known for a pose device), the targets, the encoder gains."""
@@ -152,13 +183,26 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         measured = rows[held_rows]
         calibrated = fit.predict(readings[held_rows], guess)
         before = model.predict(drawing, readings[held_rows], guess)[0]
-        error_after = float(np.sqrt(np.mean(fit.model.residuals(measured, calibrated) ** 2)))
-        error_before = float(np.sqrt(np.mean(fit.model.residuals(measured, before) ** 2)))
+        after = fit.model.residuals(measured, calibrated)
+        drawn = fit.model.residuals(measured, before)
+        # each row type in its own unit: a pose device's rotation rows (rad) are never
+        # averaged with its position rows (m)
+        position = slice(0, 3) if device.kind == "pose" else slice(None)
+        error_after = float(np.sqrt(np.mean(after[:, position] ** 2)))
+        error_before = float(np.sqrt(np.mean(drawn[:, position] ** 2)))
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
-        lines.append(f"held-out {len(held_rows)} poses: rms prediction error "
-                     f"{format_length(error_after)} (the drawing, in the fitted frame: "
-                     f"{format_length(error_before)})")
+        what = "position " if device.kind == "pose" else ""
+        text = (f"held-out {len(held_rows)} poses: rms {what}prediction error "
+                f"{format_length(error_after)} (the drawing, in the fitted frame: "
+                f"{format_length(error_before)})")
+        if device.kind == "pose":
+            angle_after = float(np.sqrt(np.mean(after[:, 3:] ** 2)))
+            angle_before = float(np.sqrt(np.mean(drawn[:, 3:] ** 2)))
+            holdout.update(rms_angle_after_rad=angle_after, rms_angle_drawing_rad=angle_before)
+            text += (f"; rms orientation error {1e6 * angle_after:.4g} urad (the drawing: "
+                     f"{1e6 * angle_before:.4g} urad)")
+        lines.append(text)
         if error_after > error_before:
             warnings.append("the calibrated model predicts the held-out poses worse than the "
                             "drawing: do not use it (more or better poses, a prior)")
