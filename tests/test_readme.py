@@ -29,7 +29,8 @@ def test_readme_whole_loop_runs_in_its_own_folder(tmp_path) -> None:
     made = sorted(p.name for p in (tmp_path / "loop").iterdir())
     assert {"plan.json", "report.json", "measured.csv", "measured.truth.yaml",
             "calibrated.urdf", "calibrated.closures.yaml", "calibrated.yaml",
-            "calibrated.report.json", "plan.html"} <= set(made)
+            "calibrated.report.json", "plan.html", "sheet.csv", "readings.csv",
+            "certificate.html"} <= set(made)
     assert [p.name for p in tmp_path.iterdir()] == ["loop"]  # nothing outside its folder
 
 
