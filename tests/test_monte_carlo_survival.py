@@ -120,3 +120,12 @@ def test_compare_gives_intervals_and_paired_differences(platform):
     assert low < second.mc_paired_difference_m < high
     assert high < 0  # the D-optimal plan beats random poses, resolved by 40 paired trials
     assert first.mc_mean_ci95_m[0] < first.mc_mean_m < first.mc_mean_ci95_m[1]
+    # the Markdown table (README's comparison) carries both intervals, in mm
+    from gough_pin.design.compare import markdown_table
+
+    table = markdown_table(rows).splitlines()
+    cells = [c.strip() for c in table[3].strip("|").split("|")]
+    assert cells[-2] == f"[{second.mc_mean_ci95_m[0] * 1e3:.4f}, " \
+                        f"{second.mc_mean_ci95_m[1] * 1e3:.4f}]"
+    assert cells[-1].startswith(f"{second.mc_paired_difference_m * 1e3:+.4f} [")
+    assert "(reference)" in table[2]

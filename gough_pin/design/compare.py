@@ -141,18 +141,29 @@ def validate_methods(methods: tuple[str, ...] | list[str]) -> tuple[str, ...]:
 
 
 def markdown_table(rows: list[ComparisonRow]) -> str:
-    """Rows as a Markdown table (errors in mm)."""
+    """Rows as a Markdown table (errors in mm), with the Monte Carlo mean's 95 % interval and
+    the paired difference (same seeded robots) to the first method, with its 95 % interval."""
     header = ("| candidates | method | log det | O1 | O2 | O3 | O4 | D-eff. vs relaxation | "
-              "time [s] | MC error mean / std [mm] |\n|---|---|---|---|---|---|---|---|---|---|")
+              "time [s] | MC error mean / std [mm] | mean, 95 % interval [mm] | "
+              "minus the first method, paired, 95 % [mm] |\n"
+              "|---|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [header]
-    for r in rows:
+
+    def interval(bounds: tuple[float, float]) -> str:
+        return f"[{bounds[0] * 1e3:.4f}, {bounds[1] * 1e3:.4f}]"
+
+    for k, r in enumerate(rows):
         if r.failed:
-            lines.append(f"| {r.candidates} | {r.method} | failed: {r.error} |||||||||")
+            lines.append(f"| {r.candidates} | {r.method} | failed: {r.error} |||||||||||")
             continue
+        paired = "(reference)" if k == 0 else (
+            f"{r.mc_paired_difference_m * 1e3:+.4f} {interval(r.mc_paired_difference_ci95_m)}"
+            if np.isfinite(r.mc_paired_difference_m) else "n/a")
         lines.append(
             f"| {r.candidates} | {r.method} | {r.log_det:.2f} | {r.O1:.4f} | {r.O2:.5f} | "
             f"{r.O3:.4f} | {r.O4:.2e} | {r.d_efficiency:.4f} | {r.seconds:.2f} | "
-            f"{r.mc_mean_m * 1e3:.4f} / {r.mc_std_m * 1e3:.4f} |")
+            f"{r.mc_mean_m * 1e3:.4f} / {r.mc_std_m * 1e3:.4f} | "
+            f"{interval(r.mc_mean_ci95_m)} | {paired} |")
     return "\n".join(lines)
 
 
