@@ -14,13 +14,14 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize._slsqplib import slsqp as _slsqp_kernel  # reverse communication, scipy >= 1.16
 
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.criteria import check_criterion, criterion_values
 from gough_pin.design.information import log_det
 from gough_pin.errors import DesignError
+from gough_pin.feasibility import FeasibilityReport
 from gough_pin.geometry import PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
@@ -62,84 +63,184 @@ def _pose_outer(platform: Platform, pose: FloatArray) -> FloatArray:
     return np.einsum("ia,ib->iab", rows, rows)
 
 
+def _scaled_margins(report: FeasibilityReport, length_scale_m: float, stroke_m: float
+                    ) -> FloatArray:
+    """``(n, m)`` every margin of every pose, dimensionless as
+    :meth:`FeasibilityReport.margins` makes them (infinite columns kept: the caller drops
+    them once for the whole batch)."""
+    return np.concatenate([
+        report.reading_margin_m / stroke_m, report.base_cone_margin_rad,
+        report.platform_cone_margin_rad, report.clearance_margin_m / length_scale_m,
+        report.pose_limit_margin[:, :3] / length_scale_m, report.pose_limit_margin[:, 3:]],
+        axis=1)
+
+
+class _StencilEvaluator:
+    r"""The criterion, the feasibility margins and their forward-difference derivatives at
+    many dimensionless points ``z`` at once: each point and its six neighbours
+    :math:`z + h e_j` (:data:`FD_STEP`) go through one batched Jacobian, eigenvalue and
+    feasibility call for the whole batch (the Python overhead of a call, not the
+    arithmetic, is what a single 6-vector costs)."""
+
+    def __init__(self, platform: Platform, information: FloatArray, n_after: int,
+                 criterion: str, scale: FloatArray) -> None:
+        self.platform, self.information = platform, information
+        self.n_after, self.criterion, self.scale = n_after, criterion, scale
+        self._inverse: FloatArray | None = None
+        if criterion in ("D", "O1"):
+            try:
+                cholesky = np.linalg.cholesky(information)  # (6, 7, 7); fails unless PD
+                self._log_det = 2.0 * float(np.log(np.diagonal(cholesky, axis1=1,
+                                                               axis2=2)).sum())
+                self._inverse = np.linalg.inv(information)
+            except np.linalg.LinAlgError:  # singular design: the eigenvalue route
+                self._inverse = None
+        home = platform.feasibility(platform.geometry.home_pose[None])
+        #: the finite margin columns (those of absent constraints, e.g. no pose limits, are
+        #: infinite everywhere), fixed once so every run has the same constraint count
+        self.columns = np.flatnonzero(np.isfinite(self._margins(home)[0]))
+
+    def _margins(self, report: FeasibilityReport) -> FloatArray:
+        return _scaled_margins(report, self.platform.length_scale_m,
+                               self.platform.geometry.stroke_m)
+
+    def criterion_at(self, poses: FloatArray) -> FloatArray:
+        r"""The criterion of the design plus each pose ``(R, 6)``.  For D and O1 (functions
+        of :math:`\log\det`) by the determinant lemma, :math:`\log\det(M_i + g_ig_i^T) =
+        \log\det M_i + \log(1 + g_i^TM_i^{-1}g_i)` per leg, with :math:`M_i^{-1}` factored
+        once per addition step: no eigenvalues per pose, and the finite differences see
+        the change itself rather than the difference of two large log dets."""
+        rows = leg_jacobians(self.platform.geometry, poses)  # (6, R, 7)
+        if self._inverse is not None:
+            quadratic = np.einsum("ika,iab,ikb->ki", rows, self._inverse, rows)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                log_det = self._log_det + np.log1p(quadratic).sum(axis=1)
+            if self.criterion == "D":
+                return log_det
+            return np.exp(log_det / (2 * self.information.shape[0]
+                                     * self.information.shape[1])) / np.sqrt(self.n_after)
+        return criterion_values(self.information[None] + np.einsum("ika,ikb->kiab", rows, rows),
+                                self.n_after, self.criterion)
+
+    def __call__(self, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """For ``z (R, 6)``: criterion ``(R,)``, its gradient ``(R, 6)``, margins ``(R, m)``
+        and their Jacobian ``(R, m, 6)``."""
+        count = z.shape[0]
+        stencil = (z[:, None, :] + np.vstack([np.zeros(6), FD_STEP * np.eye(6)])[None]) \
+            * self.scale  # (R, 7, 6)
+        poses = stencil.reshape(-1, 6)
+        values = self.criterion_at(poses).reshape(count, 7)
+        margins = self._margins(self.platform.feasibility(poses))[:, self.columns]
+        margins = np.nan_to_num(margins, nan=-1.0, posinf=1e3, neginf=-1e3).reshape(count, 7, -1)
+        return (values[:, 0], (values[:, 1:] - values[:, :1]) / FD_STEP, margins[:, 0],
+                ((margins[:, 1:] - margins[:, :1]) / FD_STEP).transpose(0, 2, 1))
+
+
+class _SlsqpRun:
+    """One start's SLSQP state (scipy's reverse-communication Kraft solver)."""
+
+    def __init__(self, x: FloatArray, lower: FloatArray, upper: FloatArray, constraints: int,
+                 maxiter: int, ftol: float) -> None:
+        n, m = x.size, constraints
+        self.x = np.clip(x, lower, upper).astype(float)
+        self.lower, self.upper = lower.copy(), upper.copy()
+        self.state = {"acc": ftol, "alpha": 0.0, "f0": 0.0, "gs": 0.0, "h1": 0.0, "h2": 0.0,
+                      "h3": 0.0, "h4": 0.0, "t": 0.0, "t0": 0.0, "tol": 10.0 * ftol,
+                      "exact": 0, "inconsistent": 0, "reset": 0, "iter": 0,
+                      "itermax": int(maxiter), "line": 0, "m": m, "meq": 0, "mode": 0, "n": n}
+        self.indices = np.zeros(max(m + 2 * n + 2, 1), dtype=np.int32)
+        size = n * (n + 1) // 2 + 3 * m * n + 9 * m + 8 * n * n + 35 * n + 28
+        self.buffer = np.zeros(max(size, 1))
+        self.mult = np.zeros(max(1, m + 2 * n + 2))
+        self.C = np.zeros((max(1, m), n), order="F")
+        self.d = np.zeros(max(1, m))
+        self.fx, self.g = 0.0, np.zeros(n)
+
+    def step(self) -> int:
+        """Advance to the next evaluation request: 1 (f, c), -1 (gradients) or done."""
+        _slsqp_kernel(self.state, self.fx, self.g, self.C, self.d, self.x, self.mult,
+                      self.lower, self.upper, self.buffer, self.indices)
+        return int(self.state["mode"])
+
+
+def _lockstep_slsqp(evaluate: _StencilEvaluator, starts_z: FloatArray, references: FloatArray,
+                    lower: FloatArray, upper: FloatArray, maxiter: int, ftol: float
+                    ) -> FloatArray:
+    """SLSQP from every start, all runs advanced in lockstep so that each round's requested
+    evaluations are one batched call; the same iterates as ``scipy.optimize.minimize(...,
+    method="SLSQP")`` run one start at a time (same kernel, same objective)."""
+    objective_sign = evaluate.criterion == "D"
+
+    def objective(values: FloatArray, gradients: FloatArray, reference: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+        if objective_sign:
+            f, g = -(values - reference), -gradients
+        else:
+            f, g = -values / np.abs(reference), -gradients / np.abs(reference)[:, None]
+        bad = ~np.isfinite(values) | ~np.isfinite(gradients).all(axis=1)
+        return np.where(bad, 1e12, f), np.where(bad[:, None], 0.0, g)
+
+    runs = [_SlsqpRun(z, lower, upper, evaluate.columns.size, maxiter, ftol) for z in starts_z]
+    points = np.stack([run.x for run in runs])
+    values, gradients, margins, jacobians = evaluate(points)
+    f, g = objective(values, gradients, references)
+    cached = {}
+    for k, run in enumerate(runs):
+        run.fx, run.g = float(f[k]), g[k].copy()
+        run.d[:] = margins[k]
+        run.C[:] = jacobians[k]
+        cached[k] = (run.x.tobytes(), f[k], g[k], margins[k], jacobians[k])
+    active = list(range(len(runs)))
+    while active:
+        requests = [(k, mode) for k in active if abs(mode := runs[k].step()) == 1]
+        active = [k for k, _ in requests]
+        fresh = [k for k in active if cached[k][0] != runs[k].x.tobytes()]
+        if fresh:
+            values, gradients, margins, jacobians = evaluate(np.stack([runs[k].x
+                                                                       for k in fresh]))
+            f, g = objective(values, gradients, references[fresh])
+            for i, k in enumerate(fresh):
+                cached[k] = (runs[k].x.tobytes(), f[i], g[i], margins[i], jacobians[i])
+        for k, mode in requests:
+            _, fk, gk, mk, jk = cached[k]
+            run = runs[k]
+            if mode == 1:
+                run.fx = float(fk)
+                run.d[:] = mk
+            else:
+                run.g = gk.copy()
+                run.C[:] = jk
+    return np.stack([run.x for run in runs])
+
+
 def _best_addition(platform: Platform, information: FloatArray, n_after: int, criterion: str,
                    starts: FloatArray, box: FloatArray) -> FloatArray:
     """The SQP addition step.  SLSQP works on dimensionless variables (positions over the
     length scale, angles in rad), dimensionless margins and a normalized objective (log det
     minus its value at the start; other criteria divided by theirs), so its finite-difference
-    steps and absolute tolerances mean the same on a 1 mm stage and on a 10 m simulator."""
+    steps and absolute tolerances mean the same on a 1 mm stage and on a 10 m simulator.
+
+    All starts run in lockstep (:func:`_lockstep_slsqp`): one batched evaluation of the
+    criterion, the margins and their finite differences per round for every run that asks
+    for one, instead of one small call per run (3-4x less time on issue 18's shapes)."""
     scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
-    geometry = platform.geometry
-
-    def value(z: FloatArray) -> float:
-        return float(criterion_values((information + _pose_outer(platform, z * scale))[None],
-                                      n_after, criterion)[0])
-
-    def _stencil(z: FloatArray) -> FloatArray:  # z and its six forward-difference neighbours
-        return (z[None] + np.vstack([np.zeros(6), FD_STEP * np.eye(6)])) * scale
-
-    def values_and_gradient(z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Criterion at z and its forward-difference gradient, in one batched evaluation."""
-        rows = leg_jacobians(geometry, _stencil(z))  # (6, 7, 7)
-        blocks = information[None] + np.einsum("ika,ikb->kiab", rows, rows)
-        values = criterion_values(blocks, n_after, criterion)
-        return values[0], (values[1:] - values[0]) / FD_STEP
-
-    def margins_and_jacobian(z: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Margins at z and their forward-difference Jacobian, in one batched evaluation."""
-        key = z.tobytes()
-        if key not in cache:
-            report = platform.feasibility(_stencil(z))
-            values = np.stack([report.margins(i, platform.length_scale_m, geometry.stroke_m)
-                               for i in range(7)])
-            cache.clear()
-            cache[key] = (values[0], ((values[1:] - values[0]) / FD_STEP).T)
-        return cache[key]
-
-    cache: dict[bytes, tuple[FloatArray, FloatArray]] = {}
-
-    def margins(z: FloatArray) -> FloatArray:
-        return margins_and_jacobian(z)[0]
-
-    def margins_jacobian(z: FloatArray) -> FloatArray:
-        return margins_and_jacobian(z)[1]
-
-    best, best_value = None, -np.inf
-    bounds = list(map(tuple, box / scale[:, None]))
+    evaluate = _StencilEvaluator(platform, information, n_after, criterion, scale)
     # the criterion at every start in one batched call, then SLSQP from the best
     # 1 / SQP_STARTS_FRACTION of them (every start by default: fewer lose log det, see there)
-    rows = leg_jacobians(geometry, starts)
-    start_values = criterion_values(information[None] + np.einsum("ika,ikb->kiab", rows, rows),
-                                    n_after, criterion)
+    start_values = evaluate.criterion_at(starts)
     keep = max(SQP_STARTS_MIN, len(starts) // SQP_STARTS_FRACTION)
-    order = np.argsort(np.where(np.isfinite(start_values), -start_values, np.inf))
-    for start in starts[order[:keep]]:
-        reference = value(start / scale)
-        if not np.isfinite(reference) or (criterion != "D" and reference == 0):
-            continue
-
-        def objective(z: FloatArray, reference: float = reference
-                      ) -> tuple[float, FloatArray]:
-            v, gradient = values_and_gradient(z)
-            if not np.isfinite(v) or not np.all(np.isfinite(gradient)):
-                return 1e12, np.zeros(6)
-            if criterion == "D":
-                return -(v - reference), -gradient
-            return -v / abs(reference), -gradient / abs(reference)
-
-        result = minimize(objective, start / scale, method="SLSQP", jac=True, bounds=bounds,
-                          constraints=[{"type": "ineq", "fun": margins,
-                                        "jac": margins_jacobian}],
-                          options={"maxiter": 60, "ftol": 1e-10})
-        pose = result.x * scale
-        if not platform.is_feasible(pose):
-            continue
-        if value(result.x) > best_value:
-            best, best_value = pose, value(result.x)
-    if best is None:  # every SQP run ended infeasible: keep the best feasible start
-        values = [value(s / scale) for s in starts]
-        best = starts[int(np.argmax(values))]
-    return best
+    order = np.argsort(np.where(np.isfinite(start_values), -start_values, np.inf))[:keep]
+    usable = np.isfinite(start_values[order]) & ((criterion == "D") | (start_values[order] != 0))
+    order = order[usable]
+    if order.size:
+        ends = _lockstep_slsqp(evaluate, starts[order] / scale, start_values[order],
+                               box[:, 0] / scale, box[:, 1] / scale, maxiter=60, ftol=1e-10
+                               ) * scale
+        end_values = np.where(platform.is_feasible(ends), evaluate.criterion_at(ends), -np.inf)
+        if np.isfinite(end_values).any():
+            return ends[int(np.argmax(end_values))]
+    # every SQP run ended infeasible: keep the best feasible start
+    return starts[int(np.argmax(start_values))]
 
 
 def continuous_detmax(
