@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gough_pin.design.information import BlockFactorSet
+from gough_pin.design.information import BlockFactorSet, CandidateSet
 from gough_pin.design.relaxation import ApproximateDesign
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.pose import FloatArray
@@ -51,6 +51,11 @@ from gough_pin.pose import FloatArray
 #: after which the solver gives up (the caller falls back to cvxpy) instead of running all
 #: ``max_rounds``.
 STALL_ROUNDS = 15
+#: Relative balance of the support's gradients (:math:`\min_S d_k \ge t(1 - \cdot)`) at which
+#: the support Newton stops polishing and first brings back violating zero-weight points.
+BALANCED = 1e-4
+#: Violating zero-weight points brought back by one vertex step (the worst ones).
+VERTEX_POINTS = 1
 
 
 def _condition(candidates: BlockFactorSet, weights: FloatArray) -> float:
@@ -145,19 +150,20 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             w[off_support] = 0.0
             w /= w.sum()
             continue
-        outside = np.where(free, -np.inf, d_all)
-        best = int(np.argmax(outside))
-        if outside[best] > target * (1 + tolerance) and d_all[free].min() > target * (
-                1 - tolerance):
-            # the free points are balanced but a zero-weight point still violates the
-            # equivalence theorem: Newton on the free points cannot bring it back, so take a
-            # vertex (Fedorov-Wynn) step towards it, w <- (1 - a) w + a e_j, the step length by
-            # backtracking on the criterion (for D the exact one is (d_j - p) / (p (d_j - 1)))
+        violating = np.flatnonzero(~free & (d_all > target * (1 + tolerance)))
+        if violating.size and d_all[free].min() > target * (1 - max(tolerance, BALANCED)):
+            # the free points are (nearly) balanced but zero-weight points still violate the
+            # equivalence theorem: Newton on the free points cannot bring them back, so take
+            # a vertex (Fedorov-Wynn) step towards the worst few at once,
+            # w <- (1 - a) w + a/|V| e_V, the step length by backtracking on the criterion
+            # from the one-point optimum (for D, (d_j - p) / (p (d_j - 1)))
+            chosen = violating[np.argsort(d_all[violating])[::-1][:VERTEX_POINTS]]
+            worst = float(d_all[chosen[0]])
             current = criterion.value(rows, information)  # at w, as computed above
-            alpha = min(0.5, (outside[best] / target - 1.0) / max(outside[best] - 1.0, 1e-12))
+            alpha = min(0.5, (worst / target - 1.0) / max(worst - 1.0, 1e-12))
             while alpha > 1e-14:
                 trial = (1 - alpha) * w
-                trial[best] += alpha
+                trial[chosen] += alpha / chosen.size
                 if value(trial) > current:
                     w = trial
                     break
@@ -177,11 +183,18 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             w /= w.sum()
             continue
         current = criterion.value(rows, information)  # at w, as computed above
-        if t < 1.0:  # projected Newton: the full step with the weights it drives negative at
-            # zero drops them all at once; kept only if it improves the criterion
-            projected = np.clip(w + step, 0.0, None)
-            if projected.sum() > 0 and value(projected) > current:
-                w = projected / projected.sum()
+        if t < 1.0:  # projected Newton: the step with the weights it drives negative at zero
+            # drops them all at once; kept if it improves the criterion, the step halved
+            # (down to the first boundary) until it does: each trial costs one log det, a
+            # step that drops one point at a time a whole iteration
+            length, improved = 1.0, False
+            while length > t:
+                projected = np.clip(w + length * step, 0.0, None)
+                if projected.sum() > 0 and value(projected) > current:
+                    w, improved = projected / projected.sum(), True
+                    break
+                length *= 0.5
+            if improved:
                 continue
         while t > 1e-12:
             candidate = np.clip(w + t * step, 0.0, None)
@@ -206,19 +219,59 @@ def _check_identifiable(candidates: BlockFactorSet) -> None:
                           "give a singular information matrix")
 
 
+def _harman_pronzato_threshold(max_variance: float, parameters: int) -> float:
+    r"""Harman and Pronzato's bound: with :math:`\epsilon = \max_k d_k / p - 1` at any
+    design, a candidate whose variance is below :math:`h = p(1 + \epsilon/2 -
+    \sqrt{\epsilon(4 + \epsilon - 4/p)}/2)` supports no D-optimal design."""
+    epsilon = max(max_variance / parameters - 1.0, 0.0)
+    return parameters * (1.0 + epsilon / 2.0
+                         - np.sqrt(epsilon * (4.0 + epsilon - 4.0 / parameters)) / 2.0)
+
+
+def _harman_pronzato_keep(candidates: BlockFactorSet, w: FloatArray) -> np.ndarray:
+    """Candidates the bound keeps at the warm start ``w`` (a speed-up only: the outer loop
+    still tests every candidate and adds back any that violates the optimality condition)."""
+    d = candidates.variances(np.linalg.inv(candidates.information(w)))
+    keep = d >= _harman_pronzato_threshold(float(d.max()), candidates.parameters)
+    return keep if keep.sum() >= candidates.parameters else np.ones(candidates.size, bool)
+
+
+def _equilibrated(candidates: BlockFactorSet) -> BlockFactorSet:
+    r"""The candidates with every parameter column scaled to unit diagonal of the uniform
+    design's information (Jacobi equilibration, :math:`F_k \to F_kS`, :math:`S` diagonal).
+
+    The weights are invariant (:math:`M \to SMS`: every :math:`d_k` unchanged, log det
+    shifted by a constant), but the rounding error of :math:`d_k` scales with the condition
+    number of :math:`M`: on strongly anisotropic platforms (columns in m and in rad, a
+    parameter seen a thousand times less than another) it reached 1e-8 relative, above the
+    1e-9 certificate, and the solver stalled there."""
+    uniform = candidates.information(np.full(candidates.size, 1.0 / candidates.size))
+    diagonal = np.diagonal(uniform, axis1=-2, axis2=-1)
+    scale = 1.0 / np.sqrt(np.where(diagonal > 0, diagonal, 1.0))
+    if isinstance(candidates, CandidateSet):
+        return CandidateSet(candidates.poses, candidates.rows * scale[None])
+    return BlockFactorSet(candidates.poses, candidates.factors * scale[None, None, :])
+
+
 def _solve_fast(candidates: BlockFactorSet, criterion: _Criterion, tolerance: float,
                 warm_start_iterations: int, working_set: int, max_rounds: int,
                 checked: bool = False) -> ApproximateDesign:
     size = candidates.size
     if not checked:
         _check_identifiable(candidates)
+    original = candidates
+    if criterion.name == "D":  # D only: A-optimality is not invariant under the scaling
+        candidates = _equilibrated(candidates)
     start = time.perf_counter()
     w = np.full(size, 1.0 / size)
     for _ in range(warm_start_iterations):
         inverse = np.linalg.inv(candidates.information(w))
         w = criterion.multiplicative(w, criterion.gradient(candidates, inverse),
                                      criterion.target(candidates, inverse))
-    support = np.argsort(w)[::-1][: min(working_set, size)]
+    ranked = np.argsort(w)[::-1]
+    if criterion.name == "D" and warm_start_iterations > 0:
+        ranked = ranked[_harman_pronzato_keep(candidates, w)[ranked]]
+    support = ranked[: min(working_set, ranked.size)]
     weights = w[support]
     total_newton = 0
     ratio = np.inf
@@ -238,7 +291,7 @@ def _solve_fast(candidates: BlockFactorSet, criterion: _Criterion, tolerance: fl
             full[support] = weights
             return ApproximateDesign(
                 weights=full, criterion=criterion.name,
-                log_det=candidates.log_det(candidates.information(full)),
+                log_det=original.log_det(original.information(full)),
                 solver="fast (multiplicative + active-set Newton)",
                 seconds=time.perf_counter() - start, iterations=total_newton)
         ratios.append(ratio)
