@@ -76,14 +76,11 @@ def main() -> None:
           f"({t_device / t_per_leg:4.1f}x the per-leg plan's {t_per_leg:.3f} s)")
     print(f"  ... with the continuous certificate:  {t_device_cc:6.3f} s")
 
+    from gough_pin.design.approximate import multiplicative_d_optimal, solve_d_optimal_fast
     from gough_pin.design.device_information import (
         DeviceRows,
         device_candidate_set,
         device_model,
-    )
-    from gough_pin.design.joint_information import (
-        _multiplicative_d_optimal,
-        _newton_d_optimal,
     )
 
     factor_map = DeviceRows(device_model(g, device), noise)
@@ -92,11 +89,11 @@ def main() -> None:
                         ("1000 random", random_feasible_poses(platform, 1000, seed=8))):
         rows = device_candidate_set(factor_map, pool)
         start = np.full(rows.size, 1.0 / rows.size)
-        newton = _newton_d_optimal(rows, start, 1e-5)
-        multiplicative = _multiplicative_d_optimal(rows, start, 1e-5, 100_000)
-        t_newton = median_seconds(lambda rows=rows, start=start: _newton_d_optimal(
-            rows, start, 1e-5), 3)
-        t_mult = median_seconds(lambda rows=rows, start=start: _multiplicative_d_optimal(
+        newton = solve_d_optimal_fast(rows, tolerance=1e-5)
+        multiplicative = multiplicative_d_optimal(rows, start, 1e-5, 100_000)
+        t_newton = median_seconds(lambda rows=rows: solve_d_optimal_fast(rows, tolerance=1e-5),
+                                  3)
+        t_mult = median_seconds(lambda rows=rows, start=start: multiplicative_d_optimal(
             rows, start, 1e-5, 100_000), 3)
         print(f"  {label:12s} Newton {t_newton:7.3f} s ({newton.iterations} it), "
               f"multiplicative {t_mult:7.3f} s ({multiplicative.iterations} it): "

@@ -53,9 +53,10 @@ def _environment(code_root: Path) -> dict[str, str]:
 def _check_imports(code_root: Path) -> None:
     """Each subprocess must import the code it is meant to measure."""
     with tempfile.TemporaryDirectory() as empty:
-        where = subprocess.run([sys.executable, "-c", "import gough_pin; print(gough_pin.__file__)"],
-                               env=_environment(code_root), check=True, capture_output=True,
-                               text=True, cwd=empty).stdout.strip()
+        where = subprocess.run(
+            [sys.executable, "-c", "import gough_pin; print(gough_pin.__file__)"],
+            env=_environment(code_root), check=True, capture_output=True, text=True,
+            cwd=empty).stdout.strip()
     if not Path(where).resolve().is_relative_to(code_root.resolve()):
         raise SystemExit(f"PYTHONPATH={code_root} imports gough_pin from {where}")
 

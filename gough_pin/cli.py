@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 import gough_pin
+from gough_pin.design.candidate_specs import candidates_help
 from gough_pin.errors import GoughPinError
 from gough_pin.fileio import check_distinct, output_group, require_suffix
 from gough_pin.plotting import FIGURE_SUFFIXES
@@ -914,9 +915,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--urdf", help=PLATFORM_HELP)
     plan.add_argument("-n", type=_integer(1), default=18, help="number of poses")
     plan.add_argument("--candidates", default="corners",
-                      help="corners | boundary | vertices | random:K | poses.csv, or a union "
-                      "with +; corners too few for N fall back to the vertices of the "
-                      "feasible set")
+                      help=candidates_help())
     plan.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     plan.add_argument("--method", default="convex-detmax",
@@ -1033,9 +1032,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--urdf", help=PLATFORM_HELP)
     compare.add_argument("-n", type=_integer(1), default=18, help="number of poses per plan")
     compare.add_argument("--candidates", default="corners",
-                         help="corners | boundary | vertices | random:K | poses.csv, or a "
-                         "union with +; corners too few for N fall back to the vertices "
-                         "of the feasible set")
+                         help=candidates_help())
     compare.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     compare.add_argument("--methods", default="random,detmax,convex,convex-detmax,"
@@ -1053,9 +1050,7 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--urdf", help=PLATFORM_HELP)
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
     accuracy.add_argument("--candidates", default="corners",
-                          help="corners | boundary | vertices | random:K | poses.csv, or a "
-                          "union with +; corners too few for N fall back to the vertices "
-                          "of the feasible set")
+                          help=candidates_help())
     accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],

@@ -43,6 +43,7 @@ from gough_pin.calibration.identification import default_prior_std, pose_covaria
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.observability import block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
+from gough_pin.design.information import log_det
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
 from gough_pin.platform import Platform
@@ -90,9 +91,7 @@ def prior_precision(prior_std_m: FloatArray | None = None, covariance_m2: FloatA
 
 def posterior_log_det(rows: FloatArray, precision: FloatArray) -> float:
     """:math:`\\log\\det(\\sum_k F_k^TF_k + P)` of an exact design's rows ``(N, 6, 42)``."""
-    information = np.einsum("kia,kib->ab", rows, rows) + precision
-    sign, value = np.linalg.slogdet(information)
-    return float(value) if sign > 0 else -np.inf
+    return log_det(np.einsum("kia,kib->ab", rows, rows) + precision)
 
 
 @dataclass(frozen=True)
@@ -116,10 +115,9 @@ def relaxation_gap(rows: FloatArray, precision: FloatArray, weights: FloatArray,
                    ) -> tuple[float, float]:
     """:math:`(\\phi(w), N(\\max_k d_k - \\sum_k w_k d_k))` of weights ``w``."""
     information = n * np.einsum("k,kia,kib->ab", weights, rows, rows) + precision
-    sign, value = np.linalg.slogdet(information)
     inverse = np.linalg.inv(information)
     d = np.einsum("kia,ab,kib->k", rows, inverse, rows, optimize=True)
-    return float(value), float(max(0.0, n * (d.max() - weights @ d)))
+    return log_det(information), float(max(0.0, n * (d.max() - weights @ d)))
 
 
 def solve_bayesian_relaxation(rows: FloatArray, precision: FloatArray, n: int

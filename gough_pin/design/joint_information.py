@@ -9,10 +9,11 @@ rank-one blocks.  With the whitened factor :math:`A_k = L_k^{-1}J_k` (:math:`V_k
 
 the block-factor form of :mod:`gough_pin.design.information`.  Everything else is written once
 for that form: the relaxation (:func:`gough_pin.design.approximate.solve_d_optimal_joint`:
-Newton on a working set, the multiplicative algorithm as fallback), DETMAX with rank-six
-updates (:func:`gough_pin.design.exact.detmax`) and the certificate
+Newton on a working set, the multiplicative algorithm as fallback: the one relaxation solver
+family, whose per-leg block-diagonal case is a fast path of the same code), DETMAX with
+rank-six updates (:func:`gough_pin.design.exact.detmax`) and the certificate
 (:func:`gough_pin.design.certificate.assemble_certificate`).  The names below are kept for
-the modules, notebooks and benchmarks that import them from here.
+the modules, notebooks and benchmarks that import them from here; no solver lives here.
 """
 
 from __future__ import annotations
@@ -22,15 +23,9 @@ import numpy as np
 from gough_pin.calibration.identification import pose_covariances
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
-from gough_pin.design.approximate import (
-    JointDesign,
-    multiplicative_d_optimal,
-    solve_d_optimal_fast,
-    solve_d_optimal_joint,
-)
+from gough_pin.design.approximate import JointDesign, solve_d_optimal_joint
 from gough_pin.design.exact import detmax
 from gough_pin.design.information import BlockFactorSet, log_det
-from gough_pin.errors import SolverError
 from gough_pin.geometry import Geometry
 from gough_pin.pose import FloatArray
 
@@ -55,20 +50,3 @@ def detmax_joint(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: b
     """DETMAX (simple exchange, rank-r updates) on block factors: the indices, sorted."""
     return detmax(candidates, start, "D", allow_repeats, max_iterations,
                   max_excursion=1).indices
-
-
-def _newton_d_optimal(candidates: BlockFactorSet, w: FloatArray, tolerance: float
-                      ) -> JointDesign | None:
-    """The Newton member of the family alone (``None`` if it does not certify); ``w`` is
-    ignored (the solver warm-starts from the uniform design).  For the benchmarks."""
-    try:
-        design = solve_d_optimal_fast(candidates, tolerance=tolerance)
-    except SolverError:
-        return None
-    d = candidates.variances(np.linalg.inv(candidates.information(design.weights)))
-    return JointDesign(weights=design.weights, log_det=design.log_det,
-                       max_variance=float(d.max()), iterations=design.iterations,
-                       parameters=candidates.parameters, solver=design.solver)
-
-
-_multiplicative_d_optimal = multiplicative_d_optimal

@@ -19,7 +19,6 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,8 +32,8 @@ from gough_pin.calibration.observability import Observability, block_observabili
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.csv_table import SI, Units
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
+from gough_pin.design.candidate_specs import UNION, parse_candidates_spec
 from gough_pin.design.candidates import (
-    corner_poses,
     poses_from_csv,
     random_feasible_poses,
     readings_from_csv,
@@ -42,7 +41,6 @@ from gough_pin.design.candidates import (
 from gough_pin.design.certificate import Certificate, assemble_certificate
 from gough_pin.design.continuous_certificate import (
     continuous_bound,
-    edge_poses,
     maximize_variance,
     variance_at,
     with_proven_bound,
@@ -90,14 +88,16 @@ DEFAULT_STROKE_MARGIN = 0.005
 def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArray = "corners",
                     seed: int = 0, stroke_margin: float = DEFAULT_STROKE_MARGIN,
                     units: Units = SI) -> Candidates:
-    """``"corners"``, ``"random:K"``, a CSV path, an array of poses, or a union of specs joined
-    by ``+`` (e.g. ``"corners+random:10000"``) -> feasible candidates.  The corners keep
+    """A spec of the candidate registry (:mod:`gough_pin.design.candidate_specs`:
+    ``"corners"``, ``"boundary"``, ``"vertices"``, ``"random:K"``, any registered generator,
+    a CSV path), an array of poses, or a union of specs joined by ``+`` (e.g.
+    ``"corners+random:10000"``) -> feasible candidates.  The corners keep
     ``stroke_margin`` (a fraction of the stroke) from the stroke ends; a CSV's unitless
     columns are in ``units`` (:mod:`gough_pin.csv_table`)."""
-    if isinstance(spec, str) and "+" in spec:
-        parts = [make_candidates(platform, part, seed=seed, stroke_margin=stroke_margin,
+    if isinstance(spec, str) and UNION in spec:
+        parts = [make_candidates(platform, term.text, seed=seed, stroke_margin=stroke_margin,
                                  units=units)
-                 for part in spec.split("+")]
+                 for term in parse_candidates_spec(spec)]  # every term checked first
         stacked = np.vstack([part.poses for part in parts])
         scale = np.array([platform.length_scale_m] * 3 + [1.0] * 3)
         _, first = np.unique(np.round(stacked / scale, 9), axis=0, return_index=True)
@@ -108,42 +108,22 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
                           sum(part.dropped_infeasible for part in parts))
     if isinstance(spec, np.ndarray):
         poses, description = np.asarray(spec, dtype=float), f"{len(spec)} given poses"
-    elif str(spec) == "corners":
-        corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
-        margin = f", {stroke_margin:.2%} stroke margin" if stroke_margin else ""
-        return Candidates(corners.poses, f"corners ({corners.n_corners_feasible} of "
-                          f"{corners.n_corners} feasible{margin})", corners.n_corners -
-                          corners.n_corners_feasible, stroke_margin)
-    elif str(spec) == "boundary":
-        corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
-        edges = edge_poses(platform, stroke_margin=stroke_margin)
-        both = np.vstack([corners.poses, edges])
-        return Candidates(both, f"boundary ({corners.poses.shape[0]} corners + "
-                          f"{edges.shape[0]} edge poses)", 0, stroke_margin)
-    elif str(spec) == "vertices":
-        found = vertex_poses(platform, seed=seed, stroke_margin=stroke_margin)
-        return Candidates(found.poses, f"vertices ({found.vertices.shape[0]} vertices + "
-                          f"{found.edges.shape[0]} edge points of the feasible set)", 0,
-                          stroke_margin)
-    elif str(spec).startswith("random:"):
-        try:
-            count = int(str(spec).split(":", 1)[1])
-        except ValueError:
-            raise DesignError(f"candidates 'random:K' needs an integer K, got {spec!r}") from None
-        if count < 1:
-            raise DesignError(f"candidates 'random:K' needs K >= 1, got {count}")
-        return Candidates(random_feasible_poses(platform, count, seed=seed),
-                          f"random:{count} (seed {seed})")
-    else:
-        path = Path(spec)
-        if path.suffix.lower() != ".csv":
-            raise DesignError(f"candidates must be 'corners', 'random:K' or a .csv file of "
-                              f"poses; got {spec!r}")
-        poses, description = poses_from_csv(path, units), f"file {path}"
-        readings = readings_from_csv(path, units)
-        if readings is not None:  # measured rows: the robot was commanded by these readings
-            poses = _nominal_poses_of(platform, readings, poses)
-            description += " (nominal poses of its readings)"
+    else:  # one term of the registry's spec language (gough_pin.design.candidate_specs)
+        (term,) = parse_candidates_spec(str(spec))
+        if term.is_file:
+            path = term.argument
+            poses, description = poses_from_csv(path, units), f"file {path}"
+            readings = readings_from_csv(path, units)
+            if readings is not None:  # measured rows: the robot was commanded by these
+                poses = _nominal_poses_of(platform, readings, poses)
+                description += " (nominal poses of its readings)"
+        else:
+            generator = term.generator
+            made = generator.make(platform, term.argument, seed=seed,
+                                  stroke_margin=stroke_margin)
+            if generator.feasible_by_construction:
+                return made
+            poses, description = np.asarray(made.poses, dtype=float), made.description
     poses = _onto_stroke_ends(platform, poses)
     report = platform.feasibility(poses)
     feasible = report.feasible
