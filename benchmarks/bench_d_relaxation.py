@@ -35,6 +35,7 @@ def _main_solver(main_root: Path):
     spec = importlib.util.spec_from_file_location(
         "main_approximate", main_root / "gough_pin" / "design" / "approximate.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules["main_approximate"] = module  # dataclasses look their module up
     spec.loader.exec_module(module)
     return module.solve_d_optimal_fast
 

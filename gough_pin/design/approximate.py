@@ -88,14 +88,12 @@ class _Criterion:
             return float(candidates.parameters)
         return float(np.trace(inverse, axis1=-2, axis2=-1).sum())
 
-    def gradient_and_hessian(self, candidates: BlockFactorSet, inverse: FloatArray,
-                             index: np.ndarray) -> tuple[FloatArray, FloatArray]:
+    def hessian(self, candidates: BlockFactorSet, inverse: FloatArray, index: np.ndarray
+                ) -> FloatArray:
+        """The Hessian on ``index`` (the gradient there is :meth:`gradient`'s)."""
         if self.name == "D":
-            return (candidates.variances(inverse, index),
-                    -candidates.pair_products(inverse, inverse, index))
-        square = inverse @ inverse
-        return (candidates.variances(square, index),
-                -2.0 * candidates.pair_products(inverse, square, index))
+            return -candidates.pair_products(inverse, inverse, index)
+        return -2.0 * candidates.pair_products(inverse, inverse @ inverse, index)
 
     def multiplicative(self, w: FloatArray, d: FloatArray, target: float) -> FloatArray:
         updated = w * d / target if self.name == "D" else w * np.sqrt(d)
@@ -171,7 +169,7 @@ def _newton_on_support(criterion: _Criterion, rows: BlockFactorSet, weights: Flo
             else:
                 break
             continue
-        d, hessian = criterion.gradient_and_hessian(rows, inverse, index)
+        d, hessian = d_all[index], criterion.hessian(rows, inverse, index)
         step = np.zeros_like(w)
         step[index] = _newton_direction(hessian, d)
         shrinking = step < 0
