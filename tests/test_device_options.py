@@ -11,7 +11,7 @@ import yaml
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.cli_devices import DEVICE_UNSUPPORTED, _split_holdout
+from gough_pin.cli.devices import DEVICE_UNSUPPORTED, _split_holdout
 from gough_pin.measurements import READING_COLUMNS, read_measurements_csv
 
 #: A value for each listed option that differs from its default.

@@ -407,7 +407,7 @@ def test_points_rank_rule_both_sides(points_setup, tmp_path, capsys):
     30-pose plan) are written without a prior too."""
     import json
 
-    from gough_pin.cli_devices import minimum_device_poses
+    from gough_pin.cli.devices import minimum_device_poses
 
     platform = gough_pin.load_platform()
     home = platform.geometry.home_pose

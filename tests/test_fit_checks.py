@@ -306,7 +306,7 @@ def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
 
 
 def test_the_poor_fit_threshold_is_one_for_both_paths():
-    from gough_pin import cli_devices
+    from gough_pin.cli import devices as cli_devices
     from gough_pin.calibration import validation
 
     assert validation.POOR_FIT_P_VALUE == SIGNIFICANCE

@@ -2,8 +2,7 @@
 unknown``): calibrate, simulate and predict by the forward method.
 
 Kept apart from :mod:`gough_pin.cli` (which parses the options and calls these) so that the
-inverse-method commands read as before.
-"""
+inverse-method commands read as before."""
 
 from __future__ import annotations
 
@@ -136,7 +135,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         rows, readings, file_lines = rows[keep], readings[keep], file_lines[keep]
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     from gough_pin import resources
-    from gough_pin.cli import announce_long_fit
+    from gough_pin.cli.options import announce_long_fit
 
     announce_long_fit(len(readings), resources.DEVICE_SECONDS_PER_ROW)
     held_mask = np.zeros(len(readings), dtype=bool)
@@ -230,7 +229,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         report["text"] = "\n".join(lines)
         if drift.drifted:
             warnings.append(drift.summary())
-    from gough_pin.cli_report import forward_certificate
+    from gough_pin.cli.report import forward_certificate
 
     report["certificate"] = forward_certificate(args, platform, device, readings, rows, fit,
                                                 held_rows, noise, prior, first_line)

@@ -2,8 +2,7 @@
 for it (:mod:`gough_pin.calibration.certificate_record`).
 
 Kept apart from :mod:`gough_pin.cli`, which registers the command and calls
-:func:`inverse_certificate` / :func:`forward_certificate` from ``calibrate``.
-"""
+:func:`inverse_certificate` / :func:`forward_certificate` from ``calibrate``."""
 
 from __future__ import annotations
 
@@ -90,7 +89,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
         units = ["m"] * 3 + ["rad"] * 3
         measures = "platform pose (device frame)"
         extra_instrument = {}
-    from gough_pin.cli_devices import forward_options
+    from gough_pin.cli.devices import forward_options
 
     options = forward_options(args)
     return certificate_record(

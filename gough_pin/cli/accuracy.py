@@ -1,0 +1,87 @@
+"""``gough-pin accuracy``: the predicted accuracy against the number of poses,
+without and with repeats (no simulation)."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+
+from gough_pin.cli.options import (
+    PLATFORM_HELP,
+    add_noise_options,
+    candidates_of,
+    check_plan_size,
+    noise_of,
+    platform_inputs,
+    platform_of,
+)
+from gough_pin.errors import GoughPinError
+from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.units import format_length
+
+EPILOG = "example: gough-pin accuracy --counts 8:80:4 --out acc.json --plot acc.png"
+
+
+def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.ArgumentParser:
+    """Register ``accuracy`` with the ``add(name, handler, help)`` of
+    :func:`gough_pin.cli.build_parser`."""
+    accuracy = add("accuracy", cmd_accuracy, "predicted accuracy against the number of poses, "
+                   "without and with repeats (no simulation)")
+    accuracy.add_argument("--urdf", help=PLATFORM_HELP)
+    accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
+    accuracy.add_argument("--candidates", default="corners",
+                          help="corners | boundary | vertices | random:K | poses.csv, or a "
+                          "union with +; corners too few for N fall back to the vertices "
+                          "of the feasible set")
+    accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
+                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
+    accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
+                          help="design criterion of each plan")
+    add_noise_options(accuracy)
+    accuracy.add_argument("--out", required=True, help="JSON to write (.json)")
+    accuracy.add_argument("--plot", help="also write the curves (.png, .pdf or .svg)")
+    accuracy.epilog = EPILOG
+    return accuracy
+
+
+def cmd_accuracy(args: argparse.Namespace) -> int:
+    from gough_pin.design.sizing import accuracy_curve
+    from gough_pin.fileio import write_json_atomic
+
+    require_suffix(args.out, (".json",), "--out")
+    require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
+    check_distinct(platform_inputs(args), {"--out": args.out, "--plot": args.plot})
+    try:
+        first, last, step = (int(v) for v in args.counts.split(":"))
+    except ValueError:
+        raise GoughPinError(f"--counts must be FIRST:LAST:STEP, got {args.counts!r}") from None
+    if not 7 <= first <= last or step < 1:
+        raise GoughPinError(f"--counts {args.counts}: need 7 <= FIRST <= LAST and STEP >= 1")
+    check_plan_size(f"--counts {args.counts}", last)
+    planned = 2 * sum(range(first, last + 1, step))  # distinct and with repeats
+    from gough_pin import resources
+
+    resources.check_fits(f"--counts {args.counts} ({planned:,} poses planned in all)", planned,
+                         "poses planned in all", resources.plan_bytes,
+                         cap=10 * resources.MAX_PLAN_POSES)
+    platform = platform_of(args)
+    curve = accuracy_curve(platform, range(first, last + 1, step),
+                           candidates=candidates_of(args, platform),
+                           criterion=args.criterion, noise=noise_of(args))
+    with output_group():
+        write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
+        if args.plot:
+            from gough_pin.design.sizing_plot import plot_accuracy_curve
+
+            plot_accuracy_curve(curve, args.plot)
+    print("   N  distinct: mean std / pose error     with repeats: mean std / pose error")
+    by_n = {a.n_poses: a for a in curve.distinct}
+    for item in curve.repeats:
+        d = by_n.get(item.n_poses)
+        left = (f"{format_length(d.mean_parameter_std_m):>10} / {format_length(d.pose_error_m):>10}"
+                if d else f"{'-':>10} / {'-':>10}")
+        print(f"{item.n_poses:4d}  {left}     {format_length(item.mean_parameter_std_m):>10} / "
+              f"{format_length(item.pose_error_m):>10}")
+    print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
+    return 0
