@@ -16,7 +16,8 @@ from gough_pin.measurements import READING_COLUMNS, read_measurements_csv
 
 #: A value for each listed option that differs from its default.
 SET_TO = {"--prove-bound": "5", "--information": "joint", "--plot": "{tmp}/picture.png",
-          "--estimator": "per-leg"}
+          "--estimator": "per-leg", "--solver": "cvxpy", "--n-starts": "5",
+          "--target-std": "1e-4"}
 
 
 @pytest.fixture(scope="module")

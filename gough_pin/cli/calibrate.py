@@ -161,6 +161,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
           + (f" and {args.plot}" if args.plot else "") + user_files)
     return 0
 
+
 def _check_calibration_rows(path: str) -> None:
     """Refuse a measurement file with more rows than fit (counted before it is parsed)."""
     from gough_pin import resources

@@ -42,7 +42,25 @@ def device_of(args: argparse.Namespace) -> Device | None:
         return PointsDevice(read_targets(args.targets))
     if getattr(args, "targets", None):
         raise GoughPinError("--targets is for --device points")
+    if getattr(args, "targets_known", False):
+        raise GoughPinError("--targets-known is for --device points (a pose device has no "
+                            "targets)")
     return PoseDevice() if uses_forward_method(args) else None
+
+
+def refuse_known_unknowns(args: argparse.Namespace, command: str) -> None:
+    """The device Monte Carlo (:func:`~gough_pin.calibration.device_experiments.
+    device_monte_carlo`) identifies the device frame and the targets: refuse, with one line,
+    ``--device-frame known`` / ``--targets-known`` for the commands that run it."""
+    options = forward_options(args)
+    frame = "--device-frame known" if getattr(args, "device_frame", None) else \
+        "a known device frame (the pose device's default: give --device-frame unknown)"
+    for option, known in ((frame, not options["device_frame_unknown"]),
+                          ("--targets-known", getattr(args, "targets_known", False))):
+        if known:
+            raise GoughPinError(f"{command} with a measuring device: {option} is not supported "
+                                "(the device Monte Carlo identifies the device frame and the "
+                                "targets); leave it out")
 
 
 #: Options of the inverse method's path that a measuring device does not honour (yet), by
@@ -51,8 +69,15 @@ def device_of(args: argparse.Namespace) -> Device | None:
 DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
     "plan": (("--prove-bound", "prove_bound", 0.0, "the proven bound covers the pose "
               "instrument's per-leg and joint information only"),
-             ("--information", "information", "per-leg", "a device plan is always on its own "
-              "forward-method information")),
+             ("--information", "information", None, "a device plan is always on its own "
+              "forward-method information"),
+             ("--estimator", "estimator", None, "a device plan is always on its own "
+              "forward-method information"),
+             ("--solver", "solver", "auto", "the device information has its own relaxation "
+              "(Newton + multiplicative, KW-certified)"),
+             ("--n-starts", "n_starts", 40, "a device plan has no sqp method"),
+             ("--target-std", "target_std", None, "the sizing predicts the pose instrument's "
+              "accuracy; give -n")),
     "simulate": (("--plot", "plot", None, "the per-parameter plot is drawn for the pose "
                   "instrument's Monte Carlo only"),
                  ("--estimator", "estimator", "gls", "a device is fitted by the forward "

@@ -23,6 +23,7 @@ CANDIDATE_UNITS_HELP = ("units of a --candidates CSV's unitless columns, e.g. mm
 def platform_of(args: argparse.Namespace) -> gough_pin.Platform:
     return gough_pin.load_platform(getattr(args, "urdf", None))
 
+
 def platform_inputs(args: argparse.Namespace) -> dict[str, object]:
     """The files that ``--urdf`` reads (the URDF and its side file, or a geometry YAML)."""
     from gough_pin.urdf import side_file_path
@@ -35,12 +36,16 @@ def platform_inputs(args: argparse.Namespace) -> dict[str, object]:
         files["its side file"] = side_file_path(path)
     return files
 
+
 def candidates_of(args: argparse.Namespace, platform: gough_pin.Platform) -> object:
     """``--candidates`` as given, or, with ``--units``, the candidates made here so that a
     CSV's unitless columns are read in those units (same seed and stroke margin as the
     planner would use)."""
     if getattr(args, "units", None) is None:
         return args.candidates
+    if ".csv" not in str(args.candidates).lower():
+        raise GoughPinError(f"--units {args.units} gives the units of a --candidates CSV's "
+                            f"unitless columns; --candidates {args.candidates} reads no CSV")
     from gough_pin.csv_table import parse_units
     from gough_pin.design.planner import DEFAULT_STROKE_MARGIN, make_candidates
 
@@ -48,11 +53,13 @@ def candidates_of(args: argparse.Namespace, platform: gough_pin.Platform) -> obj
                            stroke_margin=getattr(args, "stroke_margin", DEFAULT_STROKE_MARGIN),
                            units=parse_units(args.units))
 
+
 def noise_of(args: argparse.Namespace) -> object:
     from gough_pin.calibration.simulation import NoiseModel
 
     return NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
                       reading_m=args.reading_noise, distribution=args.distribution)
+
 
 def check_plan_fits(platform: gough_pin.Platform, poses: np.ndarray, payload: dict,
                     plan_path: str) -> None:
@@ -74,12 +81,14 @@ def check_plan_fits(platform: gough_pin.Platform, poses: np.ndarray, payload: di
             f"this platform ({'; '.join(report.violations(k)[:2])}); {bad.size} of "
             f"{len(poses)} poses are not (angles in rad? a plan for another platform?)")
 
+
 def check_plan_size(request: str, n_poses: int) -> None:
     """Refuse a plan of ``n_poses`` poses that cannot fit (:mod:`gough_pin.resources`)."""
     from gough_pin import resources
 
     resources.check_fits(request, n_poses, "poses", resources.plan_bytes,
                          cap=resources.MAX_PLAN_POSES)
+
 
 def check_trials(trials: int, n_poses: int | None) -> None:
     """Refuse a Monte Carlo study that cannot fit: the work cap first (no file read yet),
@@ -94,6 +103,7 @@ def check_trials(trials: int, n_poses: int | None) -> None:
                          lambda t: resources.monte_carlo_bytes(t, n_poses),
                          cap=resources.MAX_TRIALS)
 
+
 def announce_long_fit(rows: int, seconds_per_row: float | None = None) -> None:
     """Before a long, silent fit (read and checked data): a line saying how long to expect
     (when it is about 10 s or more)."""
@@ -104,6 +114,7 @@ def announce_long_fit(rows: int, seconds_per_row: float | None = None) -> None:
     if rows * per_row >= resources.LONG_CALIBRATION_ROWS * resources.CALIBRATION_SECONDS_PER_ROW:
         print(f"calibrate: {rows:,} rows: expect about {rows * per_row:.0f} s",
               file=sys.stderr, flush=True)
+
 
 def prior_arg(text: str) -> float | None:
     """``--prior-std``: a number of metres, or ``none`` for no prior."""
@@ -117,11 +128,13 @@ def prior_arg(text: str) -> float | None:
         raise GoughPinError(f"--prior-std must be > 0 m, got {text!r}")
     return value
 
+
 def add_estimator_option(command: argparse.ArgumentParser) -> None:
     command.add_argument("--estimator", default="gls", choices=["gls", "per-leg"],
                          help="gls: joint fit of the 42 parameters with each pose's 6x6 noise "
                          "covariance (the pose noise is shared by the six legs); per-leg: "
                          "Daney's six independent fits")
+
 
 def add_device_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--device", default="pose", choices=["pose", "points"],
@@ -139,6 +152,7 @@ def add_device_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--encoder-gains", action="store_true",
                          help="also identify six encoder scale factors (forward method)")
 
+
 def add_noise_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--position-noise", type=number(), default=1e-5,
                          help="pose position noise [m]")
@@ -149,6 +163,7 @@ def add_noise_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--distribution", default="uniform", choices=["uniform", "gaussian"],
                          help="noise figures are half-widths (uniform) or std (gaussian)")
 
+
 def integer(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
     """argparse type: an integer in ``[minimum, maximum]``."""
     def parse(text: str) -> int:
@@ -158,6 +173,7 @@ def integer(minimum: int, maximum: int | None = None) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"must be {bound}, got {value}")
         return value
     return parse
+
 
 def _integer_value(text: str) -> int:
     """An integer written as ``1000`` or ``1e6`` (an integral number in float notation)."""
@@ -173,6 +189,7 @@ def _integer_value(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer")
     return int(number)
 
+
 def number(positive: bool = False) -> Callable[[str], float]:
     """argparse type: a finite number >= 0 (> 0 when ``positive``)."""
     def parse(text: str) -> float:
@@ -186,6 +203,7 @@ def number(positive: bool = False) -> Callable[[str], float]:
         return value
     return parse
 
+
 class DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
     """Shows ``(default: X)`` where there is a default worth showing (not None / False, and
     not already described in the help text)."""
@@ -196,12 +214,14 @@ class DefaultsFormatter(argparse.ArgumentDefaultsHelpFormatter):
             return text
         return super()._get_help_string(action)
 
+
 def fraction(text: str) -> float:
     """argparse type: a fraction in [0, 0.5)."""
     value = number()(text)
     if value >= 0.5:
         raise argparse.ArgumentTypeError(f"must be a fraction in [0, 0.5), got {text}")
     return value
+
 
 PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
 

@@ -57,9 +57,13 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
     plan.add_argument("--stroke-margin", type=fraction, default=0.005,
                       help="keep the corner candidates' legs this fraction of the stroke "
                       "from the hard stops")
-    plan.add_argument("--information", default="per-leg", choices=["per-leg", "joint"],
-                      help="plan on the block-diagonal per-leg information (fast) or on the "
-                      "joint information the GLS estimator has (D criterion)")
+    plan.add_argument("--estimator", choices=["per-leg", "gls"],
+                      help="the estimator whose information the plan maximises: per-leg "
+                      "(default; the paper's block-diagonal information, every leg row "
+                      "alike, noise-free) or gls (the joint information of the GLS fit, "
+                      "weighted by the noise options; D criterion)")
+    plan.add_argument("--information", choices=["per-leg", "joint"],
+                      help="deprecated name of --estimator (joint = gls)")
     plan.add_argument("--allow-repeats", action="store_true", help="allow a pose twice")
     plan.add_argument("--bayesian", action="store_true",
                       help="Bayesian D: maximise log det(sum F'F + S^-2), the posterior "
@@ -74,7 +78,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
                       "continuous workspace by interval branch-and-bound within SECONDS "
                       "(per-leg and joint information); without it the continuous figure is "
                       "a local search's estimate")
-    plan.add_argument("--n-starts", type=integer(1), default=40,
+    plan.add_argument("--n-starts", type=integer(1), default=DEFAULT_N_STARTS,
                       help="SQP multistarts (method sqp)")
     plan.add_argument("--seed", type=seed, default=0, help="random seed")
     plan.add_argument("--out", default="plan.json", help="plan file to write (.json)")
@@ -101,6 +105,16 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     if with_device:
         raise DesignError("--bayesian/--after plan the inverse method (leg readings and "
                           "poses); not with a measuring device")
+    for option, given, why in (
+            ("--estimator per-leg", plan_estimator(args) == "per-leg" and (
+                args.estimator or args.information), "it is on the joint (GLS) information"),
+            ("--solver", args.solver != "auto", "it has its own relaxation"),
+            ("--n-starts", args.n_starts != DEFAULT_N_STARTS, "it has no sqp method"),
+            ("--plot", args.plot, "the plan picture is drawn for the optimal designs"),
+            ("--sheet", args.sheet, "make the sheet from a plain plan")):
+        if given:
+            raise DesignError(f"{option} is not supported with --bayesian/--after: {why}; "
+                              "leave it out")
     covariance, source = None, str(platform.source)
     if args.after:
         after = prior_after(args.after)
@@ -119,6 +133,55 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     print(f"wrote {args.out}")
     return 0
 
+
+#: ``--n-starts`` default (SQP multistarts).
+DEFAULT_N_STARTS = 40
+#: The noise options and their defaults (a value other than the default is "given").
+NOISE_DEFAULTS = {"--position-noise": ("position_noise", 1e-5),
+                  "--angle-noise-deg": ("angle_noise_deg", 0.01),
+                  "--reading-noise": ("reading_noise", 1e-5),
+                  "--distribution": ("distribution", "uniform")}
+
+
+def plan_estimator(args: argparse.Namespace) -> str:
+    """``--estimator`` (``per-leg``, the default: the paper's plan; ``gls``: on the joint
+    information the GLS estimator has), or its deprecated alias ``--information``
+    (``joint`` = ``gls``); both given and disagreeing is refused."""
+    from gough_pin.errors import DesignError
+
+    alias = {"per-leg": "per-leg", "joint": "gls"}.get(args.information)
+    if args.estimator and alias and args.estimator != alias:
+        raise DesignError(f"--estimator {args.estimator} and --information {args.information} "
+                          "disagree (--information is the deprecated name of --estimator: "
+                          "joint = gls); give --estimator only")
+    return args.estimator or alias or "per-leg"
+
+
+def given_noise(args: argparse.Namespace) -> list[str]:
+    """The noise options set to something other than their default."""
+    return [option for option, (attribute, default) in NOISE_DEFAULTS.items()
+            if getattr(args, attribute) != default]
+
+
+def refuse_ignored_plan_options(args: argparse.Namespace, estimator: str) -> None:
+    """Refuse, with one line, a pose-instrument plan option that would change nothing."""
+    from gough_pin.errors import DesignError
+
+    noise = given_noise(args)
+    if noise and estimator == "per-leg" and args.target_std is None:
+        raise DesignError(f"{', '.join(noise)}: the per-leg plan (the paper's) weighs every leg "
+                          "row alike, so the noise does not enter it; --estimator gls plans on "
+                          "the joint information weighted by the noise (or --target-std sizes "
+                          "N by the noise)")
+    if estimator == "gls" and args.solver != "auto":
+        raise DesignError("--solver chooses the per-leg relaxation's solver; the joint (GLS) "
+                          "information has its own (Newton + multiplicative, KW-certified): "
+                          "leave it out")
+    if args.n_starts != DEFAULT_N_STARTS and args.method != "sqp":
+        raise DesignError(f"--n-starts is the number of SQP multistarts: it needs --method "
+                          f"sqp, not {args.method}")
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
@@ -132,6 +195,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.plan_file import write_plan
 
     platform = platform_of(args)
+    from gough_pin.cli.devices import device_of, forward_options
+
+    device = device_of(args)
+    estimator = plan_estimator(args)
+    if device is not None:
+        from gough_pin.cli.devices import refuse_unsupported
+
+        refuse_unsupported(args, "plan")
+    elif not (args.bayesian or args.after):
+        refuse_ignored_plan_options(args, estimator)
     candidates = candidates_of(args, platform)
     n = args.n
     if args.target_std is not None:
@@ -145,22 +218,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
               f"{format_length(reached.mean_parameter_std_m)} <= "
               f"{format_length(args.target_std)} (pose error over the workspace "
               f"{format_length(reached.pose_error_m)})")
-    from gough_pin.cli.devices import device_of, forward_options
-
-    device = device_of(args)
-    if device is not None:
-        from gough_pin.cli.devices import refuse_unsupported
-
-        refuse_unsupported(args, "plan")
     if args.bayesian or args.after:
         return _plan_bayesian_cli(args, platform, n, device is not None)
+    options = forward_options(args)
     result = plan(platform, n=n, candidates=candidates, method=args.method,
                   criterion=args.criterion, seed=args.seed, allow_repeats=args.allow_repeats,
                   solver=args.solver, n_starts=args.n_starts, stroke_margin=args.stroke_margin,
-                  information=args.information, device=device,
-                  encoder_gains=forward_options(args)["encoder_gains"],
-                  noise=noise_of(args) if device is not None else None,
-                  prove_bound_s=args.prove_bound)
+                  information="joint" if estimator == "gls" else "per-leg", device=device,
+                  encoder_gains=options["encoder_gains"],
+                  noise=noise_of(args) if device is not None or estimator == "gls" else None,
+                  prove_bound_s=args.prove_bound,
+                  device_frame_unknown=options["device_frame_unknown"],
+                  targets_unknown=options["targets_unknown"])
     sheet = None
     if args.sheet:
         from gough_pin.sheet import make_sheet

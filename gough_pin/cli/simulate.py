@@ -118,6 +118,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     device = cli_devices.device_of(args)
     if device is not None:
         cli_devices.refuse_unsupported(args, "simulate")
+        cli_devices.refuse_known_unknowns(args, "simulate")
         return cli_devices.simulate(args, platform, device, poses, noise, prior, truth)
     result = monte_carlo(platform, poses, trials=args.trials, seed=args.seed,
                          perturbation_m=args.perturbation, noise=noise, prior_std_m=prior,

@@ -60,8 +60,10 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 class _Terminated(KeyboardInterrupt):
     """SIGTERM while viewing: unwinds like Ctrl-C (closing the server), but exits 0."""
 
+
 def _raise_terminated(signum: int, frame: object) -> None:
     raise _Terminated
+
 
 def cmd_view(args: argparse.Namespace) -> int:
     # a kill must still stop the meshcat server: turn SIGTERM into an exception before any
@@ -74,6 +76,7 @@ def cmd_view(args: argparse.Namespace) -> int:
         return 0
     finally:
         signal.signal(signal.SIGTERM, previous)
+
 
 def _view(args: argparse.Namespace) -> int:
     from gough_pin.plan_file import read_plan
@@ -130,8 +133,10 @@ def _view(args: argparse.Namespace) -> int:
         _serve(viewer, args.seconds)
     return 0
 
+
 #: How often a live ``view`` checks that its meshcat server is still running [s].
 SERVER_POLL_S = 0.5
+
 
 def _serve(viewer: object, seconds: float | None) -> None:
     """Wait ``seconds`` (``None``: until Ctrl-C) while the meshcat server runs; a server that

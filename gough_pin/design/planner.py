@@ -30,7 +30,7 @@ from gough_pin.calibration.identifiability import IdentifiabilityReport, identif
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
-from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.csv_table import SI, Units
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
 from gough_pin.design.candidates import (
@@ -380,26 +380,31 @@ def _block_design(rows: BlockFactorSet, n: int, method: str, seed: int,
 def _plan_joint(platform: Platform, n: int,
                 candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
                 criterion: str, seed: int, allow_repeats: bool, stroke_margin: float,
-                prove_bound_s: float = 0.0) -> Plan:
-    """:func:`plan` on the joint (GLS) information: D criterion, candidate methods."""
+                prove_bound_s: float = 0.0, noise: NoiseModel | None = None,
+                continuous_certificate: bool = True) -> Plan:
+    """:func:`plan` on the joint (GLS) information under ``noise`` (default the paper's):
+    D criterion, candidate methods."""
     criterion = check_criterion(criterion)
     if criterion not in ("D", "O1") or method == "sqp":
         raise DesignError("planning on the joint information supports the D (O1) criterion "
                           "and the candidate methods (convex-detmax, convex, detmax, random)")
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
-    joint = JointCandidateSet.from_poses(platform.geometry, pool.poses)
+    noise = PAPER_NOISE if noise is None else noise
+    joint = JointCandidateSet.from_poses(platform.geometry, pool.poses, noise)
     relaxation, indices, seconds, inverse = _block_design(joint, n, method, seed, allow_repeats)
     poses = pool.poses[indices]
 
     def joint_variance(candidate_poses: FloatArray) -> FloatArray:
-        return JointCandidateSet.from_poses(platform.geometry, candidate_poses).variances(
-            inverse)
+        return JointCandidateSet.from_poses(platform.geometry, candidate_poses,
+                                            noise).variances(inverse)
 
     bound = maximize_variance(platform, pool.poses, joint.variances(inverse), joint_variance,
-                              stroke_margin=pool.stroke_margin)
-    certificate = assemble_certificate(joint, relaxation.weights, indices, bound.max_variance,
-                                       bound.efficiency_bound)
-    if prove_bound_s > 0:
+                              stroke_margin=pool.stroke_margin) if continuous_certificate \
+        else None
+    certificate = assemble_certificate(joint, relaxation.weights, indices,
+                                       None if bound is None else bound.max_variance,
+                                       None if bound is None else bound.efficiency_bound)
+    if prove_bound_s > 0 and bound is not None:
         certificate = with_proven_bound(
             certificate, platform, JointVariance(platform.geometry, inverse), joint_variance,
             bound, pool.stroke_margin, prove_bound_s)
@@ -409,7 +414,7 @@ def _plan_joint(platform: Platform, n: int,
                 observability=block_observability(blocks), certificate=certificate,
                 method=method, criterion=criterion, seed=seed, candidates=pool,
                 seconds=seconds, identifiability=identifiability(
-                    platform.geometry, poses, default_prior_std(platform.geometry)),
+                    platform.geometry, poses, default_prior_std(platform.geometry), noise),
                 relaxation_solver="joint information (multiplicative, KW-certified)")
 
 
@@ -417,7 +422,8 @@ def _plan_device(platform: Platform, n: int,
                  candidates: str | os.PathLike[str] | FloatArray | Candidates, method: str,
                  criterion: str, seed: int, allow_repeats: bool, stroke_margin: float,
                  device: Device, encoder_gains: bool, noise: NoiseModel | None,
-                 continuous_certificate: bool = True) -> Plan:
+                 continuous_certificate: bool = True, device_frame_unknown: bool = True,
+                 targets_unknown: bool = True) -> Plan:
     """:func:`plan` for a measuring device (:mod:`gough_pin.design.device_information`): the
     forward-method information, D criterion, candidate methods, certified over the candidates
     and the continuous workspace."""
@@ -433,7 +439,8 @@ def _plan_device(platform: Platform, n: int,
         raise DesignError("planning for a measuring device supports the D (O1) criterion and "
                           "the candidate methods (convex-detmax, convex, detmax, random)")
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
-    factor_map = DeviceRows(device_model(platform.geometry, device, encoder_gains),
+    factor_map = DeviceRows(device_model(platform.geometry, device, encoder_gains,
+                                         device_frame_unknown, targets_unknown),
                             NoiseModel(distribution="gaussian") if noise is None else noise)
     rows = device_candidate_set(factor_map, pool.poses)
     p = rows.parameters
@@ -524,6 +531,8 @@ def plan(
     encoder_gains: bool = False,
     noise: NoiseModel | None = None,
     prove_bound_s: float = 0.0,
+    device_frame_unknown: bool = True,
+    targets_unknown: bool = True,
 ) -> Plan:
     """Plan ``n`` measurement poses (module docstring for the methods); ``stroke_margin``: the
     corner candidates' distance from the stroke ends, a fraction of the stroke;
@@ -537,15 +546,26 @@ def plan(
     ``prove_bound_s``: when positive, also *prove* an upper bound of the variance function
     over the continuous workspace by interval branch-and-bound within that many seconds
     (:mod:`gough_pin.design.proven_bound`; per-leg and joint information); without it the
-    continuous figure is a local search's estimate."""
+    continuous figure is a local search's estimate.  ``noise``: the measurement noise the
+    joint (``information="joint"``, also spelled ``"gls"``: the estimator it is the
+    information of) and the device information are whitened with (default: the paper's; a
+    device: gaussian); the per-leg plan is the paper's, on unweighted leg rows, and refuses
+    one.  ``device_frame_unknown`` / ``targets_unknown``: which device unknowns the plan must
+    determine (a device plan only)."""
     if device is not None:
         return _plan_device(platform, n, candidates, method, criterion, seed, allow_repeats,
-                            stroke_margin, device, encoder_gains, noise, continuous_certificate)
-    if information == "joint":
+                            stroke_margin, device, encoder_gains, noise, continuous_certificate,
+                            device_frame_unknown, targets_unknown)
+    if information in ("joint", "gls"):
         return _plan_joint(platform, n, candidates, method, criterion, seed, allow_repeats,
-                           stroke_margin, prove_bound_s)
+                           stroke_margin, prove_bound_s, noise, continuous_certificate)
     if information != "per-leg":
-        raise DesignError(f"information must be 'per-leg' or 'joint', got {information!r}")
+        raise DesignError(f"information must be 'per-leg' or 'joint' (= 'gls'), got "
+                          f"{information!r}")
+    if noise is not None:
+        raise DesignError("the per-leg plan (the paper's) weighs every leg row alike: a noise "
+                          "model does not enter it; plan on the joint (GLS) information "
+                          "(information='joint') to weigh the rows by the noise")
     criterion = check_criterion(criterion)
     pool = _checked_pool(platform, n, candidates, method, seed, allow_repeats, stroke_margin)
     candidate_set = CandidateSet.from_poses(platform.geometry, pool.poses)
