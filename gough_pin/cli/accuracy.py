@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from gough_pin.cli.options import (
     PLATFORM_HELP,
+    add_device_options,
     add_noise_options,
     candidates_of,
     check_plan_size,
@@ -39,6 +40,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     add_noise_options(accuracy)
+    add_device_options(accuracy)
     accuracy.add_argument("--out", required=True, help="JSON to write (.json)")
     accuracy.add_argument("--plot", help="also write the curves (.png, .pdf or .svg)")
     accuracy.epilog = EPILOG
@@ -51,7 +53,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
-    check_distinct(platform_inputs(args), {"--out": args.out, "--plot": args.plot})
+    check_distinct({**platform_inputs(args), "--targets": args.targets},
+                   {"--out": args.out, "--plot": args.plot})
     try:
         first, last, step = (int(v) for v in args.counts.split(":"))
     except ValueError:
@@ -66,11 +69,27 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                          "poses planned in all", resources.plan_bytes,
                          cap=10 * resources.MAX_PLAN_POSES)
     platform = platform_of(args)
-    curve = accuracy_curve(platform, range(first, last + 1, step),
-                           candidates=candidates_of(args, platform),
-                           criterion=args.criterion, noise=noise_of(args))
+    from gough_pin.cli import devices as cli_devices
+
+    device = cli_devices.device_of(args)
+    counts = range(first, last + 1, step)
+    if device is None:
+        curve = accuracy_curve(platform, counts, candidates=candidates_of(args, platform),
+                               criterion=args.criterion, noise=noise_of(args))
+    else:  # the device plan and the forward-method information's prediction
+        from gough_pin.design.device_accuracy import device_accuracy_curve
+
+        if args.criterion != "D":
+            raise GoughPinError(f"--criterion {args.criterion} is not supported with a "
+                                "measuring device: a device plan is D on the forward-method "
+                                "information; leave it out")
+        curve = device_accuracy_curve(platform, device, counts,
+                                      candidates=candidates_of(args, platform),
+                                      noise=noise_of(args), **cli_devices.forward_options(args))
     with output_group():
-        write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
+        write_json_atomic(args.out, {"platform": str(platform.source),
+                                     "device": None if device is None else device.kind,
+                                     **curve.as_dict()})
         if args.plot:
             from gough_pin.design.sizing_plot import plot_accuracy_curve
 

@@ -406,6 +406,18 @@ def true_device_path(true_geometry: str) -> str:
                            str(Path(true_geometry).with_suffix("")) + ".device.yaml"))
 
 
+def device_holdout_poses(platform: Platform, seed: int) -> FloatArray:
+    """The held-out poses the device Monte Carlo scores its predictions at: up to 30 random
+    feasible poses away from singularities (as the vertex candidates; near one a rig a
+    millimetre off its drawing cannot reach the commanded readings)."""
+    from gough_pin.design.candidates import random_feasible_poses
+
+    drawn = random_feasible_poses(platform, 120, seed=seed + 7)
+    home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
+    held = drawn[platform.conditioning(drawn) >= 0.5 * home_conditioning][:30]
+    return drawn[:30] if len(held) < 10 else held
+
+
 def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses: FloatArray,
              noise: NoiseModel, prior: object, truth_path: str | None) -> int:
     """``gough-pin simulate`` for a measuring device: forward-method Monte Carlo (``prior``
@@ -416,16 +428,10 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         perturbed_truth,
         simulate_measurements,
     )
-    from gough_pin.design.candidates import random_feasible_poses
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
 
-    # held-out poses away from singularities (as the vertex candidates): near one a rig a
-    # millimetre off its drawing cannot reach the commanded readings
-    drawn = random_feasible_poses(platform, 120, seed=args.seed + 7)
-    home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
-    held = drawn[platform.conditioning(drawn) >= 0.5 * home_conditioning][:30]
-    held = drawn[:30] if len(held) < 10 else held
+    held = device_holdout_poses(platform, args.seed)
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
                                 perturbation_m=args.perturbation, noise=noise,

@@ -13,6 +13,7 @@ import numpy as np
 
 from gough_pin.calibration.identification import ESTIMATORS
 from gough_pin.calibration.monte_carlo import mean_interval, monte_carlo
+from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.criteria import check_criterion
 from gough_pin.design.planner import (
     METHODS,
@@ -75,9 +76,11 @@ def compare_methods(
     n_starts: int = 40,
     show_progress: bool | None = None,
     perturbation_m: float | None = None,
+    noise: NoiseModel = PAPER_NOISE,
 ) -> tuple[list[ComparisonRow], dict[str, Plan]]:
     """Plan with each method on the same candidates and simulate each plan's calibration
-    (robots perturbed by up to ``perturbation_m``; ``None``: the platform's default).
+    (robots perturbed by up to ``perturbation_m``; ``None``: the platform's default; measured
+    with ``noise``).
 
     Every method is validated before any work starts; a method that fails at run time (a
     solver that cannot finish, too few candidates) becomes a row with its ``error`` and NaN
@@ -96,7 +99,8 @@ def compare_methods(
             result = plan(platform, n, candidates=pool, method=name,
                           criterion=criterion or "D", seed=seed, n_starts=n_starts)
             study = monte_carlo(platform, result.poses, trials=trials, seed=seed,
-                                estimator=estimator or "gls", perturbation_m=perturbation_m)
+                                estimator=estimator or "gls", perturbation_m=perturbation_m,
+                                noise=noise)
         except GoughPinError as exc:
             nan = float("nan")
             rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
