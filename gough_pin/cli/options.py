@@ -137,7 +137,9 @@ def add_estimator_option(command: argparse.ArgumentParser) -> None:
 
 
 def add_device_options(command: argparse.ArgumentParser) -> None:
-    command.add_argument("--device", default="pose", choices=["pose", "points"],
+    from gough_pin.calibration.devices import DEVICE_KINDS  # the instrument registry
+
+    command.add_argument("--device", default="pose", choices=list(DEVICE_KINDS),
                          help="what the rig measures: the platform pose (measurement CSV "
                          "x..q3,L1..L6), or target points in the device's frame (points "
                          "CSV L1..L6,p1x,p1y,p1z,...; a laser tracker); points and unknown "

@@ -54,7 +54,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
                       "parameter std is at most this [m] (overrides -n)")
     add_noise_options(plan)
     add_device_options(plan)
-    plan.add_argument("--stroke-margin", type=fraction, default=0.005,
+    plan.add_argument("--stroke-margin", type=fraction, default=DEFAULT_STROKE_MARGIN,
                       help="keep the corner candidates' legs this fraction of the stroke "
                       "from the hard stops")
     plan.add_argument("--estimator", choices=["per-leg", "gls"],
@@ -134,6 +134,8 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     return 0
 
 
+#: ``--stroke-margin`` default (a fraction of the stroke; design.planner's).
+DEFAULT_STROKE_MARGIN = 0.005
 #: ``--n-starts`` default (SQP multistarts).
 DEFAULT_N_STARTS = 40
 #: The noise options and their defaults (a value other than the default is "given").
@@ -205,6 +207,14 @@ def cmd_plan(args: argparse.Namespace) -> int:
         refuse_unsupported(args, "plan")
     elif not (args.bayesian or args.after):
         refuse_ignored_plan_options(args, estimator)
+    if args.stroke_margin != DEFAULT_STROKE_MARGIN and not any(
+            part.strip() in ("corners", "boundary", "vertices")
+            for part in str(args.candidates).split("+")):
+        from gough_pin.errors import DesignError
+
+        raise DesignError(f"--stroke-margin keeps the corner, boundary and vertex candidates "
+                          f"from the stroke ends; --candidates {args.candidates} has none of "
+                          "them")
     candidates = candidates_of(args, platform)
     n = args.n
     if args.target_std is not None:
