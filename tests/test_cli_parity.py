@@ -248,6 +248,7 @@ CHANGES: dict[str, Any] = {
     "--after": lambda c, i: c.model("pose/gls")[:-5] + ".report.json",
     "--prove-bound": "0.3",
     "--n-starts": "5",
+    "--solver": "fast",  # auto is cvxpy up to 1000 candidates
     "--seed": "1",
     "--plot": "{d}/picture.png",
     "plan --sheet": "{d}/sheet.csv",
@@ -278,9 +279,9 @@ CHANGES: dict[str, Any] = {
 
 #: Options that can only act in a setting the base does not have: these arguments go into
 #: both runs (the base so set, and the base so set with the option changed).
-SETTINGS: dict[str, list[str]] = {
-    # repeats pay only when the candidates are few for N
-    "--allow-repeats": ["--candidates", "random:12"],
+SETTINGS: dict[str, list[tuple[str, str]]] = {
+    # repeats act when the candidates are few for N: without them the plan is refused
+    "--allow-repeats": [("-n", "20"), ("--candidates", "random:12")],
 }
 
 #: The fast subset (run without -m slow): plan on the joint information, the options issue 16
@@ -429,16 +430,16 @@ def test_every_option_changes_the_result_or_is_refused(ctx, tmp_path, command, i
     d = tmp_path / "run"
     d.mkdir()
     argv = base_command(ctx, command, instrument, d)
-    if option in SETTINGS:
-        other = [a for a in _parser_options()[command]
-                 if SETTINGS[option][0] in a.option_strings][0]
-        argv = with_option(argv, SETTINGS[option], other)
+    if option in SETTINGS:  # the base in the setting where the option can act
+        for name, value in SETTINGS[option]:
+            other = next(a for a in _parser_options()[command] if name in a.option_strings)
+            argv = with_option(argv, [name, value], other)
         set_base = tmp_path / "set_base"
         set_base.mkdir()
-        code, out, err = ctx.run(base_command(ctx, command, instrument, set_base)[:0] + [
-            x.replace(str(d), str(set_base)) for x in argv])
-        assert code == 0, f"base {' '.join(argv)} failed: {err}"
-        base = fingerprint(set_base, out)
+        code, out, err = ctx.run([x.replace(str(d), str(set_base)) for x in argv])
+        assert code in (0, 2), f"base {' '.join(argv)} exited {code}: {err}"
+        # a refused base counts: the option is what makes the command run
+        base = fingerprint(set_base, out) if code == 0 else {"<refused>": err}
     else:
         base = base_result(ctx, command, instrument)
     changed = with_option(argv, changed_value(ctx, command, instrument, action, argv, d),

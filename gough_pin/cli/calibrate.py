@@ -21,6 +21,7 @@ from gough_pin.cli.options import (
     platform_of,
     prior_arg,
 )
+from gough_pin.errors import GoughPinError
 from gough_pin.fileio import check_distinct, output_group, require_suffix
 from gough_pin.plotting import FIGURE_SUFFIXES
 
@@ -87,6 +88,9 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     check_distinct({**platform_inputs(args), "--measurements": args.measurements,
                     "--targets": args.targets, "--plan": args.plan},
                    {**files, "--plot": args.plot})
+    if args.seed != 0 and args.holdout == 0:
+        raise GoughPinError("--seed chooses the --holdout poses: without --holdout there is "
+                            "no choice to seed")
     _check_calibration_rows(args.measurements)
     platform = platform_of(args)
     noise = noise_of(args)

@@ -39,6 +39,12 @@ def device_of(args: argparse.Namespace) -> Device | None:
         if not getattr(args, "targets", None):
             raise GoughPinError("--device points needs --targets T.yaml (targets: [[x, y, z], "
                                 "...], platform frame, m)")
+        from gough_pin.cli.options import DEFAULT_ANGLE_NOISE_DEG
+
+        if getattr(args, "angle_noise_deg", DEFAULT_ANGLE_NOISE_DEG) != DEFAULT_ANGLE_NOISE_DEG:
+            raise GoughPinError("--angle-noise-deg: a points device measures no angles (its "
+                                "rows are target coordinates, with --position-noise); leave "
+                                "it out")
         return PointsDevice(read_targets(args.targets))
     if getattr(args, "targets", None):
         raise GoughPinError("--targets is for --device points")

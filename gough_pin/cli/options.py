@@ -13,6 +13,8 @@ import numpy as np
 import gough_pin
 from gough_pin.errors import GoughPinError
 
+#: ``--angle-noise-deg`` default [deg] (the paper's).
+DEFAULT_ANGLE_NOISE_DEG = 0.01
 CANDIDATES_HELP = ("corners | boundary | vertices | random:K | poses.csv, or a union "
                    "with +; corners too few for N fall back to the vertices of the "
                    "feasible set")
@@ -158,7 +160,7 @@ def add_device_options(command: argparse.ArgumentParser) -> None:
 def add_noise_options(command: argparse.ArgumentParser) -> None:
     command.add_argument("--position-noise", type=number(), default=1e-5,
                          help="pose position noise [m]")
-    command.add_argument("--angle-noise-deg", type=number(), default=0.01,
+    command.add_argument("--angle-noise-deg", type=number(), default=DEFAULT_ANGLE_NOISE_DEG,
                          help="pose angle noise [deg]")
     command.add_argument("--reading-noise", type=number(), default=1e-5,
                          help="leg reading noise [m]")

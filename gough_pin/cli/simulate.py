@@ -91,6 +91,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     require_suffix(args.sheet, (".csv",), "--sheet")
     if args.drift and not args.sheet:
         raise GoughPinError("--drift simulates drift over an operator's sheet: give --sheet")
+    if args.truth_out and not args.measurements_out:
+        raise GoughPinError("--truth-out is where the true robot of --measurements-out goes: "
+                            "give --measurements-out")
     if args.sheet and not args.measurements_out:
         raise GoughPinError("--sheet simulates the sheet's experiment into --measurements-out: "
                             "give --measurements-out")
