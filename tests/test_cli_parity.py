@@ -121,7 +121,7 @@ class Context:
 
     def instrument_args(self, instrument: str) -> list[str]:
         return {"pose/per-leg": ["--estimator", "per-leg"], "pose/gls": ["--estimator", "gls"],
-                "pose": [], "pose/unknown-frame": ["--device", "pose", "--device-frame",
+                "pose": [], "any": [], "pose/unknown-frame": ["--device", "pose", "--device-frame",
                                                    "unknown"],
                 "points": ["--device", "points", "--targets", self.targets]}[instrument]
 
@@ -173,9 +173,13 @@ class Context:
 
         path = self.folder / f"poses_{seed}.csv"
         if not path.exists():
+            import gough_pin
+
             poses, _ = read_plan(self.plan("pose/gls"))
+            home = gough_pin.load_platform(str(BASE_GEOMETRY)).geometry.home_pose
+            inside = home + 0.5 * (poses[seed::2] - home)  # off the stroke ends
             path.write_text("x,y,z,q1,q2,q3\n" + "\n".join(
-                ",".join(f"{v:.9g}" for v in row) for row in poses[seed::2]) + "\n")
+                ",".join(f"{v:.9g}" for v in row) for row in inside) + "\n")
         return str(path)
 
     def sheet(self) -> str:
@@ -305,7 +309,7 @@ INSTRUMENT_SETUPS = {"pose": ("pose/per-leg", "pose/gls", "pose/unknown-frame"),
 
 def instruments_of(command: str, options: list[str]) -> list[str]:
     if command not in INSTRUMENT_COMMANDS:
-        return ["-"]
+        return ["any"]
     names = []
     for kind in DEVICE_KINDS:
         for name in INSTRUMENT_SETUPS.get(kind, (f"{kind}: no setup",)):

@@ -97,8 +97,8 @@ def test_side_files_of_dev_null_go_into_it(work):
     assert main(["simulate", "--urdf", str(work["urdf"]), "--plan", str(work["plan"]),
                  "--trials", "2", "--out", "/dev/null", "--measurements-out", "/dev/null"]) == 0
     assert main(["simulate", "--urdf", str(work["urdf"]), "--plan", str(work["plan"]),
-                 "--trials", "2", "--encoder-gains", "--out", "/dev/null",
-                 "--measurements-out", "/dev/null"]) == 0
+                 "--trials", "2", "--encoder-gains", "--device-frame", "unknown",
+                 "--out", "/dev/null", "--measurements-out", "/dev/null"]) == 0
     assert {p for p in ROOT_SIDE_FILES if p.exists()} == before == set()
     assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
 
