@@ -453,11 +453,13 @@ def test_every_option_changes_the_result_or_is_refused(ctx, tmp_path, command, i
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith(f"gough-pin {command}: error: "), \
             f"refused, but not with one line:\n{err}"
+        print(f"PARITY {command} {instrument} {option}: refused: {lines[0]}")  # for -s audits
         return
     assert code == 0, f"{' '.join(changed)} exited {code}:\n{err}"
     assert fingerprint(d, out) != base, (
         f"{command} {option} ({instrument}) was accepted and changed nothing: "
         f"{' '.join(changed[len(argv) - 2:])}")
+    print(f"PARITY {command} {instrument} {option}: changed")
 
 
 def test_the_allow_list_names_real_options():
