@@ -2,8 +2,7 @@
 unknown``): calibrate, simulate and predict by the forward method.
 
 Kept apart from :mod:`gough_pin.cli` (which parses the options and calls these) so that the
-inverse-method commands read as before.
-"""
+inverse-method commands read as before."""
 
 from __future__ import annotations
 
@@ -40,10 +39,34 @@ def device_of(args: argparse.Namespace) -> Device | None:
         if not getattr(args, "targets", None):
             raise GoughPinError("--device points needs --targets T.yaml (targets: [[x, y, z], "
                                 "...], platform frame, m)")
+        from gough_pin.cli.options import DEFAULT_ANGLE_NOISE_DEG
+
+        if getattr(args, "angle_noise_deg", DEFAULT_ANGLE_NOISE_DEG) != DEFAULT_ANGLE_NOISE_DEG:
+            raise GoughPinError("--angle-noise-deg: a points device measures no angles (its "
+                                "rows are target coordinates, with --position-noise); leave "
+                                "it out")
         return PointsDevice(read_targets(args.targets))
     if getattr(args, "targets", None):
         raise GoughPinError("--targets is for --device points")
+    if getattr(args, "targets_known", False):
+        raise GoughPinError("--targets-known is for --device points (a pose device has no "
+                            "targets)")
     return PoseDevice() if uses_forward_method(args) else None
+
+
+def refuse_known_unknowns(args: argparse.Namespace, command: str) -> None:
+    """The device Monte Carlo (:func:`~gough_pin.calibration.device_experiments.
+    device_monte_carlo`) identifies the device frame and the targets: refuse, with one line,
+    ``--device-frame known`` / ``--targets-known`` for the commands that run it."""
+    options = forward_options(args)
+    frame = "--device-frame known" if getattr(args, "device_frame", None) else \
+        "a known device frame (the pose device's default: give --device-frame unknown)"
+    for option, known in ((frame, not options["device_frame_unknown"]),
+                          ("--targets-known", getattr(args, "targets_known", False))):
+        if known:
+            raise GoughPinError(f"{command} with a measuring device: {option} is not supported "
+                                "(the device Monte Carlo identifies the device frame and the "
+                                "targets); leave it out")
 
 
 #: Options of the inverse method's path that a measuring device does not honour (yet), by
@@ -52,8 +75,15 @@ def device_of(args: argparse.Namespace) -> Device | None:
 DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
     "plan": (("--prove-bound", "prove_bound", 0.0, "the proven bound covers the pose "
               "instrument's per-leg and joint information only"),
-             ("--information", "information", "per-leg", "a device plan is always on its own "
-              "forward-method information")),
+             ("--information", "information", None, "a device plan is always on its own "
+              "forward-method information"),
+             ("--estimator", "estimator", None, "a device plan is always on its own "
+              "forward-method information"),
+             ("--solver", "solver", "auto", "the device information has its own relaxation "
+              "(Newton + multiplicative, KW-certified)"),
+             ("--n-starts", "n_starts", 40, "a device plan has no sqp method"),
+             ("--target-std", "target_std", None, "the sizing predicts the pose instrument's "
+              "accuracy; give -n")),
     "simulate": (("--plot", "plot", None, "the per-parameter plot is drawn for the pose "
                   "instrument's Monte Carlo only"),
                  ("--estimator", "estimator", "gls", "a device is fitted by the forward "
@@ -136,7 +166,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         rows, readings, file_lines = rows[keep], readings[keep], file_lines[keep]
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     from gough_pin import resources
-    from gough_pin.cli import announce_long_fit
+    from gough_pin.cli.options import announce_long_fit
 
     announce_long_fit(len(readings), resources.DEVICE_SECONDS_PER_ROW)
     held_mask = np.zeros(len(readings), dtype=bool)
@@ -230,7 +260,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         report["text"] = "\n".join(lines)
         if drift.drifted:
             warnings.append(drift.summary())
-    from gough_pin.cli_report import forward_certificate
+    from gough_pin.cli.report import forward_certificate
 
     report["certificate"] = forward_certificate(args, platform, device, readings, rows, fit,
                                                 held_rows, noise, prior, first_line)
@@ -382,6 +412,18 @@ def true_device_path(true_geometry: str) -> str:
                            str(Path(true_geometry).with_suffix("")) + ".device.yaml"))
 
 
+def device_holdout_poses(platform: Platform, seed: int) -> FloatArray:
+    """The held-out poses the device Monte Carlo scores its predictions at: up to 30 random
+    feasible poses away from singularities (as the vertex candidates; near one a rig a
+    millimetre off its drawing cannot reach the commanded readings)."""
+    from gough_pin.design.candidates import random_feasible_poses
+
+    drawn = random_feasible_poses(platform, 120, seed=seed + 7)
+    home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
+    held = drawn[platform.conditioning(drawn) >= 0.5 * home_conditioning][:30]
+    return drawn[:30] if len(held) < 10 else held
+
+
 def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses: FloatArray,
              noise: NoiseModel, prior: object, truth_path: str | None) -> int:
     """``gough-pin simulate`` for a measuring device: forward-method Monte Carlo (``prior``
@@ -392,16 +434,10 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         perturbed_truth,
         simulate_measurements,
     )
-    from gough_pin.design.candidates import random_feasible_poses
     from gough_pin.device_measurements import write_points_csv
     from gough_pin.measurements import write_measurements_csv
 
-    # held-out poses away from singularities (as the vertex candidates): near one a rig a
-    # millimetre off its drawing cannot reach the commanded readings
-    drawn = random_feasible_poses(platform, 120, seed=args.seed + 7)
-    home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
-    held = drawn[platform.conditioning(drawn) >= 0.5 * home_conditioning][:30]
-    held = drawn[:30] if len(held) < 10 else held
+    held = device_holdout_poses(platform, args.seed)
     options = forward_options(args)
     result = device_monte_carlo(platform.geometry, device, poses, held, trials=args.trials,
                                 perturbation_m=args.perturbation, noise=noise,
