@@ -31,15 +31,32 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from gough_pin.errors import DesignError
+from gough_pin.geometry import Geometry
 from gough_pin.pose import FloatArray
 
-if TYPE_CHECKING:
-    from gough_pin.platform import Platform
+
+class ExplorablePlatform(Protocol):
+    """What the exploration needs of a platform (:class:`gough_pin.platform.Platform` has it):
+    a protocol rather than an import, because the platform caches its workspace and so imports
+    this module; importing it back would make the two modules one import cycle."""
+
+    @property
+    def geometry(self) -> Geometry: ...
+
+    def inverse_kinematics(self, poses: ArrayLike) -> FloatArray: ...
+
+    def solve_by_continuation(self, readings: ArrayLike, guess: ArrayLike | None = None,
+                              steps: int = 4) -> Any: ...
+
+    def is_feasible(self, poses: ArrayLike) -> Any: ...
+
+    def feasibility(self, poses: ArrayLike) -> Any: ...
 
 #: Relative resolution of the refined extents (fraction of each coordinate's extent).
 EXTENT_RESOLUTION = 1e-4
@@ -91,7 +108,7 @@ class Workspace:
                 f"samples, seed {self.seed})")
 
 
-def _push_out(platform: Platform, pose: FloatArray, direction: FloatArray, scale: float
+def _push_out(platform: ExplorablePlatform, pose: FloatArray, direction: FloatArray, scale: float
               ) -> float:
     """Largest ``t >= 0`` with ``pose + t * direction`` feasible, from ``t = 0`` (bracketing
     from ``scale`` by doubling, then bisection to :data:`EXTENT_RESOLUTION` of ``scale``)."""
@@ -111,7 +128,7 @@ def _push_out(platform: Platform, pose: FloatArray, direction: FloatArray, scale
     return low
 
 
-def _extents(platform: Platform, poses: FloatArray, floor: FloatArray
+def _extents(platform: ExplorablePlatform, poses: FloatArray, floor: FloatArray
              ) -> tuple[FloatArray, FloatArray]:
     """``(6, 2)`` extent of each coordinate over ``poses``, each extreme sample pushed out
     along its axis, and the ``(6, 2, 6)`` feasible poses that reach those extremes."""
@@ -128,7 +145,7 @@ def _extents(platform: Platform, poses: FloatArray, floor: FloatArray
     return extents, extremes
 
 
-def explore_workspace(platform: Platform, samples: int = 3000, seed: int = 0,
+def explore_workspace(platform: ExplorablePlatform, samples: int = 3000, seed: int = 0,
                       margin: float = 0.05, continuation_steps: int = 4) -> Workspace:
     """Explore the feasible workspace (module docstring); raises :class:`DesignError` when
     nothing feasible is found (not even the home pose)."""
