@@ -1,0 +1,595 @@
+#!/usr/bin/env python3
+r"""Move gough_pin's modules into its layers and rewrite every reference to them.
+
+Re-runnable and idempotent: run it on any tree (the layout branch alone, or main after the
+other branches merged), as often as wanted; a second run changes nothing.
+
+    python tools/relayout.py                 # move (git mv) and rewrite
+    python tools/relayout.py --dry-run       # say what would change, exit 1 if anything would
+    python tools/relayout.py --extra map.txt # add entries (a merged branch's new modules)
+
+The layers, lowest first (``tests/test_layers.py`` checks them on the AST import graph):
+
+======================  ==========================================================  ==========
+layer                   modules                                                     may import
+======================  ==========================================================  ==========
+core                    ``gough_pin.errors``, ``pose``, ``progress``, ``units``,    core
+                        ``resources`` (stay at the top: the vocabulary every layer
+                        shares, no kinematics in them)
+io                      ``gough_pin.io``: fileio, xml_input, csv_table,             core
+                        pose_table, plan_file
+kinematics              ``gough_pin.kinematics``: geometry, closed_form, platform,  core, io
+                        workspace, workspace_extremes, workspace_sampling,
+                        feasibility, urdf, native, model_import/
+package root            ``gough_pin`` (``load_platform``)                           the above
+viewer                  ``gough_pin.viewer``: viz, viz_annotations,                 the above
+                        meshcat_server, screenshot, plotting
+measurement             ``gough_pin.measurement``: jacobian, simulation (the noise  core, io,
+                        model and simulated readings), devices, forward_model,      kinematics,
+                        forward_weights, gauge, observability, identifiability,     root
+                        accuracy, certificate_data, measurements,
+                        device_measurements, prediction, serial_arm (+ fitonce's
+                        prior, covariance)
+design                  ``gough_pin.design`` (planning)                             the above,
+                                                                                    viewer
+calibration             ``gough_pin.calibration`` (fits, validation, Monte Carlo,   the above,
+                        reports) + command (commanding a calibrated machine)        viewer
+studies                 ``gough_pin.studies``: compare, bayesian_monte_carlo,       all below
+                        sizing, sizing_plot (planning + Monte Carlo), sheet (the
+                        operator's sheet: a plan + simulated device readings)
+command line            ``gough_pin.cli`` (+ ``cli_*``, ``entry``, ``__main__``)    everything
+======================  ==========================================================  ==========
+
+Design and calibration never import each other.  Judgement calls: ``pose`` stays in the core
+(the pose convention and ``FloatArray``: the file formats in ``io`` need it, and the kinematics
+need ``io``'s atomic files, so neither package could hold it without a package cycle);
+``identifiability`` and ``accuracy`` go down to ``measurement`` (what a pose set can determine
+and how well the calibrated machine will then be placed: the planner needs both, calibration
+reports them); ``command`` goes up to ``calibration`` (it consumes a calibration).
+
+What is rewritten, in every tracked or untracked (not ignored) ``.py .ipynb .md .toml .cfg
+.txt .yaml .yml`` file except this script:
+
+* dotted names anywhere (imports, ``import x as y``, ``-m`` invocations, monkeypatch
+  strings, ``:mod:`` references): ``gough_pin.calibration.devices.skew`` ->
+  ``gough_pin.measurement.devices.skew``;
+* paths ``gough_pin/calibration/devices.py`` and package paths ``gough_pin/model_import/``;
+* ``from gough_pin import closed_form`` / ``from gough_pin.calibration import devices`` (a
+  moved module imported from its parent), split into one statement per new parent;
+* names moved between modules (:data:`SYMBOL_MOVES`), ``from old import a, b`` split: applied
+  only where the new module exists and defines the name (so, on a tree without the branch
+  that moves them, nothing);
+* relative imports (``from .devices import x``, ``from . import devices``) in .py files.
+
+A table entry whose source is missing and whose target exists has been moved already: only
+its references are rewritten.  One whose source and target both exist is refused (reported,
+nothing moved, exit 1).  One with neither is skipped.  Afterwards ``ruff check --select I
+--fix`` sorts the rewritten import blocks (``--no-ruff`` skips it).
+
+Extra mapping file: one entry per line, ``old.module new.module`` (a module or package) or
+``old.module:name new.module`` (a name), ``#`` comments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import re
+import shutil
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: old module (or package) -> new module.  Order does not matter.
+MOVES: dict[str, str] = {
+    # kinematics: the model, its kinematics, its workspace, loading it
+    "gough_pin.geometry": "gough_pin.kinematics.geometry",
+    "gough_pin.closed_form": "gough_pin.kinematics.closed_form",
+    "gough_pin.platform": "gough_pin.kinematics.platform",
+    "gough_pin.workspace": "gough_pin.kinematics.workspace",
+    "gough_pin.workspace_extremes": "gough_pin.kinematics.workspace_extremes",
+    "gough_pin.workspace_sampling": "gough_pin.kinematics.workspace_sampling",
+    "gough_pin.feasibility": "gough_pin.kinematics.feasibility",
+    "gough_pin.urdf": "gough_pin.kinematics.urdf",
+    "gough_pin.native": "gough_pin.kinematics.native",
+    "gough_pin.model_import": "gough_pin.kinematics.model_import",
+    # io: file formats and atomic writes
+    "gough_pin.fileio": "gough_pin.io.fileio",
+    "gough_pin.xml_input": "gough_pin.io.xml_input",
+    "gough_pin.csv_table": "gough_pin.io.csv_table",
+    "gough_pin.pose_table": "gough_pin.io.pose_table",
+    "gough_pin.plan_file": "gough_pin.io.plan_file",
+    # viewer: meshcat, headless screenshots, matplotlib
+    "gough_pin.viz": "gough_pin.viewer.viz",
+    "gough_pin.viz_annotations": "gough_pin.viewer.viz_annotations",
+    "gough_pin.meshcat_server": "gough_pin.viewer.meshcat_server",
+    "gough_pin.screenshot": "gough_pin.viewer.screenshot",
+    "gough_pin.plotting": "gough_pin.viewer.plotting",
+    # measurement: what the rig measures, its noise, its unknowns, what a pose set determines
+    "gough_pin.calibration.jacobian": "gough_pin.measurement.jacobian",
+    "gough_pin.calibration.simulation": "gough_pin.measurement.simulation",
+    "gough_pin.calibration.devices": "gough_pin.measurement.devices",
+    "gough_pin.calibration.forward_model": "gough_pin.measurement.forward_model",
+    "gough_pin.calibration.forward_weights": "gough_pin.measurement.forward_weights",
+    "gough_pin.calibration.gauge": "gough_pin.measurement.gauge",
+    "gough_pin.calibration.observability": "gough_pin.measurement.observability",
+    "gough_pin.calibration.identifiability": "gough_pin.measurement.identifiability",
+    "gough_pin.calibration.accuracy": "gough_pin.measurement.accuracy",
+    "gough_pin.calibration.certificate_data": "gough_pin.measurement.certificate_data",
+    "gough_pin.measurements": "gough_pin.measurement.measurements",
+    "gough_pin.device_measurements": "gough_pin.measurement.device_measurements",
+    "gough_pin.prediction": "gough_pin.measurement.prediction",
+    "gough_pin.serial_arm": "gough_pin.measurement.serial_arm",
+    # calibration: what to do with a calibrated model
+    "gough_pin.command": "gough_pin.calibration.command",
+    # studies: planning combined with Monte Carlo / simulated calibrations
+    "gough_pin.design.compare": "gough_pin.studies.compare",
+    "gough_pin.design.bayesian_monte_carlo": "gough_pin.studies.bayesian_monte_carlo",
+    "gough_pin.design.sizing": "gough_pin.studies.sizing",
+    "gough_pin.design.sizing_plot": "gough_pin.studies.sizing_plot",
+    "gough_pin.sheet": "gough_pin.studies.sheet",
+}
+
+_PRIOR = ("gough_pin.measurement.prior", "gough_pin.measurement.covariance")
+#: (old module, name) -> the modules it may have moved to (branch ``fitonce``); the first that
+#: exists and defines the name wins, none: the reference is left alone.
+SYMBOL_MOVES: dict[tuple[str, str], tuple[str, ...]] = {
+    ("gough_pin.calibration.identification", name): _PRIOR
+    for name in ("default_prior_std", "default_perturbation", "check_perturbation",
+                 "resolve_prior", "row_variances", "posterior_covariances", "predicted_std",
+                 "pose_covariances", "gls_covariance", "estimate_covariance")
+}
+
+#: Docstring of each layer package's ``__init__.py`` (written when missing, replaced when
+#: different).
+PACKAGE_DOCS: dict[str, str] = {
+    "gough_pin.io": (
+        "File formats and atomic writes: YAML and XML input, CSV tables with units, pose\n"
+        "tables, plan files.\n\n"
+        "Layer rule: imports only the core modules (gough_pin.errors, pose, progress, units,\n"
+        "resources) and itself; everything else may import it (tests/test_layers.py)."),
+    "gough_pin.kinematics": (
+        "The platform's model and kinematics: the 42-parameter geometry, URDF, the Pinocchio\n"
+        "model with its closures (inverse and forward kinematics, Jacobians), feasibility, the\n"
+        "workspace and its sampler, model import.\n\n"
+        "Layer rule: imports only the core modules (gough_pin.errors, pose, progress, units,\n"
+        "resources), gough_pin.io and itself (tests/test_layers.py)."),
+    "gough_pin.viewer": (
+        "Showing things: the meshcat viewer and its server, annotations, headless-Chromium\n"
+        "screenshots, matplotlib on a headless machine.\n\n"
+        "Layer rule: imports only the core modules, gough_pin.io, gough_pin.kinematics and the\n"
+        "package root; design, calibration, studies and the command line may import it\n"
+        "(tests/test_layers.py)."),
+    "gough_pin.measurement": (
+        "What the rig measures: the parameter Jacobian, the noise model and simulated readings,\n"
+        "measuring devices and their forward model, gauge, observability, what a pose set can\n"
+        "identify and how accurately the calibrated machine is then placed, measurement files.\n"
+        "Everything planning (gough_pin.design) and fitting (gough_pin.calibration) share.\n\n"
+        "Layer rule: imports only the core modules, gough_pin.io, gough_pin.kinematics, the\n"
+        "package root and itself (tests/test_layers.py)."),
+    "gough_pin.design": (
+        "Measurement-pose planning: candidates, information, criteria, convex relaxation,\n"
+        "rounding and DETMAX, certificates, the planner.\n\n"
+        "Layer rule: imports the core modules, gough_pin.io, kinematics, measurement, viewer\n"
+        "and the package root; never gough_pin.calibration (nor studies, cli)\n"
+        "(tests/test_layers.py)."),
+    "gough_pin.calibration": (
+        "Calibration: identification (the fit), validation, Monte Carlo, reports and\n"
+        "certificates, commanding the calibrated machine.\n\n"
+        "Layer rule: imports the core modules, gough_pin.io, kinematics, measurement, viewer\n"
+        "and the package root; never gough_pin.design (nor studies, cli)\n"
+        "(tests/test_layers.py)."),
+    "gough_pin.studies": (
+        "Studies that combine planning with simulated calibrations: plan comparisons by Monte\n"
+        "Carlo, sizing curves, the Bayesian design's Monte Carlo, the operator's sheet.\n\n"
+        "Layer rule: may import everything but the command line (tests/test_layers.py)."),
+}
+
+SUFFIXES = (".py", ".ipynb", ".md", ".toml", ".cfg", ".txt", ".yaml", ".yml")
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@dataclass
+class Plan:
+    """What one run does: the module moves to make, the rewrite tables, what was skipped."""
+
+    modules: dict[str, str] = field(default_factory=dict)  # old -> new, for the rewrite
+    moves: list[tuple[Path, Path]] = field(default_factory=list)  # files/dirs to git mv
+    symbols: dict[tuple[str, str], str] = field(default_factory=dict)
+    skipped: list[str] = field(default_factory=list)
+    refused: list[str] = field(default_factory=list)
+
+
+def module_path(root: Path, module: str) -> tuple[Path, Path]:
+    """``(module file, package dir)`` a dotted module name can be."""
+    rel = Path(*module.split("."))
+    return root / rel.with_suffix(".py"), root / rel
+
+
+def existing(root: Path, module: str) -> Path | None:
+    file, package = module_path(root, module)
+    if file.is_file():
+        return file
+    if (package / "__init__.py").is_file():
+        return package
+    return None
+
+
+def defines(path: Path, name: str) -> bool:
+    """True when the module file defines ``name`` at its top level (def, class, assignment)."""
+    if path.is_dir():
+        path = path / "__init__.py"
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            if node.name == name:
+                return True
+        elif isinstance(node, ast.Assign):
+            if any(isinstance(t, ast.Name) and t.id == name for t in node.targets):
+                return True
+        elif isinstance(node, ast.AnnAssign):
+            if isinstance(node.target, ast.Name) and node.target.id == name:
+                return True
+    return False
+
+
+def read_extra(paths: list[Path]) -> tuple[dict[str, str], dict[tuple[str, str], tuple[str, ...]]]:
+    modules: dict[str, str] = {}
+    symbols: dict[tuple[str, str], tuple[str, ...]] = {}
+    for path in paths:
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            line = line.split("#", 1)[0].strip()
+            if not line:
+                continue
+            parts = line.split()
+            if len(parts) != 2:
+                sys.exit(f"{path}:{number}: expected 'old new', got {line!r}")
+            old, new = parts
+            if ":" in old:
+                module, name = old.split(":", 1)
+                symbols[(module, name)] = (new,)
+            else:
+                modules[old] = new
+    return modules, symbols
+
+
+def make_plan(root: Path, moves: dict[str, str],
+              symbol_moves: dict[tuple[str, str], tuple[str, ...]]) -> Plan:
+    plan = Plan()
+    for old, new in sorted(moves.items()):
+        source, target = existing(root, old), existing(root, new)
+        if source is not None and target is not None:
+            plan.refused.append(f"{old} -> {new}: both exist")
+            continue
+        if source is None and target is None:
+            plan.skipped.append(f"{old} -> {new}: neither exists")
+            continue
+        if source is not None:
+            file, package = module_path(root, new)
+            plan.moves.append((source, file if source.is_file() else package))
+        plan.modules[old] = new
+    for (module, name), candidates in sorted(symbol_moves.items()):
+        for candidate in candidates:
+            path = existing(root, candidate)
+            if path is not None and defines(path, name):
+                plan.symbols[(module, name)] = candidate
+                break
+        else:
+            plan.skipped.append(f"{module}:{name}: no candidate defines it yet "
+                                f"({', '.join(candidates)})")
+    return plan
+
+
+def check_table(modules: dict[str, str]) -> None:
+    """Refuse a table whose new names would be rewritten again (the run would not be
+    idempotent): no new name may contain an old one at a dotted-name boundary."""
+    pattern = dotted_pattern(modules)
+    for old, new in modules.items():
+        if pattern.search(new):
+            sys.exit(f"relayout table: {old} -> {new}: the new name matches an old one")
+
+
+def dotted_pattern(names: dict[str, str] | set[str]) -> re.Pattern[str]:
+    alternatives = "|".join(re.escape(n) for n in sorted(names, key=len, reverse=True))
+    return re.compile(rf"(?<![\w.])({alternatives})(?!\w)")
+
+
+# --------------------------------------------------------------------------- rewriting
+
+
+class Rewriter:
+    """The text rewrite of one tree: moved modules and moved names."""
+
+    def __init__(self, plan: Plan, packages: set[str]) -> None:
+        self.modules = plan.modules
+        self.symbols = plan.symbols
+        self.packages = packages  # new package names, to resolve relative imports
+        dotted = dict(self.modules)
+        for (module, name), new in self.symbols.items():
+            dotted[f"{module}.{name}"] = f"{new}.{name}"
+        self.dotted = dotted
+        self.dotted_re = dotted_pattern(dotted) if dotted else None
+        paths: dict[str, str] = {}
+        for old, new in self.modules.items():
+            paths[old.replace(".", "/")] = new.replace(".", "/")
+        self.paths = paths
+        if paths:
+            alternatives = "|".join(re.escape(p) for p in sorted(paths, key=len, reverse=True))
+            self.path_re = re.compile(rf"(?<![\w./])({alternatives})(?=\.py\b|/)")
+        else:
+            self.path_re = None
+
+    # -- names
+    def new_module(self, module: str) -> str:
+        """The new name of a module, or of a module inside a moved package."""
+        if module in self.modules:
+            return self.modules[module]
+        for old, new in self.modules.items():
+            if module.startswith(old + "."):
+                return new + module[len(old):]
+        return module
+
+    def split_from_import(self, module: str, names: list[tuple[str, str | None]]
+                          ) -> list[tuple[str, list[tuple[str, str | None]]]]:
+        """``from module import names`` as ``[(new module, names)]``, in first-seen order."""
+        groups: dict[str, list[tuple[str, str | None]]] = {}
+        for name, asname in names:
+            full = f"{module}.{name}"
+            if self.new_module(full) != full:  # a moved module imported from its parent
+                parent, _, last = self.new_module(full).rpartition(".")
+                groups.setdefault(parent, []).append(
+                    (last, asname if asname or last == name else name))
+            elif (module, name) in self.symbols:
+                groups.setdefault(self.symbols[(module, name)], []).append((name, asname))
+            else:
+                groups.setdefault(self.new_module(module), []).append((name, asname))
+        return list(groups.items())
+
+    @staticmethod
+    def format_from(indent: str, module: str, names: list[tuple[str, str | None]]) -> str:
+        parts = [n if a is None else f"{n} as {a}" for n, a in names]
+        line = f"{indent}from {module} import {', '.join(parts)}"
+        if len(line) <= 100:
+            return line
+        body = "".join(f"{indent}    {p},\n" for p in parts)
+        return f"{indent}from {module} import (\n{body}{indent})"
+
+    # -- python source
+    def python(self, text: str, module_name: str | None) -> str:
+        """Rewrite the ``from`` imports of Python source (moved modules imported from their
+        parent, moved names, relative imports), then every dotted name and path."""
+        try:
+            tree = ast.parse(text)
+        except SyntaxError:
+            return self.plain(text)
+        lines = text.splitlines(keepends=True)
+        edits: list[tuple[int, int, str]] = []
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            module = self.absolute(node, module_name)
+            if module is None or not (module == "gough_pin" or module.startswith("gough_pin.")):
+                continue
+            names = [(a.name, a.asname) for a in node.names]
+            if names == [("*", None)]:
+                continue
+            groups = self.split_from_import(module, names)
+            if node.level == 0 and groups == [(module, names)]:
+                continue  # unchanged, or only the dotted rewrite (done below) applies
+            first, last = node.lineno - 1, node.end_lineno - 1
+            before = lines[first][: node.col_offset]
+            after = lines[last][node.end_col_offset:]
+            if before.strip() or (after.strip() and not after.lstrip().startswith("#")):
+                continue  # shares its line with other code: leave it to the dotted rewrite
+            comment = after.rstrip("\n")
+            if node.level:  # relative import: write it absolute, with the new names
+                groups = [(self.new_module(m), n) for m, n in groups]
+            statements = "\n".join(self.format_from(before, m, n) for m, n in groups)
+            edits.append((first, last, statements + comment + "\n"))
+        for first, last, replacement in sorted(edits, reverse=True):
+            lines[first:last + 1] = [replacement]
+        return self.plain("".join(lines))
+
+    def absolute(self, node: ast.ImportFrom, module_name: str | None) -> str | None:
+        if node.level == 0:
+            return node.module
+        if module_name is None:
+            return None
+        base = module_name.split(".")
+        base = base[: len(base) - node.level]
+        return ".".join(base + ([node.module] if node.module else []))
+
+    # -- any text
+    def plain(self, text: str) -> str:
+        """Dotted names, paths, and one-line ``from gough_pin... import`` statements (as in
+        Markdown code blocks)."""
+        text = self.from_lines(text)
+        if self.dotted_re is not None:
+            text = self.dotted_re.sub(lambda m: self.dotted[m.group(1)], text)
+        if self.path_re is not None:
+            text = self.path_re.sub(lambda m: self.paths[m.group(1)], text)
+        return text
+
+    FROM_LINE = re.compile(r"^([ \t]*)from (gough_pin(?:\.\w+)*) import ([\w ,]+?)[ \t]*$",
+                           re.MULTILINE)
+
+    def from_lines(self, text: str) -> str:
+        def replace(match: re.Match[str]) -> str:
+            indent, module, names_text = match.groups()
+            names: list[tuple[str, str | None]] = []
+            for part in names_text.split(","):
+                words = part.split()
+                if len(words) == 1:
+                    names.append((words[0], None))
+                elif len(words) == 3 and words[1] == "as":
+                    names.append((words[0], words[2]))
+                else:
+                    return match.group(0)
+            groups = self.split_from_import(module, names)
+            if groups == [(module, names)]:
+                return match.group(0)
+            return "\n".join(self.format_from(indent, m, n) for m, n in groups)
+
+        return self.FROM_LINE.sub(replace, text)
+
+    def notebook(self, text: str) -> str:
+        notebook = json.loads(text)
+        if json.dumps(notebook, indent=1, ensure_ascii=False) + "\n" != text:
+            return self.plain(text)  # not in nbformat's layout: rewrite the raw text only
+        for cell in notebook.get("cells", []):
+            source = cell.get("source", [])
+            joined = "".join(source) if isinstance(source, list) else source
+            new = self.python(joined, None) if cell.get("cell_type") == "code" else \
+                self.plain(joined)
+            if new != joined:
+                cell["source"] = new.splitlines(keepends=True) if isinstance(source, list) \
+                    else new
+            for output in cell.get("outputs", []):
+                if "text" in output:
+                    old = "".join(output["text"])
+                    out = self.plain(old)
+                    if out != old:
+                        output["text"] = out.splitlines(keepends=True)
+        return json.dumps(notebook, indent=1, ensure_ascii=False) + "\n"
+
+
+def module_name_of(root: Path, path: Path, origin: dict[Path, Path]) -> str | None:
+    """The dotted name a Python file had before the moves (relative imports resolve from it);
+    a package's ``__init__`` ends in ``.__init__`` so that one level up is the package."""
+    rel = origin.get(path, path).relative_to(root)
+    if rel.parts[0] != "gough_pin" or rel.suffix != ".py":
+        return None
+    parts = list(rel.with_suffix("").parts)
+    return ".".join(parts if parts[-1] != "__init__" else parts[:-1] + ["__init__"])
+
+
+def tree_files(root: Path, exclude: set[Path]) -> list[Path]:
+    listed = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=root,
+        check=True, capture_output=True, text=True).stdout.split("\0")
+    files = []
+    for name in sorted(set(listed)):
+        path = root / name
+        if name and path.suffix in SUFFIXES and path.is_file() and path.resolve() not in exclude:
+            files.append(path)
+    return files
+
+
+# --------------------------------------------------------------------------- applying
+
+
+def git_mv(root: Path, source: Path, target: Path) -> None:
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tracked = subprocess.run(["git", "ls-files", "--error-unmatch", str(source)], cwd=root,
+                             capture_output=True).returncode == 0
+    if tracked:
+        subprocess.run(["git", "mv", str(source), str(target)], cwd=root, check=True)
+    else:
+        shutil.move(str(source), str(target))
+
+
+def package_init(root: Path, package: str, doc: str) -> tuple[Path, str, str]:
+    """``(path, old text, new text)`` of a layer package's ``__init__.py`` with its docstring."""
+    path = root / Path(*package.split(".")) / "__init__.py"
+    old = path.read_text() if path.exists() else ""
+    docstring = f'"""{doc}\n"""\n'
+    if not old:
+        return path, old, docstring
+    tree = ast.parse(old)
+    first = tree.body[0] if tree.body else None
+    if isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant) and isinstance(
+            first.value.value, str):
+        lines = old.splitlines(keepends=True)
+        rest = "".join(lines[first.end_lineno:])
+        return path, old, docstring + rest
+    return path, old, docstring + "\n" + old
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--root", type=Path, default=ROOT, help="the repository (default: "
+                        "the one holding this script)")
+    parser.add_argument("--extra", type=Path, action="append", default=[],
+                        help="extra mapping file ('old new' or 'old:name new' per line)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="change nothing; exit 1 when a run would change something")
+    parser.add_argument("--no-ruff", action="store_true", help="do not sort imports with ruff")
+    args = parser.parse_args(argv)
+    root = args.root.resolve()
+    extra_modules, extra_symbols = read_extra(args.extra)
+    moves = {**MOVES, **extra_modules}
+    symbol_moves = {**SYMBOL_MOVES, **extra_symbols}
+    check_table(moves)
+    plan = make_plan(root, moves, symbol_moves)
+    for line in plan.skipped:
+        print(f"skipped: {line}")
+    for line in plan.refused:
+        print(f"REFUSED: {line}", file=sys.stderr)
+
+    changed: list[Path] = []
+    origin: dict[Path, Path] = {}  # file after the moves -> where it was
+    for source, target in plan.moves:
+        if source.is_dir():
+            for file in source.rglob("*.py"):
+                origin[target / file.relative_to(source)] = file
+        else:
+            origin[target] = source
+        print(f"move: {source.relative_to(root)} -> {target.relative_to(root)}")
+        if not args.dry_run:
+            git_mv(root, source, target)
+        changed.append(target)
+    packages = set(PACKAGE_DOCS) | {new.rpartition(".")[0] for new in moves.values()}
+    for package in sorted(packages):
+        if package == "gough_pin":
+            continue
+        doc = PACKAGE_DOCS.get(package)
+        init = root / Path(*package.split(".")) / "__init__.py"
+        if doc is None:
+            if not init.exists():
+                print(f"create: {init.relative_to(root)}")
+                if not args.dry_run:
+                    init.parent.mkdir(parents=True, exist_ok=True)
+                    init.write_text(f'"""{package.rpartition(".")[2]}."""\n')
+            continue
+        path, old, new = package_init(root, package, doc)
+        if old != new:
+            print(f"docstring: {path.relative_to(root)}")
+            if not args.dry_run:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_text(new)
+                changed.append(path)
+
+    rewriter = Rewriter(plan, packages)
+    exclude = {Path(__file__).resolve(), *(p.resolve() for p in args.extra)}
+    files = tree_files(root, exclude)  # a dry run reads them where they are now
+    rewritten = []
+    for path in files:
+        text = path.read_text()
+        if path.suffix == ".py":
+            new = rewriter.python(text, module_name_of(root, path, origin))
+        elif path.suffix == ".ipynb":
+            new = rewriter.notebook(text)
+        else:
+            new = rewriter.plain(text)
+        if new != text:
+            rewritten.append(path)
+            if not args.dry_run:
+                path.write_text(new)
+    for path in rewritten:
+        print(f"rewrite: {path.relative_to(root)}")
+    py = [str(p) for p in rewritten + changed if p.suffix == ".py" and p.exists()]
+    if py and not args.dry_run and not args.no_ruff and shutil.which("ruff"):
+        subprocess.run(["ruff", "check", "--quiet", "--select", "I", "--fix", *py], cwd=root,
+                       check=False)
+    if plan.refused:
+        return 1
+    if args.dry_run and (plan.moves or rewritten):
+        return 1
+    print(f"relayout: {len(plan.moves)} moved, {len(rewritten)} files rewritten")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
