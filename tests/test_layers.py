@@ -26,6 +26,7 @@ not an edge: a package's ``__init__`` re-exporting its own modules is no cycle.
 from __future__ import annotations
 
 import ast
+import functools
 import os
 import subprocess
 import sys
@@ -101,6 +102,21 @@ def modules_of(root: Path) -> dict[str, Path]:
     return modules
 
 
+@functools.cache
+def _bound_names(init: Path | None, package: str) -> frozenset[str]:
+    """Names a package's ``__init__`` binds to something else than its submodule (a function
+    re-exported under its module's name): ``from package import name`` takes that."""
+    if init is None or init.name != "__init__.py":
+        return frozenset()
+    names: set[str] = set()
+    for node in ast.parse(init.read_text()).body:
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module != package:
+            names.update(a.asname or a.name for a in node.names)
+        elif isinstance(node, ast.FunctionDef | ast.ClassDef):
+            names.add(node.name)
+    return frozenset(names)
+
+
 def _where(node: ast.AST, parents: dict[ast.AST, ast.AST]) -> str:
     where = "top"
     while node in parents:
@@ -134,7 +150,8 @@ def import_edges(root: Path) -> tuple[dict[str, Path], list[Edge], list[str]]:
                     module = node.module or ""
                 taken: list[str] = []
                 for alias in node.names:
-                    if f"{module}.{alias.name}" in modules:
+                    if f"{module}.{alias.name}" in modules and alias.name not in \
+                            _bound_names(modules.get(module), module):
                         targets.append((f"{module}.{alias.name}", frozenset({"<module>"})))
                     else:
                         taken.append(alias.name)

@@ -74,11 +74,13 @@ from __future__ import annotations
 
 import argparse
 import ast
+import io
 import json
 import re
 import shutil
 import subprocess
 import sys
+import tokenize
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -198,6 +200,8 @@ class Plan:
     modules: dict[str, str] = field(default_factory=dict)  # old -> new, for the rewrite
     moves: list[tuple[Path, Path]] = field(default_factory=list)  # files/dirs to git mv
     symbols: dict[tuple[str, str], str] = field(default_factory=dict)
+    #: package -> names its ``__init__`` binds (read before the moves)
+    bound: dict[str, set[str]] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
     refused: list[str] = field(default_factory=list)
 
@@ -235,6 +239,23 @@ def defines(path: Path, name: str) -> bool:
     return False
 
 
+def bound_names(init: Path, package: str) -> set[str]:
+    """Names a package's ``__init__.py`` binds to something other than its own submodule (a
+    function re-exported under a module's name, ``observability`` in
+    ``gough_pin.calibration``): ``from package import name`` then takes that, not the module."""
+    if not init.is_file():
+        return set()
+    names: set[str] = set()
+    for node in ast.parse(init.read_text()).body:
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module != package:
+            names.update(a.asname or a.name for a in node.names)
+        elif isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            names.add(node.name)
+        elif isinstance(node, ast.Assign):
+            names.update(t.id for t in node.targets if isinstance(t, ast.Name))
+    return names
+
+
 def read_extra(paths: list[Path]) -> tuple[dict[str, str], dict[tuple[str, str], tuple[str, ...]]]:
     modules: dict[str, str] = {}
     symbols: dict[tuple[str, str], tuple[str, ...]] = {}
@@ -258,6 +279,9 @@ def read_extra(paths: list[Path]) -> tuple[dict[str, str], dict[tuple[str, str],
 def make_plan(root: Path, moves: dict[str, str],
               symbol_moves: dict[tuple[str, str], tuple[str, ...]]) -> Plan:
     plan = Plan()
+    for init in sorted((root / "gough_pin").rglob("__init__.py")):
+        package = ".".join(init.parent.relative_to(root).parts)
+        plan.bound[package] = bound_names(init, package)
     for old, new in sorted(moves.items()):
         source, target = existing(root, old), existing(root, new)
         if source is not None and target is not None:
@@ -270,6 +294,7 @@ def make_plan(root: Path, moves: dict[str, str],
             file, package = module_path(root, new)
             plan.moves.append((source, file if source.is_file() else package))
         plan.modules[old] = new
+    waiting: dict[tuple[str, ...], list[str]] = {}
     for (module, name), candidates in sorted(symbol_moves.items()):
         for candidate in candidates:
             path = existing(root, candidate)
@@ -277,8 +302,10 @@ def make_plan(root: Path, moves: dict[str, str],
                 plan.symbols[(module, name)] = candidate
                 break
         else:
-            plan.skipped.append(f"{module}:{name}: no candidate defines it yet "
-                                f"({', '.join(candidates)})")
+            waiting.setdefault(candidates, []).append(f"{module}:{name}")
+    for candidates, names in waiting.items():
+        plan.skipped.append(f"{len(names)} names: no module of {', '.join(candidates)} "
+                            f"defines them yet ({', '.join(names)})")
     return plan
 
 
@@ -305,6 +332,7 @@ class Rewriter:
     def __init__(self, plan: Plan, packages: set[str]) -> None:
         self.modules = plan.modules
         self.symbols = plan.symbols
+        self.bound = plan.bound
         self.packages = packages  # new package names, to resolve relative imports
         dotted = dict(self.modules)
         for (module, name), new in self.symbols.items():
@@ -337,7 +365,8 @@ class Rewriter:
         groups: dict[str, list[tuple[str, str | None]]] = {}
         for name, asname in names:
             full = f"{module}.{name}"
-            if self.new_module(full) != full:  # a moved module imported from its parent
+            if self.new_module(full) != full and name not in self.bound.get(module, ()):
+                # a moved module imported from its parent
                 parent, _, last = self.new_module(full).rpartition(".")
                 groups.setdefault(parent, []).append(
                     (last, asname if asname or last == name else name))
@@ -455,6 +484,127 @@ class Rewriter:
         return json.dumps(notebook, indent=1, ensure_ascii=False) + "\n"
 
 
+LINE_LENGTH = 100
+_LIST_START = re.compile(r"^\s*([-*+]\s|\.\.|:|>>>|\d+\.\s|\||=+\s|$)")
+_QUOTES = ('"""', "'''")
+
+
+def wrap_long_lines(text: str, before: str) -> str:
+    """Re-wrap the lines a rewrite made longer than :data:`LINE_LENGTH` (lines already long
+    before are left alone): prose in a docstring or a comment breaks at its last space that
+    fits and the rest joins the next line of the same paragraph (or a new line); code breaks
+    after its last comma that fits inside brackets, the rest aligned after the bracket.  A line
+    with neither stays long (a warning says which)."""
+    was_long = {line for line in before.splitlines() if len(line) > LINE_LENGTH}
+    for _ in range(500):
+        lines = text.splitlines(keepends=True)
+        long = [i for i, line in enumerate(lines)
+                if len(line.rstrip("\n")) > LINE_LENGTH and line.rstrip("\n") not in was_long]
+        if not long:
+            return text
+        new = _wrap_one(lines, long[0])
+        if new is None:
+            was_long.add(lines[long[0]].rstrip("\n"))
+            if lines[long[0]].lstrip().startswith("from "):
+                continue  # an import: ruff's import sorting wraps it
+            print(f"warning: line stays over {LINE_LENGTH} characters: "
+                  f"{lines[long[0]].strip()[:80]}...", file=sys.stderr)
+            continue
+        text = "".join(new)
+    return text
+
+
+def _wrap_one(lines: list[str], i: int) -> list[str] | None:
+    try:
+        tokens = list(tokenize.generate_tokens(io.StringIO("".join(lines)).readline))
+    except (tokenize.TokenError, SyntaxError):
+        return None
+    row = i + 1
+    line = lines[i].rstrip("\n")
+    depth: list[tuple[int, int]] = []  # (row, column) of the brackets open
+    comma = None
+    for token in tokens:
+        (srow, scol), (erow, ecol) = token.start, token.end
+        if srow > row:
+            break
+        if token.type == tokenize.STRING and srow < erow and srow <= row <= erow:
+            return _wrap_prose(lines, i, token)
+        if token.type == tokenize.STRING and srow == erow == row and \
+                line[:scol].strip() == "" and token.string.startswith(_QUOTES):
+            cut = _break(line, scol + 3)  # a one-line docstring becomes two lines
+            if cut is None:
+                return None
+            return lines[:i] + [line[:cut].rstrip() + "\n",
+                                " " * scol + line[cut + 1:] + "\n"] + lines[i + 1:]
+        if token.type == tokenize.COMMENT and srow == row and not line[:scol].strip():
+            return _wrap_comment(lines, i, scol)
+        if token.type == tokenize.OP:
+            if token.string in "([{":
+                depth.append((srow, scol))
+            elif token.string in ")]}" and depth:
+                depth.pop()
+            elif token.string == "," and srow == row and ecol <= LINE_LENGTH and depth:
+                comma = (ecol, depth[-1][1] if depth[-1][0] == row else None)
+    if comma is None:
+        return None
+    column, bracket = comma
+    rest = line[column:].lstrip()
+    if not rest or rest.startswith("#"):
+        return None
+    indent = bracket + 1 if bracket is not None else len(line) - len(line.lstrip()) + 4
+    return lines[:i] + [line[:column] + "\n", " " * indent + rest + "\n"] + lines[i + 1:]
+
+
+def _break(line: str, start: int) -> int | None:
+    """Index of the last space that leaves the line within the limit, after ``start``."""
+    cut = line.rfind(" ", start + 1, LINE_LENGTH + 1)
+    return cut if cut > start else None
+
+
+def _wrap_prose(lines: list[str], i: int, token: tokenize.TokenInfo) -> list[str] | None:
+    srow, scol = token.start
+    erow = token.end[0]
+    line = lines[i].rstrip("\n")
+    if i + 1 == srow:
+        opening = min((line.find(q, scol) for q in _QUOTES if line.find(q, scol) >= 0),
+                      default=-1)
+        if opening < 0:
+            return None
+        start = opening + 3
+        body = [lines[r - 1] for r in range(srow + 1, erow + 1) if lines[r - 1].strip()]
+        indent = (len(body[0]) - len(body[0].lstrip())) if body else scol
+    else:
+        indent = len(line) - len(line.lstrip())
+        start = indent
+    cut = _break(line, start)
+    if cut is None:
+        return None
+    head, tail = line[:cut].rstrip(), line[cut + 1:]
+    following = lines[i + 1].rstrip("\n") if i + 1 < len(lines) else ""
+    joins = (i + 2 <= erow and following.strip() and not following.strip().startswith(_QUOTES)
+             and not _LIST_START.match(following) and not tail.endswith(_QUOTES)
+             and len(following) - len(following.lstrip()) == indent)
+    if joins:
+        return lines[:i] + [head + "\n", " " * indent + tail + " " + following.lstrip() + "\n"
+                            ] + lines[i + 2:]
+    return lines[:i] + [head + "\n", " " * indent + tail + "\n"] + lines[i + 1:]
+
+
+def _wrap_comment(lines: list[str], i: int, column: int) -> list[str] | None:
+    line = lines[i].rstrip("\n")
+    marker = "#: " if line[column:].startswith("#: ") else "# "
+    prefix = line[:column] + marker
+    cut = _break(line, len(prefix) - 1)
+    if cut is None:
+        return None
+    head, tail = line[:cut].rstrip(), line[cut + 1:]
+    following = lines[i + 1].rstrip("\n") if i + 1 < len(lines) else ""
+    if following.startswith(prefix) and following[len(prefix):].strip():
+        return lines[:i] + [head + "\n", prefix + tail + " " + following[len(prefix):] + "\n"
+                            ] + lines[i + 2:]
+    return lines[:i] + [head + "\n", prefix + tail + "\n"] + lines[i + 1:]
+
+
 def module_name_of(root: Path, path: Path, origin: dict[Path, Path]) -> str | None:
     """The dotted name a Python file had before the moves (relative imports resolve from it);
     a package's ``__init__`` ends in ``.__init__`` so that one level up is the package."""
@@ -569,6 +719,8 @@ def main(argv: list[str] | None = None) -> int:
         text = path.read_text()
         if path.suffix == ".py":
             new = rewriter.python(text, module_name_of(root, path, origin))
+            if new != text:
+                new = wrap_long_lines(new, text)
         elif path.suffix == ".ipynb":
             new = rewriter.notebook(text)
         else:
@@ -579,7 +731,7 @@ def main(argv: list[str] | None = None) -> int:
                 path.write_text(new)
     for path in rewritten:
         print(f"rewrite: {path.relative_to(root)}")
-    py = [str(p) for p in rewritten + changed if p.suffix == ".py" and p.exists()]
+    py = [str(p) for p in rewritten + changed if p.suffix in (".py", ".ipynb") and p.exists()]
     if py and not args.dry_run and not args.no_ruff and shutil.which("ruff"):
         subprocess.run(["ruff", "check", "--quiet", "--select", "I", "--fix", *py], cwd=root,
                        check=False)
