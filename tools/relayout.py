@@ -35,8 +35,9 @@ design                  ``gough_pin.design`` (planning)                         
 calibration             ``gough_pin.calibration`` (fits, validation, Monte Carlo,   the above,
                         reports) + command (commanding a calibrated machine)        viewer
 studies                 ``gough_pin.studies``: compare, bayesian_monte_carlo,       all below
-                        sizing, sizing_plot (planning + Monte Carlo), sheet (the
-                        operator's sheet: a plan + simulated device readings)
+                        sizing, sizing_plot, device_accuracy, device_compare
+                        (planning + Monte Carlo), sheet (the operator's sheet: a
+                        plan + simulated device readings)
 command line            ``gough_pin.cli`` (+ ``cli_*``, ``entry``, ``__main__``)    everything
 ======================  ==========================================================  ==========
 
@@ -131,6 +132,8 @@ MOVES: dict[str, str] = {
     "gough_pin.design.bayesian_monte_carlo": "gough_pin.studies.bayesian_monte_carlo",
     "gough_pin.design.sizing": "gough_pin.studies.sizing",
     "gough_pin.design.sizing_plot": "gough_pin.studies.sizing_plot",
+    "gough_pin.design.device_accuracy": "gough_pin.studies.device_accuracy",  # branch clisplit
+    "gough_pin.design.device_compare": "gough_pin.studies.device_compare",  # branch clisplit
     "gough_pin.sheet": "gough_pin.studies.sheet",
 }
 
