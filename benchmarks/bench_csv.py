@@ -26,7 +26,8 @@ ROWS = 200_000
 
 def _peak_mb(statement: str) -> float:
     """Peak resident memory [MB] of a fresh interpreter running ``statement``."""
-    code = ("import resource; from gough_pin.measurements import read_measurements_csv; "
+    code = ("import resource; "
+            "from gough_pin.measurements import read_measurements_csv; "
             f"{statement}; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)

@@ -15,6 +15,19 @@ from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress_bar
 
+#: Poses per feasibility call in rejection sampling: a slice's temporaries stay in the CPU
+#: caches (measured on the small instrument, 0.06 % acceptance: 0.4-0.5 us a pose in slices of
+#: 8192, 2.3-2.8 us in one call of 200 000).  The draws themselves are unchanged.
+FEASIBILITY_SLICE = 8192
+
+
+def _feasible_in_slices(platform: Platform, poses: FloatArray) -> np.ndarray:
+    """``platform.is_feasible(poses)``, evaluated :data:`FEASIBILITY_SLICE` poses at a time."""
+    return np.concatenate([np.asarray(platform.is_feasible(poses[i:i + FEASIBILITY_SLICE]),
+                                      dtype=bool).reshape(-1)
+                           for i in range(0, poses.shape[0], FEASIBILITY_SLICE)]
+                          or [np.zeros(0, dtype=bool)])
+
 
 def sampling_box(platform: Platform) -> FloatArray:
     """Box ``(6, 2)`` that holds the feasible workspace, for rejection sampling: the explored
@@ -62,7 +75,7 @@ def random_feasible_poses(
                 )
             draws = draw(chunk)
             drawn += chunk
-            keep = draws[platform.is_feasible(draws)]
+            keep = draws[_feasible_in_slices(platform, draws)]
             accepted.append(keep)
             total += keep.shape[0]
             bar.update(min(keep.shape[0], count - bar.n))
