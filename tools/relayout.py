@@ -508,8 +508,8 @@ def wrap_long_lines(text: str, before: str) -> str:
         new = _wrap_one(lines, long[0])
         if new is None:
             was_long.add(lines[long[0]].rstrip("\n"))
-            if lines[long[0]].lstrip().startswith("from "):
-                continue  # an import: ruff's import sorting wraps it
+            if lines[long[0]].lstrip().startswith("from ") or "# noqa" in lines[long[0]]:
+                continue  # an import (ruff's import sorting wraps it), a pragma (ruff allows)
             print(f"warning: line stays over {LINE_LENGTH} characters: "
                   f"{lines[long[0]].strip()[:80]}...", file=sys.stderr)
             continue
