@@ -427,7 +427,7 @@ class PlatformViewer:
         and the controller's position limits (``pose_limits``) as a red wireframe box."""
         from scipy.spatial import ConvexHull
 
-        from gough_pin.workspace_sampling import random_feasible_poses
+        from gough_pin.design.candidates import random_feasible_poses
 
         positions = random_feasible_poses(self.platform, samples, seed=seed)[:, :3]
         hull = ConvexHull(positions)

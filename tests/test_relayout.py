@@ -88,6 +88,7 @@ def _configure(monkeypatch, relayout, symbols=None):
         "gough_pin.pkg.gamma": "gough_pin.layer.gamma",
         "gough_pin.never_was": "gough_pin.layer.never_was"})
     monkeypatch.setattr(relayout, "SYMBOL_MOVES", symbols or {})
+    monkeypatch.setattr(relayout, "FUNCTION_MOVES", ())
     monkeypatch.setattr(relayout, "PACKAGE_DOCS", {"gough_pin.layer": "The layer."})
 
 
@@ -173,3 +174,61 @@ def test_extra_mapping_file_and_refusal_when_both_exist(repo, relayout, monkeypa
     assert relayout.main(["--root", str(repo), "--no-ruff"]) == 1
     assert "REFUSED: gough_pin.alpha -> gough_pin.layer.alpha: both exist" in \
         capsys.readouterr().err
+
+
+DELTA = """\"\"\"Scaling.\"\"\"
+
+from __future__ import annotations
+
+import math
+import os
+
+#: The scale.
+SCALE = 2.0
+
+
+def scaled(x: float) -> float:
+    return math.floor(x * SCALE)
+
+
+def keep(x: float) -> float:
+    return scaled(x) + len(os.sep)
+"""
+
+
+def test_definitions_move_with_their_imports_and_their_importers_follow(repo, relayout,
+                                                                         monkeypatch):
+    (repo / "gough_pin/pkg/delta.py").write_text(DELTA)
+    (repo / "gough_pin/late.py").write_text(
+        "def value() -> float:\n    from gough_pin.pkg.delta import SCALE, keep, scaled\n\n"
+        "    return SCALE + keep(1.6) + scaled(2.6)\n")
+    subprocess.run(["git", "add", "-A"], cwd=repo, check=True)
+    code = "import gough_pin.late as m; print(m.value())"
+    env = {**os.environ, "PYTHONPATH": str(repo)}
+
+    def value() -> str:
+        done = subprocess.run([sys.executable, "-c", code], cwd=repo, capture_output=True,
+                              text=True, env=env)
+        assert done.returncode == 0, done.stderr
+        return done.stdout
+
+    before = value()
+    _configure(monkeypatch, relayout)
+    monkeypatch.setattr(relayout, "FUNCTION_MOVES", (relayout.FunctionMove(
+        "gough_pin.pkg.delta", ("SCALE", "scaled", "absent"), "gough_pin.layer.scaling",
+        "Scaled floors."),))
+    assert relayout.main(["--root", str(repo), "--no-ruff"]) == 0
+    assert value() == before
+    scaling = (repo / "gough_pin/layer/scaling.py").read_text()
+    assert scaling.startswith('r"""Scaled floors.\n"""\n\nfrom __future__ import annotations\n')
+    assert "import math\n" in scaling and "import os" not in scaling
+    assert "#: The scale.\nSCALE = 2.0\n" in scaling and "def scaled(" in scaling
+    delta = (repo / "gough_pin/pkg/delta.py").read_text()
+    assert "import math" not in delta and "import os\n" in delta and "SCALE =" not in delta
+    assert "from gough_pin.layer.scaling import scaled\n" in delta and "def keep(" in delta
+    late = (repo / "gough_pin/late.py").read_text()
+    assert "    from gough_pin.layer.scaling import SCALE, scaled\n" \
+           "    from gough_pin.pkg.delta import keep\n" in late
+    snapshot = {p: p.read_text() for p in repo.rglob("*.py")}
+    assert relayout.main(["--root", str(repo), "--no-ruff"]) == 0
+    assert snapshot == {p: p.read_text() for p in repo.rglob("*.py")}

@@ -48,6 +48,16 @@ need ``io``'s atomic files, so neither package could hold it without a package c
 and how well the calibrated machine will then be placed: the planner needs both, calibration
 reports them); ``command`` goes up to ``calibration`` (it consumes a calibration).
 
+Two edges need code to move, not modules (:data:`FUNCTION_MOVES`, done first): the workspace
+sampler (``sampling_box``, ``random_feasible_poses``) leaves ``design/candidates.py`` for
+``kinematics/workspace_sampling.py`` (measurement's accuracy and the viewer use it), and the
+forward method's weights (``prior_for``, ``step_scale``, ``measurement_whitening``,
+``DEFAULT_GAIN_STD``) leave ``calibration/forward_identification.py`` for
+``measurement/forward_weights.py`` (the planner's device information uses them).  The
+definitions are cut as they are in the tree being converted (so a merged branch's edits to them
+move with them), the new module gets the imports they use, the old one loses the imports only
+they used, and every ``from old import name`` is rewritten like a moved name.
+
 What is rewritten, in every tracked or untracked (not ignored) ``.py .ipynb .md .toml .cfg
 .txt .yaml .yml`` file except this script:
 
@@ -93,7 +103,6 @@ MOVES: dict[str, str] = {
     "gough_pin.platform": "gough_pin.kinematics.platform",
     "gough_pin.workspace": "gough_pin.kinematics.workspace",
     "gough_pin.workspace_extremes": "gough_pin.kinematics.workspace_extremes",
-    "gough_pin.workspace_sampling": "gough_pin.kinematics.workspace_sampling",
     "gough_pin.feasibility": "gough_pin.kinematics.feasibility",
     "gough_pin.urdf": "gough_pin.kinematics.urdf",
     "gough_pin.native": "gough_pin.kinematics.native",
@@ -115,7 +124,6 @@ MOVES: dict[str, str] = {
     "gough_pin.calibration.simulation": "gough_pin.measurement.simulation",
     "gough_pin.calibration.devices": "gough_pin.measurement.devices",
     "gough_pin.calibration.forward_model": "gough_pin.measurement.forward_model",
-    "gough_pin.calibration.forward_weights": "gough_pin.measurement.forward_weights",
     "gough_pin.calibration.gauge": "gough_pin.measurement.gauge",
     "gough_pin.calibration.observability": "gough_pin.measurement.observability",
     "gough_pin.calibration.identifiability": "gough_pin.measurement.identifiability",
@@ -207,6 +215,147 @@ class Plan:
     bound: dict[str, set[str]] = field(default_factory=dict)
     skipped: list[str] = field(default_factory=list)
     refused: list[str] = field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class FunctionMove:
+    """Top-level definitions cut from ``source`` into the module ``target`` (created with
+    ``doc`` and the imports the moved code uses); importers of the names are rewritten."""
+
+    source: str
+    names: tuple[str, ...]
+    target: str
+    doc: str
+
+
+#: Definitions that move between modules to break a layer edge.  Names a tree lacks are
+#: skipped (``FEASIBILITY_SLICE`` and ``_feasible_in_slices`` come with branch designspeed).
+FUNCTION_MOVES: tuple[FunctionMove, ...] = (
+    FunctionMove(
+        "gough_pin.design.candidates",
+        ("FEASIBILITY_SLICE", "_feasible_in_slices", "sampling_box", "random_feasible_poses"),
+        "gough_pin.kinematics.workspace_sampling",
+        "Poses drawn uniformly on a platform's feasible workspace, by seeded rejection "
+        "sampling.\n\nThe sampler every layer uses: candidate pools for planning "
+        "(:mod:`gough_pin.design.candidates`),\nthe workspace average of the predicted "
+        "accuracy (:mod:`gough_pin.measurement.accuracy`), the\nviewer's random poses.  It "
+        "lives with the kinematics because it needs nothing but the platform's\nfeasibility "
+        "test and its explored workspace (:mod:`gough_pin.kinematics.workspace`)."),
+    FunctionMove(
+        "gough_pin.calibration.forward_identification",
+        ("DEFAULT_GAIN_STD", "prior_for", "step_scale", "measurement_whitening"),
+        "gough_pin.measurement.forward_weights",
+        "The weights of the forward method: the prior std per unknown, the step metric and "
+        "the\nwhitening of the device measurements.\n\nThe fit "
+        "(:mod:`gough_pin.calibration.forward_identification`) and the planner's device\n"
+        "information (:mod:`gough_pin.design.device_information`) weight the unknowns of a\n"
+        ":class:`~gough_pin.measurement.forward_model.ForwardModel` the same way, so the "
+        "weights live\nbelow both: the prior std (:func:`prior_for`), the scale of the step "
+        "metric\n(:func:`step_scale`) and the per-pose whitening :math:`W_j`, :math:`W_j^T W_j "
+        "= \\Sigma_j^{-1}`\n(:func:`measurement_whitening`)."),
+)
+
+
+def _bound(node: ast.stmt) -> set[str]:
+    """Names a top-level statement defines."""
+    if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+        return {node.name}
+    if isinstance(node, ast.Assign):
+        return {t.id for t in node.targets if isinstance(t, ast.Name)}
+    if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+        return {node.target.id}
+    return set()
+
+
+def _used(tree: ast.AST) -> set[str]:
+    return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)}
+
+
+def _import_text(node: ast.Import | ast.ImportFrom, keep: set[str]) -> str:
+    """The import statement with only the aliases whose bound name is in ``keep``."""
+    aliases = [a for a in node.names
+               if (a.asname or a.name.split(".")[0]) in keep]
+    if not aliases:
+        return ""
+    if isinstance(node, ast.Import):
+        return "".join(f"import {a.name}" + (f" as {a.asname}" if a.asname else "") + "\n"
+                       for a in aliases)
+    module = "." * node.level + (node.module or "")
+    return Rewriter.format_from("", module, [(a.name, a.asname) for a in aliases]) + "\n"
+
+
+def _span(lines: list[str], node: ast.stmt) -> tuple[int, int]:
+    """0-based ``[first, last]`` lines of a statement with its decorators and the comment
+    block right above it (``#:`` documentation of a constant)."""
+    first = min([node.lineno] + [d.lineno for d in getattr(node, "decorator_list", [])]) - 1
+    while first > 0 and lines[first - 1].lstrip().startswith("#"):
+        first -= 1
+    return first, node.end_lineno - 1
+
+
+def move_functions(root: Path, move: FunctionMove, dry_run: bool) -> list[Path]:
+    """Apply one :class:`FunctionMove` (nothing when the names are already in the target or
+    not in the source); returns the files written."""
+    source = existing(root, move.source)
+    if source is None or source.is_dir():
+        return []
+    text = source.read_text()
+    tree = ast.parse(text)
+    lines = text.splitlines(keepends=True)
+    blocks = [node for node in tree.body if _bound(node) & set(move.names)]
+    if not blocks:
+        return []
+    moved = set().union(*(_bound(node) for node in blocks))
+    print(f"move definitions: {move.source} -> {move.target}: {', '.join(sorted(moved))}")
+    target_file, _ = module_path(root, move.target)
+    if target_file.exists():
+        sys.exit(f"relayout: {target_file} exists but {move.source} still defines "
+                 f"{', '.join(sorted(moved))}: move them by hand")
+    if dry_run:
+        return [source]
+    spans = [_span(lines, node) for node in blocks]
+    moved_text = "\n\n".join("".join(lines[a:b + 1]).rstrip("\n") + "\n" for a, b in spans)
+    imports = [n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)
+               and not (isinstance(n, ast.ImportFrom) and n.module == "__future__")]
+    needed = _used(ast.parse(moved_text))
+    header = "".join(_import_text(node, needed) for node in imports)
+    others = {name for node in tree.body if node not in blocks for name in _bound(node)}
+    missing = sorted(needed & others)
+    if missing:  # module-level names the moved code uses and that stay: import them back
+        print(f"warning: {move.target} imports {', '.join(missing)} from {move.source}",
+              file=sys.stderr)
+        header += Rewriter.format_from("", move.source, [(n, None) for n in missing]) + "\n"
+    target_file.parent.mkdir(parents=True, exist_ok=True)
+    target_file.write_text(f'r"""{move.doc}\n"""\n\nfrom __future__ import annotations\n\n'
+                           f"{header}\n\n{moved_text}")
+
+    keep = [True] * len(lines)
+    for a, b in spans:
+        keep[a:b + 1] = [False] * (b + 1 - a)
+    rest = "".join(line for line, k in zip(lines, keep) if k)
+    rest = re.sub(r"\n{4,}", "\n\n\n", rest)
+    rest_tree = ast.parse(rest)
+    used_after = _used(rest_tree)
+    used_before = _used(tree)
+    rest_lines = rest.splitlines(keepends=True)
+    last_import = 0
+    for node in rest_tree.body:  # drop the imports only the moved code used
+        if not isinstance(node, ast.Import | ast.ImportFrom):
+            continue
+        last_import = node.end_lineno
+        names = {a.asname or a.name.split(".")[0] for a in node.names}
+        dropped = {n for n in names if n in used_before and n not in used_after}
+        if dropped and not (isinstance(node, ast.ImportFrom) and node.module == "__future__"):
+            replacement = _import_text(node, names - dropped)
+            rest_lines[node.lineno - 1] = replacement
+            for i in range(node.lineno, node.end_lineno):
+                rest_lines[i] = ""
+    still = sorted(moved & used_after)
+    if still:
+        rest_lines[last_import - 1] += Rewriter.format_from(
+            "", move.target, [(n, None) for n in still]) + "\n"
+    source.write_text("".join(rest_lines))
+    return [source, target_file]
 
 
 def module_path(root: Path, module: str) -> tuple[Path, Path]:
@@ -675,13 +824,17 @@ def main(argv: list[str] | None = None) -> int:
     moves = {**MOVES, **extra_modules}
     symbol_moves = {**SYMBOL_MOVES, **extra_symbols}
     check_table(moves)
+    changed: list[Path] = []
+    for move in FUNCTION_MOVES:
+        changed += move_functions(root, move, args.dry_run)
+        for name in move.names:
+            symbol_moves.setdefault((move.source, name), (move.target,))
     plan = make_plan(root, moves, symbol_moves)
     for line in plan.skipped:
         print(f"skipped: {line}")
     for line in plan.refused:
         print(f"REFUSED: {line}", file=sys.stderr)
 
-    changed: list[Path] = []
     origin: dict[Path, Path] = {}  # file after the moves -> where it was
     for source, target in plan.moves:
         if source.is_dir():
@@ -740,7 +893,7 @@ def main(argv: list[str] | None = None) -> int:
                        check=False)
     if plan.refused:
         return 1
-    if args.dry_run and (plan.moves or rewritten):
+    if args.dry_run and (plan.moves or rewritten or changed):
         return 1
     print(f"relayout: {len(plan.moves)} moved, {len(rewritten)} files rewritten")
     return 0

@@ -56,7 +56,7 @@ def pose_error_maps(platform: Platform, poses: FloatArray) -> FloatArray:
 def workspace_weights(platform: Platform, samples: int = WORKSPACE_SAMPLES, seed: int = 0
                       ) -> FloatArray:
     """:math:`Q_i` ``(6, 7, 7)`` (module docstring) from ``samples`` seeded workspace poses."""
-    from gough_pin.workspace_sampling import random_feasible_poses
+    from gough_pin.design.candidates import random_feasible_poses
 
     poses = random_feasible_poses(platform, samples, seed=seed)
     maps = pose_error_maps(platform, poses)
@@ -90,7 +90,7 @@ def predict_accuracy(platform: Platform, poses: FloatArray, noise: NoiseModel = 
                      estimator: str = "gls") -> AccuracyPrediction:
     """Predicted accuracy of calibrating ``platform`` from ``poses`` with ``estimator``
     (module docstring; for GLS, :math:`C` is the full 42x42 covariance)."""
-    from gough_pin.workspace_sampling import random_feasible_poses
+    from gough_pin.design.candidates import random_feasible_poses
 
     full = estimate_covariance(platform.geometry, poses, noise, prior_std_m,
                                estimator=estimator)

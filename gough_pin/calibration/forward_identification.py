@@ -31,7 +31,6 @@ from gough_pin.calibration.forward_model import (
     device_points,
     registration,
 )
-from gough_pin.calibration.forward_weights import measurement_whitening, prior_for, step_scale
 from gough_pin.calibration.gauge import free_directions, gauge_basis
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
@@ -39,6 +38,9 @@ from gough_pin.errors import IdentifiabilityError, IdentificationError, Measurem
 from gough_pin.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
+#: Prior std of encoder gains when estimated (1000 ppm: a scale error of a few hundred ppm is
+#: typical and invisible in the residuals).
+DEFAULT_GAIN_STD = 1e-3
 #: Relative singular value below which a combination counts as unidentified.
 UNIDENTIFIED_RCOND = 1e-8
 #: Stop when the Gauss-Newton decrement is below this fraction of the cost.
@@ -103,6 +105,48 @@ class ForwardCalibration:
         return (f"ForwardCalibration({len(self.theta)} unknowns, gauge {self.gauge_dimension}, "
                 f"rank {self.rank}, residual rms {self.residual_rms:.3g}, chi2/dof "
                 f"{self.chi2_per_dof:.3g}, {self.iterations} iterations)")
+
+
+def prior_for(model: ForwardModel, parameter_std_m: FloatArray | None,
+              target_std_m: float | None, gain_std: float = DEFAULT_GAIN_STD) -> FloatArray:
+    """Prior std per unknown: the geometry's (``None``: unregularized, inf), gains, none for
+    the device frame (inf), the targets' fixture tolerance."""
+    layout = model.layout
+    std = np.full(layout.size, np.inf)
+    if parameter_std_m is not None:
+        std[layout.geometry] = parameter_std_m
+    if layout.gains:
+        std[layout.gain_slice] = gain_std
+    if layout.targets and target_std_m is not None:
+        std[layout.target_slice] = target_std_m
+    return std
+
+
+def step_scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
+    """Per-unknown scale of the step metric: the prior std where there is one, else the
+    length scale (m) or 1 rad / 1 (gains)."""
+    layout = model.layout
+    length = model.nominal.length_scale_m
+    typical = np.full(layout.size, 1e-3 * length)
+    if layout.gains:
+        typical[layout.gain_slice] = DEFAULT_GAIN_STD
+    if layout.device_frame:
+        typical[layout.frame_slice] = [1e-3 * length] * 3 + [1e-3] * 3
+    return np.where(np.isfinite(prior_std), prior_std, typical)
+
+
+def measurement_whitening(model: ForwardModel, reading_jacobian: FloatArray,
+                          noise: NoiseModel) -> FloatArray:
+    r"""Per-pose whitening :math:`W_j = L_j^{-1}` ``(n, m, m)`` of
+    :math:`\Sigma_j = L_j L_j^T = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
+    (position noise on length rows, angle noise on a pose device's rotation rows)."""
+    variances = noise.variances()
+    base = np.full(model.rows, variances[0])
+    if model.device.kind == "pose":
+        base[3:] = variances[3]
+    covariance = variances[6] * np.einsum("nij,nkj->nik", reading_jacobian,
+                                          reading_jacobian) + np.diag(base)[None]
+    return np.linalg.inv(np.linalg.cholesky(covariance))
 
 
 def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,

@@ -4,10 +4,6 @@ Corners (Daney, section 6): each of the :math:`2^6 = 64` reading vectors with ev
 ``L_min`` or ``L_max`` is solved by forward kinematics from several starting poses, each along a
 straight continuation path in reading space, so that the assembly modes near the working one
 are found; solutions are de-duplicated and infeasible ones discarded.
-
-The random poses come from :mod:`gough_pin.workspace_sampling` (the kinematics' sampler, which
-calibration and the viewer use too); :func:`random_feasible_poses` and :func:`sampling_box` stay
-importable from here for the planners.
 """
 
 from __future__ import annotations
@@ -23,9 +19,70 @@ from gough_pin.errors import DesignError
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.pose_table import read_pose_table
-from gough_pin.workspace_sampling import random_feasible_poses, sampling_box  # noqa: F401
+from gough_pin.progress import progress_bar
 
 POSE_COLUMNS = ("x", "y", "z", "q1", "q2", "q3")
+
+
+def sampling_box(platform: Platform) -> FloatArray:
+    """Box ``(6, 2)`` that holds the feasible workspace, for rejection sampling: the explored
+    extent widened by a margin (:func:`gough_pin.workspace.explore_workspace`)."""
+    return platform.workspace().box.copy()
+
+
+def random_feasible_poses(
+    platform: Platform,
+    count: int,
+    seed: int = 0,
+    box: FloatArray | None = None,
+    max_draws: int = 100_000_000,
+) -> FloatArray:
+    """``count`` poses ``(count, 6)`` uniform on the feasible workspace by seeded rejection
+    sampling: in ``box (6, 2)`` if given, else in the workspace's principal parallelepiped
+    (:class:`gough_pin.workspace.Workspace`), which holds the workspace whatever the home
+    pose."""
+    if count < 0:
+        raise DesignError(f"count of random poses must be >= 0, got {count}")
+    cache = platform.__dict__.setdefault("_random_pose_cache", {})
+    key = (int(count), int(seed), int(max_draws))
+    if box is None and key in cache:  # seeded, so the same draw: keep it (accuracy, SQP)
+        return cache[key].copy()
+    rng = np.random.default_rng(seed)
+    if box is None:
+        workspace = platform.workspace()
+
+        def draw(size: int) -> FloatArray:
+            return workspace.draw(rng, size)
+    else:
+        box = np.asarray(box, dtype=float)
+
+        def draw(size: int) -> FloatArray:
+            return rng.uniform(box[:, 0], box[:, 1], size=(size, 6))
+    accepted: list[FloatArray] = [np.zeros((0, 6))]
+    total, drawn = 0, 0
+    chunk = max(1000, 4 * count) if count < 20_000 else 50_000
+    with progress_bar(count, "sampling poses", unit="pose", enabled=count >= 20_000) as bar:
+        while total < count:
+            if drawn >= max_draws:
+                raise DesignError(
+                    f"rejection sampling found only {total} of {count} feasible poses in "
+                    f"{drawn} draws: the sampling region misses the workspace"
+                )
+            draws = draw(chunk)
+            drawn += chunk
+            keep = draws[platform.is_feasible(draws)]
+            accepted.append(keep)
+            total += keep.shape[0]
+            bar.update(min(keep.shape[0], count - bar.n))
+            # a workspace filling under 0.5 % of its sampling region (a small instrument whose
+            # frames are far from its anchors): larger chunks, fewer Python round trips
+            rate = total / drawn
+            if rate < 5e-3:
+                chunk = int(min(200_000, max(chunk, 1.2 * (count - total) / max(rate, 1e-4))))
+    poses = np.concatenate(accepted)[:count]
+    if box is None:
+        cache[key] = poses.copy()
+    return poses
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,12 @@ import numpy as np
 
 from gough_pin import closed_form
 from gough_pin.calibration.devices import Device, PointsDevice
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.forward_weights import (
+from gough_pin.calibration.forward_identification import (
     measurement_whitening,
     prior_for,
     step_scale,
 )
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
