@@ -182,6 +182,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import dataclass
 
 #: The scale.
 SCALE = 2.0
@@ -193,6 +194,13 @@ def scaled(x: float) -> float:
 
 def keep(x: float) -> float:
     return scaled(x) + len(os.sep)
+
+
+@dataclass(frozen=True)
+class Rig:
+    \"\"\"A rig.\"\"\"
+
+    size: float
 """
 
 
@@ -200,8 +208,8 @@ def test_definitions_move_with_their_imports_and_their_importers_follow(repo, re
                                                                          monkeypatch):
     (repo / "gough_pin/pkg/delta.py").write_text(DELTA)
     (repo / "gough_pin/late.py").write_text(
-        "def value() -> float:\n    from gough_pin.pkg.delta import SCALE, keep, scaled\n\n"
-        "    return SCALE + keep(1.6) + scaled(2.6)\n")
+        "def value() -> float:\n    from gough_pin.pkg.delta import SCALE, Rig, keep, scaled\n\n"
+        "    return SCALE + keep(1.6) + scaled(2.6) + Rig(4.0).size\n")
     subprocess.run(["git", "add", "-A"], cwd=repo, check=True)
     code = "import gough_pin.late as m; print(m.value())"
     env = {**os.environ, "PYTHONPATH": str(repo)}
@@ -215,7 +223,7 @@ def test_definitions_move_with_their_imports_and_their_importers_follow(repo, re
     before = value()
     _configure(monkeypatch, relayout)
     monkeypatch.setattr(relayout, "FUNCTION_MOVES", (relayout.FunctionMove(
-        "gough_pin.pkg.delta", ("SCALE", "scaled", "absent"), "gough_pin.layer.scaling",
+        "gough_pin.pkg.delta", ("SCALE", "scaled", "Rig", "absent"), "gough_pin.layer.scaling",
         "Scaled floors."),))
     assert relayout.main(["--root", str(repo), "--no-ruff"]) == 0
     assert value() == before
@@ -223,11 +231,14 @@ def test_definitions_move_with_their_imports_and_their_importers_follow(repo, re
     assert scaling.startswith('r"""Scaled floors.\n"""\n\nfrom __future__ import annotations\n')
     assert "import math\n" in scaling and "import os" not in scaling
     assert "#: The scale.\nSCALE = 2.0\n" in scaling and "def scaled(" in scaling
+    assert "from dataclasses import dataclass\n" in scaling
+    assert "@dataclass(frozen=True)\nclass Rig:" in scaling
     delta = (repo / "gough_pin/pkg/delta.py").read_text()
     assert "import math" not in delta and "import os\n" in delta and "SCALE =" not in delta
+    assert "dataclass" not in delta
     assert "from gough_pin.layer.scaling import scaled\n" in delta and "def keep(" in delta
     late = (repo / "gough_pin/late.py").read_text()
-    assert "    from gough_pin.layer.scaling import SCALE, scaled\n" \
+    assert "    from gough_pin.layer.scaling import SCALE, Rig, scaled\n" \
            "    from gough_pin.pkg.delta import keep\n" in late
     snapshot = {p: p.read_text() for p in repo.rglob("*.py")}
     assert relayout.main(["--root", str(repo), "--no-ruff"]) == 0

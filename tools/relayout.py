@@ -28,16 +28,16 @@ measurement             ``gough_pin.measurement``: jacobian, simulation (the noi
                         model and simulated readings), devices, forward_model,      kinematics,
                         forward_weights, gauge, observability, identifiability,     root
                         accuracy, certificate_data, measurements,
-                        device_measurements, prediction, serial_arm (+ fitonce's
-                        prior, covariance)
+                        device_measurements, device_truth, prediction,
+                        serial_arm, sheet (the operator's sheet and its drift
+                        checks), ballbar (+ fitonce's prior, covariance)
 design                  ``gough_pin.design`` (planning)                             the above,
                                                                                     viewer
 calibration             ``gough_pin.calibration`` (fits, validation, Monte Carlo,   the above,
                         reports) + command (commanding a calibrated machine)        viewer
 studies                 ``gough_pin.studies``: compare, bayesian_monte_carlo,       all below
                         sizing, sizing_plot, device_accuracy, device_compare
-                        (planning + Monte Carlo), sheet (the operator's sheet: a
-                        plan + simulated device readings)
+                        (planning + Monte Carlo)
 command line            ``gough_pin.cli`` (+ ``cli_*``, ``entry``, ``__main__``)    everything
 ======================  ==========================================================  ==========
 
@@ -46,14 +46,18 @@ Design and calibration never import each other.  Judgement calls: ``pose`` stays
 need ``io``'s atomic files, so neither package could hold it without a package cycle);
 ``identifiability`` and ``accuracy`` go down to ``measurement`` (what a pose set can determine
 and how well the calibrated machine will then be placed: the planner needs both, calibration
-reports them); ``command`` goes up to ``calibration`` (it consumes a calibration).
+reports them); ``sheet`` (what the operator commands and the drift checks of the repeats) is
+measurement, as the devices check their own drift with it; ``command`` goes up to
+``calibration`` (it consumes a calibration).
 
-Two edges need code to move, not modules (:data:`FUNCTION_MOVES`, done first): the workspace
+Three edges need code to move, not modules (:data:`FUNCTION_MOVES`, done first): the workspace
 sampler (``sampling_box``, ``random_feasible_poses``) leaves ``design/candidates.py`` for
 ``kinematics/workspace_sampling.py`` (measurement's accuracy and the viewer use it), and the
 forward method's weights (``prior_for``, ``step_scale``, ``measurement_whitening``,
 ``DEFAULT_GAIN_STD``) leave ``calibration/forward_identification.py`` for
-``measurement/forward_weights.py`` (the planner's device information uses them).  The
+``measurement/forward_weights.py`` (the planner's device information uses them); and
+``DeviceTruth`` (a simulated rig) leaves ``calibration/device_experiments.py`` for
+``measurement/device_truth.py`` (the sheet simulates its experiment on one).  The
 definitions are cut as they are in the tree being converted (so a merged branch's edits to them
 move with them), the new module gets the imports they use, the old one loses the imports only
 they used, and every ``from old import name`` is rewritten like a moved name.
@@ -133,6 +137,8 @@ MOVES: dict[str, str] = {
     "gough_pin.device_measurements": "gough_pin.measurement.device_measurements",
     "gough_pin.prediction": "gough_pin.measurement.prediction",
     "gough_pin.serial_arm": "gough_pin.measurement.serial_arm",
+    "gough_pin.sheet": "gough_pin.measurement.sheet",
+    "gough_pin.calibration.ballbar": "gough_pin.measurement.ballbar",  # branch ballbar
     # calibration: what to do with a calibrated model
     "gough_pin.command": "gough_pin.calibration.command",
     # studies: planning combined with Monte Carlo / simulated calibrations
@@ -142,7 +148,6 @@ MOVES: dict[str, str] = {
     "gough_pin.design.sizing_plot": "gough_pin.studies.sizing_plot",
     "gough_pin.design.device_accuracy": "gough_pin.studies.device_accuracy",  # branch clisplit
     "gough_pin.design.device_compare": "gough_pin.studies.device_compare",  # branch clisplit
-    "gough_pin.sheet": "gough_pin.studies.sheet",
 }
 
 _PRIOR = ("gough_pin.measurement.prior", "gough_pin.measurement.covariance")
@@ -178,7 +183,8 @@ PACKAGE_DOCS: dict[str, str] = {
     "gough_pin.measurement": (
         "What the rig measures: the parameter Jacobian, the noise model and simulated readings,\n"
         "measuring devices and their forward model, gauge, observability, what a pose set can\n"
-        "identify and how accurately the calibrated machine is then placed, measurement files.\n"
+        "identify and how accurately the calibrated machine is then placed, measurement files,\n"
+        "the operator's sheet.\n"
         "Everything planning (gough_pin.design) and fitting (gough_pin.calibration) share.\n\n"
         "Layer rule: imports only the core modules, gough_pin.io, gough_pin.kinematics, the\n"
         "package root and itself (tests/test_layers.py)."),
@@ -196,7 +202,7 @@ PACKAGE_DOCS: dict[str, str] = {
         "(tests/test_layers.py)."),
     "gough_pin.studies": (
         "Studies that combine planning with simulated calibrations: plan comparisons by Monte\n"
-        "Carlo, sizing curves, the Bayesian design's Monte Carlo, the operator's sheet.\n\n"
+        "Carlo, sizing curves, the Bayesian design's Monte Carlo.\n\n"
         "Layer rule: may import everything but the command line (tests/test_layers.py)."),
 }
 
@@ -241,6 +247,13 @@ FUNCTION_MOVES: tuple[FunctionMove, ...] = (
         "accuracy (:mod:`gough_pin.measurement.accuracy`), the\nviewer's random poses.  It "
         "lives with the kinematics because it needs nothing but the platform's\nfeasibility "
         "test and its explored workspace (:mod:`gough_pin.kinematics.workspace`)."),
+    FunctionMove(
+        "gough_pin.calibration.device_experiments", ("DeviceTruth",),
+        "gough_pin.measurement.device_truth",
+        "A simulated real rig: the robot's true geometry and encoder gains, the device's true "
+        "frame and\ntargets.  The operator's sheet (:mod:`gough_pin.measurement.sheet`) "
+        "simulates its experiment on\none, the device Monte Carlo "
+        "(:mod:`gough_pin.calibration.device_experiments`) draws them."),
     FunctionMove(
         "gough_pin.calibration.forward_identification",
         ("DEFAULT_GAIN_STD", "prior_for", "step_scale", "measurement_whitening"),
