@@ -50,14 +50,16 @@ reports them); ``sheet`` (what the operator commands and the drift checks of the
 measurement, as the devices check their own drift with it; ``command`` goes up to
 ``calibration`` (it consumes a calibration).
 
-Three edges need code to move, not modules (:data:`FUNCTION_MOVES`, done first): the workspace
+Four edges need code to move, not modules (:data:`FUNCTION_MOVES`, done first): the workspace
 sampler (``sampling_box``, ``random_feasible_poses``) leaves ``design/candidates.py`` for
 ``kinematics/workspace_sampling.py`` (measurement's accuracy and the viewer use it), and the
 forward method's weights (``prior_for``, ``step_scale``, ``measurement_whitening``,
 ``DEFAULT_GAIN_STD``) leave ``calibration/forward_identification.py`` for
 ``measurement/forward_weights.py`` (the planner's device information uses them); and
 ``DeviceTruth`` (a simulated rig) leaves ``calibration/device_experiments.py`` for
-``measurement/device_truth.py`` (the sheet simulates its experiment on one).  The
+``measurement/device_truth.py`` (the sheet simulates its experiment on one); and
+``Candidates`` leaves ``design/planner.py`` for ``design/candidate_pool.py`` (fitonce's
+candidate registry returns them and the planner parses its specs: a cycle otherwise).  The
 definitions are cut as they are in the tree being converted (so a merged branch's edits to them
 move with them), the new module gets the imports they use, the old one loses the imports only
 they used, and every ``from old import name`` is rewritten like a moved name.
@@ -247,6 +249,12 @@ FUNCTION_MOVES: tuple[FunctionMove, ...] = (
         "accuracy (:mod:`gough_pin.measurement.accuracy`), the\nviewer's random poses.  It "
         "lives with the kinematics because it needs nothing but the platform's\nfeasibility "
         "test and its explored workspace (:mod:`gough_pin.kinematics.workspace`)."),
+    FunctionMove(
+        "gough_pin.design.planner", ("Candidates",), "gough_pin.design.candidate_pool",
+        "A candidate set of measurement poses and where it came from: what the candidate\n"
+        "generators (:mod:`gough_pin.design.candidate_specs` with branch fitonce) return and "
+        "the\nplanner (:mod:`gough_pin.design.planner`) takes, in a module of its own so that "
+        "neither\nimports the other."),
     FunctionMove(
         "gough_pin.calibration.device_experiments", ("DeviceTruth",),
         "gough_pin.measurement.device_truth",
