@@ -445,6 +445,7 @@ def test_points_rank_rule_both_sides(points_setup, tmp_path, capsys):
 
 # -------------------------------------------------------------- the lower tail of chi2
 PESSIMISTIC = ["--position-noise", "1e-2", "--reading-noise", "1e-2", "--angle-noise-deg", "10"]
+PESSIMISTIC_POINTS = PESSIMISTIC[:4]
 
 
 def test_a_noise_model_1000x_too_pessimistic_is_flagged_inverse_method(tmp_path, plan_file,
@@ -475,7 +476,8 @@ def test_a_noise_model_1000x_too_pessimistic_is_flagged_device_fit(points_setup,
             "--measurements", str(points_setup["measured"])]
     assert main(base + ["--out", str(tmp_path / "right.urdf")]) == 0
     assert "less noisy" not in capsys.readouterr().err
-    assert main(base + PESSIMISTIC + ["--out", str(tmp_path / "wrong.urdf")]) == 0
+    # a points device measures no angles: --angle-noise-deg is refused with it
+    assert main(base + PESSIMISTIC_POINTS + ["--out", str(tmp_path / "wrong.urdf")]) == 0
     assert "far less noisy than the stated noise" in capsys.readouterr().err
     report = yaml.safe_load((tmp_path / "wrong.report.json").read_text())
     assert any("less noisy" in w for w in report["warnings"])
