@@ -190,10 +190,10 @@ class Context:
                        "--sheet", str(path)])
         return str(path)
 
-    def geometry_urdf(self) -> str:
-        path = self.folder / "written.urdf"
+    def geometry_urdf(self, geometry: Path = BASE_GEOMETRY) -> str:
+        path = self.folder / f"written_{geometry.stem}.urdf"
         if not path.exists():
-            self.must(["urdf", "--geometry", str(BASE_GEOMETRY), "--out", str(path)])
+            self.must(["urdf", "--geometry", str(geometry), "--out", str(path)])
         return str(path)
 
 
@@ -262,7 +262,10 @@ CHANGES: dict[str, Any] = {
     "--drift": lambda c, i: str(1e-4 * c.length),
     "--trials": "4",
     "--perturbation": lambda c, i: str(2e-3 * c.length),
-    "--prior-std": lambda c, i: str(1e-3 * c.length),
+    # looser than the default tolerance (0.42 % of the length): a tighter one is refused as a
+    # poor fit by the simulated data, which spread by the default
+    "--prior-std": lambda c, i: str(1e-2 * c.length),
+    "import --urdf": lambda c, i: c.geometry_urdf(OTHER_GEOMETRY),
     "--measurements": lambda c, i: c.measurements(i, seed=1),
     "--holdout": "3",
     "calibrate --plan": lambda c, i: c.plan(i),
