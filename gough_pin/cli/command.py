@@ -4,7 +4,8 @@ model, every row checked (see :mod:`gough_pin.command`).
 Refused rows are named by their line in the poses file.  By default one refused row refuses
 the whole request (one error listing every refused line, nothing written): a controller fed
 a table with holes would skip poses silently.  ``--skip-infeasible`` writes the feasible rows
-(each with its input ``line``) and lists the refused ones on stderr."""
+(each with its input ``line``) and lists the refused ones on stderr.
+"""
 
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 unknown``): calibrate, simulate and predict by the forward method.
 
 Kept apart from :mod:`gough_pin.cli` (which parses the options and calls these) so that the
-inverse-method commands read as before."""
+inverse-method commands read as before.
+"""
 
 from __future__ import annotations
 

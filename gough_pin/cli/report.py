@@ -2,7 +2,8 @@
 for it (:mod:`gough_pin.calibration.certificate_record`).
 
 Kept apart from :mod:`gough_pin.cli`, which registers the command and calls
-:func:`inverse_certificate` / :func:`forward_certificate` from ``calibrate``."""
+:func:`inverse_certificate` / :func:`forward_certificate` from ``calibrate``.
+"""
 
 from __future__ import annotations
 
