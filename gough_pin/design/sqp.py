@@ -6,6 +6,13 @@ third (criterion at the start) of ``n_starts`` (Daney: :math:`N_b = 40`) random 
 starts, with the reading range, joint cones and leg clearance as inequality constraints;
 (3) add it; (4) remove the pose whose removal leaves the best criterion; stop when the
 removed pose is the one just added.
+
+Speed (issue 18: under 20 s on any hexapod): the SLSQP runs of one addition step advance in
+lockstep on scipy's reverse-communication kernel (:func:`_lockstep_slsqp`), so each round is
+one batched evaluation of the criterion, the margins and their forward differences for all
+runs that ask for one; for D and O1 the criterion of a candidate pose is the determinant lemma
+on the design's factored blocks (:class:`_StencilEvaluator`).  The iterates are those of
+``scipy.optimize.minimize(method="SLSQP")`` run one start at a time.
 """
 
 from __future__ import annotations
