@@ -575,13 +575,18 @@ def _add_estimator_option(command: argparse.ArgumentParser) -> None:
 
 
 def _add_device_options(command: argparse.ArgumentParser) -> None:
-    command.add_argument("--device", default="pose", choices=["pose", "points"],
+    from gough_pin.calibration.devices import DEVICE_KINDS
+
+    command.add_argument("--device", default="pose", choices=list(DEVICE_KINDS),
                          help="what the rig measures: the platform pose (measurement CSV "
                          "x..q3,L1..L6), or target points in the device's frame (points "
-                         "CSV L1..L6,p1x,p1y,p1z,...; a laser tracker); points and unknown "
-                         "frames use the forward method")
-    command.add_argument("--targets", help="targets YAML for --device points: targets: [[x, "
-                         "y, z], ...] (platform frame, m, from the fixture drawing)")
+                         "CSV L1..L6,p1x,p1y,p1z,...; a laser tracker), or a ballbar's "
+                         "distance (CSV L1..L6,d[,station]); all but the pose in the base "
+                         "frame use the forward method")
+    command.add_argument("--targets", help="the instrument's YAML: --device points: targets: "
+                         "[[x, y, z], ...] (platform frame, m, from the fixture drawing); "
+                         "--device ballbar: device: ballbar, platform_ball: [x, y, z] "
+                         "(platform frame, m), stations: [[x, y, z], ...] (base frame, m)")
     command.add_argument("--device-frame", choices=["known", "unknown"],
                          help="is the device frame the base frame (known) or to be identified "
                          "(unknown)? default: unknown for points, known for pose")

@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from gough_pin.calibration.devices import (
     Device,
-    PointsDevice,
-    PoseDevice,
     device_file_path,
+    device_kinds,
     read_device,
     read_encoder_gains,
-    read_targets,
     write_device,
 )
 from gough_pin.calibration.simulation import NoiseModel
@@ -36,14 +35,8 @@ def device_of(args: argparse.Namespace) -> Device | None:
     """The device the options ask for; ``None`` for today's inverse method (pose device in the
     base frame, no encoder gains)."""
     kind = getattr(args, "device", "pose")
-    if kind == "points":
-        if not getattr(args, "targets", None):
-            raise GoughPinError("--device points needs --targets T.yaml (targets: [[x, y, z], "
-                                "...], platform frame, m)")
-        return PointsDevice(read_targets(args.targets))
-    if getattr(args, "targets", None):
-        raise GoughPinError("--targets is for --device points")
-    return PoseDevice() if uses_forward_method(args) else None
+    device = device_kinds()[kind].from_cli(getattr(args, "targets", None))
+    return device if uses_forward_method(args) else None
 
 
 #: Options of the inverse method's path that a measuring device does not honour (yet), by
@@ -67,7 +60,9 @@ DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
 
 def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
     """Refuse, with one line, an option :data:`DEVICE_UNSUPPORTED` lists for ``command``."""
-    for option, attribute, default, why in DEVICE_UNSUPPORTED.get(command, ()):
+    kind = getattr(args, "device", "pose")
+    own = device_kinds()[kind].cli_unsupported(command)  # the instrument's own refusals
+    for option, attribute, default, why in (*own, *DEVICE_UNSUPPORTED.get(command, ())):
         value = getattr(args, attribute, default)
         if value != default and value is not None and value is not False:
             frame = " --device-frame unknown" if forward_options(args)[
@@ -81,8 +76,8 @@ def forward_options(args: argparse.Namespace) -> dict[str, bool]:
     """Which unknowns the forward method estimates: the device frame (default: unknown for a
     points device, known for a pose device), the targets, the encoder gains."""
     frame = getattr(args, "device_frame", None)
-    unknown = frame == "unknown" if frame is not None else getattr(args, "device", "pose") \
-        == "points"
+    unknown = frame == "unknown" if frame is not None else device_kinds()[
+        getattr(args, "device", "pose")].base_unknown_by_default
     return {"device_frame_unknown": unknown,
             "targets_unknown": not getattr(args, "targets_known", False),
             "encoder_gains": bool(getattr(args, "encoder_gains", False))}
@@ -108,32 +103,27 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         too_good_warning,
         validated_forward_identify,
     )
-    from gough_pin.device_measurements import read_points_rows
     from gough_pin.errors import PoorFitError
-    from gough_pin.measurements import read_measurement_rows
     from gough_pin.urdf import write_urdf
 
     files = calibration_files(args.out)
     from gough_pin.csv_table import parse_units
-    from gough_pin.sheet import check_kinds, drift_check, drift_check_points, fitted_rows
+    from gough_pin.sheet import check_kinds, fitted_rows
 
     units = parse_units(getattr(args, "units", None))
     _check_device_rows(args, device)
-    if isinstance(device, PointsDevice):
-        table = read_points_rows(args.measurements, device.n_targets, platform.geometry, units)
-        readings, rows = table.values[:, :6], table.values[:, 6:]
-    else:
-        table = read_measurement_rows(args.measurements, units=units)
-        rows, readings = table.values[:, :6], table.values[:, 6:]
+    # the instrument reads its own CSV; the device comes back bound to the rows (stations)
+    readings, rows, table, device = device.read_rows(args.measurements, platform.geometry,
+                                                     units)
     kinds = table.text["kind"]
     drift = None
     file_lines = np.asarray(table.lines)
     if kinds is not None:  # an operator sheet's run: check the repeats, fit each pose once
         kinds = check_kinds(kinds, table.lines, f"measurement file {args.measurements}")
-        check = drift_check_points if isinstance(device, PointsDevice) else drift_check
-        drift = check(rows, readings, kinds, table.lines, noise)
+        drift = device.drift_check(rows, readings, kinds, table.lines, noise)
         keep = fitted_rows(kinds, len(kinds))
         rows, readings, file_lines = rows[keep], readings[keep], file_lines[keep]
+        device = device.take(keep)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     from gough_pin import resources
     from gough_pin.cli import announce_long_fit
@@ -162,9 +152,9 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
              f"{fit.iterations} iterations"]
     if checks.removed:
         listed = ", ".join(f"line {row_line(g, first_line)}" for g in checks.removed)
-        lines.append(f"outlier {'shots' if device.kind == 'points' else 'poses'} removed: "
-                     f"{listed}")
-        warnings.append(f"{len(checks.removed)} pose(s) removed as outliers: {listed}")
+        lines.append(f"outlier {device.record_noun}s removed: {listed}")
+        warnings.append(f"{len(checks.removed)} {device.record_noun}(s) removed as outliers: "
+                        f"{listed}")
     if fit.model.layout.gains:
         lines.append("encoder gains [ppm]: " + ", ".join(f"{1e6 * g:.0f}" for g in fit.gains))
     for weak in fit.weak:
@@ -175,30 +165,33 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
             + ": the drawing or the data is wrong")
     holdout = {}
     if len(held_rows):
-        model = ForwardModel(platform.geometry, fit.device, fit.model.layout, "closed-form")
-        drawing = model.initial_vector()
-        if model.layout.targets:
-            drawing[model.layout.target_slice] = device.targets_m.reshape(-1)
+        from gough_pin.calibration.device_experiments import drawing_vector
+
+        labels = device.take(held_rows).row_labels
+        model = ForwardModel(platform.geometry, fit.device.with_row_labels(labels),
+                             fit.model.layout, "closed-form")
+        drawing = drawing_vector(model, device.take(held_rows))
         guess = np.tile(platform.geometry.home_pose, (len(held_rows), 1))
         measured = rows[held_rows]
-        calibrated = fit.predict(readings[held_rows], guess)
+        calibrated = fit.predict(readings[held_rows], guess, labels=labels)
         before = model.predict(drawing, readings[held_rows], guess)[0]
         after = fit.model.residuals(measured, calibrated)
         drawn = fit.model.residuals(measured, before)
         # each row type in its own unit: a pose device's rotation rows (rad) are never
         # averaged with its position rows (m)
-        position = slice(0, 3) if device.kind == "pose" else slice(None)
+        units_of_rows = np.array(device.row_units)
+        position, angle = units_of_rows == "m", units_of_rows == "rad"
         error_after = float(np.sqrt(np.mean(after[:, position] ** 2)))
         error_before = float(np.sqrt(np.mean(drawn[:, position] ** 2)))
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
-        what = "position " if device.kind == "pose" else ""
-        text = (f"held-out {len(held_rows)} poses: rms {what}prediction error "
+        what = "position " if angle.any() else ""
+        text = (f"held-out {len(held_rows)} {device.record_noun}s: rms {what}prediction error "
                 f"{format_length(error_after)} (the drawing, in the fitted frame: "
                 f"{format_length(error_before)})")
-        if device.kind == "pose":
-            angle_after = float(np.sqrt(np.mean(after[:, 3:] ** 2)))
-            angle_before = float(np.sqrt(np.mean(drawn[:, 3:] ** 2)))
+        if angle.any():
+            angle_after = float(np.sqrt(np.mean(after[:, angle] ** 2)))
+            angle_before = float(np.sqrt(np.mean(drawn[:, angle] ** 2)))
             holdout.update(rms_angle_after_rad=angle_after, rms_angle_drawing_rad=angle_before)
             text += (f"; rms orientation error {1e6 * angle_after:.4g} urad (the drawing: "
                      f"{1e6 * angle_before:.4g} urad)")
@@ -286,10 +279,9 @@ def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
     from gough_pin.calibration.forward_model import ParameterLayout
 
     options = forward_options(args)
-    unknowns = ParameterLayout(n_targets=device.n_targets, gains=options["encoder_gains"],
-                               device_frame=options["device_frame_unknown"],
-                               targets=options["targets_unknown"] and device.n_targets > 0
-                               ).size
+    unknowns = ParameterLayout.for_device(device, options["encoder_gains"],
+                                          options["device_frame_unknown"],
+                                          options["targets_unknown"]).size
     count = resources.count_data_rows(args.measurements)
     resources.check_fits(
         f"--measurements {args.measurements} ({count:,} poses, {device.kind} device)", count,
@@ -346,8 +338,6 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
     from gough_pin.csv_table import SI
 
     units = SI if units is None else units
-    from gough_pin.device_measurements import write_points_csv
-    from gough_pin.measurements import write_measurements_csv
     from gough_pin.prediction import predict_poses
 
     path = device_file_path(model_path)
@@ -355,11 +345,12 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
         return False
     device = read_device(path)
     # the robot goes where the true strokes (1 + gain) x reading take it; the device sees that
-    rows = device.measure(predict_poses(platform, readings * (1 + read_encoder_gains(path))))
-    if isinstance(device, PointsDevice):
-        write_points_csv(out, readings, rows, units=units)
-    else:
-        write_measurements_csv(out, rows, readings, units=units)
+    poses = predict_poses(platform, readings * (1 + read_encoder_gains(path)))
+    index, labels = device.experiment_labels(len(readings))  # a ballbar: at every station
+    device = device.with_row_labels(labels)
+    readings = readings[index]
+    rows = device.measure(poses[index])
+    device.write_rows(out, readings, rows, units=units)
     print(f"predicted the {device.kind} device's view of {len(rows)} reading sets with "
           f"{platform.source} and {path.name}; wrote {out}")
     return True
@@ -369,7 +360,7 @@ def uses_forward_method(args: argparse.Namespace) -> bool:
     """Whether the options ask for the forward method (a device other than the base-frame
     pose, or encoder gains), before any file is read."""
     options = forward_options(args)
-    return getattr(args, "device", "pose") == "points" or options["device_frame_unknown"] \
+    return getattr(args, "device", "pose") != "pose" or options["device_frame_unknown"] \
         or options["encoder_gains"]
 
 
@@ -393,8 +384,6 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         simulate_measurements,
     )
     from gough_pin.design.candidates import random_feasible_poses
-    from gough_pin.device_measurements import write_points_csv
-    from gough_pin.measurements import write_measurements_csv
 
     # held-out poses away from singularities (as the vertex candidates): near one a rig a
     # millimetre off its drawing cannot reach the commanded readings
@@ -431,9 +420,11 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             readings, measured = simulate_device_sheet(truth, sheet, noise, rng,
                                                        getattr(args, "drift", 0.0))
             kinds = sheet.kinds
-        else:
+        else:  # the plan's records (a ballbar: every pose at every station)
+            index, labels = device.experiment_labels(len(poses))
+            truth = replace(truth, device=truth.device.with_row_labels(labels))
             readings, measured = simulate_measurements(
-                truth, platform.inverse_kinematics(poses), poses, noise, rng)
+                truth, platform.inverse_kinematics(poses)[index], poses[index], noise, rng)
         truth_files = {"geometry": str(truth_path), "device": true_device_path(truth_path)}
         report["simulated_measurements"] = {"csv": str(args.measurements_out), **truth_files}
     with output_group():
@@ -442,10 +433,7 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             truth.geometry.to_yaml(truth_files["geometry"])
             write_device(truth.device, truth_files["device"], comment="simulated truth",
                          encoder_gains=truth.gains)
-            if isinstance(device, PointsDevice):
-                write_points_csv(args.measurements_out, readings, measured, kinds)
-            else:
-                write_measurements_csv(args.measurements_out, measured, readings, kinds)
+            truth.device.write_rows(args.measurements_out, readings, measured, kinds)
     print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {len(poses)} poses: mean "
           f"|parameter error| {format_length(result.before_mean)} before, "
           f"{format_length(result.after_mean)} after (in the truth's gauge); held-out "

@@ -75,21 +75,13 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
     """The certificate record of a forward-method calibration (pose or points device):
     residuals measured minus predicted of every pose, the covariance over all unknowns and
     their nominal values; ``lines``: each pose's line in the measurement file."""
-    from gough_pin.calibration.devices import PointsDevice
     from gough_pin.calibration.identification import resolve_prior
 
     predicted = fit.predict(readings)
     residuals = fit.model.residuals(rows, predicted)
-    if isinstance(device, PointsDevice):
-        columns = [f"target {t + 1} {a}" for t in range(device.n_targets) for a in "xyz"]
-        units = ["m"] * len(columns)
-        measures = f"{device.n_targets} target points on the platform (device frame)"
-        extra_instrument = {"targets_m (platform frame, drawing)": device.targets_m.tolist()}
-    else:
-        columns = ["x", "y", "z", "rx", "ry", "rz"]
-        units = ["m"] * 3 + ["rad"] * 3
-        measures = "platform pose (device frame)"
-        extra_instrument = {}
+    described = device.describe()  # the instrument's own columns, units and description
+    columns, units = described["columns"], list(device.row_units)
+    measures, extra_instrument = described["measures"], described["extra"]
     from gough_pin.cli_devices import forward_options
 
     options = forward_options(args)
@@ -99,8 +91,8 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
                     "measurements through the closed chain)",
                     "device frame": "identified" if options["device_frame_unknown"]
                     else "known (the base frame)",
-                    "targets": "identified" if options["targets_unknown"] and isinstance(
-                        device, PointsDevice) else "as drawn",
+                    "targets": "identified" if options["targets_unknown"] and
+                    device.platform_unknown_names else "as drawn",
                     "encoder gains": "identified" if options["encoder_gains"] else "not "
                     "modelled", **extra_instrument},
         noise=noise, nominal=platform.geometry, nominal_source=str(platform.source),

@@ -337,7 +337,7 @@ def _header(handle, path: Path, error: type[Exception], what: str) -> CsvTable:
 
 def column_kind(name: str) -> str:
     """``'length'``, ``'angle'`` or ``'number'`` (dimensionless) for a canonical column."""
-    if name in POSITION_COLUMNS or re.fullmatch(r"L\d|p\d+[xyz]", name):
+    if name in POSITION_COLUMNS or re.fullmatch(r"L\d|p\d+[xyz]|d", name):  # d: a ballbar
         return "length"
     if name in EULER_COLUMNS:
         return "angle"

@@ -313,9 +313,8 @@ def simulate_device_sheet(truth: DeviceTruth, sheet: Sheet, noise: NoiseModel,
     poses = _drifted_poses(geometry.parameter_vector(), sheet.readings * (1.0 + gains)[None],
                            sheet.poses, drift_m, geometry.length_scale_m)
     rows = device.measure(poses)
-    amplitudes = np.full(rows.shape[1], noise.position_m)
-    if device.kind == "pose":
-        amplitudes[3:] = noise.angle_rad
+    amplitudes = np.where(np.array(device.row_units) == "rad", noise.angle_rad,
+                          noise.position_m)
     measured = rows + noise.sample(rng, rows.shape, 1.0) * amplitudes[None]
     readings = sheet.readings + noise.sample(rng, sheet.readings.shape, noise.reading_m)
     return readings, measured

@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from gough_pin import closed_form
-from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.devices import Device
 from gough_pin.calibration.forward_identification import forward_identify
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
@@ -60,12 +60,9 @@ def perturbed_truth(nominal: Geometry, device: Device, perturbation_m: float,
     geometry = nominal.with_parameters(nominal.parameter_vector() + rng.uniform(
         -perturbation_m, perturbation_m, nominal.parameter_vector().shape))
     gains = rng.uniform(-gain_error, gain_error, N_LEGS) if gain_error > 0 else np.zeros(N_LEGS)
-    true_device = device.with_frame(tracker_frame(nominal, rng) if frame is None else frame)
-    if isinstance(device, PointsDevice):
-        spread = perturbation_m if target_error_m is None else target_error_m
-        true_device = true_device.with_targets(
-            device.targets_m + rng.uniform(-spread, spread, device.targets_m.shape))
-    return DeviceTruth(geometry, true_device, gains)
+    frame = tracker_frame(nominal, rng) if frame is None else frame
+    spread = perturbation_m if target_error_m is None else target_error_m
+    return DeviceTruth(geometry, device.perturbed(rng, spread, frame), gains)
 
 
 def reachable_true_poses(truth: DeviceTruth, commanded: FloatArray, guess: FloatArray
@@ -102,9 +99,8 @@ def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: Floa
     """Reported readings ``(n, 6)`` and device rows ``(n, m)`` of one experiment."""
     poses = true_poses(truth, commanded, guess)
     rows = truth.device.measure(poses)
-    amplitudes = np.full(rows.shape[1], noise.position_m)
-    if truth.device.kind == "pose":
-        amplitudes[3:] = noise.angle_rad
+    amplitudes = np.where(np.array(truth.device.row_units) == "rad", noise.angle_rad,
+                          noise.position_m)
     measured = rows + noise.sample(rng, rows.shape, 1.0) * amplitudes[None]
     readings = commanded + noise.sample(rng, commanded.shape, noise.reading_m)
     return readings, measured
@@ -148,10 +144,9 @@ class DeviceMonteCarlo:
 
 
 def _prediction_error(device: Device, predicted: FloatArray, truth: FloatArray) -> FloatArray:
-    """Per-row error: mean point distance (points) or position error (pose)."""
-    if isinstance(device, PointsDevice):
-        return np.linalg.norm((predicted - truth).reshape(len(truth), -1, 3), axis=2).mean(1)
-    return np.linalg.norm(predicted[:, :3] - truth[:, :3], axis=1)
+    """Per-row error (m): mean point distance (points), position error (pose), the
+    instrument's own (:meth:`prediction_error`)."""
+    return device.prediction_error(predicted, truth)
 
 
 def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
@@ -178,6 +173,11 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                                      nominal.leg_offsets)
     held = closed_form.readings(holdout_poses, nominal.base_anchors, nominal.platform_anchors,
                                 nominal.leg_offsets)
+    # the experiment's records (a pose per record, or a ballbar's pose x station)
+    index, labels = device.experiment_labels(len(poses))
+    poses, commanded, device = poses[index], commanded[index], device.with_row_labels(labels)
+    index, held_labels = device.experiment_labels(len(holdout_poses))
+    holdout_poses, held = holdout_poses[index], held[index]
     before, after, holdout, holdout_before = [], [], [], []
     failed = 0
     for _ in progress(range(trials), "device Monte Carlo", total=trials):
@@ -192,13 +192,14 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                 raise ForwardKinematicsError(
                     "the simulated rig reaches none of the held-out poses: the perturbation is "
                     "too large for this platform; use a smaller --perturbation")
-            real = truth.device.measure(real_poses[reached])  # scored where the rig gets
+            reached_labels = _take(held_labels, reached)
+            real = truth.device.with_row_labels(reached_labels).measure(
+                real_poses[reached])  # scored where the rig gets
             held_reached, holdout_reached = held[reached], holdout_poses[reached]
-            predicted = fit.predict(held_reached, holdout_reached)
-            drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
-            start = drawing.initial_vector()
-            if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
-                start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
+            predicted = fit.predict(held_reached, holdout_reached, labels=reached_labels)
+            drawing = ForwardModel(nominal, fit.device.with_row_labels(reached_labels),
+                                   fit.model.layout, "closed-form")
+            start = drawing_vector(drawing, device)
             predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
             truth_theta = _truth_vector(fit.model, truth)
             aligned = align(fit.model, fit.theta, truth_theta)
@@ -217,6 +218,24 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                             np.array(holdout_before), failed_trials=failed)
 
 
+def _take(labels: object, rows: np.ndarray) -> object:
+    return None if labels is None else np.asarray(labels)[rows]
+
+
+def drawing_vector(model: ForwardModel, nominal_device: Device) -> FloatArray:
+    """:math:`\\theta` of the drawing for ``model`` (whose device is the fitted one): the
+    nominal geometry and platform-side unknowns; base-side unknowns as fitted when they have no
+    prior (a device frame: where the tracker stood is no drawing fact), else as drawn (a
+    ballbar's table balls)."""
+    theta = model.initial_vector()
+    layout = model.layout
+    if layout.targets:
+        theta[layout.target_slice] = nominal_device.platform_unknowns()
+    if layout.device_frame and np.all(np.isfinite(nominal_device.base_prior_std(1.0))):
+        theta[layout.frame_slice] = nominal_device.base_unknowns(reference=model.device)
+    return theta
+
+
 def _truth_vector(model: ForwardModel, truth: DeviceTruth) -> FloatArray:
     """The truth as a :math:`\\theta` of ``model`` (frame relative to the model's device)."""
     layout = model.layout
@@ -225,8 +244,7 @@ def _truth_vector(model: ForwardModel, truth: DeviceTruth) -> FloatArray:
     if layout.gains:
         theta[layout.gain_slice] = truth.gains
     if layout.device_frame:
-        theta[layout.frame_slice] = pin.log6(pin.SE3(
-            np.linalg.inv(model.device.device_from_base) @ truth.device.device_from_base)).vector
+        theta[layout.frame_slice] = truth.device.base_unknowns(reference=model.device)
     if layout.targets:
-        theta[layout.target_slice] = truth.device.targets_m.reshape(-1)
+        theta[layout.target_slice] = truth.device.platform_unknowns()
     return theta

@@ -15,6 +15,29 @@ velocity of the platform origin), :math:`\partial m_j = R_D (v - [R t_j]_\times 
 the right perturbation :math:`{}^D T_0 \exp(\delta)`, :math:`\delta = [\nu, \phi]`,
 :math:`\partial m_j / \partial \delta = R_D [I, -[x_j]_\times]` at the base-frame point
 :math:`x_j = P + R t_j`; and :math:`\partial m_j / \partial t_j = R_D R`.
+
+**The instrument protocol** (what the forward fit, its gauge, the planner, the simulation and
+the command line use; a new instrument implements it in its own file and adds one line to
+:data:`DEVICE_KINDS`).  An instrument's unknowns are split by the frame they move with under the
+gauge motions (:mod:`gough_pin.calibration.gauge`):
+
+* *base-side* unknowns (``base_unknown_names``): a device frame's right perturbation
+  :math:`\delta` (pose, points) or the table ball centres (ballbar) -- they move with a rigid
+  motion of the base frame (:meth:`move_base_unknowns`);
+* *platform-side* unknowns (``platform_unknown_names``): targets or the platform ball -- they
+  move with a rigid motion of the platform frame (:meth:`move_platform_unknowns`).
+
+Per side: ``*_unknowns(reference)`` (the current values in ``reference``'s parametrisation),
+``with_*_unknowns(vector)``, ``*_unknown_jacobian(poses) (n, m, u)``, ``*_prior_std(tol)`` (inf:
+no prior), plus ``base_typical_step(length)`` (the step metric without a prior),
+``registered(poses, measured)`` (a starting value from the data) and
+``fold_base_unknowns(vector)`` (fold a perturbation back into the device).  Rows:
+``rows``, ``columns``, ``row_units`` (``"m"`` / ``"rad"``: the noise of each row and the unit
+of hold-out and residual reports), ``record_noun``, ``prediction_error``.  Per-row settings
+(the ballbar's station): ``row_labels``, ``with_row_labels``, ``take(rows)``,
+``experiment_labels(n_poses)`` (how a plan of poses becomes measurement records).  Files and
+command line: ``to_dict`` / ``from_dict``, ``from_cli(path)``, ``read_rows`` / ``write_rows``,
+``cli_unsupported`` (options refused with a reason), ``describe()`` (for the certificate).
 """
 
 from __future__ import annotations
@@ -22,7 +45,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -33,7 +56,6 @@ from gough_pin.fileio import read_yaml, write_text_atomic
 from gough_pin.geometry import POSE_COORDINATES
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
 
-DEVICE_KINDS = ("pose", "points")
 
 
 def skew(vectors: FloatArray) -> FloatArray:
@@ -48,8 +70,140 @@ def _split_transform(device_from_base: FloatArray) -> tuple[FloatArray, FloatArr
     return device_from_base[:3, :3], device_from_base[:3, 3]
 
 
+
+
+def _frame_names() -> tuple[str, ...]:
+    return ("frame_vx", "frame_vy", "frame_vz", "frame_wx", "frame_wy", "frame_wz")
+
+
+class _FramedDevice:
+    r"""The instrument protocol's parts shared by the devices that measure in a frame of their
+    own (:class:`PoseDevice`, :class:`PointsDevice`): the base-side unknowns are the frame's
+    right perturbation :math:`\delta` (no prior: where a tracker stands is no drawing fact;
+    registered to the data by Kabsch), no per-row settings."""
+
+    device_from_base: FloatArray
+    base_unknown_by_default: ClassVar[bool] = False
+    record_noun: ClassVar[str] = "pose"
+
+    # ---------------------------------------------------------------- base side
+    @property
+    def base_unknown_names(self) -> tuple[str, ...]:
+        return _frame_names()
+
+    def base_unknowns(self, reference: Any = None) -> FloatArray:
+        r""":math:`\delta` with ``device_from_base = reference's @ exp(delta)`` (zero for
+        itself)."""
+        if reference is None:
+            return np.zeros(6)
+        return pin.log6(pin.SE3(np.linalg.inv(reference.device_from_base)
+                                @ self.device_from_base)).vector
+
+    def with_base_unknowns(self, vector: FloatArray) -> Any:
+        return self.with_frame(self.device_from_base @ pin.exp6(vector).homogeneous)
+
+    def base_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
+        return self.frame_jacobian(poses)
+
+    def base_prior_std(self, tolerance_m: float | None) -> FloatArray:  # noqa: ARG002
+        return np.full(6, np.inf)
+
+    @staticmethod
+    def base_typical_step(length_m: float) -> FloatArray:
+        return np.array([1e-3 * length_m] * 3 + [1e-3] * 3)
+
+    @staticmethod
+    def move_base_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
+        r"""The base frame moved by ``motion``: :math:`{}^DT_0 \to {}^DT_0 G^{-1}`."""
+        return pin.log6(pin.exp6(vector) * motion.inverse()).vector
+
+    def fold_base_unknowns(self, vector: FloatArray) -> tuple[Any, FloatArray]:
+        """The frame perturbation folded into the device: (device, zero perturbation)."""
+        return self.with_base_unknowns(vector), np.zeros(6)
+
+    def registered(self, poses: FloatArray, measured: FloatArray) -> Any:
+        """The device frame registered (Kabsch) to the measured points: the targets (points)
+        or the platform origin (pose) in the base frame against the device's view of them."""
+        from gough_pin.calibration.forward_model import registration
+
+        if self.kind == "points":
+            base, seen = self.base_points(poses).reshape(-1, 3), measured.reshape(-1, 3)
+        else:
+            base, seen = poses[:, :3], measured[:, :3]
+        return self.with_frame(registration(base, seen))
+
+    # ---------------------------------------------------------------- rows
+    @property
+    def row_units(self) -> tuple[str, ...]:
+        return ("m",) * self.rows
+
+    @property
+    def row_labels(self) -> None:
+        return None
+
+    def with_row_labels(self, labels: Any) -> Any:  # noqa: ARG002 - no per-row settings
+        return self
+
+    def take(self, rows: Any) -> Any:  # noqa: ARG002
+        return self
+
+    def experiment_labels(self, n_poses: int) -> tuple[np.ndarray, None]:
+        """Every planned pose is one record."""
+        return np.arange(n_poses), None
+
+    def perturbed(self, rng: np.random.Generator, spread_m: float,
+                  device_from_base: FloatArray) -> Any:
+        """A simulated true device: at ``device_from_base``, targets within ``spread_m``."""
+        device = self.with_frame(device_from_base)
+        names = self.platform_unknown_names
+        if names:
+            values = self.platform_unknowns()
+            device = device.with_platform_unknowns(
+                values + rng.uniform(-spread_m, spread_m, values.shape))
+        return device
+
+    # ---------------------------------------------------------------- command line
+    @staticmethod
+    def cli_unsupported(command: str) -> tuple[tuple[str, str, object, str], ...]:  # noqa: ARG004
+        return ()
+
+    def write_rows(self, path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
+                   kinds: tuple[str, ...] | None = None, units: Any = None) -> Path:
+        from gough_pin.csv_table import SI
+
+        units = SI if units is None else units
+        if self.kind == "points":
+            from gough_pin.device_measurements import write_points_csv
+
+            return write_points_csv(path, readings, rows, kinds, units=units)
+        from gough_pin.measurements import write_measurements_csv
+
+        return write_measurements_csv(path, rows, readings, kinds, units=units)
+
+    def read_rows(self, path: str | os.PathLike[str], geometry: Any, units: Any
+                  ) -> tuple[FloatArray, FloatArray, Any, Any]:
+        """Readings ``(n, 6)``, device rows ``(n, m)``, the table (lines, kinds) and the
+        device bound to the file's rows."""
+        if self.kind == "points":
+            from gough_pin.device_measurements import read_points_rows
+
+            table = read_points_rows(path, self.n_targets, geometry, units)
+            return table.values[:, :6], table.values[:, 6:], table, self
+        from gough_pin.measurements import read_measurement_rows
+
+        table = read_measurement_rows(path, units=units)
+        return table.values[:, 6:], table.values[:, :6], table, self
+
+    def drift_check(self, rows: FloatArray, readings: FloatArray, kinds: Any, lines: Any,
+                    noise: Any) -> Any:
+        from gough_pin.sheet import drift_check, drift_check_points
+
+        check = drift_check_points if self.kind == "points" else drift_check
+        return check(rows, readings, kinds, lines, noise)
+
+
 @dataclass(frozen=True)
-class PoseDevice:
+class PoseDevice(_FramedDevice):
     """The full platform pose in the device frame (``device_from_base`` 4x4; identity: the
     device measures in the base frame, today's measurement CSV)."""
 
@@ -108,9 +262,54 @@ class PoseDevice:
     def target_jacobian(self, poses: FloatArray) -> FloatArray:
         return np.zeros((len(poses), 6, 0))
 
+    # ------------------------------------------------ instrument protocol (module docstring)
+    @property
+    def row_units(self) -> tuple[str, ...]:
+        return ("m",) * 3 + ("rad",) * 3
+
+    platform_unknown_names: ClassVar[tuple[str, ...]] = ()
+
+    def platform_unknowns(self) -> FloatArray:
+        return np.zeros(0)
+
+    def with_platform_unknowns(self, vector: FloatArray) -> PoseDevice:  # noqa: ARG002
+        return self
+
+    def platform_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
+        return self.target_jacobian(poses)
+
+    def platform_prior_std(self, tolerance_m: float | None) -> FloatArray:  # noqa: ARG002
+        return np.zeros(0)
+
+    @staticmethod
+    def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:  # noqa: ARG004
+        return vector
+
+    def prediction_error(self, predicted: FloatArray, truth: FloatArray) -> FloatArray:
+        """Position error of each pose (m)."""
+        return np.linalg.norm(predicted[:, :3] - truth[:, :3], axis=1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"device": self.kind,
+                "device_from_base": np.asarray(self.device_from_base).tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str) -> PoseDevice:
+        return cls(_read_frame(data, where))
+
+    @classmethod
+    def from_cli(cls, path: str | None) -> PoseDevice:
+        if path:
+            raise MeasurementError("--targets is for --device points")
+        return cls()
+
+    def describe(self) -> dict[str, Any]:
+        return {"measures": "platform pose (device frame)",
+                "columns": ["x", "y", "z", "rx", "ry", "rz"], "extra": {}}
+
 
 @dataclass(frozen=True)
-class PointsDevice:
+class PointsDevice(_FramedDevice):
     """Positions of ``k`` target points fixed on the platform (``targets_m (k, 3)``, platform
     frame), seen in the device frame (``device_from_base`` 4x4)."""
 
@@ -186,8 +385,65 @@ class PointsDevice:
             jac[:, j, :, j, :] = block
         return jac.reshape(len(poses), self.rows, 3 * k)
 
+    # ------------------------------------------------ instrument protocol (module docstring)
+    base_unknown_by_default: ClassVar[bool] = True
+    record_noun: ClassVar[str] = "shot"
 
-Device = PoseDevice | PointsDevice
+    @property
+    def platform_unknown_names(self) -> tuple[str, ...]:
+        return tuple(f"t{j + 1}_{axis}" for j in range(self.n_targets) for axis in "xyz")
+
+    def platform_unknowns(self) -> FloatArray:
+        return self.targets_m.reshape(-1).copy()
+
+    def with_platform_unknowns(self, vector: FloatArray) -> PointsDevice:
+        return self.with_targets(np.asarray(vector, dtype=float).reshape(-1, 3))
+
+    def platform_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
+        return self.target_jacobian(poses)
+
+    def platform_prior_std(self, tolerance_m: float | None) -> FloatArray:
+        return np.full(3 * self.n_targets, np.inf if tolerance_m is None else tolerance_m)
+
+    @staticmethod
+    def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
+        points = np.asarray(vector).reshape(-1, 3)
+        return (points @ motion.rotation.T + motion.translation).reshape(-1)
+
+    def prediction_error(self, predicted: FloatArray, truth: FloatArray) -> FloatArray:
+        """Mean point distance of each shot (m)."""
+        return np.linalg.norm((predicted - truth).reshape(len(truth), -1, 3), axis=2).mean(1)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"device": self.kind,
+                "device_from_base": np.asarray(self.device_from_base).tolist(),
+                "targets": self.targets_m.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str) -> PointsDevice:
+        frame = _read_frame(data, where)
+        targets = data.get("targets")
+        count = len(targets) if isinstance(targets, list) and targets else 1
+        return cls(_number_table(targets, (count, 3), where, "targets",
+                                 "a non-empty list of [x, y, z] numbers (platform "
+                                 "frame, m)"), frame)
+
+    @classmethod
+    def from_cli(cls, path: str | None) -> PointsDevice:
+        if not path:
+            raise MeasurementError("--device points needs --targets T.yaml (targets: [[x, y, "
+                                   "z], ...], platform frame, m)")
+        return cls(read_targets(path))
+
+    def describe(self) -> dict[str, Any]:
+        return {"measures": f"{self.n_targets} target points on the platform (device frame)",
+                "columns": [f"target {t + 1} {a}" for t in range(self.n_targets)
+                            for a in "xyz"],
+                "extra": {"targets_m (platform frame, drawing)": self.targets_m.tolist()}}
+
+
+#: Any instrument of the registry (:func:`device_kinds`); the protocol: module docstring.
+Device = Any
 
 
 # ---------------------------------------------------------------------- files
@@ -218,11 +474,7 @@ def device_file_path(urdf_path: str | os.PathLike[str]) -> Path:
 
 
 def device_dict(device: Device) -> dict[str, Any]:
-    data: dict[str, Any] = {"device": device.kind,
-                            "device_from_base": np.asarray(device.device_from_base).tolist()}
-    if isinstance(device, PointsDevice):
-        data["targets"] = device.targets_m.tolist()
-    return data
+    return device.to_dict()
 
 
 def write_device(device: Device, path: str | os.PathLike[str], comment: str = "",
@@ -318,16 +570,31 @@ def read_device(path: str | os.PathLike[str]) -> Device:
     transform, strings, ragged rows) or targets are refused with the file and key."""
     where = f"device file {path}"
     data = read_yaml(path, "device", MeasurementError)
-    if not isinstance(data, dict) or data.get("device") not in DEVICE_KINDS:
-        raise MeasurementError(f"{where}: 'device' must be one of {DEVICE_KINDS}")
+    kinds = device_kinds()
+    if not isinstance(data, dict) or data.get("device") not in kinds:
+        raise MeasurementError(f"{where}: 'device' must be one of {tuple(kinds)}")
+    return kinds[data["device"]].from_dict(data, where)
+
+
+def _read_frame(data: dict[str, Any], where: str) -> FloatArray:
+    """The rigid ``device_from_base`` of a device file (identity when absent)."""
     frame = np.eye(4) if "device_from_base" not in data else _number_table(
         data["device_from_base"], (4, 4), where, "device_from_base",
         "a 4x4 matrix of numbers (rows of 4)")
-    check_rigid_transform(frame, where)
-    if data["device"] == "pose":
-        return PoseDevice(frame)
-    targets = data.get("targets")
-    count = len(targets) if isinstance(targets, list) and targets else 1
-    return PointsDevice(_number_table(targets, (count, 3), where, "targets",
-                                      "a non-empty list of [x, y, z] numbers (platform "
-                                      "frame, m)"), frame)
+    return check_rigid_transform(frame, where)
+
+
+def device_kinds() -> dict[str, type]:
+    """The instrument registry, ``kind -> class`` (:data:`DEVICE_KINDS` holds the names)."""
+    from gough_pin.calibration.ballbar import BallbarDevice
+
+    # one line per instrument: its kind and its class (the protocol in the module docstring)
+    return {"pose": PoseDevice, "points": PointsDevice, "ballbar": BallbarDevice}
+
+
+def __getattr__(name: str) -> Any:
+    """``DEVICE_KINDS``: the instruments' names (``--device`` choices), from the registry
+    (computed on use: the registry imports the instruments' modules, which import this one)."""
+    if name == "DEVICE_KINDS":
+        return tuple(device_kinds())
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -20,17 +20,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pinocchio as pin
 
-from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.devices import Device
 from gough_pin.calibration.fit_checks import LinearizedFit
-from gough_pin.calibration.forward_model import (
-    ForwardModel,
-    ParameterLayout,
-    base_frame_points,
-    device_points,
-    registration,
-)
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions, gauge_basis
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
@@ -92,14 +85,19 @@ class ForwardCalibration:
     def std(self) -> FloatArray:
         return np.sqrt(np.clip(np.diag(self.covariance), 0.0, None))
 
-    def predict(self, readings: FloatArray, guess: FloatArray | None = None) -> FloatArray:
+    def predict(self, readings: FloatArray, guess: FloatArray | None = None,
+                labels: object = None) -> FloatArray:
         """What the device would measure ``(n, m)`` at encoder ``readings (n, 6)`` with the
         calibrated robot, frame, targets and gains (how a held-out check or a controller uses
-        the calibration)."""
+        the calibration); ``labels``: the rows' per-row settings (a ballbar's stations;
+        default the fit's own, for an instrument that has them)."""
         readings = np.atleast_2d(np.asarray(readings, dtype=float))
         if guess is None:
             guess = np.tile(self.geometry.home_pose, (len(readings), 1))
-        return self.model.predict(self.theta, readings, guess)[0]
+        model = self.model
+        if labels is not None:
+            model = replace(model, device=model.device.with_row_labels(labels))
+        return model.predict(self.theta, readings, guess)[0]
 
     def __repr__(self) -> str:
         return (f"ForwardCalibration({len(self.theta)} unknowns, gauge {self.gauge_dimension}, "
@@ -117,8 +115,10 @@ def prior_for(model: ForwardModel, parameter_std_m: FloatArray | None,
         std[layout.geometry] = parameter_std_m
     if layout.gains:
         std[layout.gain_slice] = gain_std
-    if layout.targets and target_std_m is not None:
-        std[layout.target_slice] = target_std_m
+    if layout.device_frame:  # the instrument's own: none for a frame, a tolerance for balls
+        std[layout.frame_slice] = model.device.base_prior_std(target_std_m)
+    if layout.targets:
+        std[layout.target_slice] = model.device.platform_prior_std(target_std_m)
     return std
 
 
@@ -131,7 +131,7 @@ def step_scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
     if layout.gains:
         typical[layout.gain_slice] = DEFAULT_GAIN_STD
     if layout.device_frame:
-        typical[layout.frame_slice] = [1e-3 * length] * 3 + [1e-3] * 3
+        typical[layout.frame_slice] = model.device.base_typical_step(length)
     return np.where(np.isfinite(prior_std), prior_std, typical)
 
 
@@ -141,9 +141,7 @@ def measurement_whitening(model: ForwardModel, reading_jacobian: FloatArray,
     :math:`\Sigma_j = L_j L_j^T = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
     (position noise on length rows, angle noise on a pose device's rotation rows)."""
     variances = noise.variances()
-    base = np.full(model.rows, variances[0])
-    if model.device.kind == "pose":
-        base[3:] = variances[3]
+    base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
     covariance = variances[6] * np.einsum("nij,nkj->nik", reading_jacobian,
                                           reading_jacobian) + np.diag(base)[None]
     return np.linalg.inv(np.linalg.cholesky(covariance))
@@ -171,9 +169,7 @@ def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatAr
         return model
     theta = model.initial_vector()
     poses = model.poses(theta, readings, guess)
-    frame = registration(base_frame_points(model.device, poses),
-                         device_points(model.device, measured))
-    return ForwardModel(model.nominal, model.device.with_frame(frame), model.layout,
+    return ForwardModel(model.nominal, model.device.registered(poses, measured), model.layout,
                         model.platform_jacobian)
 
 
@@ -205,9 +201,8 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             raise MeasurementError(f"{name} row {bad[0][0]} column {bad[0][1] + 1} is not "
                                    f"finite")
     noise = NoiseModel() if noise is None else noise
-    targets_unknown = targets_unknown and isinstance(device, PointsDevice)
-    layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
-                             device_frame=device_frame_unknown, targets=targets_unknown)
+    layout = ParameterLayout.for_device(device, encoder_gains, device_frame_unknown,
+                                        targets_unknown)
     model = ForwardModel(nominal, device, layout, platform_jacobian)
     if isinstance(prior_std_m, str):
         prior_geometry = default_prior_std(nominal)
@@ -291,8 +286,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             "them (gough-pin plan --device ...)")
     predicted, _ = model.predict(theta, readings, poses)
     raw = model.residuals(measured, predicted)[weights > 0]
-    if device.kind == "pose":  # the length rows only: the rms is in metres
-        raw = raw[:, :3]
+    raw = raw[:, np.array(device.row_units) == "m"]  # the length rows only: rms in metres
     r_all, a_all, _, whitening = _whitened(model, theta, measured, readings, poses, noise)
     fit = _result(model, theta, r, a, prior_rows, scale, iterations, device, n_data,
                   float(np.sqrt(np.mean(raw**2))))
@@ -329,7 +323,8 @@ def _linearized(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatA
         prior_jacobian=np.concatenate([(prior_rows[:, None] * basis)[has_prior], prior_gauge],
                                       axis=1),
         prior_names=tuple(n for n, h in zip(names, has_prior) if h),
-        row_to_white=whitening, row_unit="m" if model.device.kind == "points" else "m or rad")
+        row_to_white=whitening,
+        row_unit="m" if set(model.device.row_units) == {"m"} else "m or rad")
 
 
 def _fold_frame(theta: FloatArray, model: ForwardModel) -> tuple[FloatArray, ForwardModel]:
@@ -337,11 +332,10 @@ def _fold_frame(theta: FloatArray, model: ForwardModel) -> tuple[FloatArray, For
     layout = model.layout
     if not layout.device_frame:
         return theta, model
-    device = model.device_at(theta)
+    device, folded = model.device.fold_base_unknowns(theta[layout.frame_slice])
     theta = theta.copy()
-    theta[layout.frame_slice] = 0.0
-    refreshed = ForwardModel(model.nominal, model.device.with_frame(device.device_from_base),
-                             layout, model.platform_jacobian)
+    theta[layout.frame_slice] = folded
+    refreshed = ForwardModel(model.nominal, device, layout, model.platform_jacobian)
     return theta, refreshed
 
 
@@ -368,8 +362,7 @@ def _result(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatArray
     device = model.device_at(theta)
     relative = theta.copy()
     if model.layout.device_frame:  # theta's frame part relative to the nominal device frame
-        relative[model.layout.frame_slice] = pin.log6(pin.SE3(
-            np.linalg.inv(nominal_device.device_from_base) @ device.device_from_base)).vector
+        relative[model.layout.frame_slice] = device.base_unknowns(reference=nominal_device)
     return ForwardCalibration(
         geometry=model.geometry_at(theta), device=device, gains=model.gains(theta).copy(),
         theta=relative, names=tuple(names), covariance=covariance,

@@ -30,12 +30,12 @@ fits run, as in a Monte Carlo).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from gough_pin import closed_form
-from gough_pin.calibration.devices import Device, PointsDevice, PoseDevice
+from gough_pin.calibration.devices import Device
 from gough_pin.errors import ForwardKinematicsError, IdentificationError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
 from gough_pin.pose import FloatArray, rotation_matrices
@@ -47,12 +47,40 @@ FK_TOLERANCE = 1e-10
 
 @dataclass(frozen=True)
 class ParameterLayout:
-    """Which unknowns are estimated, and where they sit in :math:`\\theta`."""
+    """Which unknowns are estimated, and where they sit in :math:`\theta`: the geometry, the
+    encoder gains, the instrument's base-side unknowns (``device_frame``: a device frame's
+    perturbation, or a ballbar's table balls) and its platform-side unknowns (``targets``:
+    target points, a ballbar's platform ball).  ``base_names`` / ``platform_names``: the
+    instrument's unknown names (:meth:`for_device`; default a device frame and ``n_targets``
+    target points)."""
 
     n_targets: int = 0
     gains: bool = False
     device_frame: bool = False
     targets: bool = False
+    base_names: tuple[str, ...] | None = None
+    platform_names: tuple[str, ...] | None = None
+
+    @classmethod
+    def for_device(cls, device: Any, gains: bool = False, base_unknown: bool = True,
+                   platform_unknown: bool = True) -> ParameterLayout:
+        """The layout of ``device``'s own unknowns (the instrument protocol,
+        :mod:`gough_pin.calibration.devices`); a side with no unknowns is never estimated."""
+        base, platform = tuple(device.base_unknown_names), tuple(device.platform_unknown_names)
+        return cls(n_targets=len(platform) // 3, gains=gains,
+                   device_frame=base_unknown and bool(base),
+                   targets=platform_unknown and bool(platform), base_names=base,
+                   platform_names=platform)
+
+    def _base(self) -> tuple[str, ...]:
+        if self.base_names is not None:
+            return self.base_names
+        return ("frame_vx", "frame_vy", "frame_vz", "frame_wx", "frame_wy", "frame_wz")
+
+    def _platform(self) -> tuple[str, ...]:
+        if self.platform_names is not None:
+            return self.platform_names
+        return tuple(f"t{j + 1}_{axis}" for j in range(self.n_targets) for axis in "xyz")
 
     @property
     def geometry(self) -> slice:
@@ -65,13 +93,15 @@ class ParameterLayout:
 
     @property
     def frame_slice(self) -> slice:
+        """The base-side unknowns (a device frame's perturbation, table balls)."""
         start = self.gain_slice.stop
-        return slice(start, start + (6 if self.device_frame else 0))
+        return slice(start, start + (len(self._base()) if self.device_frame else 0))
 
     @property
     def target_slice(self) -> slice:
+        """The platform-side unknowns (targets, the platform ball)."""
         start = self.frame_slice.stop
-        return slice(start, start + (3 * self.n_targets if self.targets else 0))
+        return slice(start, start + (len(self._platform()) if self.targets else 0))
 
     @property
     def size(self) -> int:
@@ -82,9 +112,9 @@ class ParameterLayout:
         if self.gains:
             names += [f"gain{i + 1}" for i in range(N_LEGS)]
         if self.device_frame:
-            names += ["frame_vx", "frame_vy", "frame_vz", "frame_wx", "frame_wy", "frame_wz"]
+            names += list(self._base())
         if self.targets:
-            names += [f"t{j + 1}_{axis}" for j in range(self.n_targets) for axis in "xyz"]
+            names += list(self._platform())
         return names
 
 
@@ -103,7 +133,8 @@ class ForwardModel:
     def __post_init__(self) -> None:
         if self.platform_jacobian not in PLATFORM_JACOBIANS:
             raise ValueError(f"platform_jacobian must be one of {PLATFORM_JACOBIANS}")
-        if self.layout.targets and self.layout.n_targets != self.device.n_targets:
+        if self.layout.targets and len(self.layout._platform()) != len(
+                self.device.platform_unknown_names):
             raise ValueError("the layout's target count differs from the device's")
 
     @property
@@ -115,8 +146,10 @@ class ForwardModel:
         perturbation, nominal targets."""
         theta = np.zeros(self.layout.size)
         theta[self.layout.geometry] = self.nominal.parameter_vector()
+        if self.layout.device_frame:
+            theta[self.layout.frame_slice] = self.device.base_unknowns()
         if self.layout.targets:
-            theta[self.layout.target_slice] = self.device.targets_m.reshape(-1)
+            theta[self.layout.target_slice] = self.device.platform_unknowns()
         return theta
 
     # ------------------------------------------------------------------ unpacking
@@ -124,13 +157,13 @@ class ForwardModel:
         return theta[self.layout.gain_slice] if self.layout.gains else np.zeros(N_LEGS)
 
     def device_at(self, theta: FloatArray) -> Device:
-        """The device of :math:`\\theta`: frame ``device_from_base @ exp(delta)``, targets."""
+        """The device of :math:`\\theta` (a frame ``device_from_base @ exp(delta)``, targets,
+        ball centres: the instrument's own unknowns)."""
         device = self.device
         if self.layout.device_frame:
-            delta = theta[self.layout.frame_slice]
-            device = device.with_frame(device.device_from_base @ pin.exp6(delta).homogeneous)
+            device = device.with_base_unknowns(theta[self.layout.frame_slice])
         if self.layout.targets:
-            device = device.with_targets(theta[self.layout.target_slice].reshape(-1, 3))
+            device = device.with_platform_unknowns(theta[self.layout.target_slice])
         return device
 
     def geometry_at(self, theta: FloatArray) -> Geometry:
@@ -197,9 +230,9 @@ class ForwardModel:
         through_chain = -view @ twist @ self.closure_jacobian(theta, poses, readings)
         columns = [through_chain]
         if self.layout.device_frame:
-            columns.append(device.frame_jacobian(poses))
+            columns.append(device.base_unknown_jacobian(poses))
         if self.layout.targets:
-            columns.append(device.target_jacobian(poses))
+            columns.append(device.platform_unknown_jacobian(poses))
         gain = (1.0 + self.gains(theta))[None, None, :]
         return np.concatenate(columns, axis=2), view @ twist * gain
 
@@ -221,18 +254,3 @@ def registration(base_points: FloatArray, device_points: FloatArray) -> FloatArr
     transform[:3, :3] = rotation
     transform[:3, 3] = centre_d - rotation @ centre_b
     return transform
-
-
-def base_frame_points(device: Device, poses: FloatArray) -> FloatArray:
-    """Base-frame points a device sees: the targets, or the platform origin of a pose
-    device (what :func:`registration` matches)."""
-    if isinstance(device, PointsDevice):
-        return device.base_points(poses).reshape(-1, 3)
-    assert isinstance(device, PoseDevice)
-    return poses[:, :3]
-
-
-def device_points(device: Device, measured: FloatArray) -> FloatArray:
-    if isinstance(device, PointsDevice):
-        return measured.reshape(-1, 3)
-    return measured[:, :3]

@@ -9,6 +9,11 @@ Some motions of the unknowns change no measurement at all (exactly, not to first
   :math:`b_i \to H b_i`, :math:`t_j \to H t_j`; the forward kinematics becomes
   :math:`X H^{-1}` and every target :math:`X H^{-1} H t_j` stays where it was.
 
+In general (the instrument protocol, :mod:`gough_pin.calibration.devices`): a base-frame motion
+moves the base anchors and the instrument's base-side unknowns (a device frame, a ballbar's
+table balls), a platform-frame motion the platform anchors and its platform-side unknowns
+(targets, the platform ball); each exists when that side's unknowns are estimated.
+
 **Convention**: the estimate's correction is kept orthogonal to these motions in the
 prior-scaled metric (:math:`\Delta\theta = S N z` with :math:`N` an orthonormal basis of the
 complement of :math:`S^{-1} G`), i.e. the base frame is the one in which the base anchors moved
@@ -41,13 +46,15 @@ def _moved(model: ForwardModel, theta: FloatArray, base_twist: FloatArray | None
     if base_twist is not None:
         motion = pin.exp6(base_twist)
         g[:, 0:3] = g[:, 0:3] @ motion.rotation.T + motion.translation
-        delta = out[layout.frame_slice]
-        out[layout.frame_slice] = pin.log6(pin.exp6(delta) * motion.inverse()).vector
+        if layout.device_frame:  # the instrument's base-side unknowns move with the base
+            out[layout.frame_slice] = model.device.move_base_unknowns(
+                out[layout.frame_slice], motion)
     if platform_twist is not None:
         motion = pin.exp6(platform_twist)
         g[:, 3:6] = g[:, 3:6] @ motion.rotation.T + motion.translation
-        targets = out[layout.target_slice].reshape(-1, 3)
-        out[layout.target_slice] = (targets @ motion.rotation.T + motion.translation).reshape(-1)
+        if layout.targets:
+            out[layout.target_slice] = model.device.move_platform_unknowns(
+                out[layout.target_slice], motion)
     out[layout.geometry] = g.reshape(-1)
     return out
 

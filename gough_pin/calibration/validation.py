@@ -395,6 +395,6 @@ def validated_forward_identify(nominal: Geometry, device: Any, readings: FloatAr
     text = ""
     if checks.refused:
         whitened = fit.linearized.residual
-        text = diagnosis(checks, whitened, first_line, what="shot" if device.kind == "points"
-                         else "pose")
+        text = diagnosis(checks, whitened, first_line,
+                         what=getattr(device, "record_noun", "pose"))
     return fit, checks, text

@@ -15,10 +15,12 @@ own rows.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from gough_pin import closed_form
-from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.devices import Device
 from gough_pin.calibration.forward_identification import (
     measurement_whitening,
     prior_for,
@@ -37,9 +39,8 @@ def device_model(geometry: Geometry, device: Device, encoder_gains: bool = False
                  device_frame_unknown: bool = True, targets_unknown: bool = True
                  ) -> ForwardModel:
     """The forward model whose unknowns a plan for ``device`` must determine."""
-    layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
-                             device_frame=device_frame_unknown,
-                             targets=targets_unknown and isinstance(device, PointsDevice))
+    layout = ParameterLayout.for_device(device, encoder_gains, device_frame_unknown,
+                                        targets_unknown)
     return ForwardModel(geometry, device, layout, "closed-form")
 
 
@@ -58,12 +59,20 @@ class DeviceRows:
         self.basis = free_directions(model, self.theta, scale) * scale[:, None]
 
     def factors(self, poses: FloatArray) -> FloatArray:
-        """Whitened gauge-free factors ``(K, m, p - g)`` of candidate ``poses``."""
+        """Whitened gauge-free factors ``(K, r m, p - g)`` of candidate ``poses``: the ``r``
+        records a planned pose becomes (the instrument's ``experiment_labels``: one, or a
+        ballbar's one per station), each whitened on its own (measured separately)."""
         geometry = self.model.nominal
-        readings = closed_form.readings(poses, geometry.base_anchors,
+        count = len(poses)
+        index, labels = self.model.device.experiment_labels(count)
+        model = replace(self.model, device=self.model.device.with_row_labels(labels))
+        records = np.asarray(poses)[index]  # pose-major: pose k's records are consecutive
+        readings = closed_form.readings(records, geometry.base_anchors,
                                         geometry.platform_anchors, geometry.leg_offsets)
-        jac, reading_jac = self.model.jacobian(self.theta, readings, poses)
-        return measurement_whitening(self.model, reading_jac, self.noise) @ jac @ self.basis
+        jac, reading_jac = model.jacobian(self.theta, readings, records)
+        factors = measurement_whitening(model, reading_jac, self.noise) @ jac @ self.basis
+        per_pose = len(index) // max(count, 1)
+        return factors.reshape(count, per_pose * factors.shape[1], factors.shape[2])
 
 
 def device_candidate_set(model: ForwardModel | DeviceRows, poses: FloatArray,
