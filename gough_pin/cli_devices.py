@@ -186,7 +186,8 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
         what = "position " if angle.any() else ""
-        text = (f"held-out {len(held_rows)} {device.record_noun}s: rms {what}prediction error "
+        records = "poses" if device.records_are_poses else f"{device.record_noun}s"
+        text = (f"held-out {len(held_rows)} {records}: rms {what}prediction error "
                 f"{format_length(error_after)} (the drawing, in the fitted frame: "
                 f"{format_length(error_before)})")
         if angle.any():

@@ -85,6 +85,8 @@ class _FramedDevice:
     device_from_base: FloatArray
     base_unknown_by_default: ClassVar[bool] = False
     record_noun: ClassVar[str] = "pose"
+    #: one measurement record per pose (a ballbar has one per pose and station)
+    records_are_poses: ClassVar[bool] = True
 
     # ---------------------------------------------------------------- base side
     @property

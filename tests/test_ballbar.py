@@ -1,0 +1,328 @@
+"""The telescoping ballbar (gough_pin/calibration/ballbar.py) through the generic instrument
+protocol: its Jacobian against finite differences, its gauge (the null space of the stacked
+Jacobian is exactly the 12 base-side and platform-side rigid motions), recovery of a simulated
+truth within its predicted covariance, held-out distances at the noise level, a bad distance
+named by its CSV line, and the command line round trip plan -> simulate -> calibrate ->
+predict on the bundled platform and another hexapod."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from hexapods import ANY_HEXAPODS, HEXAPODS, geometry_file
+from scipy import stats
+from scipy.linalg import null_space
+
+import gough_pin
+from gough_pin.calibration.ballbar import BallbarDevice
+from gough_pin.calibration.device_experiments import (
+    _truth_vector,
+    perturbed_truth,
+    simulate_measurements,
+)
+from gough_pin.calibration.forward_identification import forward_identify
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
+from gough_pin.calibration.gauge import align, gauge_basis
+from gough_pin.calibration.simulation import NoiseModel
+from gough_pin.calibration.validation import validated_forward_identify
+from gough_pin.cli import main
+from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.measurements import READING_COLUMNS
+from gough_pin.pose import rotation_matrices
+
+
+def _ballbar(geometry, stations=2):
+    """A platform ball off the platform centre and table balls around the base, scaled to
+    the platform (nothing here depends on the bundled platform's size)."""
+    scale = geometry.length_scale_m
+    base_radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
+    angles = np.radians([20.0, 150.0, 260.0])[:stations]
+    base_z = float(geometry.base_anchors[:, 2].mean())
+    table = [[0.5 * base_radius * np.cos(a), 0.5 * base_radius * np.sin(a),
+              base_z + 0.05 * scale] for a in angles]
+    ball = [0.1 * scale, -0.05 * scale, 0.08 * scale]
+    return BallbarDevice(np.array(ball), np.array(table))
+
+
+def _records(platform, device, count, seed):
+    poses = random_feasible_poses(platform, count, seed=seed)
+    index, labels = device.experiment_labels(len(poses))
+    return poses[index], device.with_row_labels(labels)
+
+
+def _distance(geometry_poses, ball, stations, labels):
+    """The ballbar reading written out independently: |P + R t - c_s|."""
+    rot = rotation_matrices(geometry_poses[:, 3:])
+    return np.array([np.linalg.norm(p[:3] + r @ ball - stations[s])
+                     for p, r, s in zip(geometry_poses, rot, labels)])
+
+
+def test_ballbar_jacobian_matches_finite_differences(platform):
+    device = _ballbar(platform.geometry, 2)
+    poses, bound = _records(platform, device, 6, seed=1)
+    layout = ParameterLayout.for_device(bound, gains=True)
+    model = ForwardModel(platform.geometry, bound, layout, "pinocchio")
+    readings = platform.inverse_kinematics(poses)
+    theta = model.initial_vector() + np.random.default_rng(0).normal(0, 1e-3, layout.size)
+    _, at = model.predict(theta, readings, poses)
+    analytic, reading_jacobian = model.jacobian(theta, readings, at)
+    numeric = []
+    for k in range(layout.size):
+        e = np.zeros(layout.size)
+        e[k] = 1e-7
+        numeric.append((model.predict(theta + e, readings, at)[0]
+                        - model.predict(theta - e, readings, at)[0]) / 2e-7)
+    numeric = np.stack(numeric, axis=2)
+    assert np.abs(analytic - numeric).max() < 1e-7 * np.abs(analytic).max()
+    # the twist rows on their own, against the distance formula: v moves the platform
+    # origin, omega turns the platform about it (base-frame axes)
+    device_at = model.device_at(theta)
+    twist = device_at.twist_jacobian(at)[:, 0]
+    rotations = rotation_matrices(at[:, 3:])
+    for k in range(6):
+        step = np.zeros(6)
+        step[k] = 1e-7
+        moved = []
+        for sign in (1.0, -1.0):
+            turn = pin.exp3(sign * step[3:])
+            moved.append(np.array([
+                np.linalg.norm(p[:3] + sign * step[:3] + turn @ r @ device_at.platform_ball_m
+                               - device_at.stations_m[s])
+                for p, r, s in zip(at, rotations, device_at.row_stations)]))
+        assert np.abs((moved[0] - moved[1]) / 2e-7 - twist[:, k]).max() < 1e-6
+    plus = model.predict(theta, readings + 1e-7 * np.eye(6)[4], at)[0]
+    minus = model.predict(theta, readings - 1e-7 * np.eye(6)[4], at)[0]
+    assert np.abs(reading_jacobian[:, :, 4] - (plus - minus) / 2e-7).max() < 1e-6
+
+
+@pytest.mark.parametrize("shape", ["bundled", "small_instrument"])
+@pytest.mark.parametrize("stations", [1, 2, 3])
+def test_the_unseen_combinations_are_exactly_the_two_rigid_motions(platform, shape, stations):
+    """Null space of the stacked Jacobian (no prior) over 150 random poses at every station:
+    dimension 12, and the same subspace as the base-side and platform-side rigid motions."""
+    if shape != "bundled":
+        platform = gough_pin.Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}[shape]())
+    device = _ballbar(platform.geometry, stations)
+    poses, bound = _records(platform, device, 150, seed=3)
+    model = ForwardModel(platform.geometry, bound, ParameterLayout.for_device(bound),
+                         "closed-form")
+    theta = model.initial_vector()
+    jac = model.jacobian(theta, platform.inverse_kinematics(poses), poses)[0]
+    stacked = jac.reshape(-1, model.layout.size)
+    norms = np.linalg.norm(stacked, axis=0)
+    stacked = stacked / norms  # each unknown on the same footing
+    singular = np.linalg.svd(stacked, compute_uv=False)
+    relative = singular / singular[0]
+    assert np.sum(relative < 1e-10) == 12
+    assert relative[-13] > 1e-8  # the 13th smallest is seen, far above round-off
+    unseen = null_space(stacked, rcond=1e-10)
+    # the rigid motions (finite differences of the exact motions), in the scaled unknowns
+    gauge = np.linalg.qr(gauge_basis(model, theta) * norms[:, None])[0]
+    assert unseen.shape[1] == 12 and gauge.shape[1] == 12
+    # same subspace: every principal angle is zero
+    cosines = np.linalg.svd(unseen.T @ gauge, compute_uv=False)
+    assert cosines.min() > 1 - 1e-8
+
+
+def _simulated_fit(platform, stations, seed, count=60, noise_m=None, held=0):
+    g = platform.geometry
+    scale = g.length_scale_m / gough_pin.reference_geometry().length_scale_m
+    noise_m = 2e-6 * scale if noise_m is None else noise_m
+    noise = NoiseModel(position_m=noise_m, reading_m=noise_m, distribution="gaussian")
+    perturbation = 1e-3 * scale
+    device = _ballbar(g, stations)
+    rng = np.random.default_rng(seed)
+    poses = random_feasible_poses(platform, count + held, seed=seed)
+    conditioning = platform.conditioning(poses)
+    poses = poses[np.argsort(-conditioning)[:count + held]]
+    index, labels = device.experiment_labels(len(poses))
+    bound = device.with_row_labels(labels)
+    truth = perturbed_truth(g, bound, perturbation, rng)
+    readings, measured = simulate_measurements(truth, platform.inverse_kinematics(poses)[index],
+                                               poses[index], noise, rng)
+    fitted = np.isin(index, np.arange(count))
+    prior = perturbation / np.sqrt(3.0)
+    fit = forward_identify(g, bound.take(np.flatnonzero(fitted)), readings[fitted],
+                           measured[fitted], noise, prior_std_m=np.full(42, prior),
+                           target_std_m=prior, platform_jacobian="closed-form")
+    return fit, truth, (readings, measured, poses[index], fitted, noise)
+
+
+@pytest.mark.parametrize("shape", ["bundled", "telescope"])
+def test_ballbar_fit_recovers_the_truth_within_its_covariance(platform, shape):
+    """Both ball centres unknown, 2 stations: the error on the gauge-free combinations
+    (functionals orthogonal to the 12 rigid motions, whose value is the same in every gauge)
+    whitened by their predicted covariance: each within k = 3.5 (Bonferroni over the ~40
+    combinations at a 2 % false alarm) and the chi2 inside its 0.1 %-99.9 % range."""
+    if shape != "bundled":
+        platform = gough_pin.Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}[shape]())
+    fit, truth, _ = _simulated_fit(platform, 2, seed=11)
+    assert fit.gauge_dimension == 12
+    reference = _truth_vector(fit.model, truth)
+    aligned = align(fit.model, fit.theta, reference)
+    gauge = gauge_basis(fit.model, reference)
+    free = null_space(gauge.T)  # gauge-invariant functionals, unscaled
+    error = free.T @ (aligned - reference)
+    covariance = free.T @ fit.covariance @ free
+    values, vectors = np.linalg.eigh(covariance)
+    keep = values > 1e-12 * values.max()
+    whitened = (vectors[:, keep].T @ error) / np.sqrt(values[keep])
+    assert np.abs(whitened).max() < 3.5
+    chi2 = float(whitened @ whitened)
+    assert stats.chi2.ppf(0.001, keep.sum()) < chi2 < stats.chi2.ppf(0.999, keep.sum())
+    # and the calibration is far better than the drawing on the geometry
+    before = np.abs(truth.geometry.parameter_vector()
+                    - platform.geometry.parameter_vector()).mean()
+    assert np.abs(aligned[:42] - reference[:42]).mean() < 0.5 * before
+
+
+@pytest.mark.parametrize("shape", ["bundled", "telescope"])
+def test_held_out_distances_are_predicted_to_the_noise_level(platform, shape):
+    """20 held-out poses at both stations: rms(predicted - measured) / the distance noise in
+    [0.8, 1.4] (the noise itself, plus the small prediction variance; the drawing is far
+    worse)."""
+    if shape != "bundled":
+        platform = gough_pin.Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}[shape]())
+    fit, truth, (readings, measured, poses, fitted, noise) = _simulated_fit(
+        platform, 2, seed=5, held=20)
+    held = ~fitted
+    labels = truth.device.row_stations[held]
+    predicted = fit.predict(readings[held], poses[held], labels=labels)
+    ratio = float(np.sqrt(np.mean((predicted - measured[held]) ** 2)) / noise.position_m)
+    assert 0.8 < ratio < 1.4
+    drawing = _distance(np.array([platform.forward_kinematics(r) for r in readings[held]]),
+                        _ballbar(platform.geometry, 2).platform_ball_m,
+                        _ballbar(platform.geometry, 2).stations_m, labels)
+    assert np.sqrt(np.mean((drawing - measured[held, 0]) ** 2)) > 10 * noise.position_m
+
+
+def test_a_bad_distance_is_named_by_its_csv_line(platform):
+    """A 2 mm error put on each of several rows in turn (spread over the file): that row's
+    line, and only it, is named as the outlier."""
+    fit, truth, (readings, measured, poses, fitted, noise) = _simulated_fit(platform, 2, seed=8,
+                                                                          count=45)
+    device = truth.device.take(np.flatnonzero(fitted))
+    readings, measured = readings[fitted], measured[fitted]
+    lines = [k + 2 for k in range(len(readings))]  # the header is line 1
+    prior = 1e-3 / np.sqrt(3.0)
+    for row in np.linspace(0, len(readings) - 1, 4).astype(int):
+        wrong = measured.copy()
+        wrong[row, 0] += 2e-3
+        nominal = _ballbar(platform.geometry, 2).with_row_labels(device.row_stations)
+        _, checks, _ = validated_forward_identify(
+            platform.geometry, nominal, readings, wrong, noise, first_line=lines,
+            prior_std_m=np.full(42, prior), target_std_m=prior,
+            platform_jacobian="closed-form")
+        assert list(checks.removed) == [row], (row, checks.removed)
+
+
+def _ballbar_file(tmp_path, geometry, stations=2):
+    device = _ballbar(geometry, stations)
+    path = tmp_path / "ballbar.yaml"
+    path.write_text(yaml.safe_dump(device.to_dict()))
+    return path
+
+
+def _readings_csv(path, readings):
+    lines = [",".join(READING_COLUMNS)] + [",".join(repr(float(v)) for v in row)
+                                             for row in readings]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def _read_ballbar_csv(path):
+    text = [line.split(",") for line in path.read_text().splitlines()]
+    header = text[0]
+    values = np.array([[float(v) for v in row] for row in text[1:]])
+    return {name: values[:, k] for k, name in enumerate(header)}
+
+
+@pytest.mark.parametrize("name", [None, "telescope"])
+def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
+    geometry = gough_pin.reference_geometry() if name is None else HEXAPODS[name]()
+    platform_args = [] if name is None else ["--urdf", str(geometry_file(name))]
+    s = geometry.length_scale_m / gough_pin.reference_geometry().length_scale_m
+    bar = _ballbar_file(tmp_path, geometry)
+    plan_file, report, measured = (tmp_path / "plan.json", tmp_path / "report.json",
+                                   tmp_path / "measured.csv")
+    noise = ["--position-noise", str(2e-6 * s), "--reading-noise", str(2e-6 * s),
+             "--distribution", "gaussian"]
+    assert main(["plan", *platform_args, "-n", "40", "--device", "ballbar", "--targets",
+                 str(bar), "--out", str(plan_file), *noise]) == 0
+    assert "ballbar device information (2 rows per pose" in capsys.readouterr().out
+    assert main(["simulate", *platform_args, "--plan", str(plan_file), "--device", "ballbar",
+                 "--targets", str(bar), "--trials", "3", "--perturbation", str(1e-3 * s),
+                 *noise, "--out", str(report), "--measurements-out", str(measured)]) == 0
+    study = json.loads(report.read_text())
+    assert study["after_mean_m"] < study["before_mean_m"]
+    assert study["holdout_mean_m"] < 0.1 * study["holdout_before_mean_m"]
+    table = _read_ballbar_csv(measured)
+    assert len(table["d"]) == 80 and set(table["station"]) == {1.0, 2.0}
+    out = tmp_path / "cal.urdf"
+    assert main(["calibrate", *platform_args, "--device", "ballbar", "--targets", str(bar),
+                 "--measurements", str(measured), *noise, "--holdout", "10",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "held-out 10 distances" in printed and "gauge 12" in printed
+    cal_report = json.loads((tmp_path / "cal.report.json").read_text())
+    assert cal_report["holdout"]["rms_after_m"] < 3 * 2e-6 * s
+    assert cal_report["certificate"]["instrument"]["kind"] == "ballbar"
+    # the calibrated balls are near the simulated truth's (in the fit's gauge: ~ the drawing's)
+    from gough_pin.calibration.devices import read_device
+
+    fitted = read_device(tmp_path / "cal.device.yaml")
+    truth = read_device(tmp_path / "measured.truth.device.yaml")
+    assert isinstance(fitted, BallbarDevice) and fitted.n_stations == 2
+    # the distance between the two table balls is gauge-free
+    assert abs(np.linalg.norm(np.subtract(*fitted.stations_m))
+               - np.linalg.norm(np.subtract(*truth.stations_m))) < 1e-4 * s
+    # predict: the calibrated model's distances at the measured readings, every station
+    readings = np.stack([table[c] for c in READING_COLUMNS], axis=1)
+    first = readings[table["station"] == 1]
+    predicted = tmp_path / "pred.csv"
+    assert main(["predict", "--model", str(out), "--readings",
+                 str(_readings_csv(tmp_path / "r.csv", first)), "--out",
+                 str(predicted)]) == 0
+    again = _read_ballbar_csv(predicted)
+    assert len(again["d"]) == 2 * len(first)
+    at_one = again["d"][again["station"] == 1]
+    rms = np.sqrt(np.mean((at_one - table["d"][table["station"] == 1]) ** 2))
+    assert rms < 3 * 2e-6 * s  # the noise level
+
+
+def test_unsupported_options_are_refused_in_one_line(tmp_path, capsys):
+    bar = _ballbar_file(tmp_path, gough_pin.reference_geometry())
+    for command in (["plan", "--out", str(tmp_path / "p.json")],
+                    ["calibrate", "--measurements", str(tmp_path / "m.csv"),
+                     "--out", str(tmp_path / "c.urdf")]):
+        for option in (["--device-frame", "known"], ["--targets-known"]):
+            assert main([*command, "--device", "ballbar", "--targets", str(bar),
+                         *option]) == 2
+            err = capsys.readouterr().err.strip()
+            assert len(err.splitlines()) == 1 and option[0] in err and "ballbar" in err
+    assert main(["plan", "--device", "ballbar", "--out", str(tmp_path / "p.json")]) == 2
+    assert "--device ballbar needs --targets" in capsys.readouterr().err
+    assert not (tmp_path / "p.json").exists()
+
+
+def test_bad_ballbar_files_are_refused_by_line(tmp_path, platform):
+    device = _ballbar(platform.geometry, 2)
+    readings = platform.inverse_kinematics(random_feasible_poses(platform, 3, seed=2))
+    path = tmp_path / "m.csv"
+    rows = [",".join([*READING_COLUMNS, "station", "d"])] + [
+        ",".join([*(repr(float(v)) for v in r), station, "0.5"])
+        for r, station in zip(readings, ["1", "2", "3"])]
+    path.write_text("\n".join(rows) + "\n")
+    from gough_pin.csv_table import SI
+    from gough_pin.errors import MeasurementError
+
+    with pytest.raises(MeasurementError, match="line 4: station '3' is not a station"):
+        device.read_rows(path, platform.geometry, SI)
+    bad = tmp_path / "b.yaml"
+    bad.write_text("device: ballbar\nplatform_ball: [0, 0]\nstations: [[0, 0, 0]]\n")
+    with pytest.raises(MeasurementError, match="platform_ball"):
+        BallbarDevice.from_cli(str(bad))
