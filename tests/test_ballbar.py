@@ -128,11 +128,12 @@ def test_the_unseen_combinations_are_exactly_the_two_rigid_motions(platform, sha
     assert cosines.min() > 1 - 1e-8
 
 
-def _simulated_fit(platform, stations, seed, count=60, noise_m=None, held=0):
+def _simulated_fit(platform, stations, seed, count=60, held=0, reading_ratio=1.0):
     g = platform.geometry
     scale = g.length_scale_m / gough_pin.reference_geometry().length_scale_m
-    noise_m = 2e-6 * scale if noise_m is None else noise_m
-    noise = NoiseModel(position_m=noise_m, reading_m=noise_m, distribution="gaussian")
+    noise_m = 2e-6 * scale
+    noise = NoiseModel(position_m=noise_m, reading_m=reading_ratio * noise_m,
+                       distribution="gaussian")
     perturbation = 1e-3 * scale
     device = _ballbar(g, stations)
     rng = np.random.default_rng(seed)
@@ -152,7 +153,7 @@ def _simulated_fit(platform, stations, seed, count=60, noise_m=None, held=0):
     return fit, truth, (readings, measured, poses[index], fitted, noise)
 
 
-@pytest.mark.parametrize("shape", ["bundled", "telescope"])
+@pytest.mark.parametrize("shape", ["bundled", "small_instrument"])
 def test_ballbar_fit_recovers_the_truth_within_its_covariance(platform, shape):
     """Both ball centres unknown, 2 stations: the error on the gauge-free combinations
     (functionals orthogonal to the 12 rigid motions, whose value is the same in every gauge)
@@ -180,20 +181,28 @@ def test_ballbar_fit_recovers_the_truth_within_its_covariance(platform, shape):
     assert np.abs(aligned[:42] - reference[:42]).mean() < 0.5 * before
 
 
-@pytest.mark.parametrize("shape", ["bundled", "telescope"])
+@pytest.mark.parametrize("shape", ["bundled", "small_instrument"])
 def test_held_out_distances_are_predicted_to_the_noise_level(platform, shape):
-    """20 held-out poses at both stations: rms(predicted - measured) / the distance noise in
-    [0.8, 1.4] (the noise itself, plus the small prediction variance; the drawing is far
-    worse)."""
+    """20 held-out poses at both stations (40 distances), 120 fitted poses, encoder noise 1 %
+    of the bar's (so a held-out distance's noise is the bar's): rms(predicted - measured) / the
+    bar's noise in [0.8, 1.6]; divided by its prediction sqrt(1 + J C J^T / sigma^2) (the
+    fit's covariance at each held-out row) in [0.7, 1.35] (3 sigma of an rms over 40 rows);
+    the drawing far worse."""
     if shape != "bundled":
         platform = gough_pin.Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}[shape]())
     fit, truth, (readings, measured, poses, fitted, noise) = _simulated_fit(
-        platform, 2, seed=5, held=20)
+        platform, 2, seed=5, count=120, held=20, reading_ratio=0.01)
     held = ~fitted
     labels = truth.device.row_stations[held]
     predicted = fit.predict(readings[held], poses[held], labels=labels)
-    ratio = float(np.sqrt(np.mean((predicted - measured[held]) ** 2)) / noise.position_m)
-    assert 0.8 < ratio < 1.4
+    rms = float(np.sqrt(np.mean((predicted - measured[held]) ** 2)))
+    assert 0.8 < rms / noise.position_m < 1.6
+    model = ForwardModel(platform.geometry, fit.model.device.with_row_labels(labels),
+                         fit.model.layout, "closed-form")
+    _, at = model.predict(fit.theta, readings[held], poses[held])
+    rows = model.jacobian(fit.theta, readings[held], at)[0][:, 0, :]
+    leverage = np.einsum("ni,ij,nj->n", rows, fit.covariance, rows) / noise.position_m**2
+    assert 0.7 < rms / (noise.position_m * np.sqrt(np.mean(1 + leverage))) < 1.35
     drawing = _distance(np.array([platform.forward_kinematics(r) for r in readings[held]]),
                         _ballbar(platform.geometry, 2).platform_ball_m,
                         _ballbar(platform.geometry, 2).stations_m, labels)
