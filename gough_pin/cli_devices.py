@@ -144,8 +144,9 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     if too_good:
         warnings.append(too_good)
     used = len(fit_rows) - len(checks.removed)
+    records = "poses" if device.records_are_poses else f"{device.record_noun}s"
     lines = [f"forward-method calibration ({device.kind} device, "
-             f"{used} poses, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
+             f"{used} {records}, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
              f"rank {fit.rank}): residual rms {format_length(fit.residual_rms)}, chi2 "
              f"{gof.chi2:.4g} for {gof.dof:.1f} degrees of freedom (data and prior; "
              f"{gof.effective_parameters:.1f} effective parameters, p = {p_value:.2g}), "
@@ -186,7 +187,6 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
         what = "position " if angle.any() else ""
-        records = "poses" if device.records_are_poses else f"{device.record_noun}s"
         text = (f"held-out {len(held_rows)} {records}: rms {what}prediction error "
                 f"{format_length(error_after)} (the drawing, in the fitted frame: "
                 f"{format_length(error_before)})")

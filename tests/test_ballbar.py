@@ -210,7 +210,7 @@ def test_held_out_distances_are_predicted_to_the_noise_level(platform, shape):
 
 
 def test_a_bad_distance_is_named_by_its_csv_line(platform):
-    """A 2 mm error put on each of several rows in turn (spread over the file): that row's
+    """A 2 mm error put on each of 8 rows in turn (spread over the file, both stations): that row's
     line, and only it, is named as the outlier."""
     fit, truth, (readings, measured, poses, fitted, noise) = _simulated_fit(platform, 2, seed=8,
                                                                           count=45)
@@ -218,7 +218,7 @@ def test_a_bad_distance_is_named_by_its_csv_line(platform):
     readings, measured = readings[fitted], measured[fitted]
     lines = [k + 2 for k in range(len(readings))]  # the header is line 1
     prior = 1e-3 / np.sqrt(3.0)
-    for row in np.linspace(0, len(readings) - 1, 4).astype(int):
+    for row in np.linspace(0, len(readings) - 1, 8).astype(int):
         wrong = measured.copy()
         wrong[row, 0] += 2e-3
         nominal = _ballbar(platform.geometry, 2).with_row_labels(device.row_stations)
@@ -286,9 +286,16 @@ def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
     fitted = read_device(tmp_path / "cal.device.yaml")
     truth = read_device(tmp_path / "measured.truth.device.yaml")
     assert isinstance(fitted, BallbarDevice) and fitted.n_stations == 2
-    # the distance between the two table balls is gauge-free
-    assert abs(np.linalg.norm(np.subtract(*fitted.stations_m))
-               - np.linalg.norm(np.subtract(*truth.stations_m))) < 1e-4 * s
+    # the distance between the two table balls is gauge-free: within 4 of its predicted std
+    # (the report's covariance, propagated by its gradient)
+    names = cal_report["unknowns"]
+    columns = [names.index(f"c{k}_{a}") for k in (1, 2) for a in "xyz"]
+    between = np.subtract(*fitted.stations_m)
+    gradient = np.concatenate([between, -between]) / np.linalg.norm(between)
+    covariance = np.array(cal_report["certificate"]["covariance"])[np.ix_(columns, columns)]
+    sigma = float(np.sqrt(gradient @ covariance @ gradient))
+    assert abs(np.linalg.norm(between)
+               - np.linalg.norm(np.subtract(*truth.stations_m))) < 4 * sigma
     # predict: the calibrated model's distances at the measured readings, every station
     readings = np.stack([table[c] for c in READING_COLUMNS], axis=1)
     first = readings[table["station"] == 1]
