@@ -47,14 +47,10 @@ DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
               "instrument's per-leg and joint information only"),
              ("--information", "information", "per-leg", "a device plan is always on its own "
               "forward-method information")),
-    "simulate": (("--plot", "plot", None, "the per-parameter plot is drawn for the pose "
-                  "instrument's Monte Carlo only"),
-                 ("--estimator", "estimator", "gls", "a device is fitted by the forward "
-                  "method")),
-    "calibrate": (("--plot", "plot", None, "the residual plot is drawn for the pose "
-                   "instrument only; gough-pin report draws a device's residuals by target"),
-                  ("--estimator", "estimator", "gls", "a device is fitted by the forward "
-                   "method")),
+    "simulate": (("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                  "method"),),
+    "calibrate": (("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                   "method"),),
 }
 
 
@@ -238,10 +234,27 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         write_device(fit.device, device_path, comment=f"from {args.measurements}",
                      encoder_gains=fit.gains)
         user_files = write_user_files(platform, fit.geometry, files)
+        if getattr(args, "plot", None):
+            _plot_residuals(args.plot, fit, device, readings, rows, checks, first_line,
+                            held_rows, lines[0])
     print("\n".join(lines))
     print(f"wrote {args.out} (+ {files['side file'].name}), {files['calibrated geometry']}, "
-          f"{device_path.name} and {files['report']}{user_files}")
+          f"{device_path.name} and {files['report']}{user_files}"
+          + (f" and {args.plot}" if getattr(args, "plot", None) else ""))
     return 0
+
+
+def _plot_residuals(path: str, fit: object, device: Device, readings: FloatArray,
+                    rows: FloatArray, checks: object, first_line: list[int],
+                    held_rows: FloatArray, title: str) -> None:
+    """``calibrate --plot`` for any instrument: residuals in each row unit and whitened."""
+    from gough_pin.calibration.device_figures import plot_device_residuals
+
+    residuals = fit.model.residuals(rows, fit.predict(readings))
+    plot_device_residuals(path, residuals, fit.linearized.residual, device.columns,
+                          device.row_units, first_line, removed=checks.removed,
+                          held_out=[int(r) for r in held_rows],
+                          title=title.split(":")[0])
 
 
 def calibration_files(out: str) -> dict[str, Path]:
@@ -435,11 +448,16 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             write_device(truth.device, truth_files["device"], comment="simulated truth",
                          encoder_gains=truth.gains)
             truth.device.write_rows(args.measurements_out, readings, measured, kinds)
+        if getattr(args, "plot", None):
+            from gough_pin.calibration.device_figures import plot_device_monte_carlo
+
+            plot_device_monte_carlo(result, device.kind, args.plot)
     print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {len(poses)} poses: mean "
           f"|parameter error| {format_length(result.before_mean)} before, "
           f"{format_length(result.after_mean)} after (in the truth's gauge); held-out "
           f"prediction error {format_length(result.holdout_mean)} (drawing: "
           f"{format_length(float(result.holdout_before_m.mean()))})")
     print(f"wrote {args.out}" + (f" and {args.measurements_out}" if args.measurements_out
-                                 else ""))
+                                 else "") + (f" and {args.plot}" if getattr(args, "plot", None)
+                                             else ""))
     return 0

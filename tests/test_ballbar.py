@@ -342,3 +342,43 @@ def test_bad_ballbar_files_are_refused_by_line(tmp_path, platform):
     bad.write_text("device: ballbar\nplatform_ball: [0, 0]\nstations: [[0, 0, 0]]\n")
     with pytest.raises(MeasurementError, match="platform_ball"):
         BallbarDevice.from_cli(str(bad))
+
+
+def test_cli_names_a_bad_distance_by_line_and_plots(tmp_path, capsys):
+    """calibrate on a simulated ballbar CSV with 2 mm added to one distance: that line is
+    named as the removed outlier, and --plot draws its residual (2 mm, in mm) and the Monte
+    Carlo's figure is written by simulate --plot."""
+    from gough_pin.calibration.device_figures import device_residuals_figure
+
+    bar = _ballbar_file(tmp_path, gough_pin.reference_geometry())
+    plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    noise = ["--position-noise", "2e-6", "--reading-noise", "2e-6", "--distribution",
+             "gaussian"]
+    device = ["--device", "ballbar", "--targets", str(bar)]
+    assert main(["plan", "-n", "30", *device, "--out", str(plan_file), *noise]) == 0
+    assert main(["simulate", "--plan", str(plan_file), *device, "--trials", "2", *noise,
+                 "--out", str(tmp_path / "r.json"), "--measurements-out", str(measured),
+                 "--plot", str(tmp_path / "mc.png")]) == 0
+    assert (tmp_path / "mc.png").read_bytes()[:4] == b"\x89PNG"
+    text = measured.read_text().splitlines()
+    line = 23  # 1-based file line (the header is line 1)
+    cells = text[line - 1].split(",")
+    cells[-1] = repr(float(cells[-1]) + 2e-3)
+    text[line - 1] = ",".join(cells)
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(text) + "\n")
+    capsys.readouterr()
+    assert main(["calibrate", "--measurements", str(bad), *device, *noise, "--out",
+                 str(tmp_path / "cal.urdf"), "--plot", str(tmp_path / "res.png")]) == 0
+    printed = capsys.readouterr()
+    assert f"outlier distances removed: line {line}" in printed.out
+    assert (tmp_path / "res.png").read_bytes()[:4] == b"\x89PNG"
+    # the figure's top panel: the bad record's bar is its 2 mm residual, in mm
+    report = json.loads((tmp_path / "cal.report.json").read_text())
+    residuals = np.array(report["certificate"]["residuals"]["values"])
+    figure = device_residuals_figure(residuals, residuals / 2e-6, ["d"], ["m"],
+                                     list(range(2, len(residuals) + 2)))
+    heights = [patch.get_height() for patch in figure.axes[0].patches]
+    assert figure.axes[0].get_ylabel() == "residual [mm]"
+    assert heights[line - 2] == pytest.approx(2.0, abs=0.05)  # 2 mm + the model error there
+    assert np.abs(np.delete(heights, line - 2)).max() < 0.01
