@@ -134,7 +134,8 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     gof = checks.fit
     p_value = gof.p_value
     poor = checks.refused
-    check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements)
+    check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements,
+                      labels=device.take(fit_rows).row_labels)
     warnings = []
     too_good = too_good_warning(gof.chi2, gof.dof)
     if too_good:
@@ -313,7 +314,7 @@ def minimum_device_poses(unknowns: int, rows_per_pose: int) -> int:
 
 
 def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_prior: bool,
-                      source: str) -> None:
+                      source: str, labels: object = None) -> None:
     """Refuse a forward-method calibration the data cannot carry (README, Limits):
 
     * fewer distinct poses (reading vectors) than :func:`minimum_device_poses`: whatever the
@@ -328,7 +329,10 @@ def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_
     unknowns = len(fit.theta) - fit.gauge_dimension
     rows = fit.model.device.rows
     scale = platform.geometry.stroke_m
-    distinct = int(np.unique(np.round(readings / scale, 9), axis=0).shape[0])
+    keys = np.round(readings / scale, 9)
+    if labels is not None:  # a ballbar: the same readings at another station is another row
+        keys = np.column_stack([keys, np.asarray(labels, dtype=float)])
+    distinct = int(np.unique(keys, axis=0).shape[0])
     needed = minimum_device_poses(unknowns, rows)
     if distinct < needed:
         raise IdentifiabilityError(

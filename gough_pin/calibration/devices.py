@@ -57,7 +57,6 @@ from gough_pin.geometry import POSE_COORDINATES
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
 
 
-
 def skew(vectors: FloatArray) -> FloatArray:
     """Cross-product matrices ``(..., 3, 3)`` of vectors ``(..., 3)``."""
     x, y, z = vectors[..., 0], vectors[..., 1], vectors[..., 2]
@@ -124,15 +123,11 @@ class _FramedDevice:
         return self.with_base_unknowns(vector), np.zeros(6)
 
     def registered(self, poses: FloatArray, measured: FloatArray) -> Any:
-        """The device frame registered (Kabsch) to the measured points: the targets (points)
-        or the platform origin (pose) in the base frame against the device's view of them."""
+        """The device frame registered (Kabsch) to the measured points: the base-frame points
+        the device sees (:meth:`seen_points`) against its view of them."""
         from gough_pin.calibration.forward_model import registration
 
-        if self.kind == "points":
-            base, seen = self.base_points(poses).reshape(-1, 3), measured.reshape(-1, 3)
-        else:
-            base, seen = poses[:, :3], measured[:, :3]
-        return self.with_frame(registration(base, seen))
+        return self.with_frame(registration(*self.seen_points(poses, measured)))
 
     # ---------------------------------------------------------------- rows
     @property
@@ -168,40 +163,6 @@ class _FramedDevice:
     @staticmethod
     def cli_unsupported(command: str) -> tuple[tuple[str, str, object, str], ...]:  # noqa: ARG004
         return ()
-
-    def write_rows(self, path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
-                   kinds: tuple[str, ...] | None = None, units: Any = None) -> Path:
-        from gough_pin.csv_table import SI
-
-        units = SI if units is None else units
-        if self.kind == "points":
-            from gough_pin.device_measurements import write_points_csv
-
-            return write_points_csv(path, readings, rows, kinds, units=units)
-        from gough_pin.measurements import write_measurements_csv
-
-        return write_measurements_csv(path, rows, readings, kinds, units=units)
-
-    def read_rows(self, path: str | os.PathLike[str], geometry: Any, units: Any
-                  ) -> tuple[FloatArray, FloatArray, Any, Any]:
-        """Readings ``(n, 6)``, device rows ``(n, m)``, the table (lines, kinds) and the
-        device bound to the file's rows."""
-        if self.kind == "points":
-            from gough_pin.device_measurements import read_points_rows
-
-            table = read_points_rows(path, self.n_targets, geometry, units)
-            return table.values[:, :6], table.values[:, 6:], table, self
-        from gough_pin.measurements import read_measurement_rows
-
-        table = read_measurement_rows(path, units=units)
-        return table.values[:, 6:], table.values[:, :6], table, self
-
-    def drift_check(self, rows: FloatArray, readings: FloatArray, kinds: Any, lines: Any,
-                    noise: Any) -> Any:
-        from gough_pin.sheet import drift_check, drift_check_points
-
-        check = drift_check_points if self.kind == "points" else drift_check
-        return check(rows, readings, kinds, lines, noise)
 
 
 @dataclass(frozen=True)
@@ -287,6 +248,11 @@ class PoseDevice(_FramedDevice):
     def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:  # noqa: ARG004
         return vector
 
+    @staticmethod
+    def seen_points(poses: FloatArray, measured: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """The platform origins in the base frame and as measured (for the registration)."""
+        return poses[:, :3], measured[:, :3]
+
     def prediction_error(self, predicted: FloatArray, truth: FloatArray) -> FloatArray:
         """Position error of each pose (m)."""
         return np.linalg.norm(predicted[:, :3] - truth[:, :3], axis=1)
@@ -304,6 +270,29 @@ class PoseDevice(_FramedDevice):
         if path:
             raise MeasurementError("--targets is for --device points")
         return cls()
+
+    def write_rows(self, path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
+                   kinds: tuple[str, ...] | None = None, units: Any = None) -> Path:
+        """The measurement CSV ``x..q3,L1..L6`` (:mod:`gough_pin.measurements`)."""
+        from gough_pin.csv_table import SI
+        from gough_pin.measurements import write_measurements_csv
+
+        return write_measurements_csv(path, rows, readings, kinds,
+                                      units=SI if units is None else units)
+
+    def read_rows(self, path: str | os.PathLike[str], geometry: Any, units: Any
+                  ) -> tuple[FloatArray, FloatArray, Any, PoseDevice]:
+        """Readings ``(n, 6)``, pose rows ``(n, 6)``, the table (lines, kinds), the device."""
+        from gough_pin.measurements import read_measurement_rows
+
+        table = read_measurement_rows(path, units=units)
+        return table.values[:, 6:], table.values[:, :6], table, self
+
+    def drift_check(self, rows: FloatArray, readings: FloatArray, kinds: Any, lines: Any,
+                    noise: Any) -> Any:
+        from gough_pin.sheet import drift_check
+
+        return drift_check(rows, readings, kinds, lines, noise)
 
     def describe(self) -> dict[str, Any]:
         return {"measures": "platform pose (device frame)",
@@ -412,6 +401,11 @@ class PointsDevice(_FramedDevice):
         points = np.asarray(vector).reshape(-1, 3)
         return (points @ motion.rotation.T + motion.translation).reshape(-1)
 
+    def seen_points(self, poses: FloatArray, measured: FloatArray
+                    ) -> tuple[FloatArray, FloatArray]:
+        """The targets in the base frame and as measured (for the registration)."""
+        return self.base_points(poses).reshape(-1, 3), measured.reshape(-1, 3)
+
     def prediction_error(self, predicted: FloatArray, truth: FloatArray) -> FloatArray:
         """Mean point distance of each shot (m)."""
         return np.linalg.norm((predicted - truth).reshape(len(truth), -1, 3), axis=2).mean(1)
@@ -436,6 +430,29 @@ class PointsDevice(_FramedDevice):
             raise MeasurementError("--device points needs --targets T.yaml (targets: [[x, y, "
                                    "z], ...], platform frame, m)")
         return cls(read_targets(path))
+
+    def write_rows(self, path: str | os.PathLike[str], readings: FloatArray, rows: FloatArray,
+                   kinds: tuple[str, ...] | None = None, units: Any = None) -> Path:
+        """The points CSV ``L1..L6,p1x,...`` (:mod:`gough_pin.device_measurements`)."""
+        from gough_pin.csv_table import SI
+        from gough_pin.device_measurements import write_points_csv
+
+        return write_points_csv(path, readings, rows, kinds, units=SI if units is None else units)
+
+    def read_rows(self, path: str | os.PathLike[str], geometry: Any, units: Any
+                  ) -> tuple[FloatArray, FloatArray, Any, PointsDevice]:
+        """Readings ``(n, 6)``, target rows ``(n, 3k)``, the table (lines, kinds), the
+        device."""
+        from gough_pin.device_measurements import read_points_rows
+
+        table = read_points_rows(path, self.n_targets, geometry, units)
+        return table.values[:, :6], table.values[:, 6:], table, self
+
+    def drift_check(self, rows: FloatArray, readings: FloatArray, kinds: Any, lines: Any,
+                    noise: Any) -> Any:
+        from gough_pin.sheet import drift_check_points
+
+        return drift_check_points(rows, readings, kinds, lines, noise)
 
     def describe(self) -> dict[str, Any]:
         return {"measures": f"{self.n_targets} target points on the platform (device frame)",
