@@ -364,12 +364,12 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
     device = read_device(path)
     # the robot goes where the true strokes (1 + gain) x reading take it; the device sees that
     poses = predict_poses(platform, readings * (1 + read_encoder_gains(path)))
-    index, labels = device.experiment_labels(len(readings))  # a ballbar: at every station
+    count = len(readings)
+    index, labels = device.experiment_labels(count)  # a ballbar: at every station
     device = device.with_row_labels(labels)
-    readings = readings[index]
     rows = device.measure(poses[index])
-    device.write_rows(out, readings, rows, units=units)
-    print(f"predicted the {device.kind} device's view of {len(rows)} reading sets with "
+    device.write_rows(out, readings[index], rows, units=units)
+    print(f"predicted the {device.kind} device's view of {count} reading sets with "
           f"{platform.source} and {path.name}; wrote {out}")
     return True
 

@@ -382,3 +382,34 @@ def test_cli_names_a_bad_distance_by_line_and_plots(tmp_path, capsys):
     assert figure.axes[0].get_ylabel() == "residual [mm]"
     assert heights[line - 2] == pytest.approx(2.0, abs=0.05)  # 2 mm + the model error there
     assert np.abs(np.delete(heights, line - 2)).max() < 0.01
+
+
+def test_predict_round_trips_through_the_simulated_truth(tmp_path, platform):
+    """The simulated truth written as a model (URDF + device file) predicts, at every station,
+    the distance |P + R t - c_s| written out here from the true robot's pose and balls."""
+    from gough_pin.calibration.devices import read_device, write_device
+    from gough_pin.urdf import write_urdf
+
+    bar = _ballbar_file(tmp_path, platform.geometry)
+    plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    device = ["--device", "ballbar", "--targets", str(bar)]
+    assert main(["plan", "-n", "24", *device, "--out", str(plan_file)]) == 0
+    assert main(["simulate", "--plan", str(plan_file), *device, "--trials", "2",
+                 "--out", str(tmp_path / "r.json"), "--measurements-out", str(measured)]) == 0
+    truth_geometry = gough_pin.Geometry.from_yaml(tmp_path / "m.truth.yaml")
+    truth_device = read_device(tmp_path / "m.truth.device.yaml")
+    assert isinstance(truth_device, BallbarDevice)
+    model = tmp_path / "truth.urdf"
+    write_urdf(truth_geometry, model)
+    write_device(truth_device, tmp_path / "truth.device.yaml")
+    commanded = platform.inverse_kinematics(random_feasible_poses(platform, 7, seed=4))
+    out = tmp_path / "pred.csv"
+    assert main(["predict", "--model", str(model), "--readings",
+                 str(_readings_csv(tmp_path / "cmd.csv", commanded)), "--out", str(out)]) == 0
+    table = _read_ballbar_csv(out)
+    real = gough_pin.Platform.from_geometry(truth_geometry)
+    reached = np.array([real.forward_kinematics(r) for r in commanded])
+    for station in (1, 2):
+        expected = _distance(reached, truth_device.platform_ball_m, truth_device.stations_m,
+                             np.full(len(reached), station - 1))
+        assert np.abs(table["d"][table["station"] == station] - expected).max() < 1e-9
