@@ -61,8 +61,8 @@ def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
     for option, attribute, default, why in (*own, *DEVICE_UNSUPPORTED.get(command, ())):
         value = getattr(args, attribute, default)
         if value != default and value is not None and value is not False:
-            frame = " --device-frame unknown" if forward_options(args)[
-                "device_frame_unknown"] else ""
+            frame = " --device-frame unknown" if device_kinds()[kind].has_frame and \
+                forward_options(args)["device_frame_unknown"] else ""
             raise GoughPinError(f"{option} is not supported with a measuring device "
                                 f"(--device {getattr(args, 'device', 'pose')}{frame}): {why}; "
                                 "leave it out")

@@ -74,6 +74,7 @@ class BallbarDevice:
     base_unknown_by_default: ClassVar[bool] = True
     record_noun: ClassVar[str] = "distance"
     records_are_poses: ClassVar[bool] = False
+    has_frame: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         ball = np.asarray(self.platform_ball_m, dtype=float)

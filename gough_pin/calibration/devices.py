@@ -33,11 +33,14 @@ no prior), plus ``base_typical_step(length)`` (the step metric without a prior),
 ``registered(poses, measured)`` (a starting value from the data) and
 ``fold_base_unknowns(vector)`` (fold a perturbation back into the device).  Rows:
 ``rows``, ``columns``, ``row_units`` (``"m"`` / ``"rad"``: the noise of each row and the unit
-of hold-out and residual reports), ``record_noun``, ``prediction_error``.  Per-row settings
-(the ballbar's station): ``row_labels``, ``with_row_labels``, ``take(rows)``,
-``experiment_labels(n_poses)`` (how a plan of poses becomes measurement records).  Files and
-command line: ``to_dict`` / ``from_dict``, ``from_cli(path)``, ``read_rows`` / ``write_rows``,
-``cli_unsupported`` (options refused with a reason), ``describe()`` (for the certificate).
+of hold-out and residual reports), ``measure``, ``residuals``, ``twist_jacobian`` (rows per
+platform twist), ``prediction_error`` (m per record), ``perturbed`` (a simulated true
+instrument).  Per-row settings (the ballbar's station): ``row_labels``, ``with_row_labels``,
+``take(rows)``, ``experiment_labels(n_poses)`` (how a plan of poses becomes measurement
+records, pose-major).  Files and command line: ``to_dict`` / ``from_dict``, ``from_cli(path)``,
+``read_rows`` / ``write_rows``, ``drift_check``, ``cli_unsupported(command)`` (options refused
+with a reason), ``describe()`` (for the certificate); class flags ``base_unknown_by_default``,
+``has_frame``, ``records_are_poses``, ``record_noun``.
 """
 
 from __future__ import annotations
@@ -86,6 +89,8 @@ class _FramedDevice:
     record_noun: ClassVar[str] = "pose"
     #: one measurement record per pose (a ballbar has one per pose and station)
     records_are_poses: ClassVar[bool] = True
+    #: the device measures in a frame of its own (``device_from_base``, ``--device-frame``)
+    has_frame: ClassVar[bool] = True
 
     # ---------------------------------------------------------------- base side
     @property
