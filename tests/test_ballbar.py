@@ -413,3 +413,30 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path, platform):
         expected = _distance(reached, truth_device.platform_ball_m, truth_device.stations_m,
                              np.full(len(reached), station - 1))
         assert np.abs(table["d"][table["station"] == station] - expected).max() < 1e-9
+
+
+def test_the_same_readings_at_another_station_count_as_another_record(platform):
+    """Encoders that report the same readings when the plan is run again at the next station
+    (noise-free readings): 20 poses x 2 stations are 40 distinct records for the 39
+    gauge-free unknowns, accepted; counted by readings alone they would be 20, refused."""
+    from gough_pin.cli_devices import check_device_data
+    from gough_pin.errors import IdentifiabilityError
+
+    g = platform.geometry
+    device = _ballbar(g, 2)
+    poses = random_feasible_poses(platform, 20, seed=6)
+    index, labels = device.experiment_labels(len(poses))
+    bound = device.with_row_labels(labels)
+    rng = np.random.default_rng(0)
+    truth = perturbed_truth(g, bound, 5e-4, rng)
+    noise = NoiseModel(position_m=2e-6, reading_m=0.0, distribution="gaussian")
+    readings, measured = simulate_measurements(truth, platform.inverse_kinematics(poses)[index],
+                                               poses[index], noise, rng)
+    assert np.array_equal(readings[0], readings[1])  # the same pose at stations 1 and 2
+    fit = forward_identify(g, bound, readings, measured,
+                           NoiseModel(position_m=2e-6, reading_m=1e-9,
+                                      distribution="gaussian"),
+                           platform_jacobian="closed-form")
+    check_device_data(fit, readings, platform, False, "m.csv", labels=labels)
+    with pytest.raises(IdentifiabilityError, match="20 distinct pose"):
+        check_device_data(fit, readings, platform, False, "m.csv")
