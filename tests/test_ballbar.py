@@ -440,3 +440,20 @@ def test_the_same_readings_at_another_station_count_as_another_record(platform):
     check_device_data(fit, readings, platform, False, "m.csv", labels=labels)
     with pytest.raises(IdentifiabilityError, match="20 distinct pose"):
         check_device_data(fit, readings, platform, False, "m.csv")
+
+
+def test_an_operator_sheet_is_refused_for_a_ballbar(tmp_path, capsys, platform):
+    """A measurement file with the operator sheet's kind column (drift checks): one line, exit
+    2, nothing written (a ballbar experiment is the plan at every station)."""
+    bar = _ballbar_file(tmp_path, platform.geometry)
+    readings = platform.inverse_kinematics(random_feasible_poses(platform, 40, seed=2))
+    path = tmp_path / "m.csv"
+    path.write_text("\n".join([",".join(["kind", *READING_COLUMNS, "station", "d"])] + [
+        ",".join(["drift" if k in (0, 39) else "measure", *(repr(float(v)) for v in r), "1",
+                  "0.5"]) for k, r in enumerate(readings)]) + "\n")
+    out = tmp_path / "c.urdf"
+    assert main(["calibrate", "--device", "ballbar", "--targets", str(bar), "--measurements",
+                 str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "operator sheets" in err[0] and "ballbar" in err[0]
+    assert not out.exists()
