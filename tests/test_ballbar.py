@@ -250,7 +250,7 @@ def _read_ballbar_csv(path):
     return {name: values[:, k] for k, name in enumerate(header)}
 
 
-@pytest.mark.parametrize("name", [None, "telescope"])
+@pytest.mark.parametrize("name", [None, "telescope", "scaled_0.01"])
 def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
     geometry = gough_pin.reference_geometry() if name is None else HEXAPODS[name]()
     platform_args = [] if name is None else ["--urdf", str(geometry_file(name))]
