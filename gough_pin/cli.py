@@ -714,7 +714,8 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
 
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
-    check_distinct(_platform_inputs(args), {"--out": args.out, "--plot": args.plot})
+    check_distinct({**_platform_inputs(args), "--targets": args.targets},
+                   {"--out": args.out, "--plot": args.plot})
     try:
         first, last, step = (int(v) for v in args.counts.split(":"))
     except ValueError:
@@ -729,9 +730,15 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                          "poses planned in all", resources.plan_bytes,
                          cap=10 * resources.MAX_PLAN_POSES)
     platform = _platform(args)
+    from gough_pin.cli_devices import device_of, forward_options, refuse_unsupported
+
+    device = device_of(args)  # a measuring device: its forward-method plans and covariance
+    if device is not None:
+        refuse_unsupported(args, "accuracy")
     curve = accuracy_curve(platform, range(first, last + 1, step),
                            candidates=_candidates(args, platform),
-                           criterion=args.criterion, noise=_noise(args))
+                           criterion=args.criterion, noise=_noise(args), device=device,
+                           encoder_gains=forward_options(args)["encoder_gains"])
     with output_group():
         write_json_atomic(args.out, {"platform": str(platform.source), **curve.as_dict()})
         if args.plot:
@@ -1066,6 +1073,7 @@ def build_parser() -> argparse.ArgumentParser:
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     _add_noise_options(accuracy)
+    _add_device_options(accuracy)
     accuracy.add_argument("--out", required=True, help="JSON to write (.json)")
     accuracy.add_argument("--plot", help="also write the curves (.png, .pdf or .svg)")
 

@@ -457,3 +457,47 @@ def test_an_operator_sheet_is_refused_for_a_ballbar(tmp_path, capsys, platform):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "operator sheets" in err[0] and "ballbar" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("kind", ["ballbar", "points"])
+def test_planning_covariance_is_the_fits_covariance(platform, kind):
+    """The covariance the planner and `accuracy` predict from the device's information
+    factors (device_covariance) equals the covariance the forward fit reports (LM, its own
+    Jacobian, whitening and prior) on perfect data at the drawing, for any instrument."""
+    from gough_pin.calibration.devices import PointsDevice
+    from gough_pin.design.device_information import DeviceRows, device_covariance, device_model
+
+    g = platform.geometry
+    device = _ballbar(g, 2) if kind == "ballbar" else PointsDevice(
+        np.array([[0.2, 0.0, 0.03], [-0.1, 0.17, 0.03]]) * g.length_scale_m
+        / gough_pin.reference_geometry().length_scale_m)
+    noise = NoiseModel(position_m=5e-6, reading_m=3e-6, distribution="gaussian")
+    poses = random_feasible_poses(platform, 30, seed=9)
+    predicted = device_covariance(DeviceRows(device_model(g, device), noise), poses)
+    index, labels = device.experiment_labels(len(poses))
+    bound = device.with_row_labels(labels)
+    readings = platform.inverse_kinematics(poses)[index]
+    fit = forward_identify(g, bound, readings, bound.measure(poses[index]), noise,
+                           platform_jacobian="closed-form")
+    assert fit.iterations <= 2  # perfect data: the fit stays at the drawing
+    geometry = slice(0, 42)
+    assert np.allclose(fit.covariance[geometry, geometry], predicted[geometry, geometry],
+                       rtol=1e-6, atol=1e-9 * np.abs(predicted).max())
+
+
+def test_accuracy_with_a_ballbar(tmp_path, capsys):
+    """`accuracy --device ballbar`: its forward-method plans; the predicted std falls with N
+    (distinct poses), and an N too small for the ballbar's unknowns is one line, exit 2."""
+    bar = _ballbar_file(tmp_path, gough_pin.reference_geometry())
+    out = tmp_path / "acc.json"
+    device = ["--device", "ballbar", "--targets", str(bar)]
+    assert main(["accuracy", "--counts", "24:40:8", *device, "--out", str(out)]) == 0
+    curve = json.loads(out.read_text())["distinct"]
+    stds = [row["mean_parameter_std_m"] for row in curve]
+    assert [row["n_poses"] for row in curve] == [24, 32, 40]
+    assert stds[0] > stds[1] > stds[2] > 0
+    capsys.readouterr()
+    assert main(["accuracy", "--counts", "8:8:1", *device, "--out",
+                 str(tmp_path / "small.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "plan at least 20 poses" in err[0]

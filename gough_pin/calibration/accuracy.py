@@ -90,16 +90,24 @@ def predict_accuracy(platform: Platform, poses: FloatArray, noise: NoiseModel = 
                      estimator: str = "gls") -> AccuracyPrediction:
     """Predicted accuracy of calibrating ``platform`` from ``poses`` with ``estimator``
     (module docstring; for GLS, :math:`C` is the full 42x42 covariance)."""
-    from gough_pin.design.candidates import random_feasible_poses
-
     full = estimate_covariance(platform.geometry, poses, noise, prior_std_m,
                                estimator=estimator)
+    return accuracy_from_covariance(platform, full, int(poses.shape[0]), samples, seed)
+
+
+def accuracy_from_covariance(platform: Platform, full: FloatArray, n_poses: int,
+                             samples: int = 300, seed: int = 0) -> AccuracyPrediction:
+    """:class:`AccuracyPrediction` of a 42x42 parameter covariance ``full`` [m^2] (of any
+    instrument's fit: for a measuring device, in its gauge convention) over ``samples``
+    seeded workspace poses."""
+    from gough_pin.design.candidates import random_feasible_poses
+
     maps = pose_error_maps(platform, random_feasible_poses(platform, samples, seed=seed))
     sigma = np.einsum("nra,ab,nsb->nrs", maps, full, maps)  # (n, 6, 6)
     position = np.einsum("nii->n", sigma[:, :3, :3]).mean()
     orientation = np.einsum("nii->n", sigma[:, 3:, 3:]).mean()
     return AccuracyPrediction(
-        n_poses=int(poses.shape[0]),
+        n_poses=n_poses,
         mean_parameter_std_m=float(np.sqrt(np.diag(full)).mean()),
         pose_error_m=float(np.sqrt(position + platform.length_scale_m**2 * orientation)),
         position_error_m=float(np.sqrt(position)),

@@ -57,6 +57,7 @@ class DeviceRows:
         prior = prior_for(model, drawing, float(np.mean(drawing)))
         scale = step_scale(model, prior)
         self.basis = free_directions(model, self.theta, scale) * scale[:, None]
+        self.prior_std = prior
 
     def factors(self, poses: FloatArray) -> FloatArray:
         """Whitened gauge-free factors ``(K, r m, p - g)`` of candidate ``poses``: the ``r``
@@ -81,3 +82,17 @@ def device_candidate_set(model: ForwardModel | DeviceRows, poses: FloatArray,
     noise = NoiseModel(distribution="gaussian") if noise is None else noise
     rows = model if isinstance(model, DeviceRows) else DeviceRows(model, noise)
     return JointCandidateSet(poses=poses, factors=rows.factors(poses))
+
+
+def device_covariance(rows: DeviceRows, poses: FloatArray) -> FloatArray:
+    r"""The linearised posterior covariance ``(p, p)`` of all the device model's unknowns
+    (gauge-fixed: in the span of the basis :math:`B = S N`) from measuring ``poses``:
+    :math:`B (\sum_k A_k^T A_k + (\Sigma_0^{-1/2} B)^T (\Sigma_0^{-1/2} B))^{-1} B^T`, the
+    drawing's prior :math:`\Sigma_0` on the unknowns that have one (what a forward fit at the
+    drawing reports, :class:`~gough_pin.calibration.forward_identification.ForwardCalibration`)."""
+    factors = rows.factors(poses)
+    stacked = factors.reshape(-1, factors.shape[2])
+    finite = np.isfinite(rows.prior_std)
+    prior = (rows.basis / np.where(finite, rows.prior_std, np.inf)[:, None])[finite]
+    information = stacked.T @ stacked + prior.T @ prior
+    return rows.basis @ np.linalg.pinv(information) @ rows.basis.T

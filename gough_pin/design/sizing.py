@@ -17,15 +17,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
+from gough_pin.calibration.accuracy import (
+    AccuracyPrediction,
+    accuracy_from_covariance,
+    predict_accuracy,
+)
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.planner import Candidates, make_candidates, plan, with_vertices
 from gough_pin.errors import DesignError
-from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.geometry import N_PARAMETERS, PARAMETERS_PER_LEG
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
@@ -54,23 +59,49 @@ def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
     return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
 
 
+def _predict_device(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
+                    criterion: str, noise: NoiseModel, device: Any, encoder_gains: bool
+                    ) -> AccuracyPrediction:
+    """:func:`_predict` for a measuring device: its D-optimal plan, the forward fit's
+    linearised covariance at the drawing (:func:`~gough_pin.design.device_information.
+    device_covariance`), its 42 geometric parameters (in the gauge convention of
+    :mod:`gough_pin.calibration.gauge`) mapped to pose errors over the workspace."""
+    from gough_pin.design.device_information import DeviceRows, device_covariance, device_model
+
+    result = plan(platform, n, candidates=pool, criterion=criterion,
+                  allow_repeats=allow_repeats, continuous_certificate=False, device=device,
+                  encoder_gains=encoder_gains, noise=noise)
+    rows = DeviceRows(device_model(platform.geometry, device, encoder_gains), noise)
+    covariance = device_covariance(rows, result.poses)[:N_PARAMETERS, :N_PARAMETERS]
+    return accuracy_from_covariance(platform, covariance, int(result.poses.shape[0]))
+
+
 def accuracy_curve(platform: Platform, counts: Sequence[int],
                    candidates: str | Candidates = "corners",
                    criterion: str = "D", noise: NoiseModel = PAPER_NOISE,
-                   show_progress: bool | None = None) -> AccuracyCurve:
+                   show_progress: bool | None = None, device: Any = None,
+                   encoder_gains: bool = False) -> AccuracyCurve:
     """Predicted accuracy for each N in ``counts``, without and with repeats (module
-    docstring); N beyond the candidate count is skipped for distinct poses."""
+    docstring); N beyond the candidate count is skipped for distinct poses.  ``device``: a
+    measuring instrument (:mod:`gough_pin.calibration.devices`), planned and predicted by the
+    forward method (D criterion)."""
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(platform,
                                                                                candidates)
     largest = max(counts, default=0)
     if isinstance(candidates, str) and candidates == "corners" and pool.poses.shape[0] < largest:
         pool = with_vertices(platform, pool, largest, 0, pool.stroke_margin)
+    def at(n: int, allow_repeats: bool) -> AccuracyPrediction:
+        if device is None:
+            return _predict(platform, pool, n, allow_repeats, criterion, noise)
+        return _predict_device(platform, pool, n, allow_repeats, criterion, noise, device,
+                               encoder_gains)
+
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
                       enabled=show_progress):
         if n <= pool.poses.shape[0]:
-            distinct.append(_predict(platform, pool, n, False, criterion, noise))
-        repeats.append(_predict(platform, pool, n, True, criterion, noise))
+            distinct.append(at(n, False))
+        repeats.append(at(n, True))
     return AccuracyCurve(distinct=distinct, repeats=repeats)
 
 
