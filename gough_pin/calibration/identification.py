@@ -17,13 +17,11 @@ the drawing instead of absorbing the noise, so the estimate is never worse than 
 expectation (for a ±14 mm telescope hexapod the unregularized fit is 4x *worse* than the
 drawing).
 
-The solver is a vectorized Gauss-Newton iteration with Levenberg damping (a step that raises
-the cost is retried with :math:`N + \lambda\,\mathrm{diag}(N)`), over all legs and many
-experiments at once.  It stops on the Newton decrement :math:`\delta = g^T N^{-1} g` of the
-dimensionless (chi-square) cost, :math:`\delta \le 10^{-12}(1 + \mathrm{cost})`, a criterion
-that means the same at every scale and conditioning, where an absolute step length in metres
-does not.  A per-leg Levenberg-Marquardt (``scipy.optimize.least_squares``) on the same cost
-is the independent reference.
+The solver is the package's one damped Gauss-Newton
+(:func:`gough_pin.calibration.fit.damped_gauss_newton`: whitened residuals, the prior as
+extra rows, Levenberg damping, the Newton-decrement stopping rule), over all legs and many
+experiments at once (a batch of independent problems).  A per-leg Levenberg-Marquardt
+(``scipy.optimize.least_squares``) on the same cost is the independent reference.
 
 The predicted covariance of the estimate linearizes it in the noise:
 
@@ -34,7 +32,6 @@ the posterior covariance; without a prior, :math:`(J_i^T W_i J_i)^{-1}`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -44,6 +41,7 @@ from scipy.linalg import block_diag
 from scipy.optimize import least_squares
 
 from gough_pin import closed_form
+from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.jacobian import (
     leg_jacobians,
     measurement_gradients,
@@ -74,16 +72,15 @@ DEFAULT_PRIOR_FRACTION = DEFAULT_PERTURBATION_FRACTION / np.sqrt(3.0)
 #: readings outside the stroke or the robot unassemblable.
 MAX_PERTURBATION_OF_STROKE = 0.5
 MAX_PERTURBATION_OF_LENGTH = 0.05
-#: Relative Newton-decrement tolerance of the Gauss-Newton iteration (module docstring).
-DECREMENT_TOLERANCE = 1e-12
-#: Below this relative decrement a step that fails to lower the cost is round-off: stop there.
-ROUND_OFF_DECREMENT = 1e-8
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
 
 #: The estimators: joint generalized least squares over the 42 parameters with each pose's
 #: 6x6 constraint covariance (default), or Daney's decoupled per-leg fits.
 ESTIMATORS = ("gls", "per-leg")
+#: What a fit that does not converge tells the user to do.
+_ADVICE = ("calibrate with the drawing's prior (the default --prior-std), or add poses that "
+           "move every leg in more directions (gough-pin plan)")
 #: ``prior_std_m`` value meaning "the geometry's parameter_std_m, else the default".
 FROM_GEOMETRY = "geometry"
 PriorSpec = ArrayLike | None | Literal["geometry"]
@@ -475,53 +472,6 @@ def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PA
     return np.linalg.inv(normal)
 
 
-def _damped_gauss_newton(evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray,
-                                                                  FloatArray]],
-                         p0: FloatArray, max_iterations: int) -> tuple[FloatArray, int]:
-    """Gauss-Newton with Levenberg damping on independent blocks: ``p0 (T, B, k)``;
-    ``evaluate(p)`` gives the dimensionless cost ``(T, B)``, normal matrices ``(T, B, k, k)``
-    and gradients ``(T, B, k)`` (module docstring for the stopping rule)."""
-    size = p0.shape[-1]
-    p = p0.copy()
-    cost, normal, gradient = evaluate(p)
-    damping = np.zeros(p.shape[:2])
-    converged = np.zeros(p.shape[:2], dtype=bool)
-    at_round_off = np.zeros(p.shape[:2], dtype=bool)
-    decrement = np.full(p.shape[:2], np.inf)
-    for iteration in range(1, max_iterations + 1):
-        diagonal = np.einsum("tkii->tki", normal)
-        damped = normal + (damping[..., None] * diagonal)[..., None] * np.eye(size)
-        try:
-            step = np.linalg.solve(damped, -gradient[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            raise IdentifiabilityError(
-                "Gauss-Newton met a singular normal matrix: the poses do not identify every "
-                "leg's parameters (calibrate with a prior)") from None
-        undamped = damping == 0
-        decrement = np.where(undamped, -np.einsum("tki,tki->tk", gradient, step), decrement)
-        converged = at_round_off | (undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost)))
-        if converged.all():
-            return p, iteration
-        trial_p = np.where(converged[..., None], p, p + step)
-        trial_cost, trial_normal, trial_gradient = evaluate(trial_p)
-        better = (trial_cost <= cost) & ~converged
-        # a step that cannot lower the cost although at most 1e-8 of it is left to gain:
-        # round-off, not a missing iteration (the parameters are within 1e-4 std)
-        at_round_off |= ~better & ~converged & (decrement <= ROUND_OFF_DECREMENT * (1.0 + cost))
-        p = np.where(better[..., None], trial_p, p)
-        cost = np.where(better, trial_cost, cost)
-        normal = np.where(better[..., None, None], trial_normal, normal)
-        gradient = np.where(better[..., None], trial_gradient, gradient)
-        # Levenberg: shrink the damping after a good step (to zero: pure Gauss-Newton),
-        # grow it after a bad one
-        damping = np.where(better, np.where(damping > 1e-6, damping / 10.0, 0.0),
-                           np.where(converged, damping, np.maximum(10.0 * damping, 1e-4)))
-    worst = float(np.max(decrement / (1.0 + cost)))
-    raise IdentificationError(
-        f"Gauss-Newton did not converge in {max_iterations} iterations (relative Newton "
-        f"decrement {worst:.3g} > {DECREMENT_TOLERANCE:g})")
-
-
 def identify_batch(
     nominal: Geometry,
     poses: FloatArray,
@@ -566,8 +516,8 @@ def identify_batch(
                 precision * deviation
             return cost, normal, gradient
 
-        p, iterations = _damped_gauss_newton(evaluate, p0, max_iterations)
-        return p.reshape(trials, -1), iterations
+        fit = damped_gauss_newton(evaluate, p0, max_iterations, advice=_ADVICE)
+        return fit.x.reshape(trials, -1), fit.iterations
 
     covariances = pose_covariances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6),
                                    keep=None if keep is None else np.tile(keep, (1, trials)))
@@ -588,5 +538,5 @@ def identify_batch(
             flat_precision * deviation
         return cost[:, None], normal[:, None], gradient[:, None]
 
-    p, iterations = _damped_gauss_newton(evaluate_joint, flat_p0, max_iterations)
-    return p.reshape(trials, -1), iterations
+    fit = damped_gauss_newton(evaluate_joint, flat_p0, max_iterations, advice=_ADVICE)
+    return fit.x.reshape(trials, -1), fit.iterations
