@@ -8,11 +8,15 @@ Minimises the noise-weighted misfit of the device measurements plus the prior of
 with :math:`W_j^T W_j = \Sigma_j^{-1}`, :math:`\Sigma_j = \sigma_y^2 I + \sigma_L^2 (dy/dL)
 (dy/dL)^T` (reading noise reaches the measurement through the chain).  The per-leg decoupling
 of the inverse method does not hold: every measured point depends on all 42 parameters.
-Steps are taken in the gauge-free directions (:mod:`gough_pin.calibration.gauge`); the device
-frame has no prior (it is registered to the data first, by Kabsch, and its perturbation is
-folded back into it after every step, so the Jacobian is exact at each iterate).  The result
-carries the linearised posterior covariance and an identifiability analysis by SVD of the
-scaled, whitened Jacobian: the gauge dimension and the other combinations the data cannot fix.
+The solver is the package's one damped Gauss-Newton
+(:func:`gough_pin.calibration.fit.damped_gauss_newton`), on a batch of independent
+experiments at once (:class:`ForwardBatch`; one fit is the batch of one, a Monte Carlo all
+its trials).  Steps are taken in the gauge-free directions (:mod:`gough_pin.calibration.gauge`);
+the device frame has no prior (it is registered to the data first, by Kabsch, and its
+perturbation is folded back into it after every step, so the Jacobian is exact at each
+iterate).  The result carries the linearised posterior covariance and an identifiability analysis
+by SVD of the scaled, whitened Jacobian: the gauge dimension and the other combinations the data
+cannot fix.
 """
 
 from __future__ import annotations
@@ -22,9 +26,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import pinocchio as pin
 
+from gough_pin import closed_form
 from gough_pin.calibration.devices import Device, PointsDevice
+from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.calibration.forward_model import (
+    FK_TOLERANCE,
     ForwardModel,
     ParameterLayout,
     base_frame_points,
@@ -34,7 +41,7 @@ from gough_pin.calibration.forward_model import (
 from gough_pin.calibration.gauge import free_directions, gauge_basis
 from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
+from gough_pin.errors import IdentifiabilityError, MeasurementError
 from gough_pin.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
@@ -43,10 +50,10 @@ from gough_pin.pose import FloatArray
 DEFAULT_GAIN_STD = 1e-3
 #: Relative singular value below which a combination counts as unidentified.
 UNIDENTIFIED_RCOND = 1e-8
-#: Stop when the Gauss-Newton decrement is below this fraction of the cost.
-DECREMENT_TOLERANCE = 1e-12
-#: A rejected step whose decrement is below this fraction of the cost is round-off.
-ROUND_OFF_DECREMENT = 1e-8
+#: What a forward fit that does not converge tells the user to do.
+DIVERGENCE_ADVICE = ("these poses leave some combinations nearly undetermined and the fit "
+                     "wanders along them; keep the drawing's prior (the default), add poses "
+                     "with varied orientations, or plan them (gough-pin plan --device ...)")
 
 
 @dataclass(frozen=True)
@@ -177,6 +184,93 @@ def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatAr
                         model.platform_jacobian)
 
 
+class ForwardBatch:
+    """``T`` independent forward-method problems (the same nominal, device and unknowns; each
+    its own registered device frame, readings and measurements) as the
+    :func:`~gough_pin.calibration.fit.damped_gauss_newton` callbacks.
+
+    The iterate ``x (T, p)`` holds each problem's :math:`\\theta` with its frame perturbation
+    relative to that problem's registered frame; :meth:`evaluate` folds it into the frame first
+    (so the Jacobian is exact), and steps in the gauge-free scaled directions
+    :math:`S N` (:mod:`~gough_pin.calibration.gauge`); :meth:`retract` composes the frame
+    step on the right.  Forward kinematics runs for all problems at once; a problem whose
+    forward kinematics does not close gets an infinite cost (a rejected step)."""
+
+    def __init__(self, models: list[ForwardModel], readings: FloatArray, measured: FloatArray,
+                 guess: FloatArray, noise: NoiseModel, prior_rows: FloatArray,
+                 prior_mean: FloatArray, scale: FloatArray, row_weights: FloatArray) -> None:
+        self.models = models
+        self.readings = readings  # (T, n, 6)
+        self.measured = measured  # (T, n, m)
+        self.guess = guess  # (T, n, 6)
+        self.noise = noise
+        self.prior_rows = prior_rows
+        self.prior_mean = prior_mean
+        self.scale = scale
+        self.row_weights = row_weights  # (T, n m)
+
+    def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
+        thetas, models = [], []
+        for theta, model in zip(x, self.models):
+            theta, model = _fold_frame(theta, model)
+            thetas.append(theta)
+            models.append(model)
+        return np.array(thetas), models
+
+    def bases(self, thetas: FloatArray, models: list[ForwardModel]) -> FloatArray:
+        """The scaled gauge-free directions ``(T, p, f)``."""
+        return np.stack([free_directions(m, th, self.scale) for m, th in zip(models, thetas)]
+                        ) * self.scale[None, :, None]
+
+    def poses(self, thetas: FloatArray, models: list[ForwardModel]
+              ) -> tuple[FloatArray, np.ndarray]:
+        """Forward kinematics ``(T, n, 6)`` of every problem, and which closed."""
+        layout = models[0].layout
+        gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((len(thetas), 6))
+        poses, residual = closed_form.forward_kinematics_many(
+            thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], self.guess,
+            models[0].nominal.length_scale_m)
+        closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
+        return poses, closed
+
+    def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        thetas, models = self.folded(x)
+        poses, closed = self.poses(thetas, models)
+        basis = self.bases(thetas, models)
+        size = basis.shape[2]
+        cost = np.full(len(x), np.inf)
+        normal = np.zeros((len(x), size, size))
+        gradient = np.zeros((len(x), size))
+        prior_r = self.prior_rows * (thetas - self.prior_mean)
+        prior_reduced = self.prior_rows[None, :, None] * basis
+        for t, model in enumerate(models):
+            if not closed[t]:
+                continue
+            predicted = model.device_at(thetas[t]).measure(poses[t])
+            jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
+            residual = model.residuals(self.measured[t], predicted)
+            whitening = measurement_whitening(model, reading_jac, self.noise)
+            r = np.einsum("nij,nj->ni", whitening, residual).reshape(-1) * self.row_weights[t]
+            a = np.einsum("nij,njp->nip", whitening, jac).reshape(-1, jac.shape[2]) * \
+                self.row_weights[t][:, None]
+            reduced = -a @ basis[t]  # residual = y - yhat: its Jacobian is -dyhat/dtheta
+            normal[t] = reduced.T @ reduced + prior_reduced[t].T @ prior_reduced[t]
+            gradient[t] = reduced.T @ r + prior_reduced[t].T @ prior_r[t]
+            cost[t] = r @ r + prior_r[t] @ prior_r[t]
+        return cost, normal, gradient
+
+    def retract(self, x: FloatArray, step: FloatArray) -> FloatArray:
+        thetas, models = self.folded(x)
+        moved = thetas + np.einsum("tpf,tf->tp", self.bases(thetas, models), step)
+        layout = self.models[0].layout
+        if layout.device_frame:  # the frame step composed on the right, relative to the
+            for t, (model, registered) in enumerate(zip(models, self.models)):  # registration
+                frame = model.device_at(moved[t]).device_from_base
+                moved[t, layout.frame_slice] = pin.log6(pin.SE3(
+                    np.linalg.inv(registered.device.device_from_base) @ frame)).vector
+        return moved
+
+
 def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
                      measured: FloatArray, noise: NoiseModel | None = None,
                      device_frame_unknown: bool = True, targets_unknown: bool = True,
@@ -235,60 +329,17 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             f"{len(readings)} poses give {n_data} measurements for {free_count} gauge-free "
             "unknowns: measure more poses (or calibrate with a prior)")
 
-    theta = prior_mean.copy()
     prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
-
-    def cost_terms(th: FloatArray, guess_poses: FloatArray
-                   ) -> tuple[float, FloatArray, FloatArray, FloatArray, FloatArray]:
-        r, a, poses, _ = _whitened(model, th, measured, readings, guess_poses, noise)
-        r, a = r * row_weights, a * row_weights[:, None]
-        prior_r = prior_rows * (th - prior_mean)
-        return float(r @ r + prior_r @ prior_r), r, a, prior_r, poses
-
-    cost, r, a, prior_r, poses = cost_terms(theta, guess)
-    damping, growth = 1e-3, 2.0  # Marquardt's lambda on diag(N), Nielsen's update
-    iterations = 0
-    for iteration in range(1, max_iterations + 1):
-        iterations = iteration
-        basis = free_directions(model, theta, scale) * scale[:, None]  # (p, f): S N
-        reduced = -a @ basis  # residual = y - yhat: its Jacobian is -dyhat/dtheta
-        prior_reduced = prior_rows[:, None] * basis
-        normal = reduced.T @ reduced + prior_reduced.T @ prior_reduced
-        gradient = reduced.T @ r + prior_reduced.T @ prior_r
-        # combinations the data cannot see (no prior on them) get no step: the minimum-norm
-        # solution leaves them at the drawing, and the result reports them
-        z = np.linalg.lstsq(normal + damping * np.diag(np.diag(normal)), -gradient,
-                            rcond=UNIDENTIFIED_RCOND**2)[0]
-        predicted = float(-2.0 * gradient @ z - z @ normal @ z)  # cost decrease, linear model
-        if predicted <= DECREMENT_TOLERANCE * (1.0 + cost):
-            break
-        trial = theta + basis @ z
-        try:
-            trial_cost, trial_r, trial_a, trial_prior, trial_poses = cost_terms(trial, poses)
-        except Exception:  # noqa: BLE001 - FK left the reachable region: a shorter step
-            trial_cost = np.inf
-        gain = (cost - trial_cost) / predicted
-        if gain > 0:
-            theta, cost, r, a, prior_r, poses = (trial, trial_cost, trial_r, trial_a,
-                                                 trial_prior, trial_poses)
-            theta, model = _fold_frame(theta, model)
-            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
-            growth = 2.0
-        else:
-            # a step that cannot lower the cost although at most 1e-8 of it is left to
-            # gain is round-off, not a missing iteration
-            if predicted <= ROUND_OFF_DECREMENT * (1.0 + cost):
-                break
-            damping *= growth
-            growth *= 2.0
-            if damping > 1e12:
-                break
-    else:
-        raise IdentificationError(
-            f"Levenberg-Marquardt did not converge in {max_iterations} iterations: these poses "
-            "leave some combinations nearly undetermined and the fit wanders along them; keep "
-            "the drawing's prior (the default), add poses with varied orientations, or plan "
-            "them (gough-pin plan --device ...)")
+    problem = ForwardBatch([model], readings[None], measured[None], guess[None], noise,
+                           prior_rows, prior_mean, scale, row_weights[None])
+    solution = damped_gauss_newton(problem.evaluate, prior_mean[None], max_iterations,
+                                   retract=problem.retract, rank_rcond=UNIDENTIFIED_RCOND**2,
+                                   advice=DIVERGENCE_ADVICE)
+    iterations = solution.iterations
+    theta, model = _fold_frame(solution.x[0], model)
+    poses = model.poses(theta, readings, guess)
+    r, a, _, _ = _whitened(model, theta, measured, readings, poses, noise)
+    r, a = r * row_weights, a * row_weights[:, None]
     predicted, _ = model.predict(theta, readings, poses)
     raw = model.residuals(measured, predicted)[weights > 0]
     if device.kind == "pose":  # the length rows only: the rms is in metres
