@@ -16,7 +16,10 @@ import pinocchio as pin
 
 from gough_pin import closed_form
 from gough_pin.calibration.devices import Device, PointsDevice
-from gough_pin.calibration.forward_identification import forward_identify
+from gough_pin.calibration.forward_identification import (
+    ForwardEstimates,
+    forward_identify_many,
+)
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
 from gough_pin.calibration.monte_carlo import check_failures
@@ -165,8 +168,6 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     ``prior_std_m``: ``"perturbation"`` (the simulated spread, ``perturbation / sqrt 3``, as
     :func:`~gough_pin.calibration.monte_carlo.monte_carlo` does: the prior a user with that
     tolerance would give), ``"geometry"`` (the drawing's), a number, or ``None``."""
-    from gough_pin.calibration.forward_model import ForwardModel
-
     noise = NoiseModel(distribution="gaussian") if noise is None else noise
     perturbation_m = 1.5e-3 * nominal.length_scale_m if perturbation_m is None \
         else perturbation_m
@@ -178,43 +179,68 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                                      nominal.leg_offsets)
     held = closed_form.readings(holdout_poses, nominal.base_anchors, nominal.platform_anchors,
                                 nominal.leg_offsets)
-    before, after, holdout, holdout_before = [], [], [], []
+    truths, readings, measured = [], [], []
     failed = 0
-    for _ in progress(range(trials), "device Monte Carlo", total=trials):
+    for _ in range(trials):  # the rigs, drawn in the seed's order
         try:
             truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
-            readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
-            fit = forward_identify(nominal, device, readings, measured, noise,
-                                   encoder_gains=encoder_gains, prior_std_m=prior_std_m,
-                                   target_std_m=target_std, platform_jacobian="closed-form")
-            real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
-            if not reached.any():
-                raise ForwardKinematicsError(
-                    "the simulated rig reaches none of the held-out poses: the perturbation is "
-                    "too large for this platform; use a smaller --perturbation")
-            real = truth.device.measure(real_poses[reached])  # scored where the rig gets
-            held_reached, holdout_reached = held[reached], holdout_poses[reached]
-            predicted = fit.predict(held_reached, holdout_reached)
-            drawing = ForwardModel(nominal, fit.device, fit.model.layout, "closed-form")
-            start = drawing.initial_vector()
-            if fit.model.layout.targets:  # the drawing's targets, in the fitted frame
-                start[fit.model.layout.target_slice] = device.targets_m.reshape(-1)
-            predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
-            truth_theta = _truth_vector(fit.model, truth)
-            aligned = align(fit.model, fit.theta, truth_theta)
-        except GoughPinError:  # this trial's robot or fit failed: count it, go on
+            trial_readings, trial_measured = simulate_measurements(truth, commanded, poses,
+                                                                   noise, rng)
+        except GoughPinError:  # this trial's robot cannot reach the poses: count it, go on
             failed += 1
             continue
-        before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
-                             ).mean())
-        after.append(np.abs(aligned[:42] - truth_theta[:42]).mean())
-        holdout.append(_prediction_error(device, predicted, real).mean())
-        holdout_before.append(_prediction_error(device, predicted_before, real).mean())
+        truths.append(truth)
+        readings.append(trial_readings)
+        measured.append(trial_measured)
+    before, after, holdout, holdout_before = [], [], [], []
+    if truths:
+        fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
+                                     noise, encoder_gains=encoder_gains,
+                                     prior_std_m=prior_std_m, target_std_m=target_std,
+                                     platform_jacobian="closed-form")
+        for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
+            scores = _score_trial(nominal, device, fits, k, truths[k], held, holdout_poses)
+            if scores is None:
+                failed += 1
+                continue
+            for column, value in zip((before, after, holdout, holdout_before), scores):
+                column.append(value)
     check_failures(failed, trials, "device Monte Carlo",
                    f"a simulated rig cannot reach the commanded readings (perturbation "
                    f"{perturbation_m:g} m) or its fit did not converge")
     return DeviceMonteCarlo(np.array(before), np.array(after), np.array(holdout),
                             np.array(holdout_before), failed_trials=failed)
+
+
+def _score_trial(nominal: Geometry, device: Device, fits: ForwardEstimates, k: int,
+                 truth: DeviceTruth, held: FloatArray, holdout_poses: FloatArray
+                 ) -> tuple[float, float, float, float] | None:
+    """Trial ``k``'s mean |parameter error| before and after (in the truth's gauge) and its
+    held-out prediction errors with the calibration and with the drawing; ``None`` when the
+    fit did not converge or the rig reaches none of the held-out poses."""
+    if not fits.converged[k]:
+        return None
+    try:
+        real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
+        if not reached.any():
+            return None
+        real = truth.device.measure(real_poses[reached])  # scored where the rig gets
+        held_reached, holdout_reached = held[reached], holdout_poses[reached]
+        predicted = fits.predict(k, held_reached, holdout_reached)
+        fitted = fits.models[k].device_at(fits.theta_folded[k])
+        drawing = ForwardModel(nominal, fitted, fits.model.layout, "closed-form")
+        start = drawing.initial_vector()
+        if fits.model.layout.targets:  # the drawing's targets, in the fitted frame
+            start[fits.model.layout.target_slice] = device.targets_m.reshape(-1)
+        predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
+        truth_theta = _truth_vector(fits.model, truth)
+        aligned = align(fits.model, fits.theta[k], truth_theta)
+    except GoughPinError:
+        return None
+    return (float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
+            float(np.abs(aligned[:42] - truth_theta[:42]).mean()),
+            float(_prediction_error(device, predicted, real).mean()),
+            float(_prediction_error(device, predicted_before, real).mean()))
 
 
 def _truth_vector(model: ForwardModel, truth: DeviceTruth) -> FloatArray:

@@ -303,11 +303,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
                              device_frame=device_frame_unknown, targets=targets_unknown)
     model = ForwardModel(nominal, device, layout, platform_jacobian)
-    if isinstance(prior_std_m, str):
-        prior_geometry = default_prior_std(nominal)
-    else:
-        prior_geometry = None if prior_std_m is None else np.broadcast_to(
-            np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,))
+    prior_geometry = _geometry_prior(nominal, prior_std_m)
     if target_std_m is None and prior_geometry is not None:
         target_std_m = float(np.mean(prior_geometry))
     guess = np.tile(nominal.home_pose, (len(readings), 1))
@@ -427,3 +423,85 @@ def _result(model: ForwardModel, theta: FloatArray, r: FloatArray, a: FloatArray
         residual_rms=residual_rms, chi2_per_dof=float(r @ r / dof), dof=dof,
         iterations=iterations, gauge_dimension=gauge, rank=rank, weak=tuple(weak),
         model=ForwardModel(model.nominal, nominal_device, model.layout, model.platform_jacobian))
+
+
+@dataclass(frozen=True)
+class ForwardEstimates:
+    """The forward-method estimates of ``T`` independent experiments fitted together
+    (:func:`forward_identify_many`; what a Monte Carlo needs, without the per-fit analysis of
+    :class:`ForwardCalibration`).
+
+    ``theta (T, p)``: each estimate with its frame relative to the nominal device (as
+    :attr:`ForwardCalibration.theta`); ``models``: per trial, the model whose device is the
+    fitted one (frame folded in), at ``theta_folded (T, p)``; ``converged (T,)``."""
+
+    model: ForwardModel
+    theta: FloatArray
+    theta_folded: FloatArray
+    models: tuple[ForwardModel, ...]
+    converged: np.ndarray
+    iterations: int
+
+    def predict(self, trial: int, readings: FloatArray, guess: FloatArray) -> FloatArray:
+        """What trial ``trial``'s calibration predicts the device measures at ``readings``."""
+        return self.models[trial].predict(self.theta_folded[trial], readings, guess)[0]
+
+
+def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArray,
+                          measured: FloatArray, noise: NoiseModel,
+                          device_frame_unknown: bool = True, targets_unknown: bool = True,
+                          encoder_gains: bool = False,
+                          prior_std_m: FloatArray | None | str = "geometry",
+                          target_std_m: float | None = None,
+                          platform_jacobian: str = "closed-form", max_iterations: int = 100
+                          ) -> ForwardEstimates:
+    """:func:`forward_identify` of ``T`` experiments at once: readings ``(T, n, 6)`` and
+    device rows ``(T, n, m)`` (the same poses commanded, each experiment its own rig, so its
+    own registered device frame), through one batched damped Gauss-Newton.  Experiments that
+    do not converge are flagged in ``converged``, not raised."""
+    readings = np.asarray(readings, dtype=float)
+    measured = np.asarray(measured, dtype=float)
+    trials, n = readings.shape[:2]
+    targets_unknown = targets_unknown and isinstance(device, PointsDevice)
+    layout = ParameterLayout(n_targets=device.n_targets, gains=encoder_gains,
+                             device_frame=device_frame_unknown, targets=targets_unknown)
+    model = ForwardModel(nominal, device, layout, platform_jacobian)
+    prior_geometry = _geometry_prior(nominal, prior_std_m)
+    if target_std_m is None and prior_geometry is not None:
+        target_std_m = float(np.mean(prior_geometry))
+    start = model.initial_vector()
+    guess, residual = closed_form.forward_kinematics_many(
+        np.tile(start[layout.geometry], (trials, 1)), readings,
+        np.tile(nominal.home_pose, (n, 1)),
+        nominal.length_scale_m)
+    models = []
+    for t in range(trials):
+        models.append(_register_frame(model, measured[t], readings[t], guess[t]))
+    prior_std = prior_for(model, prior_geometry, target_std_m)
+    scale = step_scale(model, prior_std)
+    has_prior = np.isfinite(prior_std)
+    prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
+    problem = ForwardBatch(models, readings, measured, guess, noise, prior_rows, start, scale,
+                           np.ones((trials, n * device.rows)))
+    solution = damped_gauss_newton(problem.evaluate, np.tile(start, (trials, 1)),
+                                   max_iterations, retract=problem.retract,
+                                   rank_rcond=UNIDENTIFIED_RCOND**2, raise_on_failure=False,
+                                   advice=DIVERGENCE_ADVICE)
+    folded, fitted = problem.folded(solution.x)
+    relative = folded.copy()
+    if layout.device_frame:
+        for t, m in enumerate(fitted):
+            relative[t, layout.frame_slice] = pin.log6(pin.SE3(
+                np.linalg.inv(device.device_from_base) @ m.device.device_from_base)).vector
+    closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
+    return ForwardEstimates(model=model, theta=relative, theta_folded=folded,
+                            models=tuple(fitted), converged=solution.converged & closed,
+                            iterations=solution.iterations)
+
+
+def _geometry_prior(nominal: Geometry, prior_std_m: FloatArray | None | str
+                    ) -> FloatArray | None:
+    if isinstance(prior_std_m, str):
+        return default_prior_std(nominal)
+    return None if prior_std_m is None else np.broadcast_to(
+        np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,))
