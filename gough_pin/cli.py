@@ -342,7 +342,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     poses, payload = read_plan(args.plan)
     _check_trials(args.trials, len(poses))
     check_plan_fits(platform, poses, payload, args.plan)
-    from gough_pin.calibration.identification import check_perturbation
+    from gough_pin.measurement.prior import check_perturbation
 
     args.perturbation = check_perturbation(platform.geometry, args.perturbation,
                                            explicit_prior=args.prior_std is not None)
@@ -367,7 +367,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"warning: {result.failed_trials} of {result.trials} trials failed (a simulated "
               "robot could not reach the commanded readings, or its fit did not converge); the "
               f"statistics are over the other {result.completed_trials}", file=sys.stderr)
-    from gough_pin.calibration.identification import estimate_covariance
+    from gough_pin.measurement.covariance import estimate_covariance
 
     report["estimator"] = args.estimator
     report["predicted_covariance_m2"] = estimate_covariance(

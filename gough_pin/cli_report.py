@@ -76,7 +76,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
     residuals measured minus predicted of every pose, the covariance over all unknowns and
     their nominal values; ``lines``: each pose's line in the measurement file."""
     from gough_pin.calibration.devices import PointsDevice
-    from gough_pin.calibration.identification import resolve_prior
+    from gough_pin.measurement.prior import resolve_prior
 
     predicted = fit.predict(readings)
     residuals = fit.model.residuals(rows, predicted)
@@ -107,7 +107,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
         inputs=_calibrate_inputs(args, platform), residual_columns=columns, residuals=residuals,
         residual_units=units, lines=lines, held_out=[int(r) for r in held_rows],
         plan=getattr(args, "plan", None),
-        prior_std_m=resolve_prior(platform.geometry, prior),
+        prior_std_m=resolve_prior(platform.geometry, prior).std_m,
         extra={"covariance": np.asarray(fit.covariance).tolist(),
                "nominal_theta": fit.model.initial_vector().tolist()})
 

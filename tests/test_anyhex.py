@@ -12,7 +12,6 @@ from hexapods import ANY_HEXAPODS, CORNER_ROTATIONS, corner_rotations, geometry_
 from scipy import stats
 
 import gough_pin
-from gough_pin.calibration.identification import default_perturbation, default_prior_std
 from gough_pin.calibration.simulation import simulate_experiments
 from gough_pin.cli import main
 from gough_pin.design.candidates import corner_poses, random_feasible_poses
@@ -21,6 +20,7 @@ from gough_pin.design.vertices import Constraints, vertex_poses
 from gough_pin.errors import DesignError
 from gough_pin.feasibility import LEG_PAIRS, shared_ends
 from gough_pin.geometry import Geometry
+from gough_pin.measurement.prior import default_perturbation, default_prior_std
 
 NAMES = list(ANY_HEXAPODS)
 BASE_NAMES = list(CORNER_ROTATIONS)

@@ -10,7 +10,6 @@ import sys
 import numpy as np
 import pytest
 
-from gough_pin.calibration.identification import gls_covariance
 from gough_pin.design.bayesian import (
     bayesian_design,
     plan_bayesian,
@@ -21,6 +20,7 @@ from gough_pin.design.bayesian import (
 from gough_pin.design.bayesian_monte_carlo import compare_plans, compare_second_round
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import DesignError
+from gough_pin.measurement.covariance import gls_covariance
 from gough_pin.platform import Platform
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -37,7 +37,7 @@ def rig() -> Platform:
 
 def independent_posterior_log_det(platform: Platform, poses: np.ndarray,
                                   prior_std: np.ndarray) -> float:
-    """-log det of the GLS posterior covariance (identification.gls_covariance: the joint
+    """-log det of the GLS posterior covariance (measurement.covariance.gls_covariance: the joint
     fit's covariance, by explicit inverses of the pose covariances)."""
     sign, value = np.linalg.slogdet(gls_covariance(platform.geometry, poses,
                                                    prior_std_m=prior_std))

@@ -19,9 +19,9 @@ from gough_pin.calibration import (
     parameter_jacobian,
     simulate_experiments,
 )
-from gough_pin.calibration.identification import predicted_std
 from gough_pin.calibration.jacobian import measurement_gradients
 from gough_pin.errors import IdentifiabilityError, MeasurementError
+from gough_pin.measurement.covariance import predicted_std
 from gough_pin.urdf import anchor_frame_name, leg_joint_names, tip_frame_name
 
 
@@ -236,9 +236,9 @@ def test_measurement_errors(platform, feasible_poses):
 def test_gls_equals_an_independent_least_squares_over_all_42(platform, feasible_poses):
     from scipy.optimize import least_squares
 
-    from gough_pin.calibration.identification import pose_covariances
     from gough_pin.calibration.jacobian import constraint_residuals
     from gough_pin.calibration.simulation import PAPER_NOISE
+    from gough_pin.measurement.covariance import pose_covariances
 
     poses = feasible_poses[60:80]
     sim = simulate_experiments(platform.geometry, poses, 3, seed=12)

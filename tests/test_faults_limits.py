@@ -617,13 +617,10 @@ def test_a_host_name_is_refused_naming_the_option(tmp_path, host):
 
 def test_gls_covariance_equals_the_explicit_sum(platform, feasible_poses):
     """The BLAS form of the GLS normal matrix against the plain sum over poses."""
-    from gough_pin.calibration.identification import (
-        default_prior_std,
-        gls_covariance,
-        pose_covariances,
-    )
     from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
     from gough_pin.calibration.simulation import PAPER_NOISE
+    from gough_pin.measurement.covariance import gls_covariance, pose_covariances
+    from gough_pin.measurement.prior import default_prior_std
 
     poses = feasible_poses[:40]
     prior = default_prior_std(platform.geometry)
@@ -649,9 +646,10 @@ def test_identifiability_is_unchanged_without_the_full_u(platform, feasible_pose
     """The reduced SVD gives the same report as the full one (which cost N² memory), with
     fewer poses than parameters too (V must stay 7 x 7)."""
     from gough_pin.calibration.identifiability import identifiability
-    from gough_pin.calibration.identification import default_prior_std, row_variances
     from gough_pin.calibration.jacobian import leg_jacobians
     from gough_pin.calibration.simulation import PAPER_NOISE
+    from gough_pin.measurement.covariance import row_variances
+    from gough_pin.measurement.prior import default_prior_std
 
     prior = default_prior_std(platform.geometry)
     for n in (3, 7, 60):

@@ -20,7 +20,7 @@ from gough_pin.calibration.fit_checks import (
     goodness_of_fit,
     group_tests,
 )
-from gough_pin.calibration.identification import default_prior_std, identify, identify_batch
+from gough_pin.calibration.identification import identify, identify_batch
 from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.calibration.validation import (
     inverse_linearization,
@@ -29,6 +29,7 @@ from gough_pin.calibration.validation import (
 )
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.planner import plan
+from gough_pin.measurement.prior import default_prior_std
 
 GAUSSIAN = NoiseModel(distribution="gaussian")
 

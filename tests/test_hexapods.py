@@ -13,7 +13,7 @@ from hexapods import HEXAPODS, geometry_file
 import gough_pin
 from gough_pin.calibration import monte_carlo
 from gough_pin.calibration.identifiability import identifiability
-from gough_pin.calibration.identification import default_prior_std, identify, predicted_std
+from gough_pin.calibration.identification import identify
 from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.cli import main
 from gough_pin.design.compare import compare_methods
@@ -21,6 +21,8 @@ from gough_pin.design.information import CandidateSet
 from gough_pin.design.planner import METHODS, make_candidates, plan, relax
 from gough_pin.errors import DesignError, GeometryError
 from gough_pin.geometry import Geometry, reference_geometry
+from gough_pin.measurement.covariance import predicted_std
+from gough_pin.measurement.prior import default_prior_std
 
 NAMES = list(HEXAPODS)
 

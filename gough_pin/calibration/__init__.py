@@ -5,12 +5,12 @@ from gough_pin.calibration.identification import (
     check_identifiable,
     identify,
     identify_batch,
-    predicted_std,
 )
 from gough_pin.calibration.jacobian import leg_jacobians, parameter_jacobian
 from gough_pin.calibration.monte_carlo import MonteCarloResult, monte_carlo
 from gough_pin.calibration.observability import Observability, block_observability, observability
 from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
+from gough_pin.measurement.covariance import predicted_std
 
 __all__ = [
     "IdentificationResult",

@@ -31,10 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from gough_pin import closed_form
-from gough_pin.calibration.identification import estimate_covariance
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.geometry import N_LEGS
+from gough_pin.measurement.covariance import estimate_covariance
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 

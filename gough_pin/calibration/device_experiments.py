@@ -26,6 +26,7 @@ from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
 from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.measurement.prior import PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
@@ -161,7 +162,7 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                        holdout_poses: FloatArray, trials: int = 100,
                        perturbation_m: float | None = None, noise: NoiseModel | None = None,
                        encoder_gains: bool = False, gain_error: float = 0.0, seed: int = 0,
-                       prior_std_m: str | float | None = "perturbation") -> DeviceMonteCarlo:
+                       prior_std_m: PriorSpec = "perturbation") -> DeviceMonteCarlo:
     """Simulate ``trials`` rigs, measure them at ``poses`` (commanded by readings), identify
     by the forward method, and score the parameters and the prediction at ``holdout_poses``.
 
@@ -171,9 +172,8 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     noise = NoiseModel(distribution="gaussian") if noise is None else noise
     perturbation_m = 1.5e-3 * nominal.length_scale_m if perturbation_m is None \
         else perturbation_m
-    target_std = None
-    if prior_std_m == "perturbation":
-        prior_std_m = target_std = perturbation_m / np.sqrt(3.0)
+    prior = resolve_prior(nominal, prior_std_m, perturbation_m)
+    target_std = float(prior.std_m.mean()) if prior.source == "perturbation" else None
     rng = np.random.default_rng(seed)
     commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
                                      nominal.leg_offsets)
@@ -196,7 +196,7 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     if truths:
         fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
                                      noise, encoder_gains=encoder_gains,
-                                     prior_std_m=prior_std_m, target_std_m=target_std,
+                                     prior_std_m=prior, target_std_m=target_std,
                                      platform_jacobian="closed-form")
         for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
             scores = _score_trial(nominal, device, fits, k, truths[k], held, holdout_poses)

@@ -39,10 +39,10 @@ from gough_pin.calibration.forward_model import (
     registration,
 )
 from gough_pin.calibration.gauge import free_directions, gauge_basis
-from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import IdentifiabilityError, MeasurementError
-from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.geometry import Geometry
+from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
 
 #: Prior std of encoder gains when estimated (1000 ppm: a scale error of a few hundred ppm is
@@ -275,7 +275,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
                      measured: FloatArray, noise: NoiseModel | None = None,
                      device_frame_unknown: bool = True, targets_unknown: bool = True,
                      encoder_gains: bool = False,
-                     prior_std_m: FloatArray | None | str = "geometry",
+                     prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
                      target_std_m: float | None = None, platform_jacobian: str = "pinocchio",
                      max_iterations: int = 100, pose_weights: FloatArray | None = None
                      ) -> ForwardCalibration:
@@ -451,7 +451,7 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                           measured: FloatArray, noise: NoiseModel,
                           device_frame_unknown: bool = True, targets_unknown: bool = True,
                           encoder_gains: bool = False,
-                          prior_std_m: FloatArray | None | str = "geometry",
+                          prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
                           target_std_m: float | None = None,
                           platform_jacobian: str = "closed-form", max_iterations: int = 100
                           ) -> ForwardEstimates:
@@ -499,9 +499,5 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                             iterations=solution.iterations)
 
 
-def _geometry_prior(nominal: Geometry, prior_std_m: FloatArray | None | str
-                    ) -> FloatArray | None:
-    if isinstance(prior_std_m, str):
-        return default_prior_std(nominal)
-    return None if prior_std_m is None else np.broadcast_to(
-        np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,))
+def _geometry_prior(nominal: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
+    return resolve_prior(nominal, prior_std_m).std_m

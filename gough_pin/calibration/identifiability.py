@@ -29,10 +29,10 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.identification import gls_covariance, row_variances
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.geometry import LEG_PARAMETER_NAMES, N_LEGS, Geometry, parameter_names
+from gough_pin.measurement.covariance import gls_covariance, row_variances
 from gough_pin.pose import FloatArray
 
 #: Posterior / prior std below which the data clearly improved a parameter.

@@ -33,23 +33,26 @@ the posterior covariance; without a prior, :math:`(J_i^T W_i J_i)^{-1}`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import block_diag
 from scipy.optimize import least_squares
 
 from gough_pin import closed_form
 from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.jacobian import (
     leg_jacobians,
-    measurement_gradients,
     pose_major_rows,
 )
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.measurement.covariance import (
+    estimate_covariance,
+    pose_covariances,
+    row_variances,
+)
+from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.measurements import check_plausible_poses
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, rotation_matrices
@@ -58,20 +61,6 @@ from gough_pin.units import format_length
 MIN_POSES = PARAMETERS_PER_LEG
 #: Largest condition number of a leg's parameter Jacobian accepted without a prior.
 MAX_CONDITION = 1e8
-#: The one rule for the defaults relative to the platform: a simulated robot differs from its
-#: drawing by a uniform ``+-p`` on every parameter with ``p`` this fraction of the length
-#: scale (mean home leg length): Daney's 5 mm on his (the bundled) 0.6857 m legs, i.e.
-#: 0.729 % (1.0 mm on a 0.14 m instrument, 20 mm on 2.8 m legs).
-DEFAULT_PERTURBATION_FRACTION = 5e-3 / 0.6857015874739584
-#: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: the std of
-#: that uniform spread, ``p / sqrt(3)`` (0.42 % of the length scale, 2.9 mm on the bundled
-#: platform), so ``calibrate``'s prior is what ``simulate`` draws.
-DEFAULT_PRIOR_FRACTION = DEFAULT_PERTURBATION_FRACTION / np.sqrt(3.0)
-#: An explicit perturbation above this fraction of the stroke (or of the length scale,
-#: :data:`MAX_PERTURBATION_OF_LENGTH`) is refused: anchors moved that far leave the home
-#: readings outside the stroke or the robot unassemblable.
-MAX_PERTURBATION_OF_STROKE = 0.5
-MAX_PERTURBATION_OF_LENGTH = 0.05
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
 
@@ -81,78 +70,6 @@ ESTIMATORS = ("gls", "per-leg")
 #: What a fit that does not converge tells the user to do.
 _ADVICE = ("calibrate with the drawing's prior (the default --prior-std), or add poses that "
            "move every leg in more directions (gough-pin plan)")
-#: ``prior_std_m`` value meaning "the geometry's parameter_std_m, else the default".
-FROM_GEOMETRY = "geometry"
-PriorSpec = ArrayLike | None | Literal["geometry"]
-
-
-def default_prior_std(geometry: Geometry) -> FloatArray:
-    """``(42,)`` prior std [m]: the geometry's ``parameter_std_m``, or
-    :data:`DEFAULT_PRIOR_FRACTION` times the length scale."""
-    if geometry.parameter_std_m is not None:
-        return geometry.parameter_std_m.copy()
-    return np.full(N_PARAMETERS, DEFAULT_PRIOR_FRACTION * geometry.length_scale_m)
-
-
-def default_perturbation(geometry: Geometry) -> float:
-    """The default half-width ``p`` [m] of ``simulate``'s uniform parameter perturbation:
-    ``sqrt(3)`` times the geometry's mean ``parameter_std_m`` when it has one, else
-    :data:`DEFAULT_PERTURBATION_FRACTION` of the length scale.  Its std ``p / sqrt(3)`` is
-    :func:`default_prior_std` (exactly, for a uniform tolerance)."""
-    if geometry.parameter_std_m is not None:
-        return float(np.sqrt(3.0) * geometry.parameter_std_m.mean())
-    return DEFAULT_PERTURBATION_FRACTION * geometry.length_scale_m
-
-
-def check_perturbation(geometry: Geometry, perturbation_m: float | None,
-                       explicit_prior: bool = False) -> float:
-    """The perturbation to simulate: the default (:func:`default_perturbation`) for ``None``;
-    an explicit one must be > 0 (0, robots exactly as drawn, only with an ``explicit_prior``:
-    the default prior std is ``perturbation / sqrt(3)``, and a zero std pins every parameter
-    to the drawing) and at most :data:`MAX_PERTURBATION_OF_STROKE` of the stroke
-    and :data:`MAX_PERTURBATION_OF_LENGTH` of the length scale, else a
-    :class:`MeasurementError` that says it in this platform's terms."""
-    default = default_perturbation(geometry)
-    if perturbation_m is None:
-        return default
-    p = float(perturbation_m)
-    explain = (f"--perturbation {format_length(p)} is {p / geometry.length_scale_m:.2%} of this "
-               f"platform's {format_length(geometry.length_scale_m)} legs and "
-               f"{p / geometry.stroke_m:.1%} of its {format_length(geometry.stroke_m)} stroke")
-    if p == 0 and explicit_prior:
-        return p
-    if p == 0:
-        raise MeasurementError(
-            "--perturbation 0: the default prior std is perturbation / sqrt(3) = 0, which pins "
-            "every parameter to the drawing; give --prior-std (a length, or 'none') or a "
-            "perturbation > 0")
-    if not np.isfinite(p) or p < 0:
-        raise MeasurementError(f"--perturbation must be a length > 0 m, got {p}")
-    if p > MAX_PERTURBATION_OF_STROKE * geometry.stroke_m or \
-            p > MAX_PERTURBATION_OF_LENGTH * geometry.length_scale_m:
-        raise MeasurementError(
-            f"{explain}: above {MAX_PERTURBATION_OF_LENGTH:.0%} of the legs or "
-            f"{MAX_PERTURBATION_OF_STROKE:.0%} of the stroke the simulated robots leave the "
-            f"stroke or cannot be assembled; the default here is {format_length(default)} "
-            f"({DEFAULT_PERTURBATION_FRACTION:.2%} of the length scale)")
-    return p
-
-
-def resolve_prior(geometry: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
-    """The prior std ``(42,)`` [m] that ``prior_std_m`` stands for (``None``: no prior)."""
-    if prior_std_m is None:
-        return None
-    if isinstance(prior_std_m, str):
-        if prior_std_m != FROM_GEOMETRY:
-            raise ValueError(f"prior_std_m must be numbers, None or {FROM_GEOMETRY!r}, got "
-                             f"{prior_std_m!r}")
-        return default_prior_std(geometry)
-    std = np.broadcast_to(np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,)).copy()
-    if not np.all(np.isfinite(std)) or np.any(std <= 0):
-        raise MeasurementError(f"prior std must be finite and > 0 m, got min {std.min():g}")
-    return std
-
-
 @dataclass(frozen=True)
 class IdentificationResult:
     """Identified geometry and how well it fits.
@@ -253,40 +170,6 @@ def check_identifiable(geometry: Geometry, poses: FloatArray, with_prior: bool =
     return conditions
 
 
-def row_variances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                  readings: FloatArray | None = None) -> FloatArray:
-    r"""``(6, N)`` variances :math:`\sigma_{ij}^2` [m^4] of the constraints :math:`F_{ij}`
-    under the measurement noise, floored at :math:`(10^{-9} L^2)^2` (L the length scale: a
-    nanometre on a metre, far below any instrument) so that noise-free data still gives
-    finite weights, and round-off stays below the weighted residuals' resolution."""
-    grad = measurement_gradients(geometry, poses, readings)
-    variance = np.einsum("knm,m->kn", grad**2, noise.variances())
-    return np.maximum(variance, (1e-9 * geometry.length_scale_m**2) ** 2)
-
-
-def posterior_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                          prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                          ) -> FloatArray:
-    """Predicted covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring),
-    from the leg equations that ``keep (6, N)`` selects (all by default)."""
-    jac = leg_jacobians(geometry, poses)
-    weights = 1.0 / row_variances(geometry, poses, noise)
-    if keep is not None:
-        weights = weights * keep
-    normal = np.einsum("kni,kn,knj->kij", jac, weights, jac)
-    if prior_std_m is not None:
-        normal = normal + np.stack([np.diag(1.0 / s**2) for s in prior_std_m.reshape(6, 7)])
-    return np.linalg.inv(normal)
-
-
-def predicted_std(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                  prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                  ) -> FloatArray:
-    """Predicted standard deviations ``(42,)`` [m] of the identified parameters."""
-    cov = posterior_covariances(geometry, poses, noise, prior_std_m, keep)
-    return np.sqrt(np.einsum("kii->ki", cov)).ravel()
-
-
 def leg_length_residuals(parameters: FloatArray, poses: FloatArray, readings: FloatArray
                          ) -> FloatArray:
     """``(N, 6)`` residuals ``|P + R b - a| - (L + l)`` [m] of a parameter vector."""
@@ -300,7 +183,7 @@ def identify(
     poses: ArrayLike,
     readings: ArrayLike,
     noise: NoiseModel = PAPER_NOISE,
-    prior_std_m: PriorSpec = FROM_GEOMETRY,
+    prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
     method: str = "gauss-newton",
     keep: np.ndarray | None = None,
     estimator: str = "gls",
@@ -318,7 +201,7 @@ def identify(
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
-    prior = resolve_prior(nominal, prior_std_m)
+    prior = resolve_prior(nominal, prior_std_m).std_m
     check_identifiable(nominal, poses, with_prior=prior is not None)
     if method == "lm":
         if estimator != "per-leg":
@@ -349,16 +232,6 @@ def identify(
         iterations=iterations,
         estimator=estimator,
     )
-
-
-def estimate_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                        prior_std_m: FloatArray | None, keep: np.ndarray | None = None,
-                        estimator: str = "gls") -> FloatArray:
-    """Predicted ``(42, 42)`` covariance of the ``estimator``'s estimate (block diagonal for
-    the per-leg one, whose legs are fitted apart)."""
-    if estimator == "gls":
-        return gls_covariance(geometry, poses, noise, prior_std_m, keep)
-    return block_diag(*posterior_covariances(geometry, poses, noise, prior_std_m, keep))
 
 
 def _leg_residual_and_jacobian(
@@ -433,43 +306,6 @@ def _leg_model(p: FloatArray, rot: FloatArray, positions: FloatArray, readings_t
     jac[..., 3:6] = (legs[..., None, :] @ rot[:, None])[..., 0, :]  # R^T d
     jac[..., 6] = -lengths
     return residual, jac
-
-
-def pose_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                     readings: FloatArray | None = None, keep: np.ndarray | None = None
-                     ) -> FloatArray:
-    r"""``(N, 6, 6)`` covariances :math:`V_j = G_j\Sigma_X G_j^T + \sigma_L^2\,\mathrm{diag}(h_j^2)`
-    of the six constraints of each pose: the measured pose enters all six, so its noise
-    correlates them (:math:`G_j`: gradients in the pose, :math:`h_{ij}`: in the reading).
-    A leg equation dropped by ``keep (6, N)`` gets a huge, uncorrelated variance."""
-    grad = measurement_gradients(geometry, poses, readings)  # (6, N, 7)
-    variances = noise.variances()
-    pose_part = grad[:, :, :6].transpose(1, 0, 2)  # (N, 6 legs, 6 pose coordinates)
-    cov = np.einsum("nia,a,nja->nij", pose_part, variances[:6], pose_part)
-    cov += np.einsum("in,ij->nij", grad[:, :, 6] ** 2 * variances[6], np.eye(N_LEGS))
-    floor = (1e-9 * geometry.length_scale_m**2) ** 2
-    cov += floor * np.eye(N_LEGS)
-    if keep is not None:
-        dropped = ~np.asarray(keep, dtype=bool).T  # (N, 6)
-        big = 1e24 * np.abs(np.einsum("nii->ni", cov)).max()
-        cov = np.where(dropped[:, :, None] | dropped[:, None, :], 0.0, cov)
-        cov += np.einsum("ni,ij->nij", dropped * big, np.eye(N_LEGS))
-    return cov
-
-
-def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                   prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                   ) -> FloatArray:
-    r"""Predicted ``(42, 42)`` covariance of the joint (GLS) estimate:
-    :math:`(\sum_j J_j^TV_j^{-1}J_j + S^{-2})^{-1}`, cross-leg correlations included."""
-    full = pose_major_rows(leg_jacobians(geometry, poses))  # (N, 6, 42)
-    precision = np.linalg.inv(pose_covariances(geometry, poses, noise, keep=keep))
-    # sum_n J_n^T V_n^-1 J_n as one BLAS product (a three-operand einsum loops over every
-    # index: 8 s for 20 000 poses)
-    normal = full.reshape(-1, N_PARAMETERS).T @ (precision @ full).reshape(-1, N_PARAMETERS)
-    if prior_std_m is not None:
-        normal += np.diag(1.0 / prior_std_m**2)
-    return np.linalg.inv(normal)
 
 
 def identify_batch(

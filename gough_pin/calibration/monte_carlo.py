@@ -18,18 +18,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gough_pin.calibration.identification import (
-    check_identifiable,
-    default_perturbation,
-    estimate_covariance,
-    identify_batch,
-    resolve_prior,
-)
+from gough_pin.calibration.identification import check_identifiable, identify_batch
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
 from gough_pin.errors import DesignError, ForwardKinematicsError, GoughPinError
 from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.measurement.covariance import estimate_covariance
+from gough_pin.measurement.prior import default_perturbation, resolve_prior
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, as_pose_batch
 from gough_pin.progress import progress
@@ -147,7 +143,7 @@ def monte_carlo(
     """Simulate ``trials`` calibrations of ``platform`` measured at ``poses (N, 6)``.
 
     ``perturbation_m``: half-width of the uniform perturbation, ``None``: the platform's
-    default (:func:`~gough_pin.calibration.identification.default_perturbation`).
+    default (:func:`~gough_pin.measurement.prior.default_perturbation`).
     ``prior_std_m``: ``"perturbation"`` (default, ``perturbation_m / sqrt(3)``), numbers [m],
     ``"geometry"`` (the geometry's tolerance) or ``None`` (no prior, the paper's method).
     ``estimator``: ``"gls"`` (joint, default) or ``"per-leg"`` (Daney's)."""
@@ -157,10 +153,7 @@ def monte_carlo(
     nominal = platform.geometry
     if perturbation_m is None:
         perturbation_m = default_perturbation(nominal)
-    if isinstance(prior_std_m, str) and prior_std_m == "perturbation":
-        prior = np.full(N_PARAMETERS, perturbation_m / np.sqrt(3.0))
-    else:
-        prior = resolve_prior(nominal, prior_std_m)
+    prior = resolve_prior(nominal, prior_std_m, perturbation_m).std_m
     check_identifiable(nominal, poses, with_prior=prior is not None)
     simulated = simulate_experiments(nominal, poses, trials, seed=seed,
                                      perturbation_m=perturbation_m, noise=noise,

@@ -92,10 +92,10 @@ def simulate_experiments(
     """Draw ``trials`` true robots, command each with the nominal readings of the planned
     ``poses (N, 6)`` and measure where it went (module docstring).  ``perturbation_m``:
     half-width of the uniform parameter perturbation; ``None``: the platform's default
-    (:func:`gough_pin.calibration.identification.default_perturbation`).  A robot that cannot
+    (:func:`gough_pin.measurement.prior.default_perturbation`).  A robot that cannot
     reach the commanded readings raises :class:`ForwardKinematicsError`, or, with
     ``allow_failures``, is marked in ``reached`` (a Monte Carlo counts it and goes on)."""
-    from gough_pin.calibration.identification import default_perturbation
+    from gough_pin.measurement.prior import default_perturbation
 
     if perturbation_m is None:
         perturbation_m = default_perturbation(nominal)

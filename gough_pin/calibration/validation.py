@@ -40,13 +40,8 @@ from gough_pin.calibration.fit_checks import (
     validate_fit,
 )
 from gough_pin.calibration.identification import (
-    FROM_GEOMETRY,
     IdentificationResult,
-    PriorSpec,
     identify,
-    pose_covariances,
-    resolve_prior,
-    row_variances,
     validate_measurements,
 )
 from gough_pin.calibration.jacobian import (
@@ -57,6 +52,8 @@ from gough_pin.calibration.jacobian import (
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentificationError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
+from gough_pin.measurement.covariance import pose_covariances, row_variances
+from gough_pin.measurement.prior import FROM_GEOMETRY, PriorSpec, resolve_prior
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 
@@ -296,7 +293,7 @@ def validated_identify(
         keep = np.repeat((weights > 0)[None, :], N_LEGS, axis=0)
         result = identify(nominal, poses, readings, noise, prior, keep=keep,
                           estimator=estimator)
-        return inverse_linearization(nominal, poses, readings, noise, prior,
+        return inverse_linearization(nominal, poses, readings, noise, prior.std_m,
                                      result.parameters, estimator), result
 
     checks, result = validate_fit(refit, n, held_mask, reject_outliers)

@@ -39,12 +39,13 @@ from pathlib import Path
 import cvxpy as cp
 import numpy as np
 
-from gough_pin.calibration.identification import default_prior_std, pose_covariances
 from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.calibration.observability import block_observability
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.measurement.covariance import pose_covariances
+from gough_pin.measurement.prior import default_prior_std
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 
@@ -58,7 +59,7 @@ def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAP
     r"""``(K, 6, 42)`` rows :math:`F_k = L_k^{-1} J_k`: the pose's six constraint rows
     (:math:`J_k`, each leg's row in its 7 columns) whitened by the Cholesky factor of their
     covariance :math:`V_k = L_kL_k^T` under the noise (the measured pose enters all six legs,
-    :func:`~gough_pin.calibration.identification.pose_covariances`), so that
+    :func:`~gough_pin.measurement.covariance.pose_covariances`), so that
     :math:`\sum_k F_k^TF_k` is the information the joint (GLS) fit has, in m⁻² like
     :math:`S^{-2}`."""
     full = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42) [m]

@@ -135,8 +135,8 @@ def compare_second_round(platform: Platform, n1: int, n2: int, trials: int = 20,
     covariance as the prior (``plan --after``), (b) ``plain-D``: plain D at the nominal,
     (c) ``random``: random candidates; then the MAP fit of all ``n1 + n2`` poses from the
     drawing.  Also ``round1`` (the first round alone).  Same truths and noise for all."""
-    from gough_pin.calibration.identification import gls_covariance
     from gough_pin.design.planner import make_candidates, plan
+    from gough_pin.measurement.covariance import gls_covariance
 
     nominal = platform.geometry
     rng = np.random.default_rng(seed)

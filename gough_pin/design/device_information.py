@@ -26,10 +26,10 @@ from gough_pin.calibration.forward_identification import (
 )
 from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions
-from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.design.joint_information import JointCandidateSet
 from gough_pin.geometry import Geometry
+from gough_pin.measurement.prior import default_prior_std
 from gough_pin.pose import FloatArray
 
 

@@ -27,7 +27,6 @@ import numpy as np
 from gough_pin.calibration.accuracy import workspace_weights
 from gough_pin.calibration.devices import Device
 from gough_pin.calibration.identifiability import IdentifiabilityReport, identifiability
-from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.calibration.observability import Observability, block_observability
 from gough_pin.calibration.simulation import NoiseModel
@@ -62,6 +61,7 @@ from gough_pin.design.sqp import continuous_detmax
 from gough_pin.design.vertices import vertex_poses
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.measurement.prior import default_prior_std
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray
 

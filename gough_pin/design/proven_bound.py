@@ -596,7 +596,7 @@ class PerLegVariance:
 class JointVariance:
     r"""Enclosure of :math:`d(X) = \mathrm{tr}(V(X)^{-1}JM^{-1}J^T)` (joint GLS information of
     :mod:`gough_pin.design.joint_information`, constraint covariance of
-    :func:`gough_pin.calibration.identification.pose_covariances`)."""
+    :func:`gough_pin.measurement.covariance.pose_covariances`)."""
 
     parameters = 42
 

@@ -21,11 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
-from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.planner import Candidates, make_candidates, plan, with_vertices
 from gough_pin.errors import DesignError
 from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.measurement.prior import default_prior_std
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
