@@ -10,7 +10,11 @@ Medians of 5, as ratios to baselines measured in the same run:
   certificate over the candidates; the continuous certificate separately) vs the default
   per-leg plan of 18 poses on the same corners;
 * the block-factor D relaxation: Newton on a working set vs the multiplicative algorithm
-  (with Harman-Pronzato elimination), on the corners and on 1000 random candidates.
+  (with Harman-Pronzato elimination), on the corners and on 1000 random candidates;
+* the device Monte Carlo (30 poses, 10 held out, 3 targets and a pose device, unknown frame):
+  all trials through one batched damped Gauss-Newton vs the per-trial loop it replaced
+  (benchmarks/device_monte_carlo_loop.py), same seeded rigs, medians of 3 in the same run.
+  ``python benchmarks/bench_devices.py --monte-carlo`` runs only this part.
 """
 
 from __future__ import annotations
@@ -39,7 +43,31 @@ from gough_pin.design.planner import make_candidates, plan  # noqa: E402
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
 
 
+def monte_carlo_rows(trials: int = 40) -> None:
+    """Batched vs per-trial device Monte Carlo, same run, same seeded rigs."""
+    from device_monte_carlo_loop import device_monte_carlo_loop
+
+    from gough_pin.calibration.device_experiments import device_monte_carlo
+
+    platform = gough_pin.load_platform()
+    g = platform.geometry
+    poses = random_feasible_poses(platform, 30, seed=2)
+    held = random_feasible_poses(platform, 10, seed=3)
+    print(f"device Monte Carlo, {trials} trials, 30 poses (median of 3):")
+    for label, device in (("3 targets", PointsDevice(TARGETS)), ("pose device", PoseDevice())):
+        t_batched = median_seconds(lambda device=device: device_monte_carlo(
+            g, device, poses, held, trials=trials, seed=0), 3)
+        t_loop = median_seconds(lambda device=device: device_monte_carlo_loop(
+            g, device, poses, held, trials=trials, seed=0), 3)
+        print(f"  {label:12s} batched {1e3 * t_batched / trials:6.2f} ms/trial, per-trial loop "
+              f"{1e3 * t_loop / trials:6.2f} ms/trial: {t_loop / t_batched:5.1f}x")
+
+
 def main() -> None:
+    if "--monte-carlo" in sys.argv[1:]:
+        monte_carlo_rows()
+        return
+    monte_carlo_rows()
     platform = gough_pin.load_platform()
     g = platform.geometry
     noise = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")

@@ -14,21 +14,27 @@ Gauss-Newton normal matrix :math:`N = J^T J` and the half gradient :math:`g = J^
 :math:`r` (:math:`J = \partial r / \partial x` in the step coordinates, which may be fewer than
 the coordinates of :math:`x`: the forward method steps in the gauge-free directions).
 
-**Damping rule** (Levenberg, on Marquardt's scaling): the step solves
+**Damping rule** (Levenberg-Marquardt, on Marquardt's scaling): the step solves
 
 .. math::  (N + \lambda\,\mathrm{diag}(N))\,\Delta = -g ,
 
 starting from :math:`\lambda = 0` (pure Gauss-Newton, quadratic convergence near the
 minimum).  A step that raises the cost (or whose model evaluation fails: a non-finite cost)
-is rejected and retried with :math:`\lambda \leftarrow \max(10\lambda, 10^{-4})`; an accepted
-one divides :math:`\lambda` by 10, down to zero below :math:`10^{-6}`.
+is rejected and retried with :math:`\lambda \leftarrow \max(\nu\lambda, 10^{-4})`,
+:math:`\nu = 2, 4, 8, \dots` over consecutive failures; an accepted one (gain ratio
+:math:`\rho`, the actual over the predicted decrease) takes Nielsen's
+:math:`\lambda \leftarrow \lambda \max(1/3, 1 - (2\rho - 1)^3)`, down to zero below
+:math:`10^{-6}`.
 
-**Stopping rule**: the Newton decrement :math:`\delta = g^T N^{-1} g` (the cost the undamped
-quadratic model still expects to gain) satisfies :math:`\delta \le 10^{-12}(1 + \Phi)`, a
-criterion that means the same at every scale and conditioning (an absolute step in metres
-does not).  A rejected step whose :math:`\delta \le 10^{-8}(1 + \Phi)` is round-off, not a
-missing iteration: that problem stops there too (the parameters are within :math:`10^{-4}`
-standard deviations of the minimum).
+**Stopping rule**: the Newton decrement :math:`\delta = g^T N^{-1} g` of the undamped step,
+at every iteration (the cost the undamped quadratic model still expects to gain),
+satisfies :math:`\delta \le 10^{-12}(1 + \Phi)`, a criterion that means the same at every
+scale and conditioning (an absolute step in metres does not): the estimate is then within
+about :math:`\sqrt{10^{-12}\Phi}` standard deviations of the minimum.  A rejected step whose
+:math:`\delta \le 10^{-8}(1 + \Phi)` is round-off, not a missing iteration: that problem
+stops there too (the parameters are within :math:`10^{-4}` standard deviations of the
+minimum); so does one whose damping passed :data:`MAX_DAMPING` (steps along the gradient,
+as short as the cost can resolve, all fail: the cost is at the resolution of its model).
 
 **Divergence**: a problem still above the tolerance after ``max_iterations`` raises
 :class:`~gough_pin.errors.IdentificationError` naming the decrement and the caller's advice
@@ -58,11 +64,13 @@ from gough_pin.pose import FloatArray
 DECREMENT_TOLERANCE = 1e-12
 #: Below this relative decrement a step that fails to lower the cost is round-off: stop there.
 ROUND_OFF_DECREMENT = 1e-8
-#: Damping of the first retry after a rejected step, and the growth / shrink factor.
+#: Damping of the first retry after a rejected step.
 FIRST_DAMPING = 1e-4
-DAMPING_FACTOR = 10.0
 #: An accepted step with the damping below this returns to pure Gauss-Newton.
 ZERO_DAMPING_BELOW = 1e-6
+#: Damping above which no step along the gradient lowers the cost: the cost is at the
+#: resolution of its model (forward kinematics closed to 1e-10 of the length scale), stop.
+MAX_DAMPING = 1e12
 
 #: ``evaluate(x)`` -> cost ``(*B,)``, normal matrices ``(*B, k, k)``, half gradients ``(*B, k)``.
 Evaluate = Callable[[FloatArray], tuple[FloatArray, FloatArray, FloatArray]]
@@ -127,31 +135,42 @@ def damped_gauss_newton(evaluate: Evaluate, x0: ArrayLike, max_iterations: int =
     if not np.all(np.isfinite(cost)):
         raise IdentificationError(f"the fit cannot start: its cost at the starting point is "
                                   f"not finite; {advice}")
+    growth = np.full(batch, 2.0)
     iteration = 0
     for iteration in range(1, max_iterations + 1):
-        diagonal = np.einsum("...ii->...i", normal)
-        damped = normal + (damping[..., None] * diagonal)[..., None] * eye
-        step = _solve(damped, -gradient, rank_rcond)
-        undamped = damping == 0
-        decrement = np.where(undamped, -np.einsum("...i,...i->...", gradient, step), decrement)
-        converged = at_round_off | (undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost)))
+        newton = _solve(normal, -gradient, rank_rcond)
+        decrement = -np.einsum("...i,...i->...", gradient, newton)
+        converged = at_round_off | (decrement <= DECREMENT_TOLERANCE * (1.0 + cost))
         if converged.all():
             return FitResult(x, cost, converged, iteration)
-        trial_x = step_to(x, np.where(converged[..., None], 0.0, step))
-        trial_x = np.where(converged[..., None], x, trial_x)
+        diagonal = np.einsum("...ii->...i", normal)
+        damped = normal + (damping[..., None] * diagonal)[..., None] * eye
+        step = np.where((damping == 0)[..., None], newton, _solve(damped, -gradient, rank_rcond)
+                        if np.any(damping > 0) else newton)
+        step = np.where(converged[..., None], 0.0, step)
+        # the cost decrease the quadratic model predicts for this step
+        predicted = -2.0 * np.einsum("...i,...i->...", gradient, step) - np.einsum(
+            "...i,...ij,...j->...", step, normal, step)
+        trial_x = np.where(converged[..., None], x, step_to(x, step))
         trial_cost, trial_normal, trial_gradient = evaluate(trial_x)
         better = (trial_cost <= cost) & ~converged  # False for a non-finite trial cost
         # a step that cannot lower the cost although at most 1e-8 of it is left to gain:
         # round-off, not a missing iteration
         at_round_off |= ~better & ~converged & (decrement <= ROUND_OFF_DECREMENT * (1.0 + cost))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            gain = np.where(better, (cost - trial_cost) / np.maximum(predicted, 1e-300), 0.0)
         x = np.where(better[..., None], trial_x, x)
         cost = np.where(better, trial_cost, cost)
         normal = np.where(better[..., None, None], trial_normal, normal)
         gradient = np.where(better[..., None], trial_gradient, gradient)
-        damping = np.where(better, np.where(damping > ZERO_DAMPING_BELOW,
-                                            damping / DAMPING_FACTOR, 0.0),
-                           np.where(converged, damping,
-                                    np.maximum(DAMPING_FACTOR * damping, FIRST_DAMPING)))
+        # Nielsen's update: shrink by up to 3 after a step the model predicted well (to zero,
+        # pure Gauss-Newton, below ZERO_DAMPING_BELOW), grow 2, 4, 8, ... after failures
+        shrunk = damping * np.maximum(1.0 / 3.0, 1.0 - (2.0 * np.minimum(gain, 1.0) - 1.0) ** 3)
+        damping = np.where(better, np.where(shrunk > ZERO_DAMPING_BELOW, shrunk, 0.0),
+                           np.where(converged, damping, np.maximum(growth * damping,
+                                                                   FIRST_DAMPING)))
+        growth = np.where(better, 2.0, np.where(converged, growth, 2.0 * growth))
+        at_round_off |= damping > MAX_DAMPING
     # the last iteration's decrement test
     converged = converged | at_round_off
     if raise_on_failure and not converged.all():

@@ -38,7 +38,7 @@ from gough_pin.calibration.forward_model import (
     device_points,
     registration,
 )
-from gough_pin.calibration.gauge import free_directions, gauge_basis
+from gough_pin.calibration.gauge import free_directions, free_directions_many, gauge_basis
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import IdentifiabilityError, MeasurementError
 from gough_pin.geometry import Geometry
@@ -219,8 +219,9 @@ class ForwardBatch:
 
     def bases(self, thetas: FloatArray, models: list[ForwardModel]) -> FloatArray:
         """The scaled gauge-free directions ``(T, p, f)``."""
-        return np.stack([free_directions(m, th, self.scale) for m, th in zip(models, thetas)]
-                        ) * self.scale[None, :, None]
+        # analytic and batched: the iterates are folded (frame perturbation zero)
+        return free_directions_many(models[0].layout, thetas, self.scale) * \
+            self.scale[None, :, None]
 
     def poses(self, thetas: FloatArray, models: list[ForwardModel]
               ) -> tuple[FloatArray, np.ndarray]:

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import null_space
 
-from gough_pin.calibration.forward_model import ForwardModel
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
 from gough_pin.geometry import N_LEGS
 from gough_pin.pose import FloatArray
 
@@ -107,3 +107,51 @@ def align(model: ForwardModel, theta: FloatArray, reference: FloatArray) -> Floa
         if np.abs(step).max() < 1e-14:
             break
     return moved(twists)
+
+
+def gauge_basis_many(layout: ParameterLayout, thetas: FloatArray) -> FloatArray:
+    """:func:`gauge_basis` of ``T`` iterates at once, analytically, ``(T, p, g)``, at iterates
+    whose device-frame perturbation is folded to zero (as the forward fit keeps them): a
+    base-frame twist :math:`[v, \\omega]` moves :math:`a_i` by :math:`v + \\omega \\times a_i`
+    and the frame perturbation by :math:`-[v, \\omega]`; a platform-frame twist moves
+    :math:`b_i` and :math:`t_j` by :math:`v + \\omega \\times x`."""
+    trials = len(thetas)
+    g = thetas[:, layout.geometry].reshape(trials, N_LEGS, 7)
+    blocks = []
+    identity = np.eye(3)
+
+    def rigid(points: FloatArray) -> FloatArray:
+        """d(point)/d[v, omega] ``(T, k, 3, 6)``: ``[I, -[x]_x]``."""
+        x, y, z = points[..., 0], points[..., 1], points[..., 2]
+        zero = np.zeros_like(x)
+        minus_skew = -np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
+                                np.stack([-y, x, zero], -1)], -2)
+        return np.concatenate([np.broadcast_to(identity, minus_skew.shape), minus_skew], -1)
+
+    if layout.device_frame:
+        block = np.zeros((trials, layout.size, 6))
+        rows = block[:, layout.geometry].reshape(trials, N_LEGS, 7, 6)
+        rows[:, :, 0:3] = rigid(g[:, :, 0:3])
+        block[:, layout.geometry] = rows.reshape(trials, -1, 6)
+        block[:, layout.frame_slice] = -np.eye(6)
+        blocks.append(block)
+    if layout.targets:
+        block = np.zeros((trials, layout.size, 6))
+        rows = block[:, layout.geometry].reshape(trials, N_LEGS, 7, 6)
+        rows[:, :, 3:6] = rigid(g[:, :, 3:6])
+        block[:, layout.geometry] = rows.reshape(trials, -1, 6)
+        targets = thetas[:, layout.target_slice].reshape(trials, -1, 3)
+        block[:, layout.target_slice] = rigid(targets).reshape(trials, -1, 6)
+        blocks.append(block)
+    return np.concatenate(blocks, axis=2) if blocks else np.zeros((trials, layout.size, 0))
+
+
+def free_directions_many(layout: ParameterLayout, thetas: FloatArray, scale: FloatArray
+                         ) -> FloatArray:
+    """:func:`free_directions` of ``T`` folded iterates ``(T, p, p - g)`` (batched SVD)."""
+    basis = gauge_basis_many(layout, thetas)
+    size, gauge = layout.size, basis.shape[2]
+    if gauge == 0:
+        return np.broadcast_to(np.eye(size), (len(thetas), size, size)).copy()
+    vt = np.linalg.svd((basis / scale[None, :, None]).swapaxes(1, 2), full_matrices=True)[2]
+    return vt[:, gauge:, :].swapaxes(1, 2)
