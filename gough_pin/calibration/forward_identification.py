@@ -238,12 +238,9 @@ class ForwardBatch:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
         basis = self.bases(thetas, models)
-        size = basis.shape[2]
-        cost = np.full(len(x), np.inf)
-        normal = np.zeros((len(x), size, size))
-        gradient = np.zeros((len(x), size))
-        prior_r = self.prior_rows * (thetas - self.prior_mean)
-        prior_reduced = self.prior_rows[None, :, None] * basis
+        rows = self.row_weights.shape[1]
+        r = np.zeros((len(x), rows))
+        a = np.zeros((len(x), rows, basis.shape[1]))
         for t, model in enumerate(models):
             if not closed[t]:
                 continue
@@ -251,13 +248,20 @@ class ForwardBatch:
             jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
             residual = model.residuals(self.measured[t], predicted)
             whitening = measurement_whitening(model, reading_jac, self.noise)
-            r = np.einsum("nij,nj->ni", whitening, residual).reshape(-1) * self.row_weights[t]
-            a = np.einsum("nij,njp->nip", whitening, jac).reshape(-1, jac.shape[2]) * \
-                self.row_weights[t][:, None]
-            reduced = -a @ basis[t]  # residual = y - yhat: its Jacobian is -dyhat/dtheta
-            normal[t] = reduced.T @ reduced + prior_reduced[t].T @ prior_reduced[t]
-            gradient[t] = reduced.T @ r + prior_reduced[t].T @ prior_r[t]
-            cost[t] = r @ r + prior_r[t] @ prior_r[t]
+            r[t] = np.einsum("nij,nj->ni", whitening, residual).reshape(-1)
+            a[t] = np.einsum("nij,njp->nip", whitening, jac).reshape(rows, -1)
+        r *= self.row_weights
+        a *= self.row_weights[..., None]
+        # small products over the stacked problems: einsum's own loops (a threaded BLAS on
+        # matrices this small is slower, and pathologically so on a loaded machine)
+        reduced = -np.einsum("tnp,tpf->tnf", a, basis)  # residual = y - yhat: -dyhat/dtheta
+        prior_r = self.prior_rows * (thetas - self.prior_mean)
+        prior_reduced = self.prior_rows[None, :, None] * basis
+        normal = np.einsum("tnf,tng->tfg", reduced, reduced) + np.einsum(
+            "tpf,tpg->tfg", prior_reduced, prior_reduced)
+        gradient = np.einsum("tnf,tn->tf", reduced, r) + np.einsum(
+            "tpf,tp->tf", prior_reduced, prior_r)
+        cost = np.where(closed, (r * r).sum(1) + (prior_r * prior_r).sum(1), np.inf)
         return cost, normal, gradient
 
     def retract(self, x: FloatArray, step: FloatArray) -> FloatArray:
@@ -330,7 +334,8 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
     problem = ForwardBatch([model], readings[None], measured[None], guess[None], noise,
                            prior_rows, prior_mean, scale, row_weights[None])
     solution = damped_gauss_newton(problem.evaluate, prior_mean[None], max_iterations,
-                                   retract=problem.retract, rank_rcond=UNIDENTIFIED_RCOND**2,
+                                   retract=problem.retract,
+                                   rank_rcond=_rank_rcond(prior_geometry),
                                    advice=DIVERGENCE_ADVICE)
     iterations = solution.iterations
     theta, model = _fold_frame(solution.x[0], model)
@@ -486,7 +491,8 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                            np.ones((trials, n * device.rows)))
     solution = damped_gauss_newton(problem.evaluate, np.tile(start, (trials, 1)),
                                    max_iterations, retract=problem.retract,
-                                   rank_rcond=UNIDENTIFIED_RCOND**2, raise_on_failure=False,
+                                   rank_rcond=_rank_rcond(prior_geometry),
+                                   raise_on_failure=False,
                                    advice=DIVERGENCE_ADVICE)
     folded, fitted = problem.folded(solution.x)
     relative = folded.copy()
@@ -498,6 +504,13 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
     return ForwardEstimates(model=model, theta=relative, theta_folded=folded,
                             models=tuple(fitted), converged=solution.converged & closed,
                             iterations=solution.iterations)
+
+
+def _rank_rcond(prior_geometry: FloatArray | None) -> float | None:
+    """Without a prior some combinations may be unseen: minimum-norm steps (an
+    eigendecomposition); with one the reduced normal matrix is regular (the prior rows see
+    every geometric and target direction, the data the frame): a plain solve, much faster."""
+    return UNIDENTIFIED_RCOND**2 if prior_geometry is None else None
 
 
 def _geometry_prior(nominal: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
