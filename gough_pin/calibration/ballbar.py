@@ -50,7 +50,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pinocchio as pin
 
-from gough_pin.calibration.devices import _number_table
+from gough_pin.calibration.devices import _number_table, rigid_point_motion
 from gough_pin.errors import MeasurementError
 from gough_pin.fileio import read_yaml, write_text_atomic
 from gough_pin.pose import FloatArray, rotation_matrices
@@ -182,6 +182,11 @@ class BallbarDevice:
     def move_base_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
         return _moved_points(vector, motion)
 
+    @staticmethod
+    def base_unknown_motion(vectors: FloatArray) -> FloatArray:
+        """The table balls move as points: ``(T, 3S, 6)``."""
+        return _points_motion(vectors)
+
     def fold_base_unknowns(self, vector: FloatArray) -> tuple[BallbarDevice, FloatArray]:
         return self.with_base_unknowns(vector), np.asarray(vector, dtype=float).copy()
 
@@ -210,6 +215,11 @@ class BallbarDevice:
     @staticmethod
     def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
         return _moved_points(vector, motion)
+
+    @staticmethod
+    def platform_unknown_motion(vectors: FloatArray) -> FloatArray:
+        """The platform ball moves as a point: ``(T, 3, 6)``."""
+        return _points_motion(vectors)
 
     # ---------------------------------------------------------------- records
     @property
@@ -360,3 +370,8 @@ class BallbarDevice:
 def _moved_points(vector: FloatArray, motion: pin.SE3) -> FloatArray:
     points = np.asarray(vector, dtype=float).reshape(-1, 3)
     return (points @ motion.rotation.T + motion.translation).reshape(-1)
+
+
+def _points_motion(vectors: FloatArray) -> FloatArray:
+    vectors = np.asarray(vectors, dtype=float)
+    return rigid_point_motion(vectors.reshape(len(vectors), -1, 3)).reshape(len(vectors), -1, 6)

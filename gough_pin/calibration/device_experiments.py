@@ -16,13 +16,17 @@ import pinocchio as pin
 
 from gough_pin import closed_form
 from gough_pin.calibration.devices import Device
-from gough_pin.calibration.forward_identification import forward_identify
+from gough_pin.calibration.forward_identification import (
+    ForwardEstimates,
+    forward_identify_many,
+)
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.calibration.gauge import align
 from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
 from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.measurement.prior import PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
@@ -153,21 +157,18 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                        holdout_poses: FloatArray, trials: int = 100,
                        perturbation_m: float | None = None, noise: NoiseModel | None = None,
                        encoder_gains: bool = False, gain_error: float = 0.0, seed: int = 0,
-                       prior_std_m: str | float | None = "perturbation") -> DeviceMonteCarlo:
+                       prior_std_m: PriorSpec = "perturbation") -> DeviceMonteCarlo:
     """Simulate ``trials`` rigs, measure them at ``poses`` (commanded by readings), identify
     by the forward method, and score the parameters and the prediction at ``holdout_poses``.
 
     ``prior_std_m``: ``"perturbation"`` (the simulated spread, ``perturbation / sqrt 3``, as
     :func:`~gough_pin.calibration.monte_carlo.monte_carlo` does: the prior a user with that
     tolerance would give), ``"geometry"`` (the drawing's), a number, or ``None``."""
-    from gough_pin.calibration.forward_model import ForwardModel
-
     noise = NoiseModel(distribution="gaussian") if noise is None else noise
     perturbation_m = 1.5e-3 * nominal.length_scale_m if perturbation_m is None \
         else perturbation_m
-    target_std = None
-    if prior_std_m == "perturbation":
-        prior_std_m = target_std = perturbation_m / np.sqrt(3.0)
+    prior = resolve_prior(nominal, prior_std_m, perturbation_m)
+    target_std = float(prior.std_m.mean()) if prior.source == "perturbation" else None
     rng = np.random.default_rng(seed)
     commanded = closed_form.readings(poses, nominal.base_anchors, nominal.platform_anchors,
                                      nominal.leg_offsets)
@@ -178,44 +179,72 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     poses, commanded, device = poses[index], commanded[index], device.with_row_labels(labels)
     index, held_labels = device.experiment_labels(len(holdout_poses))
     holdout_poses, held = holdout_poses[index], held[index]
-    before, after, holdout, holdout_before = [], [], [], []
+    truths, readings, measured = [], [], []
     failed = 0
-    for _ in progress(range(trials), "device Monte Carlo", total=trials):
+    for _ in range(trials):  # the rigs, drawn in the seed's order
         try:
             truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
-            readings, measured = simulate_measurements(truth, commanded, poses, noise, rng)
-            fit = forward_identify(nominal, device, readings, measured, noise,
-                                   encoder_gains=encoder_gains, prior_std_m=prior_std_m,
-                                   target_std_m=target_std, platform_jacobian="closed-form")
-            real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
-            if not reached.any():
-                raise ForwardKinematicsError(
-                    "the simulated rig reaches none of the held-out poses: the perturbation is "
-                    "too large for this platform; use a smaller --perturbation")
-            reached_labels = _take(held_labels, reached)
-            real = truth.device.with_row_labels(reached_labels).measure(
-                real_poses[reached])  # scored where the rig gets
-            held_reached, holdout_reached = held[reached], holdout_poses[reached]
-            predicted = fit.predict(held_reached, holdout_reached, labels=reached_labels)
-            drawing = ForwardModel(nominal, fit.device.with_row_labels(reached_labels),
-                                   fit.model.layout, "closed-form")
-            start = drawing_vector(drawing, device)
-            predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
-            truth_theta = _truth_vector(fit.model, truth)
-            aligned = align(fit.model, fit.theta, truth_theta)
-        except GoughPinError:  # this trial's robot or fit failed: count it, go on
+            trial_readings, trial_measured = simulate_measurements(truth, commanded, poses,
+                                                                   noise, rng)
+        except GoughPinError:  # this trial's robot cannot reach the poses: count it, go on
             failed += 1
             continue
-        before.append(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()
-                             ).mean())
-        after.append(np.abs(aligned[:42] - truth_theta[:42]).mean())
-        holdout.append(_prediction_error(device, predicted, real).mean())
-        holdout_before.append(_prediction_error(device, predicted_before, real).mean())
+        truths.append(truth)
+        readings.append(trial_readings)
+        measured.append(trial_measured)
+    before, after, holdout, holdout_before = [], [], [], []
+    if truths:
+        fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
+                                     noise, encoder_gains=encoder_gains,
+                                     prior_std_m=prior, target_std_m=target_std,
+                                     platform_jacobian="closed-form")
+        for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
+            scores = _score_trial(nominal, device, fits, k, truths[k], held, holdout_poses,
+                                  held_labels)
+            if scores is None:
+                failed += 1
+                continue
+            for column, value in zip((before, after, holdout, holdout_before), scores):
+                column.append(value)
     check_failures(failed, trials, "device Monte Carlo",
                    f"a simulated rig cannot reach the commanded readings (perturbation "
                    f"{perturbation_m:g} m) or its fit did not converge")
     return DeviceMonteCarlo(np.array(before), np.array(after), np.array(holdout),
                             np.array(holdout_before), failed_trials=failed)
+
+
+def _score_trial(nominal: Geometry, device: Device, fits: ForwardEstimates, k: int,
+                 truth: DeviceTruth, held: FloatArray, holdout_poses: FloatArray,
+                 held_labels: object = None) -> tuple[float, float, float, float] | None:
+    """Trial ``k``'s mean |parameter error| before and after (in the truth's gauge) and its
+    held-out prediction errors with the calibration and with the drawing
+    (:func:`drawing_vector`); ``None`` when the fit did not converge or the rig reaches none
+    of the held-out records.  ``held_labels``: the held-out records' per-row settings (a
+    ballbar's stations)."""
+    if not fits.converged[k]:
+        return None
+    try:
+        real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
+        if not reached.any():
+            return None
+        reached_labels = _take(held_labels, reached)
+        real = truth.device.with_row_labels(reached_labels).measure(
+            real_poses[reached])  # scored where the rig gets
+        held_reached, holdout_reached = held[reached], holdout_poses[reached]
+        predicted = fits.predict(k, held_reached, holdout_reached, labels=reached_labels)
+        fitted = fits.models[k].device_at(fits.theta_folded[k])
+        drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
+                               fits.model.layout, "closed-form")
+        start = drawing_vector(drawing, device)
+        predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
+        truth_theta = _truth_vector(fits.model, truth)
+        aligned = align(fits.model, fits.theta[k], truth_theta)
+    except GoughPinError:
+        return None
+    return (float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
+            float(np.abs(aligned[:42] - truth_theta[:42]).mean()),
+            float(_prediction_error(device, predicted, real).mean()),
+            float(_prediction_error(device, predicted_before, real).mean()))
 
 
 def _take(labels: object, rows: np.ndarray) -> object:

@@ -31,7 +31,10 @@ Per side: ``*_unknowns(reference)`` (the current values in ``reference``'s param
 ``with_*_unknowns(vector)``, ``*_unknown_jacobian(poses) (n, m, u)``, ``*_prior_std(tol)`` (inf:
 no prior), plus ``base_typical_step(length)`` (the step metric without a prior),
 ``registered(poses, measured)`` (a starting value from the data) and
-``fold_base_unknowns(vector)`` (fold a perturbation back into the device).  Rows:
+``fold_base_unknowns(vector)`` (fold a perturbation back into the device);
+``move_*_unknowns(vector, motion)`` (the side's frame moved by a rigid motion: the gauge) and
+its derivative ``*_unknown_motion(vectors (T, u)) (T, u, 6)`` in the twist at zero (the
+batched, analytic gauge directions of :func:`gough_pin.calibration.gauge.gauge_basis_many`).  Rows:
 ``rows``, ``columns``, ``row_units`` (``"m"`` / ``"rad"``: the noise of each row and the unit
 of hold-out and residual reports), ``measure``, ``residuals``, ``twist_jacobian`` (rows per
 platform twist), ``prediction_error`` (m per record), ``perturbed`` (a simulated true
@@ -66,6 +69,14 @@ def skew(vectors: FloatArray) -> FloatArray:
     zero = np.zeros_like(x)
     return np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
                      np.stack([-y, x, zero], -1)], -2)
+
+
+def rigid_point_motion(points: FloatArray) -> FloatArray:
+    r"""Derivative ``(..., 3, 6)`` of points ``(..., 3)`` moved by :math:`\exp([v, \omega])`
+    in the twist at zero: :math:`[I, -[x]_\times]` (:math:`x \to x + v + \omega \times x`)."""
+    points = np.asarray(points, dtype=float)
+    identity = np.broadcast_to(np.eye(3), (*points.shape[:-1], 3, 3))
+    return np.concatenate([identity, -skew(points)], axis=-1)
 
 
 def _split_transform(device_from_base: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -122,6 +133,15 @@ class _FramedDevice:
     def move_base_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
         r"""The base frame moved by ``motion``: :math:`{}^DT_0 \to {}^DT_0 G^{-1}`."""
         return pin.log6(pin.exp6(vector) * motion.inverse()).vector
+
+    @staticmethod
+    def base_unknown_motion(vectors: FloatArray) -> FloatArray:
+        r"""d :meth:`move_base_unknowns` / d twist at zero ``(T, 6, 6)``:
+        :math:`-J_{\log}(\exp\delta)` (:math:`-I` at a folded, zero perturbation)."""
+        vectors = np.asarray(vectors, dtype=float)
+        if not np.any(vectors):
+            return np.broadcast_to(-np.eye(6), (len(vectors), 6, 6)).copy()
+        return np.stack([-pin.Jlog6(pin.exp6(v)) for v in vectors])
 
     def fold_base_unknowns(self, vector: FloatArray) -> tuple[Any, FloatArray]:
         """The frame perturbation folded into the device: (device, zero perturbation)."""
@@ -252,6 +272,10 @@ class PoseDevice(_FramedDevice):
     @staticmethod
     def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:  # noqa: ARG004
         return vector
+
+    @staticmethod
+    def platform_unknown_motion(vectors: FloatArray) -> FloatArray:
+        return np.zeros((len(vectors), 0, 6))
 
     @staticmethod
     def seen_points(poses: FloatArray, measured: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -405,6 +429,13 @@ class PointsDevice(_FramedDevice):
     def move_platform_unknowns(vector: FloatArray, motion: pin.SE3) -> FloatArray:
         points = np.asarray(vector).reshape(-1, 3)
         return (points @ motion.rotation.T + motion.translation).reshape(-1)
+
+    @staticmethod
+    def platform_unknown_motion(vectors: FloatArray) -> FloatArray:
+        """The targets move as points: ``(T, 3k, 6)``."""
+        vectors = np.asarray(vectors, dtype=float)
+        return rigid_point_motion(vectors.reshape(len(vectors), -1, 3)).reshape(
+            len(vectors), -1, 6)
 
     def seen_points(self, poses: FloatArray, measured: FloatArray
                     ) -> tuple[FloatArray, FloatArray]:
