@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from hexapods import scaled, small_instrument, telescope
 from scipy.optimize import least_squares
 
 import gough_pin
+from gough_pin.calibration.ballbar import BallbarDevice
 from gough_pin.calibration.device_experiments import (
     device_monte_carlo,
     perturbed_truth,
@@ -21,7 +23,8 @@ from gough_pin.calibration.device_experiments import (
 from gough_pin.calibration.devices import PointsDevice, PoseDevice
 from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.forward_identification import forward_identify, forward_identify_many
-from gough_pin.calibration.gauge import align
+from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
+from gough_pin.calibration.gauge import align, gauge_basis, gauge_basis_many
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
@@ -37,6 +40,21 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from device_monte_carlo_loop import device_monte_carlo_loop  # noqa: E402
 
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+
+
+def _ballbar(geometry, stations=2):
+    """A ballbar scaled to the platform: table balls around the base, a platform ball off
+    the platform centre."""
+    scale = geometry.length_scale_m
+    radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
+    z = float(geometry.base_anchors[:, 2].mean()) + 0.05 * scale
+    angles = np.radians([20.0, 150.0, 260.0])[:stations]
+    table = [[0.5 * radius * np.cos(a), 0.5 * radius * np.sin(a), z] for a in angles]
+    return BallbarDevice(np.array([0.1, -0.05, 0.08]) * scale, np.array(table))
+
+
+def _devices(geometry):
+    return (PointsDevice(TARGETS), PoseDevice(), _ballbar(geometry))
 
 
 # ------------------------------------------------------------------ the solver
@@ -182,9 +200,12 @@ def test_forward_fit_of_many_experiments_equals_the_single_fits(platform):
     poses = random_feasible_poses(platform, 25, seed=4)
     commanded = platform.inverse_kinematics(poses)
     rng = np.random.default_rng(3)
-    for device in (PointsDevice(TARGETS), PoseDevice()):
-        data = [simulate_measurements(perturbed_truth(g, device, 1e-3, rng), commanded, poses,
-                                      noise, rng) for _ in range(3)]
+    for device in _devices(g):
+        # the experiment's records: a pose each, or a ballbar's pose x station
+        index, labels = device.experiment_labels(len(poses))
+        device = device.with_row_labels(labels)
+        data = [simulate_measurements(perturbed_truth(g, device, 1e-3, rng), commanded[index],
+                                      poses[index], noise, rng) for _ in range(3)]
         many = forward_identify_many(g, device, np.array([d[0] for d in data]),
                                      np.array([d[1] for d in data]), noise)
         assert many.converged.all()
@@ -200,7 +221,7 @@ def test_batched_device_monte_carlo_agrees_with_the_per_trial_loop(platform):
     g = platform.geometry
     poses = random_feasible_poses(platform, 25, seed=2)
     held = random_feasible_poses(platform, 6, seed=3)
-    for device in (PointsDevice(TARGETS), PoseDevice()):
+    for device in _devices(g):
         batched = device_monte_carlo(g, device, poses, held, trials=4, seed=5)
         loop, estimates = device_monte_carlo_loop(g, device, poses, held, trials=4, seed=5)
         assert batched.failed_trials == loop.failed_trials == 0
@@ -212,6 +233,27 @@ def test_batched_device_monte_carlo_agrees_with_the_per_trial_loop(platform):
         np.testing.assert_allclose(batched.holdout_before_m, loop.holdout_before_m, rtol=0,
                                    atol=1e-9)
         assert all(e is not None for e in estimates)
+
+
+def test_batched_gauge_directions_equal_the_finite_differences(platform):
+    """The analytic batched gauge basis (each instrument's ``*_unknown_motion``) against the
+    central differences of its exact gauge motions, for every instrument, at iterates off the
+    drawing and, for a device frame, also at a perturbation not folded to zero."""
+    g = platform.geometry
+    rng = np.random.default_rng(8)
+    frame = pin.exp6(rng.normal(size=6)).homogeneous  # a tracker anywhere, turned anyhow
+    for device in (PointsDevice(TARGETS, frame), PoseDevice(frame), _ballbar(g, 3)):
+        layout = ParameterLayout.for_device(device, gains=True)
+        model = ForwardModel(g, device, layout, "closed-form")
+        thetas = model.initial_vector() + 1e-3 * rng.normal(size=(3, layout.size))
+        for frame_part in (0.0, 0.2):
+            if device.has_frame:
+                thetas[:, layout.frame_slice] = frame_part * rng.normal(size=(3, 6))
+            many = gauge_basis_many(model, thetas)
+            assert many.shape == (3, layout.size, 6 * (layout.device_frame + layout.targets))
+            for theta, basis in zip(thetas, many):
+                np.testing.assert_allclose(basis, gauge_basis(model, theta), rtol=0,
+                                           atol=1e-8)
 
 
 # ------------------------------------------------------------------ the prior
