@@ -12,11 +12,13 @@ The solver is the package's one damped Gauss-Newton
 (:func:`gough_pin.calibration.fit.damped_gauss_newton`), on a batch of independent
 experiments at once (:class:`ForwardBatch`; one fit is the batch of one, a Monte Carlo all
 its trials).  Steps are taken in the gauge-free directions (:mod:`gough_pin.calibration.gauge`);
-the device frame has no prior (it is registered to the data first, by Kabsch, and its
+a device frame has no prior (it is registered to the data first, by Kabsch, and its
 perturbation is folded back into it after every step, so the Jacobian is exact at each
-iterate).  The result carries the linearised posterior covariance and an identifiability analysis
-by SVD of the scaled, whitened Jacobian: the gauge dimension and the other combinations the data
-cannot fix.
+iterate); every instrument enters through the protocol of
+:mod:`gough_pin.calibration.devices` (its own base-side and platform-side unknowns, rows and
+per-row settings such as a ballbar's stations).  The result carries the linearised posterior
+covariance and an identifiability analysis by SVD of the scaled, whitened Jacobian: the gauge
+dimension and the other combinations the data cannot fix.
 """
 
 from __future__ import annotations
@@ -184,12 +186,15 @@ class ForwardBatch:
     its own registered device frame, readings and measurements) as the
     :func:`~gough_pin.calibration.fit.damped_gauss_newton` callbacks.
 
-    The iterate ``x (T, p)`` holds each problem's :math:`\\theta` with its frame perturbation
-    relative to that problem's registered frame; :meth:`evaluate` folds it into the frame first
-    (so the Jacobian is exact), and steps in the gauge-free scaled directions
-    :math:`S N` (:mod:`~gough_pin.calibration.gauge`); :meth:`retract` composes the frame
-    step on the right.  Forward kinematics runs for all problems at once; a problem whose
-    forward kinematics does not close gets an infinite cost (a rejected step)."""
+    The iterate ``x (T, p)`` holds each problem's :math:`\\theta` with its instrument's
+    base-side unknowns relative to that problem's registered device (a frame perturbation; a
+    ballbar's table balls, absolute); :meth:`evaluate` folds them into the device first (so the
+    Jacobian is exact), and steps in the gauge-free scaled directions :math:`S N`
+    (:mod:`~gough_pin.calibration.gauge`, analytic through each instrument's
+    ``*_unknown_motion``); :meth:`retract` takes the base-side step in the folded device (a
+    frame step composed on the right) and expresses it relative to the registered one again.
+    Forward kinematics runs for all problems at once; a problem whose forward kinematics does
+    not close gets an infinite cost (a rejected step)."""
 
     def __init__(self, models: list[ForwardModel], readings: FloatArray, measured: FloatArray,
                  guess: FloatArray, noise: NoiseModel, prior_rows: FloatArray,
