@@ -1,4 +1,4 @@
-"""The predicted accuracy of a device calibration (design/device_accuracy.py) against the spread
+"""The predicted accuracy of a device calibration (design/device_information.py, design/sizing.py) against the spread
 of real forward-method fits, and ``accuracy`` / ``compare`` with ``--device``."""
 
 from __future__ import annotations
@@ -14,11 +14,20 @@ import gough_pin
 from gough_pin.calibration.device_experiments import DeviceTruth, simulate_measurements
 from gough_pin.calibration.devices import PointsDevice, PoseDevice
 from gough_pin.calibration.forward_identification import forward_identify
-from gough_pin.calibration.identification import default_prior_std
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.cli import main
 from gough_pin.design.candidates import random_feasible_poses
-from gough_pin.design.device_accuracy import device_covariance
+from gough_pin.design.device_information import DeviceRows, device_model
+from gough_pin.design.device_information import device_covariance as rows_covariance
+from gough_pin.measurement.prior import default_prior_std
+
+
+def device_covariance(platform, device, poses, noise, **options):
+    """The planning covariance of ``device`` measuring ``poses`` (the forward fit's unknowns
+    that ``options`` name)."""
+    rows = DeviceRows(device_model(platform.geometry, device, **options), noise)
+    return rows_covariance(rows, poses)
+
 
 GEOMETRY = Path(__file__).resolve().parent / "geometries" / "paired_3_6.yaml"
 

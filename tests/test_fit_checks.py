@@ -20,7 +20,7 @@ from gough_pin.calibration.fit_checks import (
     goodness_of_fit,
     group_tests,
 )
-from gough_pin.calibration.identification import default_prior_std, identify, identify_batch
+from gough_pin.calibration.identification import identify, identify_batch
 from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.calibration.validation import (
     inverse_linearization,
@@ -29,6 +29,7 @@ from gough_pin.calibration.validation import (
 )
 from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.planner import plan
+from gough_pin.measurement.prior import default_prior_std
 
 GAUSSIAN = NoiseModel(distribution="gaussian")
 
@@ -306,8 +307,8 @@ def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
 
 
 def test_the_poor_fit_threshold_is_one_for_both_paths():
-    from gough_pin.cli import devices as cli_devices
     from gough_pin.calibration import validation
+    from gough_pin.cli import devices as cli_devices
 
     assert validation.POOR_FIT_P_VALUE == SIGNIFICANCE
     assert not hasattr(cli_devices, "POOR_FIT_P")

@@ -9,6 +9,11 @@ Some motions of the unknowns change no measurement at all (exactly, not to first
   :math:`b_i \to H b_i`, :math:`t_j \to H t_j`; the forward kinematics becomes
   :math:`X H^{-1}` and every target :math:`X H^{-1} H t_j` stays where it was.
 
+In general (the instrument protocol, :mod:`gough_pin.calibration.devices`): a base-frame motion
+moves the base anchors and the instrument's base-side unknowns (a device frame, a ballbar's
+table balls), a platform-frame motion the platform anchors and its platform-side unknowns
+(targets, the platform ball); each exists when that side's unknowns are estimated.
+
 **Convention**: the estimate's correction is kept orthogonal to these motions in the
 prior-scaled metric (:math:`\Delta\theta = S N z` with :math:`N` an orthonormal basis of the
 complement of :math:`S^{-1} G`), i.e. the base frame is the one in which the base anchors moved
@@ -23,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.linalg import null_space
 
+from gough_pin.calibration.devices import rigid_point_motion
 from gough_pin.calibration.forward_model import ForwardModel
 from gough_pin.geometry import N_LEGS
 from gough_pin.pose import FloatArray
@@ -41,13 +47,15 @@ def _moved(model: ForwardModel, theta: FloatArray, base_twist: FloatArray | None
     if base_twist is not None:
         motion = pin.exp6(base_twist)
         g[:, 0:3] = g[:, 0:3] @ motion.rotation.T + motion.translation
-        delta = out[layout.frame_slice]
-        out[layout.frame_slice] = pin.log6(pin.exp6(delta) * motion.inverse()).vector
+        if layout.device_frame:  # the instrument's base-side unknowns move with the base
+            out[layout.frame_slice] = model.device.move_base_unknowns(
+                out[layout.frame_slice], motion)
     if platform_twist is not None:
         motion = pin.exp6(platform_twist)
         g[:, 3:6] = g[:, 3:6] @ motion.rotation.T + motion.translation
-        targets = out[layout.target_slice].reshape(-1, 3)
-        out[layout.target_slice] = (targets @ motion.rotation.T + motion.translation).reshape(-1)
+        if layout.targets:
+            out[layout.target_slice] = model.device.move_platform_unknowns(
+                out[layout.target_slice], motion)
     out[layout.geometry] = g.reshape(-1)
     return out
 
@@ -107,3 +115,44 @@ def align(model: ForwardModel, theta: FloatArray, reference: FloatArray) -> Floa
         if np.abs(step).max() < 1e-14:
             break
     return moved(twists)
+
+
+def gauge_basis_many(model: ForwardModel, thetas: FloatArray) -> FloatArray:
+    r""":func:`gauge_basis` of ``T`` iterates of ``model`` at once, analytically,
+    ``(T, p, g)``: a base-frame twist :math:`[v, \omega]` moves :math:`a_i` by
+    :math:`v + \omega \times a_i` and the instrument's base-side unknowns by its
+    ``base_unknown_motion`` (a device frame's perturbation by :math:`-[v, \omega]` when folded
+    to zero, as the forward fit keeps it; table balls as points); a platform-frame twist moves
+    :math:`b_i` by :math:`v + \omega \times b_i` and the platform-side unknowns by its
+    ``platform_unknown_motion`` (targets, the platform ball: as points)."""
+    layout, device = model.layout, model.device
+    trials = len(thetas)
+    g = thetas[:, layout.geometry].reshape(trials, N_LEGS, 7)
+    blocks = []
+
+    def block_for(anchors: slice, side: slice, motion: FloatArray) -> FloatArray:
+        block = np.zeros((trials, layout.size, 6))
+        rows = block[:, layout.geometry].reshape(trials, N_LEGS, 7, 6)
+        rows[:, :, anchors] = rigid_point_motion(g[:, :, anchors])
+        block[:, layout.geometry] = rows.reshape(trials, -1, 6)
+        block[:, side] = motion
+        return block
+
+    if layout.device_frame:
+        blocks.append(block_for(slice(0, 3), layout.frame_slice,
+                                device.base_unknown_motion(thetas[:, layout.frame_slice])))
+    if layout.targets:
+        blocks.append(block_for(slice(3, 6), layout.target_slice,
+                                device.platform_unknown_motion(thetas[:, layout.target_slice])))
+    return np.concatenate(blocks, axis=2) if blocks else np.zeros((trials, layout.size, 0))
+
+
+def free_directions_many(model: ForwardModel, thetas: FloatArray, scale: FloatArray
+                         ) -> FloatArray:
+    """:func:`free_directions` of ``T`` iterates ``(T, p, p - g)`` (batched SVD)."""
+    basis = gauge_basis_many(model, thetas)
+    size, gauge = model.layout.size, basis.shape[2]
+    if gauge == 0:
+        return np.broadcast_to(np.eye(size), (len(thetas), size, size)).copy()
+    vt = np.linalg.svd((basis / scale[None, :, None]).swapaxes(1, 2), full_matrices=True)[2]
+    return vt[:, gauge:, :].swapaxes(1, 2)

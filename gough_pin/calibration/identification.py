@@ -17,13 +17,11 @@ the drawing instead of absorbing the noise, so the estimate is never worse than 
 expectation (for a ±14 mm telescope hexapod the unregularized fit is 4x *worse* than the
 drawing).
 
-The solver is a vectorized Gauss-Newton iteration with Levenberg damping (a step that raises
-the cost is retried with :math:`N + \lambda\,\mathrm{diag}(N)`), over all legs and many
-experiments at once.  It stops on the Newton decrement :math:`\delta = g^T N^{-1} g` of the
-dimensionless (chi-square) cost, :math:`\delta \le 10^{-12}(1 + \mathrm{cost})`, a criterion
-that means the same at every scale and conditioning, where an absolute step length in metres
-does not.  A per-leg Levenberg-Marquardt (``scipy.optimize.least_squares``) on the same cost
-is the independent reference.
+The solver is the package's one damped Gauss-Newton
+(:func:`gough_pin.calibration.fit.damped_gauss_newton`: whitened residuals, the prior as
+extra rows, Levenberg damping, the Newton-decrement stopping rule), over all legs and many
+experiments at once (a batch of independent problems).  A per-leg Levenberg-Marquardt
+(``scipy.optimize.least_squares``) on the same cost is the independent reference.
 
 The predicted covariance of the estimate linearizes it in the noise:
 
@@ -34,24 +32,27 @@ the posterior covariance; without a prior, :math:`(J_i^T W_i J_i)^{-1}`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.linalg import block_diag
 from scipy.optimize import least_squares
 
 from gough_pin import closed_form
+from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.jacobian import (
     leg_jacobians,
-    measurement_gradients,
     pose_major_rows,
 )
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
 from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.measurement.covariance import (
+    estimate_covariance,
+    pose_covariances,
+    row_variances,
+)
+from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.measurements import check_plausible_poses
 from gough_pin.platform import Platform
 from gough_pin.pose import FloatArray, rotation_matrices
@@ -60,102 +61,15 @@ from gough_pin.units import format_length
 MIN_POSES = PARAMETERS_PER_LEG
 #: Largest condition number of a leg's parameter Jacobian accepted without a prior.
 MAX_CONDITION = 1e8
-#: The one rule for the defaults relative to the platform: a simulated robot differs from its
-#: drawing by a uniform ``+-p`` on every parameter with ``p`` this fraction of the length
-#: scale (mean home leg length): Daney's 5 mm on his (the bundled) 0.6857 m legs, i.e.
-#: 0.729 % (1.0 mm on a 0.14 m instrument, 20 mm on 2.8 m legs).
-DEFAULT_PERTURBATION_FRACTION = 5e-3 / 0.6857015874739584
-#: Default manufacturing tolerance when the geometry has no ``parameter_std_m``: the std of
-#: that uniform spread, ``p / sqrt(3)`` (0.42 % of the length scale, 2.9 mm on the bundled
-#: platform), so ``calibrate``'s prior is what ``simulate`` draws.
-DEFAULT_PRIOR_FRACTION = DEFAULT_PERTURBATION_FRACTION / np.sqrt(3.0)
-#: An explicit perturbation above this fraction of the stroke (or of the length scale,
-#: :data:`MAX_PERTURBATION_OF_LENGTH`) is refused: anchors moved that far leave the home
-#: readings outside the stroke or the robot unassemblable.
-MAX_PERTURBATION_OF_STROKE = 0.5
-MAX_PERTURBATION_OF_LENGTH = 0.05
-#: Relative Newton-decrement tolerance of the Gauss-Newton iteration (module docstring).
-DECREMENT_TOLERANCE = 1e-12
-#: Below this relative decrement a step that fails to lower the cost is round-off: stop there.
-ROUND_OFF_DECREMENT = 1e-8
 #: Levenberg-Marquardt tolerances just above machine epsilon (MINPACK rejects lower ones).
 _TIGHT = 4 * np.finfo(float).eps
 
 #: The estimators: joint generalized least squares over the 42 parameters with each pose's
 #: 6x6 constraint covariance (default), or Daney's decoupled per-leg fits.
 ESTIMATORS = ("gls", "per-leg")
-#: ``prior_std_m`` value meaning "the geometry's parameter_std_m, else the default".
-FROM_GEOMETRY = "geometry"
-PriorSpec = ArrayLike | None | Literal["geometry"]
-
-
-def default_prior_std(geometry: Geometry) -> FloatArray:
-    """``(42,)`` prior std [m]: the geometry's ``parameter_std_m``, or
-    :data:`DEFAULT_PRIOR_FRACTION` times the length scale."""
-    if geometry.parameter_std_m is not None:
-        return geometry.parameter_std_m.copy()
-    return np.full(N_PARAMETERS, DEFAULT_PRIOR_FRACTION * geometry.length_scale_m)
-
-
-def default_perturbation(geometry: Geometry) -> float:
-    """The default half-width ``p`` [m] of ``simulate``'s uniform parameter perturbation:
-    ``sqrt(3)`` times the geometry's mean ``parameter_std_m`` when it has one, else
-    :data:`DEFAULT_PERTURBATION_FRACTION` of the length scale.  Its std ``p / sqrt(3)`` is
-    :func:`default_prior_std` (exactly, for a uniform tolerance)."""
-    if geometry.parameter_std_m is not None:
-        return float(np.sqrt(3.0) * geometry.parameter_std_m.mean())
-    return DEFAULT_PERTURBATION_FRACTION * geometry.length_scale_m
-
-
-def check_perturbation(geometry: Geometry, perturbation_m: float | None,
-                       explicit_prior: bool = False) -> float:
-    """The perturbation to simulate: the default (:func:`default_perturbation`) for ``None``;
-    an explicit one must be > 0 (0, robots exactly as drawn, only with an ``explicit_prior``:
-    the default prior std is ``perturbation / sqrt(3)``, and a zero std pins every parameter
-    to the drawing) and at most :data:`MAX_PERTURBATION_OF_STROKE` of the stroke
-    and :data:`MAX_PERTURBATION_OF_LENGTH` of the length scale, else a
-    :class:`MeasurementError` that says it in this platform's terms."""
-    default = default_perturbation(geometry)
-    if perturbation_m is None:
-        return default
-    p = float(perturbation_m)
-    explain = (f"--perturbation {format_length(p)} is {p / geometry.length_scale_m:.2%} of this "
-               f"platform's {format_length(geometry.length_scale_m)} legs and "
-               f"{p / geometry.stroke_m:.1%} of its {format_length(geometry.stroke_m)} stroke")
-    if p == 0 and explicit_prior:
-        return p
-    if p == 0:
-        raise MeasurementError(
-            "--perturbation 0: the default prior std is perturbation / sqrt(3) = 0, which pins "
-            "every parameter to the drawing; give --prior-std (a length, or 'none') or a "
-            "perturbation > 0")
-    if not np.isfinite(p) or p < 0:
-        raise MeasurementError(f"--perturbation must be a length > 0 m, got {p}")
-    if p > MAX_PERTURBATION_OF_STROKE * geometry.stroke_m or \
-            p > MAX_PERTURBATION_OF_LENGTH * geometry.length_scale_m:
-        raise MeasurementError(
-            f"{explain}: above {MAX_PERTURBATION_OF_LENGTH:.0%} of the legs or "
-            f"{MAX_PERTURBATION_OF_STROKE:.0%} of the stroke the simulated robots leave the "
-            f"stroke or cannot be assembled; the default here is {format_length(default)} "
-            f"({DEFAULT_PERTURBATION_FRACTION:.2%} of the length scale)")
-    return p
-
-
-def resolve_prior(geometry: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
-    """The prior std ``(42,)`` [m] that ``prior_std_m`` stands for (``None``: no prior)."""
-    if prior_std_m is None:
-        return None
-    if isinstance(prior_std_m, str):
-        if prior_std_m != FROM_GEOMETRY:
-            raise ValueError(f"prior_std_m must be numbers, None or {FROM_GEOMETRY!r}, got "
-                             f"{prior_std_m!r}")
-        return default_prior_std(geometry)
-    std = np.broadcast_to(np.asarray(prior_std_m, dtype=float), (N_PARAMETERS,)).copy()
-    if not np.all(np.isfinite(std)) or np.any(std <= 0):
-        raise MeasurementError(f"prior std must be finite and > 0 m, got min {std.min():g}")
-    return std
-
-
+#: What a fit that does not converge tells the user to do.
+_ADVICE = ("calibrate with the drawing's prior (the default --prior-std), or add poses that "
+           "move every leg in more directions (gough-pin plan)")
 @dataclass(frozen=True)
 class IdentificationResult:
     """Identified geometry and how well it fits.
@@ -256,40 +170,6 @@ def check_identifiable(geometry: Geometry, poses: FloatArray, with_prior: bool =
     return conditions
 
 
-def row_variances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                  readings: FloatArray | None = None) -> FloatArray:
-    r"""``(6, N)`` variances :math:`\sigma_{ij}^2` [m^4] of the constraints :math:`F_{ij}`
-    under the measurement noise, floored at :math:`(10^{-9} L^2)^2` (L the length scale: a
-    nanometre on a metre, far below any instrument) so that noise-free data still gives
-    finite weights, and round-off stays below the weighted residuals' resolution."""
-    grad = measurement_gradients(geometry, poses, readings)
-    variance = np.einsum("knm,m->kn", grad**2, noise.variances())
-    return np.maximum(variance, (1e-9 * geometry.length_scale_m**2) ** 2)
-
-
-def posterior_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                          prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                          ) -> FloatArray:
-    """Predicted covariances ``(6, 7, 7)`` [m²] of the per-leg estimates (module docstring),
-    from the leg equations that ``keep (6, N)`` selects (all by default)."""
-    jac = leg_jacobians(geometry, poses)
-    weights = 1.0 / row_variances(geometry, poses, noise)
-    if keep is not None:
-        weights = weights * keep
-    normal = np.einsum("kni,kn,knj->kij", jac, weights, jac)
-    if prior_std_m is not None:
-        normal = normal + np.stack([np.diag(1.0 / s**2) for s in prior_std_m.reshape(6, 7)])
-    return np.linalg.inv(normal)
-
-
-def predicted_std(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                  prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                  ) -> FloatArray:
-    """Predicted standard deviations ``(42,)`` [m] of the identified parameters."""
-    cov = posterior_covariances(geometry, poses, noise, prior_std_m, keep)
-    return np.sqrt(np.einsum("kii->ki", cov)).ravel()
-
-
 def leg_length_residuals(parameters: FloatArray, poses: FloatArray, readings: FloatArray
                          ) -> FloatArray:
     """``(N, 6)`` residuals ``|P + R b - a| - (L + l)`` [m] of a parameter vector."""
@@ -303,7 +183,7 @@ def identify(
     poses: ArrayLike,
     readings: ArrayLike,
     noise: NoiseModel = PAPER_NOISE,
-    prior_std_m: PriorSpec = FROM_GEOMETRY,
+    prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
     method: str = "gauss-newton",
     keep: np.ndarray | None = None,
     estimator: str = "gls",
@@ -321,7 +201,7 @@ def identify(
     """
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
-    prior = resolve_prior(nominal, prior_std_m)
+    prior = resolve_prior(nominal, prior_std_m).std_m
     check_identifiable(nominal, poses, with_prior=prior is not None)
     if method == "lm":
         if estimator != "per-leg":
@@ -352,16 +232,6 @@ def identify(
         iterations=iterations,
         estimator=estimator,
     )
-
-
-def estimate_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                        prior_std_m: FloatArray | None, keep: np.ndarray | None = None,
-                        estimator: str = "gls") -> FloatArray:
-    """Predicted ``(42, 42)`` covariance of the ``estimator``'s estimate (block diagonal for
-    the per-leg one, whose legs are fitted apart)."""
-    if estimator == "gls":
-        return gls_covariance(geometry, poses, noise, prior_std_m, keep)
-    return block_diag(*posterior_covariances(geometry, poses, noise, prior_std_m, keep))
 
 
 def _leg_residual_and_jacobian(
@@ -438,90 +308,6 @@ def _leg_model(p: FloatArray, rot: FloatArray, positions: FloatArray, readings_t
     return residual, jac
 
 
-def pose_covariances(geometry: Geometry, poses: FloatArray, noise: NoiseModel,
-                     readings: FloatArray | None = None, keep: np.ndarray | None = None
-                     ) -> FloatArray:
-    r"""``(N, 6, 6)`` covariances :math:`V_j = G_j\Sigma_X G_j^T + \sigma_L^2\,\mathrm{diag}(h_j^2)`
-    of the six constraints of each pose: the measured pose enters all six, so its noise
-    correlates them (:math:`G_j`: gradients in the pose, :math:`h_{ij}`: in the reading).
-    A leg equation dropped by ``keep (6, N)`` gets a huge, uncorrelated variance."""
-    grad = measurement_gradients(geometry, poses, readings)  # (6, N, 7)
-    variances = noise.variances()
-    pose_part = grad[:, :, :6].transpose(1, 0, 2)  # (N, 6 legs, 6 pose coordinates)
-    cov = np.einsum("nia,a,nja->nij", pose_part, variances[:6], pose_part)
-    cov += np.einsum("in,ij->nij", grad[:, :, 6] ** 2 * variances[6], np.eye(N_LEGS))
-    floor = (1e-9 * geometry.length_scale_m**2) ** 2
-    cov += floor * np.eye(N_LEGS)
-    if keep is not None:
-        dropped = ~np.asarray(keep, dtype=bool).T  # (N, 6)
-        big = 1e24 * np.abs(np.einsum("nii->ni", cov)).max()
-        cov = np.where(dropped[:, :, None] | dropped[:, None, :], 0.0, cov)
-        cov += np.einsum("ni,ij->nij", dropped * big, np.eye(N_LEGS))
-    return cov
-
-
-def gls_covariance(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE,
-                   prior_std_m: FloatArray | None = None, keep: np.ndarray | None = None
-                   ) -> FloatArray:
-    r"""Predicted ``(42, 42)`` covariance of the joint (GLS) estimate:
-    :math:`(\sum_j J_j^TV_j^{-1}J_j + S^{-2})^{-1}`, cross-leg correlations included."""
-    full = pose_major_rows(leg_jacobians(geometry, poses))  # (N, 6, 42)
-    precision = np.linalg.inv(pose_covariances(geometry, poses, noise, keep=keep))
-    # sum_n J_n^T V_n^-1 J_n as one BLAS product (a three-operand einsum loops over every
-    # index: 8 s for 20 000 poses)
-    normal = full.reshape(-1, N_PARAMETERS).T @ (precision @ full).reshape(-1, N_PARAMETERS)
-    if prior_std_m is not None:
-        normal += np.diag(1.0 / prior_std_m**2)
-    return np.linalg.inv(normal)
-
-
-def _damped_gauss_newton(evaluate: Callable[[FloatArray], tuple[FloatArray, FloatArray,
-                                                                  FloatArray]],
-                         p0: FloatArray, max_iterations: int) -> tuple[FloatArray, int]:
-    """Gauss-Newton with Levenberg damping on independent blocks: ``p0 (T, B, k)``;
-    ``evaluate(p)`` gives the dimensionless cost ``(T, B)``, normal matrices ``(T, B, k, k)``
-    and gradients ``(T, B, k)`` (module docstring for the stopping rule)."""
-    size = p0.shape[-1]
-    p = p0.copy()
-    cost, normal, gradient = evaluate(p)
-    damping = np.zeros(p.shape[:2])
-    converged = np.zeros(p.shape[:2], dtype=bool)
-    at_round_off = np.zeros(p.shape[:2], dtype=bool)
-    decrement = np.full(p.shape[:2], np.inf)
-    for iteration in range(1, max_iterations + 1):
-        diagonal = np.einsum("tkii->tki", normal)
-        damped = normal + (damping[..., None] * diagonal)[..., None] * np.eye(size)
-        try:
-            step = np.linalg.solve(damped, -gradient[..., None])[..., 0]
-        except np.linalg.LinAlgError:
-            raise IdentifiabilityError(
-                "Gauss-Newton met a singular normal matrix: the poses do not identify every "
-                "leg's parameters (calibrate with a prior)") from None
-        undamped = damping == 0
-        decrement = np.where(undamped, -np.einsum("tki,tki->tk", gradient, step), decrement)
-        converged = at_round_off | (undamped & (decrement <= DECREMENT_TOLERANCE * (1.0 + cost)))
-        if converged.all():
-            return p, iteration
-        trial_p = np.where(converged[..., None], p, p + step)
-        trial_cost, trial_normal, trial_gradient = evaluate(trial_p)
-        better = (trial_cost <= cost) & ~converged
-        # a step that cannot lower the cost although at most 1e-8 of it is left to gain:
-        # round-off, not a missing iteration (the parameters are within 1e-4 std)
-        at_round_off |= ~better & ~converged & (decrement <= ROUND_OFF_DECREMENT * (1.0 + cost))
-        p = np.where(better[..., None], trial_p, p)
-        cost = np.where(better, trial_cost, cost)
-        normal = np.where(better[..., None, None], trial_normal, normal)
-        gradient = np.where(better[..., None], trial_gradient, gradient)
-        # Levenberg: shrink the damping after a good step (to zero: pure Gauss-Newton),
-        # grow it after a bad one
-        damping = np.where(better, np.where(damping > 1e-6, damping / 10.0, 0.0),
-                           np.where(converged, damping, np.maximum(10.0 * damping, 1e-4)))
-    worst = float(np.max(decrement / (1.0 + cost)))
-    raise IdentificationError(
-        f"Gauss-Newton did not converge in {max_iterations} iterations (relative Newton "
-        f"decrement {worst:.3g} > {DECREMENT_TOLERANCE:g})")
-
-
 def identify_batch(
     nominal: Geometry,
     poses: FloatArray,
@@ -566,8 +352,8 @@ def identify_batch(
                 precision * deviation
             return cost, normal, gradient
 
-        p, iterations = _damped_gauss_newton(evaluate, p0, max_iterations)
-        return p.reshape(trials, -1), iterations
+        fit = damped_gauss_newton(evaluate, p0, max_iterations, advice=_ADVICE)
+        return fit.x.reshape(trials, -1), fit.iterations
 
     covariances = pose_covariances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6),
                                    keep=None if keep is None else np.tile(keep, (1, trials)))
@@ -588,5 +374,5 @@ def identify_batch(
             flat_precision * deviation
         return cost[:, None], normal[:, None], gradient[:, None]
 
-    p, iterations = _damped_gauss_newton(evaluate_joint, flat_p0, max_iterations)
-    return p.reshape(trials, -1), iterations
+    fit = damped_gauss_newton(evaluate_joint, flat_p0, max_iterations, advice=_ADVICE)
+    return fit.x.reshape(trials, -1), fit.iterations

@@ -71,20 +71,17 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
     from gough_pin.cli import devices as cli_devices
 
     device = cli_devices.device_of(args)
-    counts = range(first, last + 1, step)
-    if device is None:
-        curve = accuracy_curve(platform, counts, candidates=candidates_of(args, platform),
-                               criterion=args.criterion, noise=noise_of(args))
-    else:  # the device plan and the forward-method information's prediction
-        from gough_pin.design.device_accuracy import device_accuracy_curve
-
+    if device is not None:
+        cli_devices.refuse_unsupported(args, "accuracy")
         if args.criterion != "D":
             raise GoughPinError(f"--criterion {args.criterion} is not supported with a "
                                 "measuring device: a device plan is D on the forward-method "
                                 "information; leave it out")
-        curve = device_accuracy_curve(platform, device, counts,
-                                      candidates=candidates_of(args, platform),
-                                      noise=noise_of(args), **cli_devices.forward_options(args))
+    counts = range(first, last + 1, step)
+    options = {} if device is None else cli_devices.forward_options(args)
+    curve = accuracy_curve(platform, counts, candidates=candidates_of(args, platform),
+                           criterion=args.criterion, noise=noise_of(args), device=device,
+                           **options)
     with output_group():
         write_json_atomic(args.out, {"platform": str(platform.source),
                                      "device": None if device is None else device.kind,

@@ -9,18 +9,17 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from gough_pin.calibration.devices import (
     Device,
-    PointsDevice,
-    PoseDevice,
     device_file_path,
+    device_kinds,
     read_device,
     read_encoder_gains,
-    read_targets,
     write_device,
 )
 from gough_pin.calibration.simulation import NoiseModel
@@ -36,23 +35,17 @@ def device_of(args: argparse.Namespace) -> Device | None:
     """The device the options ask for; ``None`` for today's inverse method (pose device in the
     base frame, no encoder gains)."""
     kind = getattr(args, "device", "pose")
-    if kind == "points":
-        if not getattr(args, "targets", None):
-            raise GoughPinError("--device points needs --targets T.yaml (targets: [[x, y, z], "
-                                "...], platform frame, m)")
-        from gough_pin.cli.options import DEFAULT_ANGLE_NOISE_DEG
+    device = device_kinds()[kind].from_cli(getattr(args, "targets", None))
+    from gough_pin.cli.options import DEFAULT_ANGLE_NOISE_DEG
 
-        if getattr(args, "angle_noise_deg", DEFAULT_ANGLE_NOISE_DEG) != DEFAULT_ANGLE_NOISE_DEG:
-            raise GoughPinError("--angle-noise-deg: a points device measures no angles (its "
-                                "rows are target coordinates, with --position-noise); leave "
-                                "it out")
-        return PointsDevice(read_targets(args.targets))
-    if getattr(args, "targets", None):
-        raise GoughPinError("--targets is for --device points")
-    if getattr(args, "targets_known", False):
-        raise GoughPinError("--targets-known is for --device points (a pose device has no "
+    if "rad" not in device.row_units and getattr(
+            args, "angle_noise_deg", DEFAULT_ANGLE_NOISE_DEG) != DEFAULT_ANGLE_NOISE_DEG:
+        raise GoughPinError(f"--angle-noise-deg: a {kind} device measures no angles (its rows "
+                            "are lengths, with --position-noise); leave it out")
+    if getattr(args, "targets_known", False) and not device.platform_unknown_names:
+        raise GoughPinError(f"--targets-known is for --device points (a {kind} device has no "
                             "targets)")
-    return PoseDevice() if uses_forward_method(args) else None
+    return device if uses_forward_method(args) else None
 
 
 def refuse_known_unknowns(args: argparse.Namespace, command: str) -> None:
@@ -85,24 +78,22 @@ DEVICE_UNSUPPORTED: dict[str, tuple[tuple[str, str, object, str], ...]] = {
              ("--n-starts", "n_starts", 40, "a device plan has no sqp method"),
              ("--target-std", "target_std", None, "the sizing predicts the pose instrument's "
               "accuracy; give -n")),
-    "simulate": (("--plot", "plot", None, "the per-parameter plot is drawn for the pose "
-                  "instrument's Monte Carlo only"),
-                 ("--estimator", "estimator", "gls", "a device is fitted by the forward "
-                  "method")),
-    "calibrate": (("--plot", "plot", None, "the residual plot is drawn for the pose "
-                   "instrument only; gough-pin report draws a device's residuals by target"),
-                  ("--estimator", "estimator", "gls", "a device is fitted by the forward "
-                   "method")),
+    "simulate": (("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                  "method"),),
+    "calibrate": (("--estimator", "estimator", "gls", "a device is fitted by the forward "
+                   "method"),),
 }
 
 
 def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
     """Refuse, with one line, an option :data:`DEVICE_UNSUPPORTED` lists for ``command``."""
-    for option, attribute, default, why in DEVICE_UNSUPPORTED.get(command, ()):
+    kind = getattr(args, "device", "pose")
+    own = device_kinds()[kind].cli_unsupported(command)  # the instrument's own refusals
+    for option, attribute, default, why in (*own, *DEVICE_UNSUPPORTED.get(command, ())):
         value = getattr(args, attribute, default)
         if value != default and value is not None and value is not False:
-            frame = " --device-frame unknown" if forward_options(args)[
-                "device_frame_unknown"] else ""
+            frame = " --device-frame unknown" if device_kinds()[kind].has_frame and \
+                forward_options(args)["device_frame_unknown"] else ""
             raise GoughPinError(f"{option} is not supported with a measuring device "
                                 f"(--device {getattr(args, 'device', 'pose')}{frame}): {why}; "
                                 "leave it out")
@@ -112,8 +103,8 @@ def forward_options(args: argparse.Namespace) -> dict[str, bool]:
     """Which unknowns the forward method estimates: the device frame (default: unknown for a
     points device, known for a pose device), the targets, the encoder gains."""
     frame = getattr(args, "device_frame", None)
-    unknown = frame == "unknown" if frame is not None else getattr(args, "device", "pose") \
-        == "points"
+    unknown = frame == "unknown" if frame is not None else device_kinds()[
+        getattr(args, "device", "pose")].base_unknown_by_default
     return {"device_frame_unknown": unknown,
             "targets_unknown": not getattr(args, "targets_known", False),
             "encoder_gains": bool(getattr(args, "encoder_gains", False))}
@@ -139,32 +130,27 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         too_good_warning,
         validated_forward_identify,
     )
-    from gough_pin.device_measurements import read_points_rows
     from gough_pin.errors import PoorFitError
-    from gough_pin.measurements import read_measurement_rows
     from gough_pin.urdf import write_urdf
 
     files = calibration_files(args.out)
     from gough_pin.csv_table import parse_units
-    from gough_pin.sheet import check_kinds, drift_check, drift_check_points, fitted_rows
+    from gough_pin.sheet import check_kinds, fitted_rows
 
     units = parse_units(getattr(args, "units", None))
     _check_device_rows(args, device)
-    if isinstance(device, PointsDevice):
-        table = read_points_rows(args.measurements, device.n_targets, platform.geometry, units)
-        readings, rows = table.values[:, :6], table.values[:, 6:]
-    else:
-        table = read_measurement_rows(args.measurements, units=units)
-        rows, readings = table.values[:, :6], table.values[:, 6:]
+    # the instrument reads its own CSV; the device comes back bound to the rows (stations)
+    readings, rows, table, device = device.read_rows(args.measurements, platform.geometry,
+                                                     units)
     kinds = table.text["kind"]
     drift = None
     file_lines = np.asarray(table.lines)
     if kinds is not None:  # an operator sheet's run: check the repeats, fit each pose once
         kinds = check_kinds(kinds, table.lines, f"measurement file {args.measurements}")
-        check = drift_check_points if isinstance(device, PointsDevice) else drift_check
-        drift = check(rows, readings, kinds, table.lines, noise)
+        drift = device.drift_check(rows, readings, kinds, table.lines, noise)
         keep = fitted_rows(kinds, len(kinds))
         rows, readings, file_lines = rows[keep], readings[keep], file_lines[keep]
+        device = device.take(keep)
     fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
     from gough_pin import resources
     from gough_pin.cli.options import announce_long_fit
@@ -179,23 +165,25 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     gof = checks.fit
     p_value = gof.p_value
     poor = checks.refused
-    check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements)
+    check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements,
+                      labels=device.take(fit_rows).row_labels)
     warnings = []
     too_good = too_good_warning(gof.chi2, gof.dof)
     if too_good:
         warnings.append(too_good)
     used = len(fit_rows) - len(checks.removed)
+    records = "poses" if device.records_are_poses else f"{device.record_noun}s"
     lines = [f"forward-method calibration ({device.kind} device, "
-             f"{used} poses, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
+             f"{used} {records}, {len(fit.theta)} unknowns, gauge {fit.gauge_dimension}, "
              f"rank {fit.rank}): residual rms {format_length(fit.residual_rms)}, chi2 "
              f"{gof.chi2:.4g} for {gof.dof:.1f} degrees of freedom (data and prior; "
              f"{gof.effective_parameters:.1f} effective parameters, p = {p_value:.2g}), "
              f"{fit.iterations} iterations"]
     if checks.removed:
         listed = ", ".join(f"line {row_line(g, first_line)}" for g in checks.removed)
-        lines.append(f"outlier {'shots' if device.kind == 'points' else 'poses'} removed: "
-                     f"{listed}")
-        warnings.append(f"{len(checks.removed)} pose(s) removed as outliers: {listed}")
+        lines.append(f"outlier {device.record_noun}s removed: {listed}")
+        warnings.append(f"{len(checks.removed)} {device.record_noun}(s) removed as outliers: "
+                        f"{listed}")
     if fit.model.layout.gains:
         lines.append("encoder gains [ppm]: " + ", ".join(f"{1e6 * g:.0f}" for g in fit.gains))
     for weak in fit.weak:
@@ -206,30 +194,33 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
             + ": the drawing or the data is wrong")
     holdout = {}
     if len(held_rows):
-        model = ForwardModel(platform.geometry, fit.device, fit.model.layout, "closed-form")
-        drawing = model.initial_vector()
-        if model.layout.targets:
-            drawing[model.layout.target_slice] = device.targets_m.reshape(-1)
+        from gough_pin.calibration.device_experiments import drawing_vector
+
+        labels = device.take(held_rows).row_labels
+        model = ForwardModel(platform.geometry, fit.device.with_row_labels(labels),
+                             fit.model.layout, "closed-form")
+        drawing = drawing_vector(model, device.take(held_rows))
         guess = np.tile(platform.geometry.home_pose, (len(held_rows), 1))
         measured = rows[held_rows]
-        calibrated = fit.predict(readings[held_rows], guess)
+        calibrated = fit.predict(readings[held_rows], guess, labels=labels)
         before = model.predict(drawing, readings[held_rows], guess)[0]
         after = fit.model.residuals(measured, calibrated)
         drawn = fit.model.residuals(measured, before)
         # each row type in its own unit: a pose device's rotation rows (rad) are never
         # averaged with its position rows (m)
-        position = slice(0, 3) if device.kind == "pose" else slice(None)
+        units_of_rows = np.array(device.row_units)
+        position, angle = units_of_rows == "m", units_of_rows == "rad"
         error_after = float(np.sqrt(np.mean(after[:, position] ** 2)))
         error_before = float(np.sqrt(np.mean(drawn[:, position] ** 2)))
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
-        what = "position " if device.kind == "pose" else ""
-        text = (f"held-out {len(held_rows)} poses: rms {what}prediction error "
+        what = "position " if angle.any() else ""
+        text = (f"held-out {len(held_rows)} {records}: rms {what}prediction error "
                 f"{format_length(error_after)} (the drawing, in the fitted frame: "
                 f"{format_length(error_before)})")
-        if device.kind == "pose":
-            angle_after = float(np.sqrt(np.mean(after[:, 3:] ** 2)))
-            angle_before = float(np.sqrt(np.mean(drawn[:, 3:] ** 2)))
+        if angle.any():
+            angle_after = float(np.sqrt(np.mean(after[:, angle] ** 2)))
+            angle_before = float(np.sqrt(np.mean(drawn[:, angle] ** 2)))
             holdout.update(rms_angle_after_rad=angle_after, rms_angle_drawing_rad=angle_before)
             text += (f"; rms orientation error {1e6 * angle_after:.4g} urad (the drawing: "
                      f"{1e6 * angle_before:.4g} urad)")
@@ -275,10 +266,27 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         write_device(fit.device, device_path, comment=f"from {args.measurements}",
                      encoder_gains=fit.gains)
         user_files = write_user_files(platform, fit.geometry, files)
+        if getattr(args, "plot", None):
+            _plot_residuals(args.plot, fit, device, readings, rows, checks, first_line,
+                            held_rows, lines[0])
     print("\n".join(lines))
     print(f"wrote {args.out} (+ {files['side file'].name}), {files['calibrated geometry']}, "
-          f"{device_path.name} and {files['report']}{user_files}")
+          f"{device_path.name} and {files['report']}{user_files}"
+          + (f" and {args.plot}" if getattr(args, "plot", None) else ""))
     return 0
+
+
+def _plot_residuals(path: str, fit: object, device: Device, readings: FloatArray,
+                    rows: FloatArray, checks: object, first_line: list[int],
+                    held_rows: FloatArray, title: str) -> None:
+    """``calibrate --plot`` for any instrument: residuals in each row unit and whitened."""
+    from gough_pin.calibration.device_figures import plot_device_residuals
+
+    residuals = fit.model.residuals(rows, fit.predict(readings))
+    plot_device_residuals(path, residuals, fit.linearized.residual, device.columns,
+                          device.row_units, first_line, removed=checks.removed,
+                          held_out=[int(r) for r in held_rows],
+                          title=title.split(":")[0])
 
 
 def calibration_files(out: str) -> dict[str, Path]:
@@ -317,10 +325,9 @@ def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
     from gough_pin.calibration.forward_model import ParameterLayout
 
     options = forward_options(args)
-    unknowns = ParameterLayout(n_targets=device.n_targets, gains=options["encoder_gains"],
-                               device_frame=options["device_frame_unknown"],
-                               targets=options["targets_unknown"] and device.n_targets > 0
-                               ).size
+    unknowns = ParameterLayout.for_device(device, options["encoder_gains"],
+                                          options["device_frame_unknown"],
+                                          options["targets_unknown"]).size
     count = resources.count_data_rows(args.measurements)
     resources.check_fits(
         f"--measurements {args.measurements} ({count:,} poses, {device.kind} device)", count,
@@ -338,7 +345,7 @@ def minimum_device_poses(unknowns: int, rows_per_pose: int) -> int:
 
 
 def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_prior: bool,
-                      source: str) -> None:
+                      source: str, labels: object = None) -> None:
     """Refuse a forward-method calibration the data cannot carry (README, Limits):
 
     * fewer distinct poses (reading vectors) than :func:`minimum_device_poses`: whatever the
@@ -353,7 +360,10 @@ def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_
     unknowns = len(fit.theta) - fit.gauge_dimension
     rows = fit.model.device.rows
     scale = platform.geometry.stroke_m
-    distinct = int(np.unique(np.round(readings / scale, 9), axis=0).shape[0])
+    keys = np.round(readings / scale, 9)
+    if labels is not None:  # a ballbar: the same readings at another station is another row
+        keys = np.column_stack([keys, np.asarray(labels, dtype=float)])
+    distinct = int(np.unique(keys, axis=0).shape[0])
     needed = minimum_device_poses(unknowns, rows)
     if distinct < needed:
         raise IdentifiabilityError(
@@ -377,8 +387,6 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
     from gough_pin.csv_table import SI
 
     units = SI if units is None else units
-    from gough_pin.device_measurements import write_points_csv
-    from gough_pin.measurements import write_measurements_csv
     from gough_pin.prediction import predict_poses
 
     path = device_file_path(model_path)
@@ -386,12 +394,13 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
         return False
     device = read_device(path)
     # the robot goes where the true strokes (1 + gain) x reading take it; the device sees that
-    rows = device.measure(predict_poses(platform, readings * (1 + read_encoder_gains(path))))
-    if isinstance(device, PointsDevice):
-        write_points_csv(out, readings, rows, units=units)
-    else:
-        write_measurements_csv(out, rows, readings, units=units)
-    print(f"predicted the {device.kind} device's view of {len(rows)} reading sets with "
+    poses = predict_poses(platform, readings * (1 + read_encoder_gains(path)))
+    count = len(readings)
+    index, labels = device.experiment_labels(count)  # a ballbar: at every station
+    device = device.with_row_labels(labels)
+    rows = device.measure(poses[index])
+    device.write_rows(out, readings[index], rows, units=units)
+    print(f"predicted the {device.kind} device's view of {count} reading sets with "
           f"{platform.source} and {path.name}; wrote {out}")
     return True
 
@@ -400,7 +409,7 @@ def uses_forward_method(args: argparse.Namespace) -> bool:
     """Whether the options ask for the forward method (a device other than the base-frame
     pose, or encoder gains), before any file is read."""
     options = forward_options(args)
-    return getattr(args, "device", "pose") == "points" or options["device_frame_unknown"] \
+    return getattr(args, "device", "pose") != "pose" or options["device_frame_unknown"] \
         or options["encoder_gains"]
 
 
@@ -435,8 +444,6 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         perturbed_truth,
         simulate_measurements,
     )
-    from gough_pin.device_measurements import write_points_csv
-    from gough_pin.measurements import write_measurements_csv
 
     held = device_holdout_poses(platform, args.seed)
     options = forward_options(args)
@@ -468,9 +475,11 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             readings, measured = simulate_device_sheet(truth, sheet, noise, rng,
                                                        getattr(args, "drift", 0.0))
             kinds = sheet.kinds
-        else:
+        else:  # the plan's records (a ballbar: every pose at every station)
+            index, labels = device.experiment_labels(len(poses))
+            truth = replace(truth, device=truth.device.with_row_labels(labels))
             readings, measured = simulate_measurements(
-                truth, platform.inverse_kinematics(poses), poses, noise, rng)
+                truth, platform.inverse_kinematics(poses)[index], poses[index], noise, rng)
         truth_files = {"geometry": str(truth_path), "device": true_device_path(truth_path)}
         report["simulated_measurements"] = {"csv": str(args.measurements_out), **truth_files}
     with output_group():
@@ -479,15 +488,17 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             truth.geometry.to_yaml(truth_files["geometry"])
             write_device(truth.device, truth_files["device"], comment="simulated truth",
                          encoder_gains=truth.gains)
-            if isinstance(device, PointsDevice):
-                write_points_csv(args.measurements_out, readings, measured, kinds)
-            else:
-                write_measurements_csv(args.measurements_out, measured, readings, kinds)
+            truth.device.write_rows(args.measurements_out, readings, measured, kinds)
+        if getattr(args, "plot", None):
+            from gough_pin.calibration.device_figures import plot_device_monte_carlo
+
+            plot_device_monte_carlo(result, device.kind, args.plot)
     print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {len(poses)} poses: mean "
           f"|parameter error| {format_length(result.before_mean)} before, "
           f"{format_length(result.after_mean)} after (in the truth's gauge); held-out "
           f"prediction error {format_length(result.holdout_mean)} (drawing: "
           f"{format_length(float(result.holdout_before_m.mean()))})")
     print(f"wrote {args.out}" + (f" and {args.measurements_out}" if args.measurements_out
-                                 else ""))
+                                 else "") + (f" and {args.plot}" if getattr(args, "plot", None)
+                                             else ""))
     return 0

@@ -17,15 +17,20 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.accuracy import AccuracyPrediction, predict_accuracy
-from gough_pin.calibration.identification import default_prior_std
+from gough_pin.calibration.accuracy import (
+    AccuracyPrediction,
+    accuracy_from_covariance,
+    predict_accuracy,
+)
 from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.planner import Candidates, make_candidates, plan, with_vertices
 from gough_pin.errors import DesignError
-from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.geometry import N_PARAMETERS, PARAMETERS_PER_LEG
+from gough_pin.measurement.prior import default_prior_std
 from gough_pin.platform import Platform
 from gough_pin.progress import progress
 
@@ -54,23 +59,67 @@ def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
     return predict_accuracy(platform, result.poses, noise, default_prior_std(platform.geometry))
 
 
+def _predict_device(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
+                    criterion: str, noise: NoiseModel, device: Any, options: dict[str, bool]
+                    ) -> AccuracyPrediction | None:
+    """:func:`_predict` for a measuring device: its D-optimal plan, the forward fit's
+    linearised covariance at the drawing (:func:`~gough_pin.design.device_information.
+    device_covariance`), its 42 geometric parameters (in the gauge convention of
+    :mod:`gough_pin.calibration.gauge`) mapped to pose errors over the workspace; ``None``
+    when N poses are too few for the device's unknowns.  ``options``: which unknowns the
+    forward fit estimates (``encoder_gains``, ``device_frame_unknown``, ``targets_unknown``)."""
+    from gough_pin.design.device_information import DeviceRows, device_covariance, device_model
+
+    try:
+        result = plan(platform, n, candidates=pool, criterion=criterion,
+                      allow_repeats=allow_repeats, continuous_certificate=False,
+                      device=device, noise=noise, **options)
+    except DesignError:  # too few poses for this device's unknowns
+        return None
+    rows = DeviceRows(device_model(platform.geometry, device, **options), noise)
+    covariance = device_covariance(rows, result.poses)[:N_PARAMETERS, :N_PARAMETERS]
+    return accuracy_from_covariance(platform, covariance, int(result.poses.shape[0]))
+
+
 def accuracy_curve(platform: Platform, counts: Sequence[int],
                    candidates: str | Candidates = "corners",
                    criterion: str = "D", noise: NoiseModel = PAPER_NOISE,
-                   show_progress: bool | None = None) -> AccuracyCurve:
+                   show_progress: bool | None = None, device: Any = None,
+                   encoder_gains: bool = False, device_frame_unknown: bool = True,
+                   targets_unknown: bool = True) -> AccuracyCurve:
     """Predicted accuracy for each N in ``counts``, without and with repeats (module
-    docstring); N beyond the candidate count is skipped for distinct poses."""
+    docstring); N beyond the candidate count is skipped for distinct poses.  ``device``: a
+    measuring instrument (:mod:`gough_pin.calibration.devices`), planned and predicted by the
+    forward method (D criterion) with the unknowns the other options name; N too few for its
+    unknowns is skipped."""
+    if device is not None and criterion != "D":
+        raise DesignError(f"criterion {criterion} is not supported with a measuring device: a "
+                          "device plan is D on the forward-method information")
     pool = candidates if isinstance(candidates, Candidates) else make_candidates(platform,
                                                                                candidates)
     largest = max(counts, default=0)
     if isinstance(candidates, str) and candidates == "corners" and pool.poses.shape[0] < largest:
         pool = with_vertices(platform, pool, largest, 0, pool.stroke_margin)
+    options = {"encoder_gains": encoder_gains, "device_frame_unknown": device_frame_unknown,
+               "targets_unknown": targets_unknown}
+
+    def at(n: int, allow_repeats: bool) -> AccuracyPrediction | None:
+        if device is None:
+            return _predict(platform, pool, n, allow_repeats, criterion, noise)
+        return _predict_device(platform, pool, n, allow_repeats, criterion, noise, device,
+                               options)
+
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
                       enabled=show_progress):
         if n <= pool.poses.shape[0]:
-            distinct.append(_predict(platform, pool, n, False, criterion, noise))
-        repeats.append(_predict(platform, pool, n, True, criterion, noise))
+            distinct.append(at(n, False))
+        repeats.append(at(n, True))
+    distinct = [item for item in distinct if item is not None]
+    repeats = [item for item in repeats if item is not None]
+    if not repeats:
+        raise DesignError(f"no N in {list(counts)} is enough for the {device.kind} device's "
+                          "unknowns: give larger --counts")
     return AccuracyCurve(distinct=distinct, repeats=repeats)
 
 
