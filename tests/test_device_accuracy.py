@@ -1,5 +1,6 @@
 """The predicted accuracy of a device calibration (design/device_information.py,
-design/sizing.py) against the spread of real forward-method fits, and ``accuracy`` / ``compare`` with ``--device``."""
+design/sizing.py) against the spread of real forward-method fits, and ``accuracy`` /
+``compare`` with ``--device``."""
 
 from __future__ import annotations
 
