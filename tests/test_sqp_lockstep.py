@@ -111,3 +111,17 @@ def test_continuous_detmax_is_feasible_and_its_log_det_recomputes(name):
     assert (signs > 0).all()
     assert result.log_det == pytest.approx(logdets.sum(), abs=1e-8)
     assert result.history[-1] >= result.history[0] - 1e-9
+
+
+def test_patience_continues_daneys_detmax_and_never_loses_log_det():
+    """Patience 1 is Daney's stopping rule; more patience runs the same iterations first (same
+    seeded starts), then more, each of which can only keep or raise the criterion."""
+    platform = _platform("paired_3_6")
+    kwargs = dict(criterion="D", seed=2, n_starts=4, max_iterations=12, show_progress=False)
+    daney = continuous_detmax(platform, 9, patience=1, **kwargs)
+    patient = continuous_detmax(platform, 9, patience=3, **kwargs)
+    assert patient.iterations >= daney.iterations
+    assert patient.history[:len(daney.history)] == pytest.approx(daney.history, abs=1e-9)
+    assert all(b >= a - 1e-9 for a, b in zip(patient.history, patient.history[1:]))
+    assert patient.log_det >= daney.log_det - 1e-9
+    assert platform.is_feasible(patient.poses).all()

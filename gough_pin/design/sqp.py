@@ -41,6 +41,12 @@ from gough_pin.progress import progress
 #: them at -61.6 ... -61.0 in 13 s (batched gradients; main: 20 s).
 SQP_STARTS_FRACTION = 1
 SQP_STARTS_MIN = 4
+#: DETMAX stops after this many consecutive additions that are removed again (Daney: 1; each
+#: retry draws fresh starts).  Measured (N = 18, D, seeds 0-4, mean final log det vs main's
+#: patience 1): default platform -60.96 vs -61.94, small_instrument -175.88 vs -179.60,
+#: octahedral_y_up 87.12 vs 86.77; patience 1 with the lockstep search alone was 2.1 lower on
+#: the default platform (one seed stopped at -70.5).
+SQP_PATIENCE = 2
 #: Forward-difference step of the SQP gradients (dimensionless pose units), all six
 #: neighbours evaluated in one batched call (several times faster than SLSQP's own
 #: finite differences, one pose per call).
@@ -258,6 +264,7 @@ def continuous_detmax(
     n_starts: int = 40,
     max_iterations: int = 100,
     show_progress: bool | None = None,
+    patience: int = SQP_PATIENCE,
 ) -> ContinuousDesign:
     """Daney's DETMAX with SQP additions (module docstring)."""
     criterion = check_criterion(criterion)
@@ -281,7 +288,7 @@ def continuous_detmax(
         return start_blocks[block][row * n_starts:(row + 1) * n_starts]
     information = _information(platform, poses)
     history = [log_det(information)]
-    iterations = 0
+    iterations = rejected = 0
     for iterations in progress(range(1, max_iterations + 1), "SQP DETMAX", total=max_iterations,
                                enabled=show_progress):
         starts = starts_of(iterations)
@@ -295,7 +302,11 @@ def continuous_detmax(
         poses = np.delete(enlarged, removed, axis=0)
         history.append(log_det(information))
         if removed == n:  # the pose just added is the one removed
-            break
+            rejected += 1
+            if rejected >= patience:  # Daney's rule is patience 1
+                break
+        else:
+            rejected = 0
     value = float(criterion_values(information[None], n, criterion)[0])
     return ContinuousDesign(poses=poses, criterion=criterion, value=value,
                             log_det=log_det(information), iterations=iterations,
