@@ -42,7 +42,7 @@ class CandidateGenerator:
             (``argument`` is ``None`` for a generator without one).
         argument: the argument's placeholder (``"K"``), ``None`` when it takes none.
         parse_argument: turns the text after ``:`` into the argument; raises ``ValueError``
-            with what is wrong.
+            saying what the argument needs (``"needs an integer K"``).
         feasible_by_construction: its poses are feasible already; otherwise the planner
             drops the infeasible ones (saying how many) as for a file of poses.
     """
@@ -136,7 +136,7 @@ def parse_term(text: str, spec: str | None = None) -> SpecTerm:
     try:
         argument = generator.parse_argument(raw) if generator.parse_argument else raw
     except ValueError as exc:
-        raise DesignError(f"candidates {generator.usage!r}: {exc}, got {token!r}{where}"
+        raise DesignError(f"candidates {generator.usage!r} {exc}, got {token!r}{where}"
                           ) from None
     return SpecTerm(name, argument, token)
 
@@ -167,9 +167,9 @@ def _positive_integer(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
-        raise ValueError(f"K must be an integer, not {text!r}") from None
+        raise ValueError("needs an integer K") from None
     if value < 1:
-        raise ValueError(f"K must be >= 1, not {value}")
+        raise ValueError("needs K >= 1")
     return value
 
 
