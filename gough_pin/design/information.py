@@ -34,9 +34,6 @@ from gough_pin.pose import FloatArray
 
 #: Candidates per chunk in the batched variance function (bounds the temporary memory).
 CHUNK = 20000
-#: Candidate sets up to this size keep their outer products (294 floats a candidate: 11 MB at
-#: 5000) so that an information matrix is one matrix-vector product.
-OUTERS_MAX = 5000
 
 
 def log_det(information: FloatArray) -> float:
@@ -231,22 +228,10 @@ class CandidateSet(BlockFactorSet):
         index = np.asarray(indices, dtype=int)
         return CandidateSet(self.poses[index], self.rows[index])
 
-    @cached_property
-    def _flat_outers(self) -> FloatArray:
-        """``(K, 6 * 7 * 7)`` the per-leg outer products :math:`g_{ki}g_{ki}^T`, flattened."""
-        return np.einsum("kia,kib->kiab", self.rows, self.rows).reshape(self.size, -1)
-
     def information(self, weights: FloatArray) -> FloatArray:
-        """Per-leg information matrices ``(6, 7, 7)`` of weights ``(K,)`` (or counts): one
-        matrix-vector product with the stored outer products up to :data:`OUTERS_MAX`
-        candidates (the relaxation solvers call this tens of times per solve), else one
-        batched product of the weighted rows."""
-        w = np.asarray(weights, dtype=float)
-        if self.size <= OUTERS_MAX:
-            return (w @ self._flat_outers).reshape(self.rows.shape[1], self.rows.shape[2],
-                                                   self.rows.shape[2])
+        """Per-leg information matrices ``(6, 7, 7)`` of weights ``(K,)`` (or counts)."""
         legs = self.legs
-        return (legs * w[None, :, None]).transpose(0, 2, 1) @ legs
+        return (legs * np.asarray(weights, dtype=float)[None, :, None]).transpose(0, 2, 1) @ legs
 
     def information_of(self, indices: np.ndarray) -> FloatArray:
         """Per-leg information ``(6, 7, 7)`` of an exact design (candidate indices, repeats ok)."""
