@@ -74,6 +74,17 @@ NOT_ENUMERATED = {
 }
 
 
+#: The setups whose measurements and model are their own (the others share the pose's).
+FORWARD_SETUPS = ("points", "pose/unknown-frame", "ballbar")
+
+
+def plan_size(instrument: str, base: int = 12) -> int:
+    """Poses of a plan: a ballbar reads one distance a record (2 stations), so its 51
+    unknowns (39 gauge-free; 45 with the encoder gains) need at least 23 poses; the others
+    take ``base``."""
+    return base + 14 if instrument == "ballbar" else base
+
+
 @dataclass
 class Context:
     """The input files every case reads (made once, lazily)."""
@@ -119,11 +130,39 @@ class Context:
     def targets2(self) -> str:
         return self.targets_file("targets2.yaml", 0.5)
 
+    def ballbar_file(self, name: str, shift: float) -> str:
+        """A ballbar sized to the base geometry: 2 table balls at half the base radius, the
+        platform ball off the platform centre; every ball moved by ``shift`` x the length
+        (the same fixture drawn again)."""
+        import gough_pin
+
+        g = gough_pin.load_platform(str(BASE_GEOMETRY)).geometry
+        radius = 0.5 * float(np.linalg.norm(g.base_anchors[:, :2], axis=1).mean())
+        base_z = float(g.base_anchors[:, 2].mean()) + 0.05 * self.length
+        move = shift * self.length
+        path = self.folder / name
+        path.write_text(yaml.safe_dump({
+            "device": "ballbar",
+            "platform_ball": [(0.1 + shift) * self.length, -0.05 * self.length,
+                              0.08 * self.length],
+            "stations": [[float(radius * np.cos(a) + move), float(radius * np.sin(a)),
+                          base_z - move] for a in np.radians([20.0, 150.0])]}))
+        return str(path)
+
+    @cached_property
+    def ballbar(self) -> str:
+        return self.ballbar_file("ballbar.yaml", 0.0)
+
+    @cached_property
+    def ballbar2(self) -> str:
+        return self.ballbar_file("ballbar2.yaml", 2e-3)
+
     def instrument_args(self, instrument: str) -> list[str]:
         return {"pose/per-leg": ["--estimator", "per-leg"], "pose/gls": ["--estimator", "gls"],
                 "pose": [], "any": [], "pose/unknown-frame": ["--device", "pose", "--device-frame",
                                                    "unknown"],
-                "points": ["--device", "points", "--targets", self.targets]}[instrument]
+                "points": ["--device", "points", "--targets", self.targets],
+                "ballbar": ["--device", "ballbar", "--targets", self.ballbar]}[instrument]
 
     def device_args(self, instrument: str) -> list[str]:
         """The instrument's options without --estimator (for fixture commands)."""
@@ -133,12 +172,13 @@ class Context:
     def plan(self, instrument: str) -> str:
         path = self.folder / f"plan_{instrument.replace('/', '_')}.json"
         if not path.exists():
-            self.must(["plan", "--urdf", str(BASE_GEOMETRY), "-n", "12", "--candidates",
-                       "random:40", *self.instrument_args(instrument), "--out", str(path)])
+            self.must(["plan", "--urdf", str(BASE_GEOMETRY), "-n", str(plan_size(instrument)),
+                       "--candidates", "random:40", *self.instrument_args(instrument),
+                       "--out", str(path)])
         return str(path)
 
     def measurements(self, instrument: str, seed: int = 0) -> str:
-        kind = instrument if instrument in ("points", "pose/unknown-frame") else "pose"
+        kind = instrument if instrument in FORWARD_SETUPS else "pose"
         path = self.folder / f"meas_{kind.replace('/', '_')}_{seed}.csv"
         if not path.exists():
             self.must(["simulate", "--urdf", str(BASE_GEOMETRY), "--plan",
@@ -149,7 +189,7 @@ class Context:
         return str(path)
 
     def model(self, instrument: str, seed: int = 0) -> str:
-        kind = instrument if instrument in ("points", "pose/unknown-frame") else "pose"
+        kind = instrument if instrument in FORWARD_SETUPS else "pose"
         path = self.folder / f"model_{kind.replace('/', '_')}_{seed}.urdf"
         if not path.exists():
             self.must(["calibrate", "--urdf", str(BASE_GEOMETRY), "--measurements",
@@ -201,8 +241,9 @@ def base_command(ctx: Context, command: str, instrument: str, d: Path) -> list[s
     """The small run each option is changed on."""
     platform = ["--urdf", str(BASE_GEOMETRY)]
     inst = ctx.instrument_args(instrument)
+    n = str(plan_size(instrument, 10))
     if command == "plan":
-        return ["plan", *platform, "-n", "10", "--candidates", "random:40", *inst,
+        return ["plan", *platform, "-n", n, "--candidates", "random:40", *inst,
                 "--out", f"{d}/out.json"]
     if command == "simulate":
         return ["simulate", *platform, "--plan", ctx.plan(instrument), "--trials", "3", *inst,
@@ -211,10 +252,11 @@ def base_command(ctx: Context, command: str, instrument: str, d: Path) -> list[s
         return ["calibrate", *platform, "--measurements", ctx.measurements(instrument), *inst,
                 "--out", f"{d}/out.urdf"]
     if command == "accuracy":
-        return ["accuracy", *platform, "--counts", "10:14:4", "--candidates", "random:40",
+        counts = "24:28:4" if instrument == "ballbar" else "10:14:4"
+        return ["accuracy", *platform, "--counts", counts, "--candidates", "random:40",
                 *inst, "--out", f"{d}/out.json"]
     if command == "compare":
-        return ["compare", *platform, "-n", "10", "--candidates", "random:40", "--trials", "3",
+        return ["compare", *platform, "-n", n, "--candidates", "random:40", "--trials", "3",
                 "--methods", "random,detmax", *inst, "--out", f"{d}/out.json"]
     if command == "predict":
         return ["predict", "--model", ctx.model(instrument), "--readings", ctx.readings(0),
@@ -240,12 +282,12 @@ def base_command(ctx: Context, command: str, instrument: str, d: Path) -> list[s
 #: base's value.
 CHANGES: dict[str, Any] = {
     "--urdf": str(OTHER_GEOMETRY),
-    "-n": "11",
+    "-n": {"ballbar": "25", "*": "11"},
     "--candidates": "random:30",
     "--units": "mm,deg",
     "--target-std": lambda c, i: str(0.05 * c.length),
     "--position-noise": "5e-5", "--angle-noise-deg": "0.05", "--reading-noise": "5e-5",
-    "--targets": lambda c, i: c.targets2,
+    "--targets": lambda c, i: c.ballbar2 if i == "ballbar" else c.targets2,
     "--device-frame": {"pose/unknown-frame": "known", "points": "known", "*": "unknown"},
     "--information": {"pose/gls": "per-leg", "*": "joint"},
     "--stroke-margin": "0.05",
@@ -270,7 +312,7 @@ CHANGES: dict[str, Any] = {
     "--holdout": "3",
     "calibrate --plan": lambda c, i: c.plan(i),
     "simulate --plan": lambda c, i: c.plan("pose/per-leg" if i == "pose/gls" else "pose/gls"),
-    "--counts": "10:18:8",
+    "--counts": {"ballbar": "24:32:8", "*": "10:18:8"},
     "--methods": "random,convex",
     "--model": lambda c, i: c.model(i, seed=1),
     "--readings": lambda c, i: c.readings(1),
@@ -286,9 +328,11 @@ CHANGES: dict[str, Any] = {
 
 #: Options that can only act in a setting the base does not have: these arguments go into
 #: both runs (the base so set, and the base so set with the option changed).
-SETTINGS: dict[str, list[tuple[str, str]]] = {
-    # repeats act when the candidates are few for N: without them the plan is refused
-    "--allow-repeats": [("-n", "20"), ("--candidates", "random:12")],
+SETTINGS: dict[str, Any] = {
+    # repeats act when the candidates are few for N: without them the plan is refused (a
+    # ballbar: enough candidates that all of them identify its 39 gauge-free unknowns)
+    "--allow-repeats": {"ballbar": [("-n", "30"), ("--candidates", "random:24")],
+                        "*": [("-n", "20"), ("--candidates", "random:12")]},
 }
 
 #: The fast subset (run without -m slow): plan on the joint information, the options issue 16
@@ -307,7 +351,7 @@ def _parser_options() -> dict[str, list[argparse.Action]]:
 #: How each instrument of the registry is run by these tests (a new kind needs a line here and
 #: in Context.instrument_args).
 INSTRUMENT_SETUPS = {"pose": ("pose/per-leg", "pose/gls", "pose/unknown-frame"),
-                     "points": ("points",)}
+                     "points": ("points",), "ballbar": ("ballbar",)}
 
 
 def instruments_of(command: str, options: list[str]) -> list[str]:
@@ -438,7 +482,9 @@ def test_every_option_changes_the_result_or_is_refused(ctx, tmp_path, command, i
     d.mkdir()
     argv = base_command(ctx, command, instrument, d)
     if option in SETTINGS:  # the base in the setting where the option can act
-        for name, value in SETTINGS[option]:
+        setting = SETTINGS[option]
+        setting = setting.get(instrument, setting["*"]) if isinstance(setting, dict) else setting
+        for name, value in setting:
             other = next(a for a in _parser_options()[command] if name in a.option_strings)
             argv = with_option(argv, [name, value], other)
         set_base = tmp_path / "set_base"

@@ -84,6 +84,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if device is not None:
         from gough_pin.design.device_compare import compare_device_methods
 
+        cli_devices.refuse_unsupported(args, "compare")  # e.g. a ballbar's --device-frame
         cli_devices.refuse_known_unknowns(args, "compare")
         rows = compare_device_methods(
             platform, device, cli_devices.device_holdout_poses(platform, args.seed), args.n,
