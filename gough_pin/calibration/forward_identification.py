@@ -34,7 +34,7 @@ from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions, free_directions_many, gauge_basis
 from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.errors import IdentifiabilityError, MeasurementError
+from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
 from gough_pin.geometry import Geometry
 from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
@@ -245,7 +245,11 @@ class ForwardBatch:
             if not closed[t]:
                 continue
             predicted = model.device_at(thetas[t]).measure(poses[t])
-            jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
+            try:
+                jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
+            except GeometryError:  # an iterate off the feasible geometries (its home pose
+                closed[t] = False  # infeasible): rejected as a step that does not close
+                continue
             residual = model.residuals(self.measured[t], predicted)
             whitening = measurement_whitening(model, reading_jac, self.noise)
             r[t] = np.einsum("nij,nj->ni", whitening, residual).reshape(-1)
