@@ -195,6 +195,11 @@ def cmd_command(args: argparse.Namespace) -> int:
         worst = float(position_std[keep].max())
         notes.append(f"predicted RMS position error {format_length(worst)} at worst (x3 for a "
                      "k = 3 bound)")
+    elif report is not None and report.get("device"):  # a forward-method report (e.g. a
+        # ballbar): its geometry covariance is in a gauge the device cannot see
+        notes.append(f"no predicted accuracy (the model's report is a forward-method "
+                     f"calibration with a {report['device']} device: it holds no 42-parameter "
+                     "covariance of the base-frame pose)")
     else:
         notes.append("no predicted accuracy (the model has no calibration report with a "
                      "parameter covariance beside it)")
