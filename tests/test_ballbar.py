@@ -501,3 +501,54 @@ def test_accuracy_with_a_ballbar(tmp_path, capsys):
                  str(tmp_path / "small.json")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "plan at least 20 poses" in err[0]
+
+
+def test_command_with_a_ballbar_calibrated_model_and_the_units_refusal(tmp_path, capsys):
+    """`command --model` of a ballbar calibration (another hexapod): the readings are the
+    calibrated geometry's leg lengths |P + R b_i - a_i| - offset_i, written out here; the
+    model's report has no pose covariance, said in the note; --correction (the inverse
+    method's nominal) is one line, exit 2.  And the measurements read in the wrong units
+    (--units mm on metres) end as the poor-fit diagnosis naming the units, one line, nothing
+    written (no iterate's infeasible geometry leaks out as an error)."""
+    name = "telescope"
+    geometry = HEXAPODS[name]()
+    platform = gough_pin.Platform.from_geometry(geometry)
+    urdf = ["--urdf", str(geometry_file(name))]
+    bar = _ballbar_file(tmp_path, geometry)
+    device = ["--device", "ballbar", "--targets", str(bar)]
+    plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
+    assert main(["plan", *urdf, "-n", "26", *device, "--out", str(plan_file)]) == 0
+    assert main(["simulate", *urdf, "--plan", str(plan_file), *device, "--trials", "2",
+                 "--out", str(tmp_path / "r.json"), "--measurements-out", str(measured)]) == 0
+    model = tmp_path / "cal.urdf"
+    assert main(["calibrate", *urdf, "--measurements", str(measured), *device, "--out",
+                 str(model)]) == 0
+    fitted = gough_pin.Geometry.from_yaml(tmp_path / "cal.yaml")
+    poses = random_feasible_poses(gough_pin.Platform.from_geometry(fitted), 5, seed=3)
+    poses_csv = tmp_path / "poses.csv"
+    poses_csv.write_text("x,y,z,q1,q2,q3\n" + "\n".join(
+        ",".join(repr(float(v)) for v in p) for p in poses) + "\n")
+    capsys.readouterr()
+    out = tmp_path / "cmd.csv"
+    assert main(["command", "--model", str(model), "--poses", str(poses_csv), "--out",
+                 str(out)]) == 0
+    assert "forward-method calibration with a ballbar device" in capsys.readouterr().out
+    text = [line.split(",") for line in out.read_text().splitlines()]
+    columns = text[0]
+    values = np.array([[float(v) for v in row] for row in text[1:]])
+    readings = values[:, [columns.index(c) for c in READING_COLUMNS]]
+    rot = rotation_matrices(poses[:, 3:])
+    expected = np.array([[np.linalg.norm(p[:3] + r @ fitted.platform_anchors[i]
+                                         - fitted.base_anchors[i]) - fitted.leg_offsets[i]
+                          for i in range(6)] for p, r in zip(poses, rot)])
+    assert np.abs(readings - expected).max() < 1e-9 * geometry.length_scale_m
+    assert main(["command", "--model", str(model), "--poses", str(poses_csv), "--correction",
+                 "--out", str(tmp_path / "c2.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--correction" in err[0]
+    wrong = tmp_path / "wrong.urdf"
+    assert main(["calibrate", *urdf, "--measurements", str(measured), *device, "--units",
+                 "mm,deg", "--out", str(wrong)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "wrong units" in err[0] and "<geometry>" not in err[0], err
+    assert not wrong.exists()
