@@ -60,13 +60,14 @@ def _predict(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
 
 
 def _predict_device(platform: Platform, pool: Candidates, n: int, allow_repeats: bool,
-                    criterion: str, noise: NoiseModel, device: Any, options: dict[str, bool]
-                    ) -> AccuracyPrediction | None:
+                    criterion: str, noise: NoiseModel, device: Any, options: dict[str, bool],
+                    refusals: list[str]) -> AccuracyPrediction | None:
     """:func:`_predict` for a measuring device: its D-optimal plan, the forward fit's
     linearised covariance at the drawing (:func:`~gough_pin.design.device_information.
     device_covariance`), its 42 geometric parameters (in the gauge convention of
     :mod:`gough_pin.calibration.gauge`) mapped to pose errors over the workspace; ``None``
-    when N poses are too few for the device's unknowns.  ``options``: which unknowns the
+    when N poses are too few for the device's unknowns (the planner's reason appended to
+    ``refusals``).  ``options``: which unknowns the
     forward fit estimates (``encoder_gains``, ``device_frame_unknown``, ``targets_unknown``)."""
     from gough_pin.design.device_information import DeviceRows, device_covariance, device_model
 
@@ -74,7 +75,8 @@ def _predict_device(platform: Platform, pool: Candidates, n: int, allow_repeats:
         result = plan(platform, n, candidates=pool, criterion=criterion,
                       allow_repeats=allow_repeats, continuous_certificate=False,
                       device=device, noise=noise, **options)
-    except DesignError:  # too few poses for this device's unknowns
+    except DesignError as exc:  # too few poses for this device's unknowns
+        refusals.append(str(exc))
         return None
     rows = DeviceRows(device_model(platform.geometry, device, **options), noise)
     covariance = device_covariance(rows, result.poses)[:N_PARAMETERS, :N_PARAMETERS]
@@ -103,11 +105,13 @@ def accuracy_curve(platform: Platform, counts: Sequence[int],
     options = {"encoder_gains": encoder_gains, "device_frame_unknown": device_frame_unknown,
                "targets_unknown": targets_unknown}
 
+    refusals: list[str] = []  # why a device plan of N poses was refused
+
     def at(n: int, allow_repeats: bool) -> AccuracyPrediction | None:
         if device is None:
             return _predict(platform, pool, n, allow_repeats, criterion, noise)
         return _predict_device(platform, pool, n, allow_repeats, criterion, noise, device,
-                               options)
+                               options, refusals)
 
     distinct, repeats = [], []
     for n in progress(list(counts), "accuracy against N", total=len(counts),
@@ -119,7 +123,8 @@ def accuracy_curve(platform: Platform, counts: Sequence[int],
     repeats = [item for item in repeats if item is not None]
     if not repeats:
         raise DesignError(f"no N in {list(counts)} is enough for the {device.kind} device's "
-                          "unknowns: give larger --counts")
+                          f"unknowns ({refusals[-1] if refusals else 'every plan refused'}): "
+                          "give larger --counts")
     return AccuracyCurve(distinct=distinct, repeats=repeats)
 
 
