@@ -552,3 +552,19 @@ def test_command_with_a_ballbar_calibrated_model_and_the_units_refusal(tmp_path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "wrong units" in err[0] and "<geometry>" not in err[0], err
     assert not wrong.exists()
+
+
+def test_the_plan_summary_counts_the_ballbars_unknowns(tmp_path, capsys):
+    """`plan --device ballbar`: the continuous-workspace line gives the optimum's maximum
+    variance as the gauge-free unknowns 42 + 3 S + 3 - 12 (not the 42 of the pose
+    instrument), and does not suggest --prove-bound (refused for a device)."""
+    geometry = HEXAPODS["telescope"]()
+    bar = _ballbar_file(tmp_path, geometry, stations=2)
+    assert main(["plan", "--urdf", str(geometry_file("telescope")), "-n", "24", "--device",
+                 "ballbar", "--targets", str(bar), "--candidates", "random:60",
+                 "--out", str(tmp_path / "p.json")]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if "continuous" in x)
+    assert f"({42 + 3 * 2 + 3 - 12} at the optimum)" in line and "--prove-bound" not in line
+    assert main(["plan", "--urdf", str(geometry_file("telescope")), "-n", "24", "--device",
+                 "ballbar", "--targets", str(bar), "--candidates", "random:60",
+                 "--prove-bound", "1", "--out", str(tmp_path / "q.json")]) == 2

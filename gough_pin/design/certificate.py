@@ -79,10 +79,14 @@ class Certificate:
         return {key: value if isinstance(value, bool) else float(value)
                 for key, value in asdict(self).items()}
 
-    def continuous_summary(self) -> str:
+    def continuous_summary(self, parameters: int = 42, provable: bool = True) -> str:
         """One line on the continuous workspace: the proven bound (with ``>=``) when there is
-        one, the local search's value as an estimate (never with ``>=``) otherwise."""
-        found = (f"max variance found {self.continuous_max_variance:.4g} (42 at the optimum)"
+        one, the local search's value as an estimate (never with ``>=``) otherwise.
+        ``parameters``: the unknowns p (the maximum variance at the optimum; a device's
+        gauge-free unknowns); ``provable``: whether ``plan --prove-bound`` can prove one (not
+        for a measuring device's information)."""
+        found = (f"max variance found {self.continuous_max_variance:.4g} ({parameters} at the "
+                 "optimum)"
                  if np.isfinite(self.continuous_max_variance) else "")
         if self.continuous_bound_proven:
             return (f"over the continuous workspace: max variance <= "
@@ -92,7 +96,8 @@ class Certificate:
                     + found)
         return (f"over the continuous workspace: {found} by a local search, plan D-efficiency "
                 f"estimate {self.continuous_efficiency_estimate:.4f} (an estimate, not a "
-                "bound: plan --prove-bound SECONDS proves one)")
+                + ("bound: plan --prove-bound SECONDS proves one)" if provable else
+                   "bound; no proven bound for a measuring device's information)"))
 
 
 def variance_function(candidates: BlockFactorSet, weights: FloatArray) -> FloatArray:

@@ -193,6 +193,8 @@ class Plan:
             ``parameter_std_m`` or the default tolerance), under the paper's noise.
         relaxation_solver: which solver produced the relaxation (and the certificate's
             weights), e.g. after a fallback from the dedicated solver to cvxpy.
+        device_kind: the measuring device planned for ("" for the pose instrument's
+            inverse-method information).
     """
 
     poses: FloatArray
@@ -209,6 +211,7 @@ class Plan:
     history: list[float] = field(default_factory=list)
     identifiability: IdentifiabilityReport | None = None
     relaxation_solver: str = ""
+    device_kind: str = ""
 
     @property
     def n(self) -> int:
@@ -274,7 +277,8 @@ class Plan:
                          + (f", {self.relaxation_solver}" if self.relaxation_solver else "")
                          + ")")
             if np.isfinite(c.continuous_max_variance) or c.continuous_bound_proven:
-                lines.append("  " + c.continuous_summary())
+                parameters = round(c.efficiency_bound * c.max_variance)  # p / max d * max d
+                lines.append("  " + c.continuous_summary(parameters, not self.device_kind))
         if self.identifiability is not None:
             lines.append("  " + self.identifiability.summary().replace("\n", "\n  "))
         return "\n".join(lines)
@@ -445,7 +449,7 @@ def _plan_device(platform: Platform, n: int,
                 candidate_indices=indices, weights=relaxation.weights,
                 observability=observability(stacked, n), certificate=certificate,
                 method=method, criterion=criterion, seed=seed, candidates=pool,
-                seconds=seconds,
+                seconds=seconds, device_kind=device.kind,
                 relaxation_solver=f"{device.kind} device information ({rows.factors.shape[1]} "
                 f"rows per pose, {p} gauge-free unknowns; multiplicative, KW-certified)")
 
