@@ -512,7 +512,6 @@ def test_command_with_a_ballbar_calibrated_model_and_the_units_refusal(tmp_path,
     written (no iterate's infeasible geometry leaks out as an error)."""
     name = "telescope"
     geometry = HEXAPODS[name]()
-    platform = gough_pin.Platform.from_geometry(geometry)
     urdf = ["--urdf", str(geometry_file(name))]
     bar = _ballbar_file(tmp_path, geometry)
     device = ["--device", "ballbar", "--targets", str(bar)]
