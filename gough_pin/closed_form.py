@@ -125,3 +125,15 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
                 step[..., 3:]).max() <= 1e-15:
             break
     return poses, residual
+
+
+def inverse_jacobian_many(poses: FloatArray, base_anchors: FloatArray,
+                          platform_anchors: FloatArray) -> FloatArray:
+    """:func:`inverse_jacobian` of ``T`` robots at once: poses ``(T, n, 6)``, anchors
+    ``(T, 6, 3)`` -> ``(T, n, 6, 6)`` (rows :math:`[u_i^T, ((R b_i) \\times u_i)^T]`)."""
+    trials, n = poses.shape[:2]
+    rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+    rotated = np.einsum("tnij,tkj->tnki", rot, platform_anchors)  # (T, n, 6, 3)
+    legs = rotated + poses[:, :, None, :3] - base_anchors[:, None]
+    units = legs / np.linalg.norm(legs, axis=3, keepdims=True)
+    return np.concatenate([units, np.cross(rotated, units)], axis=3)

@@ -9,7 +9,7 @@ encoder gains, goes to :math:`X = FK_{true}((1 + \gamma) L_c)`; the encoders rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -20,8 +20,8 @@ from gough_pin.calibration.forward_identification import (
     ForwardEstimates,
     forward_identify_many,
 )
-from gough_pin.calibration.forward_model import ForwardModel
-from gough_pin.calibration.gauge import align
+from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel
+from gough_pin.calibration.gauge import align, align_many
 from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
@@ -198,13 +198,13 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                                      noise, encoder_gains=encoder_gains,
                                      prior_std_m=prior, target_std_m=target_std,
                                      platform_jacobian="closed-form")
+        scores = _score_trials(nominal, device, fits, truths, held, holdout_poses,
+                               held_labels)
         for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
-            scores = _score_trial(nominal, device, fits, k, truths[k], held, holdout_poses,
-                                  held_labels)
-            if scores is None:
+            if scores[k] is None:
                 failed += 1
                 continue
-            for column, value in zip((before, after, holdout, holdout_before), scores):
+            for column, value in zip((before, after, holdout, holdout_before), scores[k]):
                 column.append(value)
     check_failures(failed, trials, "device Monte Carlo",
                    f"a simulated rig cannot reach the commanded readings (perturbation "
@@ -245,6 +245,70 @@ def _score_trial(nominal: Geometry, device: Device, fits: ForwardEstimates, k: i
             float(np.abs(aligned[:42] - truth_theta[:42]).mean()),
             float(_prediction_error(device, predicted, real).mean()),
             float(_prediction_error(device, predicted_before, real).mean()))
+
+
+def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
+                  truths: list[DeviceTruth], held: FloatArray, holdout_poses: FloatArray,
+                  held_labels: object = None
+                  ) -> list[tuple[float, float, float, float] | None]:
+    """:func:`_score_trial` of every trial at once: the held-out forward kinematics of all
+    true rigs, of all calibrations and of the drawing (one batched Newton each, the drawing's
+    shared by all trials), the gauge alignment of all estimates (:func:`align_many`); only the
+    device's own calls run per trial."""
+    trials = len(truths)
+    length = nominal.length_scale_m
+    truth_parameters = np.array([t.geometry.parameter_vector() for t in truths])
+    truth_gains = np.array([t.gains for t in truths])
+    truth_scales = np.array([t.geometry.length_scale_m for t in truths])
+    real_poses, real_residual = closed_form.forward_kinematics_many(
+        truth_parameters, held[None] * (1.0 + truth_gains)[:, None], holdout_poses, length)
+    reached_all = np.isfinite(real_residual) & (real_residual < 1e-9 * truth_scales[:, None])
+    layout = fits.model.layout
+    thetas = fits.theta_folded
+    fit_gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
+    fit_poses, fit_residual = closed_form.forward_kinematics_many(
+        thetas[:, layout.geometry], held[None] * (1.0 + fit_gains)[:, None], holdout_poses,
+        length)
+    drawing_poses, drawing_residual = closed_form.forward_kinematics_many(
+        nominal.parameter_vector()[None], held, holdout_poses, length)
+    scores: list[tuple[float, float, float, float] | None] = [None] * trials
+    kept, estimates, references, partial = [], [], [], {}
+    for k, truth in enumerate(truths):
+        reached = reached_all[k]
+        if not fits.converged[k] or not reached.any():
+            continue
+        if np.any(fit_residual[k, reached] > FK_TOLERANCE * length) or np.any(
+                drawing_residual[0, reached] > FK_TOLERANCE * length):
+            continue  # a calibration (or the drawing) that cannot reach a held-out record
+        try:
+            reached_labels = _take(held_labels, reached)
+            real = truth.device.with_row_labels(reached_labels).measure(real_poses[k][reached])
+            model = fits.models[k]
+            if reached_labels is not None:
+                model = replace(model, device=model.device.with_row_labels(reached_labels))
+            predicted = model.device_at(thetas[k]).measure(fit_poses[k][reached])
+            fitted = fits.models[k].device_at(thetas[k])
+            drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
+                                   fits.model.layout, "closed-form")
+            start = drawing_vector(drawing, device)
+            predicted_before = drawing.device_at(start).measure(drawing_poses[0][reached])
+            truth_theta = _truth_vector(fits.model, truth)
+        except GoughPinError:
+            continue
+        kept.append(k)
+        estimates.append(fits.theta[k])
+        references.append(truth_theta)
+        partial[k] = (
+            float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
+            float(_prediction_error(device, predicted, real).mean()),
+            float(_prediction_error(device, predicted_before, real).mean()))
+    if kept:
+        aligned = align_many(fits.model, np.array(estimates), np.array(references))
+        for k, theta, reference in zip(kept, aligned, references):
+            before_k, holdout_k, holdout_before_k = partial[k]
+            scores[k] = (before_k, float(np.abs(theta[:42] - reference[:42]).mean()),
+                         holdout_k, holdout_before_k)
+    return scores
 
 
 def _take(labels: object, rows: np.ndarray) -> object:

@@ -210,12 +210,19 @@ class ForwardBatch:
         self.row_weights = row_weights  # (T, n m)
 
     def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
+        """Each problem's iterate with its base-side perturbation folded into its device (the
+        last answer is kept: :meth:`evaluate` and :meth:`retract` fold the same iterate)."""
+        cached = getattr(self, "_folded_cache", None)
+        if cached is not None and cached[0].shape == x.shape and np.array_equal(cached[0], x):
+            return cached[1].copy(), cached[2]
         thetas, models = [], []
         for theta, model in zip(x, self.models):
             theta, model = _fold_frame(theta, model)
             thetas.append(theta)
             models.append(model)
-        return np.array(thetas), models
+        result = np.array(thetas)
+        self._folded_cache = (np.array(x, copy=True), result, models)
+        return result.copy(), models
 
     def bases(self, thetas: FloatArray, models: list[ForwardModel]) -> FloatArray:
         """The scaled gauge-free directions ``(T, p, f)``."""
@@ -234,32 +241,67 @@ class ForwardBatch:
         closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
         return poses, closed
 
+    def whitened(self, thetas: FloatArray, models: list[ForwardModel], poses: FloatArray,
+                 closed: np.ndarray) -> tuple[FloatArray, FloatArray]:
+        r"""Whitened residuals ``(T, n m)`` and Jacobians ``(T, n m, p)`` of every problem
+        (zero for one whose forward kinematics did not close), batched over problems and
+        poses: :math:`dy/d\theta = -V J_X \partial h/\partial\theta` (the device's view
+        :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}` by stacked solves) plus
+        the device's own columns; whitening :math:`W = L^{-1}` of
+        :math:`\Sigma = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
+        (:func:`measurement_whitening`).  Only the device calls (each problem its own fitted
+        device frame) run per problem."""
+        trials, n = poses.shape[:2]
+        model = models[0]
+        layout = model.layout
+        poses = np.where(closed[:, None, None], poses, self.guess)  # finite placeholders
+        g = thetas[:, layout.geometry].reshape(trials, 6, 7)
+        inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
+        twist = np.linalg.inv(inverse)  # (T, n, 6, 6): leg rates -> platform twist
+        closure = model.closure_jacobian_many(thetas, poses, self.readings)
+        m = model.rows
+        views = np.empty((trials, n, m, 6))
+        own = np.empty((trials, n, m, layout.size - closure.shape[3]))
+        residual = np.empty((trials, n, m))
+        for t, problem in enumerate(models):
+            device = problem.device_at(thetas[t])
+            views[t] = device.twist_jacobian(poses[t])
+            columns = []
+            if layout.device_frame:
+                columns.append(device.base_unknown_jacobian(poses[t]))
+            if layout.targets:
+                columns.append(device.platform_unknown_jacobian(poses[t]))
+            if columns:
+                own[t] = np.concatenate(columns, axis=2)
+            residual[t] = problem.residuals(self.measured[t], device.measure(poses[t]))
+        view_twist = views @ twist  # (T, n, m, 6)
+        gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
+        reading_jac = view_twist * (1.0 + gains)[:, None, None, :]
+        variances = self.noise.variances()
+        base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
+        covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
+        whitening = np.linalg.inv(np.linalg.cholesky(covariance))  # (T, n, m, m)
+        jac = np.concatenate([-(view_twist @ closure), own], axis=3)  # (T, n, m, p)
+        r = (whitening @ residual[..., None])[..., 0].reshape(trials, n * m)
+        a = (whitening @ jac).reshape(trials, n * m, -1)
+        r[~closed] = 0.0
+        a[~closed] = 0.0
+        return r, a
+
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
         basis = self.bases(thetas, models)
-        rows = self.row_weights.shape[1]
-        r = np.zeros((len(x), rows))
-        a = np.zeros((len(x), rows, basis.shape[1]))
-        for t, model in enumerate(models):
-            if not closed[t]:
-                continue
-            predicted = model.device_at(thetas[t]).measure(poses[t])
-            jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
-            residual = model.residuals(self.measured[t], predicted)
-            whitening = measurement_whitening(model, reading_jac, self.noise)
-            r[t] = np.einsum("nij,nj->ni", whitening, residual).reshape(-1)
-            a[t] = np.einsum("nij,njp->nip", whitening, jac).reshape(rows, -1)
+        r, a = self.whitened(thetas, models, poses, closed)
         r *= self.row_weights
         a *= self.row_weights[..., None]
-        # small products over the stacked problems: einsum's own loops (a threaded BLAS on
-        # matrices this small is slower, and pathologically so on a loaded machine)
-        reduced = -np.einsum("tnp,tpf->tnf", a, basis)  # residual = y - yhat: -dyhat/dtheta
+        # stacked products (one small matrix product per problem)
+        reduced = -(a @ basis)  # residual = y - yhat: -dyhat/dtheta
         prior_r = self.prior_rows * (thetas - self.prior_mean)
         prior_reduced = self.prior_rows[None, :, None] * basis
-        normal = np.einsum("tnf,tng->tfg", reduced, reduced) + np.einsum(
-            "tpf,tpg->tfg", prior_reduced, prior_reduced)
-        gradient = np.einsum("tnf,tn->tf", reduced, r) + np.einsum(
+        normal = reduced.swapaxes(1, 2) @ reduced + prior_reduced.swapaxes(1, 2) @ \
+            prior_reduced
+        gradient = (reduced.swapaxes(1, 2) @ r[..., None])[..., 0] + np.einsum(
             "tpf,tp->tf", prior_reduced, prior_r)
         cost = np.where(closed, (r * r).sum(1) + (prior_r * prior_r).sum(1), np.inf)
         return cost, normal, gradient

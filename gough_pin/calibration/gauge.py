@@ -90,31 +90,40 @@ def free_directions(model: ForwardModel, theta: FloatArray, scale: FloatArray) -
 
 def align(model: ForwardModel, theta: FloatArray, reference: FloatArray) -> FloatArray:
     """``theta`` moved along its gauge to be closest to ``reference`` in the geometry, frame
-    and target coordinates (Gauss-Newton on the 0-12 gauge twists): the same robot and
-    device, described in the reference's frames."""
+    and target coordinates: the same robot and device, described in the reference's frames
+    (:func:`align_many` of one)."""
+    return align_many(model, np.asarray(theta, dtype=float)[None],
+                      np.asarray(reference, dtype=float)[None])[0]
+
+
+def align_many(model: ForwardModel, thetas: FloatArray, references: FloatArray,
+               max_iterations: int = 20) -> FloatArray:
+    r""":func:`align` of ``T`` estimates ``(T, p)`` to their references at once: Gauss-Newton
+    on the gauge motions :math:`G` minimising :math:`\lVert \theta \cdot G - \theta_{ref}
+    \rVert^2`, each step :math:`\delta` from the stacked normal equations of the analytic
+    gauge directions at the current point (:func:`gauge_basis_many`; the motions are a group
+    action, so the current point moved by :math:`\exp(\delta)` is the next one), until the
+    step is below 1e-14."""
     kinds = int(model.layout.device_frame) + int(model.layout.targets)
-    if kinds == 0:
-        return theta.copy()
-    twists = np.zeros(6 * kinds)
-
-    def moved(t: FloatArray) -> FloatArray:
-        base = t[:6] if model.layout.device_frame else None
-        platform = (t[6:] if model.layout.device_frame else t[:6]) if model.layout.targets \
-            else None
-        return _moved(model, theta, base, platform)
-
-    for _ in range(10):
-        current = moved(twists)
-        jac = np.empty((len(theta), len(twists)))
-        for k in range(len(twists)):
-            e = np.zeros(len(twists))
-            e[k] = GAUGE_STEP
-            jac[:, k] = (moved(twists + e) - moved(twists - e)) / (2 * GAUGE_STEP)
-        step = np.linalg.lstsq(jac, reference - current, rcond=None)[0]
-        twists += step
-        if np.abs(step).max() < 1e-14:
+    current = np.array(thetas, dtype=float)
+    if kinds == 0 or len(current) == 0:
+        return current
+    references = np.asarray(references, dtype=float)
+    active = np.ones(len(current), dtype=bool)
+    for _ in range(max_iterations):
+        basis = gauge_basis_many(model, current[active])  # (A, p, g)
+        normal = basis.swapaxes(1, 2) @ basis
+        rhs = (basis.swapaxes(1, 2) @ (references[active] - current[active])[..., None])
+        steps = np.linalg.solve(normal, rhs)[..., 0]
+        for t, step in zip(np.flatnonzero(active), steps):
+            base = step[:6] if model.layout.device_frame else None
+            platform = (step[6:] if model.layout.device_frame else step[:6]) \
+                if model.layout.targets else None
+            current[t] = _moved(model, current[t], base, platform)
+        active[np.flatnonzero(active)[np.abs(steps).max(axis=1) < 1e-14]] = False
+        if not active.any():
             break
-    return moved(twists)
+    return current
 
 
 def gauge_basis_many(model: ForwardModel, thetas: FloatArray) -> FloatArray:
