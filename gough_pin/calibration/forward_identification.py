@@ -242,9 +242,10 @@ class ForwardBatch:
         return poses, closed
 
     def whitened(self, thetas: FloatArray, models: list[ForwardModel], poses: FloatArray,
-                 closed: np.ndarray) -> tuple[FloatArray, FloatArray]:
-        r"""Whitened residuals ``(T, n m)`` and Jacobians ``(T, n m, p)`` of every problem
-        (zero for one whose forward kinematics did not close), batched over problems and
+                 closed: np.ndarray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""Whitened residuals ``(T, n, m)`` (zero for a problem whose forward kinematics did
+        not close), the whitening ``(T, n, m, m)`` and the Jacobians of the prediction
+        ``(T, n, m, p)`` of every problem, batched over problems and
         poses: :math:`dy/d\theta = -V J_X \partial h/\partial\theta` (the device's view
         :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}` by stacked solves) plus
         the device's own columns; whitening :math:`W = L^{-1}` of
@@ -282,28 +283,31 @@ class ForwardBatch:
         covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
         whitening = np.linalg.inv(np.linalg.cholesky(covariance))  # (T, n, m, m)
         jac = np.concatenate([-(view_twist @ closure), own], axis=3)  # (T, n, m, p)
-        r = (whitening @ residual[..., None])[..., 0].reshape(trials, n * m)
-        a = (whitening @ jac).reshape(trials, n * m, -1)
+        r = (whitening @ residual[..., None])[..., 0]
         r[~closed] = 0.0
-        a[~closed] = 0.0
-        return r, a
+        return r, whitening, jac
 
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
         basis = self.bases(thetas, models)
-        r, a = self.whitened(thetas, models, poses, closed)
-        r *= self.row_weights
-        a *= self.row_weights[..., None]
-        # stacked products (one small matrix product per problem)
-        reduced = -(a @ basis)  # residual = y - yhat: -dyhat/dtheta
+        r, whitening, jac = self.whitened(thetas, models, poses, closed)
+        trials, n, m = r.shape
+        weights = self.row_weights.reshape(trials, n, m)
+        # the reduced Jacobian and its normal matrix pose by pose: products of (m x p) by
+        # (p x f) matrices, each far below a threaded BLAS's threshold (a threaded product
+        # of these sizes is slower, pathologically so on a loaded machine)
+        reduced = -(whitening @ (jac @ basis[:, None])) * weights[..., None]  # (T, n, m, f)
+        reduced[~closed] = 0.0
+        r = r * weights
         prior_r = self.prior_rows * (thetas - self.prior_mean)
         prior_reduced = self.prior_rows[None, :, None] * basis
-        normal = reduced.swapaxes(1, 2) @ reduced + prior_reduced.swapaxes(1, 2) @ \
+        transposed = reduced.swapaxes(2, 3)
+        normal = (transposed @ reduced).sum(axis=1) + prior_reduced.swapaxes(1, 2) @ \
             prior_reduced
-        gradient = (reduced.swapaxes(1, 2) @ r[..., None])[..., 0] + np.einsum(
+        gradient = (transposed @ r[..., None])[..., 0].sum(axis=1) + np.einsum(
             "tpf,tp->tf", prior_reduced, prior_r)
-        cost = np.where(closed, (r * r).sum(1) + (prior_r * prior_r).sum(1), np.inf)
+        cost = np.where(closed, (r * r).sum((1, 2)) + (prior_r * prior_r).sum(1), np.inf)
         return cost, normal, gradient
 
     def retract(self, x: FloatArray, step: FloatArray) -> FloatArray:
