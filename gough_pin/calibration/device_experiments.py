@@ -25,7 +25,7 @@ from gough_pin.calibration.gauge import align, align_many
 from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
-from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
 from gough_pin.measurement.prior import PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
@@ -110,6 +110,100 @@ def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: Floa
     return readings, measured
 
 
+def truth_geometries(nominal: Geometry, parameters: FloatArray) -> list[Geometry | None]:
+    """:meth:`Geometry.with_parameters` of ``T`` parameter vectors ``(T, 42)`` at once (the
+    new homes by one batched Newton): the same geometries, to the forward kinematics'
+    round-off (``None`` where it would raise)."""
+    parameters = np.asarray(parameters, dtype=float).reshape(-1, 42)
+    base_axes, platform_axes = nominal.neutral_axes()
+    target = closed_form.readings(nominal.home_pose[None], nominal.base_anchors,
+                                  nominal.platform_anchors, nominal.leg_offsets)
+    homes = closed_form.forward_kinematics_many(parameters, target, nominal.home_pose[None],
+                                                nominal.length_scale_m)[0][:, 0]
+    geometries: list[Geometry | None] = []
+    for per_leg, home in zip(parameters.reshape(-1, N_LEGS, 7), homes):
+        try:
+            geometries.append(replace(
+                nominal, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
+                leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
+                platform_cone_axes=platform_axes, home_pose=home))
+        except GoughPinError:  # what with_parameters would raise: that rig is no geometry
+            geometries.append(None)
+    return geometries
+
+
+def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
+                     gain_error: float, commanded: FloatArray, poses: FloatArray,
+                     noise: NoiseModel, rng: np.random.Generator, trials: int
+                     ) -> tuple[list[DeviceTruth], list[FloatArray], list[FloatArray], int]:
+    """``trials`` simulated experiments, exactly as ``trials`` calls of
+    :func:`perturbed_truth` and :func:`simulate_measurements` in turn (the same random
+    stream; a rig that cannot reach the commanded readings is counted and draws no noise),
+    but batched: the rigs and their noise are drawn ahead assuming every rig reaches its
+    poses, the true homes and the true poses of all rigs solved by one batched Newton each;
+    at the first rig that does not reach them the generator is put back to where that
+    rig's noise would have been drawn and the rigs after it are drawn again.
+
+    Returns the truths, readings ``(n, 6)`` and device rows ``(n, m)`` of the rigs that
+    reached their poses, and how many did not."""
+    truths: list[DeviceTruth] = []
+    readings: list[FloatArray] = []
+    measured: list[FloatArray] = []
+    failed = 0
+    remaining = trials
+    amplitudes = np.where(np.array(device.row_units) == "rad", noise.angle_rad,
+                          noise.position_m)
+    row_shape = (len(commanded), device.rows)
+    while remaining > 0:
+        drawn = []  # per rig: parameters, gains, device, state before its noise, noise
+        for _ in range(remaining):  # the rigs ahead, in the seed's order (perturbed_truth)
+            parameters = nominal.parameter_vector() + rng.uniform(
+                -perturbation_m, perturbation_m, N_PARAMETERS)
+            after_parameters = rng.bit_generator.state
+            gains = rng.uniform(-gain_error, gain_error, N_LEGS) if gain_error > 0 \
+                else np.zeros(N_LEGS)
+            try:
+                true_device = device.perturbed(rng, perturbation_m,
+                                               tracker_frame(nominal, rng))
+            except GoughPinError:  # perturbed_truth raises: counted, no noise drawn
+                drawn.append((parameters, after_parameters, gains, None, None, None, None))
+                continue
+            before_noise = rng.bit_generator.state
+            row_noise = noise.sample(rng, row_shape, 1.0)
+            reading_noise = noise.sample(rng, commanded.shape, noise.reading_m)
+            drawn.append((parameters, after_parameters, gains, true_device, before_noise,
+                          row_noise, reading_noise))
+        parameters = np.array([d[0] for d in drawn])
+        gains = np.array([d[2] for d in drawn])
+        geometries = truth_geometries(nominal, parameters)
+        scales = np.array([np.nan if g is None else g.length_scale_m for g in geometries])
+        true, residual = closed_form.forward_kinematics_many(
+            parameters, commanded[None] * (1.0 + gains)[:, None], poses,
+            nominal.length_scale_m)
+        reached = np.all(np.isfinite(residual) & (residual < 1e-9 * scales[:, None]), axis=1)
+        done = len(drawn)
+        for k, (_, after_parameters, rig_gains, true_device, before_noise, row_noise,
+                reading_noise) in enumerate(drawn):
+            if geometries[k] is None:  # with_parameters raises before the rest is drawn
+                failed += 1
+                rng.bit_generator.state = after_parameters
+                done = k + 1
+                break
+            if true_device is None:
+                failed += 1
+                continue
+            if not reached[k]:  # true_poses raises: counted, no noise drawn, go on from there
+                failed += 1
+                rng.bit_generator.state = before_noise
+                done = k + 1
+                break
+            truths.append(DeviceTruth(geometries[k], true_device, rig_gains))
+            measured.append(true_device.measure(true[k]) + row_noise * amplitudes[None])
+            readings.append(commanded + reading_noise)
+        remaining -= done
+    return truths, readings, measured, failed
+
+
 @dataclass(frozen=True)
 class DeviceMonteCarlo:
     """Forward-method Monte Carlo: per trial, the mean |parameter error| of the 42 geometric
@@ -179,19 +273,8 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     poses, commanded, device = poses[index], commanded[index], device.with_row_labels(labels)
     index, held_labels = device.experiment_labels(len(holdout_poses))
     holdout_poses, held = holdout_poses[index], held[index]
-    truths, readings, measured = [], [], []
-    failed = 0
-    for _ in range(trials):  # the rigs, drawn in the seed's order
-        try:
-            truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
-            trial_readings, trial_measured = simulate_measurements(truth, commanded, poses,
-                                                                   noise, rng)
-        except GoughPinError:  # this trial's robot cannot reach the poses: count it, go on
-            failed += 1
-            continue
-        truths.append(truth)
-        readings.append(trial_readings)
-        measured.append(trial_measured)
+    truths, readings, measured, failed = draw_experiments(
+        nominal, device, perturbation_m, gain_error, commanded, poses, noise, rng, trials)
     before, after, holdout, holdout_before = [], [], [], []
     if truths:
         fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),

@@ -241,17 +241,24 @@ class ForwardBatch:
         closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
         return poses, closed
 
-    def whitened(self, thetas: FloatArray, models: list[ForwardModel], poses: FloatArray,
-                 closed: np.ndarray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        r"""Whitened residuals ``(T, n, m)`` (zero for a problem whose forward kinematics did
-        not close), the whitening ``(T, n, m, m)`` and the Jacobians of the prediction
-        ``(T, n, m, p)`` of every problem, batched over problems and
-        poses: :math:`dy/d\theta = -V J_X \partial h/\partial\theta` (the device's view
-        :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}` by stacked solves) plus
-        the device's own columns; whitening :math:`W = L^{-1}` of
-        :math:`\Sigma = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
-        (:func:`measurement_whitening`).  Only the device calls (each problem its own fitted
-        device frame) run per problem."""
+    def normal_equations(self, thetas: FloatArray, models: list[ForwardModel],
+                         poses: FloatArray, closed: np.ndarray
+                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""The data's cost ``(T,)``, normal matrix :math:`A^T A` ``(T, p, p)`` and
+        :math:`A^T r` ``(T, p)`` in :math:`\theta` of every problem (zero for one whose forward
+        kinematics did not close), batched over problems and poses.
+
+        Per pose, with the whitening :math:`W = L^{-1}` of :math:`\Sigma =
+        \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
+        (:func:`measurement_whitening`, times the row weights), the whitened Jacobian of the
+        prediction is :math:`A = [B C \mid W O]`: :math:`B = -W V J_X` ``(m, 6)`` (the device's
+        view :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}`), :math:`C =
+        \partial h/\partial\theta` whose row :math:`i` has only leg :math:`i`'s 7 (8 with
+        a gain) nonzeros :math:`c_i` (:meth:`ForwardModel.closure_leg_rows_many`), :math:`O`
+        the device's own columns.  So the geometric block is
+        :math:`\sum_n c_{ni}^T (B^T B)_{ij} c_{nj}` leg pair by leg pair, never a dense
+        :math:`m \times p` product (and no threaded BLAS on these small matrices).  Only the
+        device calls (each problem its own fitted device frame) run per problem."""
         trials, n = poses.shape[:2]
         model = models[0]
         layout = model.layout
@@ -259,10 +266,11 @@ class ForwardBatch:
         g = thetas[:, layout.geometry].reshape(trials, 6, 7)
         inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
         twist = np.linalg.inv(inverse)  # (T, n, 6, 6): leg rates -> platform twist
-        closure = model.closure_jacobian_many(thetas, poses, self.readings)
+        legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings)
         m = model.rows
+        own_index = np.arange(layout.gain_slice.stop, layout.size)
         views = np.empty((trials, n, m, 6))
-        own = np.empty((trials, n, m, layout.size - closure.shape[3]))
+        own = np.empty((trials, n, m, len(own_index)))
         residual = np.empty((trials, n, m))
         for t, problem in enumerate(models):
             device = problem.device_at(thetas[t])
@@ -282,32 +290,49 @@ class ForwardBatch:
         base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
         covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
         whitening = np.linalg.inv(np.linalg.cholesky(covariance))  # (T, n, m, m)
-        jac = np.concatenate([-(view_twist @ closure), own], axis=3)  # (T, n, m, p)
-        r = (whitening @ residual[..., None])[..., 0]
-        r[~closed] = 0.0
-        return r, whitening, jac
+        whitening *= self.row_weights.reshape(trials, n, m)[..., None]
+        whitening[~closed] = 0.0
+        chain = -(whitening @ view_twist)  # B (T, n, m, 6)
+        seen = whitening @ own  # W O (T, n, m, q)
+        r = (whitening @ residual[..., None])[..., 0]  # (T, n, m)
+        chain_t = chain.swapaxes(2, 3)
+        # leg pair (i, j): sum_n c_ni^T (B^T B)_nij c_nj, as (k x n) @ (n x 6k) products
+        scaled = (chain_t @ chain)[..., None] * legs[:, :, None, :, :]  # (T, n, i, j, b)
+        width = legs.shape[3]
+        leg_pairs = legs.transpose(0, 2, 3, 1) @ scaled.transpose(0, 2, 1, 3, 4).reshape(
+            trials, 6, n, 6 * width)  # (T, i, a, j b)
+        cross = np.einsum("tnia,tniq->tiaq", legs, chain_t @ seen)
+        leg_gradient = np.einsum("tnia,tni->tia", legs, (chain_t @ r[..., None])[..., 0])
+        k = leg_index.size
+        flat = leg_index.reshape(-1)
+        normal = np.zeros((trials, layout.size, layout.size))
+        normal[:, flat[:, None], flat[None, :]] = leg_pairs.reshape(trials, k, k)
+        if len(own_index):
+            cross = cross.reshape(trials, k, -1)
+            normal[:, flat[:, None], own_index[None, :]] = cross
+            normal[:, own_index[:, None], flat[None, :]] = cross.swapaxes(1, 2)
+            normal[:, own_index[:, None], own_index[None, :]] = (
+                seen.swapaxes(2, 3) @ seen).sum(axis=1)
+        gradient = np.zeros((trials, layout.size))
+        gradient[:, flat] = leg_gradient.reshape(trials, k)
+        if len(own_index):
+            gradient[:, own_index] = (seen.swapaxes(2, 3) @ r[..., None])[..., 0].sum(axis=1)
+        return (r * r).sum((1, 2)), normal, gradient
 
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
-        basis = self.bases(thetas, models)
-        r, whitening, jac = self.whitened(thetas, models, poses, closed)
-        trials, n, m = r.shape
-        weights = self.row_weights.reshape(trials, n, m)
-        # the reduced Jacobian and its normal matrix pose by pose: products of (m x p) by
-        # (p x f) matrices, each far below a threaded BLAS's threshold (a threaded product
-        # of these sizes is slower, pathologically so on a loaded machine)
-        reduced = -(whitening @ (jac @ basis[:, None])) * weights[..., None]  # (T, n, m, f)
-        reduced[~closed] = 0.0
-        r = r * weights
+        basis = self.bases(thetas, models)  # (T, p, f)
+        data_cost, normal_p, gradient_p = self.normal_equations(thetas, models, poses, closed)
+        # residual = y - yhat, the reduced Jacobian -A S N: normal N^T S A^T A S N, half
+        # gradient -N^T S A^T r; the prior rows add their own
+        basis_t = basis.swapaxes(1, 2)
         prior_r = self.prior_rows * (thetas - self.prior_mean)
         prior_reduced = self.prior_rows[None, :, None] * basis
-        transposed = reduced.swapaxes(2, 3)
-        normal = (transposed @ reduced).sum(axis=1) + prior_reduced.swapaxes(1, 2) @ \
-            prior_reduced
-        gradient = (transposed @ r[..., None])[..., 0].sum(axis=1) + np.einsum(
+        normal = basis_t @ normal_p @ basis + prior_reduced.swapaxes(1, 2) @ prior_reduced
+        gradient = -(basis_t @ gradient_p[..., None])[..., 0] + np.einsum(
             "tpf,tp->tf", prior_reduced, prior_r)
-        cost = np.where(closed, (r * r).sum((1, 2)) + (prior_r * prior_r).sum(1), np.inf)
+        cost = np.where(closed, data_cost + (prior_r * prior_r).sum(1), np.inf)
         return cost, normal, gradient
 
     def retract(self, x: FloatArray, step: FloatArray) -> FloatArray:
