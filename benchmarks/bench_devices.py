@@ -11,14 +11,20 @@ Medians of 5, as ratios to baselines measured in the same run:
   per-leg plan of 18 poses on the same corners;
 * the block-factor D relaxation: Newton on a working set vs the multiplicative algorithm
   (with Harman-Pronzato elimination), on the corners and on 1000 random candidates;
-* the device Monte Carlo (30 poses, 10 held out, 3 targets and a pose device, unknown frame):
-  all trials through one batched damped Gauss-Newton vs the per-trial loop it replaced
-  (benchmarks/device_monte_carlo_loop.py), same seeded rigs, medians of 3 in the same run.
+* the device Monte Carlo (40 trials, 30 poses, 10 held out, 3 targets and a pose device,
+  unknown frame): the batched one (rigs drawn ahead, one batched damped Gauss-Newton, batched
+  scoring) vs the per-trial loop on this solver (benchmarks/device_monte_carlo_loop.py) and vs
+  main's per-trial loop (main's code in a subprocess, ``GOUGH_PIN_MAIN``, default
+  /work/main), same seeded rigs, medians of 3 in the same run, once with
+  ``OPENBLAS_NUM_THREADS=1`` and once with the default threads (each a fresh process).
   ``python benchmarks/bench_devices.py --monte-carlo`` runs only this part.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -43,8 +49,49 @@ from gough_pin.design.planner import make_candidates, plan  # noqa: E402
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
 
 
-def monte_carlo_rows(trials: int = 40) -> None:
-    """Batched vs per-trial device Monte Carlo, same run, same seeded rigs."""
+#: Where main's checkout is (its per-trial device Monte Carlo, the loop issue 16 replaces).
+MAIN_CHECKOUT = os.environ.get("GOUGH_PIN_MAIN", "/work/main")
+MC_TRIALS, MC_REPEATS = 40, 3
+
+#: Run in a subprocess with main's package first on the path: main's device Monte Carlo, the
+#: same platform, poses and seed; prints the median seconds and the mean errors as JSON.
+MAIN_SCRIPT = """
+import json, statistics, sys, time
+import numpy as np
+import gough_pin
+assert gough_pin.__file__.startswith(sys.argv[1]), gough_pin.__file__
+from gough_pin.calibration.device_experiments import device_monte_carlo
+from gough_pin.calibration.devices import PointsDevice, PoseDevice
+from gough_pin.design.candidates import random_feasible_poses
+platform = gough_pin.load_platform()
+g = platform.geometry
+poses = random_feasible_poses(platform, 30, seed=2)
+held = random_feasible_poses(platform, 10, seed=3)
+device = PointsDevice(np.array(json.loads(sys.argv[3]))) if sys.argv[2] == "points" \
+    else PoseDevice()
+times = []
+for _ in range(int(sys.argv[5])):
+    start = time.perf_counter()
+    study = device_monte_carlo(g, device, poses, held, trials=int(sys.argv[4]), seed=0)
+    times.append(time.perf_counter() - start)
+print(json.dumps({"seconds": statistics.median(times), "after_mean_m": study.after_mean,
+                  "holdout_mean_m": study.holdout_mean}))
+"""
+
+
+def main_loop_seconds(kind: str, trials: int, repeats: int) -> dict[str, float]:
+    """Main's per-trial device Monte Carlo, timed in a subprocess (main's code, this
+    process's environment: the same BLAS threads)."""
+    env = dict(os.environ, PYTHONPATH=MAIN_CHECKOUT)
+    out = subprocess.run([sys.executable, "-c", MAIN_SCRIPT, MAIN_CHECKOUT, kind,
+                          json.dumps(TARGETS.tolist()), str(trials), str(repeats)],
+                         env=env, check=True, capture_output=True, text=True, cwd="/")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def monte_carlo_rows(trials: int = MC_TRIALS, repeats: int = MC_REPEATS) -> None:
+    """Batched vs this branch's per-trial loop vs main's per-trial loop (a subprocess on
+    main's checkout), same run, same seeded rigs, medians of ``repeats``."""
     from device_monte_carlo_loop import device_monte_carlo_loop
 
     from gough_pin.calibration.device_experiments import device_monte_carlo
@@ -53,21 +100,45 @@ def monte_carlo_rows(trials: int = 40) -> None:
     g = platform.geometry
     poses = random_feasible_poses(platform, 30, seed=2)
     held = random_feasible_poses(platform, 10, seed=3)
-    print(f"device Monte Carlo, {trials} trials, 30 poses (median of 3):")
-    for label, device in (("3 targets", PointsDevice(TARGETS)), ("pose device", PoseDevice())):
+    threads = os.environ.get("OPENBLAS_NUM_THREADS", "default")
+    print(f"device Monte Carlo, {trials} trials, 30 poses, 10 held out, OPENBLAS_NUM_THREADS="
+          f"{threads} (median of {repeats}):")
+    for label, kind, device in (("3 targets", "points", PointsDevice(TARGETS)),
+                                ("pose device", "pose", PoseDevice())):
+        batched = device_monte_carlo(g, device, poses, held, trials=trials, seed=0)
         t_batched = median_seconds(lambda device=device: device_monte_carlo(
-            g, device, poses, held, trials=trials, seed=0), 3)
+            g, device, poses, held, trials=trials, seed=0), repeats)
         t_loop = median_seconds(lambda device=device: device_monte_carlo_loop(
-            g, device, poses, held, trials=trials, seed=0), 3)
-        print(f"  {label:12s} batched {1e3 * t_batched / trials:6.2f} ms/trial, per-trial loop "
-              f"{1e3 * t_loop / trials:6.2f} ms/trial: {t_loop / t_batched:5.1f}x")
+            g, device, poses, held, trials=trials, seed=0), repeats)
+        main = main_loop_seconds(kind, trials, repeats)
+        t_main = main["seconds"]
+        print(f"  {label:12s} batched {1e3 * t_batched / trials:6.2f} ms/trial | per-trial "
+              f"loop, this solver {1e3 * t_loop / trials:6.2f} ms/trial ({t_loop / t_batched:5.1f}x)"
+              f" | main's per-trial loop {1e3 * t_main / trials:6.2f} ms/trial "
+              f"({t_main / t_batched:5.1f}x)")
+        print(f"  {'':12s} mean error after: batched {batched.after_mean:.4g} m, main "
+              f"{main['after_mean_m']:.4g} m; held-out {batched.holdout_mean:.4g} m, main "
+              f"{main['holdout_mean_m']:.4g} m")
+
+
+def monte_carlo_both_threadings() -> None:
+    """:func:`monte_carlo_rows` in two fresh processes: one BLAS thread, and the default."""
+    for threads in ("1", None):
+        env = dict(os.environ)
+        env.pop("OPENBLAS_NUM_THREADS", None)
+        if threads is not None:
+            env["OPENBLAS_NUM_THREADS"] = threads
+        subprocess.run([sys.executable, __file__, "--monte-carlo-here"], env=env, check=True)
 
 
 def main() -> None:
-    if "--monte-carlo" in sys.argv[1:]:
+    if "--monte-carlo-here" in sys.argv[1:]:
         monte_carlo_rows()
         return
-    monte_carlo_rows()
+    if "--monte-carlo" in sys.argv[1:]:
+        monte_carlo_both_threadings()
+        return
+    monte_carlo_both_threadings()
     platform = gough_pin.load_platform()
     g = platform.geometry
     noise = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")

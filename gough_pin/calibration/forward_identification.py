@@ -170,13 +170,14 @@ def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
 
 
 def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatArray,
-                    guess: FloatArray) -> ForwardModel:
+                    guess: FloatArray, poses: FloatArray | None = None) -> ForwardModel:
     """The model with its device frame registered to the data (nominal geometry and
-    targets), when that frame is unknown."""
+    targets), when that frame is unknown; ``poses``: the drawing's forward kinematics at
+    ``readings`` when already solved."""
     if not model.layout.device_frame:
         return model
-    theta = model.initial_vector()
-    poses = model.poses(theta, readings, guess)
+    if poses is None:
+        poses = model.poses(model.initial_vector(), readings, guess)
     return ForwardModel(model.nominal, model.device.registered(poses, measured), model.layout,
                         model.platform_jacobian)
 
@@ -225,20 +226,30 @@ class ForwardBatch:
         return result.copy(), models
 
     def bases(self, thetas: FloatArray, models: list[ForwardModel]) -> FloatArray:
-        """The scaled gauge-free directions ``(T, p, f)``."""
+        """The scaled gauge-free directions ``(T, p, f)`` (the last answer is kept:
+        :meth:`evaluate` and :meth:`retract` use the same iterate's)."""
+        cached = getattr(self, "_bases_cache", None)
+        if cached is not None and np.array_equal(cached[0], thetas):
+            return cached[1]
         # analytic and batched: the iterates are folded (frame perturbation zero)
-        return free_directions_many(models[0], thetas, self.scale) * \
+        basis = free_directions_many(models[0], thetas, self.scale) * \
             self.scale[None, :, None]
+        self._bases_cache = (thetas.copy(), basis)
+        return basis
 
     def poses(self, thetas: FloatArray, models: list[ForwardModel]
               ) -> tuple[FloatArray, np.ndarray]:
         """Forward kinematics ``(T, n, 6)`` of every problem, and which closed."""
         layout = models[0].layout
         gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((len(thetas), 6))
+        # Newton from the last evaluated iterate's poses (a step away), else the guess
+        start = getattr(self, "_last_poses", None)
+        start = self.guess if start is None else start
         poses, residual = closed_form.forward_kinematics_many(
-            thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], self.guess,
+            thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], start,
             models[0].nominal.length_scale_m)
         closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
+        self._last_poses = np.where(closed[:, None, None], poses, self.guess)
         return poses, closed
 
     def normal_equations(self, thetas: FloatArray, models: list[ForwardModel],
@@ -553,9 +564,11 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
         np.tile(start[layout.geometry], (trials, 1)), readings,
         np.tile(nominal.home_pose, (n, 1)),
         nominal.length_scale_m)
+    closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
     models = []
-    for t in range(trials):
-        models.append(_register_frame(model, measured[t], readings[t], guess[t]))
+    for t in range(trials):  # the drawing's poses are the ones just solved for every trial
+        models.append(_register_frame(model, measured[t], readings[t], guess[t],
+                                      poses=guess[t] if closed[t] else None))
     prior_std = prior_for(model, prior_geometry, target_std_m)
     scale = step_scale(model, prior_std)
     has_prior = np.isfinite(prior_std)
@@ -572,7 +585,6 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
     if layout.device_frame:  # the base side relative to the nominal device (as _result)
         for t, m in enumerate(fitted):
             relative[t, layout.frame_slice] = m.device.base_unknowns(reference=device)
-    closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
     return ForwardEstimates(model=model, theta=relative, theta_folded=folded,
                             models=tuple(fitted), converged=solution.converged & closed,
                             iterations=solution.iterations)
