@@ -69,13 +69,14 @@ poses = random_feasible_poses(platform, 30, seed=2)
 held = random_feasible_poses(platform, 10, seed=3)
 device = PointsDevice(np.array(json.loads(sys.argv[3]))) if sys.argv[2] == "points" \
     else PoseDevice()
-times = []
+times, cpu = [], []
 for _ in range(int(sys.argv[5])):
-    start = time.perf_counter()
+    start, start_cpu = time.perf_counter(), time.process_time()
     study = device_monte_carlo(g, device, poses, held, trials=int(sys.argv[4]), seed=0)
     times.append(time.perf_counter() - start)
-print(json.dumps({"seconds": statistics.median(times), "after_mean_m": study.after_mean,
-                  "holdout_mean_m": study.holdout_mean}))
+    cpu.append(time.process_time() - start_cpu)
+print(json.dumps({"seconds": statistics.median(times), "cpu_seconds": statistics.median(cpu),
+                  "after_mean_m": study.after_mean, "holdout_mean_m": study.holdout_mean}))
 """
 
 
@@ -87,6 +88,21 @@ def main_loop_seconds(kind: str, trials: int, repeats: int) -> dict[str, float]:
                           json.dumps(TARGETS.tolist()), str(trials), str(repeats)],
                          env=env, check=True, capture_output=True, text=True, cwd="/")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def wall_and_cpu(run, repeats: int) -> tuple[float, float]:
+    """Medians of the wall time and of this process's CPU time of ``repeats`` calls (the CPU
+    time is what a loaded machine disturbs least)."""
+    import statistics
+    import time
+
+    wall, cpu = [], []
+    for _ in range(repeats):
+        start, start_cpu = time.perf_counter(), time.process_time()
+        run()
+        wall.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def monte_carlo_rows(trials: int = MC_TRIALS, repeats: int = MC_REPEATS) -> None:
@@ -106,16 +122,19 @@ def monte_carlo_rows(trials: int = MC_TRIALS, repeats: int = MC_REPEATS) -> None
     for label, kind, device in (("3 targets", "points", PointsDevice(TARGETS)),
                                 ("pose device", "pose", PoseDevice())):
         batched = device_monte_carlo(g, device, poses, held, trials=trials, seed=0)
-        t_batched = median_seconds(lambda device=device: device_monte_carlo(
+        t_batched, c_batched = wall_and_cpu(lambda device=device: device_monte_carlo(
             g, device, poses, held, trials=trials, seed=0), repeats)
-        t_loop = median_seconds(lambda device=device: device_monte_carlo_loop(
+        t_loop, c_loop = wall_and_cpu(lambda device=device: device_monte_carlo_loop(
             g, device, poses, held, trials=trials, seed=0), repeats)
         main = main_loop_seconds(kind, trials, repeats)
-        t_main = main["seconds"]
-        print(f"  {label:12s} batched {1e3 * t_batched / trials:6.2f} ms/trial | per-trial "
-              f"loop, this solver {1e3 * t_loop / trials:6.2f} ms/trial ({t_loop / t_batched:5.1f}x)"
-              f" | main's per-trial loop {1e3 * t_main / trials:6.2f} ms/trial "
-              f"({t_main / t_batched:5.1f}x)")
+        t_main, c_main = main["seconds"], main["cpu_seconds"]
+        for what, batch, loop, reference in (("wall", t_batched, t_loop, t_main),
+                                             ("CPU ", c_batched, c_loop, c_main)):
+            print(f"  {label if what == 'wall' else '':12s} {what} batched "
+                  f"{1e3 * batch / trials:6.2f} ms/trial | per-trial loop, this solver "
+                  f"{1e3 * loop / trials:6.2f} ms/trial ({loop / batch:5.1f}x) | main's "
+                  f"per-trial loop {1e3 * reference / trials:6.2f} ms/trial "
+                  f"({reference / batch:5.1f}x)")
         print(f"  {'':12s} mean error after: batched {batched.after_mean:.4g} m, main "
               f"{main['after_mean_m']:.4g} m; held-out {batched.holdout_mean:.4g} m, main "
               f"{main['holdout_mean_m']:.4g} m")
