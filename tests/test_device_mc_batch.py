@@ -7,7 +7,6 @@ Gauss-Newton it replaced), the batched truth geometries (:meth:`Geometry.with_pa
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from hexapods import HEXAPODS, telescope
 

@@ -21,7 +21,7 @@ from gough_pin.calibration.forward_identification import (
     forward_identify_many,
 )
 from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel
-from gough_pin.calibration.gauge import align, align_many
+from gough_pin.calibration.gauge import align_many
 from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
@@ -296,48 +296,19 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                             np.array(holdout_before), failed_trials=failed)
 
 
-def _score_trial(nominal: Geometry, device: Device, fits: ForwardEstimates, k: int,
-                 truth: DeviceTruth, held: FloatArray, holdout_poses: FloatArray,
-                 held_labels: object = None) -> tuple[float, float, float, float] | None:
-    """Trial ``k``'s mean |parameter error| before and after (in the truth's gauge) and its
-    held-out prediction errors with the calibration and with the drawing
-    (:func:`drawing_vector`); ``None`` when the fit did not converge or the rig reaches none
-    of the held-out records.  ``held_labels``: the held-out records' per-row settings (a
-    ballbar's stations)."""
-    if not fits.converged[k]:
-        return None
-    try:
-        real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
-        if not reached.any():
-            return None
-        reached_labels = _take(held_labels, reached)
-        real = truth.device.with_row_labels(reached_labels).measure(
-            real_poses[reached])  # scored where the rig gets
-        held_reached, holdout_reached = held[reached], holdout_poses[reached]
-        predicted = fits.predict(k, held_reached, holdout_reached, labels=reached_labels)
-        fitted = fits.models[k].device_at(fits.theta_folded[k])
-        drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
-                               fits.model.layout, "closed-form")
-        start = drawing_vector(drawing, device)
-        predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
-        truth_theta = _truth_vector(fits.model, truth)
-        aligned = align(fits.model, fits.theta[k], truth_theta)
-    except GoughPinError:
-        return None
-    return (float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
-            float(np.abs(aligned[:42] - truth_theta[:42]).mean()),
-            float(_prediction_error(device, predicted, real).mean()),
-            float(_prediction_error(device, predicted_before, real).mean()))
-
-
 def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
                   truths: list[DeviceTruth], held: FloatArray, holdout_poses: FloatArray,
                   held_labels: object = None
                   ) -> list[tuple[float, float, float, float] | None]:
-    """:func:`_score_trial` of every trial at once: the held-out forward kinematics of all
-    true rigs, of all calibrations and of the drawing (one batched Newton each, the drawing's
-    shared by all trials), the gauge alignment of all estimates (:func:`align_many`); only the
-    device's own calls run per trial."""
+    """Each trial's mean |parameter error| before and after (in the truth's gauge) and its
+    held-out prediction errors with the calibration and with the drawing
+    (:func:`drawing_vector`), scored where the true rig reaches the held-out records; ``None``
+    for a trial whose fit did not converge, whose rig reaches none of them, or whose
+    calibration (or the drawing) cannot.  ``held_labels``: the held-out records' per-row
+    settings (a ballbar's stations).  All trials at once: the held-out forward kinematics of
+    all true rigs, of all calibrations and of the drawing (one batched Newton each, the
+    drawing's shared by all trials), the gauge alignment of all estimates
+    (:func:`align_many`); only the instrument's own calls run per trial."""
     trials = len(truths)
     length = nominal.length_scale_m
     truth_parameters = np.array([t.geometry.parameter_vector() for t in truths])

@@ -220,31 +220,10 @@ class ForwardModel:
                 jac[:, i, N_PARAMETERS + i] = -readings[:, i]
         return jac
 
-    def closure_jacobian_many(self, thetas: FloatArray, poses: FloatArray,
-                              readings: FloatArray) -> FloatArray:
-        """:meth:`closure_jacobian` of ``T`` iterates at once: ``thetas (T, p)``, poses and
-        readings ``(T, n, 6)`` -> ``(T, n, 6, 42 (+6))``."""
-        trials, n = poses.shape[:2]
-        g = thetas[:, self.layout.geometry].reshape(trials, N_LEGS, 7)
-        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-        legs = poses[:, :, None, :3] + np.einsum("tnij,tkj->tnki", rot, g[:, :, 3:6]) - \
-            g[:, None, :, 0:3]
-        units = legs / np.linalg.norm(legs, axis=3, keepdims=True)  # (T, n, 6, 3)
-        width = N_PARAMETERS + (N_LEGS if self.layout.gains else 0)
-        jac = np.zeros((trials, n, N_LEGS, width))
-        per_leg = jac[..., :N_PARAMETERS].reshape(trials, n, N_LEGS, N_LEGS, 7)
-        legs_index = np.arange(N_LEGS)
-        per_leg[:, :, legs_index, legs_index, 0:3] = -units
-        per_leg[:, :, legs_index, legs_index, 3:6] = np.einsum("tnji,tnkj->tnki", rot, units)
-        per_leg[:, :, legs_index, legs_index, 6] = -1.0
-        jac[..., :N_PARAMETERS] = per_leg.reshape(trials, n, N_LEGS, N_PARAMETERS)
-        if self.layout.gains:
-            jac[:, :, legs_index, N_PARAMETERS + legs_index] = -readings
-        return jac
-
     def closure_leg_rows_many(self, thetas: FloatArray, poses: FloatArray,
                               readings: FloatArray) -> tuple[FloatArray, FloatArray]:
-        r"""The nonzeros of :meth:`closure_jacobian_many`: leg :math:`i`'s closure depends
+        r"""The nonzeros of :meth:`closure_jacobian` of ``T`` iterates ``thetas (T, p)`` at
+        poses and readings ``(T, n, 6)``: leg :math:`i`'s closure depends
         only on its own ``[a_i, b_i, l_i]`` (and gain), so row :math:`i` is
         :math:`c_i = [-u_i^T, (R^T u_i)^T, -1 (, -L_i)]` ``(T, n, 6, 7 (+1))`` at the columns
         ``index (6, 7 (+1))`` of :math:`\theta`."""
