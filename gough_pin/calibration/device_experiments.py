@@ -320,9 +320,10 @@ def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
     layout = fits.model.layout
     thetas = fits.theta_folded
     fit_gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
+    # each calibration's held-out poses by Newton from its true rig's (close by)
     fit_poses, fit_residual = closed_form.forward_kinematics_many(
-        thetas[:, layout.geometry], held[None] * (1.0 + fit_gains)[:, None], holdout_poses,
-        length)
+        thetas[:, layout.geometry], held[None] * (1.0 + fit_gains)[:, None],
+        np.where(reached_all[..., None], real_poses, holdout_poses), length)
     drawing_poses, drawing_residual = closed_form.forward_kinematics_many(
         nominal.parameter_vector()[None], held, holdout_poses, length)
     scores: list[tuple[float, float, float, float] | None] = [None] * trials

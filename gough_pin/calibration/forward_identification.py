@@ -276,7 +276,6 @@ class ForwardBatch:
         poses = np.where(closed[:, None, None], poses, self.guess)  # finite placeholders
         g = thetas[:, layout.geometry].reshape(trials, 6, 7)
         inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
-        twist = np.linalg.inv(inverse)  # (T, n, 6, 6): leg rates -> platform twist
         legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings)
         m = model.rows
         own_index = np.arange(layout.gain_slice.stop, layout.size)
@@ -294,7 +293,9 @@ class ForwardBatch:
             if columns:
                 own[t] = np.concatenate(columns, axis=2)
             residual[t] = problem.residuals(self.measured[t], device.measure(poses[t]))
-        view_twist = views @ twist  # (T, n, m, 6)
+        # V J_X = V J_inv^{-1} (leg rates -> device rows) by stacked solves
+        view_twist = np.linalg.solve(inverse.swapaxes(2, 3), views.swapaxes(2, 3)).swapaxes(
+            2, 3)  # (T, n, m, 6)
         gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
         reading_jac = view_twist * (1.0 + gains)[:, None, None, :]
         variances = self.noise.variances()
