@@ -11,7 +11,8 @@ Medians of 5, as ratios to baselines measured in the same run:
   per-leg plan of 18 poses on the same corners;
 * the block-factor D relaxation: Newton on a working set vs the multiplicative algorithm
   (with Harman-Pronzato elimination), on the corners and on 1000 random candidates;
-* the device Monte Carlo (30 poses, 10 held out, 3 targets and a pose device, unknown frame):
+* the device Monte Carlo (30 poses, 10 held out, 3 targets and a pose device, unknown frame,
+  and a ballbar at 2 stations: 60 records):
   all trials through one batched damped Gauss-Newton vs the per-trial loop it replaced
   (benchmarks/device_monte_carlo_loop.py), same seeded rigs, medians of 3 in the same run.
   ``python benchmarks/bench_devices.py --monte-carlo`` runs only this part.
@@ -29,6 +30,7 @@ sys.path.insert(0, str(HERE))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
+from gough_pin.calibration.ballbar import BallbarDevice  # noqa: E402
 from gough_pin.calibration.device_experiments import (  # noqa: E402
     perturbed_truth,
     simulate_measurements,
@@ -41,6 +43,9 @@ from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.planner import make_candidates, plan  # noqa: E402
 
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+#: A ballbar on the bundled platform: the platform ball off centre, two table balls.
+BALLBAR = BallbarDevice(np.array([0.07, -0.035, 0.055]),
+                        np.array([[0.235, 0.085, 0.034], [-0.217, 0.125, 0.034]]))
 
 
 def monte_carlo_rows(trials: int = 40) -> None:
@@ -54,7 +59,8 @@ def monte_carlo_rows(trials: int = 40) -> None:
     poses = random_feasible_poses(platform, 30, seed=2)
     held = random_feasible_poses(platform, 10, seed=3)
     print(f"device Monte Carlo, {trials} trials, 30 poses (median of 3):")
-    for label, device in (("3 targets", PointsDevice(TARGETS)), ("pose device", PoseDevice())):
+    for label, device in (("3 targets", PointsDevice(TARGETS)), ("pose device", PoseDevice()),
+                          ("ballbar x 2", BALLBAR)):
         t_batched = median_seconds(lambda device=device: device_monte_carlo(
             g, device, poses, held, trials=trials, seed=0), 3)
         t_loop = median_seconds(lambda device=device: device_monte_carlo_loop(
