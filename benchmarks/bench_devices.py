@@ -12,10 +12,11 @@ Medians of 5, as ratios to baselines measured in the same run:
 * the block-factor D relaxation: Newton on a working set vs the multiplicative algorithm
   (with Harman-Pronzato elimination), on the corners and on 1000 random candidates;
 * the device Monte Carlo (40 trials, 30 poses, 10 held out, 3 targets and a pose device,
-  unknown frame): the batched one (rigs drawn ahead, one batched damped Gauss-Newton, batched
-  scoring) vs the per-trial loop on this solver (benchmarks/device_monte_carlo_loop.py) and vs
-  main's per-trial loop (main's code in a subprocess, ``GOUGH_PIN_MAIN``, default
-  /work/main), same seeded rigs, medians of 3 in the same run, once with
+  unknown frame, and a ballbar at 2 stations: 60 records): the batched one (rigs drawn ahead,
+  one batched damped Gauss-Newton, batched scoring) vs the per-trial loop on this solver
+  (benchmarks/device_monte_carlo_loop.py) and, for the points and pose devices, vs main's
+  per-trial loop (main's code in a subprocess, ``GOUGH_PIN_MAIN``, default /work/main; main
+  has no ballbar), same seeded rigs, medians of 3 in the same run, once with
   ``OPENBLAS_NUM_THREADS=1`` and once with the default threads (each a fresh process).
   ``python benchmarks/bench_devices.py --monte-carlo`` runs only this part.
 """
@@ -35,6 +36,7 @@ sys.path.insert(0, str(HERE))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
+from gough_pin.calibration.ballbar import BallbarDevice  # noqa: E402
 from gough_pin.calibration.device_experiments import (  # noqa: E402
     perturbed_truth,
     simulate_measurements,
@@ -47,6 +49,9 @@ from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.planner import make_candidates, plan  # noqa: E402
 
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
+#: A ballbar on the bundled platform: the platform ball off centre, two table balls.
+BALLBAR = BallbarDevice(np.array([0.07, -0.035, 0.055]),
+                        np.array([[0.235, 0.085, 0.034], [-0.217, 0.125, 0.034]]))
 
 
 #: Where main's checkout is (its per-trial device Monte Carlo, the loop issue 16 replaces).
@@ -120,21 +125,25 @@ def monte_carlo_rows(trials: int = MC_TRIALS, repeats: int = MC_REPEATS) -> None
     print(f"device Monte Carlo, {trials} trials, 30 poses, 10 held out, OPENBLAS_NUM_THREADS="
           f"{threads} (median of {repeats}):")
     for label, kind, device in (("3 targets", "points", PointsDevice(TARGETS)),
-                                ("pose device", "pose", PoseDevice())):
+                                ("pose device", "pose", PoseDevice()),
+                                ("ballbar x 2", None, BALLBAR)):  # main has no ballbar
         batched = device_monte_carlo(g, device, poses, held, trials=trials, seed=0)
         t_batched, c_batched = wall_and_cpu(lambda device=device: device_monte_carlo(
             g, device, poses, held, trials=trials, seed=0), repeats)
         t_loop, c_loop = wall_and_cpu(lambda device=device: device_monte_carlo_loop(
             g, device, poses, held, trials=trials, seed=0), repeats)
-        main = main_loop_seconds(kind, trials, repeats)
-        t_main, c_main = main["seconds"], main["cpu_seconds"]
+        main = main_loop_seconds(kind, trials, repeats) if kind else None
+        t_main, c_main = (main["seconds"], main["cpu_seconds"]) if main else (None, None)
         for what, batch, loop, reference in (("wall", t_batched, t_loop, t_main),
                                              ("CPU ", c_batched, c_loop, c_main)):
+            versus_main = "" if reference is None else (
+                f" | main's per-trial loop {1e3 * reference / trials:6.2f} ms/trial "
+                f"({reference / batch:5.1f}x)")
             print(f"  {label if what == 'wall' else '':12s} {what} batched "
                   f"{1e3 * batch / trials:6.2f} ms/trial | per-trial loop, this solver "
-                  f"{1e3 * loop / trials:6.2f} ms/trial ({loop / batch:5.1f}x) | main's "
-                  f"per-trial loop {1e3 * reference / trials:6.2f} ms/trial "
-                  f"({reference / batch:5.1f}x)")
+                  f"{1e3 * loop / trials:6.2f} ms/trial ({loop / batch:5.1f}x){versus_main}")
+        if main is None:
+            continue
         print(f"  {'':12s} mean error after: batched {batched.after_mean:.4g} m, main "
               f"{main['after_mean_m']:.4g} m; held-out {batched.holdout_mean:.4g} m, main "
               f"{main['holdout_mean_m']:.4g} m")
