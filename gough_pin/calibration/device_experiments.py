@@ -9,7 +9,7 @@ encoder gains, goes to :math:`X = FK_{true}((1 + \gamma) L_c)`; the encoders rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pinocchio as pin
@@ -20,12 +20,12 @@ from gough_pin.calibration.forward_identification import (
     ForwardEstimates,
     forward_identify_many,
 )
-from gough_pin.calibration.forward_model import ForwardModel
-from gough_pin.calibration.gauge import align
+from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel
+from gough_pin.calibration.gauge import align_many
 from gough_pin.calibration.monte_carlo import check_failures
 from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
-from gough_pin.geometry import N_LEGS, Geometry
+from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
 from gough_pin.measurement.prior import PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
@@ -110,6 +110,100 @@ def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: Floa
     return readings, measured
 
 
+def truth_geometries(nominal: Geometry, parameters: FloatArray) -> list[Geometry | None]:
+    """:meth:`Geometry.with_parameters` of ``T`` parameter vectors ``(T, 42)`` at once (the
+    new homes by one batched Newton): the same geometries, to the forward kinematics'
+    round-off (``None`` where it would raise)."""
+    parameters = np.asarray(parameters, dtype=float).reshape(-1, 42)
+    base_axes, platform_axes = nominal.neutral_axes()
+    target = closed_form.readings(nominal.home_pose[None], nominal.base_anchors,
+                                  nominal.platform_anchors, nominal.leg_offsets)
+    homes = closed_form.forward_kinematics_many(parameters, target, nominal.home_pose[None],
+                                                nominal.length_scale_m)[0][:, 0]
+    geometries: list[Geometry | None] = []
+    for per_leg, home in zip(parameters.reshape(-1, N_LEGS, 7), homes):
+        try:
+            geometries.append(replace(
+                nominal, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
+                leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
+                platform_cone_axes=platform_axes, home_pose=home))
+        except GoughPinError:  # what with_parameters would raise: that rig is no geometry
+            geometries.append(None)
+    return geometries
+
+
+def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
+                     gain_error: float, commanded: FloatArray, poses: FloatArray,
+                     noise: NoiseModel, rng: np.random.Generator, trials: int
+                     ) -> tuple[list[DeviceTruth], list[FloatArray], list[FloatArray], int]:
+    """``trials`` simulated experiments, exactly as ``trials`` calls of
+    :func:`perturbed_truth` and :func:`simulate_measurements` in turn (the same random
+    stream; a rig that cannot reach the commanded readings is counted and draws no noise),
+    but batched: the rigs and their noise are drawn ahead assuming every rig reaches its
+    poses, the true homes and the true poses of all rigs solved by one batched Newton each;
+    at the first rig that does not reach them the generator is put back to where that
+    rig's noise would have been drawn and the rigs after it are drawn again.
+
+    Returns the truths, readings ``(n, 6)`` and device rows ``(n, m)`` of the rigs that
+    reached their poses, and how many did not."""
+    truths: list[DeviceTruth] = []
+    readings: list[FloatArray] = []
+    measured: list[FloatArray] = []
+    failed = 0
+    remaining = trials
+    amplitudes = np.where(np.array(device.row_units) == "rad", noise.angle_rad,
+                          noise.position_m)
+    row_shape = (len(commanded), device.rows)
+    while remaining > 0:
+        drawn = []  # per rig: parameters, gains, device, state before its noise, noise
+        for _ in range(remaining):  # the rigs ahead, in the seed's order (perturbed_truth)
+            parameters = nominal.parameter_vector() + rng.uniform(
+                -perturbation_m, perturbation_m, N_PARAMETERS)
+            after_parameters = rng.bit_generator.state
+            gains = rng.uniform(-gain_error, gain_error, N_LEGS) if gain_error > 0 \
+                else np.zeros(N_LEGS)
+            try:
+                true_device = device.perturbed(rng, perturbation_m,
+                                               tracker_frame(nominal, rng))
+            except GoughPinError:  # perturbed_truth raises: counted, no noise drawn
+                drawn.append((parameters, after_parameters, gains, None, None, None, None))
+                continue
+            before_noise = rng.bit_generator.state
+            row_noise = noise.sample(rng, row_shape, 1.0)
+            reading_noise = noise.sample(rng, commanded.shape, noise.reading_m)
+            drawn.append((parameters, after_parameters, gains, true_device, before_noise,
+                          row_noise, reading_noise))
+        parameters = np.array([d[0] for d in drawn])
+        gains = np.array([d[2] for d in drawn])
+        geometries = truth_geometries(nominal, parameters)
+        scales = np.array([np.nan if g is None else g.length_scale_m for g in geometries])
+        true, residual = closed_form.forward_kinematics_many(
+            parameters, commanded[None] * (1.0 + gains)[:, None], poses,
+            nominal.length_scale_m)
+        reached = np.all(np.isfinite(residual) & (residual < 1e-9 * scales[:, None]), axis=1)
+        done = len(drawn)
+        for k, (_, after_parameters, rig_gains, true_device, before_noise, row_noise,
+                reading_noise) in enumerate(drawn):
+            if geometries[k] is None:  # with_parameters raises before the rest is drawn
+                failed += 1
+                rng.bit_generator.state = after_parameters
+                done = k + 1
+                break
+            if true_device is None:
+                failed += 1
+                continue
+            if not reached[k]:  # true_poses raises: counted, no noise drawn, go on from there
+                failed += 1
+                rng.bit_generator.state = before_noise
+                done = k + 1
+                break
+            truths.append(DeviceTruth(geometries[k], true_device, rig_gains))
+            measured.append(true_device.measure(true[k]) + row_noise * amplitudes[None])
+            readings.append(commanded + reading_noise)
+        remaining -= done
+    return truths, readings, measured, failed
+
+
 @dataclass(frozen=True)
 class DeviceMonteCarlo:
     """Forward-method Monte Carlo: per trial, the mean |parameter error| of the 42 geometric
@@ -179,32 +273,21 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
     poses, commanded, device = poses[index], commanded[index], device.with_row_labels(labels)
     index, held_labels = device.experiment_labels(len(holdout_poses))
     holdout_poses, held = holdout_poses[index], held[index]
-    truths, readings, measured = [], [], []
-    failed = 0
-    for _ in range(trials):  # the rigs, drawn in the seed's order
-        try:
-            truth = perturbed_truth(nominal, device, perturbation_m, rng, gain_error)
-            trial_readings, trial_measured = simulate_measurements(truth, commanded, poses,
-                                                                   noise, rng)
-        except GoughPinError:  # this trial's robot cannot reach the poses: count it, go on
-            failed += 1
-            continue
-        truths.append(truth)
-        readings.append(trial_readings)
-        measured.append(trial_measured)
+    truths, readings, measured, failed = draw_experiments(
+        nominal, device, perturbation_m, gain_error, commanded, poses, noise, rng, trials)
     before, after, holdout, holdout_before = [], [], [], []
     if truths:
         fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
                                      noise, encoder_gains=encoder_gains,
                                      prior_std_m=prior, target_std_m=target_std,
                                      platform_jacobian="closed-form")
+        scores = _score_trials(nominal, device, fits, truths, held, holdout_poses,
+                               held_labels)
         for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
-            scores = _score_trial(nominal, device, fits, k, truths[k], held, holdout_poses,
-                                  held_labels)
-            if scores is None:
+            if scores[k] is None:
                 failed += 1
                 continue
-            for column, value in zip((before, after, holdout, holdout_before), scores):
+            for column, value in zip((before, after, holdout, holdout_before), scores[k]):
                 column.append(value)
     check_failures(failed, trials, "device Monte Carlo",
                    f"a simulated rig cannot reach the commanded readings (perturbation "
@@ -213,38 +296,74 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                             np.array(holdout_before), failed_trials=failed)
 
 
-def _score_trial(nominal: Geometry, device: Device, fits: ForwardEstimates, k: int,
-                 truth: DeviceTruth, held: FloatArray, holdout_poses: FloatArray,
-                 held_labels: object = None) -> tuple[float, float, float, float] | None:
-    """Trial ``k``'s mean |parameter error| before and after (in the truth's gauge) and its
+def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
+                  truths: list[DeviceTruth], held: FloatArray, holdout_poses: FloatArray,
+                  held_labels: object = None
+                  ) -> list[tuple[float, float, float, float] | None]:
+    """Each trial's mean |parameter error| before and after (in the truth's gauge) and its
     held-out prediction errors with the calibration and with the drawing
-    (:func:`drawing_vector`); ``None`` when the fit did not converge or the rig reaches none
-    of the held-out records.  ``held_labels``: the held-out records' per-row settings (a
-    ballbar's stations)."""
-    if not fits.converged[k]:
-        return None
-    try:
-        real_poses, reached = reachable_true_poses(truth, held, holdout_poses)
-        if not reached.any():
-            return None
-        reached_labels = _take(held_labels, reached)
-        real = truth.device.with_row_labels(reached_labels).measure(
-            real_poses[reached])  # scored where the rig gets
-        held_reached, holdout_reached = held[reached], holdout_poses[reached]
-        predicted = fits.predict(k, held_reached, holdout_reached, labels=reached_labels)
-        fitted = fits.models[k].device_at(fits.theta_folded[k])
-        drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
-                               fits.model.layout, "closed-form")
-        start = drawing_vector(drawing, device)
-        predicted_before = drawing.predict(start, held_reached, holdout_reached)[0]
-        truth_theta = _truth_vector(fits.model, truth)
-        aligned = align(fits.model, fits.theta[k], truth_theta)
-    except GoughPinError:
-        return None
-    return (float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
-            float(np.abs(aligned[:42] - truth_theta[:42]).mean()),
+    (:func:`drawing_vector`), scored where the true rig reaches the held-out records; ``None``
+    for a trial whose fit did not converge, whose rig reaches none of them, or whose
+    calibration (or the drawing) cannot.  ``held_labels``: the held-out records' per-row
+    settings (a ballbar's stations).  All trials at once: the held-out forward kinematics of
+    all true rigs, of all calibrations and of the drawing (one batched Newton each, the
+    drawing's shared by all trials), the gauge alignment of all estimates
+    (:func:`align_many`); only the instrument's own calls run per trial."""
+    trials = len(truths)
+    length = nominal.length_scale_m
+    truth_parameters = np.array([t.geometry.parameter_vector() for t in truths])
+    truth_gains = np.array([t.gains for t in truths])
+    truth_scales = np.array([t.geometry.length_scale_m for t in truths])
+    real_poses, real_residual = closed_form.forward_kinematics_many(
+        truth_parameters, held[None] * (1.0 + truth_gains)[:, None], holdout_poses, length)
+    reached_all = np.isfinite(real_residual) & (real_residual < 1e-9 * truth_scales[:, None])
+    layout = fits.model.layout
+    thetas = fits.theta_folded
+    fit_gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
+    # each calibration's held-out poses by Newton from its true rig's (close by)
+    fit_poses, fit_residual = closed_form.forward_kinematics_many(
+        thetas[:, layout.geometry], held[None] * (1.0 + fit_gains)[:, None],
+        np.where(reached_all[..., None], real_poses, holdout_poses), length)
+    drawing_poses, drawing_residual = closed_form.forward_kinematics_many(
+        nominal.parameter_vector()[None], held, holdout_poses, length)
+    scores: list[tuple[float, float, float, float] | None] = [None] * trials
+    kept, estimates, references, partial = [], [], [], {}
+    for k, truth in enumerate(truths):
+        reached = reached_all[k]
+        if not fits.converged[k] or not reached.any():
+            continue
+        if np.any(fit_residual[k, reached] > FK_TOLERANCE * length) or np.any(
+                drawing_residual[0, reached] > FK_TOLERANCE * length):
+            continue  # a calibration (or the drawing) that cannot reach a held-out record
+        try:
+            reached_labels = _take(held_labels, reached)
+            real = truth.device.with_row_labels(reached_labels).measure(real_poses[k][reached])
+            model = fits.models[k]
+            if reached_labels is not None:
+                model = replace(model, device=model.device.with_row_labels(reached_labels))
+            predicted = model.device_at(thetas[k]).measure(fit_poses[k][reached])
+            fitted = fits.models[k].device_at(thetas[k])
+            drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
+                                   fits.model.layout, "closed-form")
+            start = drawing_vector(drawing, device)
+            predicted_before = drawing.device_at(start).measure(drawing_poses[0][reached])
+            truth_theta = _truth_vector(fits.model, truth)
+        except GoughPinError:
+            continue
+        kept.append(k)
+        estimates.append(fits.theta[k])
+        references.append(truth_theta)
+        partial[k] = (
+            float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
             float(_prediction_error(device, predicted, real).mean()),
             float(_prediction_error(device, predicted_before, real).mean()))
+    if kept:
+        aligned = align_many(fits.model, np.array(estimates), np.array(references))
+        for k, theta, reference in zip(kept, aligned, references):
+            before_k, holdout_k, holdout_before_k = partial[k]
+            scores[k] = (before_k, float(np.abs(theta[:42] - reference[:42]).mean()),
+                         holdout_k, holdout_before_k)
+    return scores
 
 
 def _take(labels: object, rows: np.ndarray) -> object:

@@ -34,7 +34,7 @@ from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions, free_directions_many, gauge_basis
 from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
+from gough_pin.errors import IdentifiabilityError, MeasurementError
 from gough_pin.geometry import Geometry
 from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
@@ -170,13 +170,14 @@ def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
 
 
 def _register_frame(model: ForwardModel, measured: FloatArray, readings: FloatArray,
-                    guess: FloatArray) -> ForwardModel:
+                    guess: FloatArray, poses: FloatArray | None = None) -> ForwardModel:
     """The model with its device frame registered to the data (nominal geometry and
-    targets), when that frame is unknown."""
+    targets), when that frame is unknown; ``poses``: the drawing's forward kinematics at
+    ``readings`` when already solved."""
     if not model.layout.device_frame:
         return model
-    theta = model.initial_vector()
-    poses = model.poses(theta, readings, guess)
+    if poses is None:
+        poses = model.poses(model.initial_vector(), readings, guess)
     return ForwardModel(model.nominal, model.device.registered(poses, measured), model.layout,
                         model.platform_jacobian)
 
@@ -210,62 +211,140 @@ class ForwardBatch:
         self.row_weights = row_weights  # (T, n m)
 
     def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
+        """Each problem's iterate with its base-side perturbation folded into its device (the
+        last answer is kept: :meth:`evaluate` and :meth:`retract` fold the same iterate)."""
+        cached = getattr(self, "_folded_cache", None)
+        if cached is not None and cached[0].shape == x.shape and np.array_equal(cached[0], x):
+            return cached[1].copy(), cached[2]
         thetas, models = [], []
         for theta, model in zip(x, self.models):
             theta, model = _fold_frame(theta, model)
             thetas.append(theta)
             models.append(model)
-        return np.array(thetas), models
+        result = np.array(thetas)
+        self._folded_cache = (np.array(x, copy=True), result, models)
+        return result.copy(), models
 
     def bases(self, thetas: FloatArray, models: list[ForwardModel]) -> FloatArray:
-        """The scaled gauge-free directions ``(T, p, f)``."""
+        """The scaled gauge-free directions ``(T, p, f)`` (the last answer is kept:
+        :meth:`evaluate` and :meth:`retract` use the same iterate's)."""
+        cached = getattr(self, "_bases_cache", None)
+        if cached is not None and np.array_equal(cached[0], thetas):
+            return cached[1]
         # analytic and batched: the iterates are folded (frame perturbation zero)
-        return free_directions_many(models[0], thetas, self.scale) * \
+        basis = free_directions_many(models[0], thetas, self.scale) * \
             self.scale[None, :, None]
+        self._bases_cache = (thetas.copy(), basis)
+        return basis
 
     def poses(self, thetas: FloatArray, models: list[ForwardModel]
               ) -> tuple[FloatArray, np.ndarray]:
         """Forward kinematics ``(T, n, 6)`` of every problem, and which closed."""
         layout = models[0].layout
         gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((len(thetas), 6))
+        # Newton from the last evaluated iterate's poses (a step away), else the guess
+        start = getattr(self, "_last_poses", None)
+        start = self.guess if start is None else start
         poses, residual = closed_form.forward_kinematics_many(
-            thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], self.guess,
+            thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], start,
             models[0].nominal.length_scale_m)
         closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
+        self._last_poses = np.where(closed[:, None, None], poses, self.guess)
         return poses, closed
+
+    def normal_equations(self, thetas: FloatArray, models: list[ForwardModel],
+                         poses: FloatArray, closed: np.ndarray
+                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r"""The data's cost ``(T,)``, normal matrix :math:`A^T A` ``(T, p, p)`` and
+        :math:`A^T r` ``(T, p)`` in :math:`\theta` of every problem (zero for one whose forward
+        kinematics did not close), batched over problems and poses.
+
+        Per pose, with the whitening :math:`W = L^{-1}` of :math:`\Sigma =
+        \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
+        (:func:`measurement_whitening`, times the row weights), the whitened Jacobian of the
+        prediction is :math:`A = [B C \mid W O]`: :math:`B = -W V J_X` ``(m, 6)`` (the device's
+        view :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}`), :math:`C =
+        \partial h/\partial\theta` whose row :math:`i` has only leg :math:`i`'s 7 (8 with
+        a gain) nonzeros :math:`c_i` (:meth:`ForwardModel.closure_leg_rows_many`), :math:`O`
+        the device's own columns.  So the geometric block is
+        :math:`\sum_n c_{ni}^T (B^T B)_{ij} c_{nj}` leg pair by leg pair, never a dense
+        :math:`m \times p` product (and no threaded BLAS on these small matrices).  Only the
+        device calls (each problem its own fitted device frame) run per problem."""
+        trials, n = poses.shape[:2]
+        model = models[0]
+        layout = model.layout
+        poses = np.where(closed[:, None, None], poses, self.guess)  # finite placeholders
+        g = thetas[:, layout.geometry].reshape(trials, 6, 7)
+        inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
+        legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings)
+        m = model.rows
+        own_index = np.arange(layout.gain_slice.stop, layout.size)
+        views = np.empty((trials, n, m, 6))
+        own = np.empty((trials, n, m, len(own_index)))
+        residual = np.empty((trials, n, m))
+        for t, problem in enumerate(models):
+            device = problem.device_at(thetas[t])
+            views[t] = device.twist_jacobian(poses[t])
+            columns = []
+            if layout.device_frame:
+                columns.append(device.base_unknown_jacobian(poses[t]))
+            if layout.targets:
+                columns.append(device.platform_unknown_jacobian(poses[t]))
+            if columns:
+                own[t] = np.concatenate(columns, axis=2)
+            residual[t] = problem.residuals(self.measured[t], device.measure(poses[t]))
+        # V J_X = V J_inv^{-1} (leg rates -> device rows) by stacked solves
+        view_twist = np.linalg.solve(inverse.swapaxes(2, 3), views.swapaxes(2, 3)).swapaxes(
+            2, 3)  # (T, n, m, 6)
+        gains = thetas[:, layout.gain_slice] if layout.gains else np.zeros((trials, 6))
+        reading_jac = view_twist * (1.0 + gains)[:, None, None, :]
+        variances = self.noise.variances()
+        base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
+        covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
+        whitening = np.linalg.inv(np.linalg.cholesky(covariance))  # (T, n, m, m)
+        whitening *= self.row_weights.reshape(trials, n, m)[..., None]
+        whitening[~closed] = 0.0
+        chain = -(whitening @ view_twist)  # B (T, n, m, 6)
+        seen = whitening @ own  # W O (T, n, m, q)
+        r = (whitening @ residual[..., None])[..., 0]  # (T, n, m)
+        chain_t = chain.swapaxes(2, 3)
+        # leg pair (i, j): sum_n c_ni^T (B^T B)_nij c_nj, as (k x n) @ (n x 6k) products
+        scaled = (chain_t @ chain)[..., None] * legs[:, :, None, :, :]  # (T, n, i, j, b)
+        width = legs.shape[3]
+        leg_pairs = legs.transpose(0, 2, 3, 1) @ scaled.transpose(0, 2, 1, 3, 4).reshape(
+            trials, 6, n, 6 * width)  # (T, i, a, j b)
+        cross = np.einsum("tnia,tniq->tiaq", legs, chain_t @ seen)
+        leg_gradient = np.einsum("tnia,tni->tia", legs, (chain_t @ r[..., None])[..., 0])
+        k = leg_index.size
+        flat = leg_index.reshape(-1)
+        normal = np.zeros((trials, layout.size, layout.size))
+        normal[:, flat[:, None], flat[None, :]] = leg_pairs.reshape(trials, k, k)
+        if len(own_index):
+            cross = cross.reshape(trials, k, -1)
+            normal[:, flat[:, None], own_index[None, :]] = cross
+            normal[:, own_index[:, None], flat[None, :]] = cross.swapaxes(1, 2)
+            normal[:, own_index[:, None], own_index[None, :]] = (
+                seen.swapaxes(2, 3) @ seen).sum(axis=1)
+        gradient = np.zeros((trials, layout.size))
+        gradient[:, flat] = leg_gradient.reshape(trials, k)
+        if len(own_index):
+            gradient[:, own_index] = (seen.swapaxes(2, 3) @ r[..., None])[..., 0].sum(axis=1)
+        return (r * r).sum((1, 2)), normal, gradient
 
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
-        basis = self.bases(thetas, models)
-        rows = self.row_weights.shape[1]
-        r = np.zeros((len(x), rows))
-        a = np.zeros((len(x), rows, basis.shape[1]))
-        for t, model in enumerate(models):
-            if not closed[t]:
-                continue
-            predicted = model.device_at(thetas[t]).measure(poses[t])
-            try:
-                jac, reading_jac = model.jacobian(thetas[t], self.readings[t], poses[t])
-            except GeometryError:  # an iterate off the feasible geometries (its home pose
-                closed[t] = False  # infeasible): rejected as a step that does not close
-                continue
-            residual = model.residuals(self.measured[t], predicted)
-            whitening = measurement_whitening(model, reading_jac, self.noise)
-            r[t] = np.einsum("nij,nj->ni", whitening, residual).reshape(-1)
-            a[t] = np.einsum("nij,njp->nip", whitening, jac).reshape(rows, -1)
-        r *= self.row_weights
-        a *= self.row_weights[..., None]
-        # small products over the stacked problems: einsum's own loops (a threaded BLAS on
-        # matrices this small is slower, and pathologically so on a loaded machine)
-        reduced = -np.einsum("tnp,tpf->tnf", a, basis)  # residual = y - yhat: -dyhat/dtheta
+        basis = self.bases(thetas, models)  # (T, p, f)
+        data_cost, normal_p, gradient_p = self.normal_equations(thetas, models, poses, closed)
+        # residual = y - yhat, the reduced Jacobian -A S N: normal N^T S A^T A S N, half
+        # gradient -N^T S A^T r; the prior rows add their own
+        basis_t = basis.swapaxes(1, 2)
         prior_r = self.prior_rows * (thetas - self.prior_mean)
         prior_reduced = self.prior_rows[None, :, None] * basis
-        normal = np.einsum("tnf,tng->tfg", reduced, reduced) + np.einsum(
-            "tpf,tpg->tfg", prior_reduced, prior_reduced)
-        gradient = np.einsum("tnf,tn->tf", reduced, r) + np.einsum(
+        normal = basis_t @ normal_p @ basis + prior_reduced.swapaxes(1, 2) @ prior_reduced
+        gradient = -(basis_t @ gradient_p[..., None])[..., 0] + np.einsum(
             "tpf,tp->tf", prior_reduced, prior_r)
-        cost = np.where(closed, (r * r).sum(1) + (prior_r * prior_r).sum(1), np.inf)
+        cost = np.where(closed, data_cost + (prior_r * prior_r).sum(1), np.inf)
         return cost, normal, gradient
 
     def retract(self, x: FloatArray, step: FloatArray) -> FloatArray:
@@ -486,9 +565,11 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
         np.tile(start[layout.geometry], (trials, 1)), readings,
         np.tile(nominal.home_pose, (n, 1)),
         nominal.length_scale_m)
+    closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
     models = []
-    for t in range(trials):
-        models.append(_register_frame(model, measured[t], readings[t], guess[t]))
+    for t in range(trials):  # the drawing's poses are the ones just solved for every trial
+        models.append(_register_frame(model, measured[t], readings[t], guess[t],
+                                      poses=guess[t] if closed[t] else None))
     prior_std = prior_for(model, prior_geometry, target_std_m)
     scale = step_scale(model, prior_std)
     has_prior = np.isfinite(prior_std)
@@ -505,7 +586,6 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
     if layout.device_frame:  # the base side relative to the nominal device (as _result)
         for t, m in enumerate(fitted):
             relative[t, layout.frame_slice] = m.device.base_unknowns(reference=device)
-    closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
     return ForwardEstimates(model=model, theta=relative, theta_folded=folded,
                             models=tuple(fitted), converged=solution.converged & closed,
                             iterations=solution.iterations)
