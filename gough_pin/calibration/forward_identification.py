@@ -34,7 +34,7 @@ from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
 from gough_pin.calibration.gauge import free_directions, free_directions_many, gauge_basis
 from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.errors import IdentifiabilityError, MeasurementError
+from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
 from gough_pin.geometry import Geometry
 from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
 from gough_pin.pose import FloatArray
@@ -199,8 +199,14 @@ class ForwardBatch:
 
     def __init__(self, models: list[ForwardModel], readings: FloatArray, measured: FloatArray,
                  guess: FloatArray, noise: NoiseModel, prior_rows: FloatArray,
-                 prior_mean: FloatArray, scale: FloatArray, row_weights: FloatArray) -> None:
+                 prior_mean: FloatArray, scale: FloatArray, row_weights: FloatArray,
+                 check_geometry: bool = False) -> None:
         self.models = models
+        #: reject an iterate whose geometry is not a valid platform (home pose infeasible) as
+        #: a step that does not close (one user fit: a wrong-units run must end in the poor-fit
+        #: diagnosis, not a geometry error; a Monte Carlo of feasible rigs skips this check,
+        #: about 1 ms per problem and iteration)
+        self.check_geometry = check_geometry
         self.readings = readings  # (T, n, 6)
         self.measured = measured  # (T, n, m)
         self.guess = guess  # (T, n, 6)
@@ -334,6 +340,16 @@ class ForwardBatch:
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
+        if self.check_geometry:
+            from gough_pin.feasibility import feasible_mask
+
+            for t, model in enumerate(models):
+                try:  # a valid geometry whose home pose is feasible (what a Platform needs)
+                    geometry = model.geometry_at(thetas[t])
+                    ok = bool(feasible_mask(geometry, geometry.home_pose[None])[0])
+                except GeometryError:  # an iterate off the valid geometries
+                    ok = False
+                closed[t] = closed[t] and ok
         basis = self.bases(thetas, models)  # (T, p, f)
         data_cost, normal_p, gradient_p = self.normal_equations(thetas, models, poses, closed)
         # residual = y - yhat, the reduced Jacobian -A S N: normal N^T S A^T A S N, half
@@ -414,7 +430,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
 
     prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
     problem = ForwardBatch([model], readings[None], measured[None], guess[None], noise,
-                           prior_rows, prior_mean, scale, row_weights[None])
+                           prior_rows, prior_mean, scale, row_weights[None], check_geometry=True)
     solution = damped_gauss_newton(problem.evaluate, prior_mean[None], max_iterations,
                                    retract=problem.retract,
                                    rank_rcond=_rank_rcond(prior_geometry),
