@@ -16,9 +16,9 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from hexapods import telescope  # noqa: E402
 
 from gough_pin.design.bayesian import plan_bayesian  # noqa: E402
-from gough_pin.design.bayesian_monte_carlo import compare_plans, compare_second_round  # noqa
 from gough_pin.design.planner import make_candidates, plan  # noqa: E402
-from gough_pin.platform import Platform  # noqa: E402
+from gough_pin.kinematics.platform import Platform  # noqa: E402
+from gough_pin.studies.bayesian_monte_carlo import compare_plans, compare_second_round  # noqa
 
 
 def main() -> None:

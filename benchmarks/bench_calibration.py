@@ -19,10 +19,10 @@ from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
 from gough_pin.calibration import identify, identify_batch, monte_carlo  # noqa: E402
-from gough_pin.calibration.jacobian import constraint_residuals  # noqa: E402
-from gough_pin.calibration.simulation import PAPER_NOISE, simulate_experiments  # noqa: E402
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
 from gough_pin.measurement.covariance import row_variances  # noqa: E402
+from gough_pin.measurement.jacobian import constraint_residuals  # noqa: E402
+from gough_pin.measurement.simulation import PAPER_NOISE, simulate_experiments  # noqa: E402
 
 PRIOR = np.full(42, 5e-3 / np.sqrt(3))  # the Monte Carlo's default prior
 

@@ -17,9 +17,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
-from gough_pin.command import command_table  # noqa: E402
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
-from gough_pin.measurements import read_measurements_csv, write_measurements_csv  # noqa: E402
+from gough_pin.calibration.command import command_table  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
+from gough_pin.measurement.measurements import read_measurements_csv, write_measurements_csv  # noqa: E402
 
 ROWS = 200_000
 
@@ -27,7 +27,7 @@ ROWS = 200_000
 def _peak_mb(statement: str) -> float:
     """Peak resident memory [MB] of a fresh interpreter running ``statement``."""
     code = ("import resource; "
-            "from gough_pin.measurements import read_measurements_csv; "
+            "from gough_pin.measurement.measurements import read_measurements_csv; "
             f"{statement}; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           check=True)

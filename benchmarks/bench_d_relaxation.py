@@ -24,11 +24,11 @@ sys.path.insert(0, str(HERE.parent / "tests"))
 
 import gough_pin  # noqa: E402
 from gough_pin.design.approximate import solve_d_optimal_fast  # noqa: E402
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.certificate import variance_function  # noqa: E402
 from gough_pin.design.information import CandidateSet  # noqa: E402
 from gough_pin.design.relaxation import solve_relaxation  # noqa: E402
 from gough_pin.errors import SolverError  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
 
 
 def _main_solver(main_root: Path):

@@ -23,11 +23,11 @@ from gough_pin.design.approximate import (  # noqa: E402
     solve_a_optimal_fast,
     solve_d_optimal_fast,
 )
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.certificate import variance_function  # noqa: E402
 from gough_pin.design.exact import detmax, detmax_recomputed  # noqa: E402
 from gough_pin.design.information import CandidateSet  # noqa: E402
 from gough_pin.design.relaxation import solve_relaxation  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
 
 
 def main() -> None:
@@ -130,9 +130,9 @@ def headline() -> None:
     print(f"DETMAX, 2000 candidates (3 starts): rank-one {t_rank:.4f} s, recomputed "
           f"{t_recomputed:.3f} s, ratio {t_recomputed / t_rank:.1f}x, same designs: {same}")
 
-    from gough_pin.calibration.devices import PointsDevice
     from gough_pin.design.joint_information import JointCandidateSet, solve_d_optimal_joint
     from gough_pin.design.planner import make_candidates, plan
+    from gough_pin.measurement.devices import PointsDevice
 
     pool = make_candidates(platform, "corners")
     joint = JointCandidateSet.from_poses(g, pool.poses)

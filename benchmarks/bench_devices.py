@@ -36,17 +36,17 @@ sys.path.insert(0, str(HERE))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
-from gough_pin.calibration.ballbar import BallbarDevice  # noqa: E402
 from gough_pin.calibration.device_experiments import (  # noqa: E402
     perturbed_truth,
     simulate_measurements,
 )
-from gough_pin.calibration.devices import PointsDevice, PoseDevice  # noqa: E402
 from gough_pin.calibration.forward_identification import forward_identify  # noqa: E402
 from gough_pin.calibration.identification import identify  # noqa: E402
-from gough_pin.calibration.simulation import NoiseModel  # noqa: E402
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
 from gough_pin.design.planner import make_candidates, plan  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
+from gough_pin.measurement.ballbar import BallbarDevice  # noqa: E402
+from gough_pin.measurement.devices import PointsDevice, PoseDevice  # noqa: E402
+from gough_pin.measurement.simulation import NoiseModel  # noqa: E402
 
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
 #: A ballbar on the bundled platform: the platform ball off centre, two table balls.
@@ -66,8 +66,8 @@ import numpy as np
 import gough_pin
 assert gough_pin.__file__.startswith(sys.argv[1]), gough_pin.__file__
 from gough_pin.calibration.device_experiments import device_monte_carlo
-from gough_pin.calibration.devices import PointsDevice, PoseDevice
-from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.measurement.devices import PointsDevice, PoseDevice
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 platform = gough_pin.load_platform()
 g = platform.geometry
 poses = random_feasible_poses(platform, 30, seed=2)

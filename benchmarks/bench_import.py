@@ -21,7 +21,7 @@ from _timing import median_seconds  # noqa: E402
 from foreign_models import FOREIGN_DIR  # noqa: E402
 
 import gough_pin  # noqa: E402
-from gough_pin.model_import import import_urdf  # noqa: E402
+from gough_pin.kinematics.model_import import import_urdf  # noqa: E402
 
 
 def main() -> None:

@@ -15,8 +15,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _timing import median_seconds  # noqa: E402
 
 import gough_pin  # noqa: E402
-from gough_pin import closed_form  # noqa: E402
-from gough_pin.design.candidates import random_feasible_poses  # noqa: E402
+from gough_pin.kinematics import closed_form  # noqa: E402
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses  # noqa: E402
 
 
 def main() -> None:

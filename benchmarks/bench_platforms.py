@@ -25,8 +25,8 @@ from hexapods import HEXAPODS  # noqa: E402
 
 import gough_pin  # noqa: E402
 from gough_pin.calibration import monte_carlo  # noqa: E402
-from gough_pin.calibration.simulation import NoiseModel  # noqa: E402
 from gough_pin.design.planner import plan  # noqa: E402
+from gough_pin.measurement.simulation import NoiseModel  # noqa: E402
 from gough_pin.units import format_length  # noqa: E402
 
 

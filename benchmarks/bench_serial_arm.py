@@ -23,7 +23,7 @@ from gough_pin.design.joint_information import (  # noqa: E402
     JointCandidateSet,
     solve_d_optimal_joint,
 )
-from gough_pin.serial_arm import base_columns, load_arm  # noqa: E402
+from gough_pin.measurement.serial_arm import base_columns, load_arm  # noqa: E402
 
 
 def main() -> None:

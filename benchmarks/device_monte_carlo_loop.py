@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from gough_pin import closed_form
 from gough_pin.calibration.device_experiments import (
     DeviceMonteCarlo,
     _prediction_error,
@@ -18,13 +17,14 @@ from gough_pin.calibration.device_experiments import (
     reachable_true_poses,
     simulate_measurements,
 )
-from gough_pin.calibration.devices import Device
 from gough_pin.calibration.forward_identification import forward_identify
-from gough_pin.calibration.forward_model import ForwardModel
-from gough_pin.calibration.gauge import align
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import GoughPinError
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.devices import Device
+from gough_pin.measurement.forward_model import ForwardModel
+from gough_pin.measurement.gauge import align
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 
 

@@ -1,7 +1,7 @@
 """gough_pin: kinematic calibration of Gough/Stewart platforms with Pinocchio.
 
-Model (:mod:`gough_pin.platform`), plan measurement poses (:mod:`gough_pin.design`),
-calibrate (:mod:`gough_pin.calibration`) and show (:mod:`gough_pin.viz`).
+Model (:mod:`gough_pin.kinematics.platform`), plan measurement poses (:mod:`gough_pin.design`),
+calibrate (:mod:`gough_pin.calibration`) and show (:mod:`gough_pin.viewer.viz`).
 """
 
 from __future__ import annotations
@@ -14,13 +14,14 @@ from typing import TYPE_CHECKING, Any
 from gough_pin.errors import GoughPinError, UrdfConventionError
 
 if TYPE_CHECKING:
-    from gough_pin.geometry import Geometry, reference_geometry
-    from gough_pin.platform import Platform
+    from gough_pin.kinematics.geometry import Geometry, reference_geometry
+    from gough_pin.kinematics.platform import Platform
 
 #: Names imported on first use, so that ``import gough_pin`` (and the ``gough-pin`` command,
 #: :mod:`gough_pin.entry`) can set up its Ctrl-C handling before Pinocchio and numpy load.
-_LAZY = {"Geometry": "gough_pin.geometry", "reference_geometry": "gough_pin.geometry",
-         "Platform": "gough_pin.platform"}
+_LAZY = {"Geometry": "gough_pin.kinematics.geometry",
+         "reference_geometry": "gough_pin.kinematics.geometry",
+         "Platform": "gough_pin.kinematics.platform"}
 
 
 def __getattr__(name: str) -> Any:
@@ -43,10 +44,10 @@ def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     ``.closures.yaml`` beside it) or a geometry file (``.yaml`` / ``.yml``).
 
     A URDF in gough_pin's own convention is read directly; any other (ROS, CAD export) is
-    imported by :func:`gough_pin.model_import.import_urdf`, and the platform keeps the user's
-    model for the viewer (:attr:`Platform.imported`)."""
-    from gough_pin.geometry import Geometry, reference_geometry
-    from gough_pin.platform import Platform
+    imported by :func:`gough_pin.kinematics.model_import.import_urdf`, and the platform keeps the
+    user's model for the viewer (:attr:`Platform.imported`)."""
+    from gough_pin.kinematics.geometry import Geometry, reference_geometry
+    from gough_pin.kinematics.platform import Platform
 
     if path is None:
         if DEFAULT_URDF.exists():
@@ -55,11 +56,11 @@ def load_platform(path: str | os.PathLike[str] | None = None) -> Platform:
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".urdf":
-        from gough_pin.urdf import follows_own_convention
+        from gough_pin.kinematics.urdf import follows_own_convention
 
         if follows_own_convention(path) or not path.exists():
             return Platform.from_urdf(path)
-        from gough_pin.model_import import import_urdf
+        from gough_pin.kinematics.model_import import import_urdf
 
         return Platform.from_imported(import_urdf(path))
     if suffix in (".yaml", ".yml"):

@@ -31,7 +31,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if previous is signal.default_int_handler:  # not when the shell made us ignore SIGINT
         signal.signal(signal.SIGINT, _interrupted_during_start_up)
     try:
-        import gough_pin.platform  # noqa: F401  (Pinocchio, numpy, yaml: the slow imports)
+        import gough_pin.kinematics.platform  # noqa: F401  (Pinocchio, numpy, yaml: the slow imports)
         from gough_pin import cli
     finally:
         signal.signal(signal.SIGINT, previous)

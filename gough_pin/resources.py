@@ -70,8 +70,8 @@ def monte_carlo_bytes(trials: int, n_poses: int) -> int:
 
     Kept for every trial: true parameters, estimates, errors before and after (4 x 42 floats)
     and the simulated poses, measured poses, readings (3 x 6 floats a pose).  Peak on top, in
-    :func:`~gough_pin.closed_form.forward_kinematics_many` for all trials at once, per pose:
-    rotations and Euler-rate matrices (2 x 9), the six rotated anchors, legs, unit vectors and
+    :func:`~gough_pin.kinematics.closed_form.forward_kinematics_many` for all trials at once, per
+    pose: rotations and Euler-rate matrices (2 x 9), the six rotated anchors, legs, unit vectors and
     the cross products (4 x 18), the 6 x 6 Jacobian, its concatenation and LU copy (3 x 36),
     readings, errors, steps and the noise samples (about 6 x 6): about 240 floats; and one
     identification chunk of :data:`MONTE_CARLO_CHUNK` trials (the 6 x 42 whitened Jacobian

@@ -21,14 +21,14 @@ from gough_pin.calibration.figures import (
     plot_monte_carlo,
 )
 from gough_pin.calibration.monte_carlo import monte_carlo
-from gough_pin.design.candidates import random_feasible_poses
-from gough_pin.design.compare import compare_methods, markdown_table, rows_as_dicts
 from gough_pin.design.plan_plot import plot_plan
 from gough_pin.design.planner import make_candidates, plan
-from gough_pin.design.sizing import accuracy_curve
-from gough_pin.design.sizing_plot import plot_accuracy_curve
-from gough_pin.fileio import write_json_atomic, write_text_atomic
-from gough_pin.plotting import pyplot, save_png
+from gough_pin.io.fileio import write_json_atomic, write_text_atomic
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.studies.compare import compare_methods, markdown_table, rows_as_dicts
+from gough_pin.studies.sizing import accuracy_curve
+from gough_pin.studies.sizing_plot import plot_accuracy_curve
+from gough_pin.viewer.plotting import pyplot, save_png
 
 OUT = Path(__file__).resolve().parent / "figures"
 
@@ -54,8 +54,8 @@ def comparison_plot(rows_by_set: dict[str, list], path: Path) -> None:
 
 
 def viewer_screenshot(platform: gough_pin.Platform, path: Path, shown: int = 3) -> None:
-    from gough_pin.screenshot import screenshot
-    from gough_pin.viz import PlatformViewer
+    from gough_pin.viewer.screenshot import screenshot
+    from gough_pin.viewer.viz import PlatformViewer
 
     result = plan(platform)
     with PlatformViewer(platform) as viewer:
@@ -75,8 +75,8 @@ def device_table(platform: gough_pin.Platform, trials: int, path_json: Path,
     """README's measuring-device table: full pose vs 3 targets vs 1 target, planned vs
     random, same N = 30 and noise (0.01 mm per coordinate and reading, gaussian)."""
     from gough_pin.calibration.device_experiments import device_monte_carlo
-    from gough_pin.calibration.devices import PointsDevice, PoseDevice
-    from gough_pin.calibration.simulation import NoiseModel
+    from gough_pin.measurement.devices import PointsDevice, PoseDevice
+    from gough_pin.measurement.simulation import NoiseModel
 
     noise = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")
     held = random_feasible_poses(platform, 30, seed=99)

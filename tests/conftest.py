@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import gough_pin
-from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
 
 @pytest.fixture(scope="session")
@@ -49,7 +49,7 @@ _OURS: set[int] = set()
 
 
 def _meshcat_servers() -> set[int]:
-    """PIDs of the running meshcat servers (meshcat's own or :mod:`gough_pin.meshcat_server`)
+    """PIDs of the running meshcat servers (meshcat's own or :mod:`gough_pin.viewer.meshcat_server`)
     that this test process started: its descendants, a gough_pin server whose ``--parent`` is
     one, or one seen as ours before its parent died. Other users' viewers on the same machine
     are not counted (nor stopped)."""
@@ -64,7 +64,7 @@ def _meshcat_servers() -> set[int]:
         except OSError:  # the process ended meanwhile
             continue
         if b"meshcat.servers.zmqserver" not in command and \
-                b"gough_pin.meshcat_server" not in command:
+                b"gough_pin.viewer.meshcat_server" not in command:
             continue
         pid, words = int(entry.name), command.split(b"\0")
         parent = None

@@ -1,7 +1,7 @@
 """Hexapod URDFs in conventions other than gough_pin's, written for the import tests.
 
-Each is built from a known :class:`~gough_pin.geometry.Geometry` (so an import can be checked
-against it) but looks like a model from elsewhere:
+Each is built from a known :class:`~gough_pin.kinematics.geometry.Geometry` (so an import can be
+checked against it) but looks like a model from elsewhere:
 
 * ``leg_chain`` (a hand-written ROS-style model, French names): the platform ``plateau`` is
   the child of leg 1's chain through a ball joint made of three revolutes (the last one's
@@ -28,7 +28,7 @@ import pinocchio as pin
 import yaml
 from hexapods import telescope
 
-from gough_pin.geometry import Geometry, reference_geometry
+from gough_pin.kinematics.geometry import Geometry, reference_geometry
 from gough_pin.pose import rotation_matrices
 
 FOREIGN_DIR = Path(__file__).resolve().parent / "foreign"

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from gough_pin.geometry import Geometry, circular_anchors, reference_geometry
+from gough_pin.kinematics.geometry import Geometry, circular_anchors, reference_geometry
 
 GEOMETRY_DIR = Path(__file__).resolve().parent / "geometries"
 STROKE_M = 0.014
@@ -99,7 +99,7 @@ def scaled(factor: float) -> Geometry:
 def _offsets_for_home(base: np.ndarray, platform: np.ndarray, home: np.ndarray,
                       home_reading_m: float) -> np.ndarray:
     """Leg offsets that make every leg read ``home_reading_m`` at ``home``."""
-    from gough_pin import closed_form
+    from gough_pin.kinematics import closed_form
 
     legs, _ = closed_form.leg_vectors(home[None], base, platform)
     return np.linalg.norm(legs[0], axis=1) - home_reading_m

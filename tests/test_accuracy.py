@@ -7,14 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from gough_pin import closed_form
 from gough_pin.calibration import monte_carlo
-from gough_pin.calibration.accuracy import pose_error_maps, predict_accuracy
-from gough_pin.calibration.simulation import PAPER_NOISE
 from gough_pin.cli import main
 from gough_pin.design.planner import make_candidates, plan
-from gough_pin.design.sizing import _predict, smallest_n
+from gough_pin.kinematics import closed_form
+from gough_pin.measurement.accuracy import pose_error_maps, predict_accuracy
+from gough_pin.measurement.simulation import PAPER_NOISE
 from gough_pin.pose import euler_rate_matrix
+from gough_pin.studies.sizing import _predict, smallest_n
 
 
 def test_pose_error_map_equals_forward_kinematics_differences(platform, feasible_poses):

@@ -12,15 +12,16 @@ from hexapods import ANY_HEXAPODS, CORNER_ROTATIONS, corner_rotations, geometry_
 from scipy import stats
 
 import gough_pin
-from gough_pin.calibration.simulation import simulate_experiments
 from gough_pin.cli import main
-from gough_pin.design.candidates import corner_poses, random_feasible_poses
+from gough_pin.design.candidates import corner_poses
 from gough_pin.design.planner import plan
 from gough_pin.design.vertices import Constraints, vertex_poses
 from gough_pin.errors import DesignError
-from gough_pin.feasibility import LEG_PAIRS, shared_ends
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics.feasibility import LEG_PAIRS, shared_ends
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.measurement.prior import default_perturbation, default_prior_std
+from gough_pin.measurement.simulation import simulate_experiments
 
 NAMES = list(ANY_HEXAPODS)
 BASE_NAMES = list(CORNER_ROTATIONS)
@@ -216,7 +217,7 @@ def _line_search_from_home(platform, k, sign, resolution=1e-6):
 
 @pytest.mark.parametrize("name", ["paired_3_6", "small_instrument_tight"])
 def test_optimised_extremes_are_feasible_and_beat_sampling_and_line_search(name):
-    from gough_pin.workspace_extremes import optimised_extents
+    from gough_pin.kinematics.workspace_extremes import optimised_extents
 
     platform = gough_pin.Platform.from_geometry(ANY_HEXAPODS[name]())
     extents = optimised_extents(platform)
@@ -237,8 +238,8 @@ def test_optimised_extremes_are_feasible_and_beat_sampling_and_line_search(name)
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["small_instrument", "octahedral_y_up"])
 def test_viewer_shows_all_six_legs_on_off_centre_and_y_up_models(name, tmp_path):
-    from gough_pin.screenshot import ORANGE, screenshot
-    from gough_pin.viz import PlatformViewer, up_rotation
+    from gough_pin.viewer.screenshot import ORANGE, screenshot
+    from gough_pin.viewer.viz import PlatformViewer, up_rotation
 
     platform = gough_pin.Platform.from_geometry(ANY_HEXAPODS[name]())
     up = up_rotation(platform.geometry)[:3, :3]

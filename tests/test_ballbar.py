@@ -1,4 +1,4 @@
-"""The telescoping ballbar (gough_pin/calibration/ballbar.py) through the generic instrument
+"""The telescoping ballbar (gough_pin/measurement/ballbar.py) through the generic instrument
 protocol: its Jacobian against finite differences, its gauge (the null space of the stacked
 Jacobian is exactly the 12 base-side and platform-side rigid motions), recovery of a simulated
 truth within its predicted covariance, held-out distances at the noise level, a bad distance
@@ -18,20 +18,20 @@ from scipy import stats
 from scipy.linalg import null_space
 
 import gough_pin
-from gough_pin.calibration.ballbar import BallbarDevice
 from gough_pin.calibration.device_experiments import (
     _truth_vector,
     perturbed_truth,
     simulate_measurements,
 )
 from gough_pin.calibration.forward_identification import forward_identify
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import align, gauge_basis
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.calibration.validation import validated_forward_identify
 from gough_pin.cli import main
-from gough_pin.design.candidates import random_feasible_poses
-from gough_pin.measurements import READING_COLUMNS
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.ballbar import BallbarDevice
+from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
+from gough_pin.measurement.gauge import align, gauge_basis
+from gough_pin.measurement.measurements import READING_COLUMNS
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import rotation_matrices
 
 
@@ -281,7 +281,7 @@ def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
     assert cal_report["holdout"]["rms_after_m"] < 3 * 2e-6 * s
     assert cal_report["certificate"]["instrument"]["kind"] == "ballbar"
     # the calibrated balls are near the simulated truth's (in the fit's gauge: ~ the drawing's)
-    from gough_pin.calibration.devices import read_device
+    from gough_pin.measurement.devices import read_device
 
     fitted = read_device(tmp_path / "cal.device.yaml")
     truth = read_device(tmp_path / "measured.truth.device.yaml")
@@ -333,8 +333,8 @@ def test_bad_ballbar_files_are_refused_by_line(tmp_path, platform):
         ",".join([*(repr(float(v)) for v in r), station, "0.5"])
         for r, station in zip(readings, ["1", "2", "3"])]
     path.write_text("\n".join(rows) + "\n")
-    from gough_pin.csv_table import SI
     from gough_pin.errors import MeasurementError
+    from gough_pin.io.csv_table import SI
 
     with pytest.raises(MeasurementError, match="line 4: station '3' is not a station"):
         device.read_rows(path, platform.geometry, SI)
@@ -387,8 +387,8 @@ def test_cli_names_a_bad_distance_by_line_and_plots(tmp_path, capsys):
 def test_predict_round_trips_through_the_simulated_truth(tmp_path, platform):
     """The simulated truth written as a model (URDF + device file) predicts, at every station,
     the distance |P + R t - c_s| written out here from the true robot's pose and balls."""
-    from gough_pin.calibration.devices import read_device, write_device
-    from gough_pin.urdf import write_urdf
+    from gough_pin.kinematics.urdf import write_urdf
+    from gough_pin.measurement.devices import read_device, write_device
 
     bar = _ballbar_file(tmp_path, platform.geometry)
     plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
@@ -464,8 +464,8 @@ def test_planning_covariance_is_the_fits_covariance(platform, kind):
     """The covariance the planner and `accuracy` predict from the device's information
     factors (device_covariance) equals the covariance the forward fit reports (LM, its own
     Jacobian, whitening and prior) on perfect data at the drawing, for any instrument."""
-    from gough_pin.calibration.devices import PointsDevice
     from gough_pin.design.device_information import DeviceRows, device_covariance, device_model
+    from gough_pin.measurement.devices import PointsDevice
 
     g = platform.geometry
     device = _ballbar(g, 2) if kind == "ballbar" else PointsDevice(

@@ -17,11 +17,11 @@ from gough_pin.design.bayesian import (
     prior_precision,
     whitened_rows,
 )
-from gough_pin.design.bayesian_monte_carlo import compare_plans, compare_second_round
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import DesignError
+from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.covariance import gls_covariance
-from gough_pin.platform import Platform
+from gough_pin.studies.bayesian_monte_carlo import compare_plans, compare_second_round
 
 sys.path.insert(0, os.path.dirname(__file__))
 from hexapods import telescope  # noqa: E402
@@ -132,7 +132,7 @@ def test_cli_plan_after_report(rig: Platform, tmp_path) -> None:
     # the prior geometry, written as the platform the next plan starts from
     poses = make_candidates(rig, "corners").poses[:12]
     covariance = gls_covariance(geometry, poses, prior_std_m=PRIOR)
-    from gough_pin.geometry import parameter_names
+    from gough_pin.kinematics.geometry import parameter_names
 
     table = {name: {"nominal_m": 0.0, "identified_m": 0.0, "predicted_std_m": 1e-3}
              for name in parameter_names()}

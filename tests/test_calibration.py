@@ -19,10 +19,10 @@ from gough_pin.calibration import (
     parameter_jacobian,
     simulate_experiments,
 )
-from gough_pin.calibration.jacobian import measurement_gradients
 from gough_pin.errors import IdentifiabilityError, MeasurementError
+from gough_pin.kinematics.urdf import anchor_frame_name, leg_joint_names, tip_frame_name
 from gough_pin.measurement.covariance import predicted_std
-from gough_pin.urdf import anchor_frame_name, leg_joint_names, tip_frame_name
+from gough_pin.measurement.jacobian import measurement_gradients
 
 
 def _pinocchio_constraint(platform, model, pose, readings, leg: int) -> float:
@@ -66,7 +66,7 @@ def test_parameter_jacobian_matches_pinocchio_model_differences(platform, feasib
 
 
 def test_measurement_gradient_matches_finite_differences(platform, feasible_poses):
-    from gough_pin.calibration.jacobian import constraint_residuals
+    from gough_pin.measurement.jacobian import constraint_residuals
 
     g = platform.geometry
     poses = feasible_poses[:4]
@@ -177,8 +177,8 @@ def test_simulation_is_seeded_and_bounded(platform, feasible_poses):
 
 
 def test_simulated_robots_are_commanded_by_readings(platform):
-    from gough_pin import closed_form
     from gough_pin.design.planner import plan
+    from gough_pin.kinematics import closed_form
 
     poses = plan(platform, 18).poses  # corners: every leg at a stroke end
     sim = simulate_experiments(platform.geometry, poses, 20, seed=5)
@@ -236,9 +236,9 @@ def test_measurement_errors(platform, feasible_poses):
 def test_gls_equals_an_independent_least_squares_over_all_42(platform, feasible_poses):
     from scipy.optimize import least_squares
 
-    from gough_pin.calibration.jacobian import constraint_residuals
-    from gough_pin.calibration.simulation import PAPER_NOISE
     from gough_pin.measurement.covariance import pose_covariances
+    from gough_pin.measurement.jacobian import constraint_residuals
+    from gough_pin.measurement.simulation import PAPER_NOISE
 
     poses = feasible_poses[60:80]
     sim = simulate_experiments(platform.geometry, poses, 3, seed=12)
@@ -280,7 +280,7 @@ def test_gls_beats_per_leg_and_its_covariance_is_right(platform):
 
 
 def test_pose_major_rows_reorder_the_block_diagonal_jacobian(platform, feasible_poses):
-    from gough_pin.calibration.jacobian import leg_jacobians, parameter_jacobian, pose_major_rows
+    from gough_pin.measurement.jacobian import leg_jacobians, parameter_jacobian, pose_major_rows
 
     poses = feasible_poses[:9]
     blocks = leg_jacobians(platform.geometry, poses)

@@ -7,6 +7,7 @@ import pytest
 
 from gough_pin.cli import build_parser
 from gough_pin.design import candidate_specs
+from gough_pin.design.candidate_pool import Candidates
 from gough_pin.design.candidate_specs import (
     REGISTRY,
     CandidateGenerator,
@@ -16,7 +17,7 @@ from gough_pin.design.candidate_specs import (
     register,
     unregister,
 )
-from gough_pin.design.planner import Candidates, make_candidates, plan
+from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import DesignError
 
 

@@ -19,10 +19,10 @@ from hexapods import geometry_file
 import gough_pin
 from gough_pin.calibration.accuracy_maps import accuracy_maps, pose_std
 from gough_pin.calibration.certificate_report import certificate_html, load_report
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.cli import main
-from gough_pin.geometry import Geometry, parameter_names
-from gough_pin.measurements import write_measurements_csv
+from gough_pin.kinematics.geometry import Geometry, parameter_names
+from gough_pin.measurement.measurements import write_measurements_csv
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
 from gough_pin.pose import rotation_matrices
 from gough_pin.units import display_angle_unit, display_length_unit, display_unit_of
 
@@ -42,7 +42,7 @@ def _browser_check(html_path: Path, shots: Path) -> dict:
     pytest.importorskip("playwright")
     from playwright.sync_api import sync_playwright
 
-    from gough_pin.screenshot import CHROMIUM_ARGS, chromium_path
+    from gough_pin.viewer.screenshot import CHROMIUM_ARGS, chromium_path
 
     if shutil.which("chromium") is None:
         pytest.skip("Debian's chromium is not installed (bash .ci/install)")
@@ -436,10 +436,10 @@ def test_the_certificates_uncertainties_hold_in_simulation():
     and Gaussian noise, |p_hat - p_true| <= U (k = 2) for about 95 % of the parameters, and
     the pose the calibrated robot reaches when commanded by the estimate's readings misses
     by the predicted sigma_P / sigma_theta (RMS over the robots)."""
-    from gough_pin import closed_form
     from gough_pin.calibration.identification import identify
-    from gough_pin.design.candidates import random_feasible_poses
     from gough_pin.design.planner import plan
+    from gough_pin.kinematics import closed_form
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
     platform = gough_pin.load_platform()
     g = platform.geometry

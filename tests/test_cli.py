@@ -11,8 +11,8 @@ import pytest
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.geometry import Geometry
-from gough_pin.measurements import read_measurements_csv
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.measurements import read_measurements_csv
 
 
 def test_plan_simulate_calibrate_loop(tmp_path, capsys):
@@ -130,7 +130,7 @@ def test_compare_command(tmp_path, capsys):
 
 def test_plan_file_errors(tmp_path):
     from gough_pin.errors import DesignError
-    from gough_pin.plan_file import read_plan, write_plan
+    from gough_pin.io.plan_file import read_plan, write_plan
 
     cases = {
         "missing.json": None,

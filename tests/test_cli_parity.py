@@ -2,7 +2,7 @@
 changes the result or is refused with a one-line error (exit 2).
 
 The options are read from the argparse parser itself (every subparser's actions), the
-instruments from the device registry (:data:`gough_pin.calibration.devices.DEVICE_KINDS`), so a
+instruments from the device registry (:data:`gough_pin.measurement.devices.DEVICE_KINDS`), so a
 new option or instrument joins the enumeration by itself: it fails here until this file says
 which changed value to try (:data:`CHANGES`, or a choice picked automatically) or why it cannot
 change a result (:data:`ALLOWED`), and, for an instrument, how to set it up
@@ -32,8 +32,8 @@ import numpy as np
 import pytest
 import yaml
 
-from gough_pin.calibration.devices import DEVICE_KINDS
 from gough_pin.cli import build_parser, main
+from gough_pin.measurement.devices import DEVICE_KINDS
 
 HERE = Path(__file__).resolve().parent
 #: The hexapod every base command runs on (not the bundled one) and the "other" platform.
@@ -198,7 +198,7 @@ class Context:
         return str(path)
 
     def readings(self, seed: int) -> str:
-        from gough_pin.plan_file import read_plan
+        from gough_pin.io.plan_file import read_plan
 
         path = self.folder / f"readings_{seed}.csv"
         if not path.exists():
@@ -209,7 +209,7 @@ class Context:
         return str(path)
 
     def poses_csv(self, seed: int) -> str:
-        from gough_pin.plan_file import read_plan
+        from gough_pin.io.plan_file import read_plan
 
         path = self.folder / f"poses_{seed}.csv"
         if not path.exists():

@@ -10,14 +10,15 @@ import numpy as np
 import pytest
 
 import gough_pin
-from gough_pin import closed_form
+from gough_pin.calibration.command import command_table, pose_errors, predicted_pose_std
 from gough_pin.cli import main
-from gough_pin.command import command_table, pose_errors, predicted_pose_std
-from gough_pin.design.candidates import corner_poses, random_feasible_poses
+from gough_pin.design.candidates import corner_poses
 from gough_pin.errors import InfeasibleCommandError
-from gough_pin.geometry import Geometry
-from gough_pin.measurements import read_measurement_rows, read_readings_csv
-from gough_pin.sheet import DRIFT, MEASURE, read_sheet
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.measurements import read_measurement_rows, read_readings_csv
+from gough_pin.measurement.sheet import DRIFT, MEASURE, read_sheet
 from tests.hexapods import geometry_file
 
 #: (platform file or None for the bundled one, length scale factor of the noise/perturbation)
@@ -226,7 +227,7 @@ def test_sheet_options_refused_without_their_partners(tmp_path, capsys):
 
 
 def test_fitted_rows_use_the_first_drift_row_once():
-    from gough_pin.sheet import fitted_rows
+    from gough_pin.measurement.sheet import fitted_rows
 
     kinds = (DRIFT, MEASURE, MEASURE, DRIFT, MEASURE, DRIFT)
     np.testing.assert_array_equal(fitted_rows(kinds, 6), [0, 1, 2, 4])
@@ -342,8 +343,8 @@ def test_drift_check_false_alarms_and_power(distribution):
     10 sigma of a difference in one coordinate is always flagged."""
     from scipy.stats import norm
 
-    from gough_pin.calibration.simulation import NoiseModel
-    from gough_pin.sheet import drift_check
+    from gough_pin.measurement.sheet import drift_check
+    from gough_pin.measurement.simulation import NoiseModel
 
     noise = NoiseModel(distribution=distribution)
     rng = np.random.default_rng(3)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.continuous_certificate import edge_poses, variance_at
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.planner import plan
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
 
 @pytest.fixture(scope="module")

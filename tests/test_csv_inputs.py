@@ -11,12 +11,13 @@ from scipy.spatial.transform import Rotation
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.csv_table import MAX_FIELD_CHARS, MAX_LINE_CHARS, parse_units
-from gough_pin.design.candidates import poses_from_csv, random_feasible_poses
-from gough_pin.device_measurements import read_points_csv, write_points_csv
+from gough_pin.design.candidates import poses_from_csv
 from gough_pin.errors import DesignError, GoughPinError, MeasurementError, PoseError
-from gough_pin.measurements import read_measurements_csv, read_readings_csv
-from gough_pin.pose_table import read_pose_rows
+from gough_pin.io.csv_table import MAX_FIELD_CHARS, MAX_LINE_CHARS, parse_units
+from gough_pin.io.pose_table import read_pose_rows
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.device_measurements import read_points_csv, write_points_csv
+from gough_pin.measurement.measurements import read_measurements_csv, read_readings_csv
 
 LEGS = [f"L{k}" for k in range(1, 7)]
 

@@ -6,15 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.calibration.observability import block_observability
 from gough_pin.design.approximate import solve_d_optimal_fast
-from gough_pin.design.candidates import (
-    corner_poses,
-    poses_from_csv,
-    random_feasible_poses,
-    sampling_box,
-)
+from gough_pin.design.candidates import corner_poses, poses_from_csv
 from gough_pin.design.certificate import certify, variance_function
 from gough_pin.design.criteria import criterion_values
 from gough_pin.design.exact import detmax, detmax_recomputed, round_weights
@@ -23,6 +16,9 @@ from gough_pin.design.planner import plan
 from gough_pin.design.relaxation import solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
 from gough_pin.errors import DesignError
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses, sampling_box
+from gough_pin.measurement.jacobian import leg_jacobians
+from gough_pin.measurement.observability import block_observability
 
 
 @pytest.fixture(scope="module")

@@ -10,13 +10,11 @@ import pytest
 from hexapods import HEXAPODS
 
 import gough_pin
-from gough_pin.calibration.observability import observability
 from gough_pin.design.approximate import (
     multiplicative_d_optimal,
     solve_d_optimal_fast,
     solve_d_optimal_joint,
 )
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.certificate import assemble_certificate, certify
 from gough_pin.design.criteria import REGISTRY, get_criterion
 from gough_pin.design.exact import detmax, detmax_recomputed
@@ -24,6 +22,8 @@ from gough_pin.design.information import BlockFactorSet, CandidateSet, log_det
 from gough_pin.design.joint_information import JointCandidateSet
 from gough_pin.design.relaxation import solve_relaxation
 from gough_pin.errors import DesignError
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.observability import observability
 
 
 @pytest.fixture(scope="module")

@@ -12,15 +12,16 @@ import pytest
 import yaml
 
 import gough_pin
-from gough_pin.calibration.device_experiments import DeviceTruth, simulate_measurements
-from gough_pin.calibration.devices import PointsDevice, PoseDevice
+from gough_pin.calibration.device_experiments import simulate_measurements
 from gough_pin.calibration.forward_identification import forward_identify
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.cli import main
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.device_information import DeviceRows, device_model
 from gough_pin.design.device_information import device_covariance as rows_covariance
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.device_truth import DeviceTruth
+from gough_pin.measurement.devices import PointsDevice, PoseDevice
 from gough_pin.measurement.prior import default_prior_std
+from gough_pin.measurement.simulation import NoiseModel
 
 
 def device_covariance(platform, device, poses, noise, **options):

@@ -12,10 +12,10 @@ from hexapods import HEXAPODS, geometry_file
 
 import gough_pin
 from gough_pin.calibration.device_experiments import true_poses
-from gough_pin.calibration.devices import read_device, read_encoder_gains
 from gough_pin.cli import main
-from gough_pin.device_measurements import read_points_csv, write_points_csv
-from gough_pin.measurements import READING_COLUMNS
+from gough_pin.measurement.device_measurements import read_points_csv, write_points_csv
+from gough_pin.measurement.devices import read_device, read_encoder_gains
+from gough_pin.measurement.measurements import READING_COLUMNS
 
 
 def _targets_file(tmp_path, geometry, k=3):
@@ -76,10 +76,10 @@ def test_points_loop_plan_simulate_calibrate_predict(tmp_path, capsys):
 def test_predict_round_trips_through_the_simulated_truth(tmp_path):
     """The simulated truth written as a model (URDF + device file) predicts exactly what that
     robot and tracker measure at the commanded readings (no noise)."""
-    from gough_pin.calibration.device_experiments import DeviceTruth
-    from gough_pin.calibration.devices import write_device
-    from gough_pin.design.candidates import random_feasible_poses
-    from gough_pin.urdf import write_urdf
+    from gough_pin.kinematics.urdf import write_urdf
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+    from gough_pin.measurement.device_truth import DeviceTruth
+    from gough_pin.measurement.devices import write_device
 
     platform = gough_pin.load_platform()
     g = platform.geometry

@@ -11,27 +11,22 @@ import pytest
 from hexapods import HEXAPODS, telescope
 
 import gough_pin
-from gough_pin.calibration.ballbar import BallbarDevice
 from gough_pin.calibration.device_experiments import (
     draw_experiments,
     perturbed_truth,
     simulate_measurements,
     truth_geometries,
 )
-from gough_pin.calibration.devices import PointsDevice, PoseDevice
-from gough_pin.calibration.forward_identification import (
-    ForwardBatch,
-    _register_frame,
-    _whitened,
-    prior_for,
-    step_scale,
-)
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import GAUGE_STEP, _moved, align, align_many
-from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.calibration.forward_identification import ForwardBatch, _register_frame, _whitened
 from gough_pin.errors import GoughPinError
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.ballbar import BallbarDevice
+from gough_pin.measurement.devices import PointsDevice, PoseDevice
+from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
+from gough_pin.measurement.forward_weights import prior_for, step_scale
+from gough_pin.measurement.gauge import GAUGE_STEP, _moved, align, align_many
+from gough_pin.measurement.simulation import NoiseModel
 
 
 def _ballbar(geometry: Geometry, stations: int = 2) -> BallbarDevice:

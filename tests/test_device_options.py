@@ -12,7 +12,7 @@ import yaml
 import gough_pin
 from gough_pin.cli import main
 from gough_pin.cli.devices import DEVICE_UNSUPPORTED, _split_holdout
-from gough_pin.measurements import READING_COLUMNS, read_measurements_csv
+from gough_pin.measurement.measurements import READING_COLUMNS, read_measurements_csv
 
 #: A value for each listed option that differs from its default.
 SET_TO = {"--prove-bound": "5", "--information": "joint", "--plot": "{tmp}/picture.png",

@@ -9,23 +9,23 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from gough_pin import closed_form
 from gough_pin.calibration.device_experiments import (
     device_monte_carlo,
     perturbed_truth,
     simulate_measurements,
     true_poses,
 )
-from gough_pin.calibration.devices import PointsDevice, PoseDevice, read_targets
 from gough_pin.calibration.forward_identification import forward_identify
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import _moved, align, gauge_basis
-from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.device_information import DeviceRows, device_candidate_set, device_model
 from gough_pin.design.joint_information import solve_d_optimal_joint
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import IdentifiabilityError, MeasurementError
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.devices import PointsDevice, PoseDevice, read_targets
+from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
+from gough_pin.measurement.gauge import _moved, align, gauge_basis
+from gough_pin.measurement.simulation import NoiseModel
 
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
 NOISE = NoiseModel(position_m=1e-5, reading_m=1e-5, distribution="gaussian")

@@ -25,9 +25,9 @@ from foreign_models import box_stl, disc_obj, leg_chain_model, write_model
 import gough_pin
 from gough_pin.cli import main
 from gough_pin.errors import UrdfConventionError
-from gough_pin.geometry import Geometry, parameter_names
-from gough_pin.model_import import import_urdf
-from gough_pin.model_import.meshes import MissingMeshWarning, UnsafeMeshWarning
+from gough_pin.kinematics.geometry import Geometry, parameter_names
+from gough_pin.kinematics.model_import import import_urdf
+from gough_pin.kinematics.model_import.meshes import MissingMeshWarning, UnsafeMeshWarning
 
 WORKTREE = Path(__file__).resolve().parent.parent
 SECRET = "SECRET-7f3a9c-do-not-share"  # in files outside the model's folder
@@ -176,7 +176,7 @@ def test_a_model_file_cannot_copy_local_files_into_the_page(hostile_model, tmp_p
 
 
 def test_the_viewer_draws_a_box_for_each_refused_mesh(hostile_model):
-    from gough_pin.viz import PlatformViewer
+    from gough_pin.viewer.viz import PlatformViewer
 
     urdf, hostile, legit = hostile_model
     platform = gough_pin.load_platform(urdf)
@@ -192,7 +192,7 @@ def test_a_ros_package_beside_the_model_and_ros_package_path_are_package_folders
         tmp_path, monkeypatch):
     """package:// still finds a real ROS package (package.xml) beside an ancestor and one on
     ROS_PACKAGE_PATH, and absolute paths into a ROS_PACKAGE_PATH folder (what xacro writes)."""
-    from gough_pin.model_import.meshes import locate_mesh
+    from gough_pin.kinematics.model_import.meshes import locate_mesh
 
     monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
     workspace = tmp_path / "ws" / "src"
@@ -364,7 +364,7 @@ def test_a_closures_file_with_a_huge_list_is_a_short_one_line_error(tmp_path, ke
 
 
 def test_a_yaml_file_over_the_size_limit_is_refused(tmp_path, capsys):
-    from gough_pin.fileio import MAX_YAML_CHARS
+    from gough_pin.io.fileio import MAX_YAML_CHARS
 
     urdf, side = huge_closures(tmp_path, lambda d: d)
     side.write_text(side.read_text() + "# " + "x" * MAX_YAML_CHARS + "\n")
@@ -381,7 +381,7 @@ def alias_bomb(levels: int = 9) -> str:
 
 
 def test_the_alias_bomb_is_small_and_really_explodes():
-    from gough_pin.fileio import MAX_ALIAS_EXPANSION
+    from gough_pin.io.fileio import MAX_ALIAS_EXPANSION
 
     text = alias_bomb()
     assert len(text) < 600
@@ -443,7 +443,7 @@ def test_an_alias_bomb_in_a_device_file_is_refused_quickly(tmp_path):
     "base: &b {x: 1}\nother: {<<: *b, y: 2}\n",              # a merge key
 ])
 def test_small_aliases_still_read(text):
-    from gough_pin.fileio import load_yaml_text
+    from gough_pin.io.fileio import load_yaml_text
 
     assert load_yaml_text(text) == yaml.safe_load(text)
 
@@ -455,7 +455,7 @@ def test_small_aliases_still_read(text):
               for p, n in zip("abcdefg", "bcdefgh")),        # a merge-key bomb
 ])
 def test_recursive_and_merge_key_bombs_are_refused(text):
-    from gough_pin.fileio import YamlRefusedError, load_yaml_text
+    from gough_pin.io.fileio import YamlRefusedError, load_yaml_text
 
     with pytest.raises(YamlRefusedError):
         load_yaml_text(text)

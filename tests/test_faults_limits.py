@@ -152,8 +152,8 @@ def test_monte_carlo_memory_estimate_bounds_the_measured_growth(platform, feasib
 
 
 def test_calibration_memory_estimate_bounds_the_measured_growth(platform, feasible_poses):
-    from gough_pin.calibration.simulation import simulate_experiments
     from gough_pin.calibration.validation import validated_identify
+    from gough_pin.measurement.simulation import simulate_experiments
 
     def calibrate(rows: int) -> None:
         poses = feasible_poses[np.arange(rows) % 60]
@@ -208,7 +208,7 @@ def test_the_budget_follows_memavailable_and_the_override(monkeypatch):
 @pytest.mark.parametrize("name", ["scaled_0.01", "scaled_100"])
 def test_a_perturbation_beyond_the_platform_scale_is_one_line(tmp_path, name):
     """The limit follows the platform: 0.25 x the stroke of a 100x smaller or larger one."""
-    from gough_pin.geometry import Geometry
+    from gough_pin.kinematics.geometry import Geometry
 
     geometry = Geometry.from_yaml(geometry_file(name))
     platform = gough_pin.load_platform(geometry_file(name))
@@ -269,7 +269,7 @@ def points_setup(tmp_path_factory):
     assert main(["calibrate", "--device", "points", "--targets", str(targets),
                  "--measurements", str(measured), "--out", str(model)]) == 0
     readings = folder / "readings.csv"
-    from gough_pin.device_measurements import read_points_csv
+    from gough_pin.measurement.device_measurements import read_points_csv
 
     values, _ = read_points_csv(measured)
     readings.write_text("L1,L2,L3,L4,L5,L6\n" + "\n".join(
@@ -360,8 +360,8 @@ def test_rigid_transform_check_against_random_rotations():
     them beyond the tolerance fails."""
     import pinocchio as pin
 
-    from gough_pin.calibration.devices import RIGID_TOLERANCE, check_rigid_transform
     from gough_pin.errors import MeasurementError
+    from gough_pin.measurement.devices import RIGID_TOLERANCE, check_rigid_transform
 
     rng = np.random.default_rng(3)
     for _ in range(200):
@@ -379,7 +379,7 @@ def test_rigid_transform_check_against_random_rotations():
 
 
 def _points_rows(setup, indices) -> Path:
-    from gough_pin.device_measurements import read_points_csv, write_points_csv
+    from gough_pin.measurement.device_measurements import read_points_csv, write_points_csv
 
     readings, rows = read_points_csv(setup["measured"])
     path = setup["folder"] / f"subset_{len(indices)}_{len(set(indices))}.csv"
@@ -416,8 +416,8 @@ def test_points_rank_rule_both_sides(points_setup, tmp_path, capsys):
     poses = poses[platform.feasibility(poses).feasible]
     assert len(poses) >= 8
     # the drawing's robot measured without noise: it moves without rotating (R = I)
-    from gough_pin.calibration.devices import PointsDevice, read_targets
-    from gough_pin.device_measurements import write_points_csv
+    from gough_pin.measurement.device_measurements import write_points_csv
+    from gough_pin.measurement.devices import PointsDevice, read_targets
 
     device = PointsDevice(read_targets(points_setup["targets"]))
     measured = tmp_path / "lifts.csv"
@@ -554,7 +554,7 @@ def _server_of(parent: int) -> int | None:
             command = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"gough_pin.meshcat_server" in command and str(parent).encode() in command:
+        if b"gough_pin.viewer.meshcat_server" in command and str(parent).encode() in command:
             return int(entry.name)
     return None
 
@@ -595,7 +595,7 @@ def test_the_viewer_serves_on_ipv6_loopback_only(platform):
     import urllib.request
     from urllib.parse import urlparse
 
-    from gough_pin.viz import PlatformViewer
+    from gough_pin.viewer.viz import PlatformViewer
 
     with PlatformViewer(platform, host="::1", port=7450) as viewer:
         url = viewer.url
@@ -619,10 +619,10 @@ def test_a_host_name_is_refused_naming_the_option(tmp_path, host):
 
 def test_gls_covariance_equals_the_explicit_sum(platform, feasible_poses):
     """The BLAS form of the GLS normal matrix against the plain sum over poses."""
-    from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
-    from gough_pin.calibration.simulation import PAPER_NOISE
     from gough_pin.measurement.covariance import gls_covariance, pose_covariances
+    from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
     from gough_pin.measurement.prior import default_prior_std
+    from gough_pin.measurement.simulation import PAPER_NOISE
 
     poses = feasible_poses[:40]
     prior = default_prior_std(platform.geometry)
@@ -647,11 +647,11 @@ def test_a_long_fit_is_announced_with_its_expected_time(capsys):
 def test_identifiability_is_unchanged_without_the_full_u(platform, feasible_poses):
     """The reduced SVD gives the same report as the full one (which cost N² memory), with
     fewer poses than parameters too (V must stay 7 x 7)."""
-    from gough_pin.calibration.identifiability import identifiability
-    from gough_pin.calibration.jacobian import leg_jacobians
-    from gough_pin.calibration.simulation import PAPER_NOISE
     from gough_pin.measurement.covariance import row_variances
+    from gough_pin.measurement.identifiability import identifiability
+    from gough_pin.measurement.jacobian import leg_jacobians
     from gough_pin.measurement.prior import default_prior_std
+    from gough_pin.measurement.simulation import PAPER_NOISE
 
     prior = default_prior_std(platform.geometry)
     for n in (3, 7, 60):
@@ -686,9 +686,9 @@ def test_a_device_calibration_beyond_its_limit_is_refused_before_it_is_parsed(po
 @pytest.mark.slow
 def test_device_calibration_memory_estimate_bounds_the_measured_growth(platform,
                                                                        feasible_poses):
-    from gough_pin.calibration.devices import PointsDevice
     from gough_pin.calibration.forward_identification import forward_identify
-    from gough_pin.calibration.simulation import NoiseModel
+    from gough_pin.measurement.devices import PointsDevice
+    from gough_pin.measurement.simulation import NoiseModel
 
     g = platform.geometry
     radius = 0.8 * float(np.linalg.norm(g.platform_anchors[:, :2], axis=1).max())

@@ -375,7 +375,7 @@ def _servers_of(parent: int) -> list[int]:
             command = (entry / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"gough_pin.meshcat_server" in command and b"--parent" in command \
+        if b"gough_pin.viewer.meshcat_server" in command and b"--parent" in command \
                 and command[command.index(b"--parent") + 1] == str(parent).encode():
             found.append(int(entry.name))
     return found
@@ -503,7 +503,7 @@ def test_native_mesh_errors_are_one_line(tmp_path):
 def test_native_call_folds_the_parsers_stderr_into_the_exception(capfd):
     import pinocchio as pin
 
-    from gough_pin.native import native_call
+    from gough_pin.kinematics.native import native_call
 
     bad = ('<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/>'
            '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'

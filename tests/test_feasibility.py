@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gough_pin.feasibility import LEG_PAIRS, segment_distances
+from gough_pin.kinematics.feasibility import LEG_PAIRS, segment_distances
 
 
 def test_segment_distance_against_dense_sampling() -> None:
@@ -78,7 +78,7 @@ def test_workspace_limits_are_reached_and_bound_the_workspace(platform) -> None:
 
 
 def test_fast_feasible_mask_equals_the_full_report(platform) -> None:
-    from gough_pin.design.candidates import sampling_box
+    from gough_pin.kinematics.workspace_sampling import sampling_box
 
     box = sampling_box(platform)
     draws = np.random.default_rng(3).uniform(box[:, 0], box[:, 1], size=(50_000, 6))

@@ -22,15 +22,15 @@ from gough_pin.calibration.figures import (
     residuals_figure,
 )
 from gough_pin.calibration.monte_carlo import monte_carlo
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.calibration.validation import validated_identify
 from gough_pin.design.plan_plot import plan_figure
 from gough_pin.design.planner import plan
-from gough_pin.design.sizing import accuracy_curve
-from gough_pin.design.sizing_plot import accuracy_curve_figure
-from gough_pin.geometry import parameter_names
-from gough_pin.plotting import pyplot
+from gough_pin.kinematics.geometry import parameter_names
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
+from gough_pin.studies.sizing import accuracy_curve
+from gough_pin.studies.sizing_plot import accuracy_curve_figure
 from gough_pin.units import display_unit_of
+from gough_pin.viewer.plotting import pyplot
 
 UNIT = re.compile(r"\[(m|mm|µm|nm|rad|mrad|µrad)\]")
 
@@ -114,7 +114,7 @@ def test_residual_plot_in_micrometres_and_normalized_legs_from_one(bundled, plan
     poses = plans["bundled"].poses
     one = simulate_experiments(platform.geometry, poses, 1, seed=4)
     result, validation = validated_identify(platform, one.measured_poses[0], one.readings[0])
-    from gough_pin import closed_form
+    from gough_pin.kinematics import closed_form
 
     g = result.geometry
     residuals = one.readings[0] - closed_form.readings(one.measured_poses[0], g.base_anchors,
@@ -153,7 +153,8 @@ def test_plan_plot_numbers_poses_legs_and_candidates_from_one(bundled, plans):
 
 def test_figures_3_and_4_use_units_by_magnitude_and_name_parameters(bundled, plans):
     poses = plans["bundled"].poses
-    random_poses = gough_pin.design.candidates.random_feasible_poses(bundled, len(poses),
+    random_poses = gough_pin.kinematics.workspace_sampling.random_feasible_poses(bundled,
+                                                                                 len(poses),
                                                                      seed=3)
     selected = monte_carlo(bundled, poses, trials=5, seed=0)
     random = monte_carlo(bundled, random_poses, trials=5, seed=0)

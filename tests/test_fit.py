@@ -14,26 +14,26 @@ from hexapods import scaled, small_instrument, telescope
 from scipy.optimize import least_squares
 
 import gough_pin
-from gough_pin.calibration.ballbar import BallbarDevice
 from gough_pin.calibration.device_experiments import (
     device_monte_carlo,
     perturbed_truth,
     simulate_measurements,
 )
-from gough_pin.calibration.devices import PointsDevice, PoseDevice
 from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.forward_identification import forward_identify, forward_identify_many
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import align, gauge_basis, gauge_basis_many
-from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.ballbar import BallbarDevice
+from gough_pin.measurement.devices import PointsDevice, PoseDevice
+from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
+from gough_pin.measurement.gauge import align, gauge_basis, gauge_basis_many
 from gough_pin.measurement.prior import (
     Prior,
     default_perturbation,
     default_prior_std,
     resolve_prior,
 )
+from gough_pin.measurement.simulation import NoiseModel
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))

@@ -12,24 +12,24 @@ from hexapods import telescope
 from scipy.stats import kstest
 
 import gough_pin
-from gough_pin import closed_form
 from gough_pin.calibration.device_experiments import perturbed_truth, simulate_measurements
-from gough_pin.calibration.devices import PointsDevice
 from gough_pin.calibration.fit_checks import (
     SIGNIFICANCE,
     goodness_of_fit,
     group_tests,
 )
 from gough_pin.calibration.identification import identify, identify_batch
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.calibration.validation import (
     inverse_linearization,
     validated_forward_identify,
     validated_identify,
 )
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.planner import plan
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.devices import PointsDevice
 from gough_pin.measurement.prior import default_prior_std
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
 
 GAUSSIAN = NoiseModel(distribution="gaussian")
 
@@ -201,7 +201,7 @@ def test_a_pose_half_a_millimetre_off_removes_only_that_pose(platform):
 
 
 def test_a_wrong_drawing_is_named(platform):
-    from gough_pin.geometry import parameter_names
+    from gough_pin.kinematics.geometry import parameter_names
 
     g = platform.geometry
     poses = plan(platform, 18).poses
@@ -246,7 +246,7 @@ def tracker(platform):
 def test_a_2_mm_error_on_every_tracker_coordinate_never_passes_outside_the_noise(platform,
                                                                                  tracker):
     from gough_pin.calibration.device_experiments import _truth_vector
-    from gough_pin.calibration.gauge import align
+    from gough_pin.measurement.gauge import align
 
     device, readings, measured, truth, options = tracker
     g = platform.geometry
@@ -317,8 +317,9 @@ def test_the_poor_fit_threshold_is_one_for_both_paths():
 def test_device_fit_p_values_are_uniform_with_the_truth_drawn_from_the_prior(platform):
     # the tracker's 12 gauge freedoms are pinned by the prior (the point of each gauge orbit
     # nearest the drawing): counted among the unknowns, the prior residual taken there
-    from gough_pin.calibration.device_experiments import DeviceTruth, tracker_frame
+    from gough_pin.calibration.device_experiments import tracker_frame
     from gough_pin.calibration.forward_identification import forward_identify
+    from gough_pin.measurement.device_truth import DeviceTruth
 
     g = platform.geometry
     targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
@@ -350,7 +351,7 @@ def test_calibrate_names_a_bad_tracker_shot_by_line(platform, tracker, tmp_path,
     import yaml
 
     from gough_pin.cli import main
-    from gough_pin.device_measurements import write_points_csv
+    from gough_pin.measurement.device_measurements import write_points_csv
 
     device, readings, measured, _, _ = tracker
     targets = tmp_path / "targets.yaml"
@@ -374,7 +375,7 @@ def test_calibrate_names_a_bad_tracker_shot_by_line(platform, tracker, tmp_path,
 
 
 def test_pose_device_in_an_unknown_frame_drops_the_bad_pose(platform):
-    from gough_pin.calibration.devices import PoseDevice
+    from gough_pin.measurement.devices import PoseDevice
 
     g = platform.geometry
     poses = random_feasible_poses(platform, 20, seed=11)

@@ -7,7 +7,7 @@ import pytest
 import yaml
 
 from gough_pin.errors import GeometryError
-from gough_pin.geometry import (
+from gough_pin.kinematics.geometry import (
     Geometry,
     circular_anchors,
     parameter_names,

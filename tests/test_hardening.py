@@ -20,8 +20,8 @@ import gough_pin
 from gough_pin.cli import main
 from gough_pin.design.planner import make_candidates
 from gough_pin.errors import GeometryError, MeasurementError
-from gough_pin.geometry import Geometry
-from gough_pin.measurements import read_measurements_csv, write_measurements_csv
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.measurements import read_measurements_csv, write_measurements_csv
 
 CLI = [sys.executable, "-m", "gough_pin.cli"]
 
@@ -305,7 +305,7 @@ def test_simulate_prints_a_readable_summary(plan_file, tmp_path, capsys):
 
 def test_progress_lines_off_a_terminal(platform, capsys, monkeypatch):
     from gough_pin import progress
-    from gough_pin.design.candidates import random_feasible_poses
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
     monkeypatch.setattr(progress, "PERIOD_S", 0.0)
     random_feasible_poses(platform, 20_000, seed=3)

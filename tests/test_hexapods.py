@@ -12,17 +12,17 @@ from hexapods import HEXAPODS, geometry_file
 
 import gough_pin
 from gough_pin.calibration import monte_carlo
-from gough_pin.calibration.identifiability import identifiability
 from gough_pin.calibration.identification import identify
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.cli import main
-from gough_pin.design.compare import compare_methods
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.planner import METHODS, make_candidates, plan, relax
 from gough_pin.errors import DesignError, GeometryError
-from gough_pin.geometry import Geometry, reference_geometry
+from gough_pin.kinematics.geometry import Geometry, reference_geometry
 from gough_pin.measurement.covariance import predicted_std
+from gough_pin.measurement.identifiability import identifiability
 from gough_pin.measurement.prior import default_prior_std
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
+from gough_pin.studies.compare import compare_methods
 
 NAMES = list(HEXAPODS)
 
@@ -170,7 +170,7 @@ def test_controller_pose_limits_are_honoured_everywhere(platform, tmp_path, caps
     assert main(["summary", "--urdf", str(path)]) == 0
     assert "controller pose limits" in capsys.readouterr().out
     # through the URDF side file and back
-    from gough_pin.urdf import write_urdf
+    from gough_pin.kinematics.urdf import write_urdf
 
     urdf, _ = write_urdf(limited.geometry, tmp_path / "limited.urdf")
     assert gough_pin.load_platform(urdf).geometry.allclose(limited.geometry, atol=0)

@@ -23,13 +23,13 @@ from foreign_models import (
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.planner import plan
 from gough_pin.errors import UrdfConventionError
-from gough_pin.geometry import Geometry
-from gough_pin.model_import import ImportWarning, import_urdf, read_closures
-from gough_pin.model_import.closed_chain import frame_id
-from gough_pin.model_import.meshes import resolve_mesh
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.model_import import ImportWarning, import_urdf, read_closures
+from gough_pin.kinematics.model_import.closed_chain import frame_id
+from gough_pin.kinematics.model_import.meshes import resolve_mesh
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.pose import rotation_matrices
 
 NAMES = list(MODELS)
@@ -290,7 +290,7 @@ def test_mesh_paths_are_resolved_from_packages_and_relative_paths(tmp_path):
 def test_import_does_not_depend_on_the_model_size(factor, tmp_path):
     """The leg-chain model of a 100x smaller stage and of a 100x larger structure: tolerances
     are relative to the model, so both import to round-off."""
-    from gough_pin.geometry import reference_geometry
+    from gough_pin.kinematics.geometry import reference_geometry
 
     truth = reference_geometry().scaled(factor)
     urdf = write_model(leg_chain_model(truth), tmp_path / "model")

@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from gough_pin.calibration import monte_carlo
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.joint_information import (
     JointCandidateSet,
@@ -16,6 +15,7 @@ from gough_pin.design.joint_information import (
     solve_d_optimal_joint,
 )
 from gough_pin.design.planner import make_candidates, plan
+from gough_pin.measurement.simulation import NoiseModel
 
 
 @pytest.fixture(scope="module")

@@ -11,14 +11,14 @@ from hexapods import HEXAPODS, geometry_file, scaled
 
 import gough_pin
 from gough_pin.calibration.device_experiments import device_monte_carlo
-from gough_pin.calibration.devices import PointsDevice
 from gough_pin.calibration.monte_carlo import mean_interval, monte_carlo
-from gough_pin.calibration.simulation import simulate_experiments
 from gough_pin.cli import main
-from gough_pin.design.candidates import random_feasible_poses
-from gough_pin.design.compare import compare_methods
 from gough_pin.design.planner import plan
 from gough_pin.errors import ForwardKinematicsError
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.devices import PointsDevice
+from gough_pin.measurement.simulation import simulate_experiments
+from gough_pin.studies.compare import compare_methods
 
 
 @pytest.fixture(scope="module")
@@ -121,7 +121,7 @@ def test_compare_gives_intervals_and_paired_differences(platform):
     assert high < 0  # the D-optimal plan beats random poses, resolved by 40 paired trials
     assert first.mc_mean_ci95_m[0] < first.mc_mean_m < first.mc_mean_ci95_m[1]
     # the Markdown table (README's comparison) carries both intervals, in mm
-    from gough_pin.design.compare import markdown_table
+    from gough_pin.studies.compare import markdown_table
 
     table = markdown_table(rows).splitlines()
     cells = [c.strip() for c in table[3].strip("|").split("|")]

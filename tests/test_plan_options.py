@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import gough_pin
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.cli import main
 from gough_pin.design.joint_information import JointCandidateSet
 from gough_pin.design.planner import make_candidates, plan
 from gough_pin.errors import DesignError
+from gough_pin.measurement.simulation import NoiseModel
 
 GEOMETRY = Path(__file__).resolve().parent / "geometries" / "small_instrument.yaml"
 

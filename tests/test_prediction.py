@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import gough_pin
-from gough_pin.calibration.simulation import simulate_experiments
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
 from gough_pin.errors import MeasurementError
-from gough_pin.measurements import read_measurements_csv, write_measurements_csv
-from gough_pin.prediction import predict_poses
+from gough_pin.measurement.measurements import read_measurements_csv, write_measurements_csv
+from gough_pin.measurement.prediction import predict_poses
+from gough_pin.measurement.simulation import simulate_experiments
 
 
 def test_predict_inverts_the_inverse_kinematics(platform, feasible_poses):

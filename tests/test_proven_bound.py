@@ -15,7 +15,6 @@ from scipy.optimize import least_squares
 
 import gough_pin
 from gough_pin.design import interval as iv
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.continuous_certificate import edge_poses, maximize_variance, variance_at
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.joint_information import JointCandidateSet
@@ -29,6 +28,7 @@ from gough_pin.design.proven_bound import (
     outer_box,
     prove_upper_bound,
 )
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
 
 def test_interval_operations_enclose_every_sampled_value():
@@ -174,7 +174,7 @@ def _vertex_poses(platform, stroke_margin, on_stroke=4, starts=2, seed=0):
     """Poses with ``on_stroke`` legs at a stroke end and the others on their platform cones
     (the issue's counterexample family), by least squares from random feasible starts; kept
     when feasible up to round-off on the cones (1e-12 rad)."""
-    from gough_pin import closed_form
+    from gough_pin.kinematics import closed_form
     from gough_pin.pose import rotation_matrices
 
     geometry = platform.geometry
@@ -308,8 +308,8 @@ def test_the_bound_closes_on_a_small_stroke_rig_above_what_the_search_misses(pla
 def test_the_angle_columns_enclosure_holds_every_sampled_pose(platforms, half_width):
     """The Taylor enclosure of the pose-noise gradients' angle columns, against the closed
     form ((R b) x d)^T E(q) at poses sampled in each box (vertices included)."""
-    from gough_pin import closed_form
     from gough_pin.design.proven_bound import _angle_columns_taylor
+    from gough_pin.kinematics import closed_form
     from gough_pin.pose import euler_rate_matrix
 
     platform = platforms["default"]

@@ -19,11 +19,11 @@ from gough_pin.design.approximate import (
     solve_d_optimal_fast,
     solve_d_optimal_joint,
 )
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.certificate import variance_function
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.joint_information import JointCandidateSet
 from gough_pin.design.relaxation import solve_relaxation
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hexapods import ANY_HEXAPODS, HEXAPODS  # noqa: E402

@@ -18,10 +18,10 @@ import pytest
 from scipy.optimize import minimize
 
 import gough_pin
-from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.criteria import criterion_values
 from gough_pin.design.sqp import _lockstep_slsqp, _StencilEvaluator, continuous_detmax
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.jacobian import leg_jacobians
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from hexapods import ANY_HEXAPODS  # noqa: E402

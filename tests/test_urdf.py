@@ -10,8 +10,8 @@ import yaml
 
 import gough_pin
 from gough_pin.errors import UrdfConventionError
-from gough_pin.geometry import reference_geometry
-from gough_pin.urdf import read_urdf, side_file_path, urdf_text, write_urdf
+from gough_pin.kinematics.geometry import reference_geometry
+from gough_pin.kinematics.urdf import read_urdf, side_file_path, urdf_text, write_urdf
 
 
 def _perturbed_geometry(seed: int = 3):

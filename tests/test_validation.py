@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from gough_pin.calibration.identification import identify
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.calibration.validation import validated_identify
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
-from gough_pin.measurements import write_measurements_csv
+from gough_pin.measurement.measurements import write_measurements_csv
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
 
 
 @pytest.fixture(scope="module")

@@ -10,8 +10,8 @@ import pytest
 
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
-from gough_pin.screenshot import ORANGE, RED, screenshot
-from gough_pin.viz import PlatformViewer, feasible_path
+from gough_pin.viewer.screenshot import ORANGE, RED, screenshot
+from gough_pin.viewer.viz import PlatformViewer, feasible_path
 
 pytestmark = pytest.mark.slow
 
@@ -125,7 +125,7 @@ def test_the_view_does_not_depend_on_the_platform_size(platform, tmp_path):
 
 def test_pose_limits_bound_the_animation_and_are_drawn(platform):
     from gough_pin import Platform
-    from gough_pin.geometry import Geometry
+    from gough_pin.kinematics.geometry import Geometry
 
     data = platform.geometry.to_dict()
     data["pose_limits"] = {"x": [-0.1, 0.1], "y": [-0.1, 0.1]}
@@ -176,7 +176,7 @@ def test_a_missing_mesh_is_a_warning_and_a_box(tmp_path):
     from foreign_models import leg_chain_model, write_model
 
     import gough_pin
-    from gough_pin.model_import.meshes import MissingMeshWarning
+    from gough_pin.kinematics.model_import.meshes import MissingMeshWarning
 
     urdf = write_model(leg_chain_model(), tmp_path / "model")
     (urdf.parent / "meshes" / "plateau.obj").unlink()

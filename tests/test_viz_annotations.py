@@ -14,7 +14,7 @@ from hexapods import HEXAPODS
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.viz_annotations import format_scale, nominal_leg_points, round_length
+from gough_pin.viewer.viz_annotations import format_scale, nominal_leg_points, round_length
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -56,7 +56,7 @@ def _render(html, shots, name):
     from PIL import Image
     from playwright.sync_api import sync_playwright
 
-    from gough_pin.screenshot import CHROMIUM_ARGS, chromium_path
+    from gough_pin.viewer.screenshot import CHROMIUM_ARGS, chromium_path
 
     if shutil.which("chromium") is None:
         pytest.skip("Debian's chromium is not installed (bash .ci/install)")

@@ -20,11 +20,11 @@ from foreign_models import MODELS, write_model
 
 import gough_pin
 from gough_pin.cli import main
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.errors import UrdfConventionError
-from gough_pin.geometry import Geometry
-from gough_pin.model_import import import_urdf
-from gough_pin.model_import.write_back import user_urdf_text
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.model_import import import_urdf
+from gough_pin.kinematics.model_import.write_back import user_urdf_text
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
 NAMES = list(MODELS)
 

@@ -1,4 +1,10 @@
-"""Calibration: parameter Jacobian, observability, simulation, identification, Monte Carlo."""
+"""Calibration: identification (the fit), validation, Monte Carlo, reports and
+certificates, commanding the calibrated machine.
+
+Layer rule: imports the core modules, gough_pin.io, kinematics, measurement, viewer
+and the package root; never gough_pin.design (nor studies, cli)
+(tests/test_layers.py).
+"""
 
 from gough_pin.calibration.identification import (
     IdentificationResult,
@@ -6,11 +12,11 @@ from gough_pin.calibration.identification import (
     identify,
     identify_batch,
 )
-from gough_pin.calibration.jacobian import leg_jacobians, parameter_jacobian
 from gough_pin.calibration.monte_carlo import MonteCarloResult, monte_carlo
-from gough_pin.calibration.observability import Observability, block_observability, observability
-from gough_pin.calibration.simulation import NoiseModel, simulate_experiments
 from gough_pin.measurement.covariance import predicted_std
+from gough_pin.measurement.jacobian import leg_jacobians, parameter_jacobian
+from gough_pin.measurement.observability import Observability, block_observability, observability
+from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
 
 __all__ = [
     "IdentificationResult",

@@ -2,7 +2,7 @@ r"""Predicted pose accuracy on a grid of workspace poses, before and after a cal
 
 A parameter covariance :math:`C` (42x42, m²) maps to the covariance of the pose the robot
 reaches when commanded by readings, :math:`\Sigma_X = A_X C A_X^T` with
-:math:`A_X = J_{inv}^{-1} D` (:func:`gough_pin.calibration.accuracy.pose_error_maps`), in twist
+:math:`A_X = J_{inv}^{-1} D` (:func:`gough_pin.measurement.accuracy.pose_error_maps`), in twist
 coordinates :math:`[\delta P\ (m), \delta\theta\ (rad)]`.  The maps show
 
 .. math::  \sigma_P(X) = \sqrt{\mathrm{tr}\,\Sigma_X[:3, :3]}, \qquad
@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gough_pin.calibration.accuracy import pose_error_maps
-from gough_pin.platform import Platform
+from gough_pin.kinematics.platform import Platform
+from gough_pin.measurement.accuracy import pose_error_maps
 from gough_pin.pose import FloatArray
 
 #: Grid points per axis.

@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.geometry import N_PARAMETERS
-from gough_pin.plotting import label_log_axis, pyplot
+from gough_pin.kinematics.geometry import N_PARAMETERS
 from gough_pin.pose import FloatArray
 from gough_pin.units import display_length_unit, display_unit_of
+from gough_pin.viewer.plotting import label_log_axis, pyplot
 
 
 def png_img(fig: Any) -> str:
@@ -149,7 +149,7 @@ def accuracy_map_figure(maps: Any) -> Any:
 def std_ratio_figure(names: list[str], ratio: FloatArray) -> Any:
     """Posterior std over prior std of each parameter (1: the data taught nothing)."""
     plt = pyplot()
-    from gough_pin.calibration.identifiability import AT_PRIOR_RATIO, IMPROVED_RATIO
+    from gough_pin.measurement.identifiability import AT_PRIOR_RATIO, IMPROVED_RATIO
 
     index = np.arange(len(names))
     fig, ax = plt.subplots(figsize=(11, 3.8), dpi=110)

@@ -9,7 +9,7 @@ import tempfile
 from pathlib import Path
 
 from gough_pin.errors import GoughPinError, OutputError
-from gough_pin.fileio import atomic_path
+from gough_pin.io.fileio import atomic_path
 
 #: Chromium flags for printing as root on a headless machine (/work/shared/NOTES.md).
 PDF_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
@@ -19,7 +19,7 @@ PDF_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
 
 def print_pdf(page: str, path: str | os.PathLike[str], timeout_s: float = 180.0) -> Path:
     """Print the HTML ``page`` to the PDF ``path`` with headless Chromium (atomically)."""
-    from gough_pin.screenshot import chromium_path
+    from gough_pin.viewer.screenshot import chromium_path
 
     try:
         browser = chromium_path()

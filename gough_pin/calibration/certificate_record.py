@@ -23,8 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 
 #: Key of the record in the calibration report.
@@ -58,7 +58,7 @@ def package_versions() -> dict[str, str]:
 def plan_summary(path: str | os.PathLike[str]) -> dict[str, Any]:
     """The parts of a plan file a certificate shows: its provenance (method, criterion,
     candidates), indices, certificate and identifiability, with the file's path and hash."""
-    from gough_pin.plan_file import read_plan
+    from gough_pin.io.plan_file import read_plan
 
     poses, payload = read_plan(path)
     return {"path": str(path), "sha256": sha256_of(path), "n_poses": int(len(poses)),

@@ -13,7 +13,7 @@ provenance (command line, date, package versions, SHA-256 of the inputs).
 Every picture is a matplotlib PNG inlined as base64
 (:mod:`gough_pin.calibration.certificate_figures`), the style sheet is inline: the page loads
 nothing from anywhere; the report's contents come through
-:mod:`gough_pin.calibration.certificate_data`.  The PDF is the page printed by headless
+:mod:`gough_pin.measurement.certificate_data`.  The PDF is the page printed by headless
 Chromium (:mod:`gough_pin.calibration.certificate_pdf`).  Works for the inverse method (pose
 instrument: residuals by pose and leg) and the forward method (pose or points device:
 residuals by pose and coordinate/target); a section whose data the report does not hold says
@@ -30,13 +30,6 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.certificate_data import (
-    COVERAGE_K,
-    CertificateData,
-    ReportInputError,
-    certificate_data,
-    load_report,
-)
 from gough_pin.calibration.certificate_figures import (
     accuracy_map_figure,
     correlation_figure,
@@ -46,8 +39,15 @@ from gough_pin.calibration.certificate_figures import (
     uncertainty_figure,
 )
 from gough_pin.calibration.certificate_pdf import print_pdf
-from gough_pin.fileio import write_text_atomic
-from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.io.fileio import write_text_atomic
+from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry
+from gough_pin.measurement.certificate_data import (
+    COVERAGE_K,
+    CertificateData,
+    ReportInputError,
+    certificate_data,
+    load_report,
+)
 from gough_pin.pose import FloatArray
 from gough_pin.units import display_angle_unit, display_length_unit, display_unit_of
 

@@ -1,6 +1,6 @@
 r"""Customer datums: express a calibrated geometry in the customer's base and platform frames.
 
-The forward method identifies the geometry in a *gauge* frame (:mod:`gough_pin.calibration.gauge`):
+The forward method identifies the geometry in a *gauge* frame (:mod:`gough_pin.measurement.gauge`):
 a base frame and a platform frame fixed by a convention, not by the customer's drawing.  The
 customer's drawing references datum nests: at least three on the base (positions
 :math:`d^B_k` in the customer's base frame) and three on the platform or tool (:math:`d^P_k`,
@@ -49,8 +49,8 @@ from typing import Any
 import numpy as np
 
 from gough_pin.errors import MeasurementError
-from gough_pin.fileio import read_yaml
-from gough_pin.geometry import Geometry
+from gough_pin.io.fileio import read_yaml
+from gough_pin.kinematics.geometry import Geometry
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
 
 #: Fewest nests per frame: three points not on one line fix a rigid transform.
@@ -265,7 +265,7 @@ def customer_frames(geometry: Geometry, device_from_base: FloatArray,
                     noise_m: float) -> CustomerFrames:
     """Register the measured nests to the datums and re-express ``geometry`` (gauge frames)
     in the customer's frames (module docstring)."""
-    from gough_pin.platform import Platform
+    from gough_pin.kinematics.platform import Platform
 
     if not (np.isfinite(noise_m) and noise_m > 0):
         raise MeasurementError(f"nest noise must be a positive length (m), got {noise_m!r}")

@@ -14,34 +14,25 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
-from gough_pin import closed_form
-from gough_pin.calibration.devices import Device
 from gough_pin.calibration.forward_identification import (
     ForwardEstimates,
     forward_identify_many,
 )
-from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel
-from gough_pin.calibration.gauge import align_many
 from gough_pin.calibration.monte_carlo import check_failures
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import ForwardKinematicsError, GoughPinError
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.measurement.device_truth import DeviceTruth
+from gough_pin.measurement.devices import Device
+from gough_pin.measurement.forward_model import FK_TOLERANCE, ForwardModel
+from gough_pin.measurement.gauge import align_many
 from gough_pin.measurement.prior import PriorSpec, resolve_prior
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
 #: Where the simulated tracker stands by default, in length scales from the base centre.
 TRACKER_DISTANCE_SCALES = 4.0
-
-
-@dataclass(frozen=True)
-class DeviceTruth:
-    """A simulated real rig: the robot's true geometry and gains, the device's true frame and
-    targets."""
-
-    geometry: Geometry
-    device: Device
-    gains: FloatArray
 
 
 def tracker_frame(nominal: Geometry, rng: np.random.Generator) -> FloatArray:

@@ -1,7 +1,7 @@
 r"""Figures of a measuring-device calibration and Monte Carlo, for any instrument.
 
 Everything is drawn from what the instrument protocol declares
-(:mod:`gough_pin.calibration.devices`): its row ``columns`` and ``row_units`` (one panel per
+(:mod:`gough_pin.measurement.devices`): its row ``columns`` and ``row_units`` (one panel per
 unit, so a pose device's radians are never on the metres' axis) and the whitened residuals of
 the fit (:math:`z = W (y - \hat y)`, dimensionless), with the records removed as outliers and
 held out marked by their measurement-file line.
@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.plotting import pyplot, save_png
 from gough_pin.pose import FloatArray
 from gough_pin.units import display_unit_of
+from gough_pin.viewer.plotting import pyplot, save_png
 
 
 def device_residuals_figure(residuals: FloatArray, whitened: FloatArray,

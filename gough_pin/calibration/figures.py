@@ -21,12 +21,12 @@ import numpy as np
 
 from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, MonteCarloResult, monte_carlo
 from gough_pin.calibration.validation import FitValidation
-from gough_pin.geometry import parameter_names
-from gough_pin.platform import Platform
-from gough_pin.plotting import label_log_axis, pyplot, save_png
+from gough_pin.kinematics.geometry import parameter_names
+from gough_pin.kinematics.platform import Platform
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 from gough_pin.units import display_unit_of
+from gough_pin.viewer.plotting import label_log_axis, pyplot, save_png
 
 
 @dataclass(frozen=True)

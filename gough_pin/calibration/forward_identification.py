@@ -11,11 +11,11 @@ of the inverse method does not hold: every measured point depends on all 42 para
 The solver is the package's one damped Gauss-Newton
 (:func:`gough_pin.calibration.fit.damped_gauss_newton`), on a batch of independent
 experiments at once (:class:`ForwardBatch`; one fit is the batch of one, a Monte Carlo all
-its trials).  Steps are taken in the gauge-free directions (:mod:`gough_pin.calibration.gauge`);
+its trials).  Steps are taken in the gauge-free directions (:mod:`gough_pin.measurement.gauge`);
 a device frame has no prior (it is registered to the data first, by Kabsch, and its
 perturbation is folded back into it after every step, so the Jacobian is exact at each
 iterate); every instrument enters through the protocol of
-:mod:`gough_pin.calibration.devices` (its own base-side and platform-side unknowns, rows and
+:mod:`gough_pin.measurement.devices` (its own base-side and platform-side unknowns, rows and
 per-row settings such as a ballbar's stations).  The result carries the linearised posterior
 covariance and an identifiability analysis by SVD of the scaled, whitened Jacobian: the gauge
 dimension and the other combinations the data cannot fix.
@@ -27,21 +27,19 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gough_pin import closed_form
-from gough_pin.calibration.devices import Device
 from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.fit_checks import LinearizedFit
-from gough_pin.calibration.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import free_directions, free_directions_many, gauge_basis
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.devices import Device
+from gough_pin.measurement.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
+from gough_pin.measurement.forward_weights import measurement_whitening, prior_for, step_scale
+from gough_pin.measurement.gauge import free_directions, free_directions_many, gauge_basis
 from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 
-#: Prior std of encoder gains when estimated (1000 ppm: a scale error of a few hundred ppm is
-#: typical and invisible in the residuals).
-DEFAULT_GAIN_STD = 1e-3
 #: Relative singular value below which a combination counts as unidentified.
 UNIDENTIFIED_RCOND = 1e-8
 #: What a forward fit that does not converge tells the user to do.
@@ -113,48 +111,6 @@ class ForwardCalibration:
                 f"{self.chi2_per_dof:.3g}, {self.iterations} iterations)")
 
 
-def prior_for(model: ForwardModel, parameter_std_m: FloatArray | None,
-              target_std_m: float | None, gain_std: float = DEFAULT_GAIN_STD) -> FloatArray:
-    """Prior std per unknown: the geometry's (``None``: unregularized, inf), gains, none for
-    the device frame (inf), the targets' fixture tolerance."""
-    layout = model.layout
-    std = np.full(layout.size, np.inf)
-    if parameter_std_m is not None:
-        std[layout.geometry] = parameter_std_m
-    if layout.gains:
-        std[layout.gain_slice] = gain_std
-    if layout.device_frame:  # the instrument's own: none for a frame, a tolerance for balls
-        std[layout.frame_slice] = model.device.base_prior_std(target_std_m)
-    if layout.targets:
-        std[layout.target_slice] = model.device.platform_prior_std(target_std_m)
-    return std
-
-
-def step_scale(model: ForwardModel, prior_std: FloatArray) -> FloatArray:
-    """Per-unknown scale of the step metric: the prior std where there is one, else the
-    length scale (m) or 1 rad / 1 (gains)."""
-    layout = model.layout
-    length = model.nominal.length_scale_m
-    typical = np.full(layout.size, 1e-3 * length)
-    if layout.gains:
-        typical[layout.gain_slice] = DEFAULT_GAIN_STD
-    if layout.device_frame:
-        typical[layout.frame_slice] = model.device.base_typical_step(length)
-    return np.where(np.isfinite(prior_std), prior_std, typical)
-
-
-def measurement_whitening(model: ForwardModel, reading_jacobian: FloatArray,
-                          noise: NoiseModel) -> FloatArray:
-    r"""Per-pose whitening :math:`W_j = L_j^{-1}` ``(n, m, m)`` of
-    :math:`\Sigma_j = L_j L_j^T = \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
-    (position noise on length rows, angle noise on a pose device's rotation rows)."""
-    variances = noise.variances()
-    base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
-    covariance = variances[6] * np.einsum("nij,nkj->nik", reading_jacobian,
-                                          reading_jacobian) + np.diag(base)[None]
-    return np.linalg.inv(np.linalg.cholesky(covariance))
-
-
 def _whitened(model: ForwardModel, theta: FloatArray, measured: FloatArray,
               readings: FloatArray, guess: FloatArray, noise: NoiseModel
               ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -191,7 +147,7 @@ class ForwardBatch:
     base-side unknowns relative to that problem's registered device (a frame perturbation; a
     ballbar's table balls, absolute); :meth:`evaluate` folds them into the device first (so the
     Jacobian is exact), and steps in the gauge-free scaled directions :math:`S N`
-    (:mod:`~gough_pin.calibration.gauge`, analytic through each instrument's
+    (:mod:`~gough_pin.measurement.gauge`, analytic through each instrument's
     ``*_unknown_motion``); :meth:`retract` takes the base-side step in the folded device (a
     frame step composed on the right) and expresses it relative to the registered one again.
     Forward kinematics runs for all problems at once; a problem whose forward kinematics does
@@ -341,7 +297,7 @@ class ForwardBatch:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
         if self.check_geometry:
-            from gough_pin.feasibility import feasible_mask
+            from gough_pin.kinematics.feasibility import feasible_mask
 
             for t, model in enumerate(models):
                 try:  # a valid geometry whose home pose is feasible (what a Platform needs)

@@ -38,23 +38,20 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
-from gough_pin import closed_form
 from gough_pin.calibration.fit import damped_gauss_newton
-from gough_pin.calibration.jacobian import (
-    leg_jacobians,
-    pose_major_rows,
-)
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, PARAMETERS_PER_LEG, Geometry
+from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.covariance import (
     estimate_covariance,
     pose_covariances,
     row_variances,
 )
+from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
+from gough_pin.measurement.measurements import check_plausible_poses
 from gough_pin.measurement.prior import DEFAULT_PRIOR_SPEC, PriorSpec, resolve_prior
-from gough_pin.measurements import check_plausible_poses
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray, rotation_matrices
 from gough_pin.units import format_length
 
@@ -149,7 +146,7 @@ def check_identifiable(geometry: Geometry, poses: FloatArray, with_prior: bool =
     Needs at least 7 distinct poses; without a prior also, for each leg, a full-rank
     parameter Jacobian with condition number below :data:`MAX_CONDITION` (with a prior the
     weak combinations stay at the drawing and are reported instead, see
-    :mod:`gough_pin.calibration.identifiability`).  Returns the per-leg condition numbers.
+    :mod:`gough_pin.measurement.identifiability`).  Returns the per-leg condition numbers.
     """
     distinct = distinct_pose_count(geometry, poses)
     if distinct < MIN_POSES:

@@ -19,14 +19,14 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from gough_pin.calibration.identification import check_identifiable, identify_batch
-from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.calibration.observability import Observability, block_observability
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
 from gough_pin.errors import DesignError, ForwardKinematicsError, GoughPinError
-from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.covariance import estimate_covariance
+from gough_pin.measurement.jacobian import leg_jacobians
+from gough_pin.measurement.observability import Observability, block_observability
 from gough_pin.measurement.prior import default_perturbation, resolve_prior
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel, simulate_experiments
 from gough_pin.pose import FloatArray, as_pose_batch
 from gough_pin.progress import progress
 

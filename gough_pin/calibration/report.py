@@ -6,9 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.identifiability import IMPROVED_RATIO, IdentifiabilityReport
 from gough_pin.calibration.identification import IdentificationResult
-from gough_pin.geometry import Geometry, parameter_names
+from gough_pin.kinematics.geometry import Geometry, parameter_names
+from gough_pin.measurement.identifiability import IMPROVED_RATIO, IdentifiabilityReport
 from gough_pin.units import length_unit
 
 

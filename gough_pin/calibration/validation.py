@@ -44,17 +44,13 @@ from gough_pin.calibration.identification import (
     identify,
     validate_measurements,
 )
-from gough_pin.calibration.jacobian import (
-    constraint_residuals,
-    leg_jacobians,
-    pose_major_rows,
-)
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.errors import IdentificationError
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.covariance import pose_covariances, row_variances
+from gough_pin.measurement.jacobian import constraint_residuals, leg_jacobians, pose_major_rows
 from gough_pin.measurement.prior import FROM_GEOMETRY, PriorSpec, resolve_prior
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 #: A fit whose chi-square p-value is below this is implausible under the noise model (the one
@@ -319,7 +315,7 @@ def validated_identify(
 
 def _leg_length_residual(geometry: Geometry, poses: FloatArray, readings: FloatArray
                          ) -> FloatArray:
-    from gough_pin import closed_form
+    from gough_pin.kinematics import closed_form
 
     model = closed_form.readings(poses, geometry.base_anchors, geometry.platform_anchors,
                                  geometry.leg_offsets)

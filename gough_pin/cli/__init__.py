@@ -74,7 +74,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (GoughPinError, OSError) as exc:  # bad input, or a file that cannot be written
         if args.debug:
             raise
-        from gough_pin.native import one_line  # native library texts span lines
+        from gough_pin.kinematics.native import one_line  # native library texts span lines
 
         print(f"gough-pin {args.command}: error: {one_line(exc)}", file=sys.stderr)
         return 2

@@ -18,9 +18,9 @@ from gough_pin.cli.options import (
 )
 from gough_pin.design.candidate_specs import candidates_help
 from gough_pin.errors import GoughPinError
-from gough_pin.fileio import check_distinct, output_group, require_suffix
-from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.units import format_length
+from gough_pin.viewer.plotting import FIGURE_SUFFIXES
 
 EPILOG = "example: gough-pin accuracy --counts 8:80:4 --out acc.json --plot acc.png"
 
@@ -47,8 +47,8 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 
 def cmd_accuracy(args: argparse.Namespace) -> int:
-    from gough_pin.design.sizing import accuracy_curve
-    from gough_pin.fileio import write_json_atomic
+    from gough_pin.io.fileio import write_json_atomic
+    from gough_pin.studies.sizing import accuracy_curve
 
     require_suffix(args.out, (".json",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
@@ -87,7 +87,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                                      "device": None if device is None else device.kind,
                                      **curve.as_dict()})
         if args.plot:
-            from gough_pin.design.sizing_plot import plot_accuracy_curve
+            from gough_pin.studies.sizing_plot import plot_accuracy_curve
 
             plot_accuracy_curve(curve, args.plot)
     print("   N  distinct: mean std / pose error     with repeats: mean std / pose error")

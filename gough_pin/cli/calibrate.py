@@ -22,8 +22,8 @@ from gough_pin.cli.options import (
     prior_arg,
 )
 from gough_pin.errors import GoughPinError
-from gough_pin.fileio import check_distinct, output_group, require_suffix
-from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
+from gough_pin.viewer.plotting import FIGURE_SUFFIXES
 
 EPILOG = "example: gough-pin calibrate --measurements measured.csv --out calibrated.urdf"
 
@@ -71,13 +71,13 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from gough_pin.calibration.identifiability import identifiability
     from gough_pin.calibration.identification import MIN_POSES, distinct_pose_count
     from gough_pin.calibration.report import calibration_report
     from gough_pin.calibration.validation import validated_identify
     from gough_pin.errors import PoorFitError
-    from gough_pin.fileio import write_json_atomic
-    from gough_pin.urdf import write_urdf
+    from gough_pin.io.fileio import write_json_atomic
+    from gough_pin.kinematics.urdf import write_urdf
+    from gough_pin.measurement.identifiability import identifiability
 
     require_suffix(args.out, (".urdf",), "--out")
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
@@ -99,8 +99,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     if device is not None:
         cli_devices.refuse_unsupported(args, "calibrate")
         return cli_devices.calibrate(args, platform, device, noise, prior)
-    from gough_pin.csv_table import parse_units
-    from gough_pin.sheet import read_fit_rows
+    from gough_pin.io.csv_table import parse_units
+    from gough_pin.measurement.sheet import read_fit_rows
 
     rows = read_fit_rows(args.measurements, platform.geometry, parse_units(args.units), noise)
     poses, readings, lines, drift = rows.poses, rows.readings, rows.lines, rows.drift

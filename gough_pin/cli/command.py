@@ -1,5 +1,5 @@
 """``gough-pin command``: the leg readings to command for desired poses, from a (calibrated)
-model, every row checked (see :mod:`gough_pin.command`).
+model, every row checked (see :mod:`gough_pin.calibration.command`).
 
 Refused rows are named by their line in the poses file.  By default one refused row refuses
 the whole request (one error listing every refused line, nothing written): a controller fed
@@ -20,14 +20,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from gough_pin.csv_table import Units, parse_units
 from gough_pin.errors import GoughPinError, InfeasibleCommandError, PoseError
+from gough_pin.io.csv_table import Units, parse_units
 from gough_pin.pose import FloatArray
 
 if TYPE_CHECKING:  # the parser is built before any heavy import (start-up time, Ctrl-C)
-    from gough_pin.command import CommandTable
-    from gough_pin.geometry import Geometry
-    from gough_pin.platform import Platform
+    from gough_pin.calibration.command import CommandTable
+    from gough_pin.kinematics.geometry import Geometry
+    from gough_pin.kinematics.platform import Platform
 
 EPILOG = ("example: gough-pin command --model calibrated.urdf --poses desired.csv --out "
           "readings.csv --correction")
@@ -75,7 +75,7 @@ def _read_report(path: Path) -> dict:
 def _nominal_from_report(platform: Platform, report: dict, path: Path) -> Geometry:
     """The drawing recorded in a calibration report (its ``nominal_m`` parameters) on the
     calibrated model's stroke, limits and frames."""
-    from gough_pin.geometry import parameter_names
+    from gough_pin.kinematics.geometry import parameter_names
 
     try:
         vector = np.array([float(report["parameters"][name]["nominal_m"])
@@ -134,9 +134,9 @@ def _table_text(lines: np.ndarray, table: CommandTable, units: Units,
 
 def cmd_command(args: argparse.Namespace) -> int:
     import gough_pin
-    from gough_pin.command import command_table, predicted_pose_std
-    from gough_pin.fileio import check_distinct, output_group, require_suffix, write_text_atomic
-    from gough_pin.pose_table import read_pose_rows
+    from gough_pin.calibration.command import command_table, predicted_pose_std
+    from gough_pin.io.fileio import check_distinct, output_group, require_suffix, write_text_atomic
+    from gough_pin.io.pose_table import read_pose_rows
 
     require_suffix(args.out, (".csv",), "--out")
     units = parse_units(args.units)
@@ -145,8 +145,8 @@ def cmd_command(args: argparse.Namespace) -> int:
     inputs: dict[str, object] = {"--model": args.model, "--poses": args.poses,
                                  "--against": args.against}
     if model.lower().endswith(".urdf"):
-        from gough_pin.calibration.devices import device_file_path
-        from gough_pin.urdf import side_file_path
+        from gough_pin.kinematics.urdf import side_file_path
+        from gough_pin.measurement.devices import device_file_path
 
         inputs.update({"its side file": side_file_path(model), "its report": report_path,
                        "its device file": device_file_path(model)})

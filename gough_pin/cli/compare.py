@@ -19,7 +19,7 @@ from gough_pin.cli.options import (
     platform_of,
 )
 from gough_pin.design.candidate_specs import candidates_help
-from gough_pin.fileio import check_distinct, require_suffix
+from gough_pin.io.fileio import check_distinct, require_suffix
 
 #: ``--n-starts`` default (SQP multistarts).
 DEFAULT_N_STARTS = 40
@@ -56,20 +56,20 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from gough_pin.design.compare import (
+    from gough_pin.io.fileio import write_json_atomic
+    from gough_pin.studies.compare import (
         compare_methods,
         markdown_table,
         rows_as_dicts,
         validate_methods,
     )
-    from gough_pin.fileio import write_json_atomic
 
     require_suffix(args.out, (".json",), "--out")
     check_distinct({**platform_inputs(args), "--targets": args.targets}, {"--out": args.out})
     from gough_pin.cli import devices as cli_devices
-    from gough_pin.design.compare import DEFAULT_METHODS
-    from gough_pin.design.device_compare import DEVICE_METHODS
     from gough_pin.errors import DesignError
+    from gough_pin.studies.compare import DEFAULT_METHODS
+    from gough_pin.studies.device_compare import DEVICE_METHODS
 
     device = cli_devices.device_of(args)
     listed = DEFAULT_METHODS if device is None else DEVICE_METHODS
@@ -82,7 +82,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     check_trials(args.trials, args.n)
     platform = platform_of(args)
     if device is not None:
-        from gough_pin.design.device_compare import compare_device_methods
+        from gough_pin.studies.device_compare import compare_device_methods
 
         cli_devices.refuse_unsupported(args, "compare")  # e.g. a ballbar's --device-frame
         cli_devices.refuse_known_unknowns(args, "compare")

@@ -48,8 +48,8 @@ def cmd_datums(args: argparse.Namespace) -> int:
         read_datums,
         read_nest_measurements,
     )
-    from gough_pin.calibration.devices import read_device, write_device
-    from gough_pin.fileio import check_distinct, output_group, require_suffix, write_json_atomic
+    from gough_pin.io.fileio import check_distinct, output_group, require_suffix, write_json_atomic
+    from gough_pin.measurement.devices import read_device, write_device
 
     require_suffix(args.out, (".yaml", ".yml"), "--out")
     stem = str(args.out).rsplit(".", 1)[0]

@@ -14,7 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from gough_pin.calibration.devices import (
+from gough_pin.errors import GoughPinError
+from gough_pin.io.fileio import output_group, write_json_atomic
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.platform import Platform
+from gough_pin.measurement.devices import (
     Device,
     device_file_path,
     device_kinds,
@@ -22,11 +26,7 @@ from gough_pin.calibration.devices import (
     read_encoder_gains,
     write_device,
 )
-from gough_pin.calibration.simulation import NoiseModel
-from gough_pin.errors import GoughPinError
-from gough_pin.fileio import output_group, write_json_atomic
-from gough_pin.geometry import Geometry
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
 
@@ -124,18 +124,18 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     """``gough-pin calibrate`` for a measuring device (forward method), validated as the pose
     fit is (:func:`~gough_pin.calibration.validation.validated_forward_identify`): outlier
     poses (tracker shots) removed and named by CSV line, one poor-fit threshold."""
-    from gough_pin.calibration.forward_model import ForwardModel
     from gough_pin.calibration.validation import (
         row_line,
         too_good_warning,
         validated_forward_identify,
     )
     from gough_pin.errors import PoorFitError
-    from gough_pin.urdf import write_urdf
+    from gough_pin.kinematics.urdf import write_urdf
+    from gough_pin.measurement.forward_model import ForwardModel
 
     files = calibration_files(args.out)
-    from gough_pin.csv_table import parse_units
-    from gough_pin.sheet import check_kinds, fitted_rows
+    from gough_pin.io.csv_table import parse_units
+    from gough_pin.measurement.sheet import check_kinds, fitted_rows
 
     units = parse_units(getattr(args, "units", None))
     _check_device_rows(args, device)
@@ -295,8 +295,8 @@ def calibration_files(out: str) -> dict[str, Path]:
     (forward method) ``X.device.yaml`` and (a model imported from the user's URDF)
     ``X.user.urdf`` + ``X.user.closures.yaml``; all of them ``--out`` itself when that is a
     device or FIFO (``--out /dev/null`` writes nothing anywhere else)."""
-    from gough_pin.fileio import side_output
-    from gough_pin.urdf import side_file_path
+    from gough_pin.io.fileio import side_output
+    from gough_pin.kinematics.urdf import side_file_path
 
     stem = str(out)[:-len(".urdf")]
     derived = {"side file": side_file_path(out), "calibrated geometry": stem + ".yaml",
@@ -308,11 +308,11 @@ def calibration_files(out: str) -> dict[str, Path]:
 
 def write_user_files(platform: Platform, geometry: Geometry, files: dict[str, Path]) -> str:
     """For a platform imported from the user's URDF: the user's URDF with the calibrated
-    joint origins and its closures file (:mod:`gough_pin.model_import.write_back`), written
-    in the caller's output group; the text naming them for the "wrote" line ("" if none)."""
+    joint origins and its closures file (:mod:`gough_pin.kinematics.model_import.write_back`),
+    written in the caller's output group; the text naming them for the "wrote" line ("" if none)."""
     if platform.imported is None:
         return ""
-    from gough_pin.model_import.write_back import write_user_model
+    from gough_pin.kinematics.model_import.write_back import write_user_model
 
     write_user_model(platform.imported, geometry, files["user URDF"], files["user closures"])
     return f" and the user's model {files['user URDF']} (+ {files['user closures'].name})"
@@ -322,7 +322,7 @@ def _check_device_rows(args: argparse.Namespace, device: Device) -> None:
     """Refuse a device measurement file with more poses than the forward fit can take
     (:mod:`gough_pin.resources`), counted before it is parsed."""
     from gough_pin import resources
-    from gough_pin.calibration.forward_model import ParameterLayout
+    from gough_pin.measurement.forward_model import ParameterLayout
 
     options = forward_options(args)
     unknowns = ParameterLayout.for_device(device, options["encoder_gains"],
@@ -382,12 +382,12 @@ def check_device_data(fit: object, readings: FloatArray, platform: Platform, no_
 def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
             units: object = None) -> bool:
     """Write the device measurement a calibrated model predicts (in ``units``, a
-    :class:`~gough_pin.csv_table.Units`; default SI), if the model has a device file;
+    :class:`~gough_pin.io.csv_table.Units`; default SI), if the model has a device file;
     ``False`` when it has none (the caller predicts poses)."""
-    from gough_pin.csv_table import SI
+    from gough_pin.io.csv_table import SI
 
     units = SI if units is None else units
-    from gough_pin.prediction import predict_poses
+    from gough_pin.measurement.prediction import predict_poses
 
     path = device_file_path(model_path)
     if not Path(path).exists():
@@ -416,7 +416,7 @@ def uses_forward_method(args: argparse.Namespace) -> bool:
 def true_device_path(true_geometry: str) -> str:
     """Where ``simulate`` puts the simulated device beside the true geometry:
     ``m.truth.yaml`` -> ``m.truth.device.yaml``."""
-    from gough_pin.fileio import side_output
+    from gough_pin.io.fileio import side_output
 
     return str(side_output(true_geometry,
                            str(Path(true_geometry).with_suffix("")) + ".device.yaml"))
@@ -426,7 +426,7 @@ def device_holdout_poses(platform: Platform, seed: int) -> FloatArray:
     """The held-out poses the device Monte Carlo scores its predictions at: up to 30 random
     feasible poses away from singularities (as the vertex candidates; near one a rig a
     millimetre off its drawing cannot reach the commanded readings)."""
-    from gough_pin.design.candidates import random_feasible_poses
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
     drawn = random_feasible_poses(platform, 120, seed=seed + 7)
     home_conditioning = platform.conditioning(platform.geometry.home_pose[None])[0]
@@ -469,7 +469,7 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
         truth = perturbed_truth(platform.geometry, device, args.perturbation, rng)
         kinds = None
         if getattr(args, "sheet", None):  # the sheet's rows in order, drift checks included
-            from gough_pin.sheet import read_sheet, simulate_device_sheet
+            from gough_pin.measurement.sheet import read_sheet, simulate_device_sheet
 
             sheet = read_sheet(args.sheet)
             readings, measured = simulate_device_sheet(truth, sheet, noise, rng,

@@ -11,7 +11,7 @@ import gough_pin
 from gough_pin.cli.options import (
     fraction,
 )
-from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 
 EPILOG = ("example: gough-pin import --urdf my_hexapod.urdf --closures "
           "my_hexapod.closures.yaml --out my_hexapod.yaml")
@@ -36,9 +36,9 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 def cmd_import(args: argparse.Namespace) -> int:
     import warnings
 
-    from gough_pin.model_import import import_urdf, write_geometry_yaml
+    from gough_pin.kinematics.model_import import import_urdf, write_geometry_yaml
+    from gough_pin.kinematics.urdf import side_file_path
     from gough_pin.units import format_length
-    from gough_pin.urdf import side_file_path
 
     require_suffix(args.out, (".yaml", ".yml"), "--out")
     inputs = {"--urdf": args.urdf}

@@ -25,7 +25,7 @@ def platform_of(args: argparse.Namespace) -> gough_pin.Platform:
 
 def platform_inputs(args: argparse.Namespace) -> dict[str, object]:
     """The files that ``--urdf`` reads (the URDF and its side file, or a geometry YAML)."""
-    from gough_pin.urdf import side_file_path
+    from gough_pin.kinematics.urdf import side_file_path
 
     path = getattr(args, "urdf", None)
     if path is None:
@@ -45,8 +45,8 @@ def candidates_of(args: argparse.Namespace, platform: gough_pin.Platform) -> obj
     if ".csv" not in str(args.candidates).lower():
         raise GoughPinError(f"--units {args.units} gives the units of a --candidates CSV's "
                             f"unitless columns; --candidates {args.candidates} reads no CSV")
-    from gough_pin.csv_table import parse_units
     from gough_pin.design.planner import DEFAULT_STROKE_MARGIN, make_candidates
+    from gough_pin.io.csv_table import parse_units
 
     return make_candidates(platform, args.candidates, seed=getattr(args, "seed", 0),
                            stroke_margin=getattr(args, "stroke_margin", DEFAULT_STROKE_MARGIN),
@@ -54,7 +54,7 @@ def candidates_of(args: argparse.Namespace, platform: gough_pin.Platform) -> obj
 
 
 def noise_of(args: argparse.Namespace) -> object:
-    from gough_pin.calibration.simulation import NoiseModel
+    from gough_pin.measurement.simulation import NoiseModel
 
     return NoiseModel(position_m=args.position_noise, angle_rad=np.radians(args.angle_noise_deg),
                       reading_m=args.reading_noise, distribution=args.distribution)
@@ -136,7 +136,7 @@ def add_estimator_option(command: argparse.ArgumentParser) -> None:
 
 
 def add_device_options(command: argparse.ArgumentParser) -> None:
-    from gough_pin.calibration.devices import DEVICE_KINDS  # the instrument registry
+    from gough_pin.measurement.devices import DEVICE_KINDS  # the instrument registry
 
     command.add_argument("--device", default="pose", choices=list(DEVICE_KINDS),
                          help="what the rig measures: the platform pose (measurement CSV "

@@ -20,9 +20,9 @@ from gough_pin.cli.options import (
     platform_of,
 )
 from gough_pin.design.candidate_specs import candidates_help
-from gough_pin.fileio import check_distinct, output_group, require_suffix
-from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.units import format_length
+from gough_pin.viewer.plotting import FIGURE_SUFFIXES
 
 EPILOG = "example: gough-pin plan -n 18 --candidates random:10000 --out plan.json"
 
@@ -95,7 +95,7 @@ def _plan_bayesian_cli(args: argparse.Namespace, platform: gough_pin.Platform, n
     (:mod:`gough_pin.design.bayesian`): at the calibrated geometry with its posterior."""
     from gough_pin.design.bayesian import plan_bayesian, prior_after
     from gough_pin.errors import DesignError
-    from gough_pin.plan_file import write_plan
+    from gough_pin.io.plan_file import write_plan
 
     if args.criterion.upper() != "D" or args.prove_bound:
         raise DesignError("--bayesian/--after is Bayesian D (the criterion is D, on the joint "
@@ -193,7 +193,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                                  "--sheet": args.sheet})
     check_plan_size(f"-n {args.n:,}", args.n)
     from gough_pin.design.planner import plan  # after the size check: cvxpy takes a second
-    from gough_pin.plan_file import write_plan
+    from gough_pin.io.plan_file import write_plan
 
     platform = platform_of(args)
     from gough_pin.cli.devices import device_of, forward_options
@@ -217,7 +217,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     candidates = candidates_of(args, platform)
     n = args.n
     if args.target_std is not None:
-        from gough_pin.design.sizing import smallest_n
+        from gough_pin.studies.sizing import smallest_n
 
         reached = smallest_n(platform, args.target_std, candidates=candidates,
                              criterion=args.criterion, allow_repeats=args.allow_repeats,
@@ -241,7 +241,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
                   targets_unknown=options["targets_unknown"])
     sheet = None
     if args.sheet:
-        from gough_pin.sheet import make_sheet
+        from gough_pin.measurement.sheet import make_sheet
 
         sheet = make_sheet(platform, result.poses)
     with output_group():
@@ -251,7 +251,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
             plot_plan(result, platform.geometry, args.plot)
         if sheet is not None:
-            from gough_pin.sheet import write_sheet
+            from gough_pin.measurement.sheet import write_sheet
 
             write_sheet(args.sheet, sheet)
     print(result.summary())

@@ -10,7 +10,7 @@ import gough_pin
 from gough_pin.cli.options import (
     UNITS_HELP,
 )
-from gough_pin.fileio import check_distinct, require_suffix
+from gough_pin.io.fileio import check_distinct, require_suffix
 
 EPILOG = ("example: gough-pin predict --model calibrated.urdf --readings r.csv "
           "--out predicted.csv")
@@ -33,23 +33,23 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 
 def cmd_predict(args: argparse.Namespace) -> int:
-    from gough_pin.measurements import read_readings_csv, write_measurements_csv
-    from gough_pin.prediction import predict_poses
+    from gough_pin.measurement.measurements import read_readings_csv, write_measurements_csv
+    from gough_pin.measurement.prediction import predict_poses
 
     require_suffix(args.out, (".csv",), "--out")
     inputs = {"--model": args.model, "--readings": args.readings}
     if str(args.model).lower().endswith(".urdf"):
-        from gough_pin.urdf import side_file_path
+        from gough_pin.kinematics.urdf import side_file_path
 
         inputs["its side file"] = side_file_path(args.model)
-    from gough_pin.calibration.devices import device_file_path
     from gough_pin.cli import devices as cli_devices
+    from gough_pin.measurement.devices import device_file_path
 
     if str(args.model).lower().endswith(".urdf"):
         inputs["its device file"] = device_file_path(args.model)
     check_distinct(inputs, {"--out": args.out})
     platform = gough_pin.load_platform(args.model)
-    from gough_pin.csv_table import parse_units
+    from gough_pin.io.csv_table import parse_units
 
     units = parse_units(args.units)
     readings = read_readings_csv(args.readings, platform.geometry, units)

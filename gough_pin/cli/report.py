@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from gough_pin.calibration.certificate_record import certificate_record
-from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.pose import FloatArray
 
 EPILOG = ("example: gough-pin report --calibration cal.report.json --out cert.html --out "
@@ -29,7 +29,7 @@ def add_calibrate_options(calibrate: argparse.ArgumentParser) -> None:
 
 
 def _calibrate_inputs(args: argparse.Namespace, platform: Any) -> dict[str, Any]:
-    from gough_pin.urdf import side_file_path
+    from gough_pin.kinematics.urdf import side_file_path
 
     inputs: dict[str, Any] = {"--measurements": args.measurements}
     urdf = getattr(args, "urdf", None)
@@ -51,7 +51,7 @@ def inverse_certificate(args: argparse.Namespace, platform: Any, poses: FloatArr
     """The certificate record of an inverse-method calibration: leg-length residuals (measured
     reading minus the calibrated model's reading at the measured pose) of every pose;
     ``lines``: each pose's line in the measurement file."""
-    from gough_pin import closed_form
+    from gough_pin.kinematics import closed_form
 
     g = result.geometry
     model = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)

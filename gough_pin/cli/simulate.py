@@ -21,9 +21,9 @@ from gough_pin.cli.options import (
     prior_arg,
 )
 from gough_pin.errors import GoughPinError
-from gough_pin.fileio import check_distinct, output_group, require_suffix
-from gough_pin.plotting import FIGURE_SUFFIXES
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.units import format_length
+from gough_pin.viewer.plotting import FIGURE_SUFFIXES
 
 EPILOG = ("example: gough-pin simulate --plan plan.json --trials 1000 --out report.json "
           "--measurements-out measured.csv")
@@ -68,10 +68,10 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from gough_pin.calibration.monte_carlo import PAPER_FIGURE3_M, monte_carlo
-    from gough_pin.calibration.simulation import simulate_experiments
-    from gough_pin.fileio import write_json_atomic
-    from gough_pin.measurements import write_measurements_csv
-    from gough_pin.plan_file import read_plan
+    from gough_pin.io.fileio import write_json_atomic
+    from gough_pin.io.plan_file import read_plan
+    from gough_pin.measurement.measurements import write_measurements_csv
+    from gough_pin.measurement.simulation import simulate_experiments
 
     check_trials(args.trials, None)
     require_suffix(args.out, (".json",), "--out")
@@ -80,7 +80,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     require_suffix(args.plot, FIGURE_SUFFIXES, "--plot")
     truth = None
     if args.measurements_out:
-        from gough_pin.fileio import side_output
+        from gough_pin.io.fileio import side_output
 
         truth = args.truth_out or str(side_output(
             args.measurements_out, str(args.measurements_out).rsplit(".", 1)[0] + ".truth.yaml"))
@@ -111,8 +111,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                                            explicit_prior=args.prior_std is not None)
     sheet = None
     if args.sheet:  # read (and refused) before the Monte Carlo, not after it
-        from gough_pin.measurements import check_reading_range
-        from gough_pin.sheet import read_sheet
+        from gough_pin.measurement.measurements import check_reading_range
+        from gough_pin.measurement.sheet import read_sheet
 
         sheet = read_sheet(args.sheet)
         check_reading_range(platform.geometry, sheet.readings, f"sheet file {args.sheet}")
@@ -137,7 +137,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["predicted_covariance_m2"] = estimate_covariance(
         platform.geometry, poses, noise, result.prior_std, estimator=args.estimator).tolist()
     if result.prior_std is not None:
-        from gough_pin.calibration.identifiability import identifiability
+        from gough_pin.measurement.identifiability import identifiability
 
         analysis = identifiability(platform.geometry, poses, result.prior_std, noise,
                                    estimator=args.estimator)
@@ -152,7 +152,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["plan"] = str(args.plan)
     if args.measurements_out:
         if sheet is not None:  # the sheet's experiment: its rows in order, drift checks
-            from gough_pin.sheet import simulate_sheet
+            from gough_pin.measurement.sheet import simulate_sheet
 
             one = simulate_sheet(platform, sheet, seed=args.seed + 1,
                                  perturbation_m=args.perturbation, noise=noise,

@@ -26,7 +26,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 def cmd_summary(args: argparse.Namespace) -> int:
     from gough_pin.design.candidates import corner_poses
-    from gough_pin.geometry import POSE_COORDINATES
+    from gough_pin.kinematics.geometry import POSE_COORDINATES
     from gough_pin.units import format_length
 
     platform = platform_of(args)
@@ -38,7 +38,7 @@ def cmd_summary(args: argparse.Namespace) -> int:
           f"{format_length(g.reading_range[1], stroke)})")
     if g.parameter_std_m is not None:
         print(f"manufacturing tolerance (prior std) {format_length(g.parameter_std_m.max())}")
-    from gough_pin.workspace_extremes import optimised_extents
+    from gough_pin.kinematics.workspace_extremes import optimised_extents
 
     workspace = platform.workspace()
     extents = optimised_extents(platform)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
-from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 
 EPILOG = "example: gough-pin urdf --geometry urdf/gough.yaml --out my_robot.urdf"
 
@@ -23,9 +23,9 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
 
 
 def cmd_urdf(args: argparse.Namespace) -> int:
-    from gough_pin.fileio import side_output
-    from gough_pin.geometry import Geometry
-    from gough_pin.urdf import side_file_path, write_urdf
+    from gough_pin.io.fileio import side_output
+    from gough_pin.kinematics.geometry import Geometry
+    from gough_pin.kinematics.urdf import side_file_path, write_urdf
 
     require_suffix(args.out, (".urdf",), "--out")
     check_distinct({"--geometry": args.geometry},

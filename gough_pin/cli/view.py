@@ -17,7 +17,7 @@ from gough_pin.cli.options import (
     platform_inputs,
     platform_of,
 )
-from gough_pin.fileio import check_distinct, output_group, require_suffix
+from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 
 EPILOG = "example: gough-pin view --plan plan.json --html plan.html"
 #: The animation is bounded: 1000 frames a segment is already 33 s of video per segment.
@@ -79,8 +79,8 @@ def cmd_view(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from gough_pin.plan_file import read_plan
-    from gough_pin.viz import PlatformViewer
+    from gough_pin.io.plan_file import read_plan
+    from gough_pin.viewer.viz import PlatformViewer
 
     require_suffix(args.html, (".html", ".htm"), "--html")
     check_distinct({**platform_inputs(args), "--plan": args.plan, "--targets": args.targets,
@@ -91,7 +91,7 @@ def _view(args: argparse.Namespace) -> int:
         check_plan_fits(platform, poses, payload, args.plan)
     targets = None
     if args.targets:
-        from gough_pin.calibration.devices import read_targets
+        from gough_pin.measurement.devices import read_targets
 
         targets = read_targets(args.targets)
     nominal = None if args.nominal is None else gough_pin.load_platform(args.nominal).geometry
@@ -117,7 +117,7 @@ def _view(args: argparse.Namespace) -> int:
                       "(the straight path between two poses left the workspace), "
                       f"{report.infeasible_segments} stay infeasible either way"
                       + (f" ({count} candidates in the plan's set)" if count else ""))
-        from gough_pin import viz_annotations
+        from gough_pin.viewer import viz_annotations
 
         legend = viz_annotations.annotate(
             viewer, plan=poses is not None, candidates=bool(args.candidates), nominal=nominal,

@@ -39,15 +39,15 @@ from pathlib import Path
 import cvxpy as cp
 import numpy as np
 
-from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
-from gough_pin.calibration.observability import block_observability
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.information import log_det
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry, parameter_names
+from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.covariance import pose_covariances
+from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
+from gough_pin.measurement.observability import block_observability
 from gough_pin.measurement.prior import default_prior_std
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 CRITERION = "bayes-D"
@@ -267,7 +267,7 @@ class AfterCalibration:
 def prior_after(report_path: str | os.PathLike[str]) -> AfterCalibration:
     """Read ``X.report.json`` (its ``covariance_m2``, or a forward-method report's geometry
     block) and ``X.yaml`` beside it (the calibrated geometry)."""
-    from gough_pin.calibration.certificate_data import certificate_data, load_report
+    from gough_pin.measurement.certificate_data import certificate_data, load_report
 
     path = Path(report_path)
     if not path.name.endswith(".report.json"):

@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 from gough_pin.errors import DesignError
 
 if TYPE_CHECKING:
-    from gough_pin.design.planner import Candidates
-    from gough_pin.platform import Platform
+    from gough_pin.design.candidate_pool import Candidates
+    from gough_pin.kinematics.platform import Platform
 
 #: The spec term that names a file of poses, for messages and help.
 FILE_TERM = "poses.csv"
@@ -175,8 +175,8 @@ def _positive_integer(text: str) -> int:
 
 def _corners(platform: Platform, argument: None, seed: int, stroke_margin: float
              ) -> Candidates:
+    from gough_pin.design.candidate_pool import Candidates
     from gough_pin.design.candidates import corner_poses
-    from gough_pin.design.planner import Candidates
 
     corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
     margin = f", {stroke_margin:.2%} stroke margin" if stroke_margin else ""
@@ -189,9 +189,9 @@ def _boundary(platform: Platform, argument: None, seed: int, stroke_margin: floa
               ) -> Candidates:
     import numpy as np
 
+    from gough_pin.design.candidate_pool import Candidates
     from gough_pin.design.candidates import corner_poses
     from gough_pin.design.continuous_certificate import edge_poses
-    from gough_pin.design.planner import Candidates
 
     corners = corner_poses(platform, seed=seed, stroke_margin=stroke_margin)
     edges = edge_poses(platform, stroke_margin=stroke_margin)
@@ -201,7 +201,7 @@ def _boundary(platform: Platform, argument: None, seed: int, stroke_margin: floa
 
 def _vertices(platform: Platform, argument: None, seed: int, stroke_margin: float
               ) -> Candidates:
-    from gough_pin.design.planner import Candidates
+    from gough_pin.design.candidate_pool import Candidates
     from gough_pin.design.vertices import vertex_poses
 
     found = vertex_poses(platform, seed=seed, stroke_margin=stroke_margin)
@@ -211,8 +211,8 @@ def _vertices(platform: Platform, argument: None, seed: int, stroke_margin: floa
 
 
 def _random(platform: Platform, count: int, seed: int, stroke_margin: float) -> Candidates:
-    from gough_pin.design.candidates import random_feasible_poses
-    from gough_pin.design.planner import Candidates
+    from gough_pin.design.candidate_pool import Candidates
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
     return Candidates(random_feasible_poses(platform, count, seed=seed),
                       f"random:{count} (seed {seed})")

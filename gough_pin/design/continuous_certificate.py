@@ -28,12 +28,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import minimize
 
-from gough_pin.calibration.jacobian import leg_jacobians
 from gough_pin.design.certificate import Certificate
 from gough_pin.design.information import CandidateSet
 from gough_pin.design.proven_bound import JointVariance, PerLegVariance, prove_upper_bound
-from gough_pin.geometry import N_PARAMETERS
-from gough_pin.platform import Platform
+from gough_pin.kinematics.geometry import N_PARAMETERS
+from gough_pin.kinematics.platform import Platform
+from gough_pin.measurement.jacobian import leg_jacobians
 from gough_pin.pose import FloatArray
 
 

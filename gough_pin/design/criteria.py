@@ -3,7 +3,7 @@ r"""Design criteria as objects in one registry, all to be *maximized*.
 For an exact design of :math:`m` poses with information :math:`M = J^TJ`, the singular values of
 the Jacobian are the square roots of the eigenvalues of :math:`M` (of all six :math:`M_i` for
 the per-leg blocks), so Daney's indices follow from ``eigvalsh`` through the one set of formulas
-in :func:`gough_pin.calibration.observability.index_values`: ``D`` = :math:`\log\det M`, ``A`` =
+in :func:`gough_pin.measurement.observability.index_values`: ``D`` = :math:`\log\det M`, ``A`` =
 :math:`-\mathrm{tr}\,M^{-1}`, ``E`` = :math:`\lambda_{\min}`, ``O1`` =
 :math:`\exp(\log\det M/2p)/\sqrt m`, ``O2`` = :math:`\sqrt{\lambda_{\min}/\lambda_{\max}}`,
 ``O3`` = :math:`\sqrt{\lambda_{\min}}`, ``O4`` = :math:`\lambda_{\min}/\sqrt{\lambda_{\max}}`.
@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gough_pin.calibration.observability import index_values
 from gough_pin.errors import DesignError
+from gough_pin.measurement.observability import index_values
 from gough_pin.pose import FloatArray
 
 

@@ -4,7 +4,7 @@ Candidate pose :math:`k` contributes the whitened, gauge-free forward-method Jac
 
 .. math::  A_k = W_k \, \frac{dy}{d\theta}\Big|_{\theta_0, L_k} S N
 
-(:mod:`gough_pin.calibration.forward_model`, :mod:`gough_pin.calibration.gauge`): :math:`3k`
+(:mod:`gough_pin.measurement.forward_model`, :mod:`gough_pin.measurement.gauge`): :math:`3k`
 rows for :math:`k` targets (6 for a pose device) on the :math:`p - g` gauge-free unknowns in
 the prior-scaled metric :math:`S`.  The D criterion of these factors is invariant to the
 scaling and to where the device stands (its rotation leaves the isotropic noise unchanged),
@@ -19,19 +19,15 @@ from dataclasses import replace
 
 import numpy as np
 
-from gough_pin import closed_form
-from gough_pin.calibration.devices import Device
-from gough_pin.calibration.forward_identification import (
-    measurement_whitening,
-    prior_for,
-    step_scale,
-)
-from gough_pin.calibration.forward_model import ForwardModel, ParameterLayout
-from gough_pin.calibration.gauge import free_directions
-from gough_pin.calibration.simulation import NoiseModel
 from gough_pin.design.joint_information import JointCandidateSet
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.devices import Device
+from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
+from gough_pin.measurement.forward_weights import measurement_whitening, prior_for, step_scale
+from gough_pin.measurement.gauge import free_directions
 from gough_pin.measurement.prior import default_prior_std
+from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 
 

@@ -40,7 +40,7 @@ import numpy as np
 from gough_pin.design.criteria import check_criterion, get_criterion
 from gough_pin.design.information import BlockFactorSet, log_det
 from gough_pin.errors import DesignError
-from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.kinematics.geometry import PARAMETERS_PER_LEG
 from gough_pin.pose import FloatArray
 
 

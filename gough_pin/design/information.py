@@ -29,7 +29,7 @@ from functools import cached_property
 
 import numpy as np
 
-from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 
 #: Candidates per chunk in the batched variance function (bounds the temporary memory).
@@ -195,7 +195,7 @@ class CandidateSet(BlockFactorSet):
 
     @classmethod
     def from_poses(cls, geometry: Geometry, poses: FloatArray) -> CandidateSet:
-        from gough_pin.calibration.jacobian import leg_jacobians
+        from gough_pin.measurement.jacobian import leg_jacobians
 
         return cls(poses=poses, rows=leg_jacobians(geometry, poses).transpose(1, 0, 2).copy())
 

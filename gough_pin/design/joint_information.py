@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from gough_pin.calibration.jacobian import leg_jacobians, pose_major_rows
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design.approximate import JointDesign, solve_d_optimal_joint
 from gough_pin.design.exact import detmax
 from gough_pin.design.information import BlockFactorSet, log_det
-from gough_pin.geometry import Geometry
+from gough_pin.kinematics.geometry import Geometry
 from gough_pin.measurement.covariance import pose_covariances
+from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 __all__ = ["JointCandidateSet", "JointDesign", "detmax_joint", "log_det",

@@ -11,9 +11,9 @@ from typing import Any
 import numpy as np
 
 from gough_pin.design.planner import Plan
-from gough_pin.geometry import Geometry
-from gough_pin.plotting import pyplot, save_png
+from gough_pin.kinematics.geometry import Geometry
 from gough_pin.units import display_unit_of
+from gough_pin.viewer.plotting import pyplot, save_png
 
 
 def _integer_ticks(count: int, most: int = 25) -> np.ndarray:

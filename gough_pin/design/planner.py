@@ -23,20 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.calibration.accuracy import workspace_weights
-from gough_pin.calibration.devices import Device
-from gough_pin.calibration.identifiability import IdentifiabilityReport, identifiability
-from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.calibration.observability import Observability, block_observability
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
-from gough_pin.csv_table import SI, Units
 from gough_pin.design.approximate import solve_a_optimal_fast, solve_d_optimal_fast
+from gough_pin.design.candidate_pool import Candidates
 from gough_pin.design.candidate_specs import UNION, parse_candidates_spec
-from gough_pin.design.candidates import (
-    poses_from_csv,
-    random_feasible_poses,
-    readings_from_csv,
-)
+from gough_pin.design.candidates import poses_from_csv, readings_from_csv
 from gough_pin.design.certificate import Certificate, assemble_certificate
 from gough_pin.design.continuous_certificate import (
     continuous_bound,
@@ -58,24 +48,22 @@ from gough_pin.design.relaxation import ApproximateDesign, solve_relaxation
 from gough_pin.design.sqp import continuous_detmax
 from gough_pin.design.vertices import vertex_poses
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import PARAMETERS_PER_LEG
+from gough_pin.io.csv_table import SI, Units
+from gough_pin.kinematics.geometry import PARAMETERS_PER_LEG
+from gough_pin.kinematics.platform import Platform
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.accuracy import workspace_weights
+from gough_pin.measurement.devices import Device
+from gough_pin.measurement.identifiability import IdentifiabilityReport, identifiability
+from gough_pin.measurement.jacobian import leg_jacobians
+from gough_pin.measurement.observability import Observability, block_observability
 from gough_pin.measurement.prior import default_prior_std
-from gough_pin.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 METHODS = ("convex-detmax", "convex", "detmax", "sqp", "random")
 #: Above this many candidates the relaxation uses the dedicated solver instead of cvxpy.
 CVXPY_MAX_CANDIDATES = 1000
-
-
-@dataclass(frozen=True)
-class Candidates:
-    """A candidate set and where it came from."""
-
-    poses: FloatArray
-    description: str
-    dropped_infeasible: int = 0
-    stroke_margin: float = 0.0
 
 
 #: Default stroke-end safety margin of the corner candidates, as a fraction of the stroke
@@ -93,7 +81,7 @@ def make_candidates(platform: Platform, spec: str | os.PathLike[str] | FloatArra
     a CSV path), an array of poses, or a union of specs joined by ``+`` (e.g.
     ``"corners+random:10000"``) -> feasible candidates.  The corners keep
     ``stroke_margin`` (a fraction of the stroke) from the stroke ends; a CSV's unitless
-    columns are in ``units`` (:mod:`gough_pin.csv_table`)."""
+    columns are in ``units`` (:mod:`gough_pin.io.csv_table`)."""
     if isinstance(spec, str) and UNION in spec:
         parts = [make_candidates(platform, term.text, seed=seed, stroke_margin=stroke_margin,
                                  units=units)
@@ -224,7 +212,7 @@ class Plan:
                    f", D-efficiency {self.certificate.exact_efficiency:.4f}") + ")")
 
     def to_dict(self, platform_source: str = "") -> dict[str, Any]:
-        """The plan-file mapping (see :mod:`gough_pin.plan_file`)."""
+        """The plan-file mapping (see :mod:`gough_pin.io.plan_file`)."""
         import cvxpy
         import pinocchio
 
@@ -411,12 +399,12 @@ def _plan_device(platform: Platform, n: int,
     """:func:`plan` for a measuring device (:mod:`gough_pin.design.device_information`): the
     forward-method information, D criterion, candidate methods, certified over the candidates
     and the continuous workspace."""
-    from gough_pin.calibration.observability import observability
     from gough_pin.design.device_information import (
         DeviceRows,
         device_candidate_set,
         device_model,
     )
+    from gough_pin.measurement.observability import observability
 
     criterion = check_criterion(criterion)
     if criterion not in ("D", "O1") or method == "sqp":
@@ -455,7 +443,7 @@ def _plan_device(platform: Platform, n: int,
 
 
 def _i_optimal_rows(platform: Platform, candidates: CandidateSet, seed: int) -> CandidateSet:
-    """Rows :math:`\tilde g = Q_i^{-1/2} g` per leg (:mod:`gough_pin.calibration.accuracy`):
+    """Rows :math:`\tilde g = Q_i^{-1/2} g` per leg (:mod:`gough_pin.measurement.accuracy`):
     A-optimal weights on them are I-optimal on the originals."""
     weights = workspace_weights(platform, seed=seed)
     transforms = []
@@ -524,7 +512,7 @@ def plan(
     (:mod:`gough_pin.design.continuous_certificate`, a few tenths of a second).  ``information``:
     ``"per-leg"`` (the block-diagonal surrogate, fast) or ``"joint"`` (what the GLS estimator
     has, :mod:`gough_pin.design.joint_information`; D/O1 only).  ``device``: plan for a
-    measuring device (a :class:`~gough_pin.calibration.devices.PointsDevice` of tracker
+    measuring device (a :class:`~gough_pin.measurement.devices.PointsDevice` of tracker
     targets, or a pose device) with unknown frame (and targets, and ``encoder_gains``) on
     the forward-method information (:mod:`gough_pin.design.device_information`).
     ``prove_bound_s``: when positive, also *prove* an upper bound of the variance function

@@ -68,12 +68,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.design import interval as iv
 from gough_pin.design.interval import Interval
-from gough_pin.feasibility import READING_TOLERANCE
-from gough_pin.geometry import Geometry
-from gough_pin.platform import Platform
+from gough_pin.kinematics.feasibility import READING_TOLERANCE
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.kinematics.platform import Platform
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress_bar
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from gough_pin.design.information import CandidateSet, log_det
 from gough_pin.errors import DesignError, SolverError
-from gough_pin.geometry import N_LEGS
+from gough_pin.kinematics.geometry import N_LEGS
 from gough_pin.pose import FloatArray
 
 CRITERIA = ("D", "A", "E")

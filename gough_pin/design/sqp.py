@@ -23,14 +23,14 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize._slsqplib import slsqp as _slsqp_kernel  # reverse communication, scipy >= 1.16
 
-from gough_pin.calibration.jacobian import leg_jacobians
-from gough_pin.design.candidates import random_feasible_poses
 from gough_pin.design.criteria import check_criterion, criterion_values
 from gough_pin.design.information import log_det
 from gough_pin.errors import DesignError
-from gough_pin.feasibility import FeasibilityReport
-from gough_pin.geometry import PARAMETERS_PER_LEG
-from gough_pin.platform import Platform
+from gough_pin.kinematics.feasibility import FeasibilityReport
+from gough_pin.kinematics.geometry import PARAMETERS_PER_LEG
+from gough_pin.kinematics.platform import Platform
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+from gough_pin.measurement.jacobian import leg_jacobians
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 

@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linprog
 
-from gough_pin import closed_form
-from gough_pin.design.candidates import random_feasible_poses
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.pose import FloatArray, rotation_matrices
 
 #: Active constraints are solved to this value (dimensionless), a hair inside the set.

@@ -1,4 +1,9 @@
-"""What a calibration rig measures and what is known beforehand: the prior on the parameters
-(:mod:`gough_pin.measurement.prior`) and the covariances the measurement noise gives the
-constraints and the estimates (:mod:`gough_pin.measurement.covariance`), shared by design
-and calibration."""
+"""What the rig measures: the parameter Jacobian, the noise model and simulated readings,
+measuring devices and their forward model, gauge, observability, what a pose set can
+identify and how accurately the calibrated machine is then placed, measurement files,
+the operator's sheet.
+Everything planning (gough_pin.design) and fitting (gough_pin.calibration) share.
+
+Layer rule: imports only the core modules, gough_pin.io, gough_pin.kinematics, the
+package root and itself (tests/test_layers.py).
+"""

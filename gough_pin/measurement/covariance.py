@@ -14,13 +14,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import block_diag
 
-from gough_pin.calibration.jacobian import (
-    leg_jacobians,
-    measurement_gradients,
-    pose_major_rows,
-)
-from gough_pin.calibration.simulation import PAPER_NOISE, NoiseModel
-from gough_pin.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, Geometry
+from gough_pin.measurement.jacobian import leg_jacobians, measurement_gradients, pose_major_rows
+from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from gough_pin.errors import MeasurementError
-from gough_pin.geometry import N_PARAMETERS, Geometry
+from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
 
