@@ -281,7 +281,7 @@ def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
     assert cal_report["holdout"]["rms_after_m"] < 3 * 2e-6 * s
     assert cal_report["certificate"]["instrument"]["kind"] == "ballbar"
     # the calibrated balls are near the simulated truth's (in the fit's gauge: ~ the drawing's)
-    from gough_pin.measurement.devices import read_device
+    from gough_pin.measurement.instruments import read_device
 
     fitted = read_device(tmp_path / "cal.device.yaml")
     truth = read_device(tmp_path / "measured.truth.device.yaml")
@@ -388,7 +388,8 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path, platform):
     """The simulated truth written as a model (URDF + device file) predicts, at every station,
     the distance |P + R t - c_s| written out here from the true robot's pose and balls."""
     from gough_pin.kinematics.urdf import write_urdf
-    from gough_pin.measurement.devices import read_device, write_device
+    from gough_pin.measurement.devices import write_device
+    from gough_pin.measurement.instruments import read_device
 
     bar = _ballbar_file(tmp_path, platform.geometry)
     plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"

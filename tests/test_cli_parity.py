@@ -2,7 +2,7 @@
 changes the result or is refused with a one-line error (exit 2).
 
 The options are read from the argparse parser itself (every subparser's actions), the
-instruments from the device registry (:data:`gough_pin.measurement.devices.DEVICE_KINDS`), so a
+instruments from the device registry (:data:`gough_pin.measurement.instruments.DEVICE_KINDS`), so a
 new option or instrument joins the enumeration by itself: it fails here until this file says
 which changed value to try (:data:`CHANGES`, or a choice picked automatically) or why it cannot
 change a result (:data:`ALLOWED`), and, for an instrument, how to set it up
@@ -33,7 +33,7 @@ import pytest
 import yaml
 
 from gough_pin.cli import build_parser, main
-from gough_pin.measurement.devices import DEVICE_KINDS
+from gough_pin.measurement.instruments import DEVICE_KINDS
 
 HERE = Path(__file__).resolve().parent
 #: The hexapod every base command runs on (not the bundled one) and the "other" platform.

@@ -280,7 +280,7 @@ def test_round_trip_forward_calibration_then_datums(tmp_path: Path) -> None:
     nests measured by the same tracker -> ``gough-pin datums``: the anchors in the customer's
     frames lie within k = 3 of the combined 1σ (calibration + registration, per anchor norm;
     an estimate: the two are taken as independent)."""
-    from gough_pin.measurement.devices import read_device
+    from gough_pin.measurement.instruments import read_device
 
     targets = tmp_path / "targets.yaml"
     targets.write_text("targets: [[0.05, 0.0, 0.02], [-0.03, 0.05, 0.02], "

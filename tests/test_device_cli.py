@@ -14,7 +14,8 @@ import gough_pin
 from gough_pin.calibration.device_experiments import true_poses
 from gough_pin.cli import main
 from gough_pin.measurement.device_measurements import read_points_csv, write_points_csv
-from gough_pin.measurement.devices import read_device, read_encoder_gains
+from gough_pin.measurement.devices import read_encoder_gains
+from gough_pin.measurement.instruments import read_device
 from gough_pin.measurement.measurements import READING_COLUMNS
 
 

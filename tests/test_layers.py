@@ -292,9 +292,6 @@ def test_no_import_cycles_outside_the_command_line(graph):
     assert found == [], "\n".join(_explain(c, edges) for c in found)
 
 
-@pytest.mark.xfail(strict=False, reason="the command line's modules import each other (cli <-> "
-                   "cli_devices <-> cli_report today; cli.devices <-> cli.report on branch "
-                   "clisplit): clisplit's package to untangle")
 def test_no_import_cycles_in_the_command_line(graph):
     _, edges, _ = graph
     found = [c for c in cycles(edges, exempt_fitonce=False) if all(layer_of(m) == "cli"

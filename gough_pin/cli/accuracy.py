@@ -12,6 +12,7 @@ from gough_pin.cli.options import (
     add_noise_options,
     candidates_of,
     check_plan_size,
+    forward_options,
     noise_of,
     platform_inputs,
     platform_of,
@@ -78,7 +79,7 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                                 "measuring device: a device plan is D on the forward-method "
                                 "information; leave it out")
     counts = range(first, last + 1, step)
-    options = {} if device is None else cli_devices.forward_options(args)
+    options = {} if device is None else forward_options(args)
     curve = accuracy_curve(platform, counts, candidates=candidates_of(args, platform),
                            criterion=args.criterion, noise=noise_of(args), device=device,
                            **options)

@@ -13,6 +13,7 @@ from gough_pin.cli.options import (
     candidates_of,
     check_plan_size,
     check_trials,
+    forward_options,
     integer,
     noise_of,
     platform_inputs,
@@ -89,7 +90,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         rows = compare_device_methods(
             platform, device, cli_devices.device_holdout_poses(platform, args.seed), args.n,
             candidates_of(args, platform), methods, args.trials, args.seed, noise_of(args),
-            encoder_gains=cli_devices.forward_options(args)["encoder_gains"])
+            encoder_gains=forward_options(args)["encoder_gains"])
     else:
         rows, _ = compare_methods(platform, args.n, candidates=candidates_of(args, platform),
                                   methods=methods, trials=args.trials, seed=args.seed,

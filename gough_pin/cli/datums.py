@@ -49,7 +49,8 @@ def cmd_datums(args: argparse.Namespace) -> int:
         read_nest_measurements,
     )
     from gough_pin.io.fileio import check_distinct, output_group, require_suffix, write_json_atomic
-    from gough_pin.measurement.devices import read_device, write_device
+    from gough_pin.measurement.devices import write_device
+    from gough_pin.measurement.instruments import read_device
 
     require_suffix(args.out, (".yaml", ".yml"), "--out")
     stem = str(args.out).rsplit(".", 1)[0]

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gough_pin.cli.options import forward_options
 from gough_pin.errors import GoughPinError
 from gough_pin.io.fileio import output_group, write_json_atomic
 from gough_pin.kinematics.geometry import Geometry
@@ -21,11 +22,10 @@ from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.devices import (
     Device,
     device_file_path,
-    device_kinds,
-    read_device,
     read_encoder_gains,
     write_device,
 )
+from gough_pin.measurement.instruments import device_kinds, read_device
 from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
 from gough_pin.units import format_length
@@ -97,17 +97,6 @@ def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
             raise GoughPinError(f"{option} is not supported with a measuring device "
                                 f"(--device {getattr(args, 'device', 'pose')}{frame}): {why}; "
                                 "leave it out")
-
-
-def forward_options(args: argparse.Namespace) -> dict[str, bool]:
-    """Which unknowns the forward method estimates: the device frame (default: unknown for a
-    points device, known for a pose device), the targets, the encoder gains."""
-    frame = getattr(args, "device_frame", None)
-    unknown = frame == "unknown" if frame is not None else device_kinds()[
-        getattr(args, "device", "pose")].base_unknown_by_default
-    return {"device_frame_unknown": unknown,
-            "targets_unknown": not getattr(args, "targets_known", False),
-            "encoder_gains": bool(getattr(args, "encoder_gains", False))}
 
 
 def _split_holdout(n: int, holdout: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

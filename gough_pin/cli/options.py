@@ -136,7 +136,7 @@ def add_estimator_option(command: argparse.ArgumentParser) -> None:
 
 
 def add_device_options(command: argparse.ArgumentParser) -> None:
-    from gough_pin.measurement.devices import DEVICE_KINDS  # the instrument registry
+    from gough_pin.measurement.instruments import DEVICE_KINDS  # the instrument registry
 
     command.add_argument("--device", default="pose", choices=list(DEVICE_KINDS),
                          help="what the rig measures: the platform pose (measurement CSV "
@@ -231,3 +231,16 @@ PLATFORM_HELP = "platform URDF or geometry YAML (default: the bundled platform)"
 
 UNITS_HELP = ("units of the CSV's unitless columns: a length and/or an angle unit, e.g. "
               "mm,deg or um (default m,rad; header suffixes such as x_mm win)")
+
+
+def forward_options(args: argparse.Namespace) -> dict[str, bool]:
+    """Which unknowns the forward method estimates: the device frame (default: unknown for a
+    points device, known for a pose device), the targets, the encoder gains."""
+    from gough_pin.measurement.instruments import device_kinds
+
+    frame = getattr(args, "device_frame", None)
+    unknown = frame == "unknown" if frame is not None else device_kinds()[
+        getattr(args, "device", "pose")].base_unknown_by_default
+    return {"device_frame_unknown": unknown,
+            "targets_unknown": not getattr(args, "targets_known", False),
+            "encoder_gains": bool(getattr(args, "encoder_gains", False))}

@@ -196,7 +196,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from gough_pin.io.plan_file import write_plan
 
     platform = platform_of(args)
-    from gough_pin.cli.devices import device_of, forward_options
+    from gough_pin.cli.devices import device_of
+    from gough_pin.cli.options import forward_options
 
     device = device_of(args)
     estimator = plan_estimator(args)

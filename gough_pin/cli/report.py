@@ -82,7 +82,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
     described = device.describe()  # the instrument's own columns, units and description
     columns, units = described["columns"], list(device.row_units)
     measures, extra_instrument = described["measures"], described["extra"]
-    from gough_pin.cli.devices import forward_options
+    from gough_pin.cli.options import forward_options
 
     options = forward_options(args)
     return certificate_record(

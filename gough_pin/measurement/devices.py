@@ -18,8 +18,8 @@ the right perturbation :math:`{}^D T_0 \exp(\delta)`, :math:`\delta = [\nu, \phi
 
 **The instrument protocol** (what the forward fit, its gauge, the planner, the simulation and
 the command line use; a new instrument implements it in its own file and adds one line to
-:data:`DEVICE_KINDS`).  An instrument's unknowns are split by the frame they move with under the
-gauge motions (:mod:`gough_pin.measurement.gauge`):
+:func:`gough_pin.measurement.instruments.device_kinds`).  An instrument's unknowns are split
+by the frame they move with under the gauge motions (:mod:`gough_pin.measurement.gauge`):
 
 * *base-side* unknowns (``base_unknown_names``): a device frame's right perturbation
   :math:`\delta` (pose, points) or the table ball centres (ballbar) -- they move with a rigid
@@ -57,7 +57,7 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from gough_pin.errors import MeasurementError, shown
+from gough_pin.errors import IdentificationError, MeasurementError, shown
 from gough_pin.io.fileio import read_yaml, write_text_atomic
 from gough_pin.kinematics.geometry import POSE_COORDINATES
 from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
@@ -150,7 +150,6 @@ class _FramedDevice:
     def registered(self, poses: FloatArray, measured: FloatArray) -> Any:
         """The device frame registered (Kabsch) to the measured points: the base-frame points
         the device sees (:meth:`seen_points`) against its view of them."""
-        from gough_pin.measurement.forward_model import registration
 
         return self.with_frame(registration(*self.seen_points(poses, measured)))
 
@@ -497,7 +496,8 @@ class PointsDevice(_FramedDevice):
                 "extra": {"targets_m (platform frame, drawing)": self.targets_m.tolist()}}
 
 
-#: Any instrument of the registry (:func:`device_kinds`); the protocol: module docstring.
+#: Any instrument of the registry (:mod:`gough_pin.measurement.instruments`); the protocol:
+#: module docstring.
 Device = Any
 
 
@@ -620,17 +620,6 @@ def read_encoder_gains(path: str | os.PathLike[str]) -> FloatArray:
     return gains
 
 
-def read_device(path: str | os.PathLike[str]) -> Device:
-    """Read a device file written by :func:`write_device`; a tampered frame (not a rigid
-    transform, strings, ragged rows) or targets are refused with the file and key."""
-    where = f"device file {path}"
-    data = read_yaml(path, "device", MeasurementError)
-    kinds = device_kinds()
-    if not isinstance(data, dict) or data.get("device") not in kinds:
-        raise MeasurementError(f"{where}: 'device' must be one of {tuple(kinds)}")
-    return kinds[data["device"]].from_dict(data, where)
-
-
 def _read_frame(data: dict[str, Any], where: str) -> FloatArray:
     """The rigid ``device_from_base`` of a device file (identity when absent)."""
     frame = np.eye(4) if "device_from_base" not in data else _number_table(
@@ -639,17 +628,17 @@ def _read_frame(data: dict[str, Any], where: str) -> FloatArray:
     return check_rigid_transform(frame, where)
 
 
-def device_kinds() -> dict[str, type]:
-    """The instrument registry, ``kind -> class`` (:data:`DEVICE_KINDS` holds the names)."""
-    from gough_pin.measurement.ballbar import BallbarDevice
-
-    # one line per instrument: its kind and its class (the protocol in the module docstring)
-    return {"pose": PoseDevice, "points": PointsDevice, "ballbar": BallbarDevice}
-
-
-def __getattr__(name: str) -> Any:
-    """``DEVICE_KINDS``: the instruments' names (``--device`` choices), from the registry
-    (computed on use: the registry imports the instruments' modules, which import this one)."""
-    if name == "DEVICE_KINDS":
-        return tuple(device_kinds())
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+def registration(base_points: FloatArray, device_points: FloatArray) -> FloatArray:
+    """The rigid ``device_from_base`` (4x4) that best maps ``base_points (n, 3)`` onto
+    ``device_points`` (Kabsch): the starting device frame, wherever the tracker stands."""
+    if len(base_points) < 3:
+        raise IdentificationError("the device frame needs at least 3 measured points to be "
+                                  "registered")
+    centre_b, centre_d = base_points.mean(axis=0), device_points.mean(axis=0)
+    u, _, vt = np.linalg.svd((device_points - centre_d).T @ (base_points - centre_b))
+    fix = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
+    rotation = u @ fix @ vt
+    transform = np.eye(4)
+    transform[:3, :3] = rotation
+    transform[:3, 3] = centre_d - rotation @ centre_b
+    return transform

@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from gough_pin.errors import ForwardKinematicsError, IdentificationError
+from gough_pin.errors import ForwardKinematicsError
 from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, Geometry, parameter_names
 from gough_pin.measurement.devices import Device
@@ -262,19 +262,3 @@ class ForwardModel:
 
     def residuals(self, measured: FloatArray, predicted: FloatArray) -> FloatArray:
         return self.device.residuals(measured, predicted)
-
-
-def registration(base_points: FloatArray, device_points: FloatArray) -> FloatArray:
-    """The rigid ``device_from_base`` (4x4) that best maps ``base_points (n, 3)`` onto
-    ``device_points`` (Kabsch): the starting device frame, wherever the tracker stands."""
-    if len(base_points) < 3:
-        raise IdentificationError("the device frame needs at least 3 measured points to be "
-                                  "registered")
-    centre_b, centre_d = base_points.mean(axis=0), device_points.mean(axis=0)
-    u, _, vt = np.linalg.svd((device_points - centre_d).T @ (base_points - centre_b))
-    fix = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-    rotation = u @ fix @ vt
-    transform = np.eye(4)
-    transform[:3, :3] = rotation
-    transform[:3, 3] = centre_d - rotation @ centre_b
-    return transform

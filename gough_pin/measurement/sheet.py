@@ -32,7 +32,7 @@ import io
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 
@@ -43,9 +43,6 @@ from gough_pin.kinematics.geometry import Geometry
 from gough_pin.kinematics.platform import Platform
 from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray, as_pose_batch
-
-if TYPE_CHECKING:
-    from gough_pin.measurement.device_truth import DeviceTruth
 
 MEASURE = "measure"
 DRIFT = "drift"
@@ -301,7 +298,7 @@ def simulate_sheet(platform: Platform, sheet: Sheet, seed: int, perturbation_m: 
                            readings=(sheet.readings + reading_noise)[None], kinds=sheet.kinds)
 
 
-def simulate_device_sheet(truth: DeviceTruth, sheet: Sheet, noise: NoiseModel,
+def simulate_device_sheet(truth: Any, sheet: Sheet, noise: NoiseModel,
                           rng: np.random.Generator, drift_m: float = 0.0
                           ) -> tuple[FloatArray, FloatArray]:
     """The sheet's experiment on a simulated rig (a
