@@ -14,9 +14,10 @@ Medians of 5, as ratios to baselines measured in the same run:
 * the device Monte Carlo (40 trials, 30 poses, 10 held out, 3 targets and a pose device,
   unknown frame, and a ballbar at 2 stations: 60 records): the batched one (rigs drawn ahead,
   one batched damped Gauss-Newton, batched scoring) vs the per-trial loop on this solver
-  (benchmarks/device_monte_carlo_loop.py) and, for the points and pose devices, vs main's
-  per-trial loop (main's code in a subprocess, ``GOUGH_PIN_MAIN``, default /work/main; main
-  has no ballbar), same seeded rigs, medians of 3 in the same run, once with
+  (benchmarks/device_monte_carlo_loop.py) and, for the points and pose devices, vs the
+  per-trial loop it replaced (commit :data:`BASELINE_COMMIT` in a temporary git worktree, run
+  in a subprocess; ``GOUGH_PIN_MAIN`` names another checkout; it has no ballbar), same seeded
+  rigs, medians of 3 in the same run, once with
   ``OPENBLAS_NUM_THREADS=1`` and once with the default threads (each a fresh process).
   ``python benchmarks/bench_devices.py --monte-carlo`` runs only this part.
 """
@@ -54,8 +55,11 @@ BALLBAR = BallbarDevice(np.array([0.07, -0.035, 0.055]),
                         np.array([[0.235, 0.085, 0.034], [-0.217, 0.125, 0.034]]))
 
 
-#: Where main's checkout is (its per-trial device Monte Carlo, the loop issue 16 replaces).
-MAIN_CHECKOUT = os.environ.get("GOUGH_PIN_MAIN", "/work/main")
+#: The last commit with the per-trial device Monte Carlo (the loop issue 16 replaced): its
+#: code is checked out into a temporary git worktree and timed in a subprocess, unless
+#: ``GOUGH_PIN_MAIN`` names a checkout to time instead.
+BASELINE_COMMIT = "fa79b95"
+MAIN_CHECKOUT = os.environ.get("GOUGH_PIN_MAIN", "")
 MC_TRIALS, MC_REPEATS = 40, 3
 
 #: Run in a subprocess with main's package first on the path: main's device Monte Carlo, the
@@ -66,8 +70,12 @@ import numpy as np
 import gough_pin
 assert gough_pin.__file__.startswith(sys.argv[1]), gough_pin.__file__
 from gough_pin.calibration.device_experiments import device_monte_carlo
-from gough_pin.measurement.devices import PointsDevice, PoseDevice
-from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+try:  # the layered package, or the flat one of the baseline commit
+    from gough_pin.measurement.devices import PointsDevice, PoseDevice
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+except ImportError:
+    from gough_pin.calibration.devices import PointsDevice, PoseDevice
+    from gough_pin.design.candidates import random_feasible_poses
 platform = gough_pin.load_platform()
 g = platform.geometry
 poses = random_feasible_poses(platform, 30, seed=2)
@@ -88,11 +96,31 @@ print(json.dumps({"seconds": statistics.median(times), "cpu_seconds": statistics
 def main_loop_seconds(kind: str, trials: int, repeats: int) -> dict[str, float]:
     """Main's per-trial device Monte Carlo, timed in a subprocess (main's code, this
     process's environment: the same BLAS threads)."""
-    env = dict(os.environ, PYTHONPATH=MAIN_CHECKOUT)
-    out = subprocess.run([sys.executable, "-c", MAIN_SCRIPT, MAIN_CHECKOUT, kind,
+    checkout = MAIN_CHECKOUT or baseline_checkout()
+    env = dict(os.environ, PYTHONPATH=checkout)
+    out = subprocess.run([sys.executable, "-c", MAIN_SCRIPT, checkout, kind,
                           json.dumps(TARGETS.tolist()), str(trials), str(repeats)],
                          env=env, check=True, capture_output=True, text=True, cwd="/")
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+_BASELINE: list[str] = []
+
+
+def baseline_checkout() -> str:
+    """A temporary git worktree of :data:`BASELINE_COMMIT` (made once, removed at exit)."""
+    if not _BASELINE:
+        import atexit
+        import tempfile
+
+        repo = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        folder = os.path.join(tempfile.mkdtemp(), "baseline")
+        subprocess.run(["git", "-C", repo, "worktree", "add", "--detach", folder,
+                        BASELINE_COMMIT], check=True, capture_output=True)
+        atexit.register(subprocess.run, ["git", "-C", repo, "worktree", "remove", "--force",
+                                         folder], capture_output=True)
+        _BASELINE.append(folder)
+    return _BASELINE[0]
 
 
 def wall_and_cpu(run, repeats: int) -> tuple[float, float]:
@@ -137,7 +165,7 @@ def monte_carlo_rows(trials: int = MC_TRIALS, repeats: int = MC_REPEATS) -> None
         for what, batch, loop, reference in (("wall", t_batched, t_loop, t_main),
                                              ("CPU ", c_batched, c_loop, c_main)):
             versus_main = "" if reference is None else (
-                f" | main's per-trial loop {1e3 * reference / trials:6.2f} ms/trial "
+                f" | replaced loop {1e3 * reference / trials:6.2f} ms/trial "
                 f"({reference / batch:5.1f}x)")
             print(f"  {label if what == 'wall' else '':12s} {what} batched "
                   f"{1e3 * batch / trials:6.2f} ms/trial | per-trial loop, this solver "
