@@ -309,14 +309,41 @@ def _targets(tmp_path, geometry):
     return path
 
 
+def _ballbar(tmp_path, geometry):
+    """A ballbar sized and placed by the anchors themselves (any frame, any up): two table
+    balls in the base anchors' best-fit plane, half their radius from its centroid, and a
+    platform ball off the platform anchors' centroid."""
+    import yaml
+
+    base_centre = geometry.base_anchors.mean(axis=0)
+    _, _, vb = np.linalg.svd(geometry.base_anchors - base_centre)
+    radius = 0.5 * np.linalg.norm(geometry.base_anchors - base_centre, axis=1).mean()
+    stations = [base_centre + radius * (np.cos(a) * vb[0] + np.sin(a) * vb[1])
+                for a in np.radians([20, 150])]
+    top_centre = geometry.platform_anchors.mean(axis=0)
+    _, _, vp = np.linalg.svd(geometry.platform_anchors - top_centre)
+    top_radius = np.linalg.norm(geometry.platform_anchors - top_centre, axis=1).mean()
+    ball = top_centre + 0.3 * top_radius * vp[0] + 0.05 * geometry.length_scale_m * vp[2]
+    path = tmp_path / "ballbar.yaml"
+    path.write_text(yaml.safe_dump({"device": "ballbar",
+                                    "platform_ball": [float(v) for v in ball],
+                                    "stations": [[float(v) for v in c] for c in stations]}))
+    return path
+
+
 @pytest.mark.slow
+@pytest.mark.parametrize("instrument", ["points", "ballbar"])
 @pytest.mark.parametrize("name", ["paired_3_6", "small_instrument", "octahedral_y_up"])
-def test_tracker_device_with_defaults_or_a_clear_error(name, tmp_path, capsys):
+def test_tracker_device_with_defaults_or_a_clear_error(name, instrument, tmp_path, capsys):
+    """Tracker targets and a ballbar on the shapes that broke defaults: plan, simulate and
+    calibrate with defaults work, or refuse in one line saying what to do."""
     geometry = ANY_HEXAPODS[name]()
-    urdf, targets = str(geometry_file(name)), str(_targets(tmp_path, geometry))
-    device = ["--device", "points", "--targets", targets]
+    urdf = str(geometry_file(name))
+    made = _targets if instrument == "points" else _ballbar
+    device = ["--device", instrument, "--targets", str(made(tmp_path, geometry))]
     plan_file = tmp_path / "plan.json"
     assert main(["plan", "--urdf", urdf, "-n", "30", *device, "--out", str(plan_file)]) == 0
+    completed = 0
     for seed in range(3):
         report, measured = tmp_path / f"r{seed}.json", tmp_path / f"m{seed}.csv"
         code = main(["simulate", "--urdf", urdf, "--plan", str(plan_file), *device,
@@ -333,6 +360,8 @@ def test_tracker_device_with_defaults_or_a_clear_error(name, tmp_path, capsys):
         code = main(["calibrate", "--urdf", urdf, *device, "--measurements", str(measured),
                      "--out", str(tmp_path / f"c{seed}.urdf")])
         assert code in (0, 2), capsys.readouterr().err
+        completed += 1
+    assert completed, "every seed was refused: the defaults do not work on this shape"
     # a perturbation the big machine cannot take is an error in its own terms, not a traceback
     if name == "octahedral_y_up":
         assert main(["simulate", "--urdf", urdf, "--plan", str(plan_file), *device, "--trials",
