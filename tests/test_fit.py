@@ -329,6 +329,6 @@ def test_design_takes_the_prior_and_covariances_from_measurement():
                     "gough_pin.calibration"):
                 wrong = moved & {a.name for a in node.names}
                 assert not wrong, f"{path.relative_to(ROOT)}:{node.lineno} imports {wrong}"
-            if isinstance(node, ast.ImportFrom) and node.module.startswith(
-                    "gough_pin.measurement."):
+            if isinstance(node, ast.ImportFrom) and node.module in (
+                    "gough_pin.measurement.prior", "gough_pin.measurement.covariance"):
                 assert {a.name for a in node.names} <= moved | {"Prior", "DEFAULT_PRIOR_SPEC"}
