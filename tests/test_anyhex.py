@@ -332,15 +332,19 @@ def _ballbar(tmp_path, geometry):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("instrument", ["points", "ballbar"])
+@pytest.mark.parametrize("instrument", ["points", "ballbar", "pose-unknown-frame"])
 @pytest.mark.parametrize("name", ["paired_3_6", "small_instrument", "octahedral_y_up"])
 def test_tracker_device_with_defaults_or_a_clear_error(name, instrument, tmp_path, capsys):
-    """Tracker targets and a ballbar on the shapes that broke defaults: plan, simulate and
-    calibrate with defaults work, or refuse in one line saying what to do."""
+    """Every measuring device (tracker targets, a ballbar, a pose probe in an unknown frame) on
+    the shapes that broke defaults: plan, simulate and calibrate with defaults work, or refuse
+    in one line saying what to do."""
     geometry = ANY_HEXAPODS[name]()
     urdf = str(geometry_file(name))
-    made = _targets if instrument == "points" else _ballbar
-    device = ["--device", instrument, "--targets", str(made(tmp_path, geometry))]
+    if instrument == "pose-unknown-frame":  # a 6-DoF probe in its own frame
+        device = ["--device", "pose", "--device-frame", "unknown"]
+    else:
+        made = _targets if instrument == "points" else _ballbar
+        device = ["--device", instrument, "--targets", str(made(tmp_path, geometry))]
     plan_file = tmp_path / "plan.json"
     assert main(["plan", "--urdf", urdf, "-n", "30", *device, "--out", str(plan_file)]) == 0
     completed = 0
