@@ -162,9 +162,9 @@ def test_binary_files_are_one_line_errors(tmp_path, capsys):
 
 def test_ctrl_c_is_one_line_exit_130_and_no_output(tmp_path):
     out = tmp_path / "cmp.json"
-    process = subprocess.Popen([*CLI, "compare", "--trials", "1000", "--out", str(out)],
+    process = subprocess.Popen([*CLI, "compare", "--trials", "10000", "--out", str(out)],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(10)  # past the imports, inside the minute-long comparison
+    time.sleep(10)  # past the imports, inside the comparison (10 000 trials: well over 10 s)
     process.send_signal(signal.SIGINT)
     _, error = process.communicate(timeout=60)
     assert process.returncode == 130
