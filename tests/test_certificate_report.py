@@ -91,7 +91,9 @@ def _not_blank(png: Path) -> bool:
     from PIL import Image
 
     pixels = np.asarray(Image.open(png).convert("L"), dtype=float)
-    return pixels.std() > 5.0 and (pixels < 128).mean() > 0.002
+    # ink = any pixel clearly off white: at 40 dpi a sparse table of text is anti-aliased grey
+    # (a page of one table measured 0.2 % below 128 but 2.2 % below 200; a blank page is 0)
+    return pixels.std() > 5.0 and (pixels < 200).mean() > 0.002
 
 
 @pytest.fixture(scope="module")
