@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from gough_pin.cli.options import (
     PLATFORM_HELP,
+    add_candidate_options,
     add_device_options,
     add_noise_options,
     candidates_of,
@@ -17,7 +18,6 @@ from gough_pin.cli.options import (
     platform_inputs,
     platform_of,
 )
-from gough_pin.design.candidate_specs import candidates_help
 from gough_pin.errors import GoughPinError
 from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.units import format_length
@@ -33,10 +33,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
                    "without and with repeats (no simulation)")
     accuracy.add_argument("--urdf", help=PLATFORM_HELP)
     accuracy.add_argument("--counts", default="8:80:4", help="FIRST:LAST:STEP numbers of poses")
-    accuracy.add_argument("--candidates", default="corners",
-                          help=candidates_help())
-    accuracy.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
-                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
+    add_candidate_options(accuracy)
     accuracy.add_argument("--criterion", default="D", choices=["D", "A", "E", "I"],
                           help="design criterion of each plan")
     add_noise_options(accuracy)

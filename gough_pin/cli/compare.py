@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from gough_pin.cli.options import (
     PLATFORM_HELP,
+    add_candidate_options,
     add_device_options,
     add_noise_options,
     candidates_of,
@@ -19,7 +20,6 @@ from gough_pin.cli.options import (
     platform_inputs,
     platform_of,
 )
-from gough_pin.design.candidate_specs import candidates_help
 from gough_pin.io.fileio import check_distinct, require_suffix
 
 #: ``--n-starts`` default (SQP multistarts).
@@ -35,10 +35,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
                   "and Monte Carlo error")
     compare.add_argument("--urdf", help=PLATFORM_HELP)
     compare.add_argument("-n", type=integer(1), default=18, help="number of poses per plan")
-    compare.add_argument("--candidates", default="corners",
-                         help=candidates_help())
-    compare.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
-                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
+    add_candidate_options(compare)
     compare.add_argument("--methods", help="comma-separated methods; method:criterion picks "
                          "a criterion, method@per-leg the per-leg estimator for its Monte "
                          "Carlo (default: random,detmax,convex,convex-detmax,convex-detmax@per-leg,"

@@ -244,3 +244,12 @@ def forward_options(args: argparse.Namespace) -> dict[str, bool]:
     return {"device_frame_unknown": unknown,
             "targets_unknown": not getattr(args, "targets_known", False),
             "encoder_gains": bool(getattr(args, "encoder_gains", False))}
+
+
+def add_candidate_options(command: argparse.ArgumentParser) -> None:
+    """``--candidates`` (help generated from the generator registry) and ``--units`` of its
+    CSV: the pair ``plan``, ``compare`` and ``accuracy`` share."""
+    from gough_pin.design.candidate_specs import candidates_help
+
+    command.add_argument("--candidates", default="corners", help=candidates_help())
+    command.add_argument("--units", help=CANDIDATE_UNITS_HELP)

@@ -8,6 +8,7 @@ from collections.abc import Callable
 import gough_pin
 from gough_pin.cli.options import (
     PLATFORM_HELP,
+    add_candidate_options,
     add_device_options,
     add_noise_options,
     candidates_of,
@@ -19,7 +20,6 @@ from gough_pin.cli.options import (
     platform_inputs,
     platform_of,
 )
-from gough_pin.design.candidate_specs import candidates_help
 from gough_pin.io.fileio import check_distinct, output_group, require_suffix
 from gough_pin.units import format_length
 from gough_pin.viewer.plotting import FIGURE_SUFFIXES
@@ -34,10 +34,7 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
     plan = add("plan", cmd_plan, "choose N measurement poses")
     plan.add_argument("--urdf", help=PLATFORM_HELP)
     plan.add_argument("-n", type=integer(1), default=18, help="number of poses")
-    plan.add_argument("--candidates", default="corners",
-                      help=candidates_help())
-    plan.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
-                      "mm,deg (default m,rad; header suffixes such as x_mm win)")
+    add_candidate_options(plan)
     plan.add_argument("--method", default="convex-detmax",
                       choices=["convex-detmax", "convex", "detmax", "sqp", "random"],
                       help="planning method (README: Planning methods)")
