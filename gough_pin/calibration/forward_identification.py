@@ -359,12 +359,10 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
             raise MeasurementError(f"{name} row {bad[0][0]} column {bad[0][1] + 1} is not "
                                    f"finite")
     noise = NoiseModel() if noise is None else noise
-    layout = ParameterLayout.for_device(device, encoder_gains, device_frame_unknown,
-                                        targets_unknown)
-    model = ForwardModel(nominal, device, layout, platform_jacobian)
-    prior_geometry = _geometry_prior(nominal, prior_std_m)
-    if target_std_m is None and prior_geometry is not None:
-        target_std_m = float(np.mean(prior_geometry))
+    model, prior_geometry, target_std_m = _setup(
+        nominal, device, encoder_gains, device_frame_unknown, targets_unknown,
+        platform_jacobian, prior_std_m, target_std_m)
+    layout = model.layout
     guess = np.tile(nominal.home_pose, (len(readings), 1))
     guess = model.poses(model.initial_vector(), readings, guess)  # nominal FK as the guess
     model = _register_frame(model, measured, readings, guess)
@@ -526,12 +524,10 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
     readings = np.asarray(readings, dtype=float)
     measured = np.asarray(measured, dtype=float)
     trials, n = readings.shape[:2]
-    layout = ParameterLayout.for_device(device, encoder_gains, device_frame_unknown,
-                                        targets_unknown)
-    model = ForwardModel(nominal, device, layout, platform_jacobian)
-    prior_geometry = _geometry_prior(nominal, prior_std_m)
-    if target_std_m is None and prior_geometry is not None:
-        target_std_m = float(np.mean(prior_geometry))
+    model, prior_geometry, target_std_m = _setup(
+        nominal, device, encoder_gains, device_frame_unknown, targets_unknown,
+        platform_jacobian, prior_std_m, target_std_m)
+    layout = model.layout
     start = model.initial_vector()
     guess, residual = closed_form.forward_kinematics_many(
         np.tile(start[layout.geometry], (trials, 1)), readings,
@@ -570,5 +566,15 @@ def _rank_rcond(prior_geometry: FloatArray | None) -> float | None:
     return UNIDENTIFIED_RCOND**2 if prior_geometry is None else None
 
 
-def _geometry_prior(nominal: Geometry, prior_std_m: PriorSpec) -> FloatArray | None:
-    return resolve_prior(nominal, prior_std_m).std_m
+def _setup(nominal: Geometry, device: Device, encoder_gains: bool, device_frame_unknown: bool,
+           targets_unknown: bool, platform_jacobian: str, prior_std_m: PriorSpec,
+           target_std_m: float | None) -> tuple[ForwardModel, FloatArray | None, float | None]:
+    """The forward model of one fit (or a batch of them), the 42 geometric prior stds (``None``:
+    no prior) and the targets' prior std (default: the geometric stds' mean)."""
+    layout = ParameterLayout.for_device(device, encoder_gains, device_frame_unknown,
+                                        targets_unknown)
+    model = ForwardModel(nominal, device, layout, platform_jacobian)
+    prior_geometry = resolve_prior(nominal, prior_std_m).std_m
+    if target_std_m is None and prior_geometry is not None:
+        target_std_m = float(np.mean(prior_geometry))
+    return model, prior_geometry, target_std_m

@@ -55,6 +55,13 @@ class ComparisonRow:
     mc_paired_difference_m: float = float("nan")
     mc_paired_difference_ci95_m: tuple[float, float] = (float("nan"), float("nan"))
 
+    @classmethod
+    def of_failure(cls, method: str, candidates: str, error: str) -> ComparisonRow:
+        """The row of a method whose plan or Monte Carlo failed: every figure NaN."""
+        nan = float("nan")
+        return cls(method, candidates, nan, nan, nan, nan, nan, nan, nan, nan, nan, nan,
+                   error=error)
+
     @property
     def failed(self) -> bool:
         return bool(self.error)
@@ -96,9 +103,7 @@ def compare_methods(
                                 estimator=estimator or "gls", perturbation_m=perturbation_m,
                                 noise=noise)
         except GoughPinError as exc:
-            nan = float("nan")
-            rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
-                                      nan, nan, nan, nan, error=str(exc)))
+            rows.append(ComparisonRow.of_failure(method, pool.description, str(exc)))
             continue
         o, c = result.observability, result.certificate
         per_trial = dict(zip(study.trial_index.tolist(), study.errors_after.mean(axis=1)))

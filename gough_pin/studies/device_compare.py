@@ -65,9 +65,7 @@ def compare_device_methods(platform: Platform, device: Device, holdout_poses: Fl
                                        noise=noise, encoder_gains=encoder_gains, seed=seed,
                                        prior_std_m=prior_std_m)
         except GoughPinError as exc:
-            nan = float("nan")
-            rows.append(ComparisonRow(method, pool.description, nan, nan, nan, nan, nan, nan,
-                                      nan, nan, nan, nan, error=str(exc)))
+            rows.append(ComparisonRow.of_failure(method, pool.description, str(exc)))
             continue
         paired = study.after_m if study.failed_trials == 0 else None
         reference = paired if reference is None and not rows else reference
