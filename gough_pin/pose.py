@@ -66,6 +66,39 @@ def euler_from_rotation(rot: FloatArray) -> FloatArray:
     return np.stack([q1, q2, q3], axis=1)
 
 
+#: Below this angle (rad) :func:`rotation_vectors` uses the series of theta / sin theta.
+_LOG_SERIES_RAD = 1e-4
+#: Above this angle (rad) :func:`rotation_vectors` calls Pinocchio's ``log3``: near pi the
+#: antisymmetric part vanishes and the axis is read from the symmetric part (below it the two
+#: agree to 3e-14 rad).
+_LOG_NEAR_PI_RAD = 3.0
+
+
+def rotation_vectors(rot: FloatArray) -> FloatArray:
+    r"""Rotation vectors ``(n, 3)`` of rotation matrices ``(n, 3, 3)`` (the logarithm
+    :math:`\omega` with :math:`R = \exp([\omega]_\times)`, :math:`|\omega| \le \pi`),
+    vectorised: :math:`\theta = \mathrm{atan2}(|v|/2, (\mathrm{tr} R - 1)/2)` with
+    :math:`v = \mathrm{vee}(R - R^T)`, :math:`\omega = \theta v / (2 \sin\theta)`
+    (:math:`1 + \theta^2/6` for the ratio near zero); rows above :data:`_LOG_NEAR_PI_RAD` go to
+    ``pinocchio.log3``, which is what this equals elsewhere to round-off."""
+    rot = np.asarray(rot, dtype=float)
+    vee = np.stack([rot[:, 2, 1] - rot[:, 1, 2], rot[:, 0, 2] - rot[:, 2, 0],
+                    rot[:, 1, 0] - rot[:, 0, 1]], axis=1)
+    sine = 0.5 * np.linalg.norm(vee, axis=1)
+    cosine = 0.5 * (np.trace(rot, axis1=1, axis2=2) - 1.0)
+    theta = np.arctan2(sine, cosine)
+    small = theta < _LOG_SERIES_RAD
+    ratio = np.where(small, 1.0 + theta**2 / 6.0, theta / np.where(small, 1.0, sine))
+    vectors = 0.5 * ratio[:, None] * vee
+    near_pi = np.flatnonzero(theta > _LOG_NEAR_PI_RAD)
+    if near_pi.size:
+        import pinocchio as pin
+
+        for row in near_pi:
+            vectors[row] = pin.log3(rot[row])
+    return vectors
+
+
 def euler_rate_matrix(angles_rad: FloatArray) -> FloatArray:
     r"""Matrices ``E (n, 3, 3)`` with :math:`\omega = E(q)\,\dot q` (angular velocity, base frame).
 

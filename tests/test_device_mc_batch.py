@@ -94,7 +94,7 @@ def test_truth_geometries_equal_with_parameters():
 
 @pytest.mark.parametrize("build", [lambda: gough_pin.load_platform().geometry, telescope])
 def test_batched_normal_equations_equal_the_dense_whitened_jacobian(build):
-    """Every instrument, with encoder gains, uneven row weights, iterates off the drawing:
+    """Every instrument, with encoder gains, uneven pose weights, iterates off the drawing:
     the structured normal matrix and gradient equal A^T A and A^T r of each problem's dense
     whitened Jacobian, computed one problem at a time through Pinocchio's platform
     Jacobian."""
@@ -118,7 +118,7 @@ def test_batched_normal_equations_equal_the_dense_whitened_jacobian(build):
         models = [_register_frame(model, measured[t], readings[t], records)
                   for t in range(3)]
         prior = prior_for(model, np.full(42, 1e-3 * g.length_scale_m), 1e-3)
-        weights = rng.uniform(0.5, 2.0, (3, len(records) * device.rows))
+        weights = rng.uniform(0.25, 4.0, (3, len(records)))  # w Sigma^-1 per pose
         batch = ForwardBatch(models, readings, measured, np.tile(records, (3, 1, 1)), noise,
                              np.where(np.isfinite(prior), 1 / prior, 0.0),
                              model.initial_vector(), step_scale(model, prior), weights)
@@ -132,7 +132,8 @@ def test_batched_normal_equations_equal_the_dense_whitened_jacobian(build):
         for t in range(3):
             dense = ForwardModel(g, models[t].device, layout, "pinocchio")
             r, a, _, _ = _whitened(dense, thetas[t], measured[t], readings[t], records, noise)
-            r, a = r * weights[t], a * weights[t][:, None]
+            rows = np.sqrt(np.repeat(weights[t], device.rows))  # of the whitened rows
+            r, a = r * rows, a * rows[:, None]
             scale = np.abs(a.T @ a).max()
             np.testing.assert_allclose(normal[t], a.T @ a, rtol=0, atol=1e-9 * scale)
             np.testing.assert_allclose(gradient[t], a.T @ r, rtol=0,

@@ -32,7 +32,7 @@ from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
 from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.geometry import Geometry
-from gough_pin.measurement.devices import Device
+from gough_pin.measurement.devices import Device, rows_many
 from gough_pin.measurement.forward_model import FK_TOLERANCE, ForwardModel, ParameterLayout
 from gough_pin.measurement.forward_weights import measurement_whitening, prior_for, step_scale
 from gough_pin.measurement.gauge import free_directions, free_directions_many, gauge_basis
@@ -155,7 +155,7 @@ class ForwardBatch:
 
     def __init__(self, models: list[ForwardModel], readings: FloatArray, measured: FloatArray,
                  guess: FloatArray, noise: NoiseModel, prior_rows: FloatArray,
-                 prior_mean: FloatArray, scale: FloatArray, row_weights: FloatArray,
+                 prior_mean: FloatArray, scale: FloatArray, pose_weights: FloatArray,
                  check_geometry: bool = False) -> None:
         self.models = models
         #: reject an iterate whose geometry is not a valid platform (home pose infeasible) as
@@ -170,7 +170,7 @@ class ForwardBatch:
         self.prior_rows = prior_rows
         self.prior_mean = prior_mean
         self.scale = scale
-        self.row_weights = row_weights  # (T, n m)
+        self.pose_weights = pose_weights  # (T, n): each pose's rows weigh w Sigma^-1
 
     def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
         """Each problem's iterate with its base-side perturbation folded into its device (the
@@ -223,15 +223,18 @@ class ForwardBatch:
 
         Per pose, with the whitening :math:`W = L^{-1}` of :math:`\Sigma =
         \mathrm{diag}(\sigma_y^2) + \sigma_L^2 (dy/dL)(dy/dL)^T`
-        (:func:`measurement_whitening`, times the row weights), the whitened Jacobian of the
+        (:func:`measurement_whitening`), the whitened Jacobian of the
         prediction is :math:`A = [B C \mid W O]`: :math:`B = -W V J_X` ``(m, 6)`` (the device's
         view :math:`V` of the platform twist, :math:`J_X = J_{inv}^{-1}`), :math:`C =
         \partial h/\partial\theta` whose row :math:`i` has only leg :math:`i`'s 7 (8 with
         a gain) nonzeros :math:`c_i` (:meth:`ForwardModel.closure_leg_rows_many`), :math:`O`
         the device's own columns.  So the geometric block is
         :math:`\sum_n c_{ni}^T (B^T B)_{ij} c_{nj}` leg pair by leg pair, never a dense
-        :math:`m \times p` product (and no threaded BLAS on these small matrices).  Only the
-        device calls (each problem its own fitted device frame) run per problem."""
+        :math:`m \times p` product (and no threaded BLAS on these small matrices); and every
+        product is :math:`X^T W^T W Y = X^T (w \Sigma^{-1}) Y` (``w``: the pose's weight), so
+        :math:`W` itself is never formed.  The
+        device's rows come from :func:`~gough_pin.measurement.devices.rows_many` (each problem
+        its own fitted instrument, all at once where the instrument is vectorised)."""
         trials, n = poses.shape[:2]
         model = models[0]
         layout = model.layout
@@ -241,20 +244,13 @@ class ForwardBatch:
         legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings)
         m = model.rows
         own_index = np.arange(layout.gain_slice.stop, layout.size)
-        views = np.empty((trials, n, m, 6))
-        own = np.empty((trials, n, m, len(own_index)))
-        residual = np.empty((trials, n, m))
-        for t, problem in enumerate(models):
-            device = problem.device_at(thetas[t])
-            views[t] = device.twist_jacobian(poses[t])
-            columns = []
-            if layout.device_frame:
-                columns.append(device.base_unknown_jacobian(poses[t]))
-            if layout.targets:
-                columns.append(device.platform_unknown_jacobian(poses[t]))
-            if columns:
-                own[t] = np.concatenate(columns, axis=2)
-            residual[t] = problem.residuals(self.measured[t], device.measure(poses[t]))
+        devices = [problem.device_at(theta) for problem, theta in zip(models, thetas)]
+        predicted, views, own = rows_many(devices, poses, base=layout.device_frame,
+                                          platform=layout.targets)
+        if own is None:
+            own = np.empty((trials, n, m, 0))
+        residual = model.residuals(self.measured.reshape(-1, m),
+                                   predicted.reshape(-1, m)).reshape(trials, n, m)
         # V J_X = V J_inv^{-1} (leg rates -> device rows) by stacked solves
         view_twist = np.linalg.solve(inverse.swapaxes(2, 3), views.swapaxes(2, 3)).swapaxes(
             2, 3)  # (T, n, m, 6)
@@ -263,20 +259,20 @@ class ForwardBatch:
         variances = self.noise.variances()
         base = np.where(np.array(model.device.row_units) == "rad", variances[3], variances[0])
         covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
-        whitening = np.linalg.inv(np.linalg.cholesky(covariance))  # (T, n, m, m)
-        whitening *= self.row_weights.reshape(trials, n, m)[..., None]
-        whitening[~closed] = 0.0
-        chain = -(whitening @ view_twist)  # B (T, n, m, 6)
-        seen = whitening @ own  # W O (T, n, m, q)
-        r = (whitening @ residual[..., None])[..., 0]  # (T, n, m)
-        chain_t = chain.swapaxes(2, 3)
+        # the products below need only the weighted precision w Sigma^-1 = W^T W, never W
+        precision = np.linalg.inv(covariance) * np.where(
+            closed[:, None], self.pose_weights, 0.0)[..., None, None]  # (T, n, m, m)
+        view_precision = view_twist.swapaxes(2, 3) @ precision  # (V J_X)^T W^T W (T, n, 6, m)
+        own_precision = own.swapaxes(2, 3) @ precision  # O^T W^T W (T, n, q, m)
+        chain_chain = view_precision @ view_twist  # B^T B (T, n, 6, 6)
         # leg pair (i, j): sum_n c_ni^T (B^T B)_nij c_nj, as (k x n) @ (n x 6k) products
-        scaled = (chain_t @ chain)[..., None] * legs[:, :, None, :, :]  # (T, n, i, j, b)
+        scaled = chain_chain[..., None] * legs[:, :, None, :, :]  # (T, n, i, j, b)
         width = legs.shape[3]
         leg_pairs = legs.transpose(0, 2, 3, 1) @ scaled.transpose(0, 2, 1, 3, 4).reshape(
             trials, 6, n, 6 * width)  # (T, i, a, j b)
-        cross = np.einsum("tnia,tniq->tiaq", legs, chain_t @ seen)
-        leg_gradient = np.einsum("tnia,tni->tia", legs, (chain_t @ r[..., None])[..., 0])
+        cross = np.einsum("tnia,tniq->tiaq", legs, -(view_precision @ own))  # B^T W O
+        leg_gradient = np.einsum("tnia,tni->tia", legs,
+                                 -(view_precision @ residual[..., None])[..., 0])
         k = leg_index.size
         flat = leg_index.reshape(-1)
         normal = np.zeros((trials, layout.size, layout.size))
@@ -286,12 +282,13 @@ class ForwardBatch:
             normal[:, flat[:, None], own_index[None, :]] = cross
             normal[:, own_index[:, None], flat[None, :]] = cross.swapaxes(1, 2)
             normal[:, own_index[:, None], own_index[None, :]] = (
-                seen.swapaxes(2, 3) @ seen).sum(axis=1)
+                own_precision @ own).sum(axis=1)
         gradient = np.zeros((trials, layout.size))
         gradient[:, flat] = leg_gradient.reshape(trials, k)
         if len(own_index):
-            gradient[:, own_index] = (seen.swapaxes(2, 3) @ r[..., None])[..., 0].sum(axis=1)
-        return (r * r).sum((1, 2)), normal, gradient
+            gradient[:, own_index] = (own_precision @ residual[..., None])[..., 0].sum(axis=1)
+        cost = (residual[..., None, :] @ precision @ residual[..., None])[..., 0, 0].sum(1)
+        return cost, normal, gradient
 
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
@@ -374,7 +371,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
                                                                               dtype=float)
     if weights.shape != (len(readings),) or np.any(weights < 0) or np.any(weights > 1):
         raise MeasurementError(f"pose weights must be {len(readings)} numbers in [0, 1]")
-    row_weights = np.sqrt(np.repeat(weights, device.rows))
+    row_weights = np.sqrt(np.repeat(weights, device.rows))  # of the whitened rows
     n_data = int(np.count_nonzero(weights)) * device.rows
     free_count = layout.size - gauge_basis(model, prior_mean).shape[1]
     if n_data + int(has_prior.sum()) < free_count:
@@ -384,7 +381,7 @@ def forward_identify(nominal: Geometry, device: Device, readings: FloatArray,
 
     prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
     problem = ForwardBatch([model], readings[None], measured[None], guess[None], noise,
-                           prior_rows, prior_mean, scale, row_weights[None], check_geometry=True)
+                           prior_rows, prior_mean, scale, weights[None], check_geometry=True)
     solution = damped_gauss_newton(problem.evaluate, prior_mean[None], max_iterations,
                                    retract=problem.retract,
                                    rank_rcond=_rank_rcond(prior_geometry),
@@ -543,7 +540,7 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
     has_prior = np.isfinite(prior_std)
     prior_rows = np.where(has_prior, 1.0 / np.where(has_prior, prior_std, 1.0), 0.0)
     problem = ForwardBatch(models, readings, measured, guess, noise, prior_rows, start, scale,
-                           np.ones((trials, n * device.rows)))
+                           np.ones((trials, n)))
     solution = damped_gauss_newton(problem.evaluate, np.tile(start, (trials, 1)),
                                    max_iterations, retract=problem.retract,
                                    rank_rcond=_rank_rcond(prior_geometry),

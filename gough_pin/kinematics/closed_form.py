@@ -87,28 +87,31 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
     ``[a, b, l]``) at reading vectors ``targets`` (``(N, 6)`` or ``(T, N, 6)``), by Newton
     from ``guess`` (``(N, 6)`` or ``(T, N, 6)``) on :math:`L(X) - L^* = 0` with
     :math:`\partial L / \partial X = J_{inv}\,\mathrm{diag}(I, E(q))`.  Also returns the final
-    reading residuals ``(T, N)`` [m]; rows whose step has not fallen below
-    ``1e-15 * length_scale_m`` after ``max_iterations`` keep their last iterate."""
+    reading residuals ``(T, N)`` [m] (at the iterate before the last step).  Each row iterates
+    until its own step falls below ``1e-15 * length_scale_m`` (and 1e-15 rad), then stops (so
+    a row's answer does not depend on the others in the batch); rows that have not converged
+    after ``max_iterations`` keep their last iterate."""
     per_leg = np.asarray(parameters, dtype=float).reshape(-1, 6, 7)
     trials = per_leg.shape[0]
     n = np.asarray(targets).shape[-2]
-    goal = np.broadcast_to(targets, (trials, n, 6))
-    poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float)
-    a = per_leg[:, :, 0:3]
-    b = per_leg[:, :, 3:6]
-    offsets = per_leg[:, :, 6]
-    residual = np.full((trials, n), np.inf)
+    goal = np.broadcast_to(targets, (trials, n, 6)).reshape(-1, 6)
+    poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float).reshape(-1, 6)
+    robot = np.repeat(np.arange(trials), n)  # the robot of each flattened row
+    residual = np.full(trials * n, np.inf)
+    active = np.arange(trials * n)
     for _ in range(max_iterations):
-        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-        rotated = np.einsum("tnij,tkj->tnki", rot, b)  # (T, N, 6, 3)
-        legs = rotated + poses[:, :, None, :3] - a[:, None]
-        lengths = np.linalg.norm(legs, axis=3)
+        legs_of = per_leg[robot[active]]  # (A, 6, 7)
+        x = poses[active]
+        rot = rotation_matrices(x[:, 3:])
+        rotated = legs_of[:, :, 3:6] @ rot.swapaxes(1, 2)  # R b_i (A, 6, 3)
+        legs = rotated + x[:, None, :3] - legs_of[:, :, 0:3]
+        lengths = np.sqrt(np.einsum("aki,aki->ak", legs, legs))
         units = legs / lengths[..., None]
-        error = lengths - offsets[:, None] - goal
-        residual = np.abs(error).max(axis=2)
-        jac = np.concatenate([units, np.cross(rotated, units)], axis=3)  # (T, N, 6, 6)
-        rate = euler_rate_matrix(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-        jac[..., 3:] = jac[..., 3:] @ rate
+        error = lengths - legs_of[:, :, 6] - goal[active]
+        residual[active] = np.abs(error).max(axis=1)
+        jac = np.empty((len(active), 6, 6))
+        jac[..., :3] = units
+        jac[..., 3:] = _cross(rotated, units) @ euler_rate_matrix(x[:, 3:])
         try:
             step = np.linalg.solve(jac, -error[..., None])[..., 0]
         except np.linalg.LinAlgError:  # a singular row: least squares, it stays unconverged
@@ -117,14 +120,23 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         # a step longer than MAX_STEP (positions over the length scale, angles in rad) is cut
         # to that length: far from the solution undamped Newton can leap to another branch or
         # diverge (a 2.8 m octahedral rig 20 mm off its drawing did); near it nothing changes
-        size = np.maximum(np.abs(step[..., :3]).max(axis=-1) / length_scale_m,
-                          np.abs(step[..., 3:]).max(axis=-1))
-        step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[..., None]
-        poses += step
-        if np.abs(step[..., :3]).max() <= 1e-15 * length_scale_m and np.abs(
-                step[..., 3:]).max() <= 1e-15:
+        position_step = np.abs(step[:, :3]).max(axis=1)
+        angle_step = np.abs(step[:, 3:]).max(axis=1)
+        size = np.maximum(position_step / length_scale_m, angle_step)
+        step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[:, None]
+        poses[active] = x + step
+        going = (position_step > 1e-15 * length_scale_m) | (angle_step > 1e-15)
+        if not going.any():
             break
-    return poses, residual
+        active = active[going]
+    return poses.reshape(trials, n, 6), residual.reshape(trials, n)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """Cross products of stacked vectors ``(..., 3)`` (``np.cross`` without its checks)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def inverse_jacobian_many(poses: FloatArray, base_anchors: FloatArray,

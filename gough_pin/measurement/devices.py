@@ -44,6 +44,13 @@ records, pose-major).  Files and command line: ``to_dict`` / ``from_dict``, ``fr
 ``read_rows`` / ``write_rows``, ``drift_check``, ``cli_unsupported(command)`` (options refused
 with a reason), ``describe()`` (for the certificate); class flags ``base_unknown_by_default``,
 ``has_frame``, ``records_are_poses``, ``record_noun``.
+
+**Batches** (a Monte Carlo fits ``T`` rigs at once, each with its own fitted instrument):
+:func:`rows_many` gives the measured rows, the twist Jacobian and the instrument's own columns
+of ``T`` instruments of one kind at poses ``(T, n, 6)``.  An instrument may define the
+classmethod ``rows_many(devices, poses, jacobians, base, platform)`` to compute them in one
+vectorised pass (:class:`PoseDevice`, :class:`PointsDevice`, the ballbar do); otherwise each
+instrument's own calls are made in turn, with the same result.
 """
 
 from __future__ import annotations
@@ -60,7 +67,7 @@ import yaml
 from gough_pin.errors import IdentificationError, MeasurementError, shown
 from gough_pin.io.fileio import read_yaml, write_text_atomic
 from gough_pin.kinematics.geometry import POSE_COORDINATES
-from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices
+from gough_pin.pose import FloatArray, euler_from_rotation, rotation_matrices, rotation_vectors
 
 
 def skew(vectors: FloatArray) -> FloatArray:
@@ -117,6 +124,8 @@ class _FramedDevice:
                                 @ self.device_from_base)).vector
 
     def with_base_unknowns(self, vector: FloatArray) -> Any:
+        if not np.any(vector):  # exp(0) = I: the same frame (a folded iterate)
+            return self
         return self.with_frame(self.device_from_base @ pin.exp6(vector).homogeneous)
 
     def base_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
@@ -226,7 +235,7 @@ class PoseDevice(_FramedDevice):
         """Position differences and the rotation vector of :math:`R_m R_p^T` ``(n, 6)``."""
         rot_m = rotation_matrices(measured[:, 3:])
         rot_p = rotation_matrices(predicted[:, 3:])
-        rotation = np.array([pin.log3(a @ b.T) for a, b in zip(rot_m, rot_p)])
+        rotation = rotation_vectors(rot_m @ rot_p.swapaxes(1, 2))
         return np.hstack([measured[:, :3] - predicted[:, :3], rotation])
 
     def twist_jacobian(self, poses: FloatArray) -> FloatArray:
@@ -248,6 +257,30 @@ class PoseDevice(_FramedDevice):
 
     def target_jacobian(self, poses: FloatArray) -> FloatArray:
         return np.zeros((len(poses), 6, 0))
+
+    @classmethod
+    def rows_many(cls, devices: list[PoseDevice], poses: FloatArray, jacobians: bool = True,
+                  base: bool = True, platform: bool = True
+                  ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """:func:`rows_many` in one pass: rows ``[R_D P + p_D, angles(R_D R)]``, the twist
+        Jacobian ``diag(R_D, R_D)`` and the frame columns ``[[R_D, -R_D [P]x], [0, R_D]]``."""
+        trials, n = poses.shape[:2]
+        rot_d, p_d = _stacked_frames(devices)
+        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+        position = (poses[..., None, :3] @ rot_d.swapaxes(1, 2)[:, None])[..., 0, :] + \
+            p_d[:, None]
+        angles = euler_from_rotation((rot_d[:, None] @ rot).reshape(-1, 3, 3))
+        measured = np.concatenate([position, angles.reshape(trials, n, 3)], axis=2)
+        if not jacobians:
+            return measured, None, None
+        twist = np.zeros((trials, n, 6, 6))
+        twist[..., :3, :3] = rot_d[:, None]
+        twist[..., 3:, 3:] = rot_d[:, None]
+        own = None
+        if base:
+            own = twist.copy()
+            own[..., :3, 3:] = -rot_d[:, None] @ skew(poses[..., :3])
+        return measured, twist, own
 
     # ------------------------------------------------ instrument protocol (module docstring)
     @property
@@ -404,6 +437,43 @@ class PointsDevice(_FramedDevice):
             jac[:, j, :, j, :] = block
         return jac.reshape(len(poses), self.rows, 3 * k)
 
+    @classmethod
+    def rows_many(cls, devices: list[PointsDevice], poses: FloatArray, jacobians: bool = True,
+                  base: bool = True, platform: bool = True
+                  ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """:func:`rows_many` in one pass over every instrument and pose: the points
+        :math:`m_j = R_D x_j + p_D`, :math:`x_j = P + R t_j`; rows :math:`R_D [I, -[R
+        t_j]_\times]` per twist, :math:`R_D [I, -[x_j]_\times]` per frame perturbation,
+        :math:`R_D R` per target (module docstring)."""
+        trials, n = poses.shape[:2]
+        k = devices[0].n_targets
+        rot_d, p_d = _stacked_frames(devices)
+        targets = np.array([d.targets_m for d in devices])  # (T, k, 3)
+        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+        arms = targets[:, None] @ rot.swapaxes(2, 3)  # R t_j (T, n, k, 3)
+        points = arms + poses[:, :, None, :3]
+        rows_d = rot_d.swapaxes(1, 2)[:, None]  # (T, 1, 3, 3): x @ R_D^T
+        measured = (points @ rows_d + p_d[:, None, None]).reshape(trials, n, 3 * k)
+        if not jacobians:
+            return measured, None, None
+        view = rot_d[:, None, None]  # (T, 1, 1, 3, 3)
+        twist = np.empty((trials, n, k, 3, 6))
+        twist[..., :3] = view
+        twist[..., 3:] = -view @ skew(arms)
+        columns = []
+        if base:
+            frame = twist.copy()
+            frame[..., 3:] = -view @ skew(points)
+            columns.append(frame.reshape(trials, n, 3 * k, 6))
+        if platform:
+            block = rot_d[:, None] @ rot  # (T, n, 3, 3)
+            jac = np.zeros((trials, n, k, 3, k, 3))
+            for j in range(k):
+                jac[:, :, j, :, j, :] = block
+            columns.append(jac.reshape(trials, n, 3 * k, 3 * k))
+        own = np.concatenate(columns, axis=3) if columns else None
+        return measured, twist.reshape(trials, n, 3 * k, 6), own
+
     # ------------------------------------------------ instrument protocol (module docstring)
     base_unknown_by_default: ClassVar[bool] = True
     record_noun: ClassVar[str] = "shot"
@@ -499,6 +569,37 @@ class PointsDevice(_FramedDevice):
 #: Any instrument of the registry (:mod:`gough_pin.measurement.instruments`); the protocol:
 #: module docstring.
 Device = Any
+
+
+def _stacked_frames(devices: list[Any]) -> tuple[FloatArray, FloatArray]:
+    """``R_D (T, 3, 3)`` and ``p_D (T, 3)`` of ``T`` framed devices."""
+    frames = np.array([d.device_from_base for d in devices])
+    return frames[:, :3, :3], frames[:, :3, 3]
+
+
+def rows_many(devices: list[Any], poses: FloatArray, jacobians: bool = True,
+              base: bool = True, platform: bool = True
+              ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    """What ``T`` instruments of one kind see at their poses ``(T, n, 6)``: the rows ``(T, n,
+    m)`` (``measure``), and with ``jacobians`` the twist Jacobian ``(T, n, m, 6)``
+    (``twist_jacobian``) and the instrument's own columns ``(T, n, m, q)``: the base-side
+    unknowns' (``base``) then the platform-side ones' (``platform``), ``None`` when neither.
+    By the instrument's vectorised ``rows_many`` when it has one, else its calls in turn."""
+    kind = type(devices[0])
+    batched = getattr(kind, "rows_many", None)
+    if batched is not None:
+        return batched(devices, poses, jacobians, base, platform)
+    measured = np.array([d.measure(p) for d, p in zip(devices, poses)])
+    if not jacobians:
+        return measured, None, None
+    twist = np.array([d.twist_jacobian(p) for d, p in zip(devices, poses)])
+    own = None
+    if base or platform:
+        own = np.array([np.concatenate(
+            ([d.base_unknown_jacobian(p)] if base else [])
+            + ([d.platform_unknown_jacobian(p)] if platform else []), axis=2)
+            for d, p in zip(devices, poses)])
+    return measured, twist, own
 
 
 # ---------------------------------------------------------------------- files
