@@ -9,8 +9,6 @@ import numpy as np
 
 from gough_pin.calibration.device_experiments import (
     DeviceMonteCarlo,
-    _prediction_error,
-    _take,
     _truth_vector,
     drawing_vector,
     perturbed_truth,
@@ -26,6 +24,14 @@ from gough_pin.measurement.forward_model import ForwardModel
 from gough_pin.measurement.gauge import align
 from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import FloatArray
+
+
+def _take(labels: object, rows: np.ndarray) -> object:
+    return None if labels is None else np.asarray(labels)[rows]
+
+
+def _prediction_error(device: Device, predicted: FloatArray, truth: FloatArray) -> FloatArray:
+    return device.prediction_error(predicted, truth)
 
 
 def device_monte_carlo_loop(nominal: Geometry, device: Device, poses: FloatArray,

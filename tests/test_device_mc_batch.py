@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hexapods import HEXAPODS, telescope
+from hexapods import ANY_HEXAPODS, HEXAPODS, telescope
 
 import gough_pin
 from gough_pin.calibration.device_experiments import (
     draw_experiments,
     perturbed_truth,
     simulate_measurements,
-    truth_geometries,
 )
 from gough_pin.calibration.forward_identification import ForwardBatch, _register_frame, _whitened
 from gough_pin.errors import GoughPinError
@@ -84,12 +83,31 @@ def test_rigs_drawn_ahead_equal_the_per_trial_draws_failures_included():
         assert rng.bit_generator.state == reference.bit_generator.state
 
 
-def test_truth_geometries_equal_with_parameters():
-    g = telescope()
+@pytest.mark.parametrize("build", [telescope, *[ANY_HEXAPODS[k] for k in sorted(ANY_HEXAPODS)]])
+def test_with_parameters_many_equals_with_parameters(build):
+    """The batched rigs equal :meth:`Geometry.with_parameters` one at a time, and are ``None``
+    exactly where it raises: rigs near the drawing, one with a NaN, one whose home readings
+    leave the range, one whose platform anchors collapse to a point (singular at home)."""
+    g = build()
     rng = np.random.default_rng(1)
-    parameters = g.parameter_vector() + rng.uniform(-1e-3, 1e-3, (5, 42)) * g.length_scale_m
-    for geometry, p in zip(truth_geometries(g, parameters), parameters):
-        assert geometry.allclose(g.with_parameters(p), atol=1e-12 * g.length_scale_m)
+    length = g.length_scale_m
+    parameters = g.parameter_vector() + rng.uniform(-1e-3, 1e-3, (6, 42)) * length
+    parameters[1, 4] = np.nan
+    parameters[2, 6] += 2.0 * g.stroke_m  # leg 1 reads far below its range at home
+    parameters[3].reshape(6, 7)[:, 3:6] = 0.0
+    for got, p in zip(g.with_parameters_many(parameters), parameters):
+        try:
+            want = g.with_parameters(p)
+        except GoughPinError:
+            want = None
+        if want is None:
+            assert got is None
+            continue
+        assert got is not None and got.allclose(want, atol=1e-12 * length)
+        np.testing.assert_allclose(got.home_pose, want.home_pose, rtol=0, atol=1e-14 * length)
+        np.testing.assert_allclose(got.base_cone_axes, want.base_cone_axes, atol=1e-15)
+        assert got.length_scale_m == pytest.approx(want.length_scale_m, rel=1e-14)
+    assert sum(r is None for r in g.with_parameters_many(parameters)) >= 2
 
 
 @pytest.mark.parametrize("build", [lambda: gough_pin.load_platform().geometry, telescope])

@@ -9,7 +9,7 @@ encoder gains, goes to :math:`X = FK_{true}((1 + \gamma) L_c)`; the encoders rep
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
@@ -23,7 +23,7 @@ from gough_pin.errors import ForwardKinematicsError, GoughPinError
 from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.geometry import N_LEGS, N_PARAMETERS, Geometry
 from gough_pin.measurement.device_truth import DeviceTruth
-from gough_pin.measurement.devices import Device
+from gough_pin.measurement.devices import Device, rows_many
 from gough_pin.measurement.forward_model import FK_TOLERANCE, ForwardModel
 from gough_pin.measurement.gauge import align_many
 from gough_pin.measurement.prior import PriorSpec, resolve_prior
@@ -101,28 +101,6 @@ def simulate_measurements(truth: DeviceTruth, commanded: FloatArray, guess: Floa
     return readings, measured
 
 
-def truth_geometries(nominal: Geometry, parameters: FloatArray) -> list[Geometry | None]:
-    """:meth:`Geometry.with_parameters` of ``T`` parameter vectors ``(T, 42)`` at once (the
-    new homes by one batched Newton): the same geometries, to the forward kinematics'
-    round-off (``None`` where it would raise)."""
-    parameters = np.asarray(parameters, dtype=float).reshape(-1, 42)
-    base_axes, platform_axes = nominal.neutral_axes()
-    target = closed_form.readings(nominal.home_pose[None], nominal.base_anchors,
-                                  nominal.platform_anchors, nominal.leg_offsets)
-    homes = closed_form.forward_kinematics_many(parameters, target, nominal.home_pose[None],
-                                                nominal.length_scale_m)[0][:, 0]
-    geometries: list[Geometry | None] = []
-    for per_leg, home in zip(parameters.reshape(-1, N_LEGS, 7), homes):
-        try:
-            geometries.append(replace(
-                nominal, base_anchors=per_leg[:, 0:3], platform_anchors=per_leg[:, 3:6],
-                leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
-                platform_cone_axes=platform_axes, home_pose=home))
-        except GoughPinError:  # what with_parameters would raise: that rig is no geometry
-            geometries.append(None)
-    return geometries
-
-
 def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
                      gain_error: float, commanded: FloatArray, poses: FloatArray,
                      noise: NoiseModel, rng: np.random.Generator, trials: int
@@ -166,7 +144,7 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
                           row_noise, reading_noise))
         parameters = np.array([d[0] for d in drawn])
         gains = np.array([d[2] for d in drawn])
-        geometries = truth_geometries(nominal, parameters)
+        geometries = nominal.with_parameters_many(parameters)
         scales = np.array([np.nan if g is None else g.length_scale_m for g in geometries])
         true, residual = closed_form.forward_kinematics_many(
             parameters, commanded[None] * (1.0 + gains)[:, None], poses,
@@ -232,12 +210,6 @@ class DeviceMonteCarlo:
                 "completed_trials": len(self.after_m), "failed_trials": self.failed_trials}
 
 
-def _prediction_error(device: Device, predicted: FloatArray, truth: FloatArray) -> FloatArray:
-    """Per-row error (m): mean point distance (points), position error (pose), the
-    instrument's own (:meth:`prediction_error`)."""
-    return device.prediction_error(predicted, truth)
-
-
 def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
                        holdout_poses: FloatArray, trials: int = 100,
                        perturbation_m: float | None = None, noise: NoiseModel | None = None,
@@ -271,7 +243,7 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
         fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
                                      noise, encoder_gains=encoder_gains,
                                      prior_std_m=prior, target_std_m=target_std,
-                                     platform_jacobian="closed-form")
+                                     platform_jacobian="closed-form", near=poses)
         scores = _score_trials(nominal, device, fits, truths, held, holdout_poses,
                                held_labels)
         for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):
@@ -298,8 +270,9 @@ def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
     calibration (or the drawing) cannot.  ``held_labels``: the held-out records' per-row
     settings (a ballbar's stations).  All trials at once: the held-out forward kinematics of
     all true rigs, of all calibrations and of the drawing (one batched Newton each, the
-    drawing's shared by all trials), the gauge alignment of all estimates
-    (:func:`align_many`); only the instrument's own calls run per trial."""
+    drawing's shared by all trials), the true, fitted and drawn instruments' rows
+    (:func:`~gough_pin.measurement.devices.rows_many`), the gauge alignment of all estimates
+    (:func:`align_many`); only building each trial's instruments runs per trial."""
     trials = len(truths)
     length = nominal.length_scale_m
     truth_parameters = np.array([t.geometry.parameter_vector() for t in truths])
@@ -318,47 +291,53 @@ def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
     drawing_poses, drawing_residual = closed_form.forward_kinematics_many(
         nominal.parameter_vector()[None], held, holdout_poses, length)
     scores: list[tuple[float, float, float, float] | None] = [None] * trials
-    kept, estimates, references, partial = [], [], [], {}
-    for k, truth in enumerate(truths):
-        reached = reached_all[k]
-        if not fits.converged[k] or not reached.any():
-            continue
-        if np.any(fit_residual[k, reached] > FK_TOLERANCE * length) or np.any(
-                drawing_residual[0, reached] > FK_TOLERANCE * length):
-            continue  # a calibration (or the drawing) that cannot reach a held-out record
+    fit_closed = np.all((fit_residual <= FK_TOLERANCE * length) | ~reached_all, axis=1)
+    drawing_closed = np.all((drawing_residual <= FK_TOLERANCE * length) | ~reached_all, axis=1)
+    # a calibration (or the drawing) that cannot reach a held-out record is not scored
+    kept = np.flatnonzero(fits.converged & reached_all.any(axis=1) & fit_closed
+                          & drawing_closed)
+    if not kept.size:
+        return scores
+    # every kept trial's true, fitted and drawn instrument measured at once on all held-out
+    # records (unreached ones at finite placeholder poses, then left out of the means)
+    built = []
+    for k in kept:
         try:
-            reached_labels = _take(held_labels, reached)
-            real = truth.device.with_row_labels(reached_labels).measure(real_poses[k][reached])
-            model = fits.models[k]
-            if reached_labels is not None:
-                model = replace(model, device=model.device.with_row_labels(reached_labels))
-            predicted = model.device_at(thetas[k]).measure(fit_poses[k][reached])
             fitted = fits.models[k].device_at(thetas[k])
-            drawing = ForwardModel(nominal, fitted.with_row_labels(reached_labels),
-                                   fits.model.layout, "closed-form")
-            start = drawing_vector(drawing, device)
-            predicted_before = drawing.device_at(start).measure(drawing_poses[0][reached])
-            truth_theta = _truth_vector(fits.model, truth)
-        except GoughPinError:
+            drawing = ForwardModel(nominal, fitted, fits.model.layout, "closed-form")
+            built.append((k, truths[k].device.with_row_labels(held_labels),
+                          fitted.with_row_labels(held_labels),
+                          drawing.device_at(drawing_vector(drawing, device))
+                          .with_row_labels(held_labels), _truth_vector(fits.model, truths[k])))
+        except GoughPinError:  # an instrument the fit left invalid: that trial is not scored
             continue
-        kept.append(k)
-        estimates.append(fits.theta[k])
-        references.append(truth_theta)
-        partial[k] = (
-            float(np.abs(nominal.parameter_vector() - truth.geometry.parameter_vector()).mean()),
-            float(_prediction_error(device, predicted, real).mean()),
-            float(_prediction_error(device, predicted_before, real).mean()))
-    if kept:
-        aligned = align_many(fits.model, np.array(estimates), np.array(references))
-        for k, theta, reference in zip(kept, aligned, references):
-            before_k, holdout_k, holdout_before_k = partial[k]
-            scores[k] = (before_k, float(np.abs(theta[:42] - reference[:42]).mean()),
-                         holdout_k, holdout_before_k)
+    if not built:
+        return scores
+    kept = np.array([b[0] for b in built])
+    true_devices, fitted_devices, drawn_devices, references = (
+        [b[i] for b in built] for i in range(1, 5))
+    reached = reached_all[kept]
+    placeholder = np.broadcast_to(holdout_poses, real_poses[kept].shape)
+    real = rows_many(true_devices, np.where(reached[..., None], real_poses[kept], placeholder),
+                     jacobians=False)[0]
+    predicted = rows_many(fitted_devices, np.where(reached[..., None], fit_poses[kept],
+                                                   placeholder), jacobians=False)[0]
+    drawn = rows_many(drawn_devices, np.broadcast_to(drawing_poses[0], placeholder.shape),
+                      jacobians=False)[0]
+    m = real.shape[2]
+
+    def mean_error(estimate: FloatArray) -> FloatArray:
+        error = device.prediction_error(estimate.reshape(-1, m), real.reshape(-1, m))
+        return np.where(reached, error.reshape(reached.shape), 0.0).sum(1) / reached.sum(1)
+
+    holdout, holdout_before = mean_error(predicted), mean_error(drawn)
+    before = np.abs(nominal.parameter_vector()[None] - truth_parameters[kept]).mean(1)
+    aligned = align_many(fits.model, fits.theta[kept], np.array(references))
+    after = np.abs(aligned[:, :42] - np.array(references)[:, :42]).mean(1)
+    for i, k in enumerate(kept):
+        scores[k] = (float(before[i]), float(after[i]), float(holdout[i]),
+                     float(holdout_before[i]))
     return scores
-
-
-def _take(labels: object, rows: np.ndarray) -> object:
-    return None if labels is None else np.asarray(labels)[rows]
 
 
 def drawing_vector(model: ForwardModel, nominal_device: Device) -> FloatArray:

@@ -512,12 +512,14 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                           encoder_gains: bool = False,
                           prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
                           target_std_m: float | None = None,
-                          platform_jacobian: str = "closed-form", max_iterations: int = 100
-                          ) -> ForwardEstimates:
+                          platform_jacobian: str = "closed-form", max_iterations: int = 100,
+                          near: FloatArray | None = None) -> ForwardEstimates:
     """:func:`forward_identify` of ``T`` experiments at once: readings ``(T, n, 6)`` and
     device rows ``(T, n, m)`` (the same poses commanded, each experiment its own rig, so its
     own registered device frame), through one batched damped Gauss-Newton.  Experiments that
-    do not converge are flagged in ``converged``, not raised."""
+    do not converge are flagged in ``converged``, not raised.  ``near (n, 6)``: the poses the
+    readings were commanded at, where the drawing's forward kinematics starts (default: the
+    home pose)."""
     readings = np.asarray(readings, dtype=float)
     measured = np.asarray(measured, dtype=float)
     trials, n = readings.shape[:2]
@@ -526,10 +528,9 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
         platform_jacobian, prior_std_m, target_std_m)
     layout = model.layout
     start = model.initial_vector()
+    near = np.tile(nominal.home_pose, (n, 1)) if near is None else np.asarray(near, float)
     guess, residual = closed_form.forward_kinematics_many(
-        np.tile(start[layout.geometry], (trials, 1)), readings,
-        np.tile(nominal.home_pose, (n, 1)),
-        nominal.length_scale_m)
+        np.tile(start[layout.geometry], (trials, 1)), readings, near, nominal.length_scale_m)
     closed = np.all(residual <= FK_TOLERANCE * nominal.length_scale_m, axis=1)
     models = []
     for t in range(trials):  # the drawing's poses are the ones just solved for every trial

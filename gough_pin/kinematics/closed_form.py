@@ -115,7 +115,9 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         try:
             step = np.linalg.solve(jac, -error[..., None])[..., 0]
         except np.linalg.LinAlgError:  # a singular row: least squares, it stays unconverged
-            step = (np.linalg.pinv(jac) @ -error[..., None])[..., 0]
+            finite = np.isfinite(jac).all(axis=(1, 2)) & np.isfinite(error).all(axis=1)
+            step = np.zeros((len(active), 6))  # a row of NaN (a NaN robot) does not move
+            step[finite] = (np.linalg.pinv(jac[finite]) @ -error[finite][..., None])[..., 0]
         step = np.where(np.isfinite(step), step, 0.0)
         # a step longer than MAX_STEP (positions over the length scale, angles in rad) is cut
         # to that length: far from the solution undamped Newton can leap to another branch or

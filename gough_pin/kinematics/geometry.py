@@ -357,6 +357,51 @@ class Geometry:
             leg_offsets=per_leg[:, 6], base_cone_axes=base_axes,
             platform_cone_axes=platform_axes, home_pose=home)
 
+    def with_parameters_many(self, parameters: ArrayLike) -> list[Geometry | None]:
+        """:meth:`with_parameters` of ``T`` parameter vectors ``(T, 42)`` at once (a Monte
+        Carlo's rigs): the new homes by one batched Newton, and the checks of construction that
+        depend on the parameters batched (finite numbers, the home readings in range, the
+        inverse Jacobian at home regular); ``None`` where :meth:`with_parameters` would raise.
+        The other fields are this geometry's, already checked."""
+        parameters = np.asarray(parameters, dtype=float).reshape(-1, N_PARAMETERS)
+        trials = len(parameters)
+        per_leg = parameters.reshape(trials, N_LEGS, 7)
+        base_axes, platform_axes = self.neutral_axes()
+        base_axes = base_axes / np.linalg.norm(base_axes, axis=1, keepdims=True)
+        platform_axes = platform_axes / np.linalg.norm(platform_axes, axis=1, keepdims=True)
+        target = closed_form.readings(self.home_pose[None], self.base_anchors,
+                                      self.platform_anchors, self.leg_offsets)
+        homes = closed_form.forward_kinematics_many(parameters, target, self.home_pose[None],
+                                                    self.length_scale_m)[0][:, 0]
+        finite = np.isfinite(parameters).all(axis=1) & np.isfinite(homes).all(axis=1)
+        legs = np.where(finite[:, None, None], per_leg,
+                        self.parameter_vector().reshape(N_LEGS, 7))  # finite placeholders
+        at = np.where(finite[:, None], homes, self.home_pose)
+        rotated = legs[:, :, 3:6] @ rotation_matrices(at[:, 3:]).swapaxes(1, 2)
+        readings = np.linalg.norm(rotated + at[:, None, :3] - legs[:, :, 0:3], axis=2) - \
+            legs[:, :, 6]
+        low, high = self.reading_range
+        slack = HOME_READING_TOLERANCE * (high - low)
+        in_range = ~np.any((readings < low - slack) | (readings > high + slack), axis=1)
+        singular = np.linalg.svd(closed_form.inverse_jacobian_many(
+            at[:, None], legs[:, :, 0:3], legs[:, :, 3:6])[:, 0], compute_uv=False)
+        regular = ~(singular[:, -1] / singular[:, 0] < SINGULARITY_RCOND)
+        geometries: list[Geometry | None] = []
+        for k in range(trials):
+            if not (finite[k] and in_range[k] and regular[k]):
+                geometries.append(None)
+                continue
+            rig = object.__new__(Geometry)  # the checks above are what __post_init__ does
+            rig.__dict__.update(self.__dict__)
+            for key, value in (("base_anchors", per_leg[k, :, 0:3]),
+                               ("platform_anchors", per_leg[k, :, 3:6]),
+                               ("leg_offsets", per_leg[k, :, 6]), ("home_pose", homes[k]),
+                               ("base_cone_axes", base_axes),
+                               ("platform_cone_axes", platform_axes)):
+                object.__setattr__(rig, key, value)
+            geometries.append(rig)
+        return geometries
+
     # ----------------------------------------------------------------- derived quantities
     def neutral_axes(self) -> tuple[FloatArray, FloatArray]:
         """Unit neutral axes of the joints: base (``(6, 3)``, base frame) and platform

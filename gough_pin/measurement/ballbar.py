@@ -153,6 +153,37 @@ class BallbarDevice:
         _, arm, unit = self._units(poses)
         return np.concatenate([unit, np.cross(arm, unit)], axis=1)[:, None, :]
 
+    @classmethod
+    def rows_many(cls, devices: list[BallbarDevice], poses: FloatArray, jacobians: bool = True,
+                  base: bool = True, platform: bool = True
+                  ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """:func:`~gough_pin.measurement.devices.rows_many` in one pass: ``T`` ballbars (the
+        same records' stations, each its own ball centres) at poses ``(T, n, 6)``: distances
+        :math:`|P + R t - c_s|`, rows :math:`[u^T, ((R t) \times u)^T]` per twist,
+        :math:`-u^T` in the station's columns, :math:`u^T R` per platform ball."""
+        trials, n = poses.shape[:2]
+        stations_of = devices[0]._stations_of(n)
+        balls = np.array([d.platform_ball_m for d in devices])  # (T, 3)
+        stations = np.array([d.stations_m for d in devices])  # (T, S, 3)
+        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
+        arm = (rot @ balls[:, None, :, None])[..., 0]  # R t (T, n, 3)
+        bar = poses[..., :3] + arm - stations[:, stations_of]
+        length = np.linalg.norm(bar, axis=2)
+        measured = length[..., None]
+        if not jacobians:
+            return measured, None, None
+        unit = bar / length[..., None]
+        twist = np.concatenate([unit, np.cross(arm, unit)], axis=2)[:, :, None, :]
+        columns = []
+        if base:
+            jac = np.zeros((trials, n, devices[0].n_stations, 3))
+            jac[:, np.arange(n), stations_of] = -unit
+            columns.append(jac.reshape(trials, n, 1, -1))
+        if platform:
+            columns.append(unit[..., None, :] @ rot)  # u^T R (T, n, 1, 3)
+        own = np.concatenate(columns, axis=3) if columns else None
+        return measured, twist, own
+
     # ---------------------------------------------------------------- base side: stations
     @property
     def base_unknown_names(self) -> tuple[str, ...]:

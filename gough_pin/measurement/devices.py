@@ -280,6 +280,8 @@ class PoseDevice(_FramedDevice):
         if base:
             own = twist.copy()
             own[..., :3, 3:] = -rot_d[:, None] @ skew(poses[..., :3])
+        elif platform:  # no platform-side unknowns
+            own = np.zeros((trials, n, 6, 0))
         return measured, twist, own
 
     # ------------------------------------------------ instrument protocol (module docstring)
@@ -585,10 +587,17 @@ def rows_many(devices: list[Any], poses: FloatArray, jacobians: bool = True,
     (``twist_jacobian``) and the instrument's own columns ``(T, n, m, q)``: the base-side
     unknowns' (``base``) then the platform-side ones' (``platform``), ``None`` when neither.
     By the instrument's vectorised ``rows_many`` when it has one, else its calls in turn."""
-    kind = type(devices[0])
-    batched = getattr(kind, "rows_many", None)
+    batched = getattr(type(devices[0]), "rows_many", None)
     if batched is not None:
         return batched(devices, poses, jacobians, base, platform)
+    return rows_one_at_a_time(devices, poses, jacobians, base, platform)
+
+
+def rows_one_at_a_time(devices: list[Any], poses: FloatArray, jacobians: bool = True,
+                       base: bool = True, platform: bool = True
+                       ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+    """:func:`rows_many` by each instrument's own calls (``measure``, ``twist_jacobian``,
+    ``*_unknown_jacobian``) in turn: what a vectorised ``rows_many`` must equal."""
     measured = np.array([d.measure(p) for d, p in zip(devices, poses)])
     if not jacobians:
         return measured, None, None
