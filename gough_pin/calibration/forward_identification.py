@@ -42,6 +42,10 @@ from gough_pin.pose import FloatArray
 
 #: Relative singular value below which a combination counts as unidentified.
 UNIDENTIFIED_RCOND = 1e-8
+#: Records (poses x problems) per block of the batched normal equations: one block's
+#: temporaries stay in the CPU cache (40 trials x 30 poses of 3 targets in blocks of 10 trials:
+#: 27 % faster than in one block; benchmarks/bench_devices.py --monte-carlo).
+BLOCK_RECORDS = 300
 #: What a forward fit that does not converge tells the user to do.
 DIVERGENCE_ADVICE = ("these poses leave some combinations nearly undetermined and the fit "
                      "wanders along them; keep the drawing's prior (the default), add poses "
@@ -236,12 +240,24 @@ class ForwardBatch:
         device's rows come from :func:`~gough_pin.measurement.devices.rows_many` (each problem
         its own fitted instrument, all at once where the instrument is vectorised)."""
         trials, n = poses.shape[:2]
+        block = max(1, BLOCK_RECORDS // max(n, 1))
+        parts = [self._normal_equations(thetas[s], models[s], poses[s], closed[s], s)
+                 for s in (slice(k, k + block) for k in range(0, trials, block))]
+        cost, normal, gradient = (np.concatenate(part) for part in zip(*parts))
+        return cost, normal, gradient
+
+    def _normal_equations(self, thetas: FloatArray, models: list[ForwardModel],
+                          poses: FloatArray, closed: np.ndarray, problems: slice
+                          ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`normal_equations` of the problems ``problems`` (a block)."""
+        trials, n = poses.shape[:2]
         model = models[0]
         layout = model.layout
-        poses = np.where(closed[:, None, None], poses, self.guess)  # finite placeholders
+        poses = np.where(closed[:, None, None], poses, self.guess[problems])  # finite placeholders
         g = thetas[:, layout.geometry].reshape(trials, 6, 7)
         inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
-        legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings)
+        legs, leg_index = model.closure_leg_rows_many(thetas, poses,
+                                                     self.readings[problems])
         m = model.rows
         own_index = np.arange(layout.gain_slice.stop, layout.size)
         devices = [problem.device_at(theta) for problem, theta in zip(models, thetas)]
@@ -249,7 +265,7 @@ class ForwardBatch:
                                           platform=layout.targets)
         if own is None:
             own = np.empty((trials, n, m, 0))
-        residual = model.residuals(self.measured.reshape(-1, m),
+        residual = model.residuals(self.measured[problems].reshape(-1, m),
                                    predicted.reshape(-1, m)).reshape(trials, n, m)
         # V J_X = V J_inv^{-1} (leg rates -> device rows) by stacked solves
         view_twist = np.linalg.solve(inverse.swapaxes(2, 3), views.swapaxes(2, 3)).swapaxes(
@@ -261,18 +277,19 @@ class ForwardBatch:
         covariance = variances[6] * (reading_jac @ reading_jac.swapaxes(2, 3)) + np.diag(base)
         # the products below need only the weighted precision w Sigma^-1 = W^T W, never W
         precision = np.linalg.inv(covariance) * np.where(
-            closed[:, None], self.pose_weights, 0.0)[..., None, None]  # (T, n, m, m)
+            closed[:, None], self.pose_weights[problems], 0.0)[..., None, None]  # (T, n, m, m)
         view_precision = view_twist.swapaxes(2, 3) @ precision  # (V J_X)^T W^T W (T, n, 6, m)
         own_precision = own.swapaxes(2, 3) @ precision  # O^T W^T W (T, n, q, m)
         chain_chain = view_precision @ view_twist  # B^T B (T, n, 6, 6)
+        legs_by_leg = legs.transpose(0, 2, 3, 1)  # (T, i, a, n): sums over poses as matmuls
         # leg pair (i, j): sum_n c_ni^T (B^T B)_nij c_nj, as (k x n) @ (n x 6k) products
         scaled = chain_chain[..., None] * legs[:, :, None, :, :]  # (T, n, i, j, b)
         width = legs.shape[3]
-        leg_pairs = legs.transpose(0, 2, 3, 1) @ scaled.transpose(0, 2, 1, 3, 4).reshape(
+        leg_pairs = legs_by_leg @ scaled.transpose(0, 2, 1, 3, 4).reshape(
             trials, 6, n, 6 * width)  # (T, i, a, j b)
-        cross = np.einsum("tnia,tniq->tiaq", legs, -(view_precision @ own))  # B^T W O
-        leg_gradient = np.einsum("tnia,tni->tia", legs,
-                                 -(view_precision @ residual[..., None])[..., 0])
+        cross = legs_by_leg @ -(view_precision @ own).swapaxes(1, 2)  # B^T W O (T, i, a, q)
+        leg_gradient = (legs_by_leg @ -(view_precision @ residual[..., None]).swapaxes(
+            1, 2))[..., 0]  # (T, i, a)
         k = leg_index.size
         flat = leg_index.reshape(-1)
         normal = np.zeros((trials, layout.size, layout.size))
@@ -281,12 +298,14 @@ class ForwardBatch:
             cross = cross.reshape(trials, k, -1)
             normal[:, flat[:, None], own_index[None, :]] = cross
             normal[:, own_index[:, None], flat[None, :]] = cross.swapaxes(1, 2)
-            normal[:, own_index[:, None], own_index[None, :]] = (
-                own_precision @ own).sum(axis=1)
+            q = len(own_index)  # O^T W^T W O summed over poses: one (q x n m) @ (n m x q)
+            normal[:, own_index[:, None], own_index[None, :]] = own_precision.transpose(
+                0, 2, 1, 3).reshape(trials, q, n * m) @ own.reshape(trials, n * m, q)
         gradient = np.zeros((trials, layout.size))
         gradient[:, flat] = leg_gradient.reshape(trials, k)
         if len(own_index):
-            gradient[:, own_index] = (own_precision @ residual[..., None])[..., 0].sum(axis=1)
+            gradient[:, own_index] = (own_precision.transpose(0, 2, 1, 3).reshape(
+                trials, -1, n * m) @ residual.reshape(trials, n * m, 1))[..., 0]
         cost = (residual[..., None, :] @ precision @ residual[..., None])[..., 0, 0].sum(1)
         return cost, normal, gradient
 
