@@ -104,7 +104,9 @@ def test_with_parameters_many_equals_with_parameters(build):
             assert got is None
             continue
         assert got is not None and got.allclose(want, atol=1e-12 * length)
-        np.testing.assert_allclose(got.home_pose, want.home_pose, rtol=0, atol=1e-14 * length)
+        np.testing.assert_allclose(got.home_pose[:3], want.home_pose[:3], rtol=0,
+                                   atol=1e-13 * length)
+        np.testing.assert_allclose(got.home_pose[3:], want.home_pose[3:], rtol=0, atol=1e-13)
         np.testing.assert_allclose(got.base_cone_axes, want.base_cone_axes, atol=1e-15)
         assert got.length_scale_m == pytest.approx(want.length_scale_m, rel=1e-14)
     assert sum(r is None for r in g.with_parameters_many(parameters)) >= 2

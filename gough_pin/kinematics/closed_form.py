@@ -76,6 +76,9 @@ def inverse_jacobian(
     return jac
 
 
+#: :func:`forward_kinematics_many` stops a row after a Newton step below this (length scales,
+#: rad): the next would be at round-off (quadratic convergence).
+NEWTON_STEP_TOLERANCE = 1e-12
 #: Longest Newton step of :func:`forward_kinematics_many` (length scales, rad).
 MAX_STEP = 0.3
 
@@ -87,17 +90,17 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
     ``[a, b, l]``) at reading vectors ``targets`` (``(N, 6)`` or ``(T, N, 6)``), by Newton
     from ``guess`` (``(N, 6)`` or ``(T, N, 6)``) on :math:`L(X) - L^* = 0` with
     :math:`\partial L / \partial X = J_{inv}\,\mathrm{diag}(I, E(q))`.  Also returns the final
-    reading residuals ``(T, N)`` [m] (at the iterate before the last step).  Each row iterates
-    until its own step falls below ``1e-15 * length_scale_m`` (and 1e-15 rad), then stops (so
-    a row's answer does not depend on the others in the batch); rows that have not converged
-    after ``max_iterations`` keep their last iterate."""
+    reading residuals ``(T, N)`` [m] at the returned poses.  Each row iterates until its own
+    step falls below :data:`NEWTON_STEP_TOLERANCE` times the length scale (and in rad), takes
+    that step and stops (so a row's answer does not depend on the others in the batch; Newton
+    converges quadratically, so the error after it is at round-off); rows that have not
+    converged after ``max_iterations`` keep their last iterate."""
     per_leg = np.asarray(parameters, dtype=float).reshape(-1, 6, 7)
     trials = per_leg.shape[0]
     n = np.asarray(targets).shape[-2]
     goal = np.broadcast_to(targets, (trials, n, 6)).reshape(-1, 6)
     poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float).reshape(-1, 6)
     robot = np.repeat(np.arange(trials), n)  # the robot of each flattened row
-    residual = np.full(trials * n, np.inf)
     active = np.arange(trials * n)
     for _ in range(max_iterations):
         legs_of = per_leg[robot[active]]  # (A, 6, 7)
@@ -108,7 +111,6 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         lengths = np.sqrt(np.einsum("aki,aki->ak", legs, legs))
         units = legs / lengths[..., None]
         error = lengths - legs_of[:, :, 6] - goal[active]
-        residual[active] = np.abs(error).max(axis=1)
         jac = np.empty((len(active), 6, 6))
         jac[..., :3] = units
         jac[..., 3:] = _cross(rotated, units) @ euler_rate_matrix(x[:, 3:])
@@ -127,11 +129,17 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         size = np.maximum(position_step / length_scale_m, angle_step)
         step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[:, None]
         poses[active] = x + step
-        going = (position_step > 1e-15 * length_scale_m) | (angle_step > 1e-15)
+        going = (position_step > NEWTON_STEP_TOLERANCE * length_scale_m) | (
+            angle_step > NEWTON_STEP_TOLERANCE)
         if not going.any():
             break
         active = active[going]
-    return poses.reshape(trials, n, 6), residual.reshape(trials, n)
+    poses = poses.reshape(trials, n, 6)
+    rotated = per_leg[:, None, :, 3:6] @ rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(
+        trials, n, 3, 3).swapaxes(2, 3)  # (T, N, 6, 3)
+    lengths = np.linalg.norm(rotated + poses[:, :, None, :3] - per_leg[:, None, :, 0:3], axis=3)
+    residual = np.abs(lengths - per_leg[:, None, :, 6] - goal.reshape(trials, n, 6)).max(axis=2)
+    return poses, residual
 
 
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
