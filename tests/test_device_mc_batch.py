@@ -211,3 +211,30 @@ def test_stacked_alignment_equals_the_finite_difference_alignment():
                                        atol=1e-13)
             # the misfit is far below the gauge motion the alignment undid
             assert np.abs(aligned - reference).max() < 1e-2 * np.abs(estimate - reference).max()
+
+
+@pytest.mark.parametrize("build", [lambda: gough_pin.load_platform().geometry, telescope])
+def test_free_directions_many_span_the_complement_of_the_gauge(build):
+    """The batched free directions of every instrument's layout, at iterates off the drawing:
+    orthonormal, orthogonal to the scaled gauge (:func:`gauge_basis`, one at a time), and the
+    same subspace as the SVD null space :func:`free_directions` (equal projectors)."""
+    from gough_pin.measurement.gauge import free_directions, free_directions_many, gauge_basis
+
+    g = build()
+    rng = np.random.default_rng(7)
+    for device in _devices(g):
+        layout = ParameterLayout.for_device(device, gains=True)
+        model = ForwardModel(g, device, layout, "closed-form")
+        scale = rng.uniform(0.5, 2.0, layout.size) * 1e-3 * g.length_scale_m
+        thetas = model.initial_vector() + 1e-3 * g.length_scale_m * rng.normal(
+            size=(4, layout.size))
+        if layout.device_frame and device.has_frame:
+            thetas[:, layout.frame_slice] = 0.0
+        many = free_directions_many(model, thetas, scale)
+        for theta, basis in zip(thetas, many):
+            gauge = gauge_basis(model, theta) / scale[:, None]
+            assert basis.shape == (layout.size, layout.size - gauge.shape[1])
+            np.testing.assert_allclose(basis.T @ basis, np.eye(basis.shape[1]), atol=1e-12)
+            assert np.abs(gauge.T @ basis).max() <= 1e-10 * np.abs(gauge).max()
+            single = free_directions(model, theta, scale)
+            np.testing.assert_allclose(basis @ basis.T, single @ single.T, atol=1e-10)

@@ -77,8 +77,9 @@ def inverse_jacobian(
 
 
 #: :func:`forward_kinematics_many` stops a row after a Newton step below this (length scales,
-#: rad): the next would be at round-off (quadratic convergence).
-NEWTON_STEP_TOLERANCE = 1e-12
+#: rad): by quadratic convergence the error after it is of order its square, at round-off
+#: (measured: the readings of 3000 poses of the bundled platform reproduced to 3.3e-16 m).
+NEWTON_STEP_TOLERANCE = 1e-10
 #: Longest Newton step of :func:`forward_kinematics_many` (length scales, rad).
 MAX_STEP = 0.3
 
