@@ -113,6 +113,19 @@ class Registration:
         }
 
 
+def rigid_fit(source: FloatArray, target: FloatArray) -> tuple[FloatArray, FloatArray]:
+    r"""The rotation :math:`R` and translation :math:`t` minimising :math:`\sum_k \lVert
+    target_k - (R\, source_k + t)\rVert^2` (Kabsch, no scale; points ``(n, 3)``, n >= 3 not
+    collinear): :math:`R = U\,\mathrm{diag}(1, 1, \det UV^T)\,V^T` from the SVD
+    :math:`U S V^T` of the centred cross-covariance, :math:`t` = mean(target) - :math:`R`
+    mean(source)."""
+    d, m = np.asarray(source, dtype=float), np.asarray(target, dtype=float)
+    u, _, vt = np.linalg.svd((m - m.mean(axis=0)).T @ (d - d.mean(axis=0)))
+    sign = np.sign(np.linalg.det(u @ vt))
+    rotation = u @ np.diag([1.0, 1.0, sign]) @ vt
+    return rotation, m.mean(axis=0) - rotation @ d.mean(axis=0)
+
+
 def register(datums: FloatArray, measured: FloatArray, noise_m: float, frame: str = "base",
              names: tuple[str, ...] | None = None) -> Registration:
     """Rigid :math:`T` with ``measured ≈ T datums`` (Kabsch), residuals and covariance
@@ -122,16 +135,13 @@ def register(datums: FloatArray, measured: FloatArray, noise_m: float, frame: st
     if len(d) < MIN_NESTS:
         raise MeasurementError(f"{frame} datums: {len(d)} nest(s) {list(names)}; a frame needs "
                                f"at least {MIN_NESTS} nests not on one line")
-    dc, mc = d - d.mean(axis=0), m - m.mean(axis=0)
+    dc = d - d.mean(axis=0)
     spread = np.linalg.svd(dc, compute_uv=False)
     if spread[0] == 0 or spread[1] < COLLINEAR_TOLERANCE * spread[0]:
         raise MeasurementError(f"{frame} datums {list(names)} are collinear (spread across "
                                f"their line {spread[1]:.3g} m): they fix no rotation about it; "
                                "use nests that span a triangle")
-    u, _, vt = np.linalg.svd(mc.T @ dc)
-    sign = np.sign(np.linalg.det(u @ vt))
-    rotation = u @ np.diag([1.0, 1.0, sign]) @ vt
-    translation = m.mean(axis=0) - rotation @ d.mean(axis=0)
+    rotation, translation = rigid_fit(d, m)
     fitted = d @ rotation.T + translation
     information = np.zeros((6, 6))
     for p in fitted:

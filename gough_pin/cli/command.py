@@ -23,6 +23,7 @@ import numpy as np
 from gough_pin.errors import GoughPinError, InfeasibleCommandError, PoseError
 from gough_pin.io.csv_table import Units, parse_units
 from gough_pin.pose import FloatArray
+from gough_pin.units import format_length
 
 if TYPE_CHECKING:  # the parser is built before any heavy import (start-up time, Ctrl-C)
     from gough_pin.calibration.command import CommandTable
@@ -100,6 +101,54 @@ def _covariance(report: dict | None) -> FloatArray | None:
     return covariance if ok else None
 
 
+def unfixed_frames(report: dict | None) -> tuple[str, ...]:
+    """The frames a calibration report leaves unfixed (its gauge): ``gauge_frames``, or for a
+    report written before that key, what its certificate says the fit identified (a device
+    frame: the base frame is free; targets: the platform frame)."""
+    if report is None or not report.get("device"):
+        return ()
+    if isinstance(report.get("gauge_frames"), list):
+        return tuple(str(f) for f in report["gauge_frames"])
+    instrument = (report.get("certificate") or {}).get("instrument") or {}
+    return tuple(frame for frame, key in (("base", "device frame"), ("platform", "targets"))
+                 if instrument.get(key) == "identified")
+
+
+def _geometry_covariance(report: dict | None) -> FloatArray | None:
+    """The fit's 42 x 42 covariance of the parameters: the inverse method's ``covariance_m2``,
+    or the geometry block of a forward-method certificate's covariance over its unknowns."""
+    inverse = _covariance(report)
+    if inverse is not None or report is None:
+        return inverse
+    from gough_pin.kinematics.geometry import parameter_names
+
+    try:
+        names = list(report["unknowns"])
+        covariance = np.asarray(report["certificate"]["covariance"], dtype=float)
+        index = [names.index(name) for name in parameter_names()]
+        block = covariance[np.ix_(index, index)]
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    return block if np.isfinite(block).all() else None
+
+
+def _frames_note(report: dict, frames: tuple[str, ...], table: CommandTable) -> str:
+    """One line: which frames the calibration leaves free and what was done about them."""
+    which = " and ".join(frames)
+    free = (f"a {report['device']} calibration does not fix the machine's {which} "
+            f"frame{'s' if len(frames) > 1 else ''} (gauge)")
+    if table.alignment is None:
+        return (f"note: {free}: L1..L6 are in the calibrated model's own frames, which may "
+                "differ from the drawing's by a rigid motion; --against DRAWING gives the "
+                "correction with it removed")
+    moved = ", ".join(f"{f} {format_length(table.alignment.size(f)[0])} / "
+                      f"{1e3 * table.alignment.size(f)[1]:.3g} mrad" for f in frames)
+    return (f"note: {free}: dL1..dL6 compare the calibrated geometry with the drawing after "
+            f"moving th{'ose' if len(frames) > 1 else 'at'} frame{'s' if len(frames) > 1 else ''}"
+            f" onto the drawing's (best fit of the anchors, {moved}), so they hold the "
+            "geometric correction only; L1..L6 are in the calibrated model's own frames")
+
+
 def _suffix(name: str, unit: str, si: str) -> str:
     return name if unit == si else f"{name}_{unit}"
 
@@ -162,7 +211,8 @@ def cmd_command(args: argparse.Namespace) -> int:
     elif args.correction:
         drawing = _nominal_from_report(platform, report, report_path)
     rows = read_pose_rows(args.poses, (), PoseError, "desired-pose", units=units)
-    table = command_table(platform, rows.values, drawing)
+    frames = unfixed_frames(report)
+    table = command_table(platform, rows.values, drawing, unfixed_frames=frames)
     refused = table.refused
     if refused.size:
         listed = "; ".join(f"line {rows.lines[k]}: {', '.join(table.violations[k][:2])}"
@@ -185,12 +235,10 @@ def cmd_command(args: argparse.Namespace) -> int:
     with output_group():
         write_text_atomic(args.out, _table_text(rows.lines, table, units, position_std,
                                                 angle_std, keep))
-    from gough_pin.units import format_length
-
     notes = [f"{len(keep)} pose(s) commanded with {platform.source}"]
     if table.correction_m is not None:
-        worst = float(np.abs(table.correction_m[keep]).max())
-        notes.append(f"largest correction against the drawing {format_length(worst)}")
+        notes.append(_largest_correction(platform, drawing, table, keep, frames,
+                                         _geometry_covariance(report)))
     if position_std is not None:
         worst = float(position_std[keep].max())
         notes.append(f"predicted RMS position error {format_length(worst)} at worst (x3 for a "
@@ -206,4 +254,23 @@ def cmd_command(args: argparse.Namespace) -> int:
     print("; ".join(notes) + f"; wrote {args.out}"
           + ("" if units.is_si else f" (lengths in {units.length_name}, angles in "
              f"{units.angle_name})"))
+    if frames:
+        print(_frames_note(report, frames, table))
     return 0
+
+
+def _largest_correction(platform: Platform, drawing: Geometry, table: CommandTable,
+                        keep: np.ndarray, frames: tuple[str, ...],
+                        covariance: FloatArray | None) -> str:
+    """"largest correction against the drawing X (1 sigma Y)": the largest |dL| over the kept
+    rows and, with the fit's covariance, its standard deviation at that row and leg."""
+    from gough_pin.calibration.command import correction_std
+
+    magnitude = np.abs(table.correction_m[keep])
+    row, leg = np.unravel_index(int(np.argmax(magnitude)), magnitude.shape)
+    text = f"largest correction against the drawing {format_length(float(magnitude[row, leg]))}"
+    if covariance is not None:
+        std = correction_std(platform.geometry.parameter_vector(), drawing,
+                             table.poses[keep[row]][None], frames, covariance)[0, leg]
+        text += f" (1 sigma {format_length(float(std))}, from the calibration's covariance)"
+    return text

@@ -233,6 +233,10 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               "validation": checks.as_dict(lambda g: {"row": g,
                                                        "line": row_line(g, first_line)}),
               "gauge_dimension": fit.gauge_dimension, "rank": fit.rank,
+              # the frames the fit leaves free (their rigid motions change no reading)
+              "gauge_frames": [frame for frame, free in (
+                  ("base", fit.model.layout.device_frame),
+                  ("platform", fit.model.layout.targets)) if free],
               "encoder_gains": fit.gains.tolist(), "holdout": holdout, "warnings": warnings,
               "text": "\n".join(lines)}
     if drift is not None:
