@@ -262,7 +262,7 @@ def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
              "--distribution", "gaussian"]
     assert main(["plan", *platform_args, "-n", "40", "--device", "ballbar", "--targets",
                  str(bar), "--out", str(plan_file), *noise]) == 0
-    assert "ballbar device information (2 rows per pose" in capsys.readouterr().out
+    assert "ballbar device information (2 distances per pose" in capsys.readouterr().out
     assert main(["simulate", *platform_args, "--plan", str(plan_file), "--device", "ballbar",
                  "--targets", str(bar), "--trials", "3", "--perturbation", str(1e-3 * s),
                  *noise, "--out", str(report), "--measurements-out", str(measured)]) == 0

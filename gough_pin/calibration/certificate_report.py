@@ -107,7 +107,8 @@ def _summary(data: CertificateData, maps_stats: dict[str, Any] | None) -> str:
     rows.append(["measurements", report.get("source") or report.get("measurements", "–")])
     if record:
         rows.append(["instrument", record["instrument"].get("kind", "–")])
-        rows.append(["poses measured", len(record["residuals"]["values"])])
+        rows.append([f"{'distances' if _kind(data) == 'ballbar' else 'poses'} measured",
+                     len(record["residuals"]["values"])])
         rows.append(["date (UTC)", record["provenance"]["date_utc"]])
     removed = _removed(data)
     rows.append([f"{_group_word(data)}s removed as outliers", ", ".join(
@@ -250,7 +251,9 @@ def _parameters(data: CertificateData) -> str:
             "Rows in other units (gains) carry their unit in the cell; frame_v*, frame_w*: "
             "the device's placement in the base frame (translation and rotation vector of the "
             "twist from the nominal frame), which has no drawing; t{j}_*: the position of "
-            "target j in the platform frame.</p>")
+            "target j in the platform frame."
+            + (" c{s}_*: the ballbar's table ball at station s (base frame); t_*: its platform "
+               "ball (platform frame)." if _kind(data) == "ballbar" else "") + "</p>")
     text += _table(header, rows, "numbers")
     geometry_names = data.names[:N_PARAMETERS]
     text += png_img(uncertainty_figure(geometry_names, expanded[:N_PARAMETERS],
@@ -282,7 +285,7 @@ def _residual_quantity(method: str, instrument: str) -> str:
     """What the length residuals are, for the picture's axis."""
     if method == "inverse":
         return "leg-length"
-    return "target position" if instrument == "points" else "position"
+    return {"points": "target position", "ballbar": "distance"}.get(instrument, "position")
 
 
 def _residuals(data: CertificateData) -> str:
@@ -306,6 +309,10 @@ def _residuals(data: CertificateData) -> str:
         text += ("<p>Target residuals: each target's measured position minus the position the "
                  "calibrated robot, device frame and targets predict at the readings (device "
                  "frame); the table gives each target's distance |r|.</p>")
+    elif record["instrument"].get("kind") == "ballbar":
+        text += ("<p>Distance residuals: each measured bar reading d minus the distance between "
+                 "the balls that the calibrated robot and balls predict at the readings (at the "
+                 "record's station).</p>")
     else:
         text += ("<p>Pose residuals: measured minus predicted platform position (x, y, z) and "
                  "the rotation vector of R_measured R_predictedᵀ (rx, ry, rz).</p>")
@@ -399,9 +406,16 @@ def _removed(data: CertificateData) -> list[tuple[int, int]]:
     return list(out.items())
 
 
+def _kind(data: CertificateData) -> str:
+    """The instrument of a forward-method record ("" for the inverse method)."""
+    if data.method != "forward" or not data.record:
+        return ""
+    return str(data.record["instrument"].get("kind", ""))
+
+
 def _group_word(data: CertificateData) -> str:
-    kind = data.record["instrument"].get("kind", "") if data.record else ""
-    return "tracker shot" if data.method == "forward" and kind == "points" else "pose"
+    """What one observation group (one record of the measurement file) is."""
+    return {"points": "tracker shot", "ballbar": "distance"}.get(_kind(data), "pose")
 
 
 def _group_members(data: CertificateData) -> str:
@@ -409,6 +423,8 @@ def _group_members(data: CertificateData) -> str:
         return "its six leg-length equations"
     if _group_word(data) == "tracker shot":
         return "the coordinates of every target seen at one pose"
+    if _group_word(data) == "distance":
+        return "one reading of the bar, at one pose and station"
     return "its six measured pose components"
 
 
@@ -509,11 +525,14 @@ def _outliers(data: CertificateData) -> str:
     text += _table(["file line", "T", "dof", "critical value", "T / critical",
                     "minimal detectable bias, worst direction [σ]",
                     "largest minimal detectable error of one "
-                    + ("coordinate" if data.method == "forward" else "leg reading")],
+                    + ("distance" if word == "distance" else "coordinate"
+                       if data.method == "forward" else "leg reading")],
                    rows, "numbers")
     mdb = [[row[k] for g, row in enumerate(checks["mdb_rows"]) if g in fitted]
            for k in range(len(units))]
-    parts = [f"{'a coordinate' if data.method == 'forward' else 'a leg reading'}"
+    one = ("a distance" if word == "distance" else "a coordinate" if data.method == "forward"
+           else "a leg reading")
+    parts = [f"{one}"
              f"{' (angles)' if kind == 'rad' else ''}: "
              f"{_mdb_text([v for k, u in enumerate(units) if u == kind for v in mdb[k]], kind)}"
              for kind in ("m", "rad") if kind in units]
@@ -588,10 +607,13 @@ def _fit(data: CertificateData) -> str:
     else:
         holdout = report.get("holdout")
         if holdout:
+            ballbar = _kind(data) == "ballbar"  # distances: no frame, no position
             text += "<h3>Hold-out</h3>" + _table(["", ""], [
-                ["poses held out of the fit", holdout["poses"]],
-                ["rms prediction error, calibrated model", _length(holdout["rms_after_m"])],
-                ["the drawing, in the fitted frame", _length(holdout["rms_drawing_m"])]],
+                [f"{_group_word(data)}s held out of the fit", holdout["poses"]],
+                [f"rms {'distance' if ballbar else 'prediction'} error, calibrated model",
+                 _length(holdout["rms_after_m"])],
+                ["the drawing" if ballbar else "the drawing, in the fitted frame",
+                 _length(holdout["rms_drawing_m"])]],
                 "keyvalue")
         else:
             text += _none("No hold-out: calibrate ran without --holdout.")
@@ -619,6 +641,12 @@ def _accuracy(data: CertificateData, maps: Any | None, why_not: str) -> str:
         text += ("<p>Forward method: the covariance of the 42 geometry parameters in the "
                  "calibration's gauge; device frame, targets and encoder gains are not part "
                  "of the map.</p>")
+    if _kind(data) == "ballbar":
+        text += ("<p>A ballbar fixes neither the base nor the platform frame: these are the "
+                 "pose errors in the frames of the calibration's gauge convention (those in "
+                 "which the anchors and balls moved least from the drawing), not in frames "
+                 "measured on the machine (only an instrument that sees them, e.g. a tracker "
+                 "registered on datums, fixes those).</p>")
     text += _table(["", "mean σ_P", "max σ_P", "mean σ_θ", "max σ_θ", "grid poses"], rows)
     if "before" not in maps.position_std_m:
         text += _none("No map before calibration: the fit had no prior, so the report does "

@@ -96,5 +96,24 @@ def cmd_accuracy(args: argparse.Namespace) -> int:
                 if d else f"{'-':>10} / {'-':>10}")
         print(f"{item.n_poses:4d}  {left}     {format_length(item.mean_parameter_std_m):>10} / "
               f"{format_length(item.pose_error_m):>10}")
+    if device is not None:
+        note = gauge_note(device, options)
+        if note:
+            print(note)
     print(f"wrote {args.out}" + (f" and {args.plot}" if args.plot else ""))
     return 0
+
+
+def gauge_note(device: object, options: dict[str, bool]) -> str:
+    """One line when the instrument leaves frames free (its gauge): the parameter std and
+    pose errors above are then in the frames of the gauge convention."""
+    frames = [frame for frame, free in (
+        ("base", options["device_frame_unknown"] and bool(device.base_unknown_names)),
+        ("platform", options["targets_unknown"] and bool(device.platform_unknown_names)))
+        if free]
+    if not frames:
+        return ""
+    return (f"note: the {device.kind} device does not fix the machine's {' and '.join(frames)} "
+            f"frame{'s' if len(frames) > 1 else ''} (gauge): the std and pose errors are in "
+            "the frames of the gauge convention (those in which the anchors and the "
+            "instrument's unknowns moved least from the drawing)")

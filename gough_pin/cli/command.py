@@ -110,8 +110,9 @@ def unfixed_frames(report: dict | None) -> tuple[str, ...]:
     if isinstance(report.get("gauge_frames"), list):
         return tuple(str(f) for f in report["gauge_frames"])
     instrument = (report.get("certificate") or {}).get("instrument") or {}
-    return tuple(frame for frame, key in (("base", "device frame"), ("platform", "targets"))
-                 if instrument.get(key) == "identified")
+    return tuple(frame for frame, keys in (("base", ("device frame", "base-side unknowns")),
+                                           ("platform", ("targets", "platform-side unknowns")))
+                 if any(str(instrument.get(key, "")).startswith("identified") for key in keys))
 
 
 def _geometry_covariance(report: dict | None) -> FloatArray | None:

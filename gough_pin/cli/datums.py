@@ -48,6 +48,7 @@ def cmd_datums(args: argparse.Namespace) -> int:
         read_datums,
         read_nest_measurements,
     )
+    from gough_pin.errors import MeasurementError
     from gough_pin.io.fileio import check_distinct, output_group, require_suffix, write_json_atomic
     from gough_pin.measurement.devices import write_device
     from gough_pin.measurement.instruments import read_device
@@ -64,6 +65,12 @@ def cmd_datums(args: argparse.Namespace) -> int:
                    {"--out": args.out, "report": report_path, "device file": device_out})
     geometry = gough_pin.load_platform(args.model).geometry
     device = None if device_path is None else read_device(device_path)
+    if device is not None and not device.has_frame:  # a ballbar: distances, no tracker frame
+        raise MeasurementError(
+            f"device file {device_path} is a {device.kind}: it has no device frame, so nests "
+            "measured in a tracker's frame cannot be placed in the calibration's frames (which "
+            f"a {device.kind} does not fix); pass the device file of a tracker calibration "
+            "(--device pose or points) with --device-file")
     frame = np.eye(4) if device is None else device.device_from_base
     result = customer_frames(geometry, frame, read_datums(args.datums),
                              read_nest_measurements(args.nests), args.nest_noise)

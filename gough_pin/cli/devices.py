@@ -203,9 +203,11 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         error_before = float(np.sqrt(np.mean(drawn[:, position] ** 2)))
         holdout = {"poses": len(held_rows), "rms_after_m": error_after,
                    "rms_drawing_m": error_before}
-        what = "position " if angle.any() else ""
-        text = (f"held-out {len(held_rows)} {records}: rms {what}prediction error "
-                f"{format_length(error_after)} (the drawing, in the fitted frame: "
+        what = ("position prediction error" if angle.any() else "prediction error"
+                if device.records_are_poses else f"{device.record_noun} error")
+        frame = ", in the fitted frame" if device.has_frame else ""
+        text = (f"held-out {len(held_rows)} {records}: rms {what} "
+                f"{format_length(error_after)} (the drawing{frame}: "
                 f"{format_length(error_before)})")
         if angle.any():
             angle_after = float(np.sqrt(np.mean(after[:, angle] ** 2)))
@@ -215,8 +217,8 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
                      f"{1e6 * angle_before:.4g} urad)")
         lines.append(text)
         if error_after > error_before:
-            warnings.append("the calibrated model predicts the held-out poses worse than the "
-                            "drawing: do not use it (more or better poses, a prior)")
+            warnings.append(f"the calibrated model predicts the held-out {records} worse "
+                            "than the drawing: do not use it (more or better poses, a prior)")
     if poor and not args.accept_poor_fit:
         raise PoorFitError(
             f"{args.measurements}: the fit is implausible under the noise model (chi2/dof "
@@ -393,8 +395,11 @@ def predict(platform: Platform, model_path: str, readings: FloatArray, out: str,
     device = device.with_row_labels(labels)
     rows = device.measure(poses[index])
     device.write_rows(out, readings[index], rows, units=units)
-    print(f"predicted the {device.kind} device's view of {count} reading sets with "
-          f"{platform.source} and {path.name}; wrote {out}")
+    what = f"the {device.kind} device's view of {count} reading sets"
+    if not device.records_are_poses:  # a ballbar: one distance per reading set and station
+        what = (f"{len(index)} {device.record_noun}s of the {device.kind} ({count} reading "
+                f"sets at each of {len(index) // max(count, 1)} stations)")
+    print(f"predicted {what} with {platform.source} and {path.name}; wrote {out}")
     return True
 
 
@@ -486,10 +491,15 @@ def simulate(args: argparse.Namespace, platform: Platform, device: Device, poses
             from gough_pin.calibration.device_figures import plot_device_monte_carlo
 
             plot_device_monte_carlo(result, device.kind, args.plot)
-    print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {len(poses)} poses: mean "
+    experiment = f"{len(poses)} poses"
+    if not device.records_are_poses:  # a ballbar: every pose at every station
+        records = len(device.experiment_labels(len(poses))[0])
+        experiment += f" ({records} {device.record_noun}s: every pose at each station)"
+    error = "prediction error" if device.records_are_poses else f"{device.record_noun} error"
+    print(f"{device.kind}-device Monte Carlo, {args.trials} trials x {experiment}: mean "
           f"|parameter error| {format_length(result.before_mean)} before, "
           f"{format_length(result.after_mean)} after (in the truth's gauge); held-out "
-          f"prediction error {format_length(result.holdout_mean)} (drawing: "
+          f"{error} {format_length(result.holdout_mean)} (drawing: "
           f"{format_length(float(result.holdout_before_m.mean()))})")
     print(f"wrote {args.out}" + (f" and {args.measurements_out}" if args.measurements_out
                                  else "") + (f" and {args.plot}" if getattr(args, "plot", None)

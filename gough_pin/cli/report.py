@@ -68,6 +68,19 @@ def inverse_certificate(args: argparse.Namespace, platform: Any, poses: FloatArr
         held_out=held, plan=getattr(args, "plan", None), prior_std_m=result.prior_std_m)
 
 
+def _sides(device: Any, options: dict[str, Any]) -> dict[str, str]:
+    """What the forward fit identified of the instrument: its frame and targets, or (an
+    instrument with no frame: a ballbar) its base-side and platform-side unknowns."""
+    if not device.has_frame:
+        names = (device.base_unknown_names, device.platform_unknown_names)
+        return {f"{side}-side unknowns": f"identified ({group[0]} .. {group[-1]})"
+                for side, group in zip(("base", "platform"), names)}
+    return {"device frame": "identified" if options["device_frame_unknown"]
+            else "known (the base frame)",
+            "targets": "identified" if options["targets_unknown"] and
+            device.platform_unknown_names else "as drawn"}
+
+
 def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
                         readings: FloatArray, rows: FloatArray, fit: Any,
                         held_rows: FloatArray, noise: Any, prior: Any, lines: Sequence[int]
@@ -89,10 +102,7 @@ def forward_certificate(args: argparse.Namespace, platform: Any, device: Any,
         method="forward",
         instrument={"kind": device.kind, "measures": measures, "method": "forward (device "
                     "measurements through the closed chain)",
-                    "device frame": "identified" if options["device_frame_unknown"]
-                    else "known (the base frame)",
-                    "targets": "identified" if options["targets_unknown"] and
-                    device.platform_unknown_names else "as drawn",
+                    **_sides(device, options),
                     "encoder gains": "identified" if options["encoder_gains"] else "not "
                     "modelled", **extra_instrument},
         noise=noise, nominal=platform.geometry, nominal_source=str(platform.source),

@@ -439,7 +439,8 @@ def _plan_device(platform: Platform, n: int,
                 method=method, criterion=criterion, seed=seed, candidates=pool,
                 seconds=seconds, device_kind=device.kind,
                 relaxation_solver=f"{device.kind} device information ({rows.factors.shape[1]} "
-                f"rows per pose, {p} gauge-free unknowns; multiplicative, KW-certified)")
+                f"{'rows' if device.records_are_poses else device.record_noun + 's'} per pose"
+                f", {p} gauge-free unknowns; multiplicative, KW-certified)")
 
 
 def _i_optimal_rows(platform: Platform, candidates: CandidateSet, seed: int) -> CandidateSet:
