@@ -532,7 +532,8 @@ def test_command_with_a_ballbar_calibrated_model_and_the_units_refusal(tmp_path,
     out = tmp_path / "cmd.csv"
     assert main(["command", "--model", str(model), "--poses", str(poses_csv), "--out",
                  str(out)]) == 0
-    assert "forward-method calibration with a ballbar device" in capsys.readouterr().out
+    assert ("no predicted pose accuracy (the base and platform frames of this ballbar "
+            "calibration are free" in capsys.readouterr().out)
     text = [line.split(",") for line in out.read_text().splitlines()]
     columns = text[0]
     values = np.array([[float(v) for v in row] for row in text[1:]])

@@ -154,3 +154,18 @@ def test_command_and_datums_say_the_frames_are_free(run):
     err = run[0]["datums"].strip().splitlines()
     assert len(err) == 1 and "is a ballbar: it has no device frame" in err[0]
     assert not (run[1]["dir"] / "customer.yaml").exists()
+
+
+def test_the_monte_carlo_figure_names_the_distance_error(run):
+    """simulate --plot's right panel: a ballbar's held-out error is a distance error."""
+    from gough_pin.calibration.device_experiments import device_monte_carlo
+    from gough_pin.calibration.device_figures import device_monte_carlo_figure
+
+    platform = gough_pin.Platform.from_geometry(gough_pin.reference_geometry())
+    poses = np.array(json.loads((run[1]["dir"] / "plan.json").read_text())["poses"])
+    held = random_feasible_poses(platform, 10, seed=3)
+    result = device_monte_carlo(platform.geometry, _ballbar(platform.geometry), poses, held,
+                                trials=2, seed=1)
+    axes = device_monte_carlo_figure(result, "ballbar").axes
+    assert axes[1].get_ylabel().startswith("held-out distance error [")
+    assert "prediction" not in axes[1].get_ylabel()

@@ -92,7 +92,8 @@ def device_monte_carlo_figure(result: Any, kind: str) -> Any:
     trials = np.arange(1, len(result.after_m) + 1)
     for ax, (before, after, what) in zip(axes, (
             (result.before_m, result.after_m, "mean |parameter error|"),
-            (result.holdout_before_m, result.holdout_m, "held-out prediction error"))):
+            (result.holdout_before_m, result.holdout_m,
+             "held-out distance error" if kind == "ballbar" else "held-out prediction error"))):
         unit, size = display_unit_of(np.concatenate([before, after]))
         ax.plot(trials, before / size, "o", color="#e07b00", label="drawing")
         ax.plot(trials, after / size, "s", color="#1f5fbf", label="calibrated")

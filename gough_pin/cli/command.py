@@ -244,6 +244,11 @@ def cmd_command(args: argparse.Namespace) -> int:
         worst = float(position_std[keep].max())
         notes.append(f"predicted RMS position error {format_length(worst)} at worst (x3 for a "
                      "k = 3 bound)")
+    elif frames:  # a pose error in frames no measurement fixed is not defined
+        plural = len(frames) > 1
+        notes.append(f"no predicted pose accuracy (the {' and '.join(frames)} "
+                     f"frame{'s' if plural else ''} of this {report['device']} calibration "
+                     f"{'are' if plural else 'is'} free: see the note below)")
     elif report is not None and report.get("device"):  # a forward-method report (e.g. a
         # ballbar): its geometry covariance is in a gauge the device cannot see
         notes.append(f"no predicted accuracy (the model's report is a forward-method "
