@@ -25,8 +25,8 @@ onto the drawing over that orbit (:func:`align_to_drawing`):
 
 (Kabsch, each side separately since the two sums share no unknown), and
 :math:`\Delta L(X) = \lVert P + R H^* b_i - G^* a_i\rVert - l_i - L_{drawing}(X)`.  Kabsch
-is equivariant (moving the calibrated anchors by any :math:`G` moves :math:`G^*` by
-:math:`G^{-1}`), so this :math:`\Delta L` is the same for every point of the gauge orbit: it
+is equivariant (moving the calibrated anchors by any :math:`G` turns :math:`G^*` into
+:math:`G^* G^{-1}`), so this :math:`\Delta L` is the same for every point of the gauge orbit: it
 holds only what no choice of frames explains.  Its 1σ (:func:`correction_std`) is
 :math:`\sqrt{\mathrm{diag}(J C J^T)}` with :math:`J = \partial \Delta L / \partial p`
 (central differences through the alignment) and :math:`C` the fit's covariance of the 42
