@@ -133,9 +133,9 @@ def test_the_corrections_std_matches_its_spread_over_simulated_fits():
 
 def _cli_ballbar_rig(tmp_path, shape, leg_error_scales, seed=3):
     """Simulate a ballbar experiment (3 stations, 60 random poses, 0.5 um x scale noise) on a
-    rig = the drawing moved rigidly (+ leg 1's offset error), calibrate it with the CLI, and
-    command 15 poses --against the drawing.  Returns the drawing, the desired poses, the
-    command CSV's columns and the printed lines."""
+    rig = the drawing moved rigidly (+ leg 1's offset error) and calibrate it with the CLI.
+    Returns the drawing, 15 desired poses feasible on the calibrated model, the calibrated
+    URDF, the poses CSV and the drawing's YAML."""
     g = _geometry(shape)
     scale = g.length_scale_m
     platform = gough_pin.Platform.from_geometry(g)
