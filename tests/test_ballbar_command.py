@@ -223,3 +223,49 @@ def test_command_against_the_drawing_after_a_ballbar_calibration(tmp_path, capsy
     assert note.startswith("note: a ballbar calibration does not fix the machine's base and "
                            "platform frames") and "dL1..dL6" in note and "own frames" in note
     assert len(printed) == 2
+
+
+@pytest.mark.parametrize(("device", "frames"), [
+    (["--device", "points"], ["base", "platform"]),
+    (["--device", "pose", "--device-frame", "unknown"], ["base"]),
+    ([], [])])
+def test_each_instrument_reports_the_frames_it_leaves_free(tmp_path, capsys, device, frames):
+    """The calibration report's gauge_frames: the frames whose rigid motion changes no
+    measurement (tracker points in an unknown frame on unknown targets: both; a pose device in
+    an unknown frame: the base frame; poses measured in the base frame, inverse method: none),
+    6 gauge dimensions each; command --against says which were aligned, or nothing when none
+    was."""
+    g = gough_pin.reference_geometry()
+    if device and device[1] == "points":
+        targets = tmp_path / "targets.yaml"
+        radius = 0.8 * float(np.linalg.norm(g.platform_anchors[:, :2], axis=1).max())
+        targets.write_text(yaml.safe_dump({"targets": [
+            [float(radius * np.cos(a)), float(radius * np.sin(a)), 0.05 * g.length_scale_m]
+            for a in np.radians([0.0, 120.0, 240.0])]}))
+        device = [*device, "--targets", str(targets)]
+    plan_file, measured, model = tmp_path / "plan.json", tmp_path / "m.csv", tmp_path / "c.urdf"
+    assert main(["plan", "-n", "30", *device, "--out", str(plan_file)]) == 0
+    assert main(["simulate", "--plan", str(plan_file), *device, "--trials", "2",
+                 "--out", str(tmp_path / "s.json"), "--measurements-out", str(measured)]) == 0
+    assert main(["calibrate", *device, "--measurements", str(measured), "--out",
+                 str(model)]) == 0
+    report = json.loads((tmp_path / "c.report.json").read_text())
+    if device:
+        assert report["gauge_frames"] == frames
+        assert report["gauge_dimension"] == 6 * len(frames)
+    desired = random_feasible_poses(gough_pin.Platform.from_geometry(
+        gough_pin.Geometry.from_yaml(tmp_path / "c.yaml")), 4, seed=1)
+    poses_csv = tmp_path / "desired.csv"
+    poses_csv.write_text("x,y,z,q1,q2,q3\n" + "\n".join(
+        ",".join(repr(float(v)) for v in p) for p in desired) + "\n")
+    g.to_yaml(tmp_path / "drawing.yaml")
+    capsys.readouterr()
+    assert main(["command", "--model", str(model), "--poses", str(poses_csv), "--against",
+                 str(tmp_path / "drawing.yaml"), "--out", str(tmp_path / "cmd.csv")]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    if frames:
+        which = " and ".join(frames) + (" frames" if len(frames) > 1 else " frame")
+        assert printed[1].startswith(f"note: a {device[1]} calibration does not fix the "
+                                     f"machine's {which} (gauge)")
+    else:
+        assert len(printed) == 1 and "gauge" not in printed[0]
