@@ -143,7 +143,8 @@ def test_accuracy_and_compare_say_their_frames_are_the_gauge_conventions(run):
     assert ("note: the ballbar device does not fix the machine's base and platform frames "
             "(gauge)") in out
     assert "distinct: mean std / pose error" in out
-    assert "wrote" in run[0]["compare"] and "Traceback" not in run[0]["compare"]
+    assert ("note: MC error: the mean |parameter error| of each ballbar-device calibration "
+            "after aligning it to its simulated truth") in run[0]["compare"]
 
 
 def test_command_and_datums_say_the_frames_are_free(run):

@@ -101,5 +101,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
     write_json_atomic(args.out, {"platform": str(platform.source), "rows": rows_as_dicts(rows),
                                  "markdown": table})
     print(table)
+    if device is not None:  # a device fit is defined up to its gauge: say how it is scored
+        print(f"note: MC error: the mean |parameter error| of each {device.kind}-device "
+              "calibration after aligning it to its simulated truth over the frames the "
+              "device leaves free (the truth's gauge)")
     print(f"wrote {args.out}")
     return 0
