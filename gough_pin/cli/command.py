@@ -268,8 +268,8 @@ def cmd_command(args: argparse.Namespace) -> int:
 def _largest_correction(platform: Platform, drawing: Geometry, table: CommandTable,
                         keep: np.ndarray, frames: tuple[str, ...],
                         covariance: FloatArray | None) -> str:
-    """"largest correction against the drawing X (1 sigma Y)": the largest |dL| over the kept
-    rows and, with the fit's covariance, its standard deviation at that row and leg."""
+    """The note "largest correction against the drawing X (1 sigma Y)": the largest |dL|
+    over the kept rows and, with the fit's covariance, its standard deviation there."""
     from gough_pin.calibration.command import correction_std
 
     magnitude = np.abs(table.correction_m[keep])
