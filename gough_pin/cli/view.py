@@ -35,8 +35,12 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
     view.add_argument("--candidates", help="also show candidates: corners | random:K | file.csv")
     view.add_argument("--units", help="units of a --candidates CSV's unitless columns, e.g. "
                       "mm,deg (default m,rad; header suffixes such as x_mm win)")
-    view.add_argument("--targets", help="also draw tracker targets on the platform: a targets "
-                      "YAML (targets: [[x, y, z], ...], platform frame, m)")
+    view.add_argument("--targets", help="also draw the measuring instrument: a targets YAML "
+                      "(targets: [[x, y, z], ...], platform frame, m: tracker targets) or any "
+                      "device file (device: points | ballbar | pose): a ballbar's platform "
+                      "ball, table balls and bar, a pose device's platform frame")
+    view.add_argument("--bar-station", type=integer(1, 10**6), help="ballbar: draw the bar "
+                      "to this station only (1-based; default: a bar to every station)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
     view.add_argument("--nominal", help="also draw this model's legs (e.g. the drawing, when "
                       "--urdf is the calibrated model) as green lines where it puts them at "
@@ -89,15 +93,11 @@ def _view(args: argparse.Namespace) -> int:
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
     if poses is not None:
         check_plan_fits(platform, poses, payload, args.plan)
-    targets = None
-    if args.targets:
-        from gough_pin.measurement.devices import read_targets
-
-        targets = read_targets(args.targets)
+    instrument = _instrument_of(args) if args.targets else None
     nominal = None if args.nominal is None else gough_pin.load_platform(args.nominal).geometry
     with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
-        if targets is not None:
-            viewer.show_targets(targets)
+        if instrument is not None:
+            instrument(viewer)
         if args.candidates:
             from gough_pin.design.planner import make_candidates
 
@@ -132,6 +132,37 @@ def _view(args: argparse.Namespace) -> int:
         print(f"meshcat viewer at {viewer.url}{where} (Ctrl-C to stop)", flush=True)
         _serve(viewer, args.seconds)
     return 0
+
+
+def _instrument_of(args: argparse.Namespace) -> Callable[[object], None]:
+    """What ``--targets`` draws, read through the instrument registry (before any server
+    starts, so a bad file is one line): tracker targets, a ballbar, a pose device's frame."""
+    import numpy as np
+
+    from gough_pin.errors import MeasurementError
+    from gough_pin.measurement.instruments import read_instrument_file
+    from gough_pin.viewer import viz_instruments
+
+    device = read_instrument_file(args.targets)
+    kind = getattr(device, "kind", type(device).__name__)
+    if args.bar_station is not None and kind != "ballbar":
+        raise MeasurementError(f"--bar-station is for a ballbar file; {args.targets} is a "
+                               f"{kind!r} instrument")
+    if kind == "points":
+        targets = np.asarray(device.targets_m, dtype=float)  # type: ignore[attr-defined]
+        return lambda viewer: viewer.show_targets(targets)  # type: ignore[attr-defined]
+    if kind == "ballbar":
+        ball = np.asarray(device.platform_ball_m)  # type: ignore[attr-defined]
+        stations = np.asarray(device.stations_m)  # type: ignore[attr-defined]
+        if args.bar_station is not None and args.bar_station > len(stations):
+            raise MeasurementError(f"--bar-station {args.bar_station}: ballbar file "
+                                   f"{args.targets} has stations 1..{len(stations)}")
+        chosen = None if args.bar_station is None else [args.bar_station - 1]
+        return lambda viewer: viz_instruments.show_ballbar(viewer, ball, stations, chosen)
+    if kind == "pose":
+        return viz_instruments.show_pose_frame
+    raise MeasurementError(f"instrument file {args.targets}: the viewer cannot draw a {kind!r} "
+                           "instrument (it draws points, ballbar and pose devices)")
 
 
 #: How often a live ``view`` checks that its meshcat server is still running [s].

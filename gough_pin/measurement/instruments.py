@@ -35,3 +35,22 @@ def read_device(path: str | os.PathLike[str]) -> Device:
     if not isinstance(data, dict) or data.get("device") not in kinds:
         raise MeasurementError(f"{where}: 'device' must be one of {tuple(kinds)}")
     return kinds[data["device"]].from_dict(data, where)
+
+
+def read_instrument_file(path: str | os.PathLike[str]) -> Device:
+    """The instrument of a ``--targets`` file: a device file (``device: <kind>``, read through
+    the registry by :func:`read_device`) or a bare targets file (``targets: [[x, y, z], ...]``,
+    platform frame: tracker targets, :class:`PointsDevice`); anything else is refused with
+    the file and what it lacks."""
+    from gough_pin.measurement.devices import read_targets
+
+    data = read_yaml(path, "instrument", MeasurementError)
+    if isinstance(data, dict) and "device" not in data and "targets" in data:
+        return PointsDevice(read_targets(path))
+    if not isinstance(data, dict) or "device" not in data:
+        raise MeasurementError(
+            f"instrument file {path}: expected 'device: <kind>' with kind one of "
+            f"{DEVICE_KINDS} (e.g. device: ballbar, platform_ball: [x, y, z], stations: "
+            "[[x, y, z], ...]) or a targets file (targets: [[x, y, z], ...], platform frame, "
+            "m)")
+    return read_device(path)

@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -167,6 +168,18 @@ def feasible_path(platform: Platform, poses: FloatArray, steps: int = 20
     return full, PathReport(frames=len(full), via_home=via_home, infeasible_segments=infeasible)
 
 
+def _set_frame_transform(frame: object, transform: FloatArray) -> None:
+    """An animation frame's transform that may carry a scale (``R diag(s)``): meshcat 0.3.2's
+    ``set_transform`` keeps position and rotation only (its quaternion of a scaled matrix is
+    wrong), so the scale goes on its own track, written on every frame (a track with gaps
+    would interpolate across them)."""
+    scale = np.linalg.norm(transform[:3, :3], axis=0)
+    rigid = transform.copy()
+    rigid[:3, :3] = transform[:3, :3] / scale
+    frame.set_transform(rigid)  # type: ignore[attr-defined]
+    frame.set_property("scale", "vector3", scale.tolist())  # type: ignore[attr-defined]
+
+
 class PlatformViewer:
     """A meshcat viewer of one platform (starts its own meshcat server)."""
 
@@ -196,6 +209,14 @@ class PlatformViewer:
         self._model = model
         #: Tracker targets drawn on the platform (platform frame, m), see :meth:`show_targets`.
         self.targets_m: FloatArray | None = None
+        #: Other things riding with the pose (e.g. a ballbar, :mod:`gough_pin.viewer.
+        #: viz_instruments`): name -> (pose -> {node: 4x4 transform, maybe with a scale}),
+        #: applied by :meth:`display` and :meth:`animate`.
+        self.overlays: dict[str, Callable[[FloatArray], dict[str, FloatArray]]] = {}
+        #: Points the camera keeps in view besides the anchors: base frame, and platform
+        #: frame (seen at home and at the shown poses), m.
+        self.framed_base_points_m = np.zeros((0, 3))
+        self.framed_platform_points_m = np.zeros((0, 3))
         self.server: ServerProcess | None = None
         try:
             self.visual_model = native_call(pin.buildGeomFromUrdfString, model, xml,
@@ -290,8 +311,10 @@ class PlatformViewer:
         g = self.platform.geometry
         batch = g.home_pose[None] if poses is None else np.vstack([g.home_pose[None], poses])
         rot = rotation_matrices(batch[:, 3:])
-        tips = batch[:, None, :3] + np.einsum("nij,kj->nki", rot, g.platform_anchors)
-        points = np.vstack([g.base_anchors, tips.reshape(-1, 3)]) @ self.up_rotation[:3, :3].T
+        riding = np.vstack([g.platform_anchors, self.framed_platform_points_m])
+        tips = batch[:, None, :3] + np.einsum("nij,kj->nki", rot, riding)
+        points = np.vstack([g.base_anchors, self.framed_base_points_m, tips.reshape(-1, 3)]
+                           ) @ self.up_rotation[:3, :3].T
         centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
         radius = float(np.linalg.norm(points - centre, axis=1).max())
         self.viewer["/Cameras/default"].set_transform(mt.translation_matrix(centre))
@@ -377,7 +400,7 @@ class PlatformViewer:
             self.viewer["plates/platform"].set_transform(self._plate_transform(batch[0]))
         for leg, transform in enumerate(self._limit_transforms(batch[0])):
             self.viewer[f"limits/leg{leg + 1}"].set_transform(transform)
-        for name, transform in self._target_transforms(batch[0]).items():
+        for name, transform in self._moving_transforms(batch[0]).items():
             self.viewer[name].set_transform(transform)
         self._pose = batch[0]
 
@@ -399,6 +422,13 @@ class PlatformViewer:
         points = pose[:3] + self.targets_m @ rot.T
         return {f"targets/{j + 1}": mt.translation_matrix(point)
                 for j, point in enumerate(points)}
+
+    def _moving_transforms(self, pose: FloatArray) -> dict[str, FloatArray]:
+        """Every node that rides with ``pose``: the targets and the :attr:`overlays`."""
+        transforms = self._target_transforms(pose)
+        for overlay in self.overlays.values():
+            transforms.update(overlay(pose))
+        return transforms
 
     def show_poses(self, poses: ArrayLike, name: str = "chosen", chosen: bool = True,
                    scale: float | None = None) -> None:
@@ -462,6 +492,9 @@ class PlatformViewer:
                     frame[f"limits/leg{leg + 1}"].set_transform(transform)
                 for name, transform in self._target_transforms(pose).items():
                     frame[name].set_transform(transform)
+                for overlay in self.overlays.values():
+                    for name, transform in overlay(pose).items():
+                        _set_frame_transform(frame[name], transform)
                 if self._fitted_plates:
                     frame["plates/platform"].set_transform(self._plate_transform(pose))
         self._frame_camera(path)
