@@ -78,11 +78,12 @@ READ_SCENE = """(paths) => {
 HAS_MESH = """(p) => !!viewer.scene_tree.find(["meshcat", ...p, "<object>"]).object.isMesh"""
 
 
-def _browse(url, paths, shot, seek_s=None, legend=False):
+def _browse(url, paths, shot, seek_s=None, legend=False, hide=None):
     """Open ``url`` in headless Chromium, wait for the first node's mesh, optionally pause
     the animation at ``seek_s``, read ``paths`` from the scene tree (matrices relative to
     the scene root, i.e. the viewer's up rotation times ours; shape sizes; pixel of each
-    node's origin) and save a screenshot; also the legend text and page errors."""
+    node's origin) and save a screenshot (with the node ``hide`` hidden: the same view
+    without it); also the legend text and page errors."""
     pytest.importorskip("playwright")
     from PIL import Image
     from playwright.sync_api import sync_playwright
@@ -109,6 +110,10 @@ def _browse(url, paths, shot, seek_s=None, legend=False):
                               seek_s)
             page.wait_for_timeout(3000)  # textures and a few frames drawn
             scene = page.evaluate(READ_SCENE, paths)
+            if hide is not None:
+                page.evaluate("""(p) => { viewer.scene_tree.find(["meshcat", ...p]).object
+                                          .visible = false; viewer.set_dirty(); }""", hide)
+                page.wait_for_timeout(1000)
             page.screenshot(path=str(shot))
         finally:
             browser.close()
@@ -238,24 +243,43 @@ def test_cli_ballbar_file_animates_with_the_plan(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_pose_device_draws_the_platform_frame(tmp_path):
-    """A pose device file: a triad riding on the platform origin (the scene node's transform
-    is the Pinocchio platform placement at the displayed pose)."""
+    """A pose device file on the small instrument (its platform origin far off the anchors):
+    a triad riding on the platform origin (the scene node's transform is the Pinocchio
+    platform placement at the displayed pose), sized to the platform, in view, and seen: red,
+    and green pixels around where the origin projects, which the same view with the triad
+    hidden does not have."""
     platform = gough_pin.Platform.from_geometry(ANY_HEXAPODS["small_instrument"]())
+    model = _write_geometry(platform, tmp_path)
     pose_file = write_device(PoseDevice(), tmp_path / "pose.device.yaml")
     html = tmp_path / "pose.html"
-    assert main(["view", "--urdf", str(_write_geometry(platform, tmp_path)), "--targets",
-                 str(pose_file), "--no-animate", "--html", str(html)]) == 0
+    assert main(["view", "--urdf", str(model), "--targets", str(pose_file), "--no-animate",
+                 "--html", str(html)]) == 0
     with PlatformViewer(platform) as viewer:
         up = viewer.up_rotation
-    node = ["pose_device", "frame"]
-    _, matrices, _, legend, errors = _browse(html.as_uri(), [["plates", "platform"], node],
-                                             tmp_path / "pose.png", legend=True)
+    nodes = [["pose_device", "frame", "x"], ["pose_device", "frame"]]
+    scene, matrices, pixels, legend, errors = _browse(html.as_uri(), nodes,
+                                                      tmp_path / "pose.png", legend=True)
+    _, _, bare, _, _ = _browse(html.as_uri(), nodes, tmp_path / "pose_hidden.png",
+                               legend=True, hide=["pose_device"])
     data = platform.model.createData()
     pin.framesForwardKinematics(platform.model, data,
                                 platform.configuration(platform.geometry.home_pose))
     expected = up @ data.oMf[platform.platform_frame_id].homogeneous
     assert np.abs(matrices["pose_device/frame"] - expected).max() < 1e-6
     assert "pose device" in legend and errors == []
+    arrow = scene["pose_device/frame/x"]
+    assert arrow["mesh"] and arrow["height"] == pytest.approx(
+        viz_instruments.FRAME_LENGTH * platform.length_scale_m, rel=1e-6)
+    at = scene["pose_device/frame"]["pixel"]
+    assert 0 < at[0] < 800 and 0 < at[1] < 600, f"the platform origin is out of view: {at}"
+    r, g, b = (pixels[..., k] for k in range(3))
+    r0, g0, b0 = (bare[..., k] for k in range(3))
+    for name, mask, mask_bare in (
+            ("x red", (r > 150) & (g < 0.3 * r) & (b < 0.3 * r),
+             (r0 > 150) & (g0 < 0.3 * r0) & (b0 < 0.3 * r0)),
+            ("y green", (g > 120) & (r < 0.5 * g) & (b < 0.5 * g),
+             (g0 > 120) & (r0 < 0.5 * g0) & (b0 < 0.5 * g0))):
+        assert _near(mask, at, 60) > _near(mask_bare, at, 60) + 30, f"no {name} axis drawn"
 
 
 def _write_geometry(platform, tmp_path):

@@ -31,7 +31,9 @@ STATION_COLOR = 0xA0D020
 #: Sizes as fractions of the platform's length scale.
 BALL_RADIUS = 0.04
 BAR_RADIUS = 0.008
-FRAME_LENGTH = 0.15
+FRAME_LENGTH = 0.25
+#: The pose device's triad: x red, y green, z blue.
+FRAME_COLORS = (0xE02020, 0x20B020, 0x2050E0)
 #: Legend entries (colour, text) of what this module draws.
 BALLBAR_LEGEND = (
     ("#00b4d2", "ballbar platform ball and bar"),
@@ -138,10 +140,20 @@ def show_ballbar(viewer: Any, platform_ball_m: ArrayLike, stations_m: ArrayLike,
 
 
 def show_pose_frame(viewer: Any) -> str:
-    """A frame triad (x red, y green, z blue; 15 % of the length scale) on the platform
-    origin, riding with the platform: what a pose device measures.  Returns its node."""
+    """A frame triad on the platform origin, riding with the platform: what a pose device
+    measures.  Three cylinders (x red, y green, z blue; :data:`FRAME_LENGTH` of the length
+    scale, so it is seen at any size), the camera keeping the origin in view.  Returns the
+    triad's node."""
     node = "pose_device/frame"
-    viewer.viewer[node].set_object(mg.triad(FRAME_LENGTH * viewer.scale_m))
+    length, radius = FRAME_LENGTH * viewer.scale_m, BAR_RADIUS * viewer.scale_m
+    viewer.viewer[node].delete()
+    for axis, color in enumerate(FRAME_COLORS):
+        direction = np.eye(3)[axis]
+        arrow = bar_transform(np.zeros(3), length * direction)
+        arrow[:3, 1] /= length  # the cylinder below has the arrow's length already
+        viewer.viewer[f"{node}/{'xyz'[axis]}"].set_object(
+            mg.Cylinder(length, radius), mg.MeshLambertMaterial(color=color))
+        viewer.viewer[f"{node}/{'xyz'[axis]}"].set_transform(arrow)
 
     def transforms(pose: FloatArray) -> dict[str, FloatArray]:
         transform = np.eye(4)
@@ -150,6 +162,9 @@ def show_pose_frame(viewer: Any) -> str:
         return {node: transform}
 
     viewer.overlays["pose_device"] = transforms
+    viewer.framed_platform_points_m = np.vstack([viewer.framed_platform_points_m,
+                                                 np.zeros((1, 3))])
+    viewer._frame_camera()
     viewer.display(getattr(viewer, "_pose", viewer.platform.geometry.home_pose))
     return node
 
