@@ -213,6 +213,8 @@ class PlatformViewer:
         #: viz_instruments`): name -> (pose -> {node: 4x4 transform, maybe with a scale}),
         #: applied by :meth:`display` and :meth:`animate`.
         self.overlays: dict[str, Callable[[FloatArray], dict[str, FloatArray]]] = {}
+        #: Their legend entries (colour, text), added to the page's legend.
+        self.overlay_legend: list[tuple[str, str]] = []
         #: Points the camera keeps in view besides the anchors: base frame, and platform
         #: frame (seen at home and at the shown poses), m.
         self.framed_base_points_m = np.zeros((0, 3))

@@ -201,11 +201,9 @@ def annotate(viewer: Any, *, plan: bool, candidates: bool, nominal: Geometry | N
     shown = {"chosen": plan, "candidate": candidates, "leg at": True,
              "tracker": viewer.targets_m is not None, "nominal": nominal is not None,
              "scale": True}
-    from gough_pin.viewer.viz_instruments import instrument_legend
-
     return tuple(entry for entry in LEGEND
                  if next(v for k, v in shown.items() if entry[1].startswith(k))
-                 ) + instrument_legend(viewer)
+                 ) + tuple(getattr(viewer, "overlay_legend", ()))
 
 
 def save_html(viewer: Any, path: str, entries: tuple[tuple[str, str], ...] = LEGEND) -> None:

@@ -132,6 +132,7 @@ def show_ballbar(viewer: Any, platform_ball_m: ArrayLike, stations_m: ArrayLike,
             mg.Cylinder(1.0, BAR_RADIUS * scale), mg.MeshLambertMaterial(color=BAR_COLOR))
     viewer.ballbar = scene
     viewer.overlays["ballbar"] = scene.transforms
+    _add_legend(viewer, BALLBAR_LEGEND)
     viewer.framed_base_points_m = np.vstack([viewer.framed_base_points_m, stations])
     viewer.framed_platform_points_m = np.vstack([viewer.framed_platform_points_m, ball[None]])
     viewer._frame_camera()
@@ -162,6 +163,7 @@ def show_pose_frame(viewer: Any) -> str:
         return {node: transform}
 
     viewer.overlays["pose_device"] = transforms
+    _add_legend(viewer, POSE_FRAME_LEGEND)
     viewer.framed_platform_points_m = np.vstack([viewer.framed_platform_points_m,
                                                  np.zeros((1, 3))])
     viewer._frame_camera()
@@ -169,7 +171,9 @@ def show_pose_frame(viewer: Any) -> str:
     return node
 
 
-def instrument_legend(viewer: Any) -> tuple[tuple[str, str], ...]:
-    """The legend entries of the instruments drawn on ``viewer`` (none: ``()``)."""
-    return ((BALLBAR_LEGEND if getattr(viewer, "ballbar", None) is not None else ())
-            + (POSE_FRAME_LEGEND if "pose_device" in viewer.overlays else ()))
+
+def _add_legend(viewer: Any, entries: tuple[tuple[str, str], ...]) -> None:
+    """Add ``entries`` to the viewer's overlay legend once (what the page's legend lists)."""
+    for entry in entries:
+        if entry not in viewer.overlay_legend:
+            viewer.overlay_legend.append(entry)
