@@ -364,3 +364,30 @@ def test_the_scene_transforms_are_the_ballbar_geometry():
             rigid = bar[:3, :3] / np.linalg.norm(bar[:3, :3], axis=0)
             assert np.abs(rigid.T @ rigid - np.eye(3)).max() < 1e-12
             assert np.linalg.det(rigid) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("kind", ["points", "ballbar", "pose", "bare targets"])
+def test_every_registry_instrument_file_is_viewed(kind, tmp_path, capsys):
+    """A device file of each instrument of the registry (as ``calibrate`` writes them, with
+    encoder gains) and a bare targets file: ``view --targets`` draws it and the page's legend
+    says what it drew (only that)."""
+    from gough_pin.measurement.devices import PointsDevice
+
+    geometry = gough_pin.load_platform().geometry
+    ballbar = _ballbar_for(geometry)
+    path = tmp_path / f"{kind.replace(' ', '_')}.yaml"
+    if kind == "bare targets":
+        path.write_text("targets: [[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03]]\n")
+    else:
+        device = {"points": PointsDevice(np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03]])),
+                  "ballbar": ballbar, "pose": PoseDevice()}[kind]
+        write_device(device, path, encoder_gains=np.full(6, 1e-5))
+    html = tmp_path / "view.html"
+    assert main(["view", "--targets", str(path), "--no-animate", "--html", str(html)]) == 0
+    page = html.read_text()
+    start = page.index('id="gough-pin-legend"')
+    legend = page[start:page.index("</div></div>", start)]
+    drawn = {"tracker targets": kind in ("points", "bare targets"),
+             "ballbar platform ball": kind == "ballbar", "pose device": kind == "pose"}
+    for text, expected in drawn.items():
+        assert (text in legend) == expected, (text, legend)
