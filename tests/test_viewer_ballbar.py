@@ -391,3 +391,25 @@ def test_every_registry_instrument_file_is_viewed(kind, tmp_path, capsys):
              "ballbar platform ball": kind == "ballbar", "pose device": kind == "pose"}
     for text, expected in drawn.items():
         assert (text in legend) == expected, (text, legend)
+
+
+def test_bar_transform_maps_the_unit_cylinder_onto_any_segment():
+    """Random segments and the hard ones (along each axis, either way; almost vertical;
+    tiny and huge): the unit cylinder's end centres (0, +-1/2, 0) land on the segment's ends
+    and its cross-section stays a unit circle (only the axis is scaled)."""
+    from gough_pin.viewer.viz_instruments import bar_transform
+
+    rng = np.random.default_rng(5)
+    directions = [*np.eye(3), *-np.eye(3), [1e-9, 0.0, 1.0], [0.0, -1e-7, -1.0],
+                  *rng.normal(size=(200, 3))]
+    for direction in directions:
+        for length in (1e-6, 0.3, 40.0):
+            start = rng.uniform(-2, 2, 3)
+            stop = start + length * np.asarray(direction) / np.linalg.norm(direction)
+            transform = bar_transform(start, stop)
+            ends = transform @ np.array([[0, -0.5, 0, 1], [0, 0.5, 0, 1]]).T
+            assert np.abs(ends[:3, 0] - start).max() < 1e-9 * max(1, length)
+            assert np.abs(ends[:3, 1] - stop).max() < 1e-9 * max(1, length)
+            cross = transform[:3, [0, 2]]
+            assert np.abs(cross.T @ cross - np.eye(2)).max() < 1e-12
+            assert abs(cross[:, 0] @ transform[:3, 1]) < 1e-9 * length
