@@ -342,6 +342,9 @@ def test_bar_station_is_checked_against_the_file(tmp_path, capsys):
     assert main(["view", "--targets", str(targets), "--bar-station", "1", "--html",
                  str(tmp_path / "v.html")]) == 2
     assert "--bar-station is for a ballbar file" in capsys.readouterr().err
+    assert main(["view", "--bar-station", "1", "--html", str(tmp_path / "v.html")]) == 2
+    assert "--bar-station needs --targets" in capsys.readouterr().err
+    assert not (tmp_path / "v.html").exists()
 
 
 def test_the_scene_transforms_are_the_ballbar_geometry():

@@ -39,7 +39,8 @@ def add_parser(add: Callable[..., argparse.ArgumentParser]) -> argparse.Argument
                       "(targets: [[x, y, z], ...], platform frame, m: tracker targets) or any "
                       "device file (device: points | ballbar | pose): a ballbar's platform "
                       "ball, table balls and bar, a pose device's platform frame")
-    view.add_argument("--bar-station", type=integer(1, 10**6), help="ballbar: draw the bar "
+    view.add_argument("--bar-station", type=integer(1, 10**6), metavar="K",
+                      help="ballbar: draw the bar "
                       "to this station only (1-based; default: a bar to every station)")
     view.add_argument("--workspace", action="store_true", help="draw the workspace hull")
     view.add_argument("--nominal", help="also draw this model's legs (e.g. the drawing, when "
@@ -93,6 +94,10 @@ def _view(args: argparse.Namespace) -> int:
     poses, payload = read_plan(args.plan) if args.plan else (None, {})
     if poses is not None:
         check_plan_fits(platform, poses, payload, args.plan)
+    if args.bar_station is not None and not args.targets:
+        from gough_pin.errors import MeasurementError
+
+        raise MeasurementError("--bar-station needs --targets B.yaml (a ballbar file)")
     instrument = _instrument_of(args) if args.targets else None
     nominal = None if args.nominal is None else gough_pin.load_platform(args.nominal).geometry
     with PlatformViewer(platform, host=args.host, port=args.port) as viewer:
