@@ -14,7 +14,7 @@ of the platform's length scale.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import meshcat.geometry as mg
 import meshcat.transformations as mt
@@ -39,7 +39,7 @@ BALLBAR_LEGEND = (
     ("#00b4d2", "ballbar platform ball and bar"),
     ("#a0d020", "ballbar table balls (stations) C1, C2, ..."),
 )
-POSE_FRAME_LEGEND = (("#ff0000", "pose device: measured platform frame (x red, y green, "
+POSE_FRAME_LEGEND = (("#e02020", "pose device: measured platform frame (x red, y green, "
                                  "z blue)"),)
 
 
@@ -53,7 +53,7 @@ class BallbarScene:
     stations_m: FloatArray
     bar_stations: tuple[int, ...]
 
-    ball_node = "ballbar/platform_ball"
+    ball_node: ClassVar[str] = "ballbar/platform_ball"
 
     @staticmethod
     def station_node(station: int) -> str:
