@@ -202,7 +202,8 @@ def annotate(viewer: Any, *, plan: bool, candidates: bool, nominal: Geometry | N
              "tracker": viewer.targets_m is not None, "nominal": nominal is not None,
              "scale": True}
     return tuple(entry for entry in LEGEND
-                 if next(v for k, v in shown.items() if entry[1].startswith(k)))
+                 if next(v for k, v in shown.items() if entry[1].startswith(k))
+                 ) + tuple(getattr(viewer, "overlay_legend", ()))
 
 
 def save_html(viewer: Any, path: str, entries: tuple[tuple[str, str], ...] = LEGEND) -> None:
