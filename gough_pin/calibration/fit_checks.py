@@ -31,7 +31,28 @@ at all but the prior pins (the forward method's gauge: moving the base frame aga
 tracker) are unknowns too, with no data Jacobian, and the prior residual is taken at the point
 of the gauge orbit nearest the drawing, as the full MAP would.  Both are evaluated with the
 Jacobian at the fitted point.  Without a prior, :math:`q = 0` and :math:`\nu = m - p`.  A fit
-with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.  Unknowns whose estimate
+with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.
+
+**Which part is off** (the total test decides, the parts say why).  With :math:`M = I - H`
+in blocks (data rows :math:`d`, prior rows :math:`P`), the residuals are :math:`r_d =
+M_{dd}e_d + M_{dP}e_P` and :math:`r_P = M_{Pd}e_d + M_{PP}e_P`.  When the real data noise is
+:math:`a` times the stated one and the real spread of the truth about the drawing :math:`c`
+times the prior std (:math:`e_d \sim N(0, a^2I)`, :math:`e_P \sim N(0, c^2I)`),
+
+.. math::  E\,\chi^2_d = a^2\lVert M_{dd}\rVert_F^2 + c^2\lVert M_{dP}\rVert_F^2, \qquad
+           E\,\chi^2_P = a^2\lVert M_{Pd}\rVert_F^2 + c^2\lVert M_{PP}\rVert_F^2,
+
+and at :math:`a = c = 1` (:math:`M^2 = M`) :math:`E\,\chi^2_d = m - \mathrm{tr}\,H_{dd}`,
+:math:`E\,\chi^2_P = q - \mathrm{tr}\,H_{PP}`.  The two observed parts give
+:math:`\hat a^2, \hat c^2` (this 2x2 system, non-negative least squares).  Each part is a
+Gaussian quadratic form, :math:`\chi^2_d = r_d^Tr_d` with :math:`\mathrm{Cov}\,r_d = C_d =
+a^2M_{dd}^2 + c^2M_{dP}M_{Pd}` (:math:`C_P` alike); its tails are those of a scaled
+:math:`g\chi^2_h` with the same mean :math:`\mathrm{tr}\,C` and variance
+:math:`2\,\mathrm{tr}\,C^2` (Satterthwaite, an approximation), evaluated with the *other*
+part's scale at its estimate: the data part is tested at :math:`a = 1, c = \hat c`, the prior
+part at :math:`a = \hat a, c = 1`.  A part whose tail in the direction the total went is below
+:data:`SIGNIFICANCE` is the one off (the part with the smaller tail when neither is): the data
+noisier or less noisy than stated, or the prior tighter or looser than the data show.  Unknowns whose estimate
 moved more than :data:`PRIOR_SIGMAS` prior standard deviations from the drawing are named:
 the drawing or the data is wrong.
 
@@ -119,12 +140,104 @@ class LinearizedFit:
 
 
 @dataclass(frozen=True)
+class ChiSquarePart:
+    r"""One part of :math:`\chi^2` (the data's or the prior's) against the model (module
+    docstring, "Which part is off").
+
+    Attributes:
+        name: ``"data"`` or ``"prior"``.
+        chi2: the observed part.
+        expected: its mean when the noise and the prior are right (:math:`m -
+            \mathrm{tr}\,H_{dd}` or :math:`q - \mathrm{tr}\,H_{PP}`).
+        std: its standard deviation then (:math:`\sqrt{2\,\mathrm{tr}\,C^2}`).
+        scale2: the estimated variance scale, :math:`\hat a^2` (real over stated data noise,
+            squared) or :math:`\hat c^2` (real spread of the truth over the prior std,
+            squared).
+        p_high, p_low: :math:`P(\ge)` and :math:`P(\le)` of the part, the other part's
+            scale at its estimate (Satterthwaite's scaled chi-square).
+    """
+
+    name: str
+    chi2: float
+    expected: float
+    std: float
+    scale2: float
+    p_high: float
+    p_low: float
+
+    @property
+    def ratio(self) -> float:
+        """Observed over expected."""
+        return self.chi2 / self.expected if self.expected > 0 else float("nan")
+
+    def as_dict(self) -> dict[str, Any]:
+        return {f"chi2_{self.name}_expected": self.expected,
+                f"chi2_{self.name}_std": self.std,
+                f"{self.name}_scale": float(np.sqrt(self.scale2)),
+                f"chi2_{self.name}_p_high": self.p_high,
+                f"chi2_{self.name}_p_low": self.p_low}
+
+    def __str__(self) -> str:
+        return f"{self.name} part {self.chi2:.4g} against {self.expected:.4g} expected"
+
+
+def _scaled_chi_square_tails(value: float, mean: float, square_trace: float
+                             ) -> tuple[float, float]:
+    """``(P(X >= value), P(X <= value))`` for a Gaussian quadratic form of mean ``mean =
+    tr C`` and ``tr C^2 = square_trace``, as Satterthwaite's :math:`g\chi^2_h`."""
+    if mean <= 0 or square_trace <= 0:
+        return 1.0, 1.0
+    scale, dof = square_trace / mean, mean**2 / square_trace
+    return float(chi_square.sf(value / scale, dof)), float(chi_square.cdf(value / scale, dof))
+
+
+def chi_square_parts(lin: LinearizedFit, used: np.ndarray, inverse: FloatArray
+                     ) -> tuple[ChiSquarePart, ChiSquarePart | None]:
+    """The data and prior parts of :math:`\chi^2` against their distributions (module
+    docstring, "Which part is off"); ``inverse``: :math:`N^+` of the groups ``used``; the
+    prior part is ``None`` without a prior."""
+    used = np.asarray(used, dtype=bool)
+    data_rows = lin.jacobian[used].reshape(-1, lin.jacobian.shape[2])
+    data_residual = lin.residual[used].reshape(-1)
+    m, q = data_rows.shape[0], lin.prior_residual.size
+    stacked = np.vstack([data_rows, lin.prior_jacobian])
+    projector = np.eye(m + q) - stacked @ inverse @ stacked.T  # M = I - H
+    m_dd, m_dp, m_pp = projector[:m, :m], projector[:m, m:], projector[m:, m:]
+    chi2_d = float(data_residual @ data_residual)
+    chi2_p = float(lin.prior_residual @ lin.prior_residual)
+    a_dd, a_dp, a_pp = (float(np.sum(block**2)) for block in (m_dd, m_dp, m_pp))
+    if q:
+        from scipy.optimize import nnls
+
+        scales, _ = nnls(np.array([[a_dd, a_dp], [a_dp, a_pp]]), np.array([chi2_d, chi2_p]))
+        a2, c2 = float(scales[0]), float(scales[1])
+    else:
+        a2, c2 = chi2_d / a_dd if a_dd > 0 else 1.0, 1.0
+
+    def part(name: str, value: float, own: FloatArray, cross: FloatArray,
+             cross_scale2: float, own_scale2: float) -> ChiSquarePart:
+        own2, cross2 = own @ own, cross @ cross.T
+        expected = float(np.trace(own2) + np.trace(cross2))  # = tr M_xx at a = c = 1
+        std = float(np.sqrt(2.0 * np.sum((own2 + cross2) ** 2)))
+        covariance = own2 + cross_scale2 * cross2  # the other part's scale at its estimate
+        high, low = _scaled_chi_square_tails(value, float(np.trace(covariance)),
+                                             float(np.sum(covariance**2)))
+        return ChiSquarePart(name, value, expected, std, own_scale2, high, low)
+
+    data = part("data", chi2_d, m_dd, m_dp, c2, a2)
+    prior = part("prior", chi2_p, m_pp, m_dp.T, a2, c2) if q else None
+    return data, prior
+
+
+@dataclass(frozen=True)
 class GoodnessOfFit:
     """The chi-square test of a fit (module docstring).
 
     Attributes:
         chi2: data plus prior chi-square.
         chi2_data, chi2_prior: its two parts.
+        data, prior: the two parts against their own distributions (:class:`ChiSquarePart`;
+            ``prior`` is ``None`` without a prior).
         dof: :math:`m + q - p`.
         effective_parameters: :math:`\\mathrm{tr}\\,H_{dd}`, what the data determine.
         prior_parameters: :math:`\\mathrm{tr}\\,H_{PP}`, what the prior determines.
@@ -143,10 +256,24 @@ class GoodnessOfFit:
     rows: int
     prior_rows: int
     p_value: float
+    data: ChiSquarePart | None = None
+    prior: ChiSquarePart | None = None
 
     @property
     def poor(self) -> bool:
         return self.p_value < SIGNIFICANCE
+
+    def off_parts(self, direction: str) -> list[ChiSquarePart]:
+        """The parts off in ``direction`` (``"high"``: chi2 too large, ``"low"``: too small):
+        those whose own tail is below :data:`SIGNIFICANCE`, else the one with the smaller
+        tail (module docstring)."""
+        parts = [part for part in (self.data, self.prior) if part is not None and
+                 part.expected > 0]
+        if not parts:
+            return []
+        tail = {"high": lambda part: part.p_high, "low": lambda part: part.p_low}[direction]
+        off = [part for part in parts if tail(part) < SIGNIFICANCE]
+        return off or [min(parts, key=tail)]
 
     def as_dict(self) -> dict[str, Any]:
         return {"chi2": self.chi2, "chi2_data": self.chi2_data, "chi2_prior": self.chi2_prior,
@@ -154,7 +281,9 @@ class GoodnessOfFit:
                 "p_value": self.p_value, "effective_parameters": self.effective_parameters,
                 "prior_parameters": self.prior_parameters, "rank": self.rank,
                 "data_rows": self.rows, "prior_rows": self.prior_rows,
-                "significance": SIGNIFICANCE}
+                "significance": SIGNIFICANCE,
+                **({} if self.data is None else self.data.as_dict()),
+                **({} if self.prior is None else self.prior.as_dict())}
 
 
 @dataclass(frozen=True)
@@ -272,8 +401,9 @@ def goodness_of_fit(lin: LinearizedFit, used: np.ndarray) -> GoodnessOfFit:
     dof = float(rows + q - rank)
     chi2 = chi2_data + chi2_prior
     p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
+    data, prior = chi_square_parts(lin, weights > 0, inverse) if rows else (None, None)
     return GoodnessOfFit(chi2, chi2_data, chi2_prior, dof, effective, prior_part, rank, rows,
-                         q, p_value)
+                         q, p_value, data, prior)
 
 
 @lru_cache(maxsize=256)

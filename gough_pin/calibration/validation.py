@@ -10,7 +10,11 @@ the same, :func:`validated_forward_identify`):
   :mod:`~gough_pin.calibration.fit_checks`); :math:`p <`
   :data:`~gough_pin.calibration.fit_checks.SIGNIFICANCE` is a poor fit: residuals far above
   the noise model (angles in degrees under radian headers, another platform's file, noise
-  figures that are not the instrument's).
+  figures that are not the instrument's).  The test is on the total; its message says which
+  part is off (:func:`part_diagnosis`): the data part (whitened data residuals, expected
+  :math:`m - \mathrm{tr}\,H_{dd}`) says whether the data are noisier or less noisy than the
+  stated noise, the prior part (expected :math:`q - \mathrm{tr}\,H_{PP}`) whether the prior
+  is tighter or looser than the data show.
 * **Outliers by pose**: a pose (its six leg equations, correlated by the pose noise) is one
   observation group; a robust fit, then Baarda's data snooping on the groups' leverage- and
   correlation-corrected statistics, removes whole poses and reports each by its row (file
@@ -35,6 +39,7 @@ from gough_pin.calibration.fit_checks import (
     PRIOR_SIGMAS,
     SIGNIFICANCE,
     FitChecks,
+    GoodnessOfFit,
     LinearizedFit,
     describe_groups,
     validate_fit,
@@ -163,6 +168,8 @@ class FitValidation:
         lines = [f"goodness of fit: chi2 {self.chi2:.4g} for {self.dof:.1f} degrees of freedom "
                  f"(ratio {self.chi2 / max(self.dof, 1e-300):.3g}, p = {self.p_value:.3g}"
                  f"{effective})" + (": POOR" if self.poor else "")]
+        if self.checks is not None and part_figures(self.checks.fit):
+            lines.append(f"  chi2 {part_figures(self.checks.fit)}")
         if self.dropped:
             listed = ", ".join(f"{where} {row_line(r, first_line)}" for r in self.dropped)
             lines.append(f"outlier poses removed: {listed}")
@@ -251,7 +258,13 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 "the misfit); remeasure them, or remove the wrong one")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
-    text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof)
+    off = [part.name for part in checks.fit.off_parts("high")] if checks.fit.poor else []
+    if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
+        text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
+    else:
+        text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof)
+        if off:
+            text += "; " + part_diagnosis(checks.fit, "high")
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
@@ -345,15 +358,69 @@ def lower_tail_p(chi2: float, dof: float) -> float:
     return float(chi_square.cdf(chi2, dof)) if dof > 0 else 1.0
 
 
-def too_good_warning(chi2: float, dof: float) -> str | None:
+def part_figures(fit: GoodnessOfFit) -> str:
+    """``"data part 30.9 (expected 41.2 +- 9.1), prior part 2.01 (expected 38.8 +- 8.8)"``:
+    each part of chi2 against its mean and std when the noise and the prior are right
+    (empty when the fit has no split)."""
+    parts = [part for part in (fit.data, fit.prior) if part is not None]
+    return ", ".join(f"{part.name} part {part.chi2:.4g} (expected {part.expected:.4g} +- "
+                     f"{part.std:.2g})" for part in parts)
+
+
+def part_diagnosis(fit: GoodnessOfFit, direction: str) -> str:
+    """Which part of chi2 is off when the total went ``direction`` (``"high"``: a poor fit,
+    ``"low"``: too good), in words, with the figures and what to do (module docstring)."""
+    sentences = []
+    for part in fit.off_parts(direction):
+        scale = np.sqrt(part.scale2)
+        figures = f"its part of chi2 is {part.chi2:.4g} against {part.expected:.4g} expected"
+        if part.name == "data" and direction == "high":
+            sentences.append(
+                f"the data are noisier than the stated noise: {figures} (about {scale:.3g}x "
+                "the stated noise): the noise figures (--position-noise, --angle-noise-deg, "
+                "--reading-noise, --distribution) are below the instrument's, or the model "
+                "misses an error")
+        elif part.name == "data":
+            sentences.append(
+                f"the data are far less noisy than the stated noise: {figures} (about "
+                f"{scale:.3g}x the stated noise): --position-noise, --angle-noise-deg, "
+                "--reading-noise, --distribution are too pessimistic, so the reported std are "
+                "inflated and a prior weighs too much; give the instrument's real figures")
+        elif direction == "high":
+            sentences.append(
+                f"the prior is tighter than the data show: {figures}: the parameters spread "
+                f"about {scale:.3g}x the prior std about the drawing; give a --prior-std closer to "
+                f"the real tolerance (about {scale:.3g}x the current one), or the drawing is "
+                "not this platform's")
+        else:
+            sentences.append(
+                f"the prior is looser than the data show: {figures}: the parameters spread "
+                f"only about {scale:.3g}x the prior std about the drawing (the platform is built "
+                "closer to the drawing than the prior says); a --prior-std closer to the real "
+                f"tolerance (about {scale:.3g}x the current one) weighs the drawing right")
+    others = [part for part in (fit.data, fit.prior) if part is not None and
+              part.name not in {off.name for off in fit.off_parts(direction)}]
+    for part in others:
+        what = "the data noise" if part.name == "data" else "the prior"
+        sentences.append(f"{what} fits ({part})")
+    return "; ".join(sentences)
+
+
+def too_good_warning(chi2: float, dof: float, fit: GoodnessOfFit | None = None
+                     ) -> str | None:
     r"""A warning when :math:`P(\chi^2_\nu \le \chi^2) <` :data:`TOO_GOOD_P_VALUE`: the
     residuals are :math:`\sqrt{\chi^2/\nu}` times the noise model, far below it.  The noise
     figures are then too pessimistic: the reported standard deviations are inflated by about
     :math:`1/\sqrt{\chi^2/\nu}`, and with a prior the fit leans on the drawing more than the
-    data warrant.  ``None`` when the fit is not too good."""
+    data warrant.  With the split ``fit`` the warning names the part that is low: the data
+    (noise too pessimistic) or the prior (looser than the data show, the data noise as
+    stated).  ``None`` when the fit is not too good."""
     p_lower = lower_tail_p(chi2, dof)
     if p_lower >= TOO_GOOD_P_VALUE:
         return None
+    if fit is not None and fit.data is not None:
+        return (f"chi2 is far below its degrees of freedom (chi2/dof {chi2 / dof:.3g}, "
+                f"lower-tail p = {p_lower:.2g}): {part_diagnosis(fit, 'low')}")
     scale = np.sqrt(chi2 / dof)
     return (f"the residuals are {scale:.3g}x the noise model (chi2/dof {chi2 / dof:.3g}, "
             f"lower-tail p = {p_lower:.2g}): the data are far less noisy than the stated noise "

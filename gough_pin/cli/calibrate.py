@@ -131,7 +131,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         report["warnings"].append(f"poor fit accepted: {validation.diagnosis}")
     from gough_pin.calibration.validation import too_good_warning
 
-    too_good = too_good_warning(validation.chi2, validation.dof)
+    too_good = too_good_warning(validation.chi2, validation.dof,
+                                None if validation.checks is None else validation.checks.fit)
     if too_good:
         report["warnings"].append(too_good)
     if validation.dropped:

@@ -157,7 +157,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     check_device_data(fit, readings[fit_rows], platform, prior is None, args.measurements,
                       labels=device.take(fit_rows).row_labels)
     warnings = []
-    too_good = too_good_warning(gof.chi2, gof.dof)
+    too_good = too_good_warning(gof.chi2, gof.dof, gof)
     if too_good:
         warnings.append(too_good)
     used = len(fit_rows) - len(checks.removed)
@@ -168,6 +168,10 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
              f"{gof.chi2:.4g} for {gof.dof:.1f} degrees of freedom (data and prior; "
              f"{gof.effective_parameters:.1f} effective parameters, p = {p_value:.2g}), "
              f"{fit.iterations} iterations"]
+    from gough_pin.calibration.validation import part_figures
+
+    if part_figures(gof):
+        lines.append(f"  chi2 {part_figures(gof)}")
     if checks.removed:
         listed = ", ".join(f"line {row_line(g, first_line)}" for g in checks.removed)
         lines.append(f"outlier {device.record_noun}s removed: {listed}")
