@@ -155,6 +155,9 @@ class ChiSquarePart:
             squared).
         p_high, p_low: :math:`P(\ge)` and :math:`P(\le)` of the part, the other part's
             scale at its estimate (Satterthwaite's scaled chi-square).
+        from_data, from_prior: the weights of the two scales in its mean,
+            :math:`\lVert M_{xd}\rVert_F^2` and :math:`\lVert M_{xP}\rVert_F^2`
+            (:meth:`expected_at`).
     """
 
     name: str
@@ -164,6 +167,13 @@ class ChiSquarePart:
     scale2: float
     p_high: float
     p_low: float
+    from_data: float
+    from_prior: float
+
+    def expected_at(self, data_scale2: float, prior_scale2: float) -> float:
+        """The part's mean when the real data noise is ``sqrt(data_scale2)`` times the stated
+        one and the truth spreads ``sqrt(prior_scale2)`` prior std about the drawing."""
+        return data_scale2 * self.from_data + prior_scale2 * self.from_prior
 
     @property
     def ratio(self) -> float:
@@ -183,7 +193,7 @@ class ChiSquarePart:
 
 def _scaled_chi_square_tails(value: float, mean: float, square_trace: float
                              ) -> tuple[float, float]:
-    """``(P(X >= value), P(X <= value))`` for a Gaussian quadratic form of mean ``mean =
+    r"""``(P(X >= value), P(X <= value))`` for a Gaussian quadratic form of mean ``mean =
     tr C`` and ``tr C^2 = square_trace``, as Satterthwaite's :math:`g\chi^2_h`."""
     if mean <= 0 or square_trace <= 0:
         return 1.0, 1.0
@@ -193,7 +203,7 @@ def _scaled_chi_square_tails(value: float, mean: float, square_trace: float
 
 def chi_square_parts(lin: LinearizedFit, used: np.ndarray, inverse: FloatArray
                      ) -> tuple[ChiSquarePart, ChiSquarePart | None]:
-    """The data and prior parts of :math:`\chi^2` against their distributions (module
+    r"""The data and prior parts of :math:`\chi^2` against their distributions (module
     docstring, "Which part is off"); ``inverse``: :math:`N^+` of the groups ``used``; the
     prior part is ``None`` without a prior."""
     used = np.asarray(used, dtype=bool)
@@ -215,17 +225,19 @@ def chi_square_parts(lin: LinearizedFit, used: np.ndarray, inverse: FloatArray
         a2, c2 = chi2_d / a_dd if a_dd > 0 else 1.0, 1.0
 
     def part(name: str, value: float, own: FloatArray, cross: FloatArray,
-             cross_scale2: float, own_scale2: float) -> ChiSquarePart:
+             cross_scale2: float, own_scale2: float, data_first: bool) -> ChiSquarePart:
         own2, cross2 = own @ own, cross @ cross.T
-        expected = float(np.trace(own2) + np.trace(cross2))  # = tr M_xx at a = c = 1
+        own_weight, cross_weight = float(np.trace(own2)), float(np.trace(cross2))
+        expected = own_weight + cross_weight  # = tr M_xx at a = c = 1
         std = float(np.sqrt(2.0 * np.sum((own2 + cross2) ** 2)))
         covariance = own2 + cross_scale2 * cross2  # the other part's scale at its estimate
         high, low = _scaled_chi_square_tails(value, float(np.trace(covariance)),
                                              float(np.sum(covariance**2)))
-        return ChiSquarePart(name, value, expected, std, own_scale2, high, low)
+        weights = (own_weight, cross_weight) if data_first else (cross_weight, own_weight)
+        return ChiSquarePart(name, value, expected, std, own_scale2, high, low, *weights)
 
-    data = part("data", chi2_d, m_dd, m_dp, c2, a2)
-    prior = part("prior", chi2_p, m_pp, m_dp.T, a2, c2) if q else None
+    data = part("data", chi2_d, m_dd, m_dp, c2, a2, True)
+    prior = part("prior", chi2_p, m_pp, m_dp.T, a2, c2, False) if q else None
     return data, prior
 
 

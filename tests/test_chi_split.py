@@ -1,0 +1,224 @@
+"""The goodness of fit split into its data part and its prior part (gough_pin.calibration.
+fit_checks.chi_square_parts): the expected value of each part, derived for the linearised MAP,
+against the Monte Carlo mean of many seeded nonlinear fits (truth drawn from the prior, from a
+prior 5x too loose and 2x too tight, data noise as stated and 3x it); the part the message
+blames against the part that was made wrong; and the reviewer's scenario (a simulated spread
+5x below the drawing's tolerance was reported as "data far less noisy than the stated noise")
+through the CLI, on the bundled platform and on another one."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from hexapods import geometry_file, telescope
+
+import gough_pin
+from gough_pin.calibration.fit_checks import goodness_of_fit
+from gough_pin.calibration.identification import identify_batch
+from gough_pin.calibration.validation import inverse_linearization, validated_identify
+from gough_pin.cli import main
+from gough_pin.design.planner import plan
+from gough_pin.kinematics import closed_form
+from gough_pin.kinematics.geometry import Geometry
+from gough_pin.measurement.prior import default_perturbation, default_prior_std
+from gough_pin.measurement.simulation import NoiseModel
+
+GAUSSIAN = NoiseModel(distribution="gaussian")
+TRIALS = 150
+
+
+def _platform(name: str) -> gough_pin.Platform:
+    if name == "default":
+        return gough_pin.load_platform()
+    return gough_pin.Platform.from_geometry(telescope())
+
+
+@pytest.fixture(scope="module", params=["default", "telescope"])
+def rig(request):
+    platform = _platform(request.param)
+    return platform, plan(platform, 18).poses, default_prior_std(platform.geometry)
+
+
+def _experiments(platform, poses, prior, noise_scale: float, spread_scale: float, seed: int):
+    """``TRIALS`` seeded experiments: the truth drawn about the drawing with
+    ``spread_scale`` x the prior std, gaussian noise ``noise_scale`` x the stated noise."""
+    g = platform.geometry
+    rng = np.random.default_rng(seed)
+    true = g.parameter_vector()[None] + rng.normal(0.0, 1.0, (TRIALS, 42)) * prior * spread_scale
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    true_poses, residual = closed_form.forward_kinematics_many(true, commanded, poses,
+                                                               g.length_scale_m)
+    assert residual.max() < 1e-9
+    std = noise_scale * np.sqrt(GAUSSIAN.variances())
+    measured = true_poses + rng.normal(0.0, 1.0, true_poses.shape) * std[:6]
+    readings = commanded[None] + rng.normal(0.0, 1.0, true_poses.shape) * std[6]
+    return measured, readings
+
+
+_FITS: dict = {}
+
+
+def _fits(rig, noise_scale: float, spread_scale: float) -> list:
+    """The goodness of fit of the seeded experiments' MAP fits (computed once per case)."""
+    platform, poses, prior = rig
+    key = (platform.geometry.length_scale_m, len(poses), noise_scale, spread_scale)
+    if key not in _FITS:
+        measured, readings = _experiments(platform, poses, prior, noise_scale, spread_scale,
+                                          seed=int(10 * noise_scale + 100 * spread_scale))
+        estimates, _ = identify_batch(platform.geometry, measured, readings, GAUSSIAN, prior)
+        used = np.ones(len(poses), dtype=bool)
+        _FITS[key] = [goodness_of_fit(inverse_linearization(
+            platform.geometry, measured[k], readings[k], GAUSSIAN, prior, estimates[k]), used)
+            for k in range(len(measured))]
+    return _FITS[key]
+
+
+#: (real noise / stated noise, real spread of the truth / prior std)
+CASES = [(1.0, 1.0), (1.0, 0.2), (1.0, 2.0), (3.0, 1.0)]
+
+
+@pytest.mark.parametrize("noise_scale,spread_scale", CASES)
+def test_expected_parts_match_the_monte_carlo_means(rig, noise_scale, spread_scale):
+    """E chi2_d = a^2 |M_dd|^2 + c^2 |M_dP|^2 (and the prior part alike), at a = c = 1
+    m - tr H_dd and q - tr H_PP: each within 4 standard errors of the mean of 150 seeded
+    nonlinear MAP fits; the scale estimates (the 2x2 system) recover a^2 and c^2 on average."""
+    fits = _fits(rig, noise_scale, spread_scale)
+    a2, c2 = noise_scale**2, spread_scale**2
+    for name in ("data", "prior"):
+        parts = [getattr(fit, name) for fit in fits]
+        observed = np.array([part.chi2 for part in parts])
+        predicted = np.mean([part.expected_at(a2, c2) for part in parts])
+        error = observed.std(ddof=1) / np.sqrt(len(observed))
+        assert abs(observed.mean() - predicted) < 4.0 * error, (name, observed.mean(),
+                                                                predicted, error)
+        scale2 = np.mean([part.scale2 for part in parts])
+        assert scale2 == pytest.approx(a2 if name == "data" else c2, rel=0.15)
+    for fit in fits:  # the closed forms at a = c = 1
+        assert fit.data.expected == pytest.approx(fit.rows - fit.effective_parameters)
+        assert fit.prior.expected == pytest.approx(fit.prior_rows - fit.prior_parameters)
+        assert fit.data.expected + fit.prior.expected == pytest.approx(fit.dof)
+    if (noise_scale, spread_scale) == (1.0, 1.0):  # the std is the spread of the part too
+        for name in ("data", "prior"):
+            observed = np.array([getattr(fit, name).chi2 for fit in fits])
+            std = np.mean([getattr(fit, name).std for fit in fits])
+            assert observed.std(ddof=1) == pytest.approx(std, rel=0.25)
+
+
+@pytest.mark.parametrize("noise_scale,spread_scale,direction,blamed", [
+    (3.0, 1.0, "high", "data"), (1.0, 2.0, "high", "prior"), (1.0, 0.2, "low", "prior")])
+def test_the_part_blamed_is_the_part_made_wrong(rig, noise_scale, spread_scale, direction,
+                                                blamed):
+    """Over many seeded fits where one part was made wrong, the fits whose total test fires
+    blame that part and only it."""
+    fits = _fits(rig, noise_scale, spread_scale)
+    names = [[part.name for part in fit.off_parts(direction)] for fit in fits]
+    assert np.mean([found == [blamed] for found in names]) > 0.95, names
+
+
+def test_data_3x_noisier_than_stated_is_refused_naming_the_data(rig):
+    platform, poses, prior = rig
+    measured, readings = _experiments(platform, poses, prior, 3.0, 1.0, seed=3)
+    _, validation = validated_identify(platform, measured[0], readings[0], GAUSSIAN, prior)
+    assert validation.poor
+    assert "the data are noisier than the stated noise" in validation.diagnosis
+    assert "the prior is tighter" not in validation.diagnosis
+
+
+def test_a_prior_too_tight_is_refused_naming_the_prior(rig):
+    platform, poses, prior = rig
+    measured, readings = _experiments(platform, poses, prior, 1.0, 2.0, seed=5)
+    _, validation = validated_identify(platform, measured[0], readings[0], GAUSSIAN, prior)
+    assert validation.poor
+    assert "the prior is tighter than the data show" in validation.diagnosis
+    assert "noisier than the stated noise" not in validation.diagnosis
+
+
+# ------------------------------------------------------- the reviewer's scenario, CLI
+def _ballbar_file(folder: Path, geometry: Geometry) -> Path:
+    base_centre = geometry.base_anchors.mean(axis=0)
+    _, _, vb = np.linalg.svd(geometry.base_anchors - base_centre)
+    radius = 0.5 * np.linalg.norm(geometry.base_anchors - base_centre, axis=1).mean()
+    stations = [base_centre + radius * (np.cos(a) * vb[0] + np.sin(a) * vb[1])
+                for a in np.radians([20, 150])]
+    top_centre = geometry.platform_anchors.mean(axis=0)
+    _, _, vp = np.linalg.svd(geometry.platform_anchors - top_centre)
+    top_radius = np.linalg.norm(geometry.platform_anchors - top_centre, axis=1).mean()
+    ball = top_centre + 0.3 * top_radius * vp[0] + 0.05 * geometry.length_scale_m * vp[2]
+    path = folder / "ballbar.yaml"
+    path.write_text(yaml.safe_dump({"device": "ballbar",
+                                    "platform_ball": [float(v) for v in ball],
+                                    "stations": [[float(v) for v in c] for c in stations]}))
+    return path
+
+
+def _points_file(folder: Path, geometry: Geometry) -> Path:
+    centre = geometry.platform_anchors.mean(axis=0)
+    _, _, vp = np.linalg.svd(geometry.platform_anchors - centre)
+    radius = 0.8 * np.linalg.norm(geometry.platform_anchors - centre, axis=1).max()
+    path = folder / "targets.yaml"
+    path.write_text(yaml.safe_dump({"targets": [
+        [float(v) for v in centre + radius * (np.cos(a) * vp[0] + np.sin(a) * vp[1])
+         + 0.05 * geometry.length_scale_m * vp[2]] for a in np.radians([0, 120, 240])]}))
+    return path
+
+
+def _scenario(tmp_path: Path, capsys, platform_name: str, device: str, spread: float,
+              extra: list[str] = ()) -> tuple[int, str, dict | None]:
+    """simulate with the truth spread ``spread`` x the drawing's tolerance, then calibrate
+    with the defaults; returns calibrate's exit code, its stderr and its report."""
+    urdf = [] if platform_name == "default" else ["--urdf", str(geometry_file(platform_name))]
+    geometry = gough_pin.load_platform(*([] if platform_name == "default" else
+                                         [str(geometry_file(platform_name))])).geometry
+    instrument = []
+    if device == "ballbar":
+        instrument = ["--device", "ballbar", "--targets", str(_ballbar_file(tmp_path, geometry))]
+    elif device == "points":
+        instrument = ["--device", "points", "--targets", str(_points_file(tmp_path, geometry))]
+    count = ["-n", "40"] if device == "ballbar" else []
+    assert main(["plan", *urdf, *instrument, *count, "--out", str(tmp_path / "plan.json")]) == 0
+    perturbation = spread * default_perturbation(geometry)
+    assert main(["simulate", "--plan", str(tmp_path / "plan.json"), *urdf, *instrument,
+                 "--trials", "2", "--perturbation", repr(perturbation), *extra, "--out",
+                 str(tmp_path / "r.json"), "--measurements-out", str(tmp_path / "m.csv")]) == 0
+    capsys.readouterr()
+    code = main(["calibrate", *urdf, *instrument, "--measurements", str(tmp_path / "m.csv"),
+                 "--out", str(tmp_path / "cal.urdf")])
+    err = capsys.readouterr().err
+    report = tmp_path / "cal.report.json"
+    return code, err, json.loads(report.read_text()) if report.exists() else None
+
+
+@pytest.mark.parametrize("platform_name", ["default", "small_instrument"])
+@pytest.mark.parametrize("device", ["pose", "points", "ballbar"])
+def test_a_spread_below_the_tolerance_is_not_blamed_on_the_data(tmp_path, capsys,
+                                                                platform_name, device):
+    """The reviewer's scenario (the bundled platform: --perturbation 1e-3 against the default
+    2.887 mm prior std, a spread 0.2x the prior): the data noise is right, so no "less noisy"
+    warning; when chi2 is low enough to warn, the warning names the loose prior."""
+    code, err, report = _scenario(tmp_path, capsys, platform_name, device,
+                                  spread=1e-3 / default_perturbation(
+                                      gough_pin.load_platform().geometry))
+    assert code == 0, err
+    assert "less noisy" not in err
+    validation = report["validation"]
+    checks = validation.get("checks", validation)
+    assert checks["chi2_prior"] < checks["chi2_prior_expected"]  # the prior part is low
+    if "chi2 is far below" in err:
+        assert "the prior is looser than the data show" in err
+        assert "--prior-std" in err
+
+
+@pytest.mark.parametrize("platform_name", ["default", "small_instrument"])
+@pytest.mark.parametrize("device", ["pose", "ballbar"])
+def test_data_3x_noisier_than_stated_still_blames_the_data(tmp_path, capsys, platform_name,
+                                                           device):
+    noisy = ["--position-noise", "3e-5", "--reading-noise", "3e-5"]
+    if device == "pose":
+        noisy += ["--angle-noise-deg", "0.03"]
+    code, err, _ = _scenario(tmp_path, capsys, platform_name, device, spread=1.0, extra=noisy)
+    assert code != 0
+    assert "the data are noisier than the stated noise" in err
