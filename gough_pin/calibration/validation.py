@@ -230,7 +230,8 @@ def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatA
                          row_to_white, "m")
 
 
-def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float) -> str:
+def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float,
+              fit: GoodnessOfFit | None = None) -> str:
     z2 = np.where(used[:, None], normalized**2, 0.0)
     per_row = z2.sum(axis=1)
     worst = np.argsort(per_row)[::-1]
@@ -239,10 +240,20 @@ def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float)
         return (f"what looks wrong: rows {', '.join(str(int(r)) for r in worst[:2])} carry "
                 f"{share:.0%} of the misfit: outliers (a wrong reading or pose in those rows)")
     scale = np.sqrt(chi2 / max(dof, 1e-300))
-    return (f"what looks wrong: the residuals are {scale:.3g}x the noise model everywhere: "
-            "wrong units (angles in degrees under q1..q3? readings in mm?), another platform's "
-            "measurements, or noise figures (--position-noise, --angle-noise-deg, "
-            "--reading-noise) below the instrument's")
+    figures, prior = "", ""
+    if fit is not None and fit.data is not None:  # the data part alone, not the lumped chi2
+        scale = np.sqrt(fit.data.scale2)
+        figures = (f" (their part of chi2 is {fit.data.chi2:.4g} against "
+                   f"{fit.data.expected:.4g} expected)")
+        if fit.prior is not None:
+            prior = "; " + (part_diagnosis(fit, "high", only="prior")
+                            if "prior" in [p.name for p in fit.off_parts("high")] else
+                            f"the prior is as stated ({fit.prior})")
+    return (f"what looks wrong: the data are noisier than the stated noise: the residuals are "
+            f"{scale:.3g}x the noise model everywhere{figures}: wrong units (angles in degrees "
+            "under q1..q3? readings in mm?), another platform's measurements, or noise figures "
+            "(--position-noise, --angle-noise-deg, --reading-noise) below the instrument's"
+            + prior)
 
 
 def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Sequence[int] = 0,
@@ -258,13 +269,11 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 "the misfit); remeasure them, or remove the wrong one")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
-    off = [part.name for part in checks.fit.off_parts("high")] if checks.fit.poor else []
+    off = [part.name for part in checks.fit.off_parts("high")]
     if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
     else:
-        text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof)
-        if off:
-            text += "; " + part_diagnosis(checks.fit, "high")
+        text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof, checks.fit)
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
@@ -367,11 +376,14 @@ def part_figures(fit: GoodnessOfFit) -> str:
                      f"{part.std:.2g})" for part in parts)
 
 
-def part_diagnosis(fit: GoodnessOfFit, direction: str) -> str:
+def part_diagnosis(fit: GoodnessOfFit, direction: str, only: str | None = None) -> str:
     """Which part of chi2 is off when the total went ``direction`` (``"high"``: a poor fit,
-    ``"low"``: too good), in words, with the figures and what to do (module docstring)."""
+    ``"low"``: too good), in words, with the figures and what to do (module docstring);
+    ``only="prior"``: that part's sentence alone."""
     sentences = []
     for part in fit.off_parts(direction):
+        if only is not None and part.name != only:
+            continue
         scale = np.sqrt(part.scale2)
         figures = f"its part of chi2 is {part.chi2:.4g} against {part.expected:.4g} expected"
         if part.name == "data" and direction == "high":
@@ -398,11 +410,14 @@ def part_diagnosis(fit: GoodnessOfFit, direction: str) -> str:
                 f"only about {scale:.3g}x the prior std about the drawing (the platform is built "
                 "closer to the drawing than the prior says); a --prior-std closer to the real "
                 f"tolerance (about {scale:.3g}x the current one) weighs the drawing right")
-    others = [part for part in (fit.data, fit.prior) if part is not None and
-              part.name not in {off.name for off in fit.off_parts(direction)}]
+    others = [part for part in (fit.data, fit.prior) if part is not None and only is None
+              and part.name not in {off.name for off in fit.off_parts(direction)}]
     for part in others:
         what = "the data noise" if part.name == "data" else "the prior"
-        sentences.append(f"{what} fits ({part})")
+        other = "prior" if part.name == "data" else "data"
+        explained = (f", what is above {part.expected:.4g} comes from the {other}'s misfit"
+                     if part.chi2 - part.expected > 3.0 * part.std else "")
+        sentences.append(f"{what} is as stated ({part}{explained})")
     return "; ".join(sentences)
 
 
