@@ -222,3 +222,65 @@ def test_data_3x_noisier_than_stated_still_blames_the_data(tmp_path, capsys, pla
     code, err, _ = _scenario(tmp_path, capsys, platform_name, device, spread=1.0, extra=noisy)
     assert code != 0
     assert "the data are noisier than the stated noise" in err
+
+
+# ---------------------------------------------- the clever traces against the brute force
+def _brute_force_parts(lin, used):
+    """Mean (a = c = 1), the weights of a^2 and c^2 and the std of each part from the
+    explicit (m+q)^2 matrix M = I - H of the stacked [data; prior] problem."""
+    rows = lin.jacobian[used].reshape(-1, lin.jacobian.shape[2])
+    stacked = np.vstack([rows, lin.prior_jacobian])
+    m = rows.shape[0]
+    projector = np.eye(len(stacked)) - stacked @ np.linalg.pinv(stacked.T @ stacked,
+                                                                rcond=1e-10) @ stacked.T
+    out = {}
+    for name, own in (("data", slice(0, m)), ("prior", slice(m, None))):
+        block = projector[own]  # rows of this part: r_x = block @ e
+        from_data, from_prior = np.sum(block[:, :m] ** 2), np.sum(block[:, m:] ** 2)
+        covariance = block @ block.T
+        out[name] = (np.trace(projector[own, own]), from_data, from_prior,
+                     np.sqrt(2.0 * np.sum(covariance**2)))
+    return out
+
+
+def test_part_traces_equal_the_explicit_hat_matrix(rig):
+    """The eigenvalue sums of chi_square_parts against M built in full, on the inverse fit and
+    on a tracker fit whose 12 gauge directions only the prior pins."""
+    from gough_pin.calibration.device_experiments import simulate_measurements, tracker_frame
+    from gough_pin.calibration.forward_identification import forward_identify
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+    from gough_pin.measurement.device_truth import DeviceTruth
+    from gough_pin.measurement.devices import PointsDevice
+
+    platform, poses, prior = rig
+    measured, readings = _experiments(platform, poses, prior, 1.0, 1.0, seed=11)
+    estimate, _ = identify_batch(platform.geometry, measured[:1], readings[:1], GAUSSIAN, prior)
+    linearized = [(inverse_linearization(platform.geometry, measured[0], readings[0], GAUSSIAN,
+                                         prior, estimate[0]), len(poses))]
+    g = platform.geometry
+    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
+        g.length_scale_m
+    device = PointsDevice(targets)
+    tracker_poses = random_feasible_poses(platform, 12, seed=3)
+    commanded = closed_form.readings(tracker_poses, g.base_anchors, g.platform_anchors,
+                                     g.leg_offsets)
+    rng = np.random.default_rng(0)
+    std = float(np.mean(prior))
+    truth = DeviceTruth(g.with_parameters(g.parameter_vector() + rng.normal(0.0, std, 42)),
+                        device.with_frame(tracker_frame(g, rng)).with_targets(
+                            targets + rng.normal(0.0, std, targets.shape)), np.zeros(6))
+    shots, points = simulate_measurements(truth, commanded, tracker_poses, GAUSSIAN, rng)
+    fit = forward_identify(g, device, shots, points, GAUSSIAN, prior_std_m=std,
+                           target_std_m=std, platform_jacobian="closed-form")
+    linearized.append((fit.linearized, 12))
+    for lin, groups in linearized:
+        for used in (np.ones(groups, dtype=bool), np.arange(groups) % 4 != 1):
+            result = goodness_of_fit(lin, used)
+            brute = _brute_force_parts(lin, used)
+            for name in ("data", "prior"):
+                part = getattr(result, name)
+                mean, from_data, from_prior, std_part = brute[name]
+                assert part.expected == pytest.approx(mean, rel=1e-6, abs=1e-6)
+                assert part.from_data == pytest.approx(from_data, rel=1e-6, abs=1e-6)
+                assert part.from_prior == pytest.approx(from_prior, rel=1e-6, abs=1e-6)
+                assert part.std == pytest.approx(std_part, rel=1e-6)

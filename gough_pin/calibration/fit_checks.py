@@ -201,43 +201,62 @@ def _scaled_chi_square_tails(value: float, mean: float, square_trace: float
     return float(chi_square.sf(value / scale, dof)), float(chi_square.cdf(value / scale, dof))
 
 
-def chi_square_parts(lin: LinearizedFit, used: np.ndarray, inverse: FloatArray
+def chi_square_parts(lin: LinearizedFit, used: np.ndarray
                      ) -> tuple[ChiSquarePart, ChiSquarePart | None]:
-    r"""The data and prior parts of :math:`\chi^2` against their distributions (module
-    docstring, "Which part is off"); ``inverse``: :math:`N^+` of the groups ``used``; the
-    prior part is ``None`` without a prior."""
+    r"""The data and prior parts of :math:`\chi^2` against their distributions on the groups
+    ``used`` (module docstring, "Which part is off"); the prior part is ``None`` without a
+    prior.
+
+    Never forms the :math:`(m+q)^2` matrix :math:`M`: with :math:`N = G_d + G_P`
+    (:math:`G_d = J^TJ`, :math:`G_P = P^TP`) and :math:`\eta_k` the eigenvalues of
+    :math:`N^{+1/2}G_dN^{+1/2}` (the data's share of each of the :math:`p` determined
+    directions), :math:`M_{dd}` has the eigenvalues :math:`1 - \eta_k` and :math:`m - p` ones,
+    :math:`M_{PP}` the eigenvalues :math:`\eta_k` and :math:`q - p` ones, and as :math:`M^2 =
+    M`, :math:`M_{dP}M_{Pd} = M_{dd} - M_{dd}^2`: every trace is a sum over these."""
     used = np.asarray(used, dtype=bool)
     data_rows = lin.jacobian[used].reshape(-1, lin.jacobian.shape[2])
     data_residual = lin.residual[used].reshape(-1)
     m, q = data_rows.shape[0], lin.prior_residual.size
-    stacked = np.vstack([data_rows, lin.prior_jacobian])
-    projector = np.eye(m + q) - stacked @ inverse @ stacked.T  # M = I - H
-    m_dd, m_dp, m_pp = projector[:m, :m], projector[:m, m:], projector[m:, m:]
+    gram_data = data_rows.T @ data_rows
+    values, vectors = np.linalg.eigh(gram_data + lin.prior_jacobian.T @ lin.prior_jacobian)
+    top = max(float(values.max()), 1e-300) if values.size else 1.0
+    keep = values > RANK_TOLERANCE * top
+    whiten = vectors[:, keep] / np.sqrt(values[keep])
+    shares = np.clip(np.linalg.eigvalsh(whiten.T @ gram_data @ whiten), 0.0, 1.0)
+    rank = int(keep.sum())
     chi2_d = float(data_residual @ data_residual)
     chi2_p = float(lin.prior_residual @ lin.prior_residual)
-    a_dd, a_dp, a_pp = (float(np.sum(block**2)) for block in (m_dd, m_dp, m_pp))
+
+    def traces(mu: FloatArray, ones: int, cross_scale2: float) -> tuple[float, ...]:
+        """Own weight, cross weight, tr C^2 at a = c = 1, and tr C, tr C^2 with the other
+        part's scale ``cross_scale2``; ``ones`` more eigenvalues equal to 1 (possibly a
+        negative count: cancels ``mu`` equal to 1)."""
+        own, cross = float(mu @ mu) + ones, float(mu @ (1.0 - mu))
+        scaled = mu**2 + cross_scale2 * mu * (1.0 - mu)
+        return own, cross, own, float(scaled.sum()) + ones, float(scaled @ scaled) + ones
+
+    data_mu, prior_mu = 1.0 - shares, shares
+    d_own, d_cross = traces(data_mu, m - rank, 1.0)[:2]
     if q:
+        p_own, p_cross = traces(prior_mu, q - rank, 1.0)[:2]
         from scipy.optimize import nnls
 
-        scales, _ = nnls(np.array([[a_dd, a_dp], [a_dp, a_pp]]), np.array([chi2_d, chi2_p]))
+        scales, _ = nnls(np.array([[d_own, d_cross], [p_cross, p_own]]),
+                         np.array([chi2_d, chi2_p]))
         a2, c2 = float(scales[0]), float(scales[1])
     else:
-        a2, c2 = chi2_d / a_dd if a_dd > 0 else 1.0, 1.0
+        a2, c2 = chi2_d / d_own if d_own > 0 else 1.0, 1.0
 
-    def part(name: str, value: float, own: FloatArray, cross: FloatArray,
-             cross_scale2: float, own_scale2: float, data_first: bool) -> ChiSquarePart:
-        own2, cross2 = own @ own, cross @ cross.T
-        own_weight, cross_weight = float(np.trace(own2)), float(np.trace(cross2))
-        expected = own_weight + cross_weight  # = tr M_xx at a = c = 1
-        std = float(np.sqrt(2.0 * np.sum((own2 + cross2) ** 2)))
-        covariance = own2 + cross_scale2 * cross2  # the other part's scale at its estimate
-        high, low = _scaled_chi_square_tails(value, float(np.trace(covariance)),
-                                             float(np.sum(covariance**2)))
-        weights = (own_weight, cross_weight) if data_first else (cross_weight, own_weight)
-        return ChiSquarePart(name, value, expected, std, own_scale2, high, low, *weights)
+    def part(name: str, value: float, mu: FloatArray, ones: int, own_scale2: float,
+             cross_scale2: float) -> ChiSquarePart:
+        own, cross, square, mean, spread = traces(mu, ones, cross_scale2)
+        high, low = _scaled_chi_square_tails(value, mean, spread)
+        weights = (own, cross) if name == "data" else (cross, own)
+        return ChiSquarePart(name, value, own + cross, float(np.sqrt(2.0 * square)),
+                             own_scale2, high, low, *weights)
 
-    data = part("data", chi2_d, m_dd, m_dp, c2, a2, True)
-    prior = part("prior", chi2_p, m_pp, m_dp.T, a2, c2, False) if q else None
+    data = part("data", chi2_d, data_mu, m - rank, a2, c2)
+    prior = part("prior", chi2_p, prior_mu, q - rank, c2, a2) if q else None
     return data, prior
 
 
@@ -413,7 +432,7 @@ def goodness_of_fit(lin: LinearizedFit, used: np.ndarray) -> GoodnessOfFit:
     dof = float(rows + q - rank)
     chi2 = chi2_data + chi2_prior
     p_value = float(chi_square.sf(chi2, dof)) if dof > 0 else 1.0
-    data, prior = chi_square_parts(lin, weights > 0, inverse) if rows else (None, None)
+    data, prior = chi_square_parts(lin, weights > 0) if rows else (None, None)
     return GoodnessOfFit(chi2, chi2_data, chi2_prior, dof, effective, prior_part, rank, rows,
                          q, p_value, data, prior)
 
