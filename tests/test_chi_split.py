@@ -284,3 +284,41 @@ def test_part_traces_equal_the_explicit_hat_matrix(rig):
                 assert part.from_data == pytest.approx(from_data, rel=1e-6, abs=1e-6)
                 assert part.from_prior == pytest.approx(from_prior, rel=1e-6, abs=1e-6)
                 assert part.std == pytest.approx(std_part, rel=1e-6)
+
+
+@pytest.mark.parametrize("spread_scale", [1.0, 0.2])
+def test_expected_parts_match_the_monte_carlo_means_of_tracker_fits(platform, spread_scale):
+    """The same check on the forward method (a tracker in an unknown frame, targets
+    identified): 80 seeded fits, the truth spread 1x and 0.2x the prior std."""
+    from gough_pin.calibration.device_experiments import simulate_measurements, tracker_frame
+    from gough_pin.calibration.forward_identification import forward_identify
+    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
+    from gough_pin.measurement.device_truth import DeviceTruth
+    from gough_pin.measurement.devices import PointsDevice
+
+    g = platform.geometry
+    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
+        g.length_scale_m
+    device = PointsDevice(targets)
+    poses = random_feasible_poses(platform, 12, seed=3)
+    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
+    std = 1e-3 * g.length_scale_m
+    rng = np.random.default_rng(int(10 * spread_scale))
+    fits = []
+    for _ in range(80):
+        spread = spread_scale * std
+        truth = DeviceTruth(
+            g.with_parameters(g.parameter_vector() + rng.normal(0.0, spread, 42)),
+            device.with_frame(tracker_frame(g, rng)).with_targets(
+                targets + rng.normal(0.0, spread, targets.shape)), np.zeros(6))
+        readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
+        fit = forward_identify(g, device, readings, measured, GAUSSIAN, prior_std_m=std,
+                               target_std_m=std, platform_jacobian="closed-form")
+        fits.append(goodness_of_fit(fit.linearized, np.ones(12, dtype=bool)))
+    for name in ("data", "prior"):
+        parts = [getattr(fit, name) for fit in fits]
+        observed = np.array([part.chi2 for part in parts])
+        predicted = np.mean([part.expected_at(1.0, spread_scale**2) for part in parts])
+        error = observed.std(ddof=1) / np.sqrt(len(observed))
+        assert abs(observed.mean() - predicted) < 4.0 * error, (name, observed.mean(),
+                                                                predicted, error)
