@@ -108,6 +108,18 @@ def test_expected_parts_match_the_monte_carlo_means(rig, noise_scale, spread_sca
             assert observed.std(ddof=1) == pytest.approx(std, rel=0.25)
 
 
+def test_part_p_values_are_uniform_when_noise_and_prior_are_right(rig):
+    """Each part's tail (Satterthwaite's scaled chi-square, the other part's scale at its
+    estimate: an approximation) is uniform over seeded fits whose truth is drawn from the
+    prior with the stated noise (KS)."""
+    from scipy.stats import kstest
+
+    fits = _fits(rig, 1.0, 1.0)
+    for name in ("data", "prior"):
+        p_values = [getattr(fit, name).p_high for fit in fits]
+        assert kstest(p_values, "uniform").pvalue > 1e-3, name
+
+
 @pytest.mark.parametrize("noise_scale,spread_scale,direction,blamed", [
     (3.0, 1.0, "high", "data"), (1.0, 2.0, "high", "prior"), (1.0, 0.2, "low", "prior")])
 def test_the_part_blamed_is_the_part_made_wrong(rig, noise_scale, spread_scale, direction,

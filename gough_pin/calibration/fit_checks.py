@@ -31,7 +31,9 @@ at all but the prior pins (the forward method's gauge: moving the base frame aga
 tracker) are unknowns too, with no data Jacobian, and the prior residual is taken at the point
 of the gauge orbit nearest the drawing, as the full MAP would.  Both are evaluated with the
 Jacobian at the fitted point.  Without a prior, :math:`q = 0` and :math:`\nu = m - p`.  A fit
-with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.
+with :math:`P(\chi^2_\nu \ge \chi^2) <` :data:`SIGNIFICANCE` is poor.  Unknowns whose estimate
+moved more than :data:`PRIOR_SIGMAS` prior standard deviations from the drawing are named:
+the drawing or the data is wrong.
 
 **Which part is off** (the total test decides, the parts say why).  With :math:`M = I - H`
 in blocks (data rows :math:`d`, prior rows :math:`P`), the residuals are :math:`r_d =
@@ -52,9 +54,7 @@ a^2M_{dd}^2 + c^2M_{dP}M_{Pd}` (:math:`C_P` alike); its tails are those of a sca
 part's scale at its estimate: the data part is tested at :math:`a = 1, c = \hat c`, the prior
 part at :math:`a = \hat a, c = 1`.  A part whose tail in the direction the total went is below
 :data:`SIGNIFICANCE` is the one off (the part with the smaller tail when neither is): the data
-noisier or less noisy than stated, or the prior tighter or looser than the data show.  Unknowns whose estimate
-moved more than :data:`PRIOR_SIGMAS` prior standard deviations from the drawing are named:
-the drawing or the data is wrong.
+noisier or less noisy than stated, or the prior tighter or looser than the data show.
 
 **Outliers, one group at a time** (Baarda's data snooping, generalised to groups).  The
 residual covariance of a group in the fit is :math:`Q_{gg} = I - J_gN^{+}J_g^T` (leverage and
