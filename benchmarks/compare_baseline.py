@@ -16,14 +16,18 @@ count) that shows both did the same work.
 
 Procedure: for each row both workers build its inputs (untimed) and run it once (warm-up,
 untimed); then ``repeats`` timed samples are taken interleaved, baseline, current, baseline,
-current, ...; a sample is the wall time of ``inner`` back-to-back calls divided by ``inner``
-(``inner`` makes a sample of a fast row last ~0.1 s).  Printed: the median of each side, the
-ratio current / baseline, and the spread.
+current, ...; a sample is the time of ``inner`` back-to-back calls divided by ``inner``
+(``inner`` makes a sample of a fast row last ~0.1 s), measured both as the worker's CPU time
+(``time.process_time``) and as wall time.  The verdict uses the CPU time: with one BLAS
+thread a worker computes on one core, and on this shared 2-core machine the wall time also
+counts the time it waited for a core (the wall medians are printed beside it).  Printed: the
+median of each side, the ratio current / baseline, and the spread.
 
-Rule: the *spread* of a row is the larger of the two sides' interquartile range of its samples
-divided by that side's median; a row is **slower beyond noise** when
-``ratio > 1 + spread`` (and it is marked ``SLOWER``).  Rerun such rows (``--rows``) before
-believing it: the machine is shared.
+Rule: the *spread* of a row is the larger of the two sides' interquartile range of its CPU
+samples divided by that side's median; a row is **slower beyond noise** when
+``ratio > 1 + spread``.  Such a row is marked ``slower?`` and re-measured at the end by a
+second interleaved pass of ``repeats`` samples; it is ``SLOWER`` only if the second pass says
+so too.
 
 What each row times (bundled platform unless named; README row in brackets):
 
@@ -414,7 +418,7 @@ def _row_serial_arm() -> Row:
 
 def _foreign_urdf() -> Path:
     # the current checkout's test model for both sides: the same input file
-    return REPO / "tests" / "foreign_models" / "cad_export" / "hexapod.urdf"
+    return REPO / "tests" / "foreign" / "cad_export" / "hexapod.urdf"
 
 
 def _row_import() -> Row:
@@ -425,7 +429,7 @@ def _row_import() -> Row:
     warnings.simplefilter("ignore")
     urdf = _foreign_urdf()
     return (lambda: import_urdf(urdf), 10,
-            lambda model: float(model.geometry.parameter_vector().sum()))
+            lambda model: float(abs(model.geometry.parameter_vector()).sum()))
 
 
 def _row_load_foreign() -> Row:
@@ -436,7 +440,7 @@ def _row_load_foreign() -> Row:
     warnings.simplefilter("ignore")
     urdf = _foreign_urdf()
     return (lambda: gough_pin.load_platform(urdf), 5,
-            lambda platform: float(platform.geometry.parameter_vector().sum()))
+            lambda platform: float(abs(platform.geometry.parameter_vector()).sum()))
 
 
 def _row_csv() -> Row:
@@ -511,10 +515,11 @@ def worker(root: str) -> None:
                 answer = {"check": check(run())}
             else:
                 run, inner, _ = built[request["time"]]
-                start = time.perf_counter()
+                start, start_cpu = time.perf_counter(), time.process_time()
                 for _ in range(inner):
                     run()
-                answer = {"seconds": (time.perf_counter() - start) / inner}
+                answer = {"seconds": (time.perf_counter() - start) / inner,
+                          "cpu_seconds": (time.process_time() - start_cpu) / inner}
         except Exception as error:  # reported as the row's failure, the run goes on
             answer = {"error": f"{type(error).__name__}: {error}"}
         print(json.dumps(answer), flush=True)
@@ -570,33 +575,62 @@ def _seconds(value: float) -> str:
     return f"{value * 1e3:.2f} ms" if value < 1 else f"{value:.3f} s"
 
 
+def measure(baseline: Worker, current: Worker, name: str, repeats: int) -> dict:
+    """``repeats`` interleaved samples of row ``name`` on both workers (already set up)."""
+    wall: tuple[list[float], list[float]] = ([], [])
+    cpu: tuple[list[float], list[float]] = ([], [])
+    for _ in range(repeats):
+        for side, out_wall, out_cpu in zip((baseline, current), wall, cpu):
+            answer = side.ask({"time": name})
+            out_wall.append(answer["seconds"])
+            out_cpu.append(answer["cpu_seconds"])
+    base, now = statistics.median(cpu[0]), statistics.median(cpu[1])
+    spread = max(relative_spread(cpu[0]), relative_spread(cpu[1]))
+    return {"base": base, "now": now, "ratio": now / base, "spread": spread,
+            "slower": now / base > 1 + spread,
+            "wall_ratio": statistics.median(wall[1]) / statistics.median(wall[0]),
+            "wall_base": statistics.median(wall[0]), "wall_now": statistics.median(wall[1])}
+
+
+HEADER = ("| row | what | baseline CPU | current CPU | current / baseline | spread | verdict | "
+          "wall: baseline, current, ratio | check (baseline / current) |\n"
+          "|---|---|---|---|---|---|---|---|---|")
+
+
+def _line(name: str, m: dict, checks: str, verdict: str) -> str:
+    return (f"| {name} | {ROWS[name][0]} | {_seconds(m['base'])} | {_seconds(m['now'])} | "
+            f"{m['ratio']:.2f} | {m['spread']:.2f} | {verdict} | {_seconds(m['wall_base'])}, "
+            f"{_seconds(m['wall_now'])}, {m['wall_ratio']:.2f} | {checks} |")
+
+
 def compare(names: list[str], repeats: int, revision: str) -> None:
     baseline = Worker(baseline_checkout(revision))
     current = Worker(str(REPO))
     started = time.perf_counter()
     print(f"baseline {revision} vs this checkout ({REPO}); OPENBLAS_NUM_THREADS=1; "
           f"medians of {repeats} interleaved samples", flush=True)
-    print("| row | what | baseline | current | current / baseline | spread | verdict | "
-          "check (baseline / current) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(HEADER, flush=True)
+    flagged: dict[str, str] = {}
     for name in names:
-        label = ROWS[name][0]
         setups = [side.ask({"setup": name}) for side in (baseline, current)]
         failed = [s["error"] for s in setups if "error" in s]
         if failed:
-            print(f"| {name} | {label} | | | | | FAILED: {'; '.join(failed)} | |", flush=True)
+            print(f"| {name} | {ROWS[name][0]} | | | | | FAILED: {'; '.join(failed)} | | |",
+                  flush=True)
             continue
-        samples: tuple[list[float], list[float]] = ([], [])
-        for _ in range(repeats):
-            for side, out in zip((baseline, current), samples):
-                out.append(side.ask({"time": name})["seconds"])
-        base, now = statistics.median(samples[0]), statistics.median(samples[1])
-        spread = max(relative_spread(samples[0]), relative_spread(samples[1]))
-        ratio = now / base
-        verdict = "SLOWER" if ratio > 1 + spread else "ok"
-        print(f"| {name} | {label} | {_seconds(base)} | {_seconds(now)} | {ratio:.2f} | "
-              f"{spread:.2f} | {verdict} | {setups[0]['check']:.6g} / "
-              f"{setups[1]['check']:.6g} |", flush=True)
+        checks = f"{setups[0]['check']:.6g} / {setups[1]['check']:.6g}"
+        m = measure(baseline, current, name, repeats)
+        if m["slower"]:
+            flagged[name] = checks
+        print(_line(name, m, checks, "slower?" if m["slower"] else "ok"), flush=True)
+    if flagged:
+        print(f"\nre-measured (a second interleaved pass of {repeats}; SLOWER = slower beyond "
+              "noise in both passes):", flush=True)
+        print(HEADER, flush=True)
+        for name, checks in flagged.items():
+            m = measure(baseline, current, name, repeats)
+            print(_line(name, m, checks, "SLOWER" if m["slower"] else "ok (noise)"),
+                  flush=True)
     baseline.close()
     current.close()
     print(f"\nwall time {time.perf_counter() - started:.0f} s")
