@@ -85,3 +85,37 @@ def test_fast_feasible_mask_equals_the_full_report(platform) -> None:
     mask = platform.is_feasible(draws)
     np.testing.assert_array_equal(mask, platform.feasibility(draws).feasible)
     assert 0 < mask.sum() < len(mask)
+
+
+def test_shared_ends_equal_a_pairwise_loop_also_at_the_diameter() -> None:
+    """shared_ends (index arrays built once, its own sum of squares) against a loop over the
+    pairs with np.linalg.norm(axis=1) (the formula it replaced), on every test hexapod, with
+    the leg diameter set to pairs' anchor distances exactly (not shared: strict <) and one ulp
+    above (shared): the same flags even on the boundary."""
+    from dataclasses import replace
+
+    from hexapods import ANY_HEXAPODS, HEXAPODS
+
+    from gough_pin.kinematics.feasibility import shared_ends
+
+    checked = 0
+    for build in {**HEXAPODS, **ANY_HEXAPODS}.values():
+        try:
+            geometry = build()
+        except TypeError:  # scaled(f) needs its factor
+            continue
+        def norm(vector: np.ndarray) -> float:
+            return float(np.linalg.norm(vector[None], axis=1)[0])
+
+        distances = [norm(anchors[i] - anchors[j])
+                     for anchors in (geometry.base_anchors, geometry.platform_anchors)
+                     for i, j in LEG_PAIRS]
+        for diameter in [geometry.leg_diameter, *distances[::4],
+                         *np.nextafter(distances[::4], np.inf)]:
+            shaped = replace(geometry, leg_diameter=float(diameter))
+            base, platform = shared_ends(shaped)
+            loop = [[norm(anchors[i] - anchors[j]) < diameter for i, j in LEG_PAIRS]
+                    for anchors in (geometry.base_anchors, geometry.platform_anchors)]
+            assert base.tolist() == loop[0] and platform.tolist() == loop[1]
+            checked += 1
+    assert checked > 50

@@ -48,6 +48,10 @@ from gough_pin.pose import FloatArray, rotation_matrices
 #: Fraction of the stroke by which a reading may overshoot a stroke end (round-off).
 READING_TOLERANCE = 1e-8
 LEG_PAIRS: tuple[tuple[int, int], ...] = tuple(combinations(range(6), 2))
+#: First and second leg of each pair of :data:`LEG_PAIRS` (index arrays, built once: the
+#: continuous certificate checks a few poses at a time, thousands of times).
+_FIRST = np.array([i for i, _ in LEG_PAIRS])
+_SECOND = np.array([j for _, j in LEG_PAIRS])
 
 
 def segment_distances(
@@ -201,13 +205,12 @@ def shared_ends(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     """``(15,)`` flags, pairs in :data:`LEG_PAIRS` order: the two legs share their base joint
     (base anchors closer than the leg diameter), and their platform joint (same in the
     platform frame).  A zero leg diameter shares nothing (no clearance check)."""
-    first = np.array([i for i, _ in LEG_PAIRS])
-    second = np.array([j for _, j in LEG_PAIRS])
     limit = geometry.leg_diameter
-    base = np.linalg.norm(geometry.base_anchors[first] - geometry.base_anchors[second], axis=1)
-    platform = np.linalg.norm(
-        geometry.platform_anchors[first] - geometry.platform_anchors[second], axis=1)
-    return base < limit, platform < limit
+    base = geometry.base_anchors[_FIRST] - geometry.base_anchors[_SECOND]
+    platform = geometry.platform_anchors[_FIRST] - geometry.platform_anchors[_SECOND]
+    # sqrt of the sum of squares: what np.linalg.norm(axis=1) computes, without its overhead
+    return (np.sqrt((base * base).sum(axis=1)) < limit,
+            np.sqrt((platform * platform).sum(axis=1)) < limit)
 
 
 def _shared_end_margins(legs_first: FloatArray, legs_second: FloatArray, diameter: float
@@ -228,8 +231,7 @@ def _clearance_margins(geometry: Geometry, legs: FloatArray) -> FloatArray:
     """Leg-leg distance minus leg diameter ``(n, 15)`` [m], pairs in :data:`LEG_PAIRS` order;
     pairs sharing a joint measured away from it (module docstring)."""
     tips = geometry.base_anchors[None, :, :] + legs
-    first = np.array([i for i, _ in LEG_PAIRS])
-    second = np.array([j for _, j in LEG_PAIRS])
+    first, second = _FIRST, _SECOND
     anchors = np.broadcast_to(geometry.base_anchors[None], tips.shape)
     distances = segment_distances(
         anchors[:, first], tips[:, first], anchors[:, second], tips[:, second]
