@@ -109,3 +109,59 @@ def test_joint_information_has_no_solver_of_its_own_and_routes_to_approximate():
                                          200_000)  # an independent algorithm
     assert design.log_det == pytest.approx(reference.log_det, abs=1e-5)
     assert design.max_variance <= 42 * (1 + 1e-5)
+
+
+def _arm_rows(count: int) -> JointCandidateSet:
+    """A UR5's tracker rows at ``count`` configurations, on its base parameters (27)."""
+    import pinocchio as pin
+
+    from gough_pin.measurement.serial_arm import base_columns, load_arm
+
+    arm = load_arm()
+    tracker = pin.SE3(pin.exp3(np.array([0.1, -0.2, 2.5])), np.array([2.0, 0.5, -0.3]))
+    q = arm.random_configurations(count, seed=2)
+    regressor = arm.jacobian(q, np.array([0.0, 0.05, 0.10]), tracker.homogeneous)
+    columns, _ = base_columns(regressor.reshape(-1, arm.n_unknowns))
+    return JointCandidateSet(poses=q, factors=regressor[:, :, columns] / 1e-5)
+
+
+def _random_rows(seed: int) -> JointCandidateSet:
+    """Random block factors (400 candidates, 3 rows, 20 parameters, uneven column scales)."""
+    rng = np.random.default_rng(seed)
+    factors = rng.normal(size=(400, 3, 20)) * np.logspace(0, 2, 20)
+    return JointCandidateSet(poses=np.zeros((400, 6)), factors=factors)
+
+
+@pytest.mark.parametrize("rows", ["arm", 0, 1, 2])
+def test_newton_entry_of_block_sets_keeps_the_optimum_and_saves_iterations(rows, monkeypatch):
+    """Block-factor sets bring violating points back by a Newton step (not one vertex step
+    each): the same certified optimum as the multiplicative algorithm (an independent one)
+    and as the solver without the entry step, in fewer iterations (arm: 34 against 65)."""
+    from gough_pin.design import approximate
+
+    candidates = _arm_rows(300) if rows == "arm" else _random_rows(rows)
+    entered = []
+    newton_entry = approximate._newton_entry
+
+    def counting(*args):
+        result = newton_entry(*args)
+        entered.append(result is not None)
+        return result
+
+    monkeypatch.setattr(approximate, "_newton_entry", counting)
+    design = solve_d_optimal_joint(candidates)
+    monkeypatch.setattr(approximate, "_newton_entry", lambda *args: None)
+    vertex_only = solve_d_optimal_joint(candidates)
+    p = candidates.parameters
+    reference = multiplicative_d_optimal(candidates, np.full(candidates.size,
+                                                             1.0 / candidates.size),
+                                         1e-6, 200_000)
+    for result in (design, vertex_only):
+        assert result.max_variance <= p * (1 + 1e-5)  # certified
+        d = candidates.variances(np.linalg.inv(candidates.information(result.weights)))
+        assert d.max() == pytest.approx(result.max_variance, rel=1e-9)
+        # within the certificates of each other: |log det gap| <= p log(1 + tol)
+        assert abs(result.log_det - reference.log_det) <= p * np.log1p(1e-5) + 1e-9
+    assert any(entered) and design.iterations < vertex_only.iterations
+    if rows == "arm":  # its support (127 points) is larger than the working set (120)
+        assert np.count_nonzero(design.weights) > 120
