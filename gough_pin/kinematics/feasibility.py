@@ -37,6 +37,7 @@ tolerance is relative so that a 1 mm stage and a 10 m simulator are treated alik
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations
 
 import numpy as np
@@ -205,12 +206,25 @@ def shared_ends(geometry: Geometry) -> tuple[np.ndarray, np.ndarray]:
     """``(15,)`` flags, pairs in :data:`LEG_PAIRS` order: the two legs share their base joint
     (base anchors closer than the leg diameter), and their platform joint (same in the
     platform frame).  A zero leg diameter shares nothing (no clearance check)."""
-    limit = geometry.leg_diameter
-    base = geometry.base_anchors[_FIRST] - geometry.base_anchors[_SECOND]
-    platform = geometry.platform_anchors[_FIRST] - geometry.platform_anchors[_SECOND]
-    # sqrt of the sum of squares: what np.linalg.norm(axis=1) computes, without its overhead
-    return (np.sqrt((base * base).sum(axis=1)) < limit,
-            np.sqrt((platform * platform).sum(axis=1)) < limit)
+    return _shared_ends(np.ascontiguousarray(geometry.base_anchors, dtype=float).tobytes(),
+                        np.ascontiguousarray(geometry.platform_anchors, dtype=float).tobytes(),
+                        float(geometry.leg_diameter))
+
+
+@lru_cache(maxsize=64)
+def _shared_ends(base_bytes: bytes, platform_bytes: bytes, limit: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`shared_ends` of the anchors' bytes (cached: the continuous certificate checks a
+    few poses at a time, ~600 times a bound, on one geometry); read-only flags."""
+    flags = []
+    for raw in (base_bytes, platform_bytes):
+        anchors = np.frombuffer(raw).reshape(-1, 3)
+        pairs = anchors[_FIRST] - anchors[_SECOND]
+        # sqrt of the sum of squares: what np.linalg.norm(axis=1) computes
+        shared = np.sqrt((pairs * pairs).sum(axis=1)) < limit
+        shared.flags.writeable = False
+        flags.append(shared)
+    return flags[0], flags[1]
 
 
 def _shared_end_margins(legs_first: FloatArray, legs_second: FloatArray, diameter: float
