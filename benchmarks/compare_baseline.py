@@ -35,6 +35,7 @@ What each row times (bundled platform unless named; README row in brackets):
 * ``ik_500k``        inverse_kinematics of 500 000 poses [IK throughput]
 * ``calib_batch``    identify_batch, per-leg, 1000 trials x 18 poses, prior 5e-3/sqrt 3
                      [Monte Carlo 1000 x 18, batched Gauss-Newton]
+* ``calib_batch_gls`` the same, joint GLS estimator
 * ``mc_per_leg``     monte_carlo(1000 trials, 18 random poses), per-leg estimator
 * ``mc_gls``         monte_carlo(1000 trials, 18 random poses), joint GLS (default)
                      [Monte Carlo wall time, GLS vs per-leg]
@@ -174,13 +175,15 @@ def _calibration_setup():
         np.full(42, 5e-3 / np.sqrt(3))
 
 
-def _row_calib_batch() -> Row:
-    from gough_pin.calibration import identify_batch
+def _row_calib_batch(estimator: str) -> Callable[[], Row]:
+    def row() -> Row:
+        from gough_pin.calibration import identify_batch
 
-    platform, _, sim, prior = _calibration_setup()
-    return (lambda: identify_batch(platform.geometry, sim.measured_poses, sim.readings,
-                                   prior_std_m=prior, estimator="per-leg"), 1,
-            lambda out: float(abs(out[0]).mean()))
+        platform, _, sim, prior = _calibration_setup()
+        return (lambda: identify_batch(platform.geometry, sim.measured_poses, sim.readings,
+                                       prior_std_m=prior, estimator=estimator), 1,
+                lambda out: float(abs(out[0]).mean()))
+    return row
 
 
 def _row_mc(estimator: str) -> Callable[[], Row]:
@@ -467,7 +470,8 @@ _PLAN_VH, _SIMULATE_VH = _platform_rows("vertical_horizontal")
 ROWS: dict[str, tuple[str, Callable[[], Row]]] = {
     "fk_batch_10k": ("batched FK, 10 000 poses", _row_fk),
     "ik_500k": ("IK, 500 000 poses", _row_ik),
-    "calib_batch": ("identify_batch per-leg, 1000 x 18", _row_calib_batch),
+    "calib_batch": ("identify_batch per-leg, 1000 x 18", _row_calib_batch("per-leg")),
+    "calib_batch_gls": ("identify_batch joint GLS, 1000 x 18", _row_calib_batch("gls")),
     "mc_per_leg": ("monte_carlo 1000 x 18, per-leg", _row_mc("per-leg")),
     "mc_gls": ("monte_carlo 1000 x 18, joint GLS", _row_mc("gls")),
     "plan_default": ("plan, bundled platform", _PLAN_DEFAULT),
