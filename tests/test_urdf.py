@@ -106,3 +106,35 @@ def test_side_file_with_too_few_closures(tmp_path: Path) -> None:
     side.write_text(yaml.safe_dump(data))
     with pytest.raises(UrdfConventionError, match="must list 6 frame pairs"):
         read_urdf(urdf)
+
+
+def test_follows_own_convention_agrees_with_a_full_parse(tmp_path):
+    """The byte pre-check (no "platform_joint", no character reference: not ours) gives the
+    answer of parsing every joint name, on the bundled URDF, the foreign test models, ours
+    with the name written as character references, ours with platform_joint renamed, and a
+    missing file."""
+    import xml.etree.ElementTree as ElementTree
+
+    from gough_pin.kinematics.urdf import (
+        PLATFORM_JOINT,
+        follows_own_convention,
+        leg_joint_names,
+    )
+
+    here = Path(__file__).resolve().parent
+    bundled = here.parent / "urdf" / "gough.urdf"
+    text = bundled.read_text()
+    referenced = tmp_path / "referenced.urdf"  # &#112; is "p": parsed, still ours
+    referenced.write_text(text.replace(f'"{PLATFORM_JOINT}"', '"&#112;latform_joint"'))
+    renamed = tmp_path / "renamed.urdf"
+    renamed.write_text(text.replace(f'"{PLATFORM_JOINT}"', '"top_joint"'))
+    files = [bundled, here / "foreign" / "cad_export" / "hexapod.urdf",
+             here / "foreign" / "leg_chain" / "hexapod.urdf", referenced, renamed]
+    wanted = {PLATFORM_JOINT} | {name for leg in range(1, 7) for name in leg_joint_names(leg)}
+    answers = []
+    for path in files:
+        names = {joint.get("name") for joint in ElementTree.parse(path).getroot().iter("joint")}
+        assert follows_own_convention(path) == (wanted <= names), path
+        answers.append(wanted <= names)
+    assert answers == [True, False, False, True, False]
+    assert follows_own_convention(tmp_path / "missing.urdf") is False

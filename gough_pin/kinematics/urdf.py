@@ -47,6 +47,13 @@ def follows_own_convention(urdf_path: str | os.PathLike[str]) -> bool:
     """Whether a URDF is written in gough_pin's convention (``platform_joint`` and the legs'
     ``leg<i>_u1/u2/prismatic`` joints), so :func:`read_urdf` applies; any other URDF is
     imported (:mod:`gough_pin.kinematics.model_import`)."""
+    try:  # a file without the joint's name (nor a character reference) cannot be ours: no
+        # safe parse needed, the importer parses it anyway (the parse was a third of loading)
+        raw = Path(urdf_path).read_bytes()
+        if PLATFORM_JOINT.encode() not in raw and b"&#" not in raw:
+            return False
+    except OSError:
+        return False  # read_urdf / the importer report the file itself
     try:
         _, root = read_urdf_xml(urdf_path)
     except (UrdfConventionError, OSError):
