@@ -149,8 +149,10 @@ def damped_gauss_newton(evaluate: Evaluate, x0: ArrayLike, max_iterations: int =
                         if np.any(damping > 0) else newton)
         step = np.where(converged[..., None], 0.0, step)
         # the cost decrease the quadratic model predicts for this step
+        # (step^T N step by a batched matrix product: the three-operand einsum was 8x slower,
+        # a third of a joint-GLS iteration's solve)
         predicted = -2.0 * np.einsum("...i,...i->...", gradient, step) - np.einsum(
-            "...i,...ij,...j->...", step, normal, step)
+            "...i,...i->...", step, (normal @ step[..., None])[..., 0])
         trial_x = np.where(converged[..., None], x, step_to(x, step))
         trial_cost, trial_normal, trial_gradient = evaluate(trial_x)
         better = (trial_cost <= cost) & ~converged  # False for a non-finite trial cost
