@@ -15,13 +15,15 @@ table, "check", is a number from each side's result (a log det, a mean error, an
 count) that shows both did the same work.
 
 Procedure: for each row both workers build its inputs (untimed) and run it once (warm-up,
-untimed); then ``repeats`` timed samples are taken interleaved, baseline, current, baseline,
-current, ...; a sample is the time of ``inner`` back-to-back calls divided by ``inner``
-(``inner`` makes a sample of a fast row last ~0.1 s), measured both as the worker's CPU time
-(``time.process_time``) and as wall time.  The verdict uses the CPU time: with one BLAS
-thread a worker computes on one core, and on this shared 2-core machine the wall time also
-counts the time it waited for a core (the wall medians are printed beside it).  Printed: the
-median of each side, the ratio current / baseline, and the spread.
+untimed); then ``repeats`` timed samples are taken interleaved, baseline, current, current,
+baseline, baseline, current, ...  (the order alternates: the same code run against itself,
+``--baseline HEAD``, read up to 10 % slower in the second place of a pair).  A sample is the
+time of ``inner`` back-to-back calls divided by ``inner`` (``inner`` makes a sample of a fast
+row last ~0.1 s), measured as the worker's CPU time (``time.process_time``) and as wall
+time.  The verdict uses the CPU time: with one BLAS thread a worker computes on one core,
+and on this shared 2-core machine the wall time also counts the time it waited for a core
+(the wall medians are printed beside it).  Printed: the median of each side, the ratio
+current / baseline, and the spread.
 
 Rule: the *spread* of a row is the larger of the two sides' interquartile range of its CPU
 samples divided by that side's median; a row is **slower beyond noise** when
@@ -583,11 +585,14 @@ def measure(baseline: Worker, current: Worker, name: str, repeats: int) -> dict:
     """``repeats`` interleaved samples of row ``name`` on both workers (already set up)."""
     wall: tuple[list[float], list[float]] = ([], [])
     cpu: tuple[list[float], list[float]] = ([], [])
-    for _ in range(repeats):
-        for side, out_wall, out_cpu in zip((baseline, current), wall, cpu):
-            answer = side.ask({"time": name})
-            out_wall.append(answer["seconds"])
-            out_cpu.append(answer["cpu_seconds"])
+    for repeat in range(repeats):
+        # baseline, current, current, baseline, ...: the same code measured in both places of
+        # a pair read up to 10 % slower in the second (`--baseline HEAD`)
+        order = (0, 1) if repeat % 2 == 0 else (1, 0)
+        for which in order:
+            answer = (baseline, current)[which].ask({"time": name})
+            wall[which].append(answer["seconds"])
+            cpu[which].append(answer["cpu_seconds"])
     base, now = statistics.median(cpu[0]), statistics.median(cpu[1])
     spread = max(relative_spread(cpu[0]), relative_spread(cpu[1]))
     return {"base": base, "now": now, "ratio": now / base, "spread": spread,
