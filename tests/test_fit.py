@@ -226,12 +226,14 @@ def test_batched_device_monte_carlo_agrees_with_the_per_trial_loop(platform):
         loop, estimates = device_monte_carlo_loop(g, device, poses, held, trials=4, seed=5)
         assert batched.failed_trials == loop.failed_trials == 0
         np.testing.assert_allclose(batched.before_m, loop.before_m, rtol=1e-12)
-        np.testing.assert_allclose(batched.after_m, loop.after_m, rtol=1e-6)
+        # the batch stops at MONTE_CARLO_DECREMENT_TOLERANCE (each estimate within ~5e-4
+        # posterior sigma of its minimum), the loop at the single fit's: 1e-4 of the mean error
+        np.testing.assert_allclose(batched.after_m, loop.after_m, rtol=1e-4)
         # prediction errors of ~10 um, differences of predictions ~0.5 m from the device: the
         # same to 1e-9 m (1e-9 of the predicted coordinates)
         np.testing.assert_allclose(batched.holdout_m, loop.holdout_m, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(batched.holdout_before_m, loop.holdout_before_m, rtol=0,
-                                   atol=1e-9)
+        # the drawing's errors (mm) are scored in the fitted frame: 1e-6 of them
+        np.testing.assert_allclose(batched.holdout_before_m, loop.holdout_before_m, rtol=1e-6)
         assert all(e is not None for e in estimates)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from gough_pin.calibration.fit import MONTE_CARLO_DECREMENT_TOLERANCE
 from gough_pin.calibration.forward_identification import (
     ForwardEstimates,
     forward_identify_many,
@@ -243,7 +244,8 @@ def device_monte_carlo(nominal: Geometry, device: Device, poses: FloatArray,
         fits = forward_identify_many(nominal, device, np.array(readings), np.array(measured),
                                      noise, encoder_gains=encoder_gains,
                                      prior_std_m=prior, target_std_m=target_std,
-                                     platform_jacobian="closed-form", near=poses)
+                                     platform_jacobian="closed-form", near=poses,
+                                     decrement_tolerance=MONTE_CARLO_DECREMENT_TOLERANCE)
         scores = _score_trials(nominal, device, fits, truths, held, holdout_poses,
                                held_labels)
         for k in progress(range(len(truths)), "device Monte Carlo", total=len(truths)):

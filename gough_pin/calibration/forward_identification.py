@@ -23,11 +23,12 @@ dimension and the other combinations the data cannot fix.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from gough_pin.calibration.fit import damped_gauss_newton
+from gough_pin.calibration.fit import DECREMENT_TOLERANCE, damped_gauss_newton
 from gough_pin.calibration.fit_checks import LinearizedFit
 from gough_pin.errors import GeometryError, IdentifiabilityError, MeasurementError
 from gough_pin.kinematics import closed_form
@@ -309,6 +310,22 @@ class ForwardBatch:
         cost = (residual[..., None, :] @ precision @ residual[..., None])[..., 0, 0].sum(1)
         return cost, normal, gradient
 
+    def evaluate_rows(self, x: FloatArray, rows: np.ndarray
+                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """:meth:`evaluate` of the problems ``rows`` only, at ``x (len(rows), p)`` (the
+        damped Gauss-Newton's ``evaluate_rows``: the converged problems cost nothing)."""
+        sub = copy.copy(self)
+        sub.models = [self.models[r] for r in rows]
+        sub.readings, sub.measured = self.readings[rows], self.measured[rows]
+        sub.guess, sub.pose_weights = self.guess[rows], self.pose_weights[rows]
+        last = getattr(self, "_last_poses", None)
+        sub._last_poses = None if last is None else last[rows]
+        sub._folded_cache = sub._bases_cache = None
+        result = sub.evaluate(x)
+        if last is not None:  # where these problems' forward kinematics start next time
+            last[rows] = sub._last_poses
+        return result
+
     def evaluate(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         thetas, models = self.folded(x)
         poses, closed = self.poses(thetas, models)
@@ -532,13 +549,15 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                           prior_std_m: PriorSpec = DEFAULT_PRIOR_SPEC,
                           target_std_m: float | None = None,
                           platform_jacobian: str = "closed-form", max_iterations: int = 100,
-                          near: FloatArray | None = None) -> ForwardEstimates:
+                          near: FloatArray | None = None,
+                          decrement_tolerance: float = DECREMENT_TOLERANCE) -> ForwardEstimates:
     """:func:`forward_identify` of ``T`` experiments at once: readings ``(T, n, 6)`` and
     device rows ``(T, n, m)`` (the same poses commanded, each experiment its own rig, so its
     own registered device frame), through one batched damped Gauss-Newton.  Experiments that
     do not converge are flagged in ``converged``, not raised.  ``near (n, 6)``: the poses the
     readings were commanded at, where the drawing's forward kinematics starts (default: the
-    home pose)."""
+    home pose); ``decrement_tolerance``: the fit's stopping rule
+    (:func:`~gough_pin.calibration.fit.damped_gauss_newton`)."""
     readings = np.asarray(readings, dtype=float)
     measured = np.asarray(measured, dtype=float)
     trials, n = readings.shape[:2]
@@ -565,7 +584,9 @@ def forward_identify_many(nominal: Geometry, device: Device, readings: FloatArra
                                    max_iterations, retract=problem.retract,
                                    rank_rcond=_rank_rcond(prior_geometry),
                                    raise_on_failure=False,
-                                   advice=DIVERGENCE_ADVICE)
+                                   advice=DIVERGENCE_ADVICE,
+                                   decrement_tolerance=decrement_tolerance,
+                                   evaluate_rows=problem.evaluate_rows)
     folded, fitted = problem.folded(solution.x)
     relative = folded.copy()
     if layout.device_frame:  # the base side relative to the nominal device (as _result)
