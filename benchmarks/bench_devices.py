@@ -70,10 +70,13 @@ import numpy as np
 import gough_pin
 assert gough_pin.__file__.startswith(sys.argv[1]), gough_pin.__file__
 from gough_pin.calibration.device_experiments import device_monte_carlo
-try:  # the layered package, or the flat one of the baseline commit
+import os
+# the layered package, or the flat one of the baseline commit (decided by the checkout's own
+# files: an editable install elsewhere could otherwise lend the missing subpackages)
+if os.path.isdir(os.path.join(sys.argv[1], "gough_pin", "measurement")):
     from gough_pin.measurement.devices import PointsDevice, PoseDevice
     from gough_pin.kinematics.workspace_sampling import random_feasible_poses
-except ImportError:
+else:
     from gough_pin.calibration.devices import PointsDevice, PoseDevice
     from gough_pin.design.candidates import random_feasible_poses
 platform = gough_pin.load_platform()

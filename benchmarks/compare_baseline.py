@@ -99,17 +99,29 @@ THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"
 # --------------------------------------------------------------------------- worker side
 
 def _pick(*places: str) -> object:
-    """The first ``module:name`` of ``places`` that imports (current layout first, then the
-    baseline's flat one)."""
+    """The first ``module:name`` of ``places`` that imports from this worker's own checkout
+    (current layout first, then the baseline's flat one; a module found elsewhere, e.g. by an
+    editable install of another checkout lending the subpackages the baseline lacks, is
+    skipped)."""
     import importlib
 
+    import gough_pin
+
+    root = os.path.dirname(os.path.abspath(gough_pin.__file__))
     errors = []
     for place in places:
         module, name = place.split(":")
         try:
-            return getattr(importlib.import_module(module), name)
+            found = importlib.import_module(module)
         except (ImportError, AttributeError) as error:
             errors.append(f"{place}: {error}")
+            continue
+        if not os.path.abspath(found.__file__).startswith(root + os.sep):
+            errors.append(f"{place}: found outside this checkout ({found.__file__})")
+            continue
+        if hasattr(found, name):
+            return getattr(found, name)
+        errors.append(f"{place}: no {name}")
     raise ImportError("; ".join(errors))
 
 
