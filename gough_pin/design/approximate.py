@@ -388,6 +388,13 @@ class JointDesign:
         return self.parameters / self.max_variance
 
 
+#: Working set of :func:`solve_d_optimal_joint`: a serial arm's D-optimal support (127 of
+#: 300 UR5 configurations) overflows 120 points into six rounds; at 160 one round less and the
+#: relaxation as fast as the dedicated joint Newton it replaced (benchmarks/compare_baseline.py,
+#: serial_arm_300 0.99x; the block-factor rows unchanged within noise).
+JOINT_WORKING_SET = 160
+
+
 def solve_d_optimal_joint(candidates: BlockFactorSet, tolerance: float = 1e-5,
                           max_iterations: int = 100_000) -> JointDesign:
     r"""D-optimal weights certified by Kiefer-Wolfowitz (:math:`\max_k d_k \le p(1 +
@@ -395,7 +402,8 @@ def solve_d_optimal_joint(candidates: BlockFactorSet, tolerance: float = 1e-5,
     as the fallback if it stalls."""
     _check_identifiable(candidates)
     try:
-        design = _solve_fast(candidates, _Criterion("D"), tolerance, 20, 120, 100, checked=True)
+        design = _solve_fast(candidates, _Criterion("D"), tolerance, 20, JOINT_WORKING_SET, 100,
+                             checked=True)
     except SolverError:
         return multiplicative_d_optimal(candidates, np.full(candidates.size,
                                                             1.0 / candidates.size),

@@ -103,15 +103,19 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
     poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float).reshape(-1, 6)
     robot = np.repeat(np.arange(trials), n)  # the robot of each flattened row
     active = np.arange(trials * n)
+    everyone = True  # while every row iterates, no gathers: views and broadcasts
     for _ in range(max_iterations):
-        legs_of = per_leg[robot[active]]  # (A, 6, 7)
-        x = poses[active]
+        if trials == 1:
+            legs_of = per_leg  # (1, 6, 7), broadcast over the rows
+        else:
+            legs_of = per_leg[robot] if everyone else per_leg[robot[active]]  # (A, 6, 7)
+        x = poses if everyone else poses[active]
         rot = rotation_matrices(x[:, 3:])
         rotated = legs_of[:, :, 3:6] @ rot.swapaxes(1, 2)  # R b_i (A, 6, 3)
         legs = rotated + x[:, None, :3] - legs_of[:, :, 0:3]
         lengths = np.sqrt(np.einsum("aki,aki->ak", legs, legs))
         units = legs / lengths[..., None]
-        error = lengths - legs_of[:, :, 6] - goal[active]
+        error = lengths - legs_of[:, :, 6] - (goal if everyone else goal[active])
         jac = np.empty((len(active), 6, 6))
         jac[..., :3] = units
         jac[..., 3:] = _cross(rotated, units) @ euler_rate_matrix(x[:, 3:])
@@ -129,12 +133,16 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         angle_step = np.abs(step[:, 3:]).max(axis=1)
         size = np.maximum(position_step / length_scale_m, angle_step)
         step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[:, None]
-        poses[active] = x + step
+        if everyone:
+            poses += step
+        else:
+            poses[active] = x + step
         going = (position_step > NEWTON_STEP_TOLERANCE * length_scale_m) | (
             angle_step > NEWTON_STEP_TOLERANCE)
         if not going.any():
             break
-        active = active[going]
+        if not going.all():
+            active, everyone = active[going], False
     poses = poses.reshape(trials, n, 6)
     rotated = per_leg[:, None, :, 3:6] @ rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(
         trials, n, 3, 3).swapaxes(2, 3)  # (T, N, 6, 3)
