@@ -19,9 +19,12 @@ rig), a plain D plan spends poses on it; Bayesian D does not.
   F_k)`, so concavity gives the certified gap :math:`\phi^* - \phi(w) \le N(\max_k d_k -
   \sum_k w_k d_k)`; any exact N-pose design has :math:`\log\det B \le \phi^*`.
 * **Exact design**: the rounded relaxation (or, with ``method="detmax"``, a greedy start:
-  the prior makes :math:`B` invertible from the first pose), then Fedorov exchanges with the
-  determinant lemma :math:`\log\det(A + F_k^TF_k) = \log\det A + \log\det(I_6 + F_k A^{-1}
-  F_k^T)` until no swap gains more than 1e-10.
+  the prior makes :math:`B` invertible from the first pose), then the package's one DETMAX
+  (:func:`gough_pin.design.exact.detmax`, with :math:`P` as its ``prior_information``):
+  exchanges and excursions with the rank-six updates of the determinant lemma
+  :math:`\log\det(A + F_k^TF_k) = \log\det A + \log\det(I_6 + F_k A^{-1}F_k^T)` and
+  Woodbury's inverse, finished by Fedorov exchanges until no swap gains more than 1e-10 (a
+  one-exchange optimum).
 
 Sequential re-planning (:func:`prior_after`): after a calibration, the next poses are planned
 at the calibrated geometry (``X.yaml`` beside ``X.report.json``) with the posterior as the
@@ -39,7 +42,8 @@ from pathlib import Path
 import cvxpy as cp
 import numpy as np
 
-from gough_pin.design.information import log_det
+from gough_pin.design.exact import detmax, greedy_design, round_weights
+from gough_pin.design.information import BlockFactorSet, log_det
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry, parameter_names
 from gough_pin.kinematics.platform import Platform
@@ -153,56 +157,6 @@ def solve_bayesian_relaxation(rows: FloatArray, precision: FloatArray, n: int
                       f"({'; '.join(failures)})")
 
 
-def _add_gains(rows: FloatArray, inverse: FloatArray) -> FloatArray:
-    """``log det(I + F_k A^{-1} F_k^T)`` for every candidate ``(K,)``."""
-    small = np.einsum("kia,ab,kjb->kij", rows, inverse, rows, optimize=True)
-    small += np.eye(rows.shape[1])
-    return np.linalg.slogdet(small)[1]
-
-
-def greedy_design(rows: FloatArray, precision: FloatArray, n: int, allow_repeats: bool = False
-                  ) -> np.ndarray:
-    """N candidates added one at a time, each the largest gain in :math:`\\log\\det B`."""
-    information = precision.copy()
-    chosen: list[int] = []
-    for _ in range(n):
-        gains = _add_gains(rows, np.linalg.inv(information))
-        if not allow_repeats and chosen:
-            gains[chosen] = -np.inf
-        best = int(np.argmax(gains))
-        chosen.append(best)
-        information += rows[best].T @ rows[best]
-    return np.sort(np.array(chosen))
-
-
-def exchange(rows: FloatArray, precision: FloatArray, start: np.ndarray,
-             allow_repeats: bool = False, max_sweeps: int = 500) -> tuple[np.ndarray, list[float]]:
-    """Fedorov exchanges on :math:`\\log\\det B`: the best (design point, candidate) swap
-    until none gains more than 1e-10; returns the design and the log det history."""
-    design = np.array(start, dtype=int)
-    history = [posterior_log_det(rows[design], precision)]
-    for _ in range(max_sweeps):
-        full = np.einsum("kia,kib->ab", rows[design], rows[design]) + precision
-        best_gain, best_swap = 1e-10, None
-        for position, j in enumerate(design):
-            reduced = full - rows[j].T @ rows[j]
-            sign, base = np.linalg.slogdet(reduced)
-            if sign <= 0:
-                continue
-            gains = base + _add_gains(rows, np.linalg.inv(reduced)) - history[-1]
-            if not allow_repeats:
-                gains[np.delete(design, position)] = -np.inf
-            gains[j] = -np.inf
-            k = int(np.argmax(gains))
-            if gains[k] > best_gain:
-                best_gain, best_swap = float(gains[k]), (position, k)
-        if best_swap is None:
-            break
-        design[best_swap[0]] = best_swap[1]
-        history.append(posterior_log_det(rows[design], precision))
-    return np.sort(design), history
-
-
 @dataclass(frozen=True)
 class BayesianDesign:
     """An exact Bayesian D design on a candidate set.
@@ -212,7 +166,7 @@ class BayesianDesign:
         log_det: :math:`\\log\\det(\\sum F_k^TF_k + P)` [log m⁻⁸⁴].
         prior_log_det: :math:`\\log\\det P` (what the prior alone knows).
         relaxation: the relaxation (``None`` for the greedy start).
-        history: log det along the exchanges.
+        history: log det along the DETMAX exchanges, starting with the start's.
     """
 
     indices: np.ndarray
@@ -231,27 +185,34 @@ class BayesianDesign:
 def bayesian_design(rows: FloatArray, precision: FloatArray, n: int,
                     method: str = "convex-detmax", allow_repeats: bool = False
                     ) -> BayesianDesign:
-    """``method``: ``"convex-detmax"`` (relaxation, top-N rounding, exchanges),
-    ``"convex"`` (the rounding alone) or ``"detmax"`` (greedy start, exchanges); above
+    """``method``: ``"convex-detmax"`` (relaxation, top-N rounding, DETMAX),
+    ``"convex"`` (the rounding alone) or ``"detmax"`` (greedy start, DETMAX); above
     :data:`MAX_CVXPY_CANDIDATES` candidates ``convex-detmax`` starts greedy too (the 42 x 42
-    log det cone grows with the candidates)."""
+    log det cone grows with the candidates).  ``rows`` ``(K, r, 42)`` are the whitened
+    :math:`F_k` (:func:`whitened_rows`); the rounding, greedy start and DETMAX are those of
+    :mod:`gough_pin.design.exact`, with ``precision`` as the prior information."""
     if method not in ("convex-detmax", "convex", "detmax"):
         raise DesignError(f"Bayesian D supports the methods convex-detmax, convex and detmax; "
                           f"got {method!r}")
     if not allow_repeats and rows.shape[0] < n:
         raise DesignError(f"{n} distinct poses requested from {rows.shape[0]} candidates")
+    # the candidates as block factors; DETMAX needs only their rows, not their poses
+    candidates = BlockFactorSet(np.empty((rows.shape[0], 0)), rows)
     relaxation = None
     if method == "detmax" or (method == "convex-detmax" and rows.shape[0] > MAX_CVXPY_CANDIDATES):
-        start = greedy_design(rows, precision, n, allow_repeats)
+        start = greedy_design(candidates, n, precision, allow_repeats)
     else:
-        from gough_pin.design.exact import round_weights
-
         relaxation = solve_bayesian_relaxation(rows, precision, n)
         start = round_weights(relaxation.weights, n, allow_repeats)
-    indices, history = (exchange(rows, precision, start, allow_repeats) if method != "convex"
-                        else (np.sort(start), [posterior_log_det(rows[start], precision)]))
-    return BayesianDesign(indices, history[-1], float(np.linalg.slogdet(precision)[1]),
-                          relaxation, history)
+    if method == "convex":
+        indices = np.sort(start)
+        value = posterior_log_det(rows[indices], precision)
+        history = [value]
+    else:
+        exact = detmax(candidates, start, "D", allow_repeats, polish=True,
+                       prior_information=precision)
+        indices, value, history = exact.indices, exact.log_det, exact.history
+    return BayesianDesign(indices, value, log_det(precision), relaxation, history)
 
 
 @dataclass(frozen=True)
@@ -311,7 +272,7 @@ def plan_bayesian(platform: Platform, n: int = 18, candidates: object = "corners
     design = bayesian_design(rows, precision, n, method, allow_repeats)
     seconds = time.perf_counter() - start
     poses = pool.poses[design.indices]
-    solver = "greedy + Fedorov exchange" + (
+    solver = "greedy + DETMAX" + (
         f" (no relaxation above {MAX_CVXPY_CANDIDATES} candidates)"
         if method != "detmax" else "") if design.relaxation is None else (
         f"{design.relaxation.solver}, relaxation log det {design.relaxation.log_det:.4f} "

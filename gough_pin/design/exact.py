@@ -29,6 +29,13 @@ applying the best swap until none gains more than 1e-10 in log det (a 1-exchange
 general block factors the same ratio is :math:`\det(I_{2r} + SUM^{-1}U^T)`, :math:`U = [F_k;
 F_j]`, :math:`S = \mathrm{diag}(I, -I)`.
 Other criteria (A, E, O1-O4) evaluate every trial information matrix (batched ``eigvalsh``).
+
+**A prior** (Bayesian D, :mod:`gough_pin.design.bayesian`): ``prior_information`` :math:`P`
+is a fixed matrix added to every design's information, so the criterion is that of
+:math:`M + P` (D: :math:`\log\det(\sum_{k \in design} F_k^TF_k + P)`, the log det of the MAP
+posterior precision).  The updates above only need :math:`(M + P)^{-1}`, so they are
+unchanged; with :math:`P \succ 0` the empty design is invertible and :func:`greedy_design`
+builds a start by N best additions.
 """
 
 from __future__ import annotations
@@ -52,7 +59,8 @@ class ExactDesign:
         indices: ``(N,)`` candidate indices, sorted.
         criterion: criterion that was maximized.
         value: its final value.
-        log_det: :math:`\\log\\det M` (unnormalized, :math:`M = \\sum_{k \\in design} J_k^TJ_k`).
+        log_det: :math:`\\log\\det M` (unnormalized, :math:`M = \\sum_{k \\in design} J_k^TJ_k`,
+            plus the prior information :math:`P` when DETMAX was given one).
         iterations: exchanges (add + remove) performed.
         history: log det after each exchange, starting with the initial design.
     """
@@ -90,8 +98,10 @@ def round_weights(weights: FloatArray, n: int, allow_repeats: bool = True,
     return np.sort(np.repeat(support, counts))
 
 
-def _check_start(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: bool) -> None:
-    if candidates.block_diagonal and start.size < PARAMETERS_PER_LEG:
+def _check_start(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: bool,
+                 prior_information: FloatArray | None = None) -> None:
+    no_prior = prior_information is None
+    if no_prior and candidates.block_diagonal and start.size < PARAMETERS_PER_LEG:
         raise DesignError(f"a design needs at least {PARAMETERS_PER_LEG} poses (each leg has "
                           f"{PARAMETERS_PER_LEG} parameters); {start.size} requested")
     if not allow_repeats and np.unique(start).size != start.size:
@@ -115,32 +125,92 @@ def detmax(
     max_iterations: int = 10_000,
     max_excursion: int = 3,
     polish: bool = False,
+    prior_information: FloatArray | None = None,
 ) -> ExactDesign:
     """Refine an N-point design ``start`` (candidate indices) by DETMAX (module docstring);
-    ``polish`` adds the Fedorov-exchange finish (D and O1 only)."""
+    ``polish`` adds the Fedorov-exchange finish (D and O1 only).  ``prior_information``
+    :math:`P` (the shape of ``candidates.information_of``, e.g. ``(p, p)``) is added to every
+    design's information: the criterion is then that of :math:`M + P` (Bayesian D)."""
     criterion = check_criterion(criterion)
     design = np.array(start, dtype=int)
-    _check_start(candidates, design, allow_repeats)
+    prior = _checked_prior(candidates, prior_information)
+    _check_start(candidates, design, allow_repeats, prior)
     if get_criterion(criterion).rank_updates:
         return _detmax_rank_one(candidates, design, criterion, allow_repeats, max_iterations,
-                                max_excursion, polish)
+                                max_excursion, polish, prior)
     return _detmax_generic(candidates, design, criterion, allow_repeats, max_iterations,
-                           max_excursion)
+                           max_excursion, prior)
+
+
+def _checked_prior(candidates: BlockFactorSet, prior_information: FloatArray | None
+                   ) -> FloatArray | None:
+    """The prior information as a float array of the information's shape, or ``None``."""
+    if prior_information is None:
+        return None
+    prior = np.asarray(prior_information, dtype=float)
+    shape = candidates.information_of(np.zeros(0, dtype=int)).shape
+    if prior.shape != shape or not np.all(np.isfinite(prior)):
+        raise DesignError(f"the prior information must be a finite matrix of shape {shape} "
+                          f"(the candidates' information), got shape {prior.shape}")
+    return prior
+
+
+def greedy_design(candidates: BlockFactorSet, n: int, prior_information: FloatArray,
+                  allow_repeats: bool = False) -> np.ndarray:
+    """A start for :func:`detmax` when a positive definite prior :math:`P` makes the empty
+    design invertible: ``n`` candidates added one at a time from :math:`P`, each the largest
+    log det gain (DETMAX's addition step, rank-r updates); sorted indices ``(n,)``."""
+    prior = _checked_prior(candidates, prior_information)
+    if prior is None or not np.isfinite(log_det(prior)):
+        raise DesignError("a greedy start needs a positive definite prior information matrix "
+                          "(without one, start DETMAX from a rounded relaxation or at random)")
+    if not allow_repeats and n > candidates.size:
+        raise DesignError(f"{n} distinct poses requested from {candidates.size} candidates")
+    state = _RankOneState(candidates, np.zeros(0, dtype=int), prior)
+    for _ in range(n):
+        state.update(_best_addition(state, allow_repeats), +1.0)
+    return np.sort(np.array(state.design, dtype=int))
+
+
+#: Recompute the inverse and log det once the rank updates since the last computation have
+#: changed log det by this much in total (a factor 1e4 in the determinant).
+REFRESH_LOG_DET = float(np.log(1e4))
 
 
 class _RankOneState:
-    """Design, information inverse and log det, updated by the determinant lemma."""
+    r"""Design, information inverse and log det, updated by the determinant lemma.
 
-    def __init__(self, candidates: BlockFactorSet, design: np.ndarray) -> None:
+    An update of leverage :math:`\lambda` (an eigenvalue of :math:`FM^{-1}F^T`) multiplies
+    the relative error of the inverse by up to :math:`1/(1 - \lambda)` (removal) or
+    :math:`1 + \lambda` (addition), i.e. at most by :math:`e^{|\Delta \log\det|}`.  Without a
+    prior DETMAX never removes a point the design depends on; with one (Bayesian D) every
+    point of a small design can carry a direction the prior barely knows (:math:`\lambda`
+    near 1), and in/out cycles then grow the error tenfold each.  So once the updates have
+    moved log det by :data:`REFRESH_LOG_DET` in total, the inverse is recomputed."""
+
+    def __init__(self, candidates: BlockFactorSet, design: np.ndarray,
+                 prior: FloatArray | None = None) -> None:
         self.candidates = candidates
         self.design = list(design)
-        information = candidates.information_of(design)
-        self.log_det = log_det(information)
+        self.prior = prior
+        self.refresh()
         if not np.isfinite(self.log_det):
             what = "every leg" if candidates.block_diagonal else "the parameters"
             raise DesignError(f"the starting design is singular: it cannot identify {what} "
                               "(start from more varied poses)")
-        self.inverse = np.linalg.inv(information)
+
+    def information(self) -> FloatArray:
+        """The design's information, plus the prior's."""
+        information = self.candidates.information_of(np.array(self.design, dtype=int))
+        return information if self.prior is None else information + self.prior
+
+    def refresh(self) -> None:
+        """Inverse and log det computed afresh."""
+        information = self.information()
+        self.log_det = log_det(information)
+        self.moved = 0.0
+        if np.isfinite(self.log_det):
+            self.inverse = np.linalg.inv(information)
 
     def add_gains(self) -> FloatArray:
         """``(K,)`` log det increase of adding each candidate."""
@@ -153,15 +223,23 @@ class _RankOneState:
     def update(self, index: int, sign: float) -> None:
         self.inverse, change = self.candidates.rank_update(self.inverse, index, sign)
         self.log_det += change
+        self.moved += abs(change)
         if sign > 0:
             self.design.append(index)
         else:
             self.design.remove(index)
+        if self.moved > REFRESH_LOG_DET:
+            self.refresh()
+
+    def restore(self, design: list[int], inverse: FloatArray, value: float, moved: float
+                ) -> None:
+        """Back to a saved state (a failed excursion)."""
+        self.design, self.inverse, self.log_det, self.moved = design, inverse, value, moved
 
 
 def _best_addition(state: _RankOneState, allow_repeats: bool) -> int:
     gains = state.add_gains()
-    if not allow_repeats:
+    if not allow_repeats and state.design:
         gains[np.array(state.design)] = -np.inf
     return int(np.argmax(gains))
 
@@ -191,8 +269,8 @@ def _fedorov_polish(state: _RankOneState, allow_repeats: bool, max_swaps: int = 
 
 def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: str,
                      allow_repeats: bool, max_iterations: int, max_excursion: int,
-                     polish: bool = False) -> ExactDesign:
-    state = _RankOneState(candidates, design)
+                     polish: bool = False, prior: FloatArray | None = None) -> ExactDesign:
+    state = _RankOneState(candidates, design, prior)
     history = [state.log_det]
     iterations = 0
     while iterations < max_iterations:
@@ -208,7 +286,7 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
         improved = False
         for size in range(2, max_excursion + 1):
             before, saved_design = state.log_det, list(state.design)
-            saved_inverse = state.inverse.copy()
+            saved_inverse, saved_moved = state.inverse.copy(), state.moved
             for _ in range(size):
                 state.update(_best_addition(state, allow_repeats), +1.0)
             for _ in range(size):
@@ -217,7 +295,7 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
                 improved = True
                 history.append(state.log_det)
                 break
-            state.design, state.inverse, state.log_det = saved_design, saved_inverse, before
+            state.restore(saved_design, saved_inverse, before, saved_moved)
         if not improved:
             break
     if polish:
@@ -228,6 +306,8 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
     # one fresh computation guards against drift of the rank-one updates
     indices = np.sort(np.array(state.design))
     information = candidates.information_of(indices)
+    if prior is not None:
+        information = information + prior
     final = log_det(information)
     value = final if criterion == "D" else float(
         _value(candidates, information, indices.size, criterion))
@@ -236,11 +316,11 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
 
 
 def _detmax_generic(candidates: BlockFactorSet, design: np.ndarray, criterion: str,
-                    allow_repeats: bool, max_iterations: int, max_excursion: int
-                    ) -> ExactDesign:
+                    allow_repeats: bool, max_iterations: int, max_excursion: int,
+                    prior: FloatArray | None = None) -> ExactDesign:
     outer = candidates.outer_products()  # (K, *M.shape)
     design_list = list(design)
-    information = outer[design].sum(axis=0)
+    information = outer[design].sum(axis=0) + (0.0 if prior is None else prior)
 
     def values(matrices: FloatArray, n: int) -> FloatArray:
         return _value(candidates, matrices, n, criterion)
@@ -293,7 +373,7 @@ def _detmax_generic(candidates: BlockFactorSet, design: np.ndarray, criterion: s
         if not improved:
             break
     indices = np.sort(np.array(design_list))
-    final_information = candidates.information_of(indices)
+    final_information = candidates.information_of(indices) + (0.0 if prior is None else prior)
     return ExactDesign(
         indices=indices, criterion=criterion,
         value=float(values(final_information[None], indices.size)[0]),

@@ -31,6 +31,7 @@ from gough_pin.kinematics.geometry import PARAMETERS_PER_LEG
 from gough_pin.kinematics.platform import Platform
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.measurement.jacobian import leg_jacobians
+from gough_pin.measurement.observability import o1_index
 from gough_pin.pose import FloatArray
 from gough_pin.progress import progress
 
@@ -101,13 +102,9 @@ class _StencilEvaluator:
         self.n_after, self.criterion, self.scale = n_after, criterion, scale
         self._inverse: FloatArray | None = None
         if criterion in ("D", "O1"):
-            try:
-                cholesky = np.linalg.cholesky(information)  # (6, 7, 7); fails unless PD
-                self._log_det = 2.0 * float(np.log(np.diagonal(cholesky, axis1=1,
-                                                               axis2=2)).sum())
+            self._log_det = log_det(information)  # -inf unless positive definite
+            if np.isfinite(self._log_det):  # else singular: the eigenvalue route
                 self._inverse = np.linalg.inv(information)
-            except np.linalg.LinAlgError:  # singular design: the eigenvalue route
-                self._inverse = None
         home = platform.feasibility(platform.geometry.home_pose[None])
         #: the finite margin columns (those of absent constraints, e.g. no pose limits, are
         #: infinite everywhere), fixed once so every run has the same constraint count
@@ -130,8 +127,8 @@ class _StencilEvaluator:
                 log_det = self._log_det + np.log1p(quadratic).sum(axis=1)
             if self.criterion == "D":
                 return log_det
-            return np.exp(log_det / (2 * self.information.shape[0]
-                                     * self.information.shape[1])) / np.sqrt(self.n_after)
+            return o1_index(log_det, self.information.shape[0] * self.information.shape[1],
+                            self.n_after)
         return criterion_values(self.information[None] + np.einsum("ika,ikb->kiab", rows, rows),
                                 self.n_after, self.criterion)
 

@@ -43,6 +43,12 @@ class Observability:
         return float(getattr(self, name))
 
 
+def o1_index(log_det: FloatArray, parameters: int, n_poses: int) -> FloatArray:
+    r"""Daney's O1 :math:`= \det(M)^{1/2p} / \sqrt{N} = \exp(\log\det M / 2p) / \sqrt{N}`
+    of information matrices :math:`M = J^TJ` with :math:`p` parameters at ``n_poses`` poses."""
+    return np.exp(np.asarray(log_det) / (2 * parameters)) / np.sqrt(n_poses)
+
+
 def index_values(eigenvalues: FloatArray, n_poses: int) -> dict[str, FloatArray]:
     r"""O1-O4, :math:`\log\det`, :math:`\mathrm{tr}\,M^{-1}` and :math:`\lambda_{\min}` from
     the eigenvalues ``(..., L)`` of information matrices :math:`M = J^TJ` (leading dims
@@ -57,7 +63,7 @@ def index_values(eigenvalues: FloatArray, n_poses: int) -> dict[str, FloatArray]
     clipped = np.clip(smallest, 0.0, None)
     with np.errstate(divide="ignore", invalid="ignore"):
         return {
-            "O1": np.exp(log_det / (2 * eigenvalues.shape[-1])) / np.sqrt(n_poses),
+            "O1": o1_index(log_det, eigenvalues.shape[-1], n_poses),
             "O2": np.sqrt(clipped / largest),
             "O3": np.sqrt(clipped),
             "O4": clipped / np.sqrt(largest),
