@@ -237,6 +237,12 @@ class _RankOneState:
         self.design, self.inverse, self.log_det, self.moved = design, inverse, value, moved
 
 
+def _tolerance(value: float) -> float:
+    """The smallest log det gain DETMAX counts as one (relative: above the round-off of
+    the rank updates between two recomputations)."""
+    return 1e-10 * max(1.0, abs(value))
+
+
 def _best_addition(state: _RankOneState, allow_repeats: bool) -> int:
     gains = state.add_gains()
     if not allow_repeats and state.design:
@@ -274,15 +280,18 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
     history = [state.log_det]
     iterations = 0
     while iterations < max_iterations:
+        start_value = state.log_det
         added = _best_addition(state, allow_repeats)
         state.update(added, +1.0)
         removed = _worst_point(state)
         state.update(removed, -1.0)
         iterations += 1
-        if removed != added:
+        if removed != added and state.log_det > start_value + _tolerance(start_value):
             history.append(state.log_det)
             continue
-        # simple exchange stalled: try excursions of growing size
+        # simple exchange stalled (the point added removed again, or swapped for one that
+        # carries the same information: symmetric candidates cycle forever otherwise): try
+        # excursions of growing size
         improved = False
         for size in range(2, max_excursion + 1):
             before, saved_design = state.log_det, list(state.design)
@@ -291,7 +300,7 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
                 state.update(_best_addition(state, allow_repeats), +1.0)
             for _ in range(size):
                 state.update(_worst_point(state), -1.0)
-            if state.log_det > before + 1e-10:
+            if state.log_det > before + _tolerance(before):
                 improved = True
                 history.append(state.log_det)
                 break
