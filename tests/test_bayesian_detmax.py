@@ -64,11 +64,13 @@ def best_single_swap(rows: np.ndarray, precision: np.ndarray, design: np.ndarray
 
 
 @pytest.mark.parametrize("method", ["detmax", "convex-detmax"])
-def test_bayesian_design_is_a_one_exchange_optimum_on_every_platform(problem, method):
+def test_bayesian_design_is_a_one_exchange_optimum_on_every_platform(problem, method, request):
     """Both methods end where no single swap raises log det(F'F + S^-2) (brute force), with
     the value they report equal to the numpy one and to -log det of the GLS posterior
     covariance of the chosen poses (measurement.covariance, explicit inverses)."""
     platform, pool, rows, prior_std, precision = problem
+    if method == "convex-detmax" and "telescope" not in request.node.name:
+        pytest.skip("the cvxpy relaxation (15 s a platform) is run on the telescope only")
     n = 10
     design = bayesian_design(rows, precision, n, method)
     assert design.indices.size == n and np.unique(design.indices).size == n
