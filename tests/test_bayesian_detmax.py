@@ -63,14 +63,11 @@ def best_single_swap(rows: np.ndarray, precision: np.ndarray, design: np.ndarray
     return best
 
 
-@pytest.mark.parametrize("method", ["detmax", "convex-detmax"])
-def test_bayesian_design_is_a_one_exchange_optimum_on_every_platform(problem, method, request):
-    """Both methods end where no single swap raises log det(F'F + S^-2) (brute force), with
-    the value they report equal to the numpy one and to -log det of the GLS posterior
+def check_one_exchange_optimum(problem, method: str) -> None:
+    """The method ends where no single swap raises log det(F'F + S^-2) (brute force), with
+    the value it reports equal to the numpy one and to -log det of the GLS posterior
     covariance of the chosen poses (measurement.covariance, explicit inverses)."""
     platform, pool, rows, prior_std, precision = problem
-    if method == "convex-detmax" and "telescope" not in request.node.name:
-        pytest.skip("the cvxpy relaxation (15 s a platform) is run on the telescope only")
     n = 10
     design = bayesian_design(rows, precision, n, method)
     assert design.indices.size == n and np.unique(design.indices).size == n
@@ -78,6 +75,9 @@ def test_bayesian_design_is_a_one_exchange_optimum_on_every_platform(problem, me
     assert design.log_det == pytest.approx(value, abs=1e-8 * abs(value))
     assert design.history[-1] == pytest.approx(value, abs=1e-6)
     assert np.all(np.diff(design.history) >= -1e-9)  # DETMAX never accepts a loss
+    # it stopped on its own rule, not at the 10 000-iteration cap (symmetric twins swapped
+    # for each other forever on the telescope before)
+    assert len(design.history) < 1000
     posterior = gls_covariance(platform.geometry, pool.poses[design.indices],
                                prior_std_m=prior_std)
     assert value == pytest.approx(-np.linalg.slogdet(posterior)[1], rel=1e-9)
@@ -85,6 +85,19 @@ def test_bayesian_design_is_a_one_exchange_optimum_on_every_platform(problem, me
     if method == "convex-detmax":  # the relaxation bounds every exact design
         relaxation = design.relaxation
         assert value <= relaxation.log_det + relaxation.gap_bound + 1e-8
+
+
+def test_greedy_and_detmax_end_at_a_one_exchange_optimum_on_every_platform(problem):
+    check_one_exchange_optimum(problem, "detmax")
+
+
+def test_relaxation_and_detmax_end_at_a_one_exchange_optimum():
+    """The cvxpy relaxation takes 15 s a platform: on the telescope (the Bayesian case)."""
+    platform = Platform.from_geometry(HEXAPODS["telescope"]())
+    pool = make_candidates(platform, "corners+random:60", seed=1)
+    prior_std = default_prior_std(platform.geometry)
+    check_one_exchange_optimum((platform, pool, whitened_rows(platform.geometry, pool.poses),
+                                prior_std, prior_precision(prior_std)), "convex-detmax")
 
 
 def test_the_greedy_start_is_the_greedy_of_recomputed_determinants(problem):

@@ -289,9 +289,10 @@ def _detmax_rank_one(candidates: BlockFactorSet, design: np.ndarray, criterion: 
         if removed != added and state.log_det > start_value + _tolerance(start_value):
             history.append(state.log_det)
             continue
-        # simple exchange stalled (the point added removed again, or swapped for one that
-        # carries the same information: symmetric candidates cycle forever otherwise): try
-        # excursions of growing size
+        # simple exchange stalled (the point added removed again, or swapped for a twin that
+        # carries the same information): try excursions of growing size, kept only for a
+        # gain above round-off (an absolute 1e-10 let the telescope's symmetric corners cycle
+        # to the 10 000-iteration cap on gains of rank-update round-off)
         improved = False
         for size in range(2, max_excursion + 1):
             before, saved_design = state.log_det, list(state.design)
