@@ -182,11 +182,12 @@ class _RankOneState:
 
     An update of leverage :math:`\lambda` (an eigenvalue of :math:`FM^{-1}F^T`) multiplies
     the relative error of the inverse by up to :math:`1/(1 - \lambda)` (removal) or
-    :math:`1 + \lambda` (addition), i.e. at most by :math:`e^{|\Delta \log\det|}`.  Without a
-    prior DETMAX never removes a point the design depends on; with one (Bayesian D) every
-    point of a small design can carry a direction the prior barely knows (:math:`\lambda`
-    near 1), and in/out cycles then grow the error tenfold each.  So once the updates have
-    moved log det by :data:`REFRESH_LOG_DET` in total, the inverse is recomputed."""
+    :math:`1 + \lambda` (addition), i.e. at most by :math:`e^{|\Delta \log\det|}`.  With a
+    prior (Bayesian D) every point of a small design can carry a direction the prior barely
+    knows (:math:`\lambda` near 1) and in/out cycles grew the error tenfold each; without
+    one, random starts on the telescope's joint information drifted too (and ended up to 70
+    in log det below where they end now).  So once the updates have moved log det by
+    :data:`REFRESH_LOG_DET` in total, the inverse is recomputed."""
 
     def __init__(self, candidates: BlockFactorSet, design: np.ndarray,
                  prior: FloatArray | None = None) -> None:
