@@ -10,8 +10,9 @@ import pytest
 import yaml
 
 import gough_pin
+from gough_pin.calibration.validation import holdout_rows
 from gough_pin.cli import main
-from gough_pin.cli.devices import DEVICE_UNSUPPORTED, _split_holdout
+from gough_pin.cli.devices import DEVICE_UNSUPPORTED
 from gough_pin.measurement.measurements import READING_COLUMNS, read_measurements_csv
 
 #: A value for each listed option that differs from its default.
@@ -85,7 +86,7 @@ def test_pose_device_holdout_in_metres_and_radians(tmp_path, capsys):
     assert "urad" in capsys.readouterr().out
     holdout = json.loads((tmp_path / "cal.report.json").read_text())["holdout"]
     poses, readings = read_measurements_csv(measured)
-    _, held = _split_holdout(len(readings), 5, 0)
+    _, held = holdout_rows(len(readings), 5, 0, keep_at_least=2)
     readings_file = tmp_path / "held.csv"
     readings_file.write_text(",".join(READING_COLUMNS) + "\n" + "\n".join(
         ",".join(repr(float(v)) for v in row) for row in readings[held]) + "\n")

@@ -178,6 +178,8 @@ ONE_PLACE: dict[str, tuple[Detector, dict[str, str]]] = {
     }),
     "D-relaxation Newton solver": (d_relaxation_solver, {
         "design/approximate.py:_newton_on_support": "Newton on the working set",
+        "design/approximate.py:_newton_entry": "the same solver's entry step: violating "
+                                               "points brought back by one Newton step",
         "design/approximate.py:multiplicative_d_optimal": "the fallback member of the one "
                                                           "family",
     }),
@@ -186,7 +188,8 @@ ONE_PLACE: dict[str, tuple[Detector, dict[str, str]]] = {
     }),
     "poor-fit threshold": (poor_fit_threshold, {}),
     "hold-out rule": (holdout_rule, {
-        "calibration/validation.py:validated_identify": "the inverse method's hold-out",
+        "calibration/validation.py:holdout_rows": "the one hold-out rule (inverse and "
+                                                  "device fits)",
     }),
 }
 
@@ -197,12 +200,6 @@ NOT_YET_ONE: dict[str, dict[str, str]] = {
             "the UR5 notebook's undamped Gauss-Newton; the one solver is in calibration/, "
             "a layer above measurement/, and works on whitened chi-square costs: moving the "
             "arm's fit there (with its noise) is left to the fit's owner",
-    },
-    "hold-out rule": {
-        "cli/devices.py:_split_holdout":
-            "the forward method's hold-out (a permutation, >= 2 poses kept) beside the "
-            "inverse one's (a choice, >= 7 kept): unifying them changes the rows a device "
-            "calibration holds out; left to the validation owner (issue 16 item 3)",
     },
 }
 

@@ -279,6 +279,20 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     return text
 
 
+def holdout_rows(n: int, holdout: int, seed: int, keep_at_least: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """The one hold-out rule of every fit: ``holdout`` of the ``n`` records chosen at random
+    (seeded), the others fitted; at least ``keep_at_least`` must stay in the fit (the inverse
+    method needs 7 poses for 42 parameters, a device fit with its prior 2).  Returns the
+    fitted and the held-out rows, sorted."""
+    if holdout < 0 or holdout > n - keep_at_least:
+        raise IdentificationError(f"--holdout {holdout}: keep at least {keep_at_least} of the "
+                                  f"{n} records for the fit")
+    rng = np.random.default_rng(seed)
+    held = np.sort(rng.choice(n, holdout, replace=False)) if holdout else np.zeros(0, int)
+    return np.setdiff1d(np.arange(n), held), held
+
+
 def validated_identify(
     platform: Platform | Geometry,
     poses: ArrayLike,
@@ -298,11 +312,7 @@ def validated_identify(
     nominal = platform.geometry if isinstance(platform, Platform) else platform
     poses, readings = validate_measurements(nominal, poses, readings)
     n = poses.shape[0]
-    if holdout < 0 or holdout > n - 7:
-        raise IdentificationError(f"--holdout {holdout}: keep at least 7 of the {n} poses for "
-                                  "the fit")
-    rng = np.random.default_rng(seed)
-    held = np.sort(rng.choice(n, holdout, replace=False)) if holdout else np.zeros(0, int)
+    held = holdout_rows(n, holdout, seed, keep_at_least=7)[1]
     held_mask = np.zeros(n, dtype=bool)
     held_mask[held] = True
     prior = resolve_prior(nominal, prior_std_m)

@@ -99,21 +99,13 @@ def refuse_unsupported(args: argparse.Namespace, command: str) -> None:
                                 "leave it out")
 
 
-def _split_holdout(n: int, holdout: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
-    if holdout == 0:
-        return np.arange(n), np.arange(0)
-    if holdout >= n - 1:
-        raise GoughPinError(f"--holdout {holdout} leaves too few of the {n} poses to fit")
-    order = np.random.default_rng(seed).permutation(n)
-    return np.sort(order[holdout:]), np.sort(order[:holdout])
-
-
 def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
               noise: NoiseModel, prior: object) -> int:
     """``gough-pin calibrate`` for a measuring device (forward method), validated as the pose
     fit is (:func:`~gough_pin.calibration.validation.validated_forward_identify`): outlier
     poses (tracker shots) removed and named by CSV line, one poor-fit threshold."""
     from gough_pin.calibration.validation import (
+        holdout_rows,
         row_line,
         too_good_warning,
         validated_forward_identify,
@@ -140,7 +132,8 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         keep = fitted_rows(kinds, len(kinds))
         rows, readings, file_lines = rows[keep], readings[keep], file_lines[keep]
         device = device.take(keep)
-    fit_rows, held_rows = _split_holdout(len(readings), args.holdout, args.seed)
+    fit_rows, held_rows = holdout_rows(len(readings), args.holdout, args.seed,
+                                       keep_at_least=2)
     from gough_pin import resources
     from gough_pin.cli.options import announce_long_fit
 
