@@ -291,8 +291,11 @@ def test_a_shot_half_a_millimetre_off_removes_only_that_shot(platform, tracker):
 
 def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
     # 8 poses and no prior: one redundant equation per leg, so a gross reading error is
-    # explained as well by removing any one of the poses: the data cannot say which
-    poses = plan(platform, 8).poses
+    # explained as well by removing any one of the poses: the data cannot say which (on a
+    # plan where every pose is redundant for every leg: greedy + DETMAX's; the default plan's
+    # symmetric pairs leave poses without which a leg is undetermined, and there the fit is
+    # refused as poor, with no candidate it could name: checked at the end)
+    poses = plan(platform, 8, method="detmax").poses
     sim = simulate_experiments(platform.geometry, poses, 1, seed=9)
     readings = sim.readings[0].copy()
     readings[3, 0] += 0.02
@@ -304,6 +307,14 @@ def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
     # with the prior (the drawing's tolerance) the same error is placed and removed
     _, placed = validated_identify(platform, sim.measured_poses[0], readings)
     assert placed.dropped == [3] and not placed.poor
+    # the default plan without the prior: refused all the same
+    poses = plan(platform, 8).poses
+    sim = simulate_experiments(platform.geometry, poses, 1, seed=9)
+    readings = sim.readings[0].copy()
+    readings[3, 0] += 0.02
+    _, default = validated_identify(platform, sim.measured_poses[0], readings,
+                                    prior_std_m=None, first_line=2)
+    assert default.poor and default.checks.refused
 
 
 def test_the_poor_fit_threshold_is_one_for_both_paths():
