@@ -4,8 +4,11 @@ The command line needs Pinocchio, numpy and scipy, whose imports take most of a 
 Ctrl-C in that window used to print a ``KeyboardInterrupt`` traceback (or, swallowed by a
 library's import, let the command run on and write its output).  This module imports nothing
 heavy: it installs a SIGINT handler that prints ``gough-pin: interrupted`` and exits 130 at
-once (nothing has been written yet), loads the command line under it, then restores Python's
-own handler, so that a Ctrl-C during the command raises ``KeyboardInterrupt`` and
+once (nothing has been written yet), loads the command line and builds its parser under it
+(the parser imports every subcommand module, and through them scipy.optimize: a Ctrl-C inside a
+compiled extension's initialisation surfaces as ``ImportError: initialization failed`` caused by
+the ``KeyboardInterrupt``, so that window must be guarded too), then restores Python's own
+handler, so that a Ctrl-C during the command raises ``KeyboardInterrupt`` and
 :func:`gough_pin.cli.main` discards the staged outputs before exiting 130.
 """
 
@@ -33,10 +36,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         import gough_pin.kinematics.platform  # noqa: F401  (Pinocchio, numpy, yaml: the slow imports)
         from gough_pin import cli
+
+        parser = cli.build_parser()
     finally:
         signal.signal(signal.SIGINT, previous)
     try:
-        return cli.main(argv)
+        return cli.main(argv, parser=parser)
     except KeyboardInterrupt:  # before a subcommand runs (argument parsing, --help)
         print("gough-pin: interrupted", file=sys.stderr)
         return INTERRUPTED_EXIT

@@ -531,3 +531,31 @@ def test_compare_fails_when_every_method_failed(work, tmp_path, capsys):
     assert main(["compare", "--urdf", str(work["urdf"]), "-n", "7", "--methods",
                  "random", "--trials", "2", "--out", str(out)]) == 0
     assert json.loads(out.read_text())["rows"]
+
+
+def test_an_interrupt_inside_an_extension_import_is_an_interrupt(capsys):
+    """A Ctrl-C that lands in a compiled extension's initialisation (scipy's HiGHS wrapper, in
+    a subcommand's lazy import) surfaces as ``ImportError: initialization failed`` caused by
+    the KeyboardInterrupt (seen in CI): one line and 130, like the KeyboardInterrupt itself;
+    an ImportError of any other cause is not swallowed."""
+    import argparse
+
+    from gough_pin import cli
+
+    def raising(cause):
+        def handler(args):
+            try:
+                raise cause
+            except BaseException as exc:
+                raise ImportError("initialization failed") from exc
+        return handler
+
+    for cause, expected in ((KeyboardInterrupt(), 130), (OSError("no such file"), None)):
+        parser = argparse.ArgumentParser(prog="gough-pin")
+        parser.set_defaults(handler=raising(cause), command="import", debug=False)
+        if expected is None:
+            with pytest.raises(ImportError):
+                cli.main([], parser=parser)
+            continue
+        assert cli.main([], parser=parser) == expected
+        assert capsys.readouterr().err == "gough-pin import: interrupted\n"

@@ -59,12 +59,31 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
+def interrupted(exc: BaseException) -> bool:
+    """Whether ``exc`` is a Ctrl-C: a ``KeyboardInterrupt``, or the ``ImportError`` a compiled
+    extension raises when the interrupt lands in its initialisation (``initialization
+    failed``, caused by the ``KeyboardInterrupt``)."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def main(argv: Sequence[str] | None = None,
+         parser: argparse.ArgumentParser | None = None) -> int:
+    """Parse ``argv`` and run its subcommand; ``parser`` is :func:`build_parser`'s (built here
+    when not given)."""
+    parser = parser or build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.handler(args))
     except KeyboardInterrupt:  # outputs are staged: nothing half-written is left behind
+        print(f"gough-pin {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except ImportError as exc:  # a subcommand's lazy import of a compiled extension
+        if not interrupted(exc):
+            raise
         print(f"gough-pin {args.command}: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # e.g. `gough-pin summary | head -1`: the reader has gone
