@@ -16,6 +16,13 @@ laser-tracker target on the tool:
 * **base parameters**: QR with column pivoting of the stacked regressor over many random
   configurations keeps the :math:`r` columns the data can determine (the others are
   combinations of them or invisible, e.g. a rotation about a joint's own axis).
+* **exact Jacobian at an estimate** (:meth:`ArmModel.jacobian_at`): the unknowns enter as
+  :math:`M_j \exp(\delta_j)` and :math:`{}^DT_0 \exp(\epsilon)`, and
+  :math:`\exp(\delta + d\delta) = \exp(\delta)\exp(J_r(\delta)\,d\delta)` (``pin.Jexp6``,
+  the right Jacobian of :math:`\exp`), so :math:`\partial y / \partial \delta_j` at
+  :math:`\theta` is the analytic column block of the estimated arm times
+  :math:`J_r(\delta_j)` (the same for :math:`\epsilon`; :math:`t` enters linearly).  The fit
+  that uses it is :mod:`gough_pin.calibration.serial_arm_fit` (a layer up).
 * **plan**: factors :math:`A_k = \sigma^{-1} W_k[:, \text{base}]` (3 rows per configuration) go
   through the same multiplicative relaxation (Kiefer-Wolfowitz certificate), rounding and
   DETMAX as the hexapod.
@@ -127,6 +134,24 @@ class ArmModel:
             n = 6 * self.n_joints
             out[k, :, n:n + 3] = tracker.rotation @ tool.rotation
             out[k, :, n + 3:] = tracker.rotation @ np.hstack([np.eye(3), -skew(x)])
+        return out
+
+    def jacobian_at(self, theta: FloatArray, q: FloatArray, target_m: FloatArray,
+                    tracker_from_base: FloatArray) -> FloatArray:
+        r"""Exact ``(n, 3, n_unknowns)`` derivative of :meth:`measure` at the unknowns
+        ``theta`` (module docstring): the analytic Jacobian of the arm ``theta`` describes,
+        its 6-column blocks of :math:`\delta_j` and :math:`\epsilon` times the right
+        Jacobian ``pin.Jexp6`` of :math:`\exp` at them.  At ``theta = 0`` it is
+        :meth:`jacobian`."""
+        theta = np.asarray(theta, dtype=float)
+        n = 6 * self.n_joints
+        estimated = ArmModel(self.perturbed(theta), self.tool_frame_id)
+        frame = (pin.SE3(tracker_from_base) * pin.exp6(theta[-6:])).homogeneous
+        out = estimated.jacobian(q, target_m + theta[n:n + 3], frame)
+        for j in range(self.n_joints):
+            out[:, :, 6 * j:6 * j + 6] = out[:, :, 6 * j:6 * j + 6] @ pin.Jexp6(
+                theta[6 * j:6 * j + 6])
+        out[:, :, n + 3:] = out[:, :, n + 3:] @ pin.Jexp6(theta[-6:])
         return out
 
 
