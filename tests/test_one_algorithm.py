@@ -194,14 +194,7 @@ ONE_PLACE: dict[str, tuple[Detector, dict[str, str]]] = {
 }
 
 #: Second copies found and not removed on this branch: "module.py:function" -> why.
-NOT_YET_ONE: dict[str, dict[str, str]] = {
-    "Gauss-Newton fit by name": {
-        "measurement/serial_arm.py:gauss_newton_fit":
-            "the UR5 notebook's undamped Gauss-Newton; the one solver is in calibration/, "
-            "a layer above measurement/, and works on whitened chi-square costs: moving the "
-            "arm's fit there (with its noise) is left to the fit's owner",
-    },
-}
+NOT_YET_ONE: dict[str, dict[str, str]] = {}
 
 
 def scan(package: Path, detector: Detector) -> set[str]:

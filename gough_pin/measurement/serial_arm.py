@@ -161,23 +161,3 @@ def base_columns(regressor: FloatArray) -> tuple[np.ndarray, int]:
     diagonal = np.abs(np.diag(r))
     rank = int(np.sum(diagonal > BASE_RCOND * diagonal[0]))
     return np.sort(pivots[:rank]), rank
-
-
-def gauss_newton_fit(arm: ArmModel, q: FloatArray, measured: FloatArray, target_m: FloatArray,
-                     tracker_from_base: FloatArray, columns: np.ndarray,
-                     iterations: int = 20) -> FloatArray:
-    """Gauss-Newton on the base parameters ``columns`` (the others held at zero); the
-    Jacobian is the analytic one of the current estimate's arm (the right perturbations
-    compose to first order); returns theta."""
-    theta = np.zeros(arm.n_unknowns)
-    n = 6 * arm.n_joints
-    for _ in range(iterations):
-        residual = (measured - arm.measure(theta, q, target_m, tracker_from_base)).reshape(-1)
-        current = ArmModel(arm.perturbed(theta), arm.tool_frame_id)
-        frame = (pin.SE3(tracker_from_base) * pin.exp6(theta[-6:])).homogeneous
-        jac = current.jacobian(q, target_m + theta[n:n + 3], frame).reshape(-1, arm.n_unknowns)
-        step = np.linalg.lstsq(jac[:, columns], residual, rcond=None)[0]
-        theta[columns] += step
-        if np.abs(step).max() < 1e-13:
-            break
-    return theta
