@@ -150,6 +150,47 @@ def _pose_limits(value: Any) -> FloatArray:
     return limits
 
 
+@dataclass(frozen=True)
+class _HomeChecks:
+    r"""The parameter-dependent checks of :meth:`Geometry._validate` for ``T`` rigs at once.
+
+    Attributes:
+        readings: ``(T, 6)`` readings at each rig's home pose [m].
+        outside: ``(T, 6)`` True where a reading lies more than :data:`HOME_READING_TOLERANCE`
+            strokes outside the reading range.
+        rcond: ``(T,)`` reciprocal condition number :math:`\sigma_{min} / \sigma_{max}` of
+            the inverse Jacobian at home (NaN for a degenerate leg: not rejected here).
+    """
+
+    readings: FloatArray
+    outside: FloatArray
+    rcond: FloatArray
+
+    @property
+    def passed(self) -> FloatArray:
+        """``(T,)`` True where the home readings are in range and home is not singular."""
+        return ~self.outside.any(axis=1) & ~(self.rcond < SINGULARITY_RCOND)
+
+
+def _home_checks(per_leg: FloatArray, homes: FloatArray, reading_range: FloatArray
+                 ) -> _HomeChecks:
+    r"""Home readings in range and home regular, for rigs ``per_leg`` ``(T, 6, 7)`` (leg by
+    leg ``[a, b, l]``, finite) at home poses ``homes`` ``(T, 6)``: the one statement of the
+    rule, used by :meth:`Geometry._validate` (a batch of one) and
+    :meth:`Geometry.with_parameters_many`.  A reading :math:`L_i = \|P + R b_i - a_i\| - l_i`
+    is outside when :math:`L_i < L_{min} - s` or :math:`L_i > L_{max} + s`, with
+    :math:`s` = :data:`HOME_READING_TOLERANCE` :math:`(L_{max} - L_{min})`."""
+    rotated = per_leg[:, :, 3:6] @ rotation_matrices(homes[:, 3:]).swapaxes(1, 2)
+    readings = np.linalg.norm(rotated + homes[:, None, :3] - per_leg[:, :, 0:3], axis=2) - \
+        per_leg[:, :, 6]
+    low, high = reading_range
+    slack = HOME_READING_TOLERANCE * (high - low)
+    outside = (readings < low - slack) | (readings > high + slack)
+    singular = np.linalg.svd(closed_form.inverse_jacobian_many(
+        homes[:, None], per_leg[:, :, 0:3], per_leg[:, :, 3:6])[:, 0], compute_uv=False)
+    return _HomeChecks(readings, outside, singular[:, -1] / singular[:, 0])
+
+
 @dataclass(frozen=True, eq=False)
 class Geometry:
     """Kinematic geometry of a six-leg Gough platform (SI units).
@@ -244,21 +285,16 @@ class Geometry:
                 "geometry key 'joint_limits_deg' must lie in (0, 90) deg, got "
                 f"{np.degrees(limits).tolist()}"
             )
-        home = self.home_pose[None, :]
-        home_readings = closed_form.readings(
-            home, self.base_anchors, self.platform_anchors, self.leg_offsets
-        )[0]
-        slack = HOME_READING_TOLERANCE * (high - low)
-        outside = np.flatnonzero((home_readings < low - slack) | (home_readings > high + slack))
+        checks = _home_checks(self.parameter_vector().reshape(1, N_LEGS, PARAMETERS_PER_LEG),
+                              self.home_pose[None], self.reading_range)
+        outside = np.flatnonzero(checks.outside[0])
         if outside.size:
             leg = int(outside[0])
             raise GeometryError(
-                f"geometry key 'home_pose': leg {leg + 1} reads {home_readings[leg]:.6g} m at "
-                f"the home pose, outside reading_range [{low}, {high}] m"
+                f"geometry key 'home_pose': leg {leg + 1} reads {checks.readings[0, leg]:.6g} m "
+                f"at the home pose, outside reading_range [{low}, {high}] m"
             )
-        jac = closed_form.inverse_jacobian(home, self.base_anchors, self.platform_anchors)[0]
-        singular_values = np.linalg.svd(jac, compute_uv=False)
-        rcond = singular_values[-1] / singular_values[0]
+        rcond = checks.rcond[0]
         if rcond < SINGULARITY_RCOND:
             raise GeometryError(
                 "geometry is architecturally singular: the inverse Jacobian at 'home_pose' has "
@@ -377,21 +413,14 @@ class Geometry:
         legs = np.where(finite[:, None, None], per_leg,
                         self.parameter_vector().reshape(N_LEGS, 7))  # finite placeholders
         at = np.where(finite[:, None], homes, self.home_pose)
-        rotated = legs[:, :, 3:6] @ rotation_matrices(at[:, 3:]).swapaxes(1, 2)
-        readings = np.linalg.norm(rotated + at[:, None, :3] - legs[:, :, 0:3], axis=2) - \
-            legs[:, :, 6]
-        low, high = self.reading_range
-        slack = HOME_READING_TOLERANCE * (high - low)
-        in_range = ~np.any((readings < low - slack) | (readings > high + slack), axis=1)
-        singular = np.linalg.svd(closed_form.inverse_jacobian_many(
-            at[:, None], legs[:, :, 0:3], legs[:, :, 3:6])[:, 0], compute_uv=False)
-        regular = ~(singular[:, -1] / singular[:, 0] < SINGULARITY_RCOND)
+        checks = _home_checks(legs, at, self.reading_range)
+        passed = finite & checks.passed
         geometries: list[Geometry | None] = []
         for k in range(trials):
-            if not (finite[k] and in_range[k] and regular[k]):
+            if not passed[k]:
                 geometries.append(None)
                 continue
-            rig = object.__new__(Geometry)  # the checks above are what __post_init__ does
+            rig = object.__new__(Geometry)  # _home_checks above: what _validate checks of them
             rig.__dict__.update(self.__dict__)
             for key, value in (("base_anchors", per_leg[k, :, 0:3]),
                                ("platform_anchors", per_leg[k, :, 3:6]),
