@@ -129,29 +129,25 @@ class BallbarDevice:
             raise MeasurementError(f"{n} poses for {len(self.row_stations)} ballbar records")
         return self.row_stations
 
-    def _lever(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Rotations ``(n, 3, 3)``, :math:`R t` and the unit bar vectors :math:`u`, and the
-        distances, per record."""
-        rot = rotation_matrices(poses[:, 3:])
-        arm = rot @ self.platform_ball_m
-        bar = poses[:, :3] + arm - self.stations_m[self._stations_of(len(poses))]
-        return rot, arm, bar
+    def _rows(self, poses: FloatArray, jacobians: bool = True, base: bool = False,
+              platform: bool = False
+              ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
+        """:meth:`rows_many` of this one ballbar at ``poses (n, 6)``, the batch axis dropped:
+        the one-at-a-time calls below are this, so the formulas live once."""
+        measured, twist, own = type(self).rows_many([self], poses[None], jacobians, base,
+                                                     platform)
+        return measured[0], None if twist is None else twist[0], None if own is None else own[0]
 
     def measure(self, poses: FloatArray) -> FloatArray:
         """Distances ``(n, 1)`` of the records at ``poses (n, 6)`` (m)."""
-        return np.linalg.norm(self._lever(poses)[2], axis=1)[:, None]
+        return self._rows(poses, jacobians=False)[0]
 
     def residuals(self, measured: FloatArray, predicted: FloatArray) -> FloatArray:
         return measured - predicted
 
-    def _units(self, poses: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        rot, arm, bar = self._lever(poses)
-        return rot, arm, bar / np.linalg.norm(bar, axis=1, keepdims=True)
-
     def twist_jacobian(self, poses: FloatArray) -> FloatArray:
         """``(n, 1, 6)``: :math:`[u^T, ((R t) \\times u)^T]`."""
-        _, arm, unit = self._units(poses)
-        return np.concatenate([unit, np.cross(arm, unit)], axis=1)[:, None, :]
+        return self._rows(poses)[1]
 
     @classmethod
     def rows_many(cls, devices: list[BallbarDevice], poses: FloatArray, jacobians: bool = True,
@@ -159,7 +155,7 @@ class BallbarDevice:
                   ) -> tuple[FloatArray, FloatArray | None, FloatArray | None]:
         """:func:`~gough_pin.measurement.devices.rows_many` in one pass: ``T`` ballbars (the
         same records' stations, each its own ball centres) at poses ``(T, n, 6)``: distances
-        :math:`|P + R t - c_s|`, rows :math:`[u^T, ((R t) \times u)^T]` per twist,
+        :math:`|P + R t - c_s|`, rows :math:`[u^T, ((R t) \\times u)^T]` per twist,
         :math:`-u^T` in the station's columns, :math:`u^T R` per platform ball."""
         trials, n = poses.shape[:2]
         stations_of = devices[0]._stations_of(n)
@@ -198,10 +194,7 @@ class BallbarDevice:
 
     def base_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
         """``(n, 1, 3S)``: :math:`-u^T` in the record's station's columns."""
-        _, _, unit = self._units(poses)
-        jac = np.zeros((len(poses), self.n_stations, 3))
-        jac[np.arange(len(poses)), self._stations_of(len(poses))] = -unit
-        return jac.reshape(len(poses), 1, -1)
+        return self._rows(poses, base=True)[2]
 
     def base_prior_std(self, tolerance_m: float | None) -> FloatArray:
         return np.full(3 * self.n_stations, np.inf if tolerance_m is None else tolerance_m)
@@ -237,8 +230,7 @@ class BallbarDevice:
 
     def platform_unknown_jacobian(self, poses: FloatArray) -> FloatArray:
         """``(n, 1, 3)``: :math:`u^T R`."""
-        rot, _, unit = self._units(poses)
-        return np.einsum("ni,nij->nj", unit, rot)[:, None, :]
+        return self._rows(poses, platform=True)[2]
 
     def platform_prior_std(self, tolerance_m: float | None) -> FloatArray:
         return np.full(3, np.inf if tolerance_m is None else tolerance_m)
