@@ -13,8 +13,11 @@ from gough_pin.design.joint_information import (
     detmax_joint,
     log_det,
     solve_d_optimal_joint,
+    whitened_rows,
 )
 from gough_pin.design.planner import make_candidates, plan
+from gough_pin.measurement.covariance import pose_covariances
+from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
 from gough_pin.measurement.simulation import NoiseModel
 
 
@@ -41,6 +44,24 @@ def test_joint_relaxation_matches_cvxpy(platform, pool):
     # the certified solver is within its bound of the optimum, and cvxpy cannot beat that
     assert design.log_det <= reference + 1e-3
     assert design.log_det >= reference - 42 * np.log(1 / design.efficiency_bound) - 1e-3
+
+
+def test_whitened_rows_carry_the_gls_information(platform, pool):
+    """:math:`F_k^TF_k = J_k^TV_k^{-1}J_k` per candidate, the GLS information written out
+    with a linear solve against the covariance (no Cholesky factor); the candidate set's
+    factors are these rows, and the Bayesian design uses the same function."""
+    from gough_pin.design import bayesian
+
+    noise = NoiseModel(position_m=2e-5, angle_rad=1e-4, reading_m=1e-5)
+    rows = whitened_rows(platform.geometry, pool.poses, noise)
+    jacobian = pose_major_rows(leg_jacobians(platform.geometry, pool.poses))
+    covariance = pose_covariances(platform.geometry, pool.poses, noise)
+    want = jacobian.transpose(0, 2, 1) @ np.linalg.solve(covariance, jacobian)
+    got = rows.transpose(0, 2, 1) @ rows
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
+    joint = JointCandidateSet.from_poses(platform.geometry, pool.poses, noise)
+    np.testing.assert_array_equal(joint.factors, rows)
+    assert bayesian.whitened_rows is whitened_rows
 
 
 def test_without_pose_noise_the_joint_information_is_the_block_diagonal_one(platform, pool):

@@ -44,11 +44,11 @@ import numpy as np
 
 from gough_pin.design.exact import detmax, greedy_design, round_weights
 from gough_pin.design.information import BlockFactorSet, log_det
+from gough_pin.design.joint_information import whitened_rows
 from gough_pin.errors import DesignError, SolverError
 from gough_pin.kinematics.geometry import N_PARAMETERS, Geometry, parameter_names
 from gough_pin.kinematics.platform import Platform
-from gough_pin.measurement.covariance import pose_covariances
-from gough_pin.measurement.jacobian import leg_jacobians, pose_major_rows
+from gough_pin.measurement.jacobian import leg_jacobians
 from gough_pin.measurement.observability import block_observability
 from gough_pin.measurement.prior import default_prior_std
 from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
@@ -57,19 +57,6 @@ from gough_pin.pose import FloatArray
 CRITERION = "bayes-D"
 #: Above this many candidates ``convex-detmax`` skips the cvxpy relaxation (greedy start).
 MAX_CVXPY_CANDIDATES = 1000
-
-
-def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
-                  ) -> FloatArray:
-    r"""``(K, 6, 42)`` rows :math:`F_k = L_k^{-1} J_k`: the pose's six constraint rows
-    (:math:`J_k`, each leg's row in its 7 columns) whitened by the Cholesky factor of their
-    covariance :math:`V_k = L_kL_k^T` under the noise (the measured pose enters all six legs,
-    :func:`~gough_pin.measurement.covariance.pose_covariances`), so that
-    :math:`\sum_k F_k^TF_k` is the information the joint (GLS) fit has, in m⁻² like
-    :math:`S^{-2}`."""
-    full = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42) [m]
-    factor = np.linalg.cholesky(pose_covariances(geometry, poses, noise))  # (K, 6, 6) [m^2]
-    return np.linalg.solve(factor, full)
 
 
 def prior_precision(prior_std_m: FloatArray | None = None, covariance_m2: FloatArray | None = None

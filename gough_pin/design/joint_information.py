@@ -30,7 +30,21 @@ from gough_pin.measurement.simulation import PAPER_NOISE, NoiseModel
 from gough_pin.pose import FloatArray
 
 __all__ = ["JointCandidateSet", "JointDesign", "detmax_joint", "log_det",
-           "solve_d_optimal_joint"]
+           "solve_d_optimal_joint", "whitened_rows"]
+
+
+def whitened_rows(geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
+                  ) -> FloatArray:
+    r"""``(K, 6, 42)`` rows :math:`F_k = L_k^{-1} J_k`: the pose's six constraint rows
+    (:math:`J_k`, each leg's row in its 7 columns) whitened by the Cholesky factor of their
+    covariance :math:`V_k = L_kL_k^T` under the noise (the measured pose enters all six legs,
+    :func:`~gough_pin.measurement.covariance.pose_covariances`), so that
+    :math:`\sum_k F_k^TF_k` is the information the joint (GLS) fit has, in m⁻² like a prior
+    precision :math:`S^{-2}`.  The factors of :meth:`JointCandidateSet.from_poses` and the
+    rows of the Bayesian design (:mod:`gough_pin.design.bayesian`)."""
+    rows = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42) [m]
+    whitening = np.linalg.inv(np.linalg.cholesky(pose_covariances(geometry, poses, noise)))
+    return whitening @ rows
 
 
 class JointCandidateSet(BlockFactorSet):
@@ -40,9 +54,8 @@ class JointCandidateSet(BlockFactorSet):
     @classmethod
     def from_poses(cls, geometry: Geometry, poses: FloatArray, noise: NoiseModel = PAPER_NOISE
                    ) -> JointCandidateSet:
-        rows = pose_major_rows(leg_jacobians(geometry, poses))  # (K, 6, 42)
-        whitening = np.linalg.inv(np.linalg.cholesky(pose_covariances(geometry, poses, noise)))
-        return cls(poses=poses, factors=whitening @ rows)
+        """The candidates ``poses (K, 6)`` with their :func:`whitened_rows` as factors."""
+        return cls(poses=poses, factors=whitened_rows(geometry, poses, noise))
 
 
 def detmax_joint(candidates: BlockFactorSet, start: np.ndarray, allow_repeats: bool = False,
