@@ -58,6 +58,25 @@ def d_efficiency(log_det_design: float, log_det_reference: float,
     return float(np.exp((log_det_design - log_det_reference) / parameters))
 
 
+def leg_rank_gains(legs: FloatArray, inverse: FloatArray, sign: float = 1.0) -> FloatArray:
+    r"""The determinant lemma on block-diagonal information, per leg (Sherman-Morrison):
+
+    .. math::  \log\det(M \pm F_kF_k^T) - \log\det M
+               = \sum_i \log(1 \pm g_{ki}^T M_i^{-1} g_{ki})
+
+    for leg-major rows ``legs (6, n, 7)`` (:math:`g_{ki}`) and the blocks' inverses
+    ``inverse (6, 7, 7)`` (:math:`M_i^{-1}`): ``(n,)``; for a removal (``sign < 0``),
+    ``-inf`` where a block would not stay positive definite.  Used by
+    :meth:`CandidateSet.rank_gains` (DETMAX) and by the SQP addition step's criterion
+    (:mod:`gough_pin.design.sqp`)."""
+    quad = ((legs @ inverse) * legs).sum(axis=2)  # (6, n)
+    if sign > 0:
+        return np.log1p(quad).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(quad < 1 - 1e-12, np.log1p(-np.minimum(quad, 1 - 1e-12)),
+                        -np.inf).sum(axis=0)
+
+
 class BlockFactorSet:
     r"""Candidates and their whitened factors :math:`F_k` ``(K, r, p)`` (module docstring).
 
@@ -263,14 +282,9 @@ class CandidateSet(BlockFactorSet):
 
     def rank_gains(self, inverse: FloatArray, subset: np.ndarray | None = None,
                    sign: float = 1.0) -> FloatArray:
-        """Sherman-Morrison per leg: the sum of :math:`\\log(1 \\pm g^T M_i^{-1} g)`."""
-        legs = self.legs if subset is None else self.legs[:, subset]
-        quad = ((legs @ inverse) * legs).sum(axis=2)  # (6, n)
-        if sign > 0:
-            return np.log1p(quad).sum(axis=0)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.where(quad < 1 - 1e-12, np.log1p(-np.minimum(quad, 1 - 1e-12)),
-                            -np.inf).sum(axis=0)
+        """Sherman-Morrison per leg (:func:`leg_rank_gains`)."""
+        return leg_rank_gains(self.legs if subset is None else self.legs[:, subset], inverse,
+                              sign)
 
     def rank_update(self, inverse: FloatArray, index: int, sign: float
                     ) -> tuple[FloatArray, float]:

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.optimize._slsqplib import slsqp as _slsqp_kernel  # reverse communication, scipy >= 1.16
 
 from gough_pin.design.criteria import check_criterion, criterion_values
-from gough_pin.design.information import log_det
+from gough_pin.design.information import leg_rank_gains, log_det
 from gough_pin.errors import DesignError
 from gough_pin.kinematics.feasibility import FeasibilityReport
 from gough_pin.kinematics.geometry import PARAMETERS_PER_LEG
@@ -122,9 +122,8 @@ class _StencilEvaluator:
         the change itself rather than the difference of two large log dets."""
         rows = leg_jacobians(self.platform.geometry, poses)  # (6, R, 7)
         if self._inverse is not None:
-            quadratic = np.einsum("ika,iab,ikb->ki", rows, self._inverse, rows)
             with np.errstate(invalid="ignore", divide="ignore"):
-                log_det = self._log_det + np.log1p(quadratic).sum(axis=1)
+                log_det = self._log_det + leg_rank_gains(rows, self._inverse)
             if self.criterion == "D":
                 return log_det
             return o1_index(log_det, self.information.shape[0] * self.information.shape[1],
