@@ -43,11 +43,13 @@ def main() -> None:
         guess = poses + rng.normal(0, 1e-3, poses.shape) * np.r_[[scale] * 3, [1.0] * 3] \
             if near else np.tile(g.home_pose, (n, 1))
 
-        def batch() -> tuple[np.ndarray, np.ndarray]:
+        def batch(readings: np.ndarray = readings, guess: np.ndarray = guess
+                  ) -> tuple[np.ndarray, np.ndarray]:
             result = platform.solve_forward_batch(readings, guess=guess)
             return result.poses, result.converged
 
-        def many() -> tuple[np.ndarray, np.ndarray]:
+        def many(readings: np.ndarray = readings, guess: np.ndarray = guess
+                 ) -> tuple[np.ndarray, np.ndarray]:
             found, residual = closed_form.forward_kinematics_many(parameters, readings, guess,
                                                                   scale, max_iterations=30)
             return found[0], residual[0] < tolerance
