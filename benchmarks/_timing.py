@@ -7,11 +7,14 @@ import time
 from collections.abc import Callable
 
 
-def median_seconds(run: Callable[[], object], repeats: int = 5) -> float:
-    """Median wall time of ``repeats`` calls (the machine is shared and noisy)."""
+def median_seconds(run: Callable[[], object], repeats: int = 5,
+                   clock: Callable[[], float] = time.perf_counter) -> float:
+    """Median time of ``repeats`` calls by ``clock`` (wall time by default; pass
+    ``time.process_time`` for this process's CPU time, less disturbed by the other users
+    of a shared machine)."""
     times = []
     for _ in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         run()
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return statistics.median(times)

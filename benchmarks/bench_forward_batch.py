@@ -10,9 +10,9 @@ both solve.  ``OMP_NUM_THREADS=1 python benchmarks/bench_forward_batch.py``."""
 
 from __future__ import annotations
 
-import statistics
+import os
+import sys
 import time
-from collections.abc import Callable
 
 import numpy as np
 
@@ -20,14 +20,8 @@ import gough_pin
 from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 
-
-def median_cpu_seconds(run: Callable[[], object], repeats: int = 7) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.process_time()
-        run()
-        times.append(time.process_time() - start)
-    return statistics.median(times)
+sys.path.insert(0, os.path.dirname(__file__))
+from _timing import median_seconds  # noqa: E402
 
 
 def main() -> None:
@@ -57,7 +51,7 @@ def main() -> None:
         (pa, ca), (pb, cb) = batch(), many()
         both = ca & cb
         diff = np.abs(pa[both] - pb[both])
-        t_batch, t_many = median_cpu_seconds(batch), median_cpu_seconds(many)
+        t_batch, t_many = (median_seconds(run, 7, time.process_time) for run in (batch, many))
         print(f"n={n:5d} guess={'near' if near else 'home'}: solve_forward_batch "
               f"{t_batch * 1e3:.3f} ms, forward_kinematics_many {t_many * 1e3:.3f} ms "
               f"(ratio many/batch {t_many / t_batch:.2f}); flags differ on "
