@@ -358,7 +358,7 @@ class Platform:
         # Not closed_form.forward_kinematics_many (the T-robot solver), on purpose: that one
         # stops on the Newton step (iterating to round-off) and caps steps, this one stops on
         # the reading residual; serving these callers with it moved converged poses by up to
-        # 2.2e-12 rad and was 1.2-1.5x slower on 2000 rows from home
+        # 2.2e-12 rad and was 1.2-1.9x slower on 2000 rows from home (three runs)
         # (benchmarks/bench_forward_batch.py).
         tolerance_m = self._tolerance(tolerance_m)
         target, _ = as_reading_batch(readings)
