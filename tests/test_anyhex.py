@@ -9,6 +9,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 from hexapods import ANY_HEXAPODS, CORNER_ROTATIONS, corner_rotations, geometry_file
+from instruments import anchored_ballbar_file, anchored_targets_file
 from scipy import stats
 
 import gough_pin
@@ -295,42 +296,6 @@ def test_every_command_with_its_defaults(name, tmp_path, capsys):
 
 
 # ----------------------------------------------------------------------------- G: tracker
-def _targets(tmp_path, geometry):
-    """Three tracker targets over the platform anchors' plane (platform frame)."""
-    import yaml
-
-    centre = geometry.platform_anchors.mean(axis=0)
-    _, _, vt = np.linalg.svd(geometry.platform_anchors - centre)
-    radius = 0.8 * np.linalg.norm(geometry.platform_anchors - centre, axis=1).max()
-    points = [centre + radius * (np.cos(a) * vt[0] + np.sin(a) * vt[1])
-              + 0.05 * geometry.length_scale_m * vt[2] for a in np.radians([0, 120, 240])]
-    path = tmp_path / "targets.yaml"
-    path.write_text(yaml.safe_dump({"targets": [[float(v) for v in p] for p in points]}))
-    return path
-
-
-def _ballbar(tmp_path, geometry):
-    """A ballbar sized and placed by the anchors themselves (any frame, any up): two table
-    balls in the base anchors' best-fit plane, half their radius from its centroid, and a
-    platform ball off the platform anchors' centroid."""
-    import yaml
-
-    base_centre = geometry.base_anchors.mean(axis=0)
-    _, _, vb = np.linalg.svd(geometry.base_anchors - base_centre)
-    radius = 0.5 * np.linalg.norm(geometry.base_anchors - base_centre, axis=1).mean()
-    stations = [base_centre + radius * (np.cos(a) * vb[0] + np.sin(a) * vb[1])
-                for a in np.radians([20, 150])]
-    top_centre = geometry.platform_anchors.mean(axis=0)
-    _, _, vp = np.linalg.svd(geometry.platform_anchors - top_centre)
-    top_radius = np.linalg.norm(geometry.platform_anchors - top_centre, axis=1).mean()
-    ball = top_centre + 0.3 * top_radius * vp[0] + 0.05 * geometry.length_scale_m * vp[2]
-    path = tmp_path / "ballbar.yaml"
-    path.write_text(yaml.safe_dump({"device": "ballbar",
-                                    "platform_ball": [float(v) for v in ball],
-                                    "stations": [[float(v) for v in c] for c in stations]}))
-    return path
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("instrument", ["points", "ballbar", "pose-unknown-frame"])
 @pytest.mark.parametrize("name", ["paired_3_6", "small_instrument", "octahedral_y_up"])
@@ -343,7 +308,7 @@ def test_tracker_device_with_defaults_or_a_clear_error(name, instrument, tmp_pat
     if instrument == "pose-unknown-frame":  # a 6-DoF probe in its own frame
         device = ["--device", "pose", "--device-frame", "unknown"]
     else:
-        made = _targets if instrument == "points" else _ballbar
+        made = anchored_targets_file if instrument == "points" else anchored_ballbar_file
         device = ["--device", instrument, "--targets", str(made(tmp_path, geometry))]
     plan_file = tmp_path / "plan.json"
     assert main(["plan", "--urdf", urdf, "-n", "30", *device, "--out", str(plan_file)]) == 0

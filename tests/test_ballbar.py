@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 import yaml
 from hexapods import ANY_HEXAPODS, HEXAPODS, geometry_file
+from instruments import readings_csv, scaled_ballbar
 from scipy import stats
 from scipy.linalg import null_space
 
@@ -35,19 +36,6 @@ from gough_pin.measurement.simulation import NoiseModel
 from gough_pin.pose import rotation_matrices
 
 
-def _ballbar(geometry, stations=2):
-    """A platform ball off the platform centre and table balls around the base, scaled to
-    the platform (nothing here depends on the bundled platform's size)."""
-    scale = geometry.length_scale_m
-    base_radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
-    angles = np.radians([20.0, 150.0, 260.0])[:stations]
-    base_z = float(geometry.base_anchors[:, 2].mean())
-    table = [[0.5 * base_radius * np.cos(a), 0.5 * base_radius * np.sin(a),
-              base_z + 0.05 * scale] for a in angles]
-    ball = [0.1 * scale, -0.05 * scale, 0.08 * scale]
-    return BallbarDevice(np.array(ball), np.array(table))
-
-
 def _records(platform, device, count, seed):
     poses = random_feasible_poses(platform, count, seed=seed)
     index, labels = device.experiment_labels(len(poses))
@@ -62,7 +50,7 @@ def _distance(geometry_poses, ball, stations, labels):
 
 
 def test_ballbar_jacobian_matches_finite_differences(platform):
-    device = _ballbar(platform.geometry, 2)
+    device = scaled_ballbar(platform.geometry, 2)
     poses, bound = _records(platform, device, 6, seed=1)
     layout = ParameterLayout.for_device(bound, gains=True)
     model = ForwardModel(platform.geometry, bound, layout, "pinocchio")
@@ -106,7 +94,7 @@ def test_the_unseen_combinations_are_exactly_the_two_rigid_motions(platform, sha
     dimension 12, and the same subspace as the base-side and platform-side rigid motions."""
     if shape != "bundled":
         platform = gough_pin.Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}[shape]())
-    device = _ballbar(platform.geometry, stations)
+    device = scaled_ballbar(platform.geometry, stations)
     poses, bound = _records(platform, device, 150, seed=3)
     model = ForwardModel(platform.geometry, bound, ParameterLayout.for_device(bound),
                          "closed-form")
@@ -135,7 +123,7 @@ def _simulated_fit(platform, stations, seed, count=60, held=0, reading_ratio=1.0
     noise = NoiseModel(position_m=noise_m, reading_m=reading_ratio * noise_m,
                        distribution="gaussian")
     perturbation = 1e-3 * scale
-    device = _ballbar(g, stations)
+    device = scaled_ballbar(g, stations)
     rng = np.random.default_rng(seed)
     poses = random_feasible_poses(platform, count + held, seed=seed)
     conditioning = platform.conditioning(poses)
@@ -204,8 +192,8 @@ def test_held_out_distances_are_predicted_to_the_noise_level(platform, shape):
     leverage = np.einsum("ni,ij,nj->n", rows, fit.covariance, rows) / noise.position_m**2
     assert 0.7 < rms / (noise.position_m * np.sqrt(np.mean(1 + leverage))) < 1.35
     drawing = _distance(np.array([platform.forward_kinematics(r) for r in readings[held]]),
-                        _ballbar(platform.geometry, 2).platform_ball_m,
-                        _ballbar(platform.geometry, 2).stations_m, labels)
+                        scaled_ballbar(platform.geometry, 2).platform_ball_m,
+                        scaled_ballbar(platform.geometry, 2).stations_m, labels)
     assert np.sqrt(np.mean((drawing - measured[held, 0]) ** 2)) > 10 * noise.position_m
 
 
@@ -221,7 +209,7 @@ def test_a_bad_distance_is_named_by_its_csv_line(platform):
     for row in np.linspace(0, len(readings) - 1, 8).astype(int):
         wrong = measured.copy()
         wrong[row, 0] += 2e-3
-        nominal = _ballbar(platform.geometry, 2).with_row_labels(device.row_stations)
+        nominal = scaled_ballbar(platform.geometry, 2).with_row_labels(device.row_stations)
         _, checks, _ = validated_forward_identify(
             platform.geometry, nominal, readings, wrong, noise, first_line=lines,
             prior_std_m=np.full(42, prior), target_std_m=prior,
@@ -230,16 +218,9 @@ def test_a_bad_distance_is_named_by_its_csv_line(platform):
 
 
 def _ballbar_file(tmp_path, geometry, stations=2):
-    device = _ballbar(geometry, stations)
+    device = scaled_ballbar(geometry, stations)
     path = tmp_path / "ballbar.yaml"
     path.write_text(yaml.safe_dump(device.to_dict()))
-    return path
-
-
-def _readings_csv(path, readings):
-    lines = [",".join(READING_COLUMNS)] + [",".join(repr(float(v)) for v in row)
-                                             for row in readings]
-    path.write_text("\n".join(lines) + "\n")
     return path
 
 
@@ -301,7 +282,7 @@ def test_ballbar_loop_plan_simulate_calibrate_predict(tmp_path, capsys, name):
     first = readings[table["station"] == 1]
     predicted = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(out), "--readings",
-                 str(_readings_csv(tmp_path / "r.csv", first)), "--out",
+                 str(readings_csv(tmp_path / "r.csv", first)), "--out",
                  str(predicted)]) == 0
     again = _read_ballbar_csv(predicted)
     assert len(again["d"]) == 2 * len(first)
@@ -326,7 +307,7 @@ def test_unsupported_options_are_refused_in_one_line(tmp_path, capsys):
 
 
 def test_bad_ballbar_files_are_refused_by_line(tmp_path, platform):
-    device = _ballbar(platform.geometry, 2)
+    device = scaled_ballbar(platform.geometry, 2)
     readings = platform.inverse_kinematics(random_feasible_poses(platform, 3, seed=2))
     path = tmp_path / "m.csv"
     rows = [",".join([*READING_COLUMNS, "station", "d"])] + [
@@ -406,7 +387,7 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path, platform):
     commanded = platform.inverse_kinematics(random_feasible_poses(platform, 7, seed=4))
     out = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(model), "--readings",
-                 str(_readings_csv(tmp_path / "cmd.csv", commanded)), "--out", str(out)]) == 0
+                 str(readings_csv(tmp_path / "cmd.csv", commanded)), "--out", str(out)]) == 0
     table = _read_ballbar_csv(out)
     real = gough_pin.Platform.from_geometry(truth_geometry)
     reached = np.array([real.forward_kinematics(r) for r in commanded])
@@ -424,7 +405,7 @@ def test_the_same_readings_at_another_station_count_as_another_record(platform):
     from gough_pin.errors import IdentifiabilityError
 
     g = platform.geometry
-    device = _ballbar(g, 2)
+    device = scaled_ballbar(g, 2)
     poses = random_feasible_poses(platform, 20, seed=6)
     index, labels = device.experiment_labels(len(poses))
     bound = device.with_row_labels(labels)
@@ -469,7 +450,7 @@ def test_planning_covariance_is_the_fits_covariance(platform, kind):
     from gough_pin.measurement.devices import PointsDevice
 
     g = platform.geometry
-    device = _ballbar(g, 2) if kind == "ballbar" else PointsDevice(
+    device = scaled_ballbar(g, 2) if kind == "ballbar" else PointsDevice(
         np.array([[0.2, 0.0, 0.03], [-0.1, 0.17, 0.03]]) * g.length_scale_m
         / gough_pin.reference_geometry().length_scale_m)
     noise = NoiseModel(position_m=5e-6, reading_m=3e-6, distribution="gaussian")

@@ -15,23 +15,14 @@ import re
 import numpy as np
 import pytest
 import yaml
+from instruments import scaled_ballbar
 
 import gough_pin
 from gough_pin.cli import main
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
-from gough_pin.measurement.ballbar import BallbarDevice
 from gough_pin.measurement.measurements import READING_COLUMNS
 
 POSES, STATIONS, HELD = 24, 2, 6
-
-
-def _ballbar(geometry):
-    scale = geometry.length_scale_m
-    radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
-    z = float(geometry.base_anchors[:, 2].mean()) + 0.05 * scale
-    table = [[0.5 * radius * np.cos(a), 0.5 * radius * np.sin(a), z]
-             for a in np.radians([20.0, 150.0])]
-    return BallbarDevice(np.array([0.1, -0.05, 0.08]) * scale, np.array(table))
 
 
 def _text_of(page: str) -> str:
@@ -44,7 +35,7 @@ def run(tmp_path_factory):
     """The outputs of every subcommand on one ballbar experiment: {name: stdout (+ stderr)}."""
     tmp = tmp_path_factory.mktemp("ballbar_outputs")
     bar = tmp / "bar.yaml"
-    bar.write_text(yaml.safe_dump(_ballbar(gough_pin.reference_geometry()).to_dict()))
+    bar.write_text(yaml.safe_dump(scaled_ballbar(gough_pin.reference_geometry()).to_dict()))
     device = ["--device", "ballbar", "--targets", str(bar)]
     outputs, files = {}, {"dir": tmp}
 
@@ -165,7 +156,7 @@ def test_the_monte_carlo_figure_names_the_distance_error(run):
     platform = gough_pin.Platform.from_geometry(gough_pin.reference_geometry())
     poses = np.array(json.loads((run[1]["dir"] / "plan.json").read_text())["poses"])
     held = random_feasible_poses(platform, 10, seed=3)
-    result = device_monte_carlo(platform.geometry, _ballbar(platform.geometry), poses, held,
+    result = device_monte_carlo(platform.geometry, scaled_ballbar(platform.geometry), poses, held,
                                 trials=2, seed=1)
     axes = device_monte_carlo_figure(result, "ballbar").axes
     assert axes[1].get_ylabel().startswith("held-out distance error [")

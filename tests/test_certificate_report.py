@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from browser import chromium
 from hexapods import geometry_file
 
 import gough_pin
@@ -39,38 +40,27 @@ OUTLIER_ROW, OUTLIER_LEG = 5, 3  # 0-based row (file line 7), 1-based leg
 def _browser_check(html_path: Path, shots: Path) -> dict:
     """Load the page in headless Chromium at two widths: headings, errors, requests, images,
     full-page screenshots."""
-    pytest.importorskip("playwright")
-    from playwright.sync_api import sync_playwright
-
-    from gough_pin.viewer.screenshot import CHROMIUM_ARGS, chromium_path
-
-    if shutil.which("chromium") is None:
-        pytest.skip("Debian's chromium is not installed (bash .ci/install)")
     errors, requests, result = [], [], {}
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        try:
-            for width in (800, 1280):
-                page = browser.new_page(viewport={"width": width, "height": 900})
-                page.on("pageerror", lambda error: errors.append(f"pageerror: {error}"))
-                page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
-                page.on("request", lambda request: requests.append(request.url))
-                page.goto(html_path.as_uri())
-                page.wait_for_load_state("load")
-                result["headings"] = [t.strip() for t in page.locator("h2").all_text_contents()]
-                result["broken_images"] = page.evaluate(
-                    "[...document.images].filter(i => !i.complete || i.naturalWidth === 0)"
-                    ".length")
-                result["images"] = page.evaluate("document.images.length")
-                result["text"] = page.text_content("body")
-                result[f"overflow_{width}"] = page.evaluate(
-                    "document.documentElement.scrollWidth - window.innerWidth")
-                path = shots / f"certificate_{width}.png"
-                page.screenshot(path=str(path), full_page=True)
-                result[f"shot_{width}"] = path
-                page.close()
-        finally:
-            browser.close()
+    with chromium() as browser:
+        for width in (800, 1280):
+            page = browser.new_page(viewport={"width": width, "height": 900})
+            page.on("pageerror", lambda error: errors.append(f"pageerror: {error}"))
+            page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+            page.on("request", lambda request: requests.append(request.url))
+            page.goto(html_path.as_uri())
+            page.wait_for_load_state("load")
+            result["headings"] = [t.strip() for t in page.locator("h2").all_text_contents()]
+            result["broken_images"] = page.evaluate(
+                "[...document.images].filter(i => !i.complete || i.naturalWidth === 0)"
+                ".length")
+            result["images"] = page.evaluate("document.images.length")
+            result["text"] = page.text_content("body")
+            result[f"overflow_{width}"] = page.evaluate(
+                "document.documentElement.scrollWidth - window.innerWidth")
+            path = shots / f"certificate_{width}.png"
+            page.screenshot(path=str(path), full_page=True)
+            result[f"shot_{width}"] = path
+            page.close()
     result["errors"], result["requests"] = errors, requests
     return result
 

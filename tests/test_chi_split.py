@@ -13,8 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import yaml
-from hexapods import geometry_file, telescope
+from fit_experiments import (
+    GAUSSIAN,
+    gaussian_experiments,
+    rig_platform,
+    tracker_goodness_of_fit,
+)
+from hexapods import geometry_file
+from instruments import anchored_ballbar_file, anchored_targets_file
 
 import gough_pin
 from gough_pin.calibration.fit_checks import goodness_of_fit
@@ -23,40 +29,24 @@ from gough_pin.calibration.validation import inverse_linearization, validated_id
 from gough_pin.cli import main
 from gough_pin.design.planner import plan
 from gough_pin.kinematics import closed_form
-from gough_pin.kinematics.geometry import Geometry
 from gough_pin.measurement.prior import default_perturbation, default_prior_std
-from gough_pin.measurement.simulation import NoiseModel
 
-GAUSSIAN = NoiseModel(distribution="gaussian")
 TRIALS = 150
-
-
-def _platform(name: str) -> gough_pin.Platform:
-    if name == "default":
-        return gough_pin.load_platform()
-    return gough_pin.Platform.from_geometry(telescope())
 
 
 @pytest.fixture(scope="module", params=["default", "telescope"])
 def rig(request):
-    platform = _platform(request.param)
+    platform = rig_platform(request.param)
     return platform, plan(platform, 18).poses, default_prior_std(platform.geometry)
 
 
 def _experiments(platform, poses, prior, noise_scale: float, spread_scale: float, seed: int):
     """``TRIALS`` seeded experiments: the truth drawn about the drawing with
     ``spread_scale`` x the prior std, gaussian noise ``noise_scale`` x the stated noise."""
-    g = platform.geometry
     rng = np.random.default_rng(seed)
-    true = g.parameter_vector()[None] + rng.normal(0.0, 1.0, (TRIALS, 42)) * prior * spread_scale
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    true_poses, residual = closed_form.forward_kinematics_many(true, commanded, poses,
-                                                               g.length_scale_m)
-    assert residual.max() < 1e-9
-    std = noise_scale * np.sqrt(GAUSSIAN.variances())
-    measured = true_poses + rng.normal(0.0, 1.0, true_poses.shape) * std[:6]
-    readings = commanded[None] + rng.normal(0.0, 1.0, true_poses.shape) * std[6]
-    return measured, readings
+    true = platform.geometry.parameter_vector()[None] + rng.normal(
+        0.0, 1.0, (TRIALS, 42)) * prior * spread_scale
+    return gaussian_experiments(platform, poses, true, rng, noise_scale)
 
 
 _FITS: dict = {}
@@ -150,34 +140,6 @@ def test_a_prior_too_tight_is_refused_naming_the_prior(rig):
 
 
 # ------------------------------------------------------- the reviewer's scenario, CLI
-def _ballbar_file(folder: Path, geometry: Geometry) -> Path:
-    base_centre = geometry.base_anchors.mean(axis=0)
-    _, _, vb = np.linalg.svd(geometry.base_anchors - base_centre)
-    radius = 0.5 * np.linalg.norm(geometry.base_anchors - base_centre, axis=1).mean()
-    stations = [base_centre + radius * (np.cos(a) * vb[0] + np.sin(a) * vb[1])
-                for a in np.radians([20, 150])]
-    top_centre = geometry.platform_anchors.mean(axis=0)
-    _, _, vp = np.linalg.svd(geometry.platform_anchors - top_centre)
-    top_radius = np.linalg.norm(geometry.platform_anchors - top_centre, axis=1).mean()
-    ball = top_centre + 0.3 * top_radius * vp[0] + 0.05 * geometry.length_scale_m * vp[2]
-    path = folder / "ballbar.yaml"
-    path.write_text(yaml.safe_dump({"device": "ballbar",
-                                    "platform_ball": [float(v) for v in ball],
-                                    "stations": [[float(v) for v in c] for c in stations]}))
-    return path
-
-
-def _points_file(folder: Path, geometry: Geometry) -> Path:
-    centre = geometry.platform_anchors.mean(axis=0)
-    _, _, vp = np.linalg.svd(geometry.platform_anchors - centre)
-    radius = 0.8 * np.linalg.norm(geometry.platform_anchors - centre, axis=1).max()
-    path = folder / "targets.yaml"
-    path.write_text(yaml.safe_dump({"targets": [
-        [float(v) for v in centre + radius * (np.cos(a) * vp[0] + np.sin(a) * vp[1])
-         + 0.05 * geometry.length_scale_m * vp[2]] for a in np.radians([0, 120, 240])]}))
-    return path
-
-
 def _scenario(tmp_path: Path, capsys, platform_name: str, device: str, spread: float,
               extra: list[str] = ()) -> tuple[int, str, dict | None]:
     """simulate with the truth spread ``spread`` x the drawing's tolerance, then calibrate
@@ -186,10 +148,9 @@ def _scenario(tmp_path: Path, capsys, platform_name: str, device: str, spread: f
     geometry = gough_pin.load_platform(*([] if platform_name == "default" else
                                          [str(geometry_file(platform_name))])).geometry
     instrument = []
-    if device == "ballbar":
-        instrument = ["--device", "ballbar", "--targets", str(_ballbar_file(tmp_path, geometry))]
-    elif device == "points":
-        instrument = ["--device", "points", "--targets", str(_points_file(tmp_path, geometry))]
+    if device in ("ballbar", "points"):
+        made = anchored_ballbar_file if device == "ballbar" else anchored_targets_file
+        instrument = ["--device", device, "--targets", str(made(tmp_path, geometry))]
     count = ["-n", "40"] if device == "ballbar" else []
     assert main(["plan", *urdf, *instrument, *count, "--out", str(tmp_path / "plan.json")]) == 0
     perturbation = spread * default_perturbation(geometry)
@@ -302,31 +263,9 @@ def test_part_traces_equal_the_explicit_hat_matrix(rig):
 def test_expected_parts_match_the_monte_carlo_means_of_tracker_fits(platform, spread_scale):
     """The same check on the forward method (a tracker in an unknown frame, targets
     identified): 80 seeded fits, the truth spread 1x and 0.2x the prior std."""
-    from gough_pin.calibration.device_experiments import simulate_measurements, tracker_frame
-    from gough_pin.calibration.forward_identification import forward_identify
-    from gough_pin.kinematics.workspace_sampling import random_feasible_poses
-    from gough_pin.measurement.device_truth import DeviceTruth
-    from gough_pin.measurement.devices import PointsDevice
-
-    g = platform.geometry
-    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
-        g.length_scale_m
-    device = PointsDevice(targets)
-    poses = random_feasible_poses(platform, 12, seed=3)
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    std = 1e-3 * g.length_scale_m
-    rng = np.random.default_rng(int(10 * spread_scale))
-    fits = []
-    for _ in range(80):
-        spread = spread_scale * std
-        truth = DeviceTruth(
-            g.with_parameters(g.parameter_vector() + rng.normal(0.0, spread, 42)),
-            device.with_frame(tracker_frame(g, rng)).with_targets(
-                targets + rng.normal(0.0, spread, targets.shape)), np.zeros(6))
-        readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
-        fit = forward_identify(g, device, readings, measured, GAUSSIAN, prior_std_m=std,
-                               target_std_m=std, platform_jacobian="closed-form")
-        fits.append(goodness_of_fit(fit.linearized, np.ones(12, dtype=bool)))
+    std = 1e-3 * platform.geometry.length_scale_m
+    fits = tracker_goodness_of_fit(platform, 80, spread_scale * std, std,
+                                   np.random.default_rng(int(10 * spread_scale)))
     for name in ("data", "prior"):
         parts = [getattr(fit, name) for fit in fits]
         observed = np.array([part.chi2 for part in parts])

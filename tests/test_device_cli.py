@@ -7,8 +7,8 @@ import json
 
 import numpy as np
 import pytest
-import yaml
 from hexapods import HEXAPODS, geometry_file
+from instruments import readings_csv, targets_file
 
 import gough_pin
 from gough_pin.calibration.device_experiments import true_poses
@@ -16,30 +16,11 @@ from gough_pin.cli import main
 from gough_pin.measurement.device_measurements import read_points_csv, write_points_csv
 from gough_pin.measurement.devices import read_encoder_gains
 from gough_pin.measurement.instruments import read_device
-from gough_pin.measurement.measurements import READING_COLUMNS
-
-
-def _targets_file(tmp_path, geometry, k=3):
-    """k targets on the platform, at 80 % of its anchor radius, slightly above it."""
-    radius = 0.8 * float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max())
-    angles = np.radians([0.0, 120.0, 240.0][:k])
-    height = 0.05 * geometry.length_scale_m
-    targets = [[radius * np.cos(a), radius * np.sin(a), height] for a in angles]
-    path = tmp_path / "targets.yaml"
-    path.write_text(yaml.safe_dump({"targets": [[float(v) for v in t] for t in targets]}))
-    return path
-
-
-def _readings_csv(path, readings):
-    lines = [",".join(READING_COLUMNS)] + [",".join(repr(float(v)) for v in row)
-                                             for row in readings]
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 def test_points_loop_plan_simulate_calibrate_predict(tmp_path, capsys):
     g = gough_pin.load_platform().geometry
-    targets = _targets_file(tmp_path, g)
+    targets = targets_file(tmp_path, g)
     plan_file, report, measured = (tmp_path / "plan.json", tmp_path / "report.json",
                                    tmp_path / "measured.csv")
     assert main(["plan", "-n", "30", "--device", "points", "--targets", str(targets),
@@ -67,7 +48,7 @@ def test_points_loop_plan_simulate_calibrate_predict(tmp_path, capsys):
     # predict: the calibrated model's view of the measured readings, in the same columns
     predicted = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(out), "--readings",
-                 str(_readings_csv(tmp_path / "r.csv", readings)), "--out",
+                 str(readings_csv(tmp_path / "r.csv", readings)), "--out",
                  str(predicted)]) == 0
     again_readings, again_rows = read_points_csv(predicted)
     assert np.array_equal(again_readings, readings)
@@ -84,7 +65,7 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path):
 
     platform = gough_pin.load_platform()
     g = platform.geometry
-    targets = _targets_file(tmp_path, g)
+    targets = targets_file(tmp_path, g)
     plan_file, measured = tmp_path / "plan.json", tmp_path / "m.csv"
     assert main(["plan", "-n", "20", "--device", "points", "--targets", str(targets),
                  "--out", str(plan_file)]) == 0
@@ -102,7 +83,7 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path):
     commanded = platform.inverse_kinematics(poses)
     out = tmp_path / "pred.csv"
     assert main(["predict", "--model", str(model), "--readings",
-                 str(_readings_csv(tmp_path / "cmd.csv", commanded)), "--out", str(out)]) == 0
+                 str(readings_csv(tmp_path / "cmd.csv", commanded)), "--out", str(out)]) == 0
     _, rows = read_points_csv(out)
     expected = truth_device.measure(true_poses(truth, commanded, poses))
     assert np.abs(rows - expected).max() < 1e-9
@@ -114,7 +95,7 @@ def test_predict_round_trips_through_the_simulated_truth(tmp_path):
 @pytest.mark.parametrize("name", ["telescope", "scaled_0.01", "home_at_stroke_start"])
 def test_points_device_on_other_hexapods(name, tmp_path):
     geometry = HEXAPODS[name]()
-    targets = _targets_file(tmp_path, geometry)
+    targets = targets_file(tmp_path, geometry)
     s = geometry.length_scale_m / gough_pin.reference_geometry().length_scale_m
     plan_file, report = tmp_path / "plan.json", tmp_path / "report.json"
     urdf = str(geometry_file(name))
@@ -132,7 +113,7 @@ def test_points_device_on_other_hexapods(name, tmp_path):
 def test_device_option_errors(tmp_path, capsys):
     assert main(["plan", "--device", "points", "--out", str(tmp_path / "p.json")]) == 2
     assert "--device points needs --targets" in capsys.readouterr().err
-    targets = _targets_file(tmp_path, gough_pin.reference_geometry())
+    targets = targets_file(tmp_path, gough_pin.reference_geometry())
     assert main(["plan", "--targets", str(targets), "--out", str(tmp_path / "p.json")]) == 2
     assert "--targets is for --device points" in capsys.readouterr().err
     bad = tmp_path / "m.csv"
@@ -144,7 +125,7 @@ def test_device_option_errors(tmp_path, capsys):
 
 
 def test_simulated_truth_goes_where_truth_out_says(tmp_path):
-    targets = _targets_file(tmp_path, gough_pin.reference_geometry())
+    targets = targets_file(tmp_path, gough_pin.reference_geometry())
     plan_file = tmp_path / "plan.json"
     assert main(["plan", "-n", "20", "--device", "points", "--targets", str(targets),
                  "--out", str(plan_file)]) == 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from hexapods import ANY_HEXAPODS, HEXAPODS, telescope
+from instruments import scaled_ballbar
 
 import gough_pin
 from gough_pin.calibration.device_experiments import (
@@ -20,7 +21,6 @@ from gough_pin.calibration.forward_identification import ForwardBatch, _register
 from gough_pin.errors import GoughPinError
 from gough_pin.kinematics.geometry import Geometry
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
-from gough_pin.measurement.ballbar import BallbarDevice
 from gough_pin.measurement.devices import PointsDevice, PoseDevice
 from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
 from gough_pin.measurement.forward_weights import prior_for, step_scale
@@ -28,20 +28,11 @@ from gough_pin.measurement.gauge import GAUGE_STEP, _moved, align, align_many
 from gough_pin.measurement.simulation import NoiseModel
 
 
-def _ballbar(geometry: Geometry, stations: int = 2) -> BallbarDevice:
-    scale = geometry.length_scale_m
-    radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
-    z = float(geometry.base_anchors[:, 2].mean()) + 0.05 * scale
-    angles = np.radians([20.0, 150.0, 260.0])[:stations]
-    table = [[0.5 * radius * np.cos(a), 0.5 * radius * np.sin(a), z] for a in angles]
-    return BallbarDevice(np.array([0.1, -0.05, 0.08]) * scale, np.array(table))
-
-
 def _devices(geometry: Geometry) -> tuple:
     scale = geometry.length_scale_m
     targets = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]]) * \
         scale / gough_pin.load_platform().geometry.length_scale_m
-    return (PointsDevice(targets), PoseDevice(), _ballbar(geometry))
+    return (PointsDevice(targets), PoseDevice(), scaled_ballbar(geometry))
 
 
 def test_rigs_drawn_ahead_equal_the_per_trial_draws_failures_included():

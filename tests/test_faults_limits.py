@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from instruments import targets_file
 
 import gough_pin
 from gough_pin import resources
@@ -242,22 +243,12 @@ def test_a_zero_perturbation_needs_an_explicit_prior(tmp_path, plan_file):
     assert done.returncode == 0, done.stderr
 
 # ------------------------------------------------------- plausibility of what is read back
-def _targets_file(folder: Path, geometry) -> Path:
-    radius = 0.8 * float(np.linalg.norm(geometry.platform_anchors[:, :2], axis=1).max())
-    angles = np.radians([0.0, 120.0, 240.0])
-    height = 0.05 * geometry.length_scale_m
-    path = folder / "targets.yaml"
-    path.write_text(yaml.safe_dump({"targets": [
-        [float(radius * np.cos(a)), float(radius * np.sin(a)), float(height)] for a in angles]}))
-    return path
-
-
 @pytest.fixture(scope="module")
 def points_setup(tmp_path_factory):
     """A points-device plan, simulated measurements, and the calibrated model with its
     device file (the thing predict reads back)."""
     folder = tmp_path_factory.mktemp("points")
-    targets = _targets_file(folder, gough_pin.load_platform().geometry)
+    targets = targets_file(folder, gough_pin.load_platform().geometry)
     plan = folder / "plan.json"
     assert main(["plan", "-n", "30", "--device", "points", "--targets", str(targets),
                  "--out", str(plan)]) == 0

@@ -11,6 +11,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from hexapods import scaled, small_instrument, telescope
+from instruments import scaled_ballbar
 from scipy.optimize import least_squares
 
 import gough_pin
@@ -23,7 +24,6 @@ from gough_pin.calibration.fit import damped_gauss_newton
 from gough_pin.calibration.forward_identification import forward_identify, forward_identify_many
 from gough_pin.errors import IdentifiabilityError, IdentificationError, MeasurementError
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
-from gough_pin.measurement.ballbar import BallbarDevice
 from gough_pin.measurement.devices import PointsDevice, PoseDevice
 from gough_pin.measurement.forward_model import ForwardModel, ParameterLayout
 from gough_pin.measurement.gauge import align, gauge_basis, gauge_basis_many
@@ -42,19 +42,8 @@ from device_monte_carlo_loop import device_monte_carlo_loop  # noqa: E402
 TARGETS = np.array([[0.25, 0.0, 0.03], [-0.12, 0.21, 0.03], [-0.12, -0.21, 0.03]])
 
 
-def _ballbar(geometry, stations=2):
-    """A ballbar scaled to the platform: table balls around the base, a platform ball off
-    the platform centre."""
-    scale = geometry.length_scale_m
-    radius = float(np.linalg.norm(geometry.base_anchors[:, :2], axis=1).mean())
-    z = float(geometry.base_anchors[:, 2].mean()) + 0.05 * scale
-    angles = np.radians([20.0, 150.0, 260.0])[:stations]
-    table = [[0.5 * radius * np.cos(a), 0.5 * radius * np.sin(a), z] for a in angles]
-    return BallbarDevice(np.array([0.1, -0.05, 0.08]) * scale, np.array(table))
-
-
 def _devices(geometry):
-    return (PointsDevice(TARGETS), PoseDevice(), _ballbar(geometry))
+    return (PointsDevice(TARGETS), PoseDevice(), scaled_ballbar(geometry))
 
 
 # ------------------------------------------------------------------ the solver
@@ -244,7 +233,7 @@ def test_batched_gauge_directions_equal_the_finite_differences(platform):
     g = platform.geometry
     rng = np.random.default_rng(8)
     frame = pin.exp6(rng.normal(size=6)).homogeneous  # a tracker anywhere, turned anyhow
-    for device in (PointsDevice(TARGETS, frame), PoseDevice(frame), _ballbar(g, 3)):
+    for device in (PointsDevice(TARGETS, frame), PoseDevice(frame), scaled_ballbar(g, 3)):
         layout = ParameterLayout.for_device(device, gains=True)
         model = ForwardModel(g, device, layout, "closed-form")
         thetas = model.initial_vector() + 1e-3 * rng.normal(size=(3, layout.size))

@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hexapods import telescope
+from fit_experiments import (
+    GAUSSIAN,
+    gaussian_experiments,
+    rig_platform,
+    tracker_goodness_of_fit,
+)
 from scipy.stats import kstest
 
-import gough_pin
 from gough_pin.calibration.device_experiments import perturbed_truth, simulate_measurements
 from gough_pin.calibration.fit_checks import (
     SIGNIFICANCE,
@@ -29,35 +33,21 @@ from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.measurement.devices import PointsDevice
 from gough_pin.measurement.prior import default_prior_std
-from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
-
-GAUSSIAN = NoiseModel(distribution="gaussian")
-
-
-def _platform(name: str) -> gough_pin.Platform:
-    if name == "default":
-        return gough_pin.load_platform()
-    return gough_pin.Platform.from_geometry(telescope())
+from gough_pin.measurement.simulation import simulate_experiments
 
 
 @pytest.fixture(scope="module", params=["default", "telescope"])
 def rig(request):
     """A rig, its 18-pose D plan, and 200 experiments whose truth is drawn from the prior
     (gaussian, the drawing's tolerance) with gaussian noise."""
-    platform = _platform(request.param)
+    platform = rig_platform(request.param)
     g = platform.geometry
     poses = plan(platform, 18).poses
     prior = default_prior_std(g)
     rng = np.random.default_rng(1)
     trials = 200
     true = g.parameter_vector()[None] + rng.normal(0.0, 1.0, (trials, 42)) * prior
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    true_poses, residual = closed_form.forward_kinematics_many(true, commanded, poses,
-                                                               g.length_scale_m)
-    assert residual.max() < 1e-9
-    std = np.sqrt(GAUSSIAN.variances())
-    measured = true_poses + rng.normal(0.0, 1.0, true_poses.shape) * std[:6]
-    readings = commanded[None] + rng.normal(0.0, 1.0, true_poses.shape) * std[6]
+    measured, readings = gaussian_experiments(platform, poses, true, rng)
     return request.param, platform, poses, prior, measured, readings, true
 
 
@@ -208,13 +198,9 @@ def test_a_wrong_drawing_is_named(platform):
     prior = default_prior_std(g)
     true = g.parameter_vector().copy()
     true[9] += 6 * prior[9]  # one parameter of the drawing 6 tolerances off
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    true_poses, _ = closed_form.forward_kinematics_many(true[None], commanded, poses,
-                                                        g.length_scale_m)
-    rng = np.random.default_rng(2)
-    std = np.sqrt(GAUSSIAN.variances())
-    measured = true_poses[0] + rng.normal(0.0, 1.0, (18, 6)) * std[:6]
-    readings = commanded + rng.normal(0.0, 1.0, (18, 6)) * std[6]
+    measured, readings = gaussian_experiments(platform, poses, true[None],
+                                              np.random.default_rng(2))
+    measured, readings = measured[0], readings[0]
     _, validation = validated_identify(platform, measured, readings, GAUSSIAN, prior)
     moved = dict(validation.checks.moved)
     assert list(moved) == [parameter_names()[9]]
@@ -328,28 +314,8 @@ def test_the_poor_fit_threshold_is_one_for_both_paths():
 def test_device_fit_p_values_are_uniform_with_the_truth_drawn_from_the_prior(platform):
     # the tracker's 12 gauge freedoms are pinned by the prior (the point of each gauge orbit
     # nearest the drawing): counted among the unknowns, the prior residual taken there
-    from gough_pin.calibration.device_experiments import tracker_frame
-    from gough_pin.calibration.forward_identification import forward_identify
-    from gough_pin.measurement.device_truth import DeviceTruth
-
-    g = platform.geometry
-    targets = np.array([[0.2, 0.0, 0.04], [-0.1, 0.18, 0.04], [-0.1, -0.18, 0.04]]) * \
-        g.length_scale_m
-    device = PointsDevice(targets)
-    poses = random_feasible_poses(platform, 12, seed=3)
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    std = 1e-3
-    rng = np.random.default_rng(0)
     p_values = []
-    for _ in range(100):
-        truth = DeviceTruth(
-            g.with_parameters(g.parameter_vector() + rng.normal(0.0, std, 42)),
-            device.with_frame(tracker_frame(g, rng)).with_targets(
-                targets + rng.normal(0.0, std, targets.shape)), np.zeros(6))
-        readings, measured = simulate_measurements(truth, commanded, poses, GAUSSIAN, rng)
-        fit = forward_identify(g, device, readings, measured, GAUSSIAN, prior_std_m=std,
-                               target_std_m=std, platform_jacobian="closed-form")
-        result = goodness_of_fit(fit.linearized, np.ones(12, dtype=bool))
+    for result in tracker_goodness_of_fit(platform, 100, 1e-3, 1e-3, np.random.default_rng(0)):
         assert result.rank == 57  # 45 gauge-free unknowns + 12 gauge directions
         assert result.effective_parameters < 45
         p_values.append(result.p_value)

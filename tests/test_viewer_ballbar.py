@@ -4,12 +4,11 @@ seen in its screenshots; a pose device's frame; malformed files refused in one l
 
 from __future__ import annotations
 
-import shutil
-
 import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from browser import chromium, open_scene
 from hexapods import ANY_HEXAPODS
 
 import gough_pin
@@ -84,39 +83,26 @@ def _browse(url, paths, shot, seek_s=None, legend=False, hide=None):
     the scene root, i.e. the viewer's up rotation times ours; shape sizes; pixel of each
     node's origin) and save a screenshot (with the node ``hide`` hidden: the same view
     without it); also the legend text and page errors."""
-    pytest.importorskip("playwright")
-    from PIL import Image
-    from playwright.sync_api import sync_playwright
-
-    from gough_pin.viewer.screenshot import CHROMIUM_ARGS, chromium_path
-
-    if shutil.which("chromium") is None:
-        pytest.skip("Debian's chromium is not installed (bash .ci/install)")
     errors = []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 800, "height": 600})
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            page.goto(url)
-            page.wait_for_selector("canvas", timeout=60_000)
-            page.wait_for_function(HAS_MESH, arg=paths[0], timeout=60_000)
-            text = ""
-            if legend:
-                text = page.text_content("#gough-pin-legend") or ""
-                page.evaluate("document.getElementById('gough-pin-legend').remove()")
-            if seek_s is not None:
-                page.evaluate("t => { viewer.animator.pause(); viewer.animator.seek(t); }",
-                              seek_s)
-            page.wait_for_timeout(3000)  # textures and a few frames drawn
-            scene = page.evaluate(READ_SCENE, paths)
-            if hide is not None:
-                page.evaluate("""(p) => { viewer.scene_tree.find(["meshcat", ...p]).object
-                                          .visible = false; viewer.set_dirty(); }""", hide)
-                page.wait_for_timeout(1000)
-            page.screenshot(path=str(shot))
-        finally:
-            browser.close()
+    with chromium() as browser:
+        from PIL import Image
+
+        page = open_scene(browser, url, errors)
+        page.wait_for_function(HAS_MESH, arg=paths[0], timeout=60_000)
+        text = ""
+        if legend:
+            text = page.text_content("#gough-pin-legend") or ""
+            page.evaluate("document.getElementById('gough-pin-legend').remove()")
+        if seek_s is not None:
+            page.evaluate("t => { viewer.animator.pause(); viewer.animator.seek(t); }",
+                          seek_s)
+        page.wait_for_timeout(3000)  # textures and a few frames drawn
+        scene = page.evaluate(READ_SCENE, paths)
+        if hide is not None:
+            page.evaluate("""(p) => { viewer.scene_tree.find(["meshcat", ...p]).object
+                                      .visible = false; viewer.set_dirty(); }""", hide)
+            page.wait_for_timeout(1000)
+        page.screenshot(path=str(shot))
     pixels = np.asarray(Image.open(shot).convert("RGB")).astype(int)
     matrices = {k: np.array(v["matrix"]).reshape(4, 4).T for k, v in scene.items()}
     return scene, matrices, pixels, text, errors

@@ -5,11 +5,11 @@ legs drawn)."""
 from __future__ import annotations
 
 import math
-import shutil
 
 import numpy as np
 import pytest
 import yaml
+from browser import chromium, open_scene
 from hexapods import HEXAPODS
 
 import gough_pin
@@ -52,38 +52,25 @@ def test_nominal_legs_close_at_the_calibrated_readings():
 
 
 def _render(html, shots, name):
-    pytest.importorskip("playwright")
-    from PIL import Image
-    from playwright.sync_api import sync_playwright
-
-    from gough_pin.viewer.screenshot import CHROMIUM_ARGS, chromium_path
-
-    if shutil.which("chromium") is None:
-        pytest.skip("Debian's chromium is not installed (bash .ci/install)")
     errors = []
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=chromium_path(), args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 800, "height": 600})
-            page.on("pageerror", lambda error: errors.append(str(error)))
-            page.goto(html.as_uri())
-            page.wait_for_selector("canvas", timeout=60_000)
-            legend = page.text_content("#gough-pin-legend") or ""
-            page.evaluate("document.getElementById('gough-pin-legend').remove()")
-            path = shots / f"{name}.png"
-            # the scene loads asynchronously: wait until two shots 2 s apart are identical
-            # (textures decoded, everything drawn), at most a minute on a loaded machine
-            page.wait_for_timeout(3000)
-            previous = page.screenshot()
-            for _ in range(30):
-                page.wait_for_timeout(2000)
-                current = page.screenshot()
-                if current == previous:
-                    break
-                previous = current
-            path.write_bytes(current)
-        finally:
-            browser.close()
+    with chromium() as browser:
+        from PIL import Image
+
+        page = open_scene(browser, html.as_uri(), errors)
+        legend = page.text_content("#gough-pin-legend") or ""
+        page.evaluate("document.getElementById('gough-pin-legend').remove()")
+        path = shots / f"{name}.png"
+        # the scene loads asynchronously: wait until two shots 2 s apart are identical
+        # (textures decoded, everything drawn), at most a minute on a loaded machine
+        page.wait_for_timeout(3000)
+        previous = page.screenshot()
+        for _ in range(30):
+            page.wait_for_timeout(2000)
+            current = page.screenshot()
+            if current == previous:
+                break
+            previous = current
+        path.write_bytes(current)
     return np.asarray(Image.open(path).convert("RGB")).astype(int), legend, errors
 
 
