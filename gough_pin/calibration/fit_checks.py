@@ -98,6 +98,7 @@ from scipy.optimize import brentq
 from scipy.stats import chi2 as chi_square
 from scipy.stats import ncx2
 
+from gough_pin.errors import IdentifiabilityError, IdentificationError
 from gough_pin.pose import FloatArray
 
 #: The one significance level: a fit whose chi-square p-value is below it is poor; the group
@@ -113,6 +114,9 @@ MAX_REMOVED_FRACTION = 0.2
 RANK_TOLERANCE = 1e-9
 #: Huber's tuning on the group size s_g (about 95 % efficiency for a normal group).
 HUBER_SCALE = 1.5
+#: Eigenvalue of Q_gg (the share of an error left in its group's own residual) below which the
+#: direction is absorbed by the fit: no data see it, however large the error.
+ABSORBED = RANK_TOLERANCE
 
 
 @dataclass(frozen=True)
@@ -361,6 +365,14 @@ class FitChecks:
             from the drawing.
         robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
         refits: how many fits the validation ran.
+        held_out: groups kept out of the fit (hold-out).
+        untestable: groups that could explain the misfit but cannot be tested (not
+            redundant: without them the fit loses rank or does not converge, their error
+            would be absorbed by the fit), when refused.
+        unverified: groups that explain the misfit to first order but whose removal and
+            refit does not pass, when refused.
+        placed: ``False`` when the fit is refused and no group is shown to cause the
+            misfit (candidates then stay empty).
     """
 
     fit: GoodnessOfFit
@@ -373,6 +385,9 @@ class FitChecks:
     robust_weights: FloatArray
     refits: int
     held_out: list[int] = field(default_factory=list)
+    untestable: list[int] = field(default_factory=list)
+    unverified: list[int] = field(default_factory=list)
+    placed: bool = True
 
     def as_dict(self, label: Callable[[int], Any] = int) -> dict[str, Any]:
         used = self.groups.used
@@ -381,6 +396,9 @@ class FitChecks:
         return {**self.fit.as_dict(), "refused": self.refused, "reason": self.reason,
                 "removed_groups": [label(g) for g in self.removed],
                 "candidate_groups": [label(g) for g in self.candidates],
+                "untestable_groups": [label(g) for g in self.untestable],
+                "unverified_groups": [label(g) for g in self.unverified],
+                "misfit_placed": self.placed,
                 "moved_from_prior": [{"unknown": n, "prior_sigmas": s} for n, s in self.moved],
                 "group_statistic": self.groups.statistic.tolist(),
                 "group_dof": self.groups.dof.tolist(),
@@ -445,10 +463,12 @@ def noncentrality(alpha: float, dof: int, power: float = POWER) -> float:
     return float(brentq(lambda lam: ncx2.sf(critical, dof, lam) - power, 1e-9, 1e6))
 
 
-def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
-                ) -> GroupTests:
+def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None,
+                seen_floor: float = 1e-6) -> GroupTests:
     """Outlier statistics of every group (module docstring); ``alpha`` per group defaults to
-    :data:`SIGNIFICANCE` over the number of groups."""
+    :data:`SIGNIFICANCE` over the number of groups; a direction of a group's error counts as
+    checked by the rest of the data when its eigenvalue of :math:`Q_{gg}` (the share of the
+    error left in the group's own residual) exceeds ``seen_floor``."""
     used = np.asarray(used, dtype=bool)
     n_groups, k = lin.residual.shape
     alpha = SIGNIFICANCE / max(n_groups, 1) if alpha is None else alpha
@@ -466,7 +486,7 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
             statistic[g] = float(r @ np.linalg.solve(np.eye(k) + leverage[g], r))
             continue
         q_gg, values, vectors = q_all[g], eigenvalues[g], eigenvectors[g]
-        seen = values > 1e-6  # a direction the rest of the data checks
+        seen = values > seen_floor  # a direction the rest of the data checks
         dof[g] = int(seen.sum())
         if dof[g] == 0:
             continue
@@ -514,33 +534,102 @@ def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
     return weights
 
 
-def _alternatives(lin: LinearizedFit, used: np.ndarray, group: int) -> list[int]:
-    """Groups other than the removed ``group`` whose removal instead would also leave a fit
-    that passes (linear model, at the current linearization): the data cannot tell them
-    apart from ``group``."""
-    with_group = used.copy()
-    with_group[group] = True
-    weights = with_group.astype(float)
-    normal = normal_matrix(lin, weights)
-    inverse, _ = _pinv_normal(normal)
+def _passes(lin: LinearizedFit, used: np.ndarray) -> bool:
+    """The fit on ``used`` passes: not poor and no group fails its outlier test."""
+    return not goodness_of_fit(lin, used).poor and not \
+        bool((group_tests(lin, used).flagged & used).any())
+
+
+def _stepped(lin: LinearizedFit, used: np.ndarray) -> LinearizedFit:
+    """The linearization moved to the linear least-squares solution on the groups ``used``
+    (one Gauss-Newton step from ``lin``)."""
+    weights = used.astype(float)
     gradient = np.einsum("g,gka,gk->a", weights, lin.jacobian, lin.residual) + \
         lin.prior_jacobian.T @ lin.prior_residual
-    step = -inverse @ gradient
-    moved = LinearizedFit(lin.residual + lin.jacobian @ step, lin.jacobian,
-                          lin.prior_residual + lin.prior_jacobian @ step, lin.prior_jacobian,
-                          lin.prior_names, lin.row_to_white, lin.row_unit)
-    fit = goodness_of_fit(moved, with_group)
-    tests = group_tests(moved, with_group)
+    step = -_pinv_normal(normal_matrix(lin, weights))[0] @ gradient
+    return LinearizedFit(lin.residual + lin.jacobian @ step, lin.jacobian,
+                         lin.prior_residual + lin.prior_jacobian @ step, lin.prior_jacobian,
+                         lin.prior_names, lin.row_to_white, lin.row_unit)
+
+
+def consistent_groups(lin: LinearizedFit, used: np.ndarray) -> list[int]:
+    r"""Groups ``h`` of the fit on ``used`` (``lin`` its linearization at its solution) whose
+    bias alone explains the misfit in the linear model: :math:`\chi^2 - T_h` passes the test
+    of the :math:`\nu - \mathrm{rank}\,Q_{hh}` degrees of freedom left (at least one; module
+    docstring, "Placing the misfit").  :math:`T_h` is taken over every direction of the
+    group's error the data see at all (eigenvalue of :math:`Q_{hh}` above
+    :data:`ABSORBED`), however faintly: a group that can explain the misfit only by a huge
+    error, almost all of it absorbed by the fit, is consistent too."""
+    fit = goodness_of_fit(lin, used)
+    tests = group_tests(lin, used, seen_floor=ABSORBED)
     out = []
-    for h in np.flatnonzero(with_group):
-        if h == group:
-            continue
-        dof = fit.dof - tests.dof[h]
-        # no redundancy left without h: it explains the misfit if nothing is left of it
-        critical = chi_square.isf(SIGNIFICANCE, dof) if dof > 0 else 1e-6 * max(fit.chi2, 1.0)
-        if fit.chi2 - tests.statistic[h] <= critical:
+    for h in np.flatnonzero(used):
+        critical = chi_square.isf(SIGNIFICANCE, max(fit.dof - tests.dof[h], 1.0))
+        if tests.dof[h] > 0 and fit.chi2 - tests.statistic[h] <= critical:
             out.append(int(h))
     return out
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Which single group explains a misfit (module docstring, "Placing the misfit").
+
+    Attributes:
+        consistent: groups whose bias alone explains it in the linear model
+            (:func:`consistent_groups`).
+        verified: groups whose removal and refit leave a fit that passes (0-based).
+        not_redundant: consistent groups without which the fit loses rank or does not
+            converge: an error in them is absorbed by the fit, the data cannot test them.
+        unverified: the other consistent groups whose removal and refit does not pass.
+        fits: ``group -> (linearization, fit object)`` of each verified refit.
+    """
+
+    consistent: list[int]
+    verified: list[int]
+    not_redundant: list[int]
+    unverified: list[int]
+    fits: dict[int, tuple[LinearizedFit, Any]] = field(default_factory=dict, repr=False)
+
+
+def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
+                 lin: LinearizedFit, used: np.ndarray, also: list[int] = ()) -> Placement:
+    """Try every group that could explain the misfit of the fit on ``used`` (``lin`` at its
+    solution, or a step away: :func:`_stepped`), and the groups ``also``: refit without each
+    (``fit_with(weights)``) and keep those whose refit passes."""
+    rank = goodness_of_fit(lin, used).rank
+    consistent = consistent_groups(lin, used)
+    verified, not_redundant, unverified, fits = [], [], [], {}
+    for h in sorted(set(consistent) | {int(g) for g in also if used[g]}):
+        trial = used.copy()
+        trial[h] = False
+        try:
+            refit = fit_with(trial.astype(float))
+        except (IdentificationError, IdentifiabilityError):
+            refit = None  # without h the fit does not converge: h is needed
+        if refit is not None and _passes(refit[0], trial):
+            verified.append(h)
+            fits[h] = refit
+        elif h not in consistent:
+            continue
+        elif refit is None or goodness_of_fit(refit[0], trial).rank < rank:
+            not_redundant.append(h)
+        else:
+            unverified.append(h)
+    return Placement(consistent, verified, not_redundant, unverified, fits)
+
+
+def _unplaced_reason(placement: Placement) -> str:
+    """Why the misfit cannot be placed, groups 0-based (the callers name file lines)."""
+    parts = []
+    if placement.not_redundant:
+        parts.append(f"groups {placement.not_redundant} are not redundant (their error would "
+                     "be absorbed by the fit)")
+    if placement.unverified:
+        parts.append(f"groups {placement.unverified} could explain it alone to first order "
+                     "but a refit without them does not pass")
+    if not parts:
+        return "the misfit cannot be placed: no single group explains it"
+    return "the misfit cannot be placed: " + "; ".join(parts)
 
 
 def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
@@ -553,15 +642,20 @@ def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
 def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_groups: int,
                  held_out: np.ndarray | None = None, reject_outliers: bool = True
                  ) -> tuple[FitChecks, Any]:
-    """Robust fit, group snooping, goodness of fit and refusal (module docstring).
+    """Robust fit, group snooping, goodness of fit, placing the misfit and refusal (module
+    docstring).
 
     ``refit(weights (G,))`` fits with group weights (0: left out) and returns the
     linearization at its solution and the caller's fit object; ``held_out`` groups are never
-    used (hold-out).  Returns the checks and the final fit object."""
+    used (hold-out).  A refit without some group that raises
+    :class:`~gough_pin.errors.IdentificationError` (does not converge) or
+    :class:`~gough_pin.errors.IdentifiabilityError` marks that group as needed: it is not
+    removed.  Returns the checks and the final fit object."""
     held = np.zeros(n_groups, dtype=bool) if held_out is None else np.asarray(held_out, bool)
     available = int((~held).sum())
     budget = max(1, int(MAX_REMOVED_FRACTION * available))
-    used = ~held
+    everything = ~held
+    used = everything.copy()
     refits = 0
 
     def fit_with(weights: FloatArray) -> tuple[LinearizedFit, Any]:
@@ -569,7 +663,14 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         refits += 1
         return refit(weights)
 
+    def try_fit(mask: np.ndarray) -> tuple[LinearizedFit, Any] | None:
+        try:
+            return fit_with(mask.astype(float))
+        except (IdentificationError, IdentifiabilityError):
+            return None
+
     lin, result = fit_with(used.astype(float))
+    full = (lin, result)
     robust = used.astype(float)
     if reject_outliers:
         # robust start: IRLS on the linear problem at the fitted point; the groups it
@@ -581,12 +682,16 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                 break
             if np.array_equal(start, used):
                 break
+            started = try_fit(start)
+            if started is None:
+                break
             used = start
-            lin, result = fit_with(used.astype(float))
+            lin, result = started
         seen: set[bytes] = {used.tobytes()}
+        needed = np.zeros(n_groups, dtype=bool)  # groups whose removal does not converge
         for _ in range(2 * n_groups):
             tests = group_tests(lin, used)
-            in_fit = np.where(used, tests.statistic / tests.critical, -np.inf)
+            in_fit = np.where(used & ~needed, tests.statistic / tests.critical, -np.inf)
             worst = int(np.argmax(in_fit))
             out_fit = np.where(~used & ~held, tests.statistic / tests.critical, np.inf)
             best_out = int(np.argmin(out_fit))
@@ -601,43 +706,76 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             if candidate.tobytes() in seen:
                 break
             seen.add(candidate.tobytes())
+            moved = try_fit(candidate)
+            if moved is None:
+                needed[worst if not candidate[worst] else best_out] = True
+                continue
             used = candidate
-            lin, result = fit_with(used.astype(float))
+            lin, result = moved
     fit = goodness_of_fit(lin, used)
     tests = group_tests(lin, used)
     removed = [int(g) for g in np.flatnonzero(~used & ~held)]
-    candidates: list[int] = []
-    reason = ""
     flagged = [int(g) for g in np.flatnonzero(tests.flagged & used)]
-    spread = False
-    if reject_outliers and flagged and len(removed) >= budget:
-        # more groups fail than outliers can explain: the misfit is everywhere (noise
-        # figures, units, another rig), so report the plain fit, nothing removed
-        used = ~held
-        lin, result = fit_with(used.astype(float))
-        fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
-        removed, flagged, spread = [], [], True
-        reason = (f"more than {budget} groups fail their outlier test: the misfit is "
-                  "everywhere, not in a few groups")
-    if reject_outliers and flagged:
-        candidates = sorted(set(flagged) | set(removed))
-        reason = (f"after removing groups {removed} the groups {flagged} still fail their "
-                  "outlier test: the data cannot say which are wrong")
-    elif fit.poor and not spread:
+    candidates: list[int] = []
+    untestable: list[int] = []
+    unverified: list[int] = []
+    reason = ""
+    placed = True  # False: a misfit no single group is shown to explain
+    if reject_outliers and (flagged or fit.poor):
+        # the snooping did not end on a passing fit: place the misfit of the whole data on
+        # one group, or say why it cannot be placed (never name a group not shown to explain)
+        placement = place_misfit(fit_with, full[0], everything, also=removed + flagged)
+        untestable, unverified = placement.not_redundant, placement.unverified
+        if untestable or unverified:
+            reason, placed = _unplaced_reason(placement), False
+        elif len(placement.verified) == 1:  # one group, and no other could explain it
+            g = placement.verified[0]
+            used = everything.copy()
+            used[g] = False
+            lin, result = placement.fits[g]
+            fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
+            removed, flagged = [g], []
+        elif placement.verified:
+            candidates = placement.verified
+            reason = (f"ambiguous: removing any one of the groups {candidates} explains "
+                      "the misfit")
+        else:
+            placed = False
+            reason = ("the misfit cannot be placed: no single group explains it (more than "
+                      "one group wrong, or the noise model is)" if flagged or removed
+                      else "poor fit")
+        if not placed and removed:  # report the plain fit: no group is shown to be wrong
+            used = everything.copy()
+            lin, result = full
+            fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
+            removed = []
+    elif fit.poor:
         reason = "poor fit"
+        placed = False
     elif reject_outliers:
         for g in removed:
-            others = _alternatives(lin, used, g)
-            if others:
-                candidates = sorted({g, *others})
+            # with g back, could another group explain the misfit as well as g does?
+            with_g = used.copy()
+            with_g[g] = True
+            placement = place_misfit(fit_with, _stepped(lin, with_g), with_g)
+            others = [h for h in placement.consistent if h != g]
+            if not others:
+                continue
+            untestable = [h for h in placement.not_redundant if h != g]
+            unverified = [h for h in placement.unverified if h != g]
+            if untestable or unverified:
+                reason, placed = _unplaced_reason(placement), False
+            else:
+                candidates = sorted({g, *[h for h in placement.verified if h != g]})
                 reason = (f"ambiguous: removing any one of the groups {candidates} explains "
                           "the misfit")
-                break
-    refused = bool(fit.poor or candidates or spread)
+            break
+    refused = bool(fit.poor or flagged or candidates or not placed)
     return FitChecks(fit=fit, groups=tests, removed=removed, candidates=candidates,
                      refused=refused, reason=reason, moved=moved_from_prior(lin),
                      robust_weights=robust, refits=refits,
-                     held_out=[int(g) for g in np.flatnonzero(held)]), result
+                     held_out=[int(g) for g in np.flatnonzero(held)],
+                     untestable=untestable, unverified=unverified, placed=placed), result
 
 
 def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:

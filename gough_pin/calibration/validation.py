@@ -230,18 +230,12 @@ def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatA
                          row_to_white, "m")
 
 
-def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float,
-              fit: GoodnessOfFit | None = None) -> str:
-    z2 = np.where(used[:, None], normalized**2, 0.0)
-    per_row = z2.sum(axis=1)
-    worst = np.argsort(per_row)[::-1]
-    share = per_row[worst[:2]].sum() / max(z2.sum(), 1e-300)
-    if share > 0.5:
-        return (f"what looks wrong: rows {', '.join(str(int(r)) for r in worst[:2])} carry "
-                f"{share:.0%} of the misfit: outliers (a wrong reading or pose in those rows)")
-    scale = np.sqrt(chi2 / max(dof, 1e-300))
+def _noise_diagnosis(fit: GoodnessOfFit) -> str:
+    """The data are noisier than stated everywhere: the data part's scale and figures, and
+    whether the prior is off too."""
+    scale = np.sqrt(fit.chi2 / max(fit.dof, 1e-300))
     figures, prior = "", ""
-    if fit is not None and fit.data is not None:  # the data part alone, not the lumped chi2
+    if fit.data is not None:  # the data part alone, not the lumped chi2
         scale = np.sqrt(fit.data.scale2)
         figures = (f" (their part of chi2 is {fit.data.chi2:.4g} against "
                    f"{fit.data.expected:.4g} expected)")
@@ -256,10 +250,17 @@ def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float,
             + prior)
 
 
+#: Share of the misfit in the two worst records above which it is not "everywhere".
+CONCENTRATED_SHARE = 0.5
+
+
 def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Sequence[int] = 0,
               what: str = "pose") -> str:
-    """What looks wrong with a refused fit, groups named by file line (``first_line``: the
-    line of row 0) or by 0-based row."""
+    """What looks wrong with a refused fit, in one line, groups named by file line
+    (``first_line``: the line of row 0) or by 0-based row.  A group is named as the cause only
+    when removing it and refitting is shown to leave a fit that passes
+    (:func:`~gough_pin.calibration.fit_checks.place_misfit`); a misfit that could come from a
+    group the data cannot test, or that no single group explains, is said to be unplaced."""
     def label(g: int) -> str:
         return f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
 
@@ -267,13 +268,32 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
         return (f"what looks wrong: {describe_groups(checks.candidates, label)}: one of these "
                 f"{what}s is wrong and the data cannot say which (each of them alone explains "
                 "the misfit); remeasure them, or remove the wrong one")
+    if checks.untestable or checks.unverified:
+        why = []
+        if checks.untestable:
+            why.append(f"{what}s {', '.join(label(g) for g in checks.untestable)} are not "
+                       "redundant (their error would be absorbed by the fit)")
+        if checks.unverified:
+            why.append(f"{what}s {', '.join(label(g) for g in checks.unverified)} would "
+                       "explain it to first order, yet refitting without any one of them "
+                       "does not pass")
+        return (f"what looks wrong: the misfit cannot be placed: {'; '.join(why)}; add "
+                f"{what}s (gough-pin plan) or a prior (--prior-std) so that each one is "
+                "checked by the others")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
     off = [part.name for part in checks.fit.off_parts("high")]
+    z2 = np.where(used[:, None], normalized**2, 0.0).sum(axis=1)
+    share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
     if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
+    elif share > CONCENTRATED_SHARE:  # not everywhere, yet no single record explains it
+        text = (f"what looks wrong: the misfit cannot be placed: {share:.0%} of it is in two "
+                f"{what}s, but removing no single {what} makes the fit pass (more than one "
+                f"{what} wrong, or an error the others absorb); remeasure, or check the noise "
+                "figures")
     else:
-        text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof, checks.fit)
+        text = _noise_diagnosis(checks.fit)
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
