@@ -117,6 +117,10 @@ HUBER_SCALE = 1.5
 #: Eigenvalue of Q_gg (the share of an error left in its group's own residual) below which the
 #: direction is absorbed by the fit: no data see it, however large the error.
 ABSORBED = RANK_TOLERANCE
+#: A group whose error keeps less than this share in its own residual along some direction
+#: (the smallest eigenvalue of Q_gg, its redundancy) is not redundant: the fit absorbs the
+#: rest, so the outlier tests miss errors many times the noise, and those move the parameters.
+REDUNDANCY_FLOOR = 0.01
 
 
 @dataclass(frozen=True)
@@ -334,6 +338,14 @@ class GroupTests:
             (noise std; inf: a direction the group cannot check).
         mdb_rows: ``(G, k)`` minimal detectable error of each single row (row unit).
         used: ``(G,)`` whether the group is in the fit.
+        redundancy: ``(G,)`` :math:`\lambda_{\min}(Q_{gg})`, the smallest share of an error of
+            the group left in its own residual (0: a direction the fit absorbs whole).
+        shift_sigma: ``(G,)`` the largest move of any estimate, in its standard deviations,
+            that an error of the group at its minimal detectable bias causes (Baarda's
+            external reliability, :math:`\sqrt{\lambda_0(1-\lambda_{\min})/\lambda_{\min}}`:
+            the bias moves the estimate by :math:`\Delta z = N^{+}J_g^T\nabla`, of
+            :math:`\Delta z^TN\Delta z = \nabla^T(I-Q_{gg})\nabla`, which bounds every
+            estimate's move in its std); inf when a direction is not seen.
     """
 
     statistic: FloatArray
@@ -343,6 +355,15 @@ class GroupTests:
     mdb_sigma: FloatArray
     mdb_rows: FloatArray
     used: np.ndarray
+    redundancy: FloatArray | None = None
+    shift_sigma: FloatArray | None = None
+
+    def not_redundant(self) -> list[int]:
+        """Groups in the fit whose redundancy is below :data:`REDUNDANCY_FLOOR`."""
+        if self.redundancy is None:
+            return []
+        return [int(g) for g in np.flatnonzero(self.used &
+                                               (self.redundancy < REDUNDANCY_FLOOR))]
 
     @property
     def flagged(self) -> np.ndarray:
@@ -373,6 +394,7 @@ class FitChecks:
             refit does not pass, when refused.
         placed: ``False`` when the fit is refused and no group is shown to cause the
             misfit (candidates then stay empty).
+        row_unit: the unit of a physical row (of ``groups.mdb_rows``).
     """
 
     fit: GoodnessOfFit
@@ -388,6 +410,7 @@ class FitChecks:
     untestable: list[int] = field(default_factory=list)
     unverified: list[int] = field(default_factory=list)
     placed: bool = True
+    row_unit: str = "m"
 
     def as_dict(self, label: Callable[[int], Any] = int) -> dict[str, Any]:
         used = self.groups.used
@@ -407,7 +430,12 @@ class FitChecks:
                               for v in self.groups.mdb_sigma],
                 "mdb_rows": [[None if not np.isfinite(v) else float(v) for v in row]
                              for row in self.groups.mdb_rows],
-                "worst_mdb_row": worst, "refits": self.refits}
+                "worst_mdb_row": worst, "refits": self.refits,
+                "not_redundant_groups": [label(g) for g in self.groups.not_redundant()],
+                "redundancy": None if self.groups.redundancy is None else
+                self.groups.redundancy.tolist(),
+                "undetected_shift_sigma": None if self.groups.shift_sigma is None else
+                [None if not np.isfinite(v) else float(v) for v in self.groups.shift_sigma]}
 
 
 def _pinv_normal(normal: FloatArray) -> tuple[FloatArray, int]:
@@ -478,6 +506,8 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
     dof = np.full(n_groups, k)
     mdb_sigma = np.full(n_groups, np.inf)
     mdb_rows = np.full((n_groups, k), np.inf)
+    redundancy = np.zeros(n_groups)
+    shift_sigma = np.full(n_groups, np.inf)
     q_all = np.eye(k)[None] - leverage
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (q_all + q_all.transpose(0, 2, 1)))
     for g in range(n_groups):
@@ -487,19 +517,23 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
             continue
         q_gg, values, vectors = q_all[g], eigenvalues[g], eigenvectors[g]
         seen = values > seen_floor  # a direction the rest of the data checks
+        redundancy[g] = max(float(values.min()), 0.0)
         dof[g] = int(seen.sum())
         if dof[g] == 0:
             continue
         projected = vectors[:, seen].T @ r
         statistic[g] = float(projected @ (projected / values[seen]))
         lam = noncentrality(alpha, int(dof[g]))
-        mdb_sigma[g] = np.sqrt(lam / values[seen].min()) if seen.all() else np.inf
+        if seen.all():
+            mdb_sigma[g] = np.sqrt(lam / values.min())
+            shift_sigma[g] = np.sqrt(lam * (1.0 - values.min()) / values.min())
         sensitivity = np.einsum("ki,kl,li->i", lin.row_to_white[g], q_gg, lin.row_to_white[g])
         mdb_rows[g] = np.sqrt(lam / np.maximum(sensitivity, 1e-300))
     dof_safe = np.maximum(dof, 1)
     p_value = np.where(dof > 0, chi_square.sf(statistic, dof_safe), 1.0)
     critical = np.where(dof > 0, chi_square.isf(alpha, dof_safe), np.inf)
-    return GroupTests(statistic, dof, p_value, critical, mdb_sigma, mdb_rows, used)
+    return GroupTests(statistic, dof, p_value, critical, mdb_sigma, mdb_rows, used,
+                      redundancy, shift_sigma)
 
 
 def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
@@ -536,8 +570,9 @@ def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
 
 def _passes(lin: LinearizedFit, used: np.ndarray) -> bool:
     """The fit on ``used`` passes: not poor and no group fails its outlier test."""
-    return not goodness_of_fit(lin, used).poor and not \
-        bool((group_tests(lin, used).flagged & used).any())
+    if goodness_of_fit(lin, used).poor:
+        return False
+    return not bool((group_tests(lin, used).flagged & used).any())
 
 
 def _stepped(lin: LinearizedFit, used: np.ndarray) -> LinearizedFit:
@@ -775,7 +810,8 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                      refused=refused, reason=reason, moved=moved_from_prior(lin),
                      robust_weights=robust, refits=refits,
                      held_out=[int(g) for g in np.flatnonzero(held)],
-                     untestable=untestable, unverified=unverified, placed=placed), result
+                     untestable=untestable, unverified=unverified, placed=placed,
+                     row_unit=lin.row_unit), result
 
 
 def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:

@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike
 
 from gough_pin.calibration.fit_checks import (
     PRIOR_SIGMAS,
+    REDUNDANCY_FLOOR,
     SIGNIFICANCE,
     FitChecks,
     GoodnessOfFit,
@@ -132,14 +133,19 @@ class FitValidation:
     def effective_parameters(self) -> float:
         return float("nan") if self.checks is None else self.checks.fit.effective_parameters
 
-    def warnings(self, first_line: int = 0) -> list[str]:
-        """The estimates that moved more than 3 prior std from the drawing."""
-        if self.checks is None or not self.checks.moved:
+    def warnings(self, first_line: int | Sequence[int] = 0) -> list[str]:
+        """The estimates that moved more than 3 prior std from the drawing, and the poses
+        the others do not check (:func:`redundancy_warning`)."""
+        if self.checks is None:
             return []
-        listed = ", ".join(f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in
-                           self.checks.moved)
-        return [f"moved more than {PRIOR_SIGMAS:g} prior std from the drawing: {listed}: "
-                "the drawing or the data is wrong"]
+        out = []
+        if self.checks.moved:
+            listed = ", ".join(f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in
+                               self.checks.moved)
+            out.append(f"moved more than {PRIOR_SIGMAS:g} prior std from the drawing: "
+                       f"{listed}: the drawing or the data is wrong")
+        weak = redundancy_warning(self.checks, first_line)
+        return out + ([weak] if weak else [])
 
     def as_dict(self, first_line: int | Sequence[int] = 0) -> dict[str, Any]:
         """JSON-ready; rows become file lines when ``first_line`` (the line of row 0, or every
@@ -297,6 +303,34 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
+
+
+def _listed(groups: list[int], first_line: int | Sequence[int], what: str) -> str:
+    """``"pose line 4"`` or ``"poses line 4, line 9"``."""
+    names = [f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
+             for g in groups]
+    return f"{what}{'s' if len(names) > 1 else ''} {', '.join(names)}"
+
+
+def redundancy_warning(checks: FitChecks, first_line: int | Sequence[int] = 0,
+                       what: str = "pose") -> str | None:
+    r"""A warning naming the groups of an accepted fit that are not redundant
+    (:meth:`~gough_pin.calibration.fit_checks.GroupTests.not_redundant`): an error in one of
+    them up to its minimal detectable bias passes the outlier tests, and moves the estimates
+    by up to its external reliability :math:`\sqrt{\lambda_0(1-\lambda_{\min})/
+    \lambda_{\min}}` standard deviations.  ``None`` when every group is redundant."""
+    weak = checks.groups.not_redundant()
+    if not weak:
+        return None
+    mdb = float(np.max(checks.groups.mdb_rows[weak]))
+    shift = float(np.max(checks.groups.shift_sigma[weak]))
+    return (f"{_listed(weak, first_line, what)} {'are' if len(weak) > 1 else 'is'} not "
+            f"redundant (less than "
+            f"{REDUNDANCY_FLOOR:.0%} of an error there shows in the residuals): an error of up to "
+            f"{mdb:.3g} {checks.row_unit} in one reading of "
+            f"{'them' if len(weak) > 1 else 'it'} passes the outlier tests and moves the "
+            f"estimates by up to {shift:.3g} std; add {what}s (gough-pin plan) or a prior "
+            "(--prior-std)")
 
 
 def holdout_rows(n: int, holdout: int, seed: int, keep_at_least: int

@@ -139,7 +139,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         report["warnings"].append(
             f"{len(validation.dropped)} pose(s) removed as outliers (group test, robust "
             "start): " + ", ".join(f"line {lines[r]}" for r in validation.dropped))
-    report["warnings"].extend(validation.warnings())
+    report["warnings"].extend(validation.warnings(lines))
     from gough_pin.cli import report as cli_report
 
     report["certificate"] = cli_report.inverse_certificate(args, platform, poses, readings,

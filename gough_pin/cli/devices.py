@@ -106,6 +106,7 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
     poses (tracker shots) removed and named by CSV line, one poor-fit threshold."""
     from gough_pin.calibration.validation import (
         holdout_rows,
+        redundancy_warning,
         row_line,
         too_good_warning,
         validated_forward_identify,
@@ -174,6 +175,9 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         lines.append("encoder gains [ppm]: " + ", ".join(f"{1e6 * g:.0f}" for g in fit.gains))
     for weak in fit.weak:
         warnings.append(f"not determined by these poses: {weak}")
+    weak_records = redundancy_warning(checks, first_line, device.record_noun)
+    if weak_records:
+        warnings.append(weak_records)
     if checks.moved:
         warnings.append("moved more than 3 prior std from the drawing: " + ", ".join(
             f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in checks.moved)
