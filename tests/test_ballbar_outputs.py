@@ -115,6 +115,18 @@ def test_calibrate_counts_distances_and_holds_out_distances(run):
     assert report["gauge_frames"] == ["base", "platform"]
 
 
+def test_the_report_holdout_counts_distances_not_poses(run):
+    from gough_pin.calibration.certificate_report import _held_out_count
+    from gough_pin.calibration.validation import holdout_rows
+
+    holdout = json.loads((run[1]["dir"] / "cal.report.json").read_text())["holdout"]
+    assert holdout["row_kind"] == "distance" and holdout["count"] == HELD
+    assert "poses" not in holdout  # a ballbar row is one distance, not one pose
+    assert holdout["rows"] == holdout_rows(RECORDS, HELD, 0, keep_at_least=2)[1].tolist()
+    assert _held_out_count(holdout) == HELD
+    assert _held_out_count({"poses": 3}) == 3  # a report written before "count"
+
+
 def test_the_certificate_speaks_of_distances(run):
     text = run[0]["certificate"]
     for right in (f"distances measured {RECORDS}", "distances removed as outliers",

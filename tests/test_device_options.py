@@ -100,3 +100,7 @@ def test_pose_device_holdout_in_metres_and_radians(tmp_path, capsys):
     assert holdout["rms_after_m"] < 1e-4  # tens of um, not a mixture with radians
     assert holdout["rms_angle_after_rad"] < holdout["rms_angle_drawing_rad"]
     assert holdout["rms_after_m"] < holdout["rms_drawing_m"]
+    # the hold-out says what it counts: poses of a pose device, by row and CSV line
+    assert holdout["row_kind"] == "pose" and holdout["count"] == holdout["poses"] == 5
+    assert holdout["rows"] == held.tolist()
+    assert holdout["lines"] == (held + 2).tolist()  # the header on line 1

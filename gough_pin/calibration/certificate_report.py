@@ -418,6 +418,15 @@ def _group_word(data: CertificateData) -> str:
     return {"points": "tracker shot", "ballbar": "distance"}.get(_kind(data), "pose")
 
 
+def _held_out_count(holdout: dict[str, Any]) -> int:
+    """How many rows (records of the instrument: poses, tracker shots, ballbar distances) a
+    device report's hold-out kept out of the fit; reports written before ``count`` called it
+    ``poses`` whatever the instrument."""
+    if "count" in holdout:
+        return int(holdout["count"])
+    return int(holdout["poses"])
+
+
 def _group_members(data: CertificateData) -> str:
     if data.method == "inverse":
         return "its six leg-length equations"
@@ -609,7 +618,7 @@ def _fit(data: CertificateData) -> str:
         if holdout:
             ballbar = _kind(data) == "ballbar"  # distances: no frame, no position
             text += "<h3>Hold-out</h3>" + _table(["", ""], [
-                [f"{_group_word(data)}s held out of the fit", holdout["poses"]],
+                [f"{_group_word(data)}s held out of the fit", _held_out_count(holdout)],
                 [f"rms {'distance' if ballbar else 'prediction'} error, calibrated model",
                  _length(holdout["rms_after_m"])],
                 ["the drawing" if ballbar else "the drawing, in the fitted frame",

@@ -79,10 +79,30 @@ group test of level :math:`\alpha` has power :math:`1-\beta` (:data:`POWER`), a 
 direction, :math:`\sqrt{\lambda_0 / \lambda_{\min}(Q_{gg})}` (noise standard deviations), and
 per row (one reading, one coordinate) the smallest detectable error in its own unit.
 
-**Refusal**: after the snooping the fit must pass the global test and every group test; and
-for each removed group no other single group may explain the misfit equally well (removing it
-instead would also pass).  Otherwise the fit is refused, naming the candidates: the data
-cannot say which group is wrong.
+**Redundancy** (Baarda's internal and external reliability): :math:`\lambda_{\min}(Q_{gg})`
+is the smallest share of an error of group :math:`g` that stays in its own residual; below
+:data:`REDUNDANCY_FLOOR` the group is *not redundant*: the fit absorbs the rest, an error many
+times the noise passes every test, and it moves the estimates by up to
+:math:`\sqrt{\lambda_0(1-\lambda_{\min})/\lambda_{\min}}` of their standard deviations
+(reported, and warned of for an accepted fit).
+
+**Placing the misfit.**  A group :math:`h` is *consistent* with the misfit when a bias on it
+alone explains it in the linear model, :math:`\chi^2 - T_h` passing the test of the degrees of
+freedom left, :math:`T_h` taken over every direction the data see at all (eigenvalue of
+:math:`Q_{hh}` above :data:`ABSORBED`): a group with a direction the fit nearly absorbs can
+explain a misfit by a huge error.  It is *verified* when the refit without it passes.  A
+consistent group that is not verified cannot be tested: without it the fit loses rank or does
+not converge (not redundant), or its refit still fails.
+
+**Refusal**: after the snooping the fit must pass the global test and every group test;
+otherwise the misfit of the whole data is placed: when one group is verified and no other is
+consistent, it is removed and the fit accepted; when every consistent group is verified, the
+fit is refused naming them (one of them is wrong, the data cannot say which); when a
+consistent group is not verified, or none is consistent, the fit is refused saying that the
+misfit *cannot be placed* (naming the groups that cannot be tested).  A group is never named
+as the cause unless removing it is shown to leave a fit that passes.  An accepted fit with
+removed groups is refused the same way when another group is consistent with the misfit the
+removed one explains.
 """
 
 from __future__ import annotations
@@ -327,7 +347,7 @@ class GoodnessOfFit:
 
 @dataclass(frozen=True)
 class GroupTests:
-    """Per-group outlier statistics at one fit (module docstring).
+    r"""Per-group outlier statistics at one fit (module docstring).
 
     Attributes:
         statistic: ``(G,)`` :math:`T_g` (in the fit) or the prediction statistic (removed).

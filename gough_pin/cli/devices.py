@@ -202,8 +202,13 @@ def calibrate(args: argparse.Namespace, platform: Platform, device: Device,
         position, angle = units_of_rows == "m", units_of_rows == "rad"
         error_after = float(np.sqrt(np.mean(after[:, position] ** 2)))
         error_before = float(np.sqrt(np.mean(drawn[:, position] ** 2)))
-        holdout = {"poses": len(held_rows), "rms_after_m": error_after,
-                   "rms_drawing_m": error_before}
+        # what a held-out row is depends on the instrument (a pose, a tracker shot, a
+        # ballbar distance): the count says so; "poses" only where a row is one pose
+        holdout = {"rows": [int(r) for r in held_rows],
+                   "lines": [row_line(int(r), first_line) for r in held_rows],
+                   "row_kind": device.record_noun, "count": len(held_rows),
+                   **({"poses": len(held_rows)} if device.records_are_poses else {}),
+                   "rms_after_m": error_after, "rms_drawing_m": error_before}
         what = ("position prediction error" if angle.any() else "prediction error"
                 if device.records_are_poses else f"{device.record_noun} error")
         frame = ", in the fitted frame" if device.has_frame else ""
