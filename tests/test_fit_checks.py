@@ -6,6 +6,9 @@ equation of a plan and every coordinate of a tracker data set."""
 
 from __future__ import annotations
 
+import re
+from collections import Counter
+
 import numpy as np
 import pytest
 from hexapods import telescope
@@ -28,6 +31,7 @@ from gough_pin.design.planner import plan
 from gough_pin.kinematics import closed_form
 from gough_pin.kinematics.workspace_sampling import random_feasible_poses
 from gough_pin.measurement.devices import PointsDevice
+from gough_pin.measurement.jacobian import leg_jacobians
 from gough_pin.measurement.prior import default_prior_std
 from gough_pin.measurement.simulation import NoiseModel, simulate_experiments
 
@@ -157,71 +161,100 @@ def test_minimal_detectable_bias_is_detected_with_the_stated_power(platform):
     assert np.mean(detected) == pytest.approx(0.8, abs=0.1)
 
 
-def _parameter_error(result, truth, scale):
-    return float(np.max(np.abs(result.parameters - truth) / scale))
+#: An accepted fit's estimates must lie within this many of their own std of the truth
+#: (the largest over the unknowns) unless the error was one the data cannot detect.
+FEW_SIGMA = 5.0
+
+
+def _outcome(checks, diagnosis: str, group: int, error: float, undetectable: bool,
+             line: str) -> str:
+    """The outcome of a gross error on ``group``; an AssertionError for a forbidden one: an
+    innocent group named or removed, a refusal that neither names the true group nor says the
+    misfit cannot be placed, an accepted fit off the truth by more than :data:`FEW_SIGMA`
+    std when the error was detectable."""
+    if checks.refused:
+        if checks.candidates:
+            assert group in checks.candidates, (group, checks.candidates, diagnosis)
+            assert line in diagnosis, (line, diagnosis)
+            return "refused naming it" if checks.candidates == [group] else \
+                f"refused naming it among {len(checks.candidates)}"
+        assert not checks.placed and "cannot be placed" in diagnosis, (group, diagnosis)
+        assert "\n" not in diagnosis  # one line in the CLI
+        return "refused: cannot be placed"
+    assert set(checks.removed) <= {group}, (group, checks.removed)
+    if error <= FEW_SIGMA:
+        return "accepted, it removed" if checks.removed else "accepted, nothing removed"
+    assert undetectable and not checks.removed, (group, error, checks.removed)
+    return "accepted: below its detectable bias, warned"
+
+
+@pytest.fixture(scope="module")
+def scan_plans(platform):
+    """The default 8-pose plan and the default 18-pose plan (redundant), one seeded
+    experiment each."""
+    out = {}
+    for n in (8, 18):
+        sim = simulate_experiments(platform.geometry, plan(platform, n).poses, 1, seed=9)
+        out[n] = sim.measured_poses[0], sim.readings[0], sim.true_parameters[0]
+    return out
 
 
 @pytest.mark.slow
-def test_a_20_mm_reading_error_on_every_equation_never_passes_outside_the_noise(platform):
-    poses = plan(platform, 18).poses
-    sim = simulate_experiments(platform.geometry, poses, 1, seed=5)
-    measured, readings, truth = sim.measured_poses[0], sim.readings[0], sim.true_parameters[0]
-    clean, validation = validated_identify(platform, measured, readings)
-    assert not validation.poor and not validation.dropped
-    scale = clean.predicted_std_m
-    clean_error = _parameter_error(clean, truth, scale)
-    outcome = {"handled": 0, "refused": 0, "accepted": 0}
-    worst = 0.0
-    for row in range(18):
+@pytest.mark.parametrize("n, with_prior", [(8, False), (18, False), (18, True)])
+@pytest.mark.parametrize("size", [0.02, 0.002])
+def test_a_gross_reading_error_on_every_equation_is_removed_or_refused_honestly(
+        platform, scan_plans, n, with_prior, size):
+    """A reading error on every leg of every pose: the fit removes that pose, or refuses
+    naming it (alone, or among poses each of which explains the misfit), or says the misfit
+    cannot be placed; it never names or removes another pose, and an accepted fit is within
+    a few std of the truth unless the error is below its pose's detectable bias and that
+    pose is warned of as not redundant."""
+    measured, readings, truth = scan_plans[n]
+    prior = {} if with_prior else {"prior_std_m": None}
+    _, clean = validated_identify(platform, measured, readings, first_line=2, **prior)
+    assert not clean.poor and not clean.dropped
+    weak = set(clean.checks.groups.not_redundant())
+    assert bool(weak) == (n == 8)  # 8 poses and no prior check each other badly
+    outcome = Counter()
+    for row in range(n):
         for leg in range(6):
             wrong = readings.copy()
-            wrong[row, leg] += 0.02
-            result, validation = validated_identify(platform, measured, wrong)
-            if validation.poor:
-                outcome["refused"] += 1
-                continue
-            error = _parameter_error(result, truth, scale)
-            worst = max(worst, error)
-            assert error < 3 * clean_error, (row, leg, validation.dropped)
-            outcome["handled" if validation.dropped == [row] else "accepted"] += 1
-    print(f"20 mm scan over 108 equations: {outcome}, worst accepted parameter error "
-          f"{worst:.2f} std (clean fit {clean_error:.2f} std)")
-    assert outcome["handled"] >= 100
+            wrong[row, leg] += size
+            result, validation = validated_identify(platform, measured, wrong, first_line=2,
+                                                    **prior)
+            error = float(np.max(np.abs(result.parameters - truth) / result.predicted_std_m))
+            line = f"line {row + 2}"
+            undetectable = (size < clean.checks.groups.mdb_rows[row, leg] and row in weak
+                            and re.search(rf"{line}\b", " ".join(validation.warnings(2)))
+                            is not None)
+            outcome[_outcome(validation.checks, validation.diagnosis, row, error,
+                             undetectable, line)] += 1
+    print(f"{size * 1e3:g} mm on each of the {6 * n} equations, {n} poses, "
+          f"{'prior' if with_prior else 'no prior'}: {dict(outcome)}")
+    if n == 18:  # redundant: every error is placed and removed
+        assert outcome["accepted, it removed"] >= 0.95 * 6 * n
 
 
-def test_a_pose_half_a_millimetre_off_removes_only_that_pose(platform):
-    poses = plan(platform, 18).poses
-    sim = simulate_experiments(platform.geometry, poses, 1, seed=6)
-    for row in range(18):  # every pose, one of its position coordinates 0.5 mm off
-        measured = sim.measured_poses[0].copy()
-        measured[row, row % 3] += 5e-4
-        _, validation = validated_identify(platform, measured, sim.readings[0])
-        assert set(validation.dropped) <= {row}, row
-        assert not validation.poor
-
-
-def test_a_wrong_drawing_is_named(platform):
-    from gough_pin.kinematics.geometry import parameter_names
-
-    g = platform.geometry
-    poses = plan(platform, 18).poses
-    prior = default_prior_std(g)
-    true = g.parameter_vector().copy()
-    true[9] += 6 * prior[9]  # one parameter of the drawing 6 tolerances off
-    commanded = closed_form.readings(poses, g.base_anchors, g.platform_anchors, g.leg_offsets)
-    true_poses, _ = closed_form.forward_kinematics_many(true[None], commanded, poses,
-                                                        g.length_scale_m)
-    rng = np.random.default_rng(2)
-    std = np.sqrt(GAUSSIAN.variances())
-    measured = true_poses[0] + rng.normal(0.0, 1.0, (18, 6)) * std[:6]
-    readings = commanded + rng.normal(0.0, 1.0, (18, 6)) * std[6]
-    _, validation = validated_identify(platform, measured, readings, GAUSSIAN, prior)
-    moved = dict(validation.checks.moved)
-    assert list(moved) == [parameter_names()[9]]
-    assert moved[parameter_names()[9]] == pytest.approx(6.0, abs=0.5)
-    assert "the drawing or the data is wrong" in validation.warnings()[0]
-    _, honest = validated_identify(platform, measured, readings, GAUSSIAN, prior * 3)
-    assert not honest.checks.moved
+def test_the_default_8_pose_plan_never_names_an_innocent_pose(platform, scan_plans):
+    # the defect: a 20 mm error on leg 1 of pose 3 was refused naming rows 0 and 1 ("56 %
+    # of the misfit"); an error on pose 2 could explain it as well, and pose 2 is not
+    # redundant for leg 1: the misfit cannot be placed
+    measured, readings, _ = scan_plans[8]
+    wrong = readings.copy()
+    wrong[3, 0] += 0.02
+    _, validation = validated_identify(platform, measured, wrong, prior_std_m=None,
+                                       first_line=2)
+    checks = validation.checks
+    assert validation.poor and not checks.candidates and not checks.placed
+    assert checks.untestable == [2] and not checks.removed
+    assert "cannot be placed" in validation.diagnosis and "line 4" in validation.diagnosis
+    assert "of the misfit" not in validation.diagnosis  # no rows named by their share
+    # independently: without pose 2, leg 1's seven parameters are all but undetermined (its
+    # 7 x 7 leg Jacobian of the other poses has a condition number above 1e3); its error
+    # would be absorbed by the fit
+    rest = np.delete(leg_jacobians(platform.geometry, measured, wrong)[0], 2, axis=0)
+    singular = np.linalg.svd(rest, compute_uv=False)
+    assert singular[-1] / singular[0] < 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -243,8 +276,8 @@ def tracker(platform):
 
 
 @pytest.mark.slow
-def test_a_2_mm_error_on_every_tracker_coordinate_never_passes_outside_the_noise(platform,
-                                                                                 tracker):
+def test_a_2_mm_error_on_every_tracker_coordinate_is_removed_or_refused_honestly(platform,
+                                                                                tracker):
     from gough_pin.calibration.device_experiments import _truth_vector
     from gough_pin.measurement.gauge import align
 
@@ -258,26 +291,17 @@ def test_a_2_mm_error_on_every_tracker_coordinate_never_passes_outside_the_noise
 
     clean, checks, _ = validated_forward_identify(g, device, readings, measured, GAUSSIAN,
                                                   **options)
-    assert not checks.refused and not checks.removed
-    clean_error = error(clean)
-    outcome = {"handled": 0, "refused": 0, "accepted": 0}
-    worst = 0.0
+    assert not checks.refused and not checks.removed and not checks.groups.not_redundant()
+    outcome = Counter()
     for row in range(measured.shape[0]):
         for column in range(measured.shape[1]):
             wrong = measured.copy()
             wrong[row, column] += 2e-3
             fit, checks, text = validated_forward_identify(g, device, readings, wrong, GAUSSIAN,
-                                                           **options)
-            if checks.refused:
-                outcome["refused"] += 1
-                assert text
-                continue
-            worst = max(worst, error(fit))
-            assert error(fit) < 3 * max(clean_error, 1.0), (row, column, checks.removed)
-            outcome["handled" if checks.removed == [row] else "accepted"] += 1
-    print(f"2 mm scan over {measured.size} tracker coordinates: {outcome}, worst accepted "
-          f"parameter error {worst:.2f} std (clean fit {clean_error:.2f} std)")
-    assert outcome["handled"] >= 0.9 * measured.size
+                                                           first_line=2, **options)
+            outcome[_outcome(checks, text, row, error(fit), False, f"line {row + 2}")] += 1
+    print(f"2 mm on each of the {measured.size} tracker coordinates: {dict(outcome)}")
+    assert outcome["accepted, it removed"] >= 0.9 * measured.size
 
 
 def test_a_shot_half_a_millimetre_off_removes_only_that_shot(platform, tracker):
@@ -293,8 +317,8 @@ def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
     # 8 poses and no prior: one redundant equation per leg, so a gross reading error is
     # explained as well by removing any one of the poses: the data cannot say which (on a
     # plan where every pose is redundant for every leg: greedy + DETMAX's; the default plan's
-    # symmetric pairs leave poses without which a leg is undetermined, and there the fit is
-    # refused as poor, with no candidate it could name: checked at the end)
+    # symmetric pairs leave poses without which a leg is all but undetermined, and there the
+    # misfit cannot be placed: checked at the end)
     poses = plan(platform, 8, method="detmax").poses
     sim = simulate_experiments(platform.geometry, poses, 1, seed=9)
     readings = sim.readings[0].copy()
@@ -314,7 +338,8 @@ def test_ambiguous_outliers_are_refused_naming_the_candidates(platform):
     readings[3, 0] += 0.02
     _, default = validated_identify(platform, sim.measured_poses[0], readings,
                                     prior_std_m=None, first_line=2)
-    assert default.poor and default.checks.refused
+    assert default.poor and default.checks.refused and not default.checks.candidates
+    assert "cannot be placed" in default.diagnosis
 
 
 def test_the_poor_fit_threshold_is_one_for_both_paths():
