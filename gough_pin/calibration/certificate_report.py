@@ -474,7 +474,12 @@ def _outliers(data: CertificateData) -> str:
         return _none("The report holds no validation, so the outlier screening is unknown.")
     from scipy.stats import chi2 as chi_square
 
-    from gough_pin.calibration.fit_checks import MAX_REMOVED_FRACTION, POWER, SIGNIFICANCE
+    from gough_pin.calibration.fit_checks import (
+        MAX_REMOVED_FRACTION,
+        POWER,
+        SIGNIFICANCE,
+        describe_unplaced,
+    )
 
     word, checks = _group_word(data), _checks(data)
     count = len(checks["group_statistic"]) if checks else None
@@ -511,6 +516,14 @@ def _outliers(data: CertificateData) -> str:
                           for c in checks["candidate_groups"])
         text += (f"<p><b>Not resolved:</b> one of {_e(names)} is wrong and the data cannot "
                  f"say which ({_e(checks.get('reason', ''))}).</p>")
+    untestable = checks.get("untestable_groups") or []
+    unverified = checks.get("unverified_groups") or []
+    if untestable or unverified:  # the misfit could come from a group no other data check
+        named = [c["line"] if isinstance(c, dict) else c for c in untestable + unverified]
+        first = len(untestable)
+        text += ("<p><b>Not resolved:</b> " + _e(describe_unplaced(
+            list(range(first)), list(range(first, len(named))),
+            lambda k: f"line {named[k]}", word)) + ".</p>")
     held = set(data.record["residuals"]["held_out_rows"]) if data.record else set()
     out = {row for row, _ in removed} | held
     fitted = [g for g in range(count) if g not in out]

@@ -107,7 +107,7 @@ removed one explains.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -647,7 +647,7 @@ class Placement:
 
 
 def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
-                 lin: LinearizedFit, used: np.ndarray, also: list[int] = ()) -> Placement:
+                 lin: LinearizedFit, used: np.ndarray, also: Sequence[int] = ()) -> Placement:
     """Try every group that could explain the misfit of the fit on ``used`` (``lin`` at its
     solution, or a step away: :func:`_stepped`), and the groups ``also``: refit without each
     (``fit_with(weights)``) and keep those whose refit passes."""
@@ -671,20 +671,6 @@ def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
         else:
             unverified.append(h)
     return Placement(consistent, verified, not_redundant, unverified, fits)
-
-
-def _unplaced_reason(placement: Placement) -> str:
-    """Why the misfit cannot be placed, groups 0-based (the callers name file lines)."""
-    parts = []
-    if placement.not_redundant:
-        parts.append(f"groups {placement.not_redundant} are not redundant (their error would "
-                     "be absorbed by the fit)")
-    if placement.unverified:
-        parts.append(f"groups {placement.unverified} could explain it alone to first order "
-                     "but a refit without them does not pass")
-    if not parts:
-        return "the misfit cannot be placed: no single group explains it"
-    return "the misfit cannot be placed: " + "; ".join(parts)
 
 
 def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
@@ -782,7 +768,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         placement = place_misfit(fit_with, full[0], everything, also=removed + flagged)
         untestable, unverified = placement.not_redundant, placement.unverified
         if untestable or unverified:
-            reason, placed = _unplaced_reason(placement), False
+            reason, placed = describe_unplaced(untestable, unverified), False
         elif len(placement.verified) == 1:  # one group, and no other could explain it
             g = placement.verified[0]
             used = everything.copy()
@@ -819,7 +805,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             untestable = [h for h in placement.not_redundant if h != g]
             unverified = [h for h in placement.unverified if h != g]
             if untestable or unverified:
-                reason, placed = _unplaced_reason(placement), False
+                reason, placed = describe_unplaced(untestable, unverified), False
             else:
                 candidates = sorted({g, *[h for h in placement.verified if h != g]})
                 reason = (f"ambiguous: removing any one of the groups {candidates} explains "
@@ -840,3 +826,29 @@ def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:
     if len(names) <= 1:
         return "".join(names)
     return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def name_groups(groups: list[int], label: Callable[[int], str], what: str) -> str:
+    """``"pose line 4 is"`` or ``"poses line 4, line 9 are"``."""
+    many = len(groups) > 1
+    return (f"{what}{'s' if many else ''} {', '.join(label(g) for g in groups)} "
+            f"{'are' if many else 'is'}")
+
+
+def describe_unplaced(not_redundant: list[int], unverified: list[int],
+                      label: Callable[[int], str] = lambda g: str(g), what: str = "group"
+                      ) -> str:
+    """Why a misfit cannot be placed, in one line (module docstring, "Placing the misfit"):
+    the groups that could explain it but are not redundant, and those that explain it to
+    first order but whose refit without them does not pass."""
+    why = []
+    if not_redundant:
+        why.append(f"{name_groups(not_redundant, label, what)} not redundant (an error there "
+                   "would be absorbed by the fit)")
+    if unverified:
+        why.append(f"{name_groups(unverified, label, what)} consistent with it to first order, yet "
+                   f"refitting without {'any one of them' if len(unverified) > 1 else 'it'} "
+                   "does not pass")
+    if not why:
+        return f"the misfit cannot be placed: no single {what} explains it"
+    return "the misfit cannot be placed: " + "; ".join(why)

@@ -28,7 +28,7 @@ the same, :func:`validated_forward_identify`):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -43,6 +43,8 @@ from gough_pin.calibration.fit_checks import (
     GoodnessOfFit,
     LinearizedFit,
     describe_groups,
+    describe_unplaced,
+    name_groups,
     validate_fit,
 )
 from gough_pin.calibration.identification import (
@@ -267,23 +269,14 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     when removing it and refitting is shown to leave a fit that passes
     (:func:`~gough_pin.calibration.fit_checks.place_misfit`); a misfit that could come from a
     group the data cannot test, or that no single group explains, is said to be unplaced."""
-    def label(g: int) -> str:
-        return f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
-
+    label = _labeller(first_line)
     if checks.candidates:
         return (f"what looks wrong: {describe_groups(checks.candidates, label)}: one of these "
                 f"{what}s is wrong and the data cannot say which (each of them alone explains "
                 "the misfit); remeasure them, or remove the wrong one")
     if checks.untestable or checks.unverified:
-        why = []
-        if checks.untestable:
-            why.append(f"{what}s {', '.join(label(g) for g in checks.untestable)} are not "
-                       "redundant (their error would be absorbed by the fit)")
-        if checks.unverified:
-            why.append(f"{what}s {', '.join(label(g) for g in checks.unverified)} would "
-                       "explain it to first order, yet refitting without any one of them "
-                       "does not pass")
-        return (f"what looks wrong: the misfit cannot be placed: {'; '.join(why)}; add "
+        return (f"what looks wrong: "
+                f"{describe_unplaced(checks.untestable, checks.unverified, label, what)}; add "
                 f"{what}s (gough-pin plan) or a prior (--prior-std) so that each one is "
                 "checked by the others")
     used = np.ones(normalized.shape[0], dtype=bool)
@@ -305,11 +298,9 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     return text
 
 
-def _listed(groups: list[int], first_line: int | Sequence[int], what: str) -> str:
-    """``"pose line 4"`` or ``"poses line 4, line 9"``."""
-    names = [f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
-             for g in groups]
-    return f"{what}{'s' if len(names) > 1 else ''} {', '.join(names)}"
+def _labeller(first_line: int | Sequence[int]) -> Callable[[int], str]:
+    """A group's name: ``"line 4"`` (its file line) or ``"row 2"`` (0-based)."""
+    return lambda g: f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
 
 
 def redundancy_warning(checks: FitChecks, first_line: int | Sequence[int] = 0,
@@ -324,8 +315,7 @@ def redundancy_warning(checks: FitChecks, first_line: int | Sequence[int] = 0,
         return None
     mdb = float(np.max(checks.groups.mdb_rows[weak]))
     shift = float(np.max(checks.groups.shift_sigma[weak]))
-    return (f"{_listed(weak, first_line, what)} {'are' if len(weak) > 1 else 'is'} not "
-            f"redundant (less than "
+    return (f"{name_groups(weak, _labeller(first_line), what)} not redundant (less than "
             f"{REDUNDANCY_FLOOR:.0%} of an error there shows in the residuals): an error of up to "
             f"{mdb:.3g} {checks.row_unit} in one reading of "
             f"{'them' if len(weak) > 1 else 'it'} passes the outlier tests and moves the "
