@@ -415,6 +415,8 @@ class FitChecks:
         placed: ``False`` when the fit is refused and no group is shown to cause the
             misfit (candidates then stay empty).
         row_unit: the unit of a physical row (of ``groups.mdb_rows``).
+        outliers_tested: ``False`` when the validation ran without outlier rejection (no
+            group was removed or placed).
     """
 
     fit: GoodnessOfFit
@@ -431,6 +433,7 @@ class FitChecks:
     unverified: list[int] = field(default_factory=list)
     placed: bool = True
     row_unit: str = "m"
+    outliers_tested: bool = True
 
     def as_dict(self, label: Callable[[int], Any] = int) -> dict[str, Any]:
         used = self.groups.used
@@ -817,7 +820,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                      robust_weights=robust, refits=refits,
                      held_out=[int(g) for g in np.flatnonzero(held)],
                      untestable=untestable, unverified=unverified, placed=placed,
-                     row_unit=lin.row_unit), result
+                     row_unit=lin.row_unit, outliers_tested=reject_outliers), result
 
 
 def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:

@@ -286,6 +286,9 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
     if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
+    elif share > CONCENTRATED_SHARE and not checks.outliers_tested:
+        text = (f"what looks wrong: {share:.0%} of the misfit is in two {what}s: outliers "
+                "perhaps (the validation ran without outlier rejection: which is not tested)")
     elif share > CONCENTRATED_SHARE:  # not everywhere, yet no single record explains it
         text = (f"what looks wrong: the misfit cannot be placed: {share:.0%} of it is in two "
                 f"{what}s, but removing no single {what} makes the fit pass (more than one "
