@@ -79,15 +79,35 @@ group test of level :math:`\alpha` has power :math:`1-\beta` (:data:`POWER`), a 
 direction, :math:`\sqrt{\lambda_0 / \lambda_{\min}(Q_{gg})}` (noise standard deviations), and
 per row (one reading, one coordinate) the smallest detectable error in its own unit.
 
-**Refusal**: after the snooping the fit must pass the global test and every group test; and
-for each removed group no other single group may explain the misfit equally well (removing it
-instead would also pass).  Otherwise the fit is refused, naming the candidates: the data
-cannot say which group is wrong.
+**Redundancy** (Baarda's internal and external reliability): :math:`\lambda_{\min}(Q_{gg})`
+is the smallest share of an error of group :math:`g` that stays in its own residual; below
+:data:`REDUNDANCY_FLOOR` the group is *not redundant*: the fit absorbs the rest, an error many
+times the noise passes every test, and it moves the estimates by up to
+:math:`\sqrt{\lambda_0(1-\lambda_{\min})/\lambda_{\min}}` of their standard deviations
+(reported, and warned of for an accepted fit).
+
+**Placing the misfit.**  A group :math:`h` is *consistent* with the misfit when a bias on it
+alone explains it in the linear model, :math:`\chi^2 - T_h` passing the test of the degrees of
+freedom left, :math:`T_h` taken over every direction the data see at all (eigenvalue of
+:math:`Q_{hh}` above :data:`ABSORBED`): a group with a direction the fit nearly absorbs can
+explain a misfit by a huge error.  It is *verified* when the refit without it passes.  A
+consistent group that is not verified cannot be tested: without it the fit loses rank or does
+not converge (not redundant), or its refit still fails.
+
+**Refusal**: after the snooping the fit must pass the global test and every group test;
+otherwise the misfit of the whole data is placed: when one group is verified and no other is
+consistent, it is removed and the fit accepted; when every consistent group is verified, the
+fit is refused naming them (one of them is wrong, the data cannot say which); when a
+consistent group is not verified, or none is consistent, the fit is refused saying that the
+misfit *cannot be placed* (naming the groups that cannot be tested).  A group is never named
+as the cause unless removing it is shown to leave a fit that passes.  An accepted fit with
+removed groups is refused the same way when another group is consistent with the misfit the
+removed one explains.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Any
@@ -98,6 +118,7 @@ from scipy.optimize import brentq
 from scipy.stats import chi2 as chi_square
 from scipy.stats import ncx2
 
+from gough_pin.errors import IdentifiabilityError, IdentificationError
 from gough_pin.pose import FloatArray
 
 #: The one significance level: a fit whose chi-square p-value is below it is poor; the group
@@ -113,6 +134,13 @@ MAX_REMOVED_FRACTION = 0.2
 RANK_TOLERANCE = 1e-9
 #: Huber's tuning on the group size s_g (about 95 % efficiency for a normal group).
 HUBER_SCALE = 1.5
+#: Eigenvalue of Q_gg (the share of an error left in its group's own residual) below which the
+#: direction is absorbed by the fit: no data see it, however large the error.
+ABSORBED = RANK_TOLERANCE
+#: A group whose error keeps less than this share in its own residual along some direction
+#: (the smallest eigenvalue of Q_gg, its redundancy) is not redundant: the fit absorbs the
+#: rest, so the outlier tests miss errors many times the noise, and those move the parameters.
+REDUNDANCY_FLOOR = 0.01
 
 
 @dataclass(frozen=True)
@@ -319,7 +347,7 @@ class GoodnessOfFit:
 
 @dataclass(frozen=True)
 class GroupTests:
-    """Per-group outlier statistics at one fit (module docstring).
+    r"""Per-group outlier statistics at one fit (module docstring).
 
     Attributes:
         statistic: ``(G,)`` :math:`T_g` (in the fit) or the prediction statistic (removed).
@@ -330,6 +358,14 @@ class GroupTests:
             (noise std; inf: a direction the group cannot check).
         mdb_rows: ``(G, k)`` minimal detectable error of each single row (row unit).
         used: ``(G,)`` whether the group is in the fit.
+        redundancy: ``(G,)`` :math:`\lambda_{\min}(Q_{gg})`, the smallest share of an error of
+            the group left in its own residual (0: a direction the fit absorbs whole).
+        shift_sigma: ``(G,)`` the largest move of any estimate, in its standard deviations,
+            that an error of the group at its minimal detectable bias causes (Baarda's
+            external reliability, :math:`\sqrt{\lambda_0(1-\lambda_{\min})/\lambda_{\min}}`:
+            the bias moves the estimate by :math:`\Delta z = N^{+}J_g^T\nabla`, of
+            :math:`\Delta z^TN\Delta z = \nabla^T(I-Q_{gg})\nabla`, which bounds every
+            estimate's move in its std); inf when a direction is not seen.
     """
 
     statistic: FloatArray
@@ -339,6 +375,15 @@ class GroupTests:
     mdb_sigma: FloatArray
     mdb_rows: FloatArray
     used: np.ndarray
+    redundancy: FloatArray | None = None
+    shift_sigma: FloatArray | None = None
+
+    def not_redundant(self) -> list[int]:
+        """Groups in the fit whose redundancy is below :data:`REDUNDANCY_FLOOR`."""
+        if self.redundancy is None:
+            return []
+        return [int(g) for g in np.flatnonzero(self.used &
+                                               (self.redundancy < REDUNDANCY_FLOOR))]
 
     @property
     def flagged(self) -> np.ndarray:
@@ -361,6 +406,17 @@ class FitChecks:
             from the drawing.
         robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
         refits: how many fits the validation ran.
+        held_out: groups kept out of the fit (hold-out).
+        untestable: groups that could explain the misfit but cannot be tested (not
+            redundant: without them the fit loses rank or does not converge, their error
+            would be absorbed by the fit), when refused.
+        unverified: groups that explain the misfit to first order but whose removal and
+            refit does not pass, when refused.
+        placed: ``False`` when the fit is refused and no group is shown to cause the
+            misfit (candidates then stay empty).
+        row_unit: the unit of a physical row (of ``groups.mdb_rows``).
+        outliers_tested: ``False`` when the validation ran without outlier rejection (no
+            group was removed or placed).
     """
 
     fit: GoodnessOfFit
@@ -373,6 +429,11 @@ class FitChecks:
     robust_weights: FloatArray
     refits: int
     held_out: list[int] = field(default_factory=list)
+    untestable: list[int] = field(default_factory=list)
+    unverified: list[int] = field(default_factory=list)
+    placed: bool = True
+    row_unit: str = "m"
+    outliers_tested: bool = True
 
     def as_dict(self, label: Callable[[int], Any] = int) -> dict[str, Any]:
         used = self.groups.used
@@ -381,6 +442,9 @@ class FitChecks:
         return {**self.fit.as_dict(), "refused": self.refused, "reason": self.reason,
                 "removed_groups": [label(g) for g in self.removed],
                 "candidate_groups": [label(g) for g in self.candidates],
+                "untestable_groups": [label(g) for g in self.untestable],
+                "unverified_groups": [label(g) for g in self.unverified],
+                "misfit_placed": self.placed,
                 "moved_from_prior": [{"unknown": n, "prior_sigmas": s} for n, s in self.moved],
                 "group_statistic": self.groups.statistic.tolist(),
                 "group_dof": self.groups.dof.tolist(),
@@ -389,7 +453,12 @@ class FitChecks:
                               for v in self.groups.mdb_sigma],
                 "mdb_rows": [[None if not np.isfinite(v) else float(v) for v in row]
                              for row in self.groups.mdb_rows],
-                "worst_mdb_row": worst, "refits": self.refits}
+                "worst_mdb_row": worst, "refits": self.refits,
+                "not_redundant_groups": [label(g) for g in self.groups.not_redundant()],
+                "redundancy": None if self.groups.redundancy is None else
+                self.groups.redundancy.tolist(),
+                "undetected_shift_sigma": None if self.groups.shift_sigma is None else
+                [None if not np.isfinite(v) else float(v) for v in self.groups.shift_sigma]}
 
 
 def _pinv_normal(normal: FloatArray) -> tuple[FloatArray, int]:
@@ -445,10 +514,12 @@ def noncentrality(alpha: float, dof: int, power: float = POWER) -> float:
     return float(brentq(lambda lam: ncx2.sf(critical, dof, lam) - power, 1e-9, 1e6))
 
 
-def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
-                ) -> GroupTests:
+def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None,
+                seen_floor: float = 1e-6) -> GroupTests:
     """Outlier statistics of every group (module docstring); ``alpha`` per group defaults to
-    :data:`SIGNIFICANCE` over the number of groups."""
+    :data:`SIGNIFICANCE` over the number of groups; a direction of a group's error counts as
+    checked by the rest of the data when its eigenvalue of :math:`Q_{gg}` (the share of the
+    error left in the group's own residual) exceeds ``seen_floor``."""
     used = np.asarray(used, dtype=bool)
     n_groups, k = lin.residual.shape
     alpha = SIGNIFICANCE / max(n_groups, 1) if alpha is None else alpha
@@ -458,6 +529,8 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
     dof = np.full(n_groups, k)
     mdb_sigma = np.full(n_groups, np.inf)
     mdb_rows = np.full((n_groups, k), np.inf)
+    redundancy = np.zeros(n_groups)
+    shift_sigma = np.full(n_groups, np.inf)
     q_all = np.eye(k)[None] - leverage
     eigenvalues, eigenvectors = np.linalg.eigh(0.5 * (q_all + q_all.transpose(0, 2, 1)))
     for g in range(n_groups):
@@ -466,20 +539,24 @@ def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None
             statistic[g] = float(r @ np.linalg.solve(np.eye(k) + leverage[g], r))
             continue
         q_gg, values, vectors = q_all[g], eigenvalues[g], eigenvectors[g]
-        seen = values > 1e-6  # a direction the rest of the data checks
+        seen = values > seen_floor  # a direction the rest of the data checks
+        redundancy[g] = max(float(values.min()), 0.0)
         dof[g] = int(seen.sum())
         if dof[g] == 0:
             continue
         projected = vectors[:, seen].T @ r
         statistic[g] = float(projected @ (projected / values[seen]))
         lam = noncentrality(alpha, int(dof[g]))
-        mdb_sigma[g] = np.sqrt(lam / values[seen].min()) if seen.all() else np.inf
+        if seen.all():
+            mdb_sigma[g] = np.sqrt(lam / values.min())
+            shift_sigma[g] = np.sqrt(lam * (1.0 - values.min()) / values.min())
         sensitivity = np.einsum("ki,kl,li->i", lin.row_to_white[g], q_gg, lin.row_to_white[g])
         mdb_rows[g] = np.sqrt(lam / np.maximum(sensitivity, 1e-300))
     dof_safe = np.maximum(dof, 1)
     p_value = np.where(dof > 0, chi_square.sf(statistic, dof_safe), 1.0)
     critical = np.where(dof > 0, chi_square.isf(alpha, dof_safe), np.inf)
-    return GroupTests(statistic, dof, p_value, critical, mdb_sigma, mdb_rows, used)
+    return GroupTests(statistic, dof, p_value, critical, mdb_sigma, mdb_rows, used,
+                      redundancy, shift_sigma)
 
 
 def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
@@ -514,33 +591,89 @@ def _linear_irls(lin: LinearizedFit, weights: FloatArray, fixed_out: np.ndarray
     return weights
 
 
-def _alternatives(lin: LinearizedFit, used: np.ndarray, group: int) -> list[int]:
-    """Groups other than the removed ``group`` whose removal instead would also leave a fit
-    that passes (linear model, at the current linearization): the data cannot tell them
-    apart from ``group``."""
-    with_group = used.copy()
-    with_group[group] = True
-    weights = with_group.astype(float)
-    normal = normal_matrix(lin, weights)
-    inverse, _ = _pinv_normal(normal)
+def _passes(lin: LinearizedFit, used: np.ndarray) -> bool:
+    """The fit on ``used`` passes: not poor and no group fails its outlier test."""
+    if goodness_of_fit(lin, used).poor:
+        return False
+    return not bool((group_tests(lin, used).flagged & used).any())
+
+
+def _stepped(lin: LinearizedFit, used: np.ndarray) -> LinearizedFit:
+    """The linearization moved to the linear least-squares solution on the groups ``used``
+    (one Gauss-Newton step from ``lin``)."""
+    weights = used.astype(float)
     gradient = np.einsum("g,gka,gk->a", weights, lin.jacobian, lin.residual) + \
         lin.prior_jacobian.T @ lin.prior_residual
-    step = -inverse @ gradient
-    moved = LinearizedFit(lin.residual + lin.jacobian @ step, lin.jacobian,
-                          lin.prior_residual + lin.prior_jacobian @ step, lin.prior_jacobian,
-                          lin.prior_names, lin.row_to_white, lin.row_unit)
-    fit = goodness_of_fit(moved, with_group)
-    tests = group_tests(moved, with_group)
+    step = -_pinv_normal(normal_matrix(lin, weights))[0] @ gradient
+    return LinearizedFit(lin.residual + lin.jacobian @ step, lin.jacobian,
+                         lin.prior_residual + lin.prior_jacobian @ step, lin.prior_jacobian,
+                         lin.prior_names, lin.row_to_white, lin.row_unit)
+
+
+def consistent_groups(lin: LinearizedFit, used: np.ndarray) -> list[int]:
+    r"""Groups ``h`` of the fit on ``used`` (``lin`` its linearization at its solution) whose
+    bias alone explains the misfit in the linear model: :math:`\chi^2 - T_h` passes the test
+    of the :math:`\nu - \mathrm{rank}\,Q_{hh}` degrees of freedom left (at least one; module
+    docstring, "Placing the misfit").  :math:`T_h` is taken over every direction of the
+    group's error the data see at all (eigenvalue of :math:`Q_{hh}` above
+    :data:`ABSORBED`), however faintly: a group that can explain the misfit only by a huge
+    error, almost all of it absorbed by the fit, is consistent too."""
+    fit = goodness_of_fit(lin, used)
+    tests = group_tests(lin, used, seen_floor=ABSORBED)
     out = []
-    for h in np.flatnonzero(with_group):
-        if h == group:
-            continue
-        dof = fit.dof - tests.dof[h]
-        # no redundancy left without h: it explains the misfit if nothing is left of it
-        critical = chi_square.isf(SIGNIFICANCE, dof) if dof > 0 else 1e-6 * max(fit.chi2, 1.0)
-        if fit.chi2 - tests.statistic[h] <= critical:
+    for h in np.flatnonzero(used):
+        critical = chi_square.isf(SIGNIFICANCE, max(fit.dof - tests.dof[h], 1.0))
+        if tests.dof[h] > 0 and fit.chi2 - tests.statistic[h] <= critical:
             out.append(int(h))
     return out
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Which single group explains a misfit (module docstring, "Placing the misfit").
+
+    Attributes:
+        consistent: groups whose bias alone explains it in the linear model
+            (:func:`consistent_groups`).
+        verified: groups whose removal and refit leave a fit that passes (0-based).
+        not_redundant: consistent groups without which the fit loses rank or does not
+            converge: an error in them is absorbed by the fit, the data cannot test them.
+        unverified: the other consistent groups whose removal and refit does not pass.
+        fits: ``group -> (linearization, fit object)`` of each verified refit.
+    """
+
+    consistent: list[int]
+    verified: list[int]
+    not_redundant: list[int]
+    unverified: list[int]
+    fits: dict[int, tuple[LinearizedFit, Any]] = field(default_factory=dict, repr=False)
+
+
+def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
+                 lin: LinearizedFit, used: np.ndarray, also: Sequence[int] = ()) -> Placement:
+    """Try every group that could explain the misfit of the fit on ``used`` (``lin`` at its
+    solution, or a step away: :func:`_stepped`), and the groups ``also``: refit without each
+    (``fit_with(weights)``) and keep those whose refit passes."""
+    rank = goodness_of_fit(lin, used).rank
+    consistent = consistent_groups(lin, used)
+    verified, not_redundant, unverified, fits = [], [], [], {}
+    for h in sorted(set(consistent) | {int(g) for g in also if used[g]}):
+        trial = used.copy()
+        trial[h] = False
+        try:
+            refit = fit_with(trial.astype(float))
+        except (IdentificationError, IdentifiabilityError):
+            refit = None  # without h the fit does not converge: h is needed
+        if refit is not None and _passes(refit[0], trial):
+            verified.append(h)
+            fits[h] = refit
+        elif h not in consistent:
+            continue
+        elif refit is None or goodness_of_fit(refit[0], trial).rank < rank:
+            not_redundant.append(h)
+        else:
+            unverified.append(h)
+    return Placement(consistent, verified, not_redundant, unverified, fits)
 
 
 def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
@@ -553,15 +686,20 @@ def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
 def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_groups: int,
                  held_out: np.ndarray | None = None, reject_outliers: bool = True
                  ) -> tuple[FitChecks, Any]:
-    """Robust fit, group snooping, goodness of fit and refusal (module docstring).
+    """Robust fit, group snooping, goodness of fit, placing the misfit and refusal (module
+    docstring).
 
     ``refit(weights (G,))`` fits with group weights (0: left out) and returns the
     linearization at its solution and the caller's fit object; ``held_out`` groups are never
-    used (hold-out).  Returns the checks and the final fit object."""
+    used (hold-out).  A refit without some group that raises
+    :class:`~gough_pin.errors.IdentificationError` (does not converge) or
+    :class:`~gough_pin.errors.IdentifiabilityError` marks that group as needed: it is not
+    removed.  Returns the checks and the final fit object."""
     held = np.zeros(n_groups, dtype=bool) if held_out is None else np.asarray(held_out, bool)
     available = int((~held).sum())
     budget = max(1, int(MAX_REMOVED_FRACTION * available))
-    used = ~held
+    everything = ~held
+    used = everything.copy()
     refits = 0
 
     def fit_with(weights: FloatArray) -> tuple[LinearizedFit, Any]:
@@ -569,7 +707,14 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         refits += 1
         return refit(weights)
 
+    def try_fit(mask: np.ndarray) -> tuple[LinearizedFit, Any] | None:
+        try:
+            return fit_with(mask.astype(float))
+        except (IdentificationError, IdentifiabilityError):
+            return None
+
     lin, result = fit_with(used.astype(float))
+    full = (lin, result)
     robust = used.astype(float)
     if reject_outliers:
         # robust start: IRLS on the linear problem at the fitted point; the groups it
@@ -581,12 +726,16 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                 break
             if np.array_equal(start, used):
                 break
+            started = try_fit(start)
+            if started is None:
+                break
             used = start
-            lin, result = fit_with(used.astype(float))
+            lin, result = started
         seen: set[bytes] = {used.tobytes()}
+        needed = np.zeros(n_groups, dtype=bool)  # groups whose removal does not converge
         for _ in range(2 * n_groups):
             tests = group_tests(lin, used)
-            in_fit = np.where(used, tests.statistic / tests.critical, -np.inf)
+            in_fit = np.where(used & ~needed, tests.statistic / tests.critical, -np.inf)
             worst = int(np.argmax(in_fit))
             out_fit = np.where(~used & ~held, tests.statistic / tests.critical, np.inf)
             best_out = int(np.argmin(out_fit))
@@ -601,43 +750,77 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             if candidate.tobytes() in seen:
                 break
             seen.add(candidate.tobytes())
+            moved = try_fit(candidate)
+            if moved is None:
+                needed[worst if not candidate[worst] else best_out] = True
+                continue
             used = candidate
-            lin, result = fit_with(used.astype(float))
+            lin, result = moved
     fit = goodness_of_fit(lin, used)
     tests = group_tests(lin, used)
     removed = [int(g) for g in np.flatnonzero(~used & ~held)]
-    candidates: list[int] = []
-    reason = ""
     flagged = [int(g) for g in np.flatnonzero(tests.flagged & used)]
-    spread = False
-    if reject_outliers and flagged and len(removed) >= budget:
-        # more groups fail than outliers can explain: the misfit is everywhere (noise
-        # figures, units, another rig), so report the plain fit, nothing removed
-        used = ~held
-        lin, result = fit_with(used.astype(float))
-        fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
-        removed, flagged, spread = [], [], True
-        reason = (f"more than {budget} groups fail their outlier test: the misfit is "
-                  "everywhere, not in a few groups")
-    if reject_outliers and flagged:
-        candidates = sorted(set(flagged) | set(removed))
-        reason = (f"after removing groups {removed} the groups {flagged} still fail their "
-                  "outlier test: the data cannot say which are wrong")
-    elif fit.poor and not spread:
+    candidates: list[int] = []
+    untestable: list[int] = []
+    unverified: list[int] = []
+    reason = ""
+    placed = True  # False: a misfit no single group is shown to explain
+    if reject_outliers and (flagged or fit.poor):
+        # the snooping did not end on a passing fit: place the misfit of the whole data on
+        # one group, or say why it cannot be placed (never name a group not shown to explain)
+        placement = place_misfit(fit_with, full[0], everything, also=removed + flagged)
+        untestable, unverified = placement.not_redundant, placement.unverified
+        if untestable or unverified:
+            reason, placed = describe_unplaced(untestable, unverified), False
+        elif len(placement.verified) == 1:  # one group, and no other could explain it
+            g = placement.verified[0]
+            used = everything.copy()
+            used[g] = False
+            lin, result = placement.fits[g]
+            fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
+            removed, flagged = [g], []
+        elif placement.verified:
+            candidates = placement.verified
+            reason = (f"ambiguous: removing any one of the groups {candidates} explains "
+                      "the misfit")
+        else:
+            placed = False
+            reason = ("the misfit cannot be placed: no single group explains it (more than "
+                      "one group wrong, or the noise model is)" if flagged or removed
+                      else "poor fit")
+        if not placed and removed:  # report the plain fit: no group is shown to be wrong
+            used = everything.copy()
+            lin, result = full
+            fit, tests = goodness_of_fit(lin, used), group_tests(lin, used)
+            removed = []
+    elif fit.poor:
         reason = "poor fit"
+        placed = False
     elif reject_outliers:
         for g in removed:
-            others = _alternatives(lin, used, g)
-            if others:
-                candidates = sorted({g, *others})
+            # with g back, could another group explain the misfit as well as g does?
+            with_g = used.copy()
+            with_g[g] = True
+            placement = place_misfit(fit_with, _stepped(lin, with_g), with_g)
+            others = [h for h in placement.consistent if h != g]
+            if not others:
+                continue
+            untestable = [h for h in placement.not_redundant if h != g]
+            unverified = [h for h in placement.unverified if h != g]
+            if untestable or unverified:
+                reason, placed = describe_unplaced(untestable, unverified), False
+            else:
+                candidates = sorted({g, *[h for h in placement.verified if h != g]})
                 reason = (f"ambiguous: removing any one of the groups {candidates} explains "
                           "the misfit")
-                break
-    refused = bool(fit.poor or candidates or spread)
+            break
+    refused = bool(fit.poor or flagged or candidates or not placed)
     return FitChecks(fit=fit, groups=tests, removed=removed, candidates=candidates,
                      refused=refused, reason=reason, moved=moved_from_prior(lin),
                      robust_weights=robust, refits=refits,
-                     held_out=[int(g) for g in np.flatnonzero(held)]), result
+                     held_out=[int(g) for g in np.flatnonzero(held)],
+                     untestable=untestable, unverified=unverified, placed=placed,
+                     row_unit=lin.row_unit, outliers_tested=reject_outliers), result
 
 
 def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:
@@ -646,3 +829,29 @@ def describe_groups(groups: list[int], label: Callable[[int], str]) -> str:
     if len(names) <= 1:
         return "".join(names)
     return ", ".join(names[:-1]) + " or " + names[-1]
+
+
+def name_groups(groups: list[int], label: Callable[[int], str], what: str) -> str:
+    """``"pose line 4 is"`` or ``"poses line 4, line 9 are"``."""
+    many = len(groups) > 1
+    return (f"{what}{'s' if many else ''} {', '.join(label(g) for g in groups)} "
+            f"{'are' if many else 'is'}")
+
+
+def describe_unplaced(not_redundant: list[int], unverified: list[int],
+                      label: Callable[[int], str] = lambda g: str(g), what: str = "group"
+                      ) -> str:
+    """Why a misfit cannot be placed, in one line (module docstring, "Placing the misfit"):
+    the groups that could explain it but are not redundant, and those that explain it to
+    first order but whose refit without them does not pass."""
+    why = []
+    if not_redundant:
+        why.append(f"{name_groups(not_redundant, label, what)} not redundant (an error there "
+                   "would be absorbed by the fit)")
+    if unverified:
+        why.append(f"{name_groups(unverified, label, what)} consistent with it to first order, yet "
+                   f"refitting without {'any one of them' if len(unverified) > 1 else 'it'} "
+                   "does not pass")
+    if not why:
+        return f"the misfit cannot be placed: no single {what} explains it"
+    return "the misfit cannot be placed: " + "; ".join(why)

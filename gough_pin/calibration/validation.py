@@ -28,7 +28,7 @@ the same, :func:`validated_forward_identify`):
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,11 +37,14 @@ from numpy.typing import ArrayLike
 
 from gough_pin.calibration.fit_checks import (
     PRIOR_SIGMAS,
+    REDUNDANCY_FLOOR,
     SIGNIFICANCE,
     FitChecks,
     GoodnessOfFit,
     LinearizedFit,
     describe_groups,
+    describe_unplaced,
+    name_groups,
     validate_fit,
 )
 from gough_pin.calibration.identification import (
@@ -132,14 +135,19 @@ class FitValidation:
     def effective_parameters(self) -> float:
         return float("nan") if self.checks is None else self.checks.fit.effective_parameters
 
-    def warnings(self, first_line: int = 0) -> list[str]:
-        """The estimates that moved more than 3 prior std from the drawing."""
-        if self.checks is None or not self.checks.moved:
+    def warnings(self, first_line: int | Sequence[int] = 0) -> list[str]:
+        """The estimates that moved more than 3 prior std from the drawing, and the poses
+        the others do not check (:func:`redundancy_warning`)."""
+        if self.checks is None:
             return []
-        listed = ", ".join(f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in
-                           self.checks.moved)
-        return [f"moved more than {PRIOR_SIGMAS:g} prior std from the drawing: {listed}: "
-                "the drawing or the data is wrong"]
+        out = []
+        if self.checks.moved:
+            listed = ", ".join(f"{name} ({sigmas:+.1f} sigma)" for name, sigmas in
+                               self.checks.moved)
+            out.append(f"moved more than {PRIOR_SIGMAS:g} prior std from the drawing: "
+                       f"{listed}: the drawing or the data is wrong")
+        weak = redundancy_warning(self.checks, first_line)
+        return out + ([weak] if weak else [])
 
     def as_dict(self, first_line: int | Sequence[int] = 0) -> dict[str, Any]:
         """JSON-ready; rows become file lines when ``first_line`` (the line of row 0, or every
@@ -230,18 +238,12 @@ def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatA
                          row_to_white, "m")
 
 
-def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float,
-              fit: GoodnessOfFit | None = None) -> str:
-    z2 = np.where(used[:, None], normalized**2, 0.0)
-    per_row = z2.sum(axis=1)
-    worst = np.argsort(per_row)[::-1]
-    share = per_row[worst[:2]].sum() / max(z2.sum(), 1e-300)
-    if share > 0.5:
-        return (f"what looks wrong: rows {', '.join(str(int(r)) for r in worst[:2])} carry "
-                f"{share:.0%} of the misfit: outliers (a wrong reading or pose in those rows)")
-    scale = np.sqrt(chi2 / max(dof, 1e-300))
+def _noise_diagnosis(fit: GoodnessOfFit) -> str:
+    """The data are noisier than stated everywhere: the data part's scale and figures, and
+    whether the prior is off too."""
+    scale = np.sqrt(fit.chi2 / max(fit.dof, 1e-300))
     figures, prior = "", ""
-    if fit is not None and fit.data is not None:  # the data part alone, not the lumped chi2
+    if fit.data is not None:  # the data part alone, not the lumped chi2
         scale = np.sqrt(fit.data.scale2)
         figures = (f" (their part of chi2 is {fit.data.chi2:.4g} against "
                    f"{fit.data.expected:.4g} expected)")
@@ -256,27 +258,72 @@ def _diagnose(normalized: FloatArray, used: np.ndarray, chi2: float, dof: float,
             + prior)
 
 
+#: Share of the misfit in the two worst records above which it is not "everywhere".
+CONCENTRATED_SHARE = 0.5
+
+
 def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Sequence[int] = 0,
               what: str = "pose") -> str:
-    """What looks wrong with a refused fit, groups named by file line (``first_line``: the
-    line of row 0) or by 0-based row."""
-    def label(g: int) -> str:
-        return f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
-
+    """What looks wrong with a refused fit, in one line, groups named by file line
+    (``first_line``: the line of row 0) or by 0-based row.  A group is named as the cause only
+    when removing it and refitting is shown to leave a fit that passes
+    (:func:`~gough_pin.calibration.fit_checks.place_misfit`); a misfit that could come from a
+    group the data cannot test, or that no single group explains, is said to be unplaced."""
+    label = _labeller(first_line)
     if checks.candidates:
         return (f"what looks wrong: {describe_groups(checks.candidates, label)}: one of these "
                 f"{what}s is wrong and the data cannot say which (each of them alone explains "
                 "the misfit); remeasure them, or remove the wrong one")
+    if checks.untestable or checks.unverified:
+        return (f"what looks wrong: "
+                f"{describe_unplaced(checks.untestable, checks.unverified, label, what)}; add "
+                f"{what}s (gough-pin plan) or a prior (--prior-std) so that each one is "
+                "checked by the others")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
     off = [part.name for part in checks.fit.off_parts("high")]
+    z2 = np.where(used[:, None], normalized**2, 0.0).sum(axis=1)
+    share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
     if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
+    elif share > CONCENTRATED_SHARE and not checks.outliers_tested:
+        text = (f"what looks wrong: {share:.0%} of the misfit is in two {what}s: outliers "
+                "perhaps (the validation ran without outlier rejection: which is not tested)")
+    elif share > CONCENTRATED_SHARE:  # not everywhere, yet no single record explains it
+        text = (f"what looks wrong: the misfit cannot be placed: {share:.0%} of it is in two "
+                f"{what}s, but removing no single {what} makes the fit pass (more than one "
+                f"{what} wrong, or an error the others absorb); remeasure, or check the noise "
+                "figures")
     else:
-        text = _diagnose(normalized, used, checks.fit.chi2, checks.fit.dof, checks.fit)
+        text = _noise_diagnosis(checks.fit)
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
+
+
+def _labeller(first_line: int | Sequence[int]) -> Callable[[int], str]:
+    """A group's name: ``"line 4"`` (its file line) or ``"row 2"`` (0-based)."""
+    return lambda g: f"line {row_line(g, first_line)}" if _given(first_line) else f"row {g}"
+
+
+def redundancy_warning(checks: FitChecks, first_line: int | Sequence[int] = 0,
+                       what: str = "pose") -> str | None:
+    r"""A warning naming the groups of an accepted fit that are not redundant
+    (:meth:`~gough_pin.calibration.fit_checks.GroupTests.not_redundant`): an error in one of
+    them up to its minimal detectable bias passes the outlier tests, and moves the estimates
+    by up to its external reliability :math:`\sqrt{\lambda_0(1-\lambda_{\min})/
+    \lambda_{\min}}` standard deviations.  ``None`` when every group is redundant."""
+    weak = checks.groups.not_redundant()
+    if not weak:
+        return None
+    mdb = float(np.max(checks.groups.mdb_rows[weak]))
+    shift = float(np.max(checks.groups.shift_sigma[weak]))
+    return (f"{name_groups(weak, _labeller(first_line), what)} not redundant (less than "
+            f"{REDUNDANCY_FLOOR:.0%} of an error there shows in the residuals): an error of up to "
+            f"{mdb:.3g} {checks.row_unit} in one reading of "
+            f"{'them' if len(weak) > 1 else 'it'} passes the outlier tests and moves the "
+            f"estimates by up to {shift:.3g} std; add {what}s (gough-pin plan) or a prior "
+            "(--prior-std)")
 
 
 def holdout_rows(n: int, holdout: int, seed: int, keep_at_least: int
