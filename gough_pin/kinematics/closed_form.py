@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from gough_pin.pose import FloatArray, euler_rate_matrix, rotation_matrices
+from gough_pin.pose import FloatArray, rotation_matrices
 
 
 def _legs_columns(
@@ -95,30 +95,37 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
     step falls below :data:`NEWTON_STEP_TOLERANCE` times the length scale (and in rad), takes
     that step and stops (so a row's answer does not depend on the others in the batch; Newton
     converges quadratically, so the error after it is at round-off); rows that have not
-    converged after ``max_iterations`` keep their last iterate."""
+    converged after ``max_iterations`` keep their last iterate.
+
+    The legs are computed component by component (:func:`_rows_legs`: arrays ``(..., 6)``
+    per coordinate, the anchors broadcast over a robot's rows while every row iterates), not
+    as stacks of 3-vectors and 3 x 3 products: the same arithmetic without the strided
+    slices and small matrix products that cost most of the time at Monte Carlo sizes."""
     per_leg = np.asarray(parameters, dtype=float).reshape(-1, 6, 7)
     trials = per_leg.shape[0]
     n = np.asarray(targets).shape[-2]
     goal = np.broadcast_to(targets, (trials, n, 6)).reshape(-1, 6)
     poses = np.array(np.broadcast_to(guess, (trials, n, 6)), dtype=float).reshape(-1, 6)
+    # the anchors by coordinate (7, T, 1, 6): a_x a_y a_z b_x b_y b_z l, broadcast over rows
+    anchors = per_leg.transpose(2, 0, 1)[:, :, None, :]
     robot = np.repeat(np.arange(trials), n)  # the robot of each flattened row
     active = np.arange(trials * n)
     everyone = True  # while every row iterates, no gathers: views and broadcasts
     for _ in range(max_iterations):
-        if trials == 1:
-            legs_of = per_leg  # (1, 6, 7), broadcast over the rows
+        if everyone:
+            x, legs_of, aim = poses.reshape(trials, n, 6), anchors, goal.reshape(trials, n, 6)
         else:
-            legs_of = per_leg[robot] if everyone else per_leg[robot[active]]  # (A, 6, 7)
-        x = poses if everyone else poses[active]
-        rot = rotation_matrices(x[:, 3:])
-        rotated = legs_of[:, :, 3:6] @ rot.swapaxes(1, 2)  # R b_i (A, 6, 3)
-        legs = rotated + x[:, None, :3] - legs_of[:, :, 0:3]
-        lengths = np.sqrt(np.einsum("aki,aki->ak", legs, legs))
-        units = legs / lengths[..., None]
-        error = lengths - legs_of[:, :, 6] - (goal if everyone else goal[active])
-        jac = np.empty((len(active), 6, 6))
-        jac[..., :3] = units
-        jac[..., 3:] = _cross(rotated, units) @ euler_rate_matrix(x[:, 3:])
+            x, aim = poses[active], goal[active]
+            legs_of = anchors[:, 0] if trials == 1 else anchors[:, robot[active], 0]  # (7, A, 6)
+        (r00, r10, r20, c3, s3), (rx, ry, rz), (dx, dy, dz) = _rows_legs(x, legs_of)
+        lengths = np.sqrt(dx * dx + dy * dy + dz * dz)
+        ux, uy, uz = dx / lengths, dy / lengths, dz / lengths
+        error = lengths - legs_of[6] - aim
+        # dL/d[P, q] = [u^T, ((R b) x u)^T E(q)]: E's columns are R e_x, R_z e_y, e_z
+        kx, ky, kz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+        jac = np.stack([ux, uy, uz, kx * r00 + ky * r10 + kz * r20, ky * c3 - kx * s3, kz],
+                       axis=-1).reshape(-1, 6, 6)
+        error = error.reshape(-1, 6)
         try:
             step = np.linalg.solve(jac, -error[..., None])[..., 0]
         except np.linalg.LinAlgError:  # a singular row: least squares, it stays unconverged
@@ -144,18 +151,35 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         if not going.all():
             active, everyone = active[going], False
     poses = poses.reshape(trials, n, 6)
-    rotated = per_leg[:, None, :, 3:6] @ rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(
-        trials, n, 3, 3).swapaxes(2, 3)  # (T, N, 6, 3)
-    lengths = np.linalg.norm(rotated + poses[:, :, None, :3] - per_leg[:, None, :, 0:3], axis=3)
-    residual = np.abs(lengths - per_leg[:, None, :, 6] - goal.reshape(trials, n, 6)).max(axis=2)
+    _, _, (dx, dy, dz) = _rows_legs(poses, anchors)  # the readings at the answers
+    lengths = np.sqrt(dx * dx + dy * dy + dz * dz)
+    residual = np.abs(lengths - anchors[6] - goal.reshape(trials, n, 6)).max(axis=2)
     return poses, residual
 
 
-def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Cross products of stacked vectors ``(..., 3)`` (``np.cross`` without its checks)."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+def _rows_legs(poses: FloatArray, anchors: FloatArray
+               ) -> tuple[FloatArray, tuple[FloatArray, ...], tuple[FloatArray, ...]]:
+    """For poses ``(..., 6)`` and anchors by coordinate ``(7, ..., 6)`` (broadcastable):
+    the first column of :math:`R` (:func:`~gough_pin.pose.rotation_matrices`) and
+    :math:`\cos q_3, \sin q_3` (``(..., 1)`` each: the columns of the rate matrix
+    :math:`E(q)`), the rotated platform anchors :math:`R b` and the leg vectors
+    :math:`P + R b - a`, each as three coordinate arrays ``(..., 6)``."""
+    angles = poses[..., 3:, None]  # (..., 3, 1): each angle broadcast over the six legs
+    c, s = np.cos(angles), np.sin(angles)
+    c1, c2, c3 = c[..., 0, :], c[..., 1, :], c[..., 2, :]
+    s1, s2, s3 = s[..., 0, :], s[..., 1, :], s[..., 2, :]
+    s2c1, s2s1 = s2 * c1, s2 * s1
+    # the entries of R = Rz(q3) Ry(q2) Rx(q1)
+    r00, r01, r02 = c3 * c2, c3 * s2s1 - s3 * c1, c3 * s2c1 + s3 * s1
+    r10, r11, r12 = s3 * c2, s3 * s2s1 + c3 * c1, s3 * s2c1 - c3 * s1
+    r20, r21, r22 = -s2, c2 * s1, c2 * c1
+    bx, by, bz = anchors[3], anchors[4], anchors[5]
+    rx = r00 * bx + r01 * by + r02 * bz
+    ry = r10 * bx + r11 * by + r12 * bz
+    rz = r20 * bx + r21 * by + r22 * bz
+    legs = (rx + (poses[..., 0:1] - anchors[0]), ry + (poses[..., 1:2] - anchors[1]),
+            rz + (poses[..., 2:3] - anchors[2]))
+    return (r00, r10, r20, c3, s3), (rx, ry, rz), legs
 
 
 def inverse_jacobian_many(poses: FloatArray, base_anchors: FloatArray,
