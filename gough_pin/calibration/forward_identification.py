@@ -255,10 +255,10 @@ class ForwardBatch:
         model = models[0]
         layout = model.layout
         poses = np.where(closed[:, None, None], poses, self.guess[problems])  # finite placeholders
-        g = thetas[:, layout.geometry].reshape(trials, 6, 7)
-        inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
-        legs, leg_index = model.closure_leg_rows_many(thetas, poses,
-                                                     self.readings[problems])
+        leg_jacobians = closed_form.leg_jacobians_many(poses, thetas[:, layout.geometry])
+        inverse = leg_jacobians[0]
+        legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings[problems],
+                                                     leg_jacobians)
         m = model.rows
         own_index = np.arange(layout.gain_slice.stop, layout.size)
         devices = [problem.device_at(theta) for problem, theta in zip(models, thetas)]

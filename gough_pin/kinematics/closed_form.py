@@ -117,14 +117,14 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         else:
             x, aim = poses[active], goal[active]
             legs_of = anchors[:, 0] if trials == 1 else anchors[:, robot[active], 0]  # (7, A, 6)
-        (r00, r10, r20, c3, s3), (rx, ry, rz), (dx, dy, dz) = _rows_legs(x, legs_of)
+        rot, (c3, s3), (rx, ry, rz), (dx, dy, dz) = _rows_legs(x, legs_of)
         lengths = np.sqrt(dx * dx + dy * dy + dz * dz)
         ux, uy, uz = dx / lengths, dy / lengths, dz / lengths
         error = lengths - legs_of[6] - aim
         # dL/d[P, q] = [u^T, ((R b) x u)^T E(q)]: E's columns are R e_x, R_z e_y, e_z
         kx, ky, kz = ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
-        jac = np.stack([ux, uy, uz, kx * r00 + ky * r10 + kz * r20, ky * c3 - kx * s3, kz],
-                       axis=-1).reshape(-1, 6, 6)
+        jac = np.stack([ux, uy, uz, kx * rot[0] + ky * rot[3] + kz * rot[6], ky * c3 - kx * s3,
+                        kz], axis=-1).reshape(-1, 6, 6)
         error = error.reshape(-1, 6)
         try:
             step = np.linalg.solve(jac, -error[..., None])[..., 0]
@@ -151,44 +151,61 @@ def forward_kinematics_many(parameters: FloatArray, targets: FloatArray, guess: 
         if not going.all():
             active, everyone = active[going], False
     poses = poses.reshape(trials, n, 6)
-    _, _, (dx, dy, dz) = _rows_legs(poses, anchors)  # the readings at the answers
+    _, _, _, (dx, dy, dz) = _rows_legs(poses, anchors)  # the readings at the answers
     lengths = np.sqrt(dx * dx + dy * dy + dz * dz)
     residual = np.abs(lengths - anchors[6] - goal.reshape(trials, n, 6)).max(axis=2)
     return poses, residual
 
 
 def _rows_legs(poses: FloatArray, anchors: FloatArray
-               ) -> tuple[FloatArray, tuple[FloatArray, ...], tuple[FloatArray, ...]]:
-    """For poses ``(..., 6)`` and anchors by coordinate ``(7, ..., 6)`` (broadcastable):
-    the first column of :math:`R` (:func:`~gough_pin.pose.rotation_matrices`) and
-    :math:`\cos q_3, \sin q_3` (``(..., 1)`` each: the columns of the rate matrix
-    :math:`E(q)`), the rotated platform anchors :math:`R b` and the leg vectors
+               ) -> tuple[tuple[FloatArray, ...], tuple[FloatArray, FloatArray],
+                          tuple[FloatArray, ...], tuple[FloatArray, ...]]:
+    r"""For poses ``(..., 6)`` and anchors by coordinate ``(7, ..., 6)`` (broadcastable:
+    :math:`a_x, a_y, a_z, b_x, b_y, b_z, l`): the entries of :math:`R`
+    (:func:`~gough_pin.pose.rotation_matrices`, row by row) and :math:`\cos q_3, \sin q_3`,
+    ``(..., 1)`` each; the rotated platform anchors :math:`R b` and the leg vectors
     :math:`P + R b - a`, each as three coordinate arrays ``(..., 6)``."""
     angles = poses[..., 3:, None]  # (..., 3, 1): each angle broadcast over the six legs
     c, s = np.cos(angles), np.sin(angles)
     c1, c2, c3 = c[..., 0, :], c[..., 1, :], c[..., 2, :]
     s1, s2, s3 = s[..., 0, :], s[..., 1, :], s[..., 2, :]
     s2c1, s2s1 = s2 * c1, s2 * s1
-    # the entries of R = Rz(q3) Ry(q2) Rx(q1)
-    r00, r01, r02 = c3 * c2, c3 * s2s1 - s3 * c1, c3 * s2c1 + s3 * s1
-    r10, r11, r12 = s3 * c2, s3 * s2s1 + c3 * c1, s3 * s2c1 - c3 * s1
-    r20, r21, r22 = -s2, c2 * s1, c2 * c1
+    # R = Rz(q3) Ry(q2) Rx(q1)
+    rot = (c3 * c2, c3 * s2s1 - s3 * c1, c3 * s2c1 + s3 * s1,
+           s3 * c2, s3 * s2s1 + c3 * c1, s3 * s2c1 - c3 * s1,
+           -s2, c2 * s1, c2 * c1)
     bx, by, bz = anchors[3], anchors[4], anchors[5]
-    rx = r00 * bx + r01 * by + r02 * bz
-    ry = r10 * bx + r11 * by + r12 * bz
-    rz = r20 * bx + r21 * by + r22 * bz
+    rx = rot[0] * bx + rot[1] * by + rot[2] * bz
+    ry = rot[3] * bx + rot[4] * by + rot[5] * bz
+    rz = rot[6] * bx + rot[7] * by + rot[8] * bz
     legs = (rx + (poses[..., 0:1] - anchors[0]), ry + (poses[..., 1:2] - anchors[1]),
             rz + (poses[..., 2:3] - anchors[2]))
-    return (r00, r10, r20, c3, s3), (rx, ry, rz), legs
+    return rot, (c3, s3), (rx, ry, rz), legs
+
+
+def leg_jacobians_many(poses: FloatArray, parameters: FloatArray
+                       ) -> tuple[FloatArray, FloatArray]:
+    r"""The inverse Jacobians ``(T, n, 6, 6)`` of ``T`` robots (parameters ``(T, 42)``) at
+    their poses ``(T, n, 6)`` (rows :math:`[u_i^T, ((R b_i) \times u_i)^T]`), and the unit
+    leg vectors in the platform frame :math:`R^T u_i` ``(T, n, 6, 3)`` (the closures'
+    derivatives in the platform anchors), from one computation of the legs."""
+    anchors = np.asarray(parameters, dtype=float).reshape(-1, 6, 7).transpose(2, 0, 1)[
+        :, :, None, :]  # (7, T, 1, 6)
+    rot, _, (rx, ry, rz), (dx, dy, dz) = _rows_legs(poses, anchors)
+    lengths = np.sqrt(dx * dx + dy * dy + dz * dz)
+    ux, uy, uz = dx / lengths, dy / lengths, dz / lengths
+    inverse = np.stack([ux, uy, uz, ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux],
+                       axis=-1)
+    body = np.stack([rot[0] * ux + rot[3] * uy + rot[6] * uz,
+                     rot[1] * ux + rot[4] * uy + rot[7] * uz,
+                     rot[2] * ux + rot[5] * uy + rot[8] * uz], axis=-1)
+    return inverse, body
 
 
 def inverse_jacobian_many(poses: FloatArray, base_anchors: FloatArray,
                           platform_anchors: FloatArray) -> FloatArray:
-    """:func:`inverse_jacobian` of ``T`` robots at once: poses ``(T, n, 6)``, anchors
-    ``(T, 6, 3)`` -> ``(T, n, 6, 6)`` (rows :math:`[u_i^T, ((R b_i) \\times u_i)^T]`)."""
-    trials, n = poses.shape[:2]
-    rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-    rotated = np.einsum("tnij,tkj->tnki", rot, platform_anchors)  # (T, n, 6, 3)
-    legs = rotated + poses[:, :, None, :3] - base_anchors[:, None]
-    units = legs / np.linalg.norm(legs, axis=3, keepdims=True)
-    return np.concatenate([units, np.cross(rotated, units)], axis=3)
+    r""":func:`inverse_jacobian` of ``T`` robots at once: poses ``(T, n, 6)``, anchors
+    ``(T, 6, 3)`` -> ``(T, n, 6, 6)`` (rows :math:`[u_i^T, ((R b_i) \times u_i)^T]`)."""
+    parameters = np.concatenate([base_anchors, platform_anchors,
+                                 np.zeros(base_anchors.shape[:2] + (1,))], axis=2)
+    return leg_jacobians_many(poses, parameters)[0]

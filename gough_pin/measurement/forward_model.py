@@ -221,22 +221,23 @@ class ForwardModel:
         return jac
 
     def closure_leg_rows_many(self, thetas: FloatArray, poses: FloatArray,
-                              readings: FloatArray) -> tuple[FloatArray, FloatArray]:
+                              readings: FloatArray,
+                              leg_jacobians: tuple[FloatArray, FloatArray] | None = None
+                              ) -> tuple[FloatArray, FloatArray]:
         r"""The nonzeros of :meth:`closure_jacobian` of ``T`` iterates ``thetas (T, p)`` at
         poses and readings ``(T, n, 6)``: leg :math:`i`'s closure depends
         only on its own ``[a_i, b_i, l_i]`` (and gain), so row :math:`i` is
         :math:`c_i = [-u_i^T, (R^T u_i)^T, -1 (, -L_i)]` ``(T, n, 6, 7 (+1))`` at the columns
-        ``index (6, 7 (+1))`` of :math:`\theta`."""
-        trials, n = poses.shape[:2]
-        g = thetas[:, self.layout.geometry].reshape(trials, N_LEGS, 7)
-        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-        legs = poses[:, :, None, :3] + np.einsum("tnij,tkj->tnki", rot, g[:, :, 3:6]) - \
-            g[:, None, :, 0:3]
-        units = legs / np.linalg.norm(legs, axis=3, keepdims=True)  # (T, n, 6, 3)
+        ``index (6, 7 (+1))`` of :math:`\theta`.  ``leg_jacobians``: the inverse Jacobians
+        and :math:`R^T u_i` at these poses when already computed
+        (:func:`~gough_pin.kinematics.closed_form.leg_jacobians_many`)."""
+        if leg_jacobians is None:
+            leg_jacobians = closed_form.leg_jacobians_many(poses, thetas[:, self.layout.geometry])
+        inverse, body_units = leg_jacobians
         width = 8 if self.layout.gains else 7
-        rows = np.empty((trials, n, N_LEGS, width))
-        rows[..., 0:3] = -units
-        rows[..., 3:6] = np.einsum("tnji,tnkj->tnki", rot, units)
+        rows = np.empty((*poses.shape[:2], N_LEGS, width))
+        rows[..., 0:3] = -inverse[..., 0:3]  # the inverse Jacobian's rows begin with u_i
+        rows[..., 3:6] = body_units
         rows[..., 6] = -1.0
         index = 7 * np.arange(N_LEGS)[:, None] + np.arange(7)[None]
         if self.layout.gains:
