@@ -36,12 +36,14 @@ from gough_pin.progress import progress
 TRACKER_DISTANCE_SCALES = 4.0
 
 
-def tracker_frame(nominal: Geometry, rng: np.random.Generator) -> FloatArray:
-    """A random ``device_from_base``: a tracker a few length scales away, turned anyhow."""
+def tracker_frame(nominal: Geometry, rng: np.random.Generator,
+                  length_scale_m: float | None = None) -> FloatArray:
+    """A random ``device_from_base``: a tracker a few length scales away, turned anyhow
+    (``length_scale_m``: ``nominal``'s when already known, as for a Monte Carlo's rigs)."""
+    length = nominal.length_scale_m if length_scale_m is None else length_scale_m
     rotation = pin.exp3(rng.normal(0.0, 1.0, 3))
     direction = rng.normal(0.0, 1.0, 3)
-    offset = TRACKER_DISTANCE_SCALES * nominal.length_scale_m * direction / np.linalg.norm(
-        direction)
+    offset = TRACKER_DISTANCE_SCALES * length * direction / np.linalg.norm(direction)
     return pin.SE3(rotation, -rotation @ offset).homogeneous
 
 
@@ -124,6 +126,7 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
     amplitudes = np.where(np.array(device.row_units) == "rad", noise.angle_rad,
                           noise.position_m)
     row_shape = (len(commanded), device.rows)
+    length = nominal.length_scale_m
     while remaining > 0:
         drawn = []  # per rig: parameters, gains, device, state before its noise, noise
         for _ in range(remaining):  # the rigs ahead, in the seed's order (perturbed_truth)
@@ -134,7 +137,7 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
                 else np.zeros(N_LEGS)
             try:
                 true_device = device.perturbed(rng, perturbation_m,
-                                               tracker_frame(nominal, rng))
+                                               tracker_frame(nominal, rng, length))
             except GoughPinError:  # perturbed_truth raises: counted, no noise drawn
                 drawn.append((parameters, after_parameters, gains, None, None, None, None))
                 continue
@@ -146,10 +149,9 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
         parameters = np.array([d[0] for d in drawn])
         gains = np.array([d[2] for d in drawn])
         geometries = nominal.with_parameters_many(parameters)
-        scales = np.array([np.nan if g is None else g.length_scale_m for g in geometries])
+        scales = _length_scales(parameters, geometries)
         true, residual = closed_form.forward_kinematics_many(
-            parameters, commanded[None] * (1.0 + gains)[:, None], poses,
-            nominal.length_scale_m)
+            parameters, commanded[None] * (1.0 + gains)[:, None], poses, length)
         reached = np.all(np.isfinite(residual) & (residual < 1e-9 * scales[:, None]), axis=1)
         done = len(drawn)
         for k, (_, after_parameters, rig_gains, true_device, before_noise, row_noise,
@@ -172,6 +174,16 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
             readings.append(commanded + reading_noise)
         remaining -= done
     return truths, readings, measured, failed
+
+
+def _length_scales(parameters: FloatArray, geometries: list[Geometry | None]) -> FloatArray:
+    """:attr:`Geometry.length_scale_m` ``(T,)`` of rigs with these parameters ``(T, 42)`` (the
+    mean leg length at each one's home), all at once; NaN for a ``None``."""
+    valid = np.array([g is not None for g in geometries])
+    homes = np.array([g.home_pose if g is not None else np.full(6, np.nan) for g in geometries])
+    lengths = closed_form.leg_lengths_many(np.where(valid[:, None], parameters, np.nan),
+                                           homes[:, None]).mean(axis=2)[:, 0]
+    return np.where(valid, lengths, np.nan)
 
 
 @dataclass(frozen=True)
@@ -279,7 +291,7 @@ def _score_trials(nominal: Geometry, device: Device, fits: ForwardEstimates,
     length = nominal.length_scale_m
     truth_parameters = np.array([t.geometry.parameter_vector() for t in truths])
     truth_gains = np.array([t.gains for t in truths])
-    truth_scales = np.array([t.geometry.length_scale_m for t in truths])
+    truth_scales = _length_scales(truth_parameters, [t.geometry for t in truths])
     real_poses, real_residual = closed_form.forward_kinematics_many(
         truth_parameters, held[None] * (1.0 + truth_gains)[:, None], holdout_poses, length)
     reached_all = np.isfinite(real_residual) & (real_residual < 1e-9 * truth_scales[:, None])

@@ -176,6 +176,7 @@ class ForwardBatch:
         self.prior_mean = prior_mean
         self.scale = scale
         self.pose_weights = pose_weights  # (T, n): each pose's rows weigh w Sigma^-1
+        self.length_scale_m = models[0].nominal.length_scale_m
 
     def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
         """Each problem's iterate with its base-side perturbation folded into its device (the
@@ -214,8 +215,8 @@ class ForwardBatch:
         start = self.guess if start is None else start
         poses, residual = closed_form.forward_kinematics_many(
             thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], start,
-            models[0].nominal.length_scale_m)
-        closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
+            self.length_scale_m)
+        closed = np.all(residual <= FK_TOLERANCE * self.length_scale_m, axis=1)
         self._last_poses = np.where(closed[:, None, None], poses, self.guess)
         return poses, closed
 

@@ -183,6 +183,15 @@ def _rows_legs(poses: FloatArray, anchors: FloatArray
     return rot, (c3, s3), (rx, ry, rz), legs
 
 
+def leg_lengths_many(parameters: FloatArray, poses: FloatArray) -> FloatArray:
+    """Leg lengths :math:`\\lVert P + R b_i - a_i \\rVert` ``(T, n, 6)`` of ``T`` robots
+    (parameters ``(T, 42)``) at their poses ``(T, n, 6)``."""
+    anchors = np.asarray(parameters, dtype=float).reshape(-1, 6, 7).transpose(2, 0, 1)[
+        :, :, None, :]  # (7, T, 1, 6)
+    _, _, _, (dx, dy, dz) = _rows_legs(poses, anchors)
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
 def leg_jacobians_many(poses: FloatArray, parameters: FloatArray
                        ) -> tuple[FloatArray, FloatArray]:
     r"""The inverse Jacobians ``(T, n, 6, 6)`` of ``T`` robots (parameters ``(T, 42)``) at
