@@ -154,6 +154,7 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
             parameters, commanded[None] * (1.0 + gains)[:, None], poses, length)
         reached = np.all(np.isfinite(residual) & (residual < 1e-9 * scales[:, None]), axis=1)
         done = len(drawn)
+        kept: list[tuple[int, FloatArray]] = []  # the rigs that reach their poses, their noise
         for k, (_, after_parameters, rig_gains, true_device, before_noise, row_noise,
                 reading_noise) in enumerate(drawn):
             if geometries[k] is None:  # with_parameters raises before the rest is drawn
@@ -170,8 +171,13 @@ def draw_experiments(nominal: Geometry, device: Device, perturbation_m: float,
                 done = k + 1
                 break
             truths.append(DeviceTruth(geometries[k], true_device, rig_gains))
-            measured.append(true_device.measure(true[k]) + row_noise * amplitudes[None])
+            kept.append((k, row_noise))
             readings.append(commanded + reading_noise)
+        if kept:  # what every kept rig's device sees, all at once
+            rows = rows_many([drawn[k][3] for k, _ in kept], true[[k for k, _ in kept]],
+                             jacobians=False)[0]
+            measured.extend(row + row_noise * amplitudes[None]
+                            for row, (_, row_noise) in zip(rows, kept))
         remaining -= done
     return truths, readings, measured, failed
 

@@ -279,7 +279,12 @@ class PoseDevice(_FramedDevice):
         own = None
         if base:
             own = twist.copy()
-            own[..., :3, 3:] = -rot_d[:, None] @ skew(poses[..., :3])
+            # -R_D [P]x column by column: -R_D (P x e_j), from R_D's columns
+            x, y, z = poses[..., 0:1], poses[..., 1:2], poses[..., 2:3]
+            d0, d1, d2 = (rot_d[:, None, :, j] for j in range(3))  # (T, 1, 3)
+            own[..., :3, 3] = d2 * y - d1 * z
+            own[..., :3, 4] = d0 * z - d2 * x
+            own[..., :3, 5] = d1 * x - d0 * y
         elif platform:  # no platform-side unknowns
             own = np.zeros((trials, n, 6, 0))
         return measured, twist, own
