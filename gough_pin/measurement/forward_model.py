@@ -30,6 +30,7 @@ fits run, as in a Monte Carlo).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -52,7 +53,8 @@ class ParameterLayout:
     perturbation, or a ballbar's table balls) and its platform-side unknowns (``targets``:
     target points, a ballbar's platform ball).  ``base_names`` / ``platform_names``: the
     instrument's unknown names (:meth:`for_device`; default a device frame and ``n_targets``
-    target points)."""
+    target points).  The slices are computed once per layout (a fit asks for them thousands
+    of times)."""
 
     n_targets: int = 0
     gains: bool = False
@@ -82,28 +84,28 @@ class ParameterLayout:
             return self.platform_names
         return tuple(f"t{j + 1}_{axis}" for j in range(self.n_targets) for axis in "xyz")
 
-    @property
+    @cached_property
     def geometry(self) -> slice:
         return slice(0, N_PARAMETERS)
 
-    @property
+    @cached_property
     def gain_slice(self) -> slice:
         start = N_PARAMETERS
         return slice(start, start + (N_LEGS if self.gains else 0))
 
-    @property
+    @cached_property
     def frame_slice(self) -> slice:
         """The base-side unknowns (a device frame's perturbation, table balls)."""
         start = self.gain_slice.stop
         return slice(start, start + (len(self._base()) if self.device_frame else 0))
 
-    @property
+    @cached_property
     def target_slice(self) -> slice:
         """The platform-side unknowns (targets, the platform ball)."""
         start = self.frame_slice.stop
         return slice(start, start + (len(self._platform()) if self.targets else 0))
 
-    @property
+    @cached_property
     def size(self) -> int:
         return self.target_slice.stop
 
