@@ -176,6 +176,7 @@ class ForwardBatch:
         self.prior_mean = prior_mean
         self.scale = scale
         self.pose_weights = pose_weights  # (T, n): each pose's rows weigh w Sigma^-1
+        self.length_scale_m = models[0].nominal.length_scale_m
 
     def folded(self, x: FloatArray) -> tuple[FloatArray, list[ForwardModel]]:
         """Each problem's iterate with its base-side perturbation folded into its device (the
@@ -214,8 +215,8 @@ class ForwardBatch:
         start = self.guess if start is None else start
         poses, residual = closed_form.forward_kinematics_many(
             thetas[:, layout.geometry], self.readings * (1.0 + gains)[:, None, :], start,
-            models[0].nominal.length_scale_m)
-        closed = np.all(residual <= FK_TOLERANCE * models[0].nominal.length_scale_m, axis=1)
+            self.length_scale_m)
+        closed = np.all(residual <= FK_TOLERANCE * self.length_scale_m, axis=1)
         self._last_poses = np.where(closed[:, None, None], poses, self.guess)
         return poses, closed
 
@@ -255,10 +256,10 @@ class ForwardBatch:
         model = models[0]
         layout = model.layout
         poses = np.where(closed[:, None, None], poses, self.guess[problems])  # finite placeholders
-        g = thetas[:, layout.geometry].reshape(trials, 6, 7)
-        inverse = closed_form.inverse_jacobian_many(poses, g[:, :, 0:3], g[:, :, 3:6])
-        legs, leg_index = model.closure_leg_rows_many(thetas, poses,
-                                                     self.readings[problems])
+        leg_jacobians = closed_form.leg_jacobians_many(poses, thetas[:, layout.geometry])
+        inverse = leg_jacobians[0]
+        legs, leg_index = model.closure_leg_rows_many(thetas, poses, self.readings[problems],
+                                                     leg_jacobians)
         m = model.rows
         own_index = np.arange(layout.gain_slice.stop, layout.size)
         devices = [problem.device_at(theta) for problem, theta in zip(models, thetas)]

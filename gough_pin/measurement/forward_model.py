@@ -30,6 +30,7 @@ fits run, as in a Monte Carlo).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -52,7 +53,8 @@ class ParameterLayout:
     perturbation, or a ballbar's table balls) and its platform-side unknowns (``targets``:
     target points, a ballbar's platform ball).  ``base_names`` / ``platform_names``: the
     instrument's unknown names (:meth:`for_device`; default a device frame and ``n_targets``
-    target points)."""
+    target points).  The slices are computed once per layout (a fit asks for them thousands
+    of times)."""
 
     n_targets: int = 0
     gains: bool = False
@@ -82,28 +84,28 @@ class ParameterLayout:
             return self.platform_names
         return tuple(f"t{j + 1}_{axis}" for j in range(self.n_targets) for axis in "xyz")
 
-    @property
+    @cached_property
     def geometry(self) -> slice:
         return slice(0, N_PARAMETERS)
 
-    @property
+    @cached_property
     def gain_slice(self) -> slice:
         start = N_PARAMETERS
         return slice(start, start + (N_LEGS if self.gains else 0))
 
-    @property
+    @cached_property
     def frame_slice(self) -> slice:
         """The base-side unknowns (a device frame's perturbation, table balls)."""
         start = self.gain_slice.stop
         return slice(start, start + (len(self._base()) if self.device_frame else 0))
 
-    @property
+    @cached_property
     def target_slice(self) -> slice:
         """The platform-side unknowns (targets, the platform ball)."""
         start = self.frame_slice.stop
         return slice(start, start + (len(self._platform()) if self.targets else 0))
 
-    @property
+    @cached_property
     def size(self) -> int:
         return self.target_slice.stop
 
@@ -221,22 +223,23 @@ class ForwardModel:
         return jac
 
     def closure_leg_rows_many(self, thetas: FloatArray, poses: FloatArray,
-                              readings: FloatArray) -> tuple[FloatArray, FloatArray]:
+                              readings: FloatArray,
+                              leg_jacobians: tuple[FloatArray, FloatArray] | None = None
+                              ) -> tuple[FloatArray, FloatArray]:
         r"""The nonzeros of :meth:`closure_jacobian` of ``T`` iterates ``thetas (T, p)`` at
         poses and readings ``(T, n, 6)``: leg :math:`i`'s closure depends
         only on its own ``[a_i, b_i, l_i]`` (and gain), so row :math:`i` is
         :math:`c_i = [-u_i^T, (R^T u_i)^T, -1 (, -L_i)]` ``(T, n, 6, 7 (+1))`` at the columns
-        ``index (6, 7 (+1))`` of :math:`\theta`."""
-        trials, n = poses.shape[:2]
-        g = thetas[:, self.layout.geometry].reshape(trials, N_LEGS, 7)
-        rot = rotation_matrices(poses.reshape(-1, 6)[:, 3:]).reshape(trials, n, 3, 3)
-        legs = poses[:, :, None, :3] + np.einsum("tnij,tkj->tnki", rot, g[:, :, 3:6]) - \
-            g[:, None, :, 0:3]
-        units = legs / np.linalg.norm(legs, axis=3, keepdims=True)  # (T, n, 6, 3)
+        ``index (6, 7 (+1))`` of :math:`\theta`.  ``leg_jacobians``: the inverse Jacobians
+        and :math:`R^T u_i` at these poses when already computed
+        (:func:`~gough_pin.kinematics.closed_form.leg_jacobians_many`)."""
+        if leg_jacobians is None:
+            leg_jacobians = closed_form.leg_jacobians_many(poses, thetas[:, self.layout.geometry])
+        inverse, body_units = leg_jacobians
         width = 8 if self.layout.gains else 7
-        rows = np.empty((trials, n, N_LEGS, width))
-        rows[..., 0:3] = -units
-        rows[..., 3:6] = np.einsum("tnji,tnkj->tnki", rot, units)
+        rows = np.empty((*poses.shape[:2], N_LEGS, width))
+        rows[..., 0:3] = -inverse[..., 0:3]  # the inverse Jacobian's rows begin with u_i
+        rows[..., 3:6] = body_units
         rows[..., 6] = -1.0
         index = 7 * np.arange(N_LEGS)[:, None] + np.arange(7)[None]
         if self.layout.gains:
