@@ -99,7 +99,9 @@ def test_joint_information_has_no_solver_of_its_own_and_routes_to_approximate():
     defined = [name for name, value in vars(joint_information).items()
                if (inspect.isfunction(value) or inspect.isclass(value))
                and value.__module__ == joint_information.__name__]
-    assert sorted(defined) == ["JointCandidateSet", "detmax_joint"]
+    # the candidate set, its DETMAX entry and the whitening F_k = L_k^-1 J_k (the one copy,
+    # shared with bayesian.py): no solver
+    assert sorted(defined) == ["JointCandidateSet", "detmax_joint", "whitened_rows"]
     assert joint_information.solve_d_optimal_joint is solve_d_optimal_joint
     platform = gough_pin.load_platform()
     joint = JointCandidateSet.from_poses(platform.geometry,
