@@ -429,3 +429,22 @@ def test_pose_device_in_an_unknown_frame_drops_the_bad_pose(platform):
     _, checks, _ = validated_forward_identify(g, PoseDevice(), readings, wrong, GAUSSIAN,
                                               **options)
     assert checks.removed == [13] and not checks.refused
+
+
+def test_without_outlier_rejection_a_failing_pose_is_refused_naming_it(platform, scan_plans):
+    """reject_outliers=False, 18 poses, leg 1 of pose 3 at 1.5x its minimal detectable bias:
+    the global test passes, pose 3 fails its own test; the fit is refused naming pose 3
+    (line 5) and saying rejection is off, not blaming the noise figures."""
+    measured, readings, _ = scan_plans[18]
+    _, clean = validated_identify(platform, measured, readings)
+    wrong = readings.copy()
+    wrong[3, 0] += 1.5 * clean.checks.groups.mdb_rows[3, 0]
+    _, validation = validated_identify(platform, measured, wrong, reject_outliers=False,
+                                       first_line=2)
+    checks = validation.checks
+    assert not checks.fit.poor  # independently: the global test alone passes
+    assert list(np.flatnonzero(checks.groups.flagged & checks.groups.used)) == [3]
+    assert checks.refused and not checks.removed
+    assert "group 3 " in checks.reason and "outlier rejection is off" in checks.reason
+    assert "line 5" in validation.diagnosis and "outlier rejection is off" in validation.diagnosis
+    assert "noisier" not in validation.diagnosis and "units" not in validation.diagnosis

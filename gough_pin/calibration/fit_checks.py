@@ -102,7 +102,8 @@ consistent group is not verified, or none is consistent, the fit is refused sayi
 misfit *cannot be placed* (naming the groups that cannot be tested).  A group is never named
 as the cause unless removing it is shown to leave a fit that passes.  An accepted fit with
 removed groups is refused the same way when another group is consistent with the misfit the
-removed one explains.
+removed one explains.  Without outlier rejection nothing is removed or placed: a fit that
+passes the global test but has a group failing its outlier test is refused naming that group.
 """
 
 from __future__ import annotations
@@ -796,6 +797,8 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
     elif fit.poor:
         reason = "poor fit"
         placed = False
+    elif flagged:  # without outlier rejection nothing was removed or placed: say which fail
+        reason, placed = describe_flagged(flagged), False
     elif reject_outliers:
         for g in removed:
             # with g back, could another group explain the misfit as well as g does?
@@ -836,6 +839,15 @@ def name_groups(groups: list[int], label: Callable[[int], str], what: str) -> st
     many = len(groups) > 1
     return (f"{what}{'s' if many else ''} {', '.join(label(g) for g in groups)} "
             f"{'are' if many else 'is'}")
+
+
+def describe_flagged(flagged: list[int], label: Callable[[int], str] = lambda g: str(g),
+                     what: str = "group") -> str:
+    """Why a fit validated without outlier rejection is refused although its global test
+    passes: the groups that fail their outlier test, left in the fit (nothing was removed or
+    placed)."""
+    return (f"{name_groups(flagged, label, what)} failing {'their' if len(flagged) > 1 else 'its'}"
+            " outlier test, and outlier rejection is off: nothing was removed or placed")
 
 
 def describe_unplaced(not_redundant: list[int], unverified: list[int],

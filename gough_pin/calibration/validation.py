@@ -42,6 +42,7 @@ from gough_pin.calibration.fit_checks import (
     FitChecks,
     GoodnessOfFit,
     LinearizedFit,
+    describe_flagged,
     describe_groups,
     describe_unplaced,
     name_groups,
@@ -279,6 +280,10 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 f"{describe_unplaced(checks.untestable, checks.unverified, label, what)}; add "
                 f"{what}s (gough-pin plan) or a prior (--prior-std) so that each one is "
                 "checked by the others")
+    flagged = [int(g) for g in np.flatnonzero(checks.groups.flagged & checks.groups.used)]
+    if not checks.outliers_tested and flagged and not checks.fit.poor:
+        return (f"what looks wrong: {describe_flagged(flagged, label, what)}; remeasure "
+                f"{'them' if len(flagged) > 1 else 'it'}, or validate with outlier rejection")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
     off = [part.name for part in checks.fit.off_parts("high")]
