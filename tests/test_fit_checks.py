@@ -448,3 +448,26 @@ def test_without_outlier_rejection_a_failing_pose_is_refused_naming_it(platform,
     assert "group 3 " in checks.reason and "outlier rejection is off" in checks.reason
     assert "line 5" in validation.diagnosis and "outlier rejection is off" in validation.diagnosis
     assert "noisier" not in validation.diagnosis and "units" not in validation.diagnosis
+
+
+def test_a_misfit_no_single_pose_explains_is_diagnosed_as_unplaced(platform, scan_plans):
+    """The default 8-pose plan with the prior, 20 mm on leg 3 of pose 0 and leg 4 of pose 1:
+    no single pose explains the misfit; the reason says it cannot be placed and so does the
+    diagnosis (not the noise figures or units), and a prior part hundreds of times its
+    expectation is not called "as stated"."""
+    from gough_pin.calibration.validation import part_diagnosis
+
+    measured, readings, _ = scan_plans[8]
+    wrong = readings.copy()
+    wrong[0, 2] += 0.02
+    wrong[1, 3] += 0.02
+    _, validation = validated_identify(platform, measured, wrong, first_line=2)
+    checks = validation.checks
+    assert checks.refused and not checks.placed and not checks.candidates
+    assert checks.reason.startswith("the misfit cannot be placed")
+    assert "cannot be placed" in validation.diagnosis
+    assert "units" not in validation.diagnosis and "noisier" not in validation.diagnosis
+    prior = checks.fit.prior
+    assert prior.chi2 > 100 * prior.expected  # independently: far from its expectation
+    assert "as stated" not in validation.diagnosis
+    assert "the prior is as stated" not in part_diagnosis(checks.fit, "high")

@@ -142,6 +142,8 @@ ABSORBED = RANK_TOLERANCE
 #: (the smallest eigenvalue of Q_gg, its redundancy) is not redundant: the fit absorbs the
 #: rest, so the outlier tests miss errors many times the noise, and those move the parameters.
 REDUNDANCY_FLOOR = 0.01
+#: How every reason of a misfit that no group is shown to explain begins (placed False).
+UNPLACED = "the misfit cannot be placed"
 
 
 @dataclass(frozen=True)
@@ -786,9 +788,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                       "the misfit")
         else:
             placed = False
-            reason = ("the misfit cannot be placed: no single group explains it (more than "
-                      "one group wrong, or the noise model is)" if flagged or removed
-                      else "poor fit")
+            reason = describe_unplaced([], []) if flagged or removed else "poor fit"
         if not placed and removed:  # report the plain fit: no group is shown to be wrong
             used = everything.copy()
             lin, result = full
@@ -865,5 +865,6 @@ def describe_unplaced(not_redundant: list[int], unverified: list[int],
                    f"refitting without {'any one of them' if len(unverified) > 1 else 'it'} "
                    "does not pass")
     if not why:
-        return f"the misfit cannot be placed: no single {what} explains it"
-    return "the misfit cannot be placed: " + "; ".join(why)
+        return (f"{UNPLACED}: no single {what} explains it (more than one {what} wrong, or the "
+                "noise model is)")
+    return f"{UNPLACED}: " + "; ".join(why)

@@ -39,6 +39,8 @@ from gough_pin.calibration.fit_checks import (
     PRIOR_SIGMAS,
     REDUNDANCY_FLOOR,
     SIGNIFICANCE,
+    UNPLACED,
+    ChiSquarePart,
     FitChecks,
     GoodnessOfFit,
     LinearizedFit,
@@ -251,7 +253,7 @@ def _noise_diagnosis(fit: GoodnessOfFit) -> str:
         if fit.prior is not None:
             prior = "; " + (part_diagnosis(fit, "high", only="prior")
                             if "prior" in [p.name for p in fit.off_parts("high")] else
-                            f"the prior is as stated ({fit.prior})")
+                            _not_blamed(fit.prior))
     return (f"what looks wrong: the data are noisier than the stated noise: the residuals are "
             f"{scale:.3g}x the noise model everywhere{figures}: wrong units (angles in degrees "
             "under q1..q3? readings in mm?), another platform's measurements, or noise figures "
@@ -289,7 +291,12 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     off = [part.name for part in checks.fit.off_parts("high")]
     z2 = np.where(used[:, None], normalized**2, 0.0).sum(axis=1)
     share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
-    if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
+    unplaced = checks.outliers_tested and checks.reason.startswith(UNPLACED)
+    if unplaced and share <= CONCENTRATED_SHARE:  # the reason's outcome, with the figures
+        text = (f"what looks wrong: {describe_unplaced([], [], label, what)}: removing no "
+                f"single {what} makes the fit pass (chi2 {part_figures(checks.fit)}); "
+                f"remeasure, or check the noise figures")
+    elif off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
     elif share > CONCENTRATED_SHARE and not checks.outliers_tested:
         text = (f"what looks wrong: {share:.0%} of the misfit is in two {what}s: outliers "
@@ -474,13 +481,21 @@ def part_diagnosis(fit: GoodnessOfFit, direction: str, only: str | None = None) 
                 f"tolerance (about {scale:.3g}x the current one) weighs the drawing right")
     others = [part for part in (fit.data, fit.prior) if part is not None and only is None
               and part.name not in {off.name for off in fit.off_parts(direction)}]
-    for part in others:
-        what = "the data noise" if part.name == "data" else "the prior"
-        other = "prior" if part.name == "data" else "data"
-        explained = (f", what is above {part.expected:.4g} comes from the {other}'s misfit"
-                     if part.chi2 - part.expected > 3.0 * part.std else "")
-        sentences.append(f"{what} is as stated ({part}{explained})")
+    sentences += [_not_blamed(part) for part in others]
     return "; ".join(sentences)
+
+
+def _not_blamed(part: ChiSquarePart) -> str:
+    """The sentence of a part that is not off (its tail at the other part's estimated scale
+    is not small): "as stated" only when it is within 3 std of its own expectation; above
+    that, its excess is what the other part's misfit explains, and it cannot be judged apart
+    from it."""
+    what = "the data noise" if part.name == "data" else "the prior"
+    other = "prior" if part.name == "data" else "data"
+    if part.chi2 - part.expected > 3.0 * part.std:
+        return (f"{what} cannot be judged apart from the {other}'s misfit ({part}, what the "
+                f"{other}'s misfit explains)")
+    return f"{what} is as stated ({part})"
 
 
 def too_good_warning(chi2: float, dof: float, fit: GoodnessOfFit | None = None
