@@ -471,3 +471,54 @@ def test_a_misfit_no_single_pose_explains_is_diagnosed_as_unplaced(platform, sca
     assert prior.chi2 > 100 * prior.expected  # independently: far from its expectation
     assert "as stated" not in validation.diagnosis
     assert "the prior is as stated" not in part_diagnosis(checks.fit, "high")
+
+
+def test_a_first_fit_that_does_not_converge_with_the_prior_does_not_advise_the_prior():
+    """paired_3_6, its 8-pose plan, 20 mm on leg 4 of pose 1 and the default prior: the fit
+    does not converge; the advice must not be to calibrate with the prior already in use."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from hexapods import ANY_HEXAPODS, HEXAPODS
+
+    from gough_pin.errors import IdentificationError
+    from gough_pin.kinematics.platform import Platform
+
+    platform = Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}["paired_3_6"]())
+    sim = simulate_experiments(platform.geometry, plan(platform, 8).poses, 1, seed=9)
+    wrong = sim.readings[0].copy()
+    wrong[1, 3] += 0.02
+    with pytest.raises(IdentificationError) as raised:
+        validated_identify(platform, sim.measured_poses[0], wrong)
+    assert "drawing's prior" not in str(raised.value)
+    assert "gross error" in str(raised.value)
+
+
+@pytest.mark.parametrize("failure", ["GeometryError", "MeasurementError"])
+def test_a_refit_raising_without_a_pose_marks_it_untestable(platform, scan_plans, failure):
+    """The real pose fit of the 18-pose plan with the prior, 2 mm on leg 1 of pose 3 (which
+    the validation otherwise removes), wrapped so that every refit without pose 3 raises
+    ``failure`` (an impossible geometry, a refused measurement): the validation does not
+    crash; pose 3 cannot be removed or tested, and the misfit cannot be placed."""
+    from gough_pin import errors
+    from gough_pin.calibration.fit_checks import validate_fit
+    from gough_pin.measurement.simulation import PAPER_NOISE
+
+    measured, readings, _ = scan_plans[18]
+    wrong = readings.copy()
+    wrong[3, 0] += 2e-3
+    prior = default_prior_std(platform.geometry)
+
+    def refit(weights):
+        if weights[3] == 0:
+            raise getattr(errors, failure)("the refit without pose 3 failed")
+        keep = np.repeat((weights > 0)[None, :], 6, axis=0)
+        result = identify(platform.geometry, measured, wrong, PAPER_NOISE, prior, keep=keep)
+        return inverse_linearization(platform.geometry, measured, wrong, PAPER_NOISE, prior,
+                                     result.parameters), result
+
+    checks, _ = validate_fit(refit, 18)
+    assert checks.refused and not checks.placed and 3 not in checks.removed
+    assert checks.untestable == [3]
+    assert checks.reason.startswith("the misfit cannot be placed")

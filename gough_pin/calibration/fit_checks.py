@@ -119,7 +119,12 @@ from scipy.optimize import brentq
 from scipy.stats import chi2 as chi_square
 from scipy.stats import ncx2
 
-from gough_pin.errors import IdentifiabilityError, IdentificationError
+from gough_pin.errors import (
+    GeometryError,
+    IdentifiabilityError,
+    IdentificationError,
+    MeasurementError,
+)
 from gough_pin.pose import FloatArray
 
 #: The one significance level: a fit whose chi-square p-value is below it is poor; the group
@@ -631,6 +636,22 @@ def consistent_groups(lin: LinearizedFit, used: np.ndarray) -> list[int]:
     return out
 
 
+#: What a refit without some groups may raise and the validation survives: it does not
+#: converge, loses rank, or moves to an impossible geometry or a refused measurement; the
+#: groups left out are then needed (not removed) or cannot be tested (:func:`place_misfit`).
+REFIT_FAILURES = (IdentificationError, IdentifiabilityError, GeometryError, MeasurementError)
+
+
+def refit_or_none(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
+                  used: np.ndarray) -> tuple[LinearizedFit, Any] | None:
+    """``fit_with`` on the groups ``used``, or ``None`` when it raises one of
+    :data:`REFIT_FAILURES`."""
+    try:
+        return fit_with(np.asarray(used, dtype=float))
+    except REFIT_FAILURES:
+        return None
+
+
 @dataclass(frozen=True)
 class Placement:
     """Which single group explains a misfit (module docstring, "Placing the misfit").
@@ -663,10 +684,7 @@ def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
     for h in sorted(set(consistent) | {int(g) for g in also if used[g]}):
         trial = used.copy()
         trial[h] = False
-        try:
-            refit = fit_with(trial.astype(float))
-        except (IdentificationError, IdentifiabilityError):
-            refit = None  # without h the fit does not converge: h is needed
+        refit = refit_or_none(fit_with, trial)  # None: without h the fit fails, h is needed
         if refit is not None and _passes(refit[0], trial):
             verified.append(h)
             fits[h] = refit
@@ -694,10 +712,10 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
 
     ``refit(weights (G,))`` fits with group weights (0: left out) and returns the
     linearization at its solution and the caller's fit object; ``held_out`` groups are never
-    used (hold-out).  A refit without some group that raises
-    :class:`~gough_pin.errors.IdentificationError` (does not converge) or
-    :class:`~gough_pin.errors.IdentifiabilityError` marks that group as needed: it is not
-    removed.  Returns the checks and the final fit object."""
+    used (hold-out).  A refit without some group that raises one of :data:`REFIT_FAILURES`
+    (does not converge, loses rank, an impossible geometry or a refused measurement) marks
+    that group as needed: it is not removed, and cannot be tested when placing the misfit;
+    the first fit on every group raises as it is.  Returns the checks and the final fit object."""
     held = np.zeros(n_groups, dtype=bool) if held_out is None else np.asarray(held_out, bool)
     available = int((~held).sum())
     budget = max(1, int(MAX_REMOVED_FRACTION * available))
@@ -709,12 +727,6 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         nonlocal refits
         refits += 1
         return refit(weights)
-
-    def try_fit(mask: np.ndarray) -> tuple[LinearizedFit, Any] | None:
-        try:
-            return fit_with(mask.astype(float))
-        except (IdentificationError, IdentifiabilityError):
-            return None
 
     lin, result = fit_with(used.astype(float))
     full = (lin, result)
@@ -729,7 +741,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                 break
             if np.array_equal(start, used):
                 break
-            started = try_fit(start)
+            started = refit_or_none(fit_with, start)
             if started is None:
                 break
             used = start
@@ -753,7 +765,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             if candidate.tobytes() in seen:
                 break
             seen.add(candidate.tobytes())
-            moved = try_fit(candidate)
+            moved = refit_or_none(fit_with, candidate)
             if moved is None:
                 needed[worst if not candidate[worst] else best_out] = True
                 continue

@@ -67,6 +67,10 @@ ESTIMATORS = ("gls", "per-leg")
 #: What a fit that does not converge tells the user to do.
 _ADVICE = ("calibrate with the drawing's prior (the default --prior-std), or add poses that "
            "move every leg in more directions (gough-pin plan)")
+#: The same with the prior in use: the data, not a missing prior, keep the fit from settling.
+_ADVICE_WITH_PRIOR = ("look for a gross error in the readings or poses (a wrong column, a "
+                      "unit), or add poses that move every leg in more directions "
+                      "(gough-pin plan)")
 @dataclass(frozen=True)
 class IdentificationResult:
     """Identified geometry and how well it fits.
@@ -332,6 +336,7 @@ def identify_batch(
                          (trials, N_LEGS, 7)).copy()
     precision = (np.zeros((N_LEGS, 7)) if prior_std_m is None
                  else 1.0 / prior_std_m.reshape(N_LEGS, 7) ** 2)
+    advice = _ADVICE if prior_std_m is None else _ADVICE_WITH_PRIOR
     if estimator == "per-leg":
         flat = row_variances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6))
         weights = 1.0 / flat.reshape(N_LEGS, trials, n_poses).transpose(1, 0, 2)  # (T, 6, N)
@@ -349,7 +354,7 @@ def identify_batch(
                 precision * deviation
             return cost, normal, gradient
 
-        fit = damped_gauss_newton(evaluate, p0, max_iterations, advice=_ADVICE)
+        fit = damped_gauss_newton(evaluate, p0, max_iterations, advice=advice)
         return fit.x.reshape(trials, -1), fit.iterations
 
     covariances = pose_covariances(nominal, poses.reshape(-1, 6), noise, readings.reshape(-1, 6),
@@ -371,5 +376,5 @@ def identify_batch(
             flat_precision * deviation
         return cost[:, None], normal[:, None], gradient[:, None]
 
-    fit = damped_gauss_newton(evaluate_joint, flat_p0, max_iterations, advice=_ADVICE)
+    fit = damped_gauss_newton(evaluate_joint, flat_p0, max_iterations, advice=advice)
     return fit.x.reshape(trials, -1), fit.iterations
