@@ -484,7 +484,8 @@ def test_no_browser_no_pdf_and_no_half_written_outputs(inverse_calibration, tmp_
 def test_a_misfit_that_cannot_be_placed_is_said_so_in_one_line_and_in_the_certificate(
         tmp_path, capsys):
     """The default 8-pose plan without a prior, 20 mm on leg 1 of pose 3 (line 5): pose 2
-    (line 4) is not redundant for leg 1, so no pose can be named as the cause."""
+    (line 4) cannot be tested (without it leg 1 loses rank), so no pose can be named as the
+    cause."""
     from gough_pin.design.planner import plan
     from gough_pin.measurement.measurements import write_measurements_csv
     from gough_pin.measurement.simulation import simulate_experiments
@@ -498,7 +499,7 @@ def test_a_misfit_that_cannot_be_placed_is_said_so_in_one_line_and_in_the_certif
             str(tmp_path / "cal.urdf")]
     assert main(argv) != 0
     error = capsys.readouterr().err.strip()
-    assert "cannot be placed: pose line 4 is not redundant" in error and "\n" not in error
+    assert "cannot be placed: pose line 4 cannot be tested" in error and "\n" not in error
     assert main([*argv, "--accept-poor-fit"]) == 0
     page = certificate_html(load_report(tmp_path / "cal.report.json"), map_points=5)
-    assert "Not resolved:</b> the misfit cannot be placed: pose line 4 is not redundant" in page
+    assert "Not resolved:</b> the misfit cannot be placed: pose line 4 cannot be tested" in page

@@ -270,6 +270,9 @@ def test_the_default_8_pose_plan_never_names_an_innocent_pose(platform, scan_pla
     assert checks.untestable == [2] and not checks.removed
     assert "cannot be placed" in validation.diagnosis and "line 4" in validation.diagnosis
     assert "of the misfit" not in validation.diagnosis  # no rows named by their share
+    # untestable (without it the fit loses rank), which is not GroupTests' "not redundant"
+    assert ("pose line 4 cannot be tested: without it the fit loses rank or fails"
+            in validation.diagnosis) and "not redundant" not in validation.diagnosis
     # independently: without pose 2, leg 1's seven parameters are all but undetermined (its
     # 7 x 7 leg Jacobian of the other poses has a condition number above 1e3); its error
     # would be absorbed by the fit

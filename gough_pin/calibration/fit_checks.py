@@ -91,8 +91,10 @@ alone explains it in the linear model, :math:`\chi^2 - T_h` passing the test of 
 freedom left, :math:`T_h` taken over every direction the data see at all (eigenvalue of
 :math:`Q_{hh}` above :data:`ABSORBED`): a group with a direction the fit nearly absorbs can
 explain a misfit by a huge error.  It is *verified* when the refit without it passes.  A
-consistent group that is not verified cannot be tested: without it the fit loses rank or does
-not converge (not redundant), or its refit still fails.
+consistent group that is not verified is *untestable* when without it the fit loses rank or
+fails (does not converge, or raises one of :data:`REFIT_FAILURES`; not the same as a group
+below :data:`REDUNDANCY_FLOOR`, which is tested but weakly), or *unverified* when its refit
+succeeds and still does not pass.
 
 **Refusal**: after the snooping the fit must pass the global test and every group test;
 otherwise the misfit of the whole data is placed: when one group is verified and no other is
@@ -147,6 +149,11 @@ ABSORBED = RANK_TOLERANCE
 #: (the smallest eigenvalue of Q_gg, its redundancy) is not redundant: the fit absorbs the
 #: rest, so the outlier tests miss errors many times the noise, and those move the parameters.
 REDUNDANCY_FLOOR = 0.01
+#: Eigenvalue of Q_gg above which a direction of a group's error counts as checked by the rest
+#: of the data in the outlier test (its degrees of freedom, its minimal detectable bias): a
+#: share of the error below it left in the group's residual is too faint to test at the
+#: group's level.  The placement tests over every direction above :data:`ABSORBED` instead.
+SEEN_FLOOR = 1e-6
 #: How every reason of a misfit that no group is shown to explain begins (placed False).
 UNPLACED = "the misfit cannot be placed"
 
@@ -415,9 +422,8 @@ class FitChecks:
         robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
         refits: how many fits the validation ran.
         held_out: groups kept out of the fit (hold-out).
-        untestable: groups that could explain the misfit but cannot be tested (not
-            redundant: without them the fit loses rank or does not converge, their error
-            would be absorbed by the fit), when refused.
+        untestable: groups that could explain the misfit but cannot be tested (without
+            them the fit loses rank or fails: :attr:`Placement.untestable`), when refused.
         unverified: groups that explain the misfit to first order but whose removal and
             refit does not pass, when refused.
         placed: ``False`` when the fit is refused and no group is shown to cause the
@@ -523,7 +529,7 @@ def noncentrality(alpha: float, dof: int, power: float = POWER) -> float:
 
 
 def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None,
-                seen_floor: float = 1e-6) -> GroupTests:
+                seen_floor: float = SEEN_FLOOR) -> GroupTests:
     """Outlier statistics of every group (module docstring); ``alpha`` per group defaults to
     :data:`SIGNIFICANCE` over the number of groups; a direction of a group's error counts as
     checked by the rest of the data when its eigenvalue of :math:`Q_{gg}` (the share of the
@@ -660,15 +666,16 @@ class Placement:
         consistent: groups whose bias alone explains it in the linear model
             (:func:`consistent_groups`).
         verified: groups whose removal and refit leave a fit that passes (0-based).
-        not_redundant: consistent groups without which the fit loses rank or does not
-            converge: an error in them is absorbed by the fit, the data cannot test them.
+        untestable: consistent groups without which the fit loses rank or fails (does not
+            converge, or raises one of :data:`REFIT_FAILURES`): the rest of the data cannot
+            test them.
         unverified: the other consistent groups whose removal and refit does not pass.
         fits: ``group -> (linearization, fit object)`` of each verified refit.
     """
 
     consistent: list[int]
     verified: list[int]
-    not_redundant: list[int]
+    untestable: list[int]
     unverified: list[int]
     fits: dict[int, tuple[LinearizedFit, Any]] = field(default_factory=dict, repr=False)
 
@@ -680,7 +687,7 @@ def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
     (``fit_with(weights)``) and keep those whose refit passes."""
     rank = goodness_of_fit(lin, used).rank
     consistent = consistent_groups(lin, used)
-    verified, not_redundant, unverified, fits = [], [], [], {}
+    verified, untestable, unverified, fits = [], [], [], {}
     for h in sorted(set(consistent) | {int(g) for g in also if used[g]}):
         trial = used.copy()
         trial[h] = False
@@ -691,10 +698,10 @@ def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
         elif h not in consistent:
             continue
         elif refit is None or goodness_of_fit(refit[0], trial).rank < rank:
-            not_redundant.append(h)
+            untestable.append(h)
         else:
             unverified.append(h)
-    return Placement(consistent, verified, not_redundant, unverified, fits)
+    return Placement(consistent, verified, untestable, unverified, fits)
 
 
 def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
@@ -784,7 +791,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         # the snooping did not end on a passing fit: place the misfit of the whole data on
         # one group, or say why it cannot be placed (never name a group not shown to explain)
         placement = place_misfit(fit_with, full[0], everything, also=removed + flagged)
-        untestable, unverified = placement.not_redundant, placement.unverified
+        untestable, unverified = placement.untestable, placement.unverified
         if untestable or unverified:
             reason, placed = describe_unplaced(untestable, unverified), False
         elif len(placement.verified) == 1:  # one group, and no other could explain it
@@ -820,7 +827,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             others = [h for h in placement.consistent if h != g]
             if not others:
                 continue
-            untestable = [h for h in placement.not_redundant if h != g]
+            untestable = [h for h in placement.untestable if h != g]
             unverified = [h for h in placement.unverified if h != g]
             if untestable or unverified:
                 reason, placed = describe_unplaced(untestable, unverified), False
@@ -862,16 +869,19 @@ def describe_flagged(flagged: list[int], label: Callable[[int], str] = lambda g:
             " outlier test, and outlier rejection is off: nothing was removed or placed")
 
 
-def describe_unplaced(not_redundant: list[int], unverified: list[int],
+def describe_unplaced(untestable: list[int], unverified: list[int],
                       label: Callable[[int], str] = lambda g: str(g), what: str = "group"
                       ) -> str:
     """Why a misfit cannot be placed, in one line (module docstring, "Placing the misfit"):
-    the groups that could explain it but are not redundant, and those that explain it to
-    first order but whose refit without them does not pass."""
+    the groups that could explain it but cannot be tested (without them the fit loses rank
+    or fails), and those that explain it to first order but whose refit without them does
+    not pass."""
     why = []
-    if not_redundant:
-        why.append(f"{name_groups(not_redundant, label, what)} not redundant (an error there "
-                   "would be absorbed by the fit)")
+    if untestable:
+        many = len(untestable) > 1
+        why.append(f"{what}{'s' if many else ''} {', '.join(label(g) for g in untestable)} "
+                   f"cannot be tested: without {'any one of them' if many else 'it'} the fit "
+                   "loses rank or fails")
     if unverified:
         why.append(f"{name_groups(unverified, label, what)} consistent with it to first order, yet "
                    f"refitting without {'any one of them' if len(unverified) > 1 else 'it'} "
