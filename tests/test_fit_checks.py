@@ -456,8 +456,8 @@ def test_without_outlier_rejection_a_failing_pose_is_refused_naming_it(platform,
 def test_a_misfit_no_single_pose_explains_is_diagnosed_as_unplaced(platform, scan_plans):
     """The default 8-pose plan with the prior, 20 mm on leg 3 of pose 0 and leg 4 of pose 1:
     no single pose explains the misfit; the reason says it cannot be placed and so does the
-    diagnosis (not the noise figures or units), and a prior part hundreds of times its
-    expectation is not called "as stated"."""
+    diagnosis (the noise figures or units only as the other cause the reason names), and a
+    prior part hundreds of times its expectation is not called "as stated"."""
     from gough_pin.calibration.validation import part_diagnosis
 
     measured, readings, _ = scan_plans[8]
@@ -468,8 +468,10 @@ def test_a_misfit_no_single_pose_explains_is_diagnosed_as_unplaced(platform, sca
     checks = validation.checks
     assert checks.refused and not checks.placed and not checks.candidates
     assert checks.reason.startswith("the misfit cannot be placed")
-    assert "cannot be placed" in validation.diagnosis
-    assert "units" not in validation.diagnosis and "noisier" not in validation.diagnosis
+    # the diagnosis opens with the reason's outcome; the noise model is only its other cause
+    assert validation.diagnosis.startswith("what looks wrong: the misfit cannot be placed: no "
+                                           "single pose explains it")
+    assert "if the noise model is wrong: the data are noisier" in validation.diagnosis
     prior = checks.fit.prior
     assert prior.chi2 > 100 * prior.expected  # independently: far from its expectation
     assert "as stated" not in validation.diagnosis

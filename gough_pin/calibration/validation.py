@@ -243,7 +243,7 @@ def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatA
 
 def _noise_diagnosis(fit: GoodnessOfFit) -> str:
     """The data are noisier than stated everywhere: the data part's scale and figures, and
-    whether the prior is off too."""
+    whether the prior is off too (without the opening "what looks wrong: ")."""
     scale = np.sqrt(fit.chi2 / max(fit.dof, 1e-300))
     figures, prior = "", ""
     if fit.data is not None:  # the data part alone, not the lumped chi2
@@ -254,7 +254,7 @@ def _noise_diagnosis(fit: GoodnessOfFit) -> str:
             prior = "; " + (part_diagnosis(fit, "high", only="prior")
                             if "prior" in [p.name for p in fit.off_parts("high")] else
                             _not_blamed(fit.prior))
-    return (f"what looks wrong: the data are noisier than the stated noise: the residuals are "
+    return (f"the data are noisier than the stated noise: the residuals are "
             f"{scale:.3g}x the noise model everywhere{figures}: wrong units (angles in degrees "
             "under q1..q3? readings in mm?), another platform's measurements, or noise figures "
             "(--position-noise, --angle-noise-deg, --reading-noise) below the instrument's"
@@ -292,10 +292,10 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
     z2 = np.where(used[:, None], normalized**2, 0.0).sum(axis=1)
     share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
     unplaced = checks.outliers_tested and checks.reason.startswith(UNPLACED)
-    if unplaced and share <= CONCENTRATED_SHARE:  # the reason's outcome, with the figures
+    if unplaced and share <= CONCENTRATED_SHARE:  # the reason's outcome, then its two causes
         text = (f"what looks wrong: {describe_unplaced([], [], label, what)}: removing no "
-                f"single {what} makes the fit pass (chi2 {part_figures(checks.fit)}); "
-                f"remeasure, or check the noise figures")
+                f"single {what} makes the fit pass; remeasure, or, if the noise model is "
+                f"wrong: {_noise_diagnosis(checks.fit)}")
     elif off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
     elif share > CONCENTRATED_SHARE and not checks.outliers_tested:
@@ -307,7 +307,7 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 f"{what} wrong, or an error the others absorb); remeasure, or check the noise "
                 "figures")
     else:
-        text = _noise_diagnosis(checks.fit)
+        text = "what looks wrong: " + _noise_diagnosis(checks.fit)
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
