@@ -270,6 +270,9 @@ def test_the_default_8_pose_plan_never_names_an_innocent_pose(platform, scan_pla
     assert checks.untestable == [2] and not checks.removed
     assert "cannot be placed" in validation.diagnosis and "line 4" in validation.diagnosis
     assert "of the misfit" not in validation.diagnosis  # no rows named by their share
+    # untestable (without it the fit loses rank), which is not GroupTests' "not redundant"
+    assert ("pose line 4 cannot be tested: without it the fit loses rank or fails"
+            in validation.diagnosis) and "not redundant" not in validation.diagnosis
     # independently: without pose 2, leg 1's seven parameters are all but undetermined (its
     # 7 x 7 leg Jacobian of the other poses has a condition number above 1e3); its error
     # would be absorbed by the fit
@@ -429,3 +432,98 @@ def test_pose_device_in_an_unknown_frame_drops_the_bad_pose(platform):
     _, checks, _ = validated_forward_identify(g, PoseDevice(), readings, wrong, GAUSSIAN,
                                               **options)
     assert checks.removed == [13] and not checks.refused
+
+
+def test_without_outlier_rejection_a_failing_pose_is_refused_naming_it(platform, scan_plans):
+    """reject_outliers=False, 18 poses, leg 1 of pose 3 at 1.5x its minimal detectable bias:
+    the global test passes, pose 3 fails its own test; the fit is refused naming pose 3
+    (line 5) and saying rejection is off, not blaming the noise figures."""
+    measured, readings, _ = scan_plans[18]
+    _, clean = validated_identify(platform, measured, readings)
+    wrong = readings.copy()
+    wrong[3, 0] += 1.5 * clean.checks.groups.mdb_rows[3, 0]
+    _, validation = validated_identify(platform, measured, wrong, reject_outliers=False,
+                                       first_line=2)
+    checks = validation.checks
+    assert not checks.fit.poor  # independently: the global test alone passes
+    assert list(np.flatnonzero(checks.groups.flagged & checks.groups.used)) == [3]
+    assert checks.refused and not checks.removed
+    assert "group 3 " in checks.reason and "outlier rejection is off" in checks.reason
+    assert "line 5" in validation.diagnosis and "outlier rejection is off" in validation.diagnosis
+    assert "noisier" not in validation.diagnosis and "units" not in validation.diagnosis
+
+
+def test_a_misfit_no_single_pose_explains_is_diagnosed_as_unplaced(platform, scan_plans):
+    """The default 8-pose plan with the prior, 20 mm on leg 3 of pose 0 and leg 4 of pose 1:
+    no single pose explains the misfit; the reason says it cannot be placed and so does the
+    diagnosis (the noise figures or units only as the other cause the reason names), and a
+    prior part hundreds of times its expectation is not called "as stated"."""
+    from gough_pin.calibration.validation import part_diagnosis
+
+    measured, readings, _ = scan_plans[8]
+    wrong = readings.copy()
+    wrong[0, 2] += 0.02
+    wrong[1, 3] += 0.02
+    _, validation = validated_identify(platform, measured, wrong, first_line=2)
+    checks = validation.checks
+    assert checks.refused and not checks.placed and not checks.candidates
+    assert checks.reason.startswith("the misfit cannot be placed")
+    # the diagnosis opens with the reason's outcome; the noise model is only its other cause
+    assert validation.diagnosis.startswith("what looks wrong: the misfit cannot be placed: no "
+                                           "single pose explains it")
+    assert "if the noise model is wrong: the data are noisier" in validation.diagnosis
+    prior = checks.fit.prior
+    assert prior.chi2 > 100 * prior.expected  # independently: far from its expectation
+    assert "as stated" not in validation.diagnosis
+    assert "the prior is as stated" not in part_diagnosis(checks.fit, "high")
+
+
+def test_a_first_fit_that_does_not_converge_with_the_prior_does_not_advise_the_prior():
+    """paired_3_6, its 8-pose plan, 20 mm on leg 4 of pose 1 and the default prior: the fit
+    does not converge; the advice must not be to calibrate with the prior already in use."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from hexapods import ANY_HEXAPODS, HEXAPODS
+
+    from gough_pin.errors import IdentificationError
+    from gough_pin.kinematics.platform import Platform
+
+    platform = Platform.from_geometry({**HEXAPODS, **ANY_HEXAPODS}["paired_3_6"]())
+    sim = simulate_experiments(platform.geometry, plan(platform, 8).poses, 1, seed=9)
+    wrong = sim.readings[0].copy()
+    wrong[1, 3] += 0.02
+    with pytest.raises(IdentificationError) as raised:
+        validated_identify(platform, sim.measured_poses[0], wrong)
+    assert "drawing's prior" not in str(raised.value)
+    assert "gross error" in str(raised.value)
+
+
+@pytest.mark.parametrize("failure", ["GeometryError", "MeasurementError"])
+def test_a_refit_raising_without_a_pose_marks_it_untestable(platform, scan_plans, failure):
+    """The real pose fit of the 18-pose plan with the prior, 2 mm on leg 1 of pose 3 (which
+    the validation otherwise removes), wrapped so that every refit without pose 3 raises
+    ``failure`` (an impossible geometry, a refused measurement): the validation does not
+    crash; pose 3 cannot be removed or tested, and the misfit cannot be placed."""
+    from gough_pin import errors
+    from gough_pin.calibration.fit_checks import validate_fit
+    from gough_pin.measurement.simulation import PAPER_NOISE
+
+    measured, readings, _ = scan_plans[18]
+    wrong = readings.copy()
+    wrong[3, 0] += 2e-3
+    prior = default_prior_std(platform.geometry)
+
+    def refit(weights):
+        if weights[3] == 0:
+            raise getattr(errors, failure)("the refit without pose 3 failed")
+        keep = np.repeat((weights > 0)[None, :], 6, axis=0)
+        result = identify(platform.geometry, measured, wrong, PAPER_NOISE, prior, keep=keep)
+        return inverse_linearization(platform.geometry, measured, wrong, PAPER_NOISE, prior,
+                                     result.parameters), result
+
+    checks, _ = validate_fit(refit, 18)
+    assert checks.refused and not checks.placed and 3 not in checks.removed
+    assert checks.untestable == [3]
+    assert checks.reason.startswith("the misfit cannot be placed")

@@ -91,8 +91,10 @@ alone explains it in the linear model, :math:`\chi^2 - T_h` passing the test of 
 freedom left, :math:`T_h` taken over every direction the data see at all (eigenvalue of
 :math:`Q_{hh}` above :data:`ABSORBED`): a group with a direction the fit nearly absorbs can
 explain a misfit by a huge error.  It is *verified* when the refit without it passes.  A
-consistent group that is not verified cannot be tested: without it the fit loses rank or does
-not converge (not redundant), or its refit still fails.
+consistent group that is not verified is *untestable* when without it the fit loses rank or
+fails (does not converge, or raises one of :data:`REFIT_FAILURES`; not the same as a group
+below :data:`REDUNDANCY_FLOOR`, which is tested but weakly), or *unverified* when its refit
+succeeds and still does not pass.
 
 **Refusal**: after the snooping the fit must pass the global test and every group test;
 otherwise the misfit of the whole data is placed: when one group is verified and no other is
@@ -102,7 +104,8 @@ consistent group is not verified, or none is consistent, the fit is refused sayi
 misfit *cannot be placed* (naming the groups that cannot be tested).  A group is never named
 as the cause unless removing it is shown to leave a fit that passes.  An accepted fit with
 removed groups is refused the same way when another group is consistent with the misfit the
-removed one explains.
+removed one explains.  Without outlier rejection nothing is removed or placed: a fit that
+passes the global test but has a group failing its outlier test is refused naming that group.
 """
 
 from __future__ import annotations
@@ -118,7 +121,12 @@ from scipy.optimize import brentq
 from scipy.stats import chi2 as chi_square
 from scipy.stats import ncx2
 
-from gough_pin.errors import IdentifiabilityError, IdentificationError
+from gough_pin.errors import (
+    GeometryError,
+    IdentifiabilityError,
+    IdentificationError,
+    MeasurementError,
+)
 from gough_pin.pose import FloatArray
 
 #: The one significance level: a fit whose chi-square p-value is below it is poor; the group
@@ -141,6 +149,13 @@ ABSORBED = RANK_TOLERANCE
 #: (the smallest eigenvalue of Q_gg, its redundancy) is not redundant: the fit absorbs the
 #: rest, so the outlier tests miss errors many times the noise, and those move the parameters.
 REDUNDANCY_FLOOR = 0.01
+#: Eigenvalue of Q_gg above which a direction of a group's error counts as checked by the rest
+#: of the data in the outlier test (its degrees of freedom, its minimal detectable bias): a
+#: share of the error below it left in the group's residual is too faint to test at the
+#: group's level.  The placement tests over every direction above :data:`ABSORBED` instead.
+SEEN_FLOOR = 1e-6
+#: How every reason of a misfit that no group is shown to explain begins (placed False).
+UNPLACED = "the misfit cannot be placed"
 
 
 @dataclass(frozen=True)
@@ -407,9 +422,8 @@ class FitChecks:
         robust_weights: ``(G,)`` the robust fit's group weights (1: trusted, 0: rejected).
         refits: how many fits the validation ran.
         held_out: groups kept out of the fit (hold-out).
-        untestable: groups that could explain the misfit but cannot be tested (not
-            redundant: without them the fit loses rank or does not converge, their error
-            would be absorbed by the fit), when refused.
+        untestable: groups that could explain the misfit but cannot be tested (without
+            them the fit loses rank or fails: :attr:`Placement.untestable`), when refused.
         unverified: groups that explain the misfit to first order but whose removal and
             refit does not pass, when refused.
         placed: ``False`` when the fit is refused and no group is shown to cause the
@@ -515,7 +529,7 @@ def noncentrality(alpha: float, dof: int, power: float = POWER) -> float:
 
 
 def group_tests(lin: LinearizedFit, used: np.ndarray, alpha: float | None = None,
-                seen_floor: float = 1e-6) -> GroupTests:
+                seen_floor: float = SEEN_FLOOR) -> GroupTests:
     """Outlier statistics of every group (module docstring); ``alpha`` per group defaults to
     :data:`SIGNIFICANCE` over the number of groups; a direction of a group's error counts as
     checked by the rest of the data when its eigenvalue of :math:`Q_{gg}` (the share of the
@@ -628,6 +642,22 @@ def consistent_groups(lin: LinearizedFit, used: np.ndarray) -> list[int]:
     return out
 
 
+#: What a refit without some groups may raise and the validation survives: it does not
+#: converge, loses rank, or moves to an impossible geometry or a refused measurement; the
+#: groups left out are then needed (not removed) or cannot be tested (:func:`place_misfit`).
+REFIT_FAILURES = (IdentificationError, IdentifiabilityError, GeometryError, MeasurementError)
+
+
+def refit_or_none(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
+                  used: np.ndarray) -> tuple[LinearizedFit, Any] | None:
+    """``fit_with`` on the groups ``used``, or ``None`` when it raises one of
+    :data:`REFIT_FAILURES`."""
+    try:
+        return fit_with(np.asarray(used, dtype=float))
+    except REFIT_FAILURES:
+        return None
+
+
 @dataclass(frozen=True)
 class Placement:
     """Which single group explains a misfit (module docstring, "Placing the misfit").
@@ -636,15 +666,16 @@ class Placement:
         consistent: groups whose bias alone explains it in the linear model
             (:func:`consistent_groups`).
         verified: groups whose removal and refit leave a fit that passes (0-based).
-        not_redundant: consistent groups without which the fit loses rank or does not
-            converge: an error in them is absorbed by the fit, the data cannot test them.
+        untestable: consistent groups without which the fit loses rank or fails (does not
+            converge, or raises one of :data:`REFIT_FAILURES`): the rest of the data cannot
+            test them.
         unverified: the other consistent groups whose removal and refit does not pass.
         fits: ``group -> (linearization, fit object)`` of each verified refit.
     """
 
     consistent: list[int]
     verified: list[int]
-    not_redundant: list[int]
+    untestable: list[int]
     unverified: list[int]
     fits: dict[int, tuple[LinearizedFit, Any]] = field(default_factory=dict, repr=False)
 
@@ -656,24 +687,21 @@ def place_misfit(fit_with: Callable[[FloatArray], tuple[LinearizedFit, Any]],
     (``fit_with(weights)``) and keep those whose refit passes."""
     rank = goodness_of_fit(lin, used).rank
     consistent = consistent_groups(lin, used)
-    verified, not_redundant, unverified, fits = [], [], [], {}
+    verified, untestable, unverified, fits = [], [], [], {}
     for h in sorted(set(consistent) | {int(g) for g in also if used[g]}):
         trial = used.copy()
         trial[h] = False
-        try:
-            refit = fit_with(trial.astype(float))
-        except (IdentificationError, IdentifiabilityError):
-            refit = None  # without h the fit does not converge: h is needed
+        refit = refit_or_none(fit_with, trial)  # None: without h the fit fails, h is needed
         if refit is not None and _passes(refit[0], trial):
             verified.append(h)
             fits[h] = refit
         elif h not in consistent:
             continue
         elif refit is None or goodness_of_fit(refit[0], trial).rank < rank:
-            not_redundant.append(h)
+            untestable.append(h)
         else:
             unverified.append(h)
-    return Placement(consistent, verified, not_redundant, unverified, fits)
+    return Placement(consistent, verified, untestable, unverified, fits)
 
 
 def moved_from_prior(lin: LinearizedFit) -> list[tuple[str, float]]:
@@ -691,10 +719,10 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
 
     ``refit(weights (G,))`` fits with group weights (0: left out) and returns the
     linearization at its solution and the caller's fit object; ``held_out`` groups are never
-    used (hold-out).  A refit without some group that raises
-    :class:`~gough_pin.errors.IdentificationError` (does not converge) or
-    :class:`~gough_pin.errors.IdentifiabilityError` marks that group as needed: it is not
-    removed.  Returns the checks and the final fit object."""
+    used (hold-out).  A refit without some group that raises one of :data:`REFIT_FAILURES`
+    (does not converge, loses rank, an impossible geometry or a refused measurement) marks
+    that group as needed: it is not removed, and cannot be tested when placing the misfit;
+    the first fit on every group raises as it is.  Returns the checks and the final fit object."""
     held = np.zeros(n_groups, dtype=bool) if held_out is None else np.asarray(held_out, bool)
     available = int((~held).sum())
     budget = max(1, int(MAX_REMOVED_FRACTION * available))
@@ -706,12 +734,6 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         nonlocal refits
         refits += 1
         return refit(weights)
-
-    def try_fit(mask: np.ndarray) -> tuple[LinearizedFit, Any] | None:
-        try:
-            return fit_with(mask.astype(float))
-        except (IdentificationError, IdentifiabilityError):
-            return None
 
     lin, result = fit_with(used.astype(float))
     full = (lin, result)
@@ -726,7 +748,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                 break
             if np.array_equal(start, used):
                 break
-            started = try_fit(start)
+            started = refit_or_none(fit_with, start)
             if started is None:
                 break
             used = start
@@ -750,7 +772,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             if candidate.tobytes() in seen:
                 break
             seen.add(candidate.tobytes())
-            moved = try_fit(candidate)
+            moved = refit_or_none(fit_with, candidate)
             if moved is None:
                 needed[worst if not candidate[worst] else best_out] = True
                 continue
@@ -769,7 +791,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
         # the snooping did not end on a passing fit: place the misfit of the whole data on
         # one group, or say why it cannot be placed (never name a group not shown to explain)
         placement = place_misfit(fit_with, full[0], everything, also=removed + flagged)
-        untestable, unverified = placement.not_redundant, placement.unverified
+        untestable, unverified = placement.untestable, placement.unverified
         if untestable or unverified:
             reason, placed = describe_unplaced(untestable, unverified), False
         elif len(placement.verified) == 1:  # one group, and no other could explain it
@@ -785,9 +807,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
                       "the misfit")
         else:
             placed = False
-            reason = ("the misfit cannot be placed: no single group explains it (more than "
-                      "one group wrong, or the noise model is)" if flagged or removed
-                      else "poor fit")
+            reason = describe_unplaced([], []) if flagged or removed else "poor fit"
         if not placed and removed:  # report the plain fit: no group is shown to be wrong
             used = everything.copy()
             lin, result = full
@@ -796,6 +816,8 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
     elif fit.poor:
         reason = "poor fit"
         placed = False
+    elif flagged:  # without outlier rejection nothing was removed or placed: say which fail
+        reason, placed = describe_flagged(flagged), False
     elif reject_outliers:
         for g in removed:
             # with g back, could another group explain the misfit as well as g does?
@@ -805,7 +827,7 @@ def validate_fit(refit: Callable[[FloatArray], tuple[LinearizedFit, Any]], n_gro
             others = [h for h in placement.consistent if h != g]
             if not others:
                 continue
-            untestable = [h for h in placement.not_redundant if h != g]
+            untestable = [h for h in placement.untestable if h != g]
             unverified = [h for h in placement.unverified if h != g]
             if untestable or unverified:
                 reason, placed = describe_unplaced(untestable, unverified), False
@@ -838,20 +860,33 @@ def name_groups(groups: list[int], label: Callable[[int], str], what: str) -> st
             f"{'are' if many else 'is'}")
 
 
-def describe_unplaced(not_redundant: list[int], unverified: list[int],
+def describe_flagged(flagged: list[int], label: Callable[[int], str] = lambda g: str(g),
+                     what: str = "group") -> str:
+    """Why a fit validated without outlier rejection is refused although its global test
+    passes: the groups that fail their outlier test, left in the fit (nothing was removed or
+    placed)."""
+    return (f"{name_groups(flagged, label, what)} failing {'their' if len(flagged) > 1 else 'its'}"
+            " outlier test, and outlier rejection is off: nothing was removed or placed")
+
+
+def describe_unplaced(untestable: list[int], unverified: list[int],
                       label: Callable[[int], str] = lambda g: str(g), what: str = "group"
                       ) -> str:
     """Why a misfit cannot be placed, in one line (module docstring, "Placing the misfit"):
-    the groups that could explain it but are not redundant, and those that explain it to
-    first order but whose refit without them does not pass."""
+    the groups that could explain it but cannot be tested (without them the fit loses rank
+    or fails), and those that explain it to first order but whose refit without them does
+    not pass."""
     why = []
-    if not_redundant:
-        why.append(f"{name_groups(not_redundant, label, what)} not redundant (an error there "
-                   "would be absorbed by the fit)")
+    if untestable:
+        many = len(untestable) > 1
+        why.append(f"{what}{'s' if many else ''} {', '.join(label(g) for g in untestable)} "
+                   f"cannot be tested: without {'any one of them' if many else 'it'} the fit "
+                   "loses rank or fails")
     if unverified:
         why.append(f"{name_groups(unverified, label, what)} consistent with it to first order, yet "
                    f"refitting without {'any one of them' if len(unverified) > 1 else 'it'} "
                    "does not pass")
     if not why:
-        return f"the misfit cannot be placed: no single {what} explains it"
-    return "the misfit cannot be placed: " + "; ".join(why)
+        return (f"{UNPLACED}: no single {what} explains it (more than one {what} wrong, or the "
+                "noise model is)")
+    return f"{UNPLACED}: " + "; ".join(why)

@@ -39,9 +39,12 @@ from gough_pin.calibration.fit_checks import (
     PRIOR_SIGMAS,
     REDUNDANCY_FLOOR,
     SIGNIFICANCE,
+    UNPLACED,
+    ChiSquarePart,
     FitChecks,
     GoodnessOfFit,
     LinearizedFit,
+    describe_flagged,
     describe_groups,
     describe_unplaced,
     name_groups,
@@ -240,7 +243,7 @@ def inverse_linearization(nominal: Geometry, poses: FloatArray, readings: FloatA
 
 def _noise_diagnosis(fit: GoodnessOfFit) -> str:
     """The data are noisier than stated everywhere: the data part's scale and figures, and
-    whether the prior is off too."""
+    whether the prior is off too (without the opening "what looks wrong: ")."""
     scale = np.sqrt(fit.chi2 / max(fit.dof, 1e-300))
     figures, prior = "", ""
     if fit.data is not None:  # the data part alone, not the lumped chi2
@@ -250,8 +253,8 @@ def _noise_diagnosis(fit: GoodnessOfFit) -> str:
         if fit.prior is not None:
             prior = "; " + (part_diagnosis(fit, "high", only="prior")
                             if "prior" in [p.name for p in fit.off_parts("high")] else
-                            f"the prior is as stated ({fit.prior})")
-    return (f"what looks wrong: the data are noisier than the stated noise: the residuals are "
+                            _not_blamed(fit.prior))
+    return (f"the data are noisier than the stated noise: the residuals are "
             f"{scale:.3g}x the noise model everywhere{figures}: wrong units (angles in degrees "
             "under q1..q3? readings in mm?), another platform's measurements, or noise figures "
             "(--position-noise, --angle-noise-deg, --reading-noise) below the instrument's"
@@ -279,12 +282,21 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 f"{describe_unplaced(checks.untestable, checks.unverified, label, what)}; add "
                 f"{what}s (gough-pin plan) or a prior (--prior-std) so that each one is "
                 "checked by the others")
+    flagged = [int(g) for g in np.flatnonzero(checks.groups.flagged & checks.groups.used)]
+    if not checks.outliers_tested and flagged and not checks.fit.poor:
+        return (f"what looks wrong: {describe_flagged(flagged, label, what)}; remeasure "
+                f"{'them' if len(flagged) > 1 else 'it'}, or validate with outlier rejection")
     used = np.ones(normalized.shape[0], dtype=bool)
     used[checks.removed + checks.held_out] = False
     off = [part.name for part in checks.fit.off_parts("high")]
     z2 = np.where(used[:, None], normalized**2, 0.0).sum(axis=1)
     share = np.sort(z2)[::-1][:2].sum() / max(z2.sum(), 1e-300)
-    if off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
+    unplaced = checks.outliers_tested and checks.reason.startswith(UNPLACED)
+    if unplaced and share <= CONCENTRATED_SHARE:  # the reason's outcome, then its two causes
+        text = (f"what looks wrong: {describe_unplaced([], [], label, what)}: removing no "
+                f"single {what} makes the fit pass; remeasure, or, if the noise model is "
+                f"wrong: {_noise_diagnosis(checks.fit)}")
+    elif off == ["prior"]:  # the data fit their noise: the drawing is off more than its prior
         text = "what looks wrong: " + part_diagnosis(checks.fit, "high")
     elif share > CONCENTRATED_SHARE and not checks.outliers_tested:
         text = (f"what looks wrong: {share:.0%} of the misfit is in two {what}s: outliers "
@@ -295,7 +307,7 @@ def diagnosis(checks: FitChecks, normalized: FloatArray, first_line: int | Seque
                 f"{what} wrong, or an error the others absorb); remeasure, or check the noise "
                 "figures")
     else:
-        text = _noise_diagnosis(checks.fit)
+        text = "what looks wrong: " + _noise_diagnosis(checks.fit)
     if checks.removed:
         text += f" (already removed as outliers: {', '.join(label(g) for g in checks.removed)})"
     return text
@@ -469,13 +481,21 @@ def part_diagnosis(fit: GoodnessOfFit, direction: str, only: str | None = None) 
                 f"tolerance (about {scale:.3g}x the current one) weighs the drawing right")
     others = [part for part in (fit.data, fit.prior) if part is not None and only is None
               and part.name not in {off.name for off in fit.off_parts(direction)}]
-    for part in others:
-        what = "the data noise" if part.name == "data" else "the prior"
-        other = "prior" if part.name == "data" else "data"
-        explained = (f", what is above {part.expected:.4g} comes from the {other}'s misfit"
-                     if part.chi2 - part.expected > 3.0 * part.std else "")
-        sentences.append(f"{what} is as stated ({part}{explained})")
+    sentences += [_not_blamed(part) for part in others]
     return "; ".join(sentences)
+
+
+def _not_blamed(part: ChiSquarePart) -> str:
+    """The sentence of a part that is not off (its tail at the other part's estimated scale
+    is not small): "as stated" only when it is within 3 std of its own expectation; above
+    that, its excess is what the other part's misfit explains, and it cannot be judged apart
+    from it."""
+    what = "the data noise" if part.name == "data" else "the prior"
+    other = "prior" if part.name == "data" else "data"
+    if part.chi2 - part.expected > 3.0 * part.std:
+        return (f"{what} cannot be judged apart from the {other}'s misfit ({part}, what the "
+                f"{other}'s misfit explains)")
+    return f"{what} is as stated ({part})"
 
 
 def too_good_warning(chi2: float, dof: float, fit: GoodnessOfFit | None = None
